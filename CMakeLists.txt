@@ -1,0 +1,48 @@
+# IVIE: remote volume rendering for 3-D fluorescence microscopy (Fang et al., Scanning 2000).
+# Top-level build: one library target per module, thin executables, GoogleTest tests, benchmarks.
+cmake_minimum_required(VERSION 3.25)
+project(ivie LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+add_compile_options(-Wall -Wextra -Wconversion)
+
+option(IVIE_BUILD_TESTS "Build the tests" ON)
+option(IVIE_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+find_package(glm REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(TIFF REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+# Every module's headers are included as "renderer/core/camera.h", "protocol/scene.h", ...
+set(IVIE_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
+set(IVIE_SHARED_DATA ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data CACHE PATH "Shared test volumes")
+
+add_subdirectory(renderer)
+add_subdirectory(protocol)
+add_subdirectory(server)
+add_subdirectory(tools)
+if(IVIE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+if(IVIE_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

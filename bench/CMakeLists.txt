@@ -1,0 +1,1 @@
+# Benchmarks: programs that print tables, not tests.

@@ -1,0 +1,82 @@
+// The scene: one JSON object that describes a render (CONTRACT.md), parsed and validated in this
+// one place for ivie-render, the stateless render endpoint and sessions. Depends on: renderer/core,
+// renderer/filters (chain), nlohmann-json.
+#pragma once
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "renderer/core/camera.h"
+#include "renderer/core/colormap.h"
+#include "renderer/core/render.h"
+#include "renderer/filters/chain.h"
+
+namespace ivie::protocol {
+
+struct VolumeSpec {
+  std::string path = "demo";  // name in the data root; "demo" is the embedded demo volume
+  int channel = 0;
+  bool operator==(const VolumeSpec&) const = default;
+};
+
+// Either the orbit shorthand (resolved against the volume's box) or an explicit camera.
+struct CameraSpec {
+  bool orbit = true;
+  double azimuth_deg = 30, elevation_deg = 20, zoom = 1;
+  Projection projection = Projection::perspective;
+  double fov_y_deg = 30;         // explicit cameras only (orbit: 30 / zoom)
+  double parallel_scale = 0;     // explicit orthographic only
+  glm::dvec3 eye{0, 0, 1}, center{0}, up{0, 1, 0};
+  bool operator==(const CameraSpec&) const = default;
+
+  Camera resolve(const Box& box) const;
+};
+
+enum class ImageFormat { jpeg, png };
+
+struct ImageSpec {
+  int width = 512, height = 512;
+  ImageFormat format = ImageFormat::jpeg;
+  int quality = 90;               // JPEG quality 1..100
+  std::string subsampling = "420";  // JPEG chroma subsampling: "444", "422", "420", "gray"
+  bool operator==(const ImageSpec&) const = default;
+};
+
+struct RenderSpec {
+  std::string method = "slices2d";
+  int slices = 0;
+  double step = 0;
+  Mode mode = Mode::composite;
+  glm::dvec3 background{0.0};
+  IsoParams iso;
+  BoundaryParams boundary;
+  bool operator==(const RenderSpec&) const = default;
+};
+
+struct Scene {
+  VolumeSpec volume;
+  CameraSpec camera;
+  filters::Chain chain;
+  ColorMap colormap;
+  RenderSpec render;
+  ImageSpec image;
+  bool operator==(const Scene&) const = default;
+};
+
+// The method names a scene may ask for.
+const std::vector<std::string>& known_methods();
+
+// The default scene: demo volume, the contract's example view, a grey ramp.
+Scene default_scene();
+// Parses a full scene; missing keys take their defaults. Throws UserError naming the field.
+Scene parse_scene(const nlohmann::json& j);
+// Applies a partial scene (any subset of keys) to `base`; throws on any bad field, leaving
+// nothing half-applied. A "camera" object with "eye" replaces an orbit camera and vice versa.
+Scene merge_scene(const Scene& base, const nlohmann::json& patch);
+nlohmann::json to_json(const Scene& s);
+
+// The renderer's parameters for a scene on a field with the given box (camera resolved,
+// colour map copied, image size). The chain's point map is filled in by the filters module.
+RenderParams render_params(const Scene& s, const Box& box);
+
+}  // namespace ivie::protocol

@@ -1,0 +1,59 @@
+// The contract's camera: orbit shorthand and per-pixel rays. Depends on: GLM.
+#include "renderer/core/camera.h"
+
+#include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
+#include <numbers>
+
+namespace ivie {
+
+namespace {
+constexpr double kDeg = std::numbers::pi / 180.0;
+}
+
+Camera orbit_camera(const Box& box, double azimuth_deg, double elevation_deg, double zoom,
+                    Projection projection) {
+  const double r = std::max(box.radius(), 1e-12);
+  const double a = azimuth_deg * kDeg, e = elevation_deg * kDeg;
+  const double d = r / std::sin(15.0 * kDeg);
+  Camera c;
+  c.center = box.center();
+  c.eye = c.center + d * glm::dvec3(std::cos(e) * std::sin(a), std::sin(e), std::cos(e) * std::cos(a));
+  c.up = glm::dvec3(-std::sin(e) * std::sin(a), std::cos(e), -std::sin(e) * std::cos(a));
+  c.projection = projection;
+  c.fov_y_deg = 30.0 / zoom;
+  c.parallel_scale = r / zoom;
+  return c;
+}
+
+CameraRays::CameraRays(const Camera& camera, int width, int height)
+    : camera_(camera), width_(width), height_(height) {
+  forward_ = glm::normalize(camera.center - camera.eye);
+  right_ = glm::normalize(glm::cross(forward_, camera.up));
+  up_ = glm::cross(right_, forward_);
+  const double aspect = static_cast<double>(width) / static_cast<double>(height);
+  half_h_ = camera.projection == Projection::perspective ? std::tan(0.5 * camera.fov_y_deg * kDeg)
+                                                         : camera.parallel_scale;
+  half_w_ = half_h_ * aspect;
+}
+
+Ray CameraRays::ray(double x, double y) const {
+  const double u = ((x + 0.5) / width_ * 2.0 - 1.0) * half_w_;
+  const double v = (1.0 - (y + 0.5) / height_ * 2.0) * half_h_;
+  if (camera_.projection == Projection::perspective)
+    return {camera_.eye, glm::normalize(forward_ + u * right_ + v * up_)};
+  return {camera_.eye + u * right_ + v * up_, forward_};
+}
+
+glm::dmat4 CameraRays::view_matrix() const {
+  return glm::lookAt(camera_.eye, camera_.eye + forward_, up_);
+}
+
+glm::dmat4 CameraRays::projection_matrix(double near_dist, double far_dist) const {
+  if (camera_.projection == Projection::perspective)
+    return glm::frustum(-half_w_ * near_dist, half_w_ * near_dist, -half_h_ * near_dist,
+                        half_h_ * near_dist, near_dist, far_dist);
+  return glm::ortho(-half_w_, half_w_, -half_h_, half_h_, near_dist, far_dist);
+}
+
+}  // namespace ivie

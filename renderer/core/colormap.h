@@ -1,0 +1,28 @@
+// The colour/opacity look-up of the contract: control points [value, r, g, b, a], piecewise linear
+// in value, clamped outside; opacity per unit distance and its correction for a step. Depends on: GLM.
+#pragma once
+#include <array>
+#include <glm/glm.hpp>
+#include <vector>
+
+namespace ivie {
+
+struct ColorMap {
+  // Sorted by value (non-decreasing). r, g, b, a in [0, 1]; a is opacity per unit distance.
+  std::vector<std::array<double, 5>> points;
+  bool operator==(const ColorMap&) const = default;
+
+  // Colour and opacity (per unit distance) at a value.
+  glm::dvec4 at(double value) const;
+  // Lowest and highest value where opacity can be non-zero (empty when it is zero everywhere).
+  bool opaque_range(double& lo, double& hi) const;
+};
+
+// The contract's opacity correction: a' = 1 - (1 - a)^(step / unit).
+double corrected_opacity(double a_per_unit, double step_over_unit);
+
+// `n` RGBA samples of the map over [lo, hi] (sample i at lo + i*(hi-lo)/(n-1)), as floats:
+// what a GL renderer uploads as its look-up texture.
+std::vector<float> sample_colormap(const ColorMap& map, double lo, double hi, int n);
+
+}  // namespace ivie

@@ -1,0 +1,33 @@
+// User-facing errors: what a bad file, bad JSON or bad parameter raises.
+// Depends on: nothing. The server turns these into HTTP 4xx JSON in exactly one place.
+#pragma once
+#include <stdexcept>
+#include <string>
+
+namespace ivie {
+
+// A failure the user caused. `code` is a stable machine-readable word ("invalid_field",
+// "bad_file", "not_found", "too_large", ...); `field` names the JSON field or file at fault.
+class UserError : public std::runtime_error {
+ public:
+  UserError(std::string code, std::string field, const std::string& message)
+      : std::runtime_error(message), code_(std::move(code)), field_(std::move(field)) {}
+  const std::string& code() const { return code_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string code_;
+  std::string field_;
+};
+
+// A JSON field with a wrong type, range or name: `field` is its path, e.g. "transfer.chain[2].sigma".
+inline UserError field_error(const std::string& field, const std::string& message) {
+  return UserError("invalid_field", field, field + ": " + message);
+}
+
+// A volume file that cannot be read: the message names the file and the problem.
+inline UserError file_error(const std::string& path, const std::string& message) {
+  return UserError("bad_file", path, path + ": " + message);
+}
+
+}  // namespace ivie

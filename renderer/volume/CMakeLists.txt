@@ -1,0 +1,3 @@
+add_library(ivie_volume volume.cpp)
+target_include_directories(ivie_volume PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_volume PUBLIC glm::glm)

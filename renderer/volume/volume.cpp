@@ -1,0 +1,82 @@
+// Field and volume basics. Depends on: renderer/core.
+#include "renderer/volume/volume.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cassert>
+#include <limits>
+
+namespace ivie {
+
+std::size_t sample_size(SampleType t) {
+  switch (t) {
+    case SampleType::uint8: return 1;
+    case SampleType::uint16: return 2;
+    case SampleType::float32: return 4;
+  }
+  return 0;
+}
+
+const char* to_string(SampleType t) {
+  switch (t) {
+    case SampleType::uint8: return "uint8";
+    case SampleType::uint16: return "uint16";
+    case SampleType::float32: return "float32";
+  }
+  return "?";
+}
+
+std::uint64_t next_field_id() {
+  static std::atomic<std::uint64_t> counter{1};
+  return counter.fetch_add(1);
+}
+
+double Field::at(std::int64_t i, std::int64_t j, std::int64_t k) const {
+  assert(i >= 0 && j >= 0 && k >= 0 && i < dims[0] && j < dims[1] && k < dims[2] &&
+         "Field::at(): index out of range");
+  const auto idx = static_cast<std::size_t>((k * dims[1] + j) * dims[0] + i);
+  switch (type) {
+    case SampleType::uint8: return samples<std::uint8_t>()[idx];
+    case SampleType::uint16: return samples<std::uint16_t>()[idx];
+    case SampleType::float32: return samples<float>()[idx];
+  }
+  return 0.0;
+}
+
+Box Field::box() const {
+  Box b;
+  for (int a = 0; a < 3; ++a) b.hi[a] = static_cast<double>(dims[a] - 1) * spacing[a];
+  return b;
+}
+
+double Field::unit() const { return std::min({spacing[0], spacing[1], spacing[2]}); }
+
+Field make_field(Dims dims, Spacing spacing, SampleType type) {
+  Field f;
+  f.dims = dims;
+  f.spacing = spacing;
+  f.type = type;
+  f.bytes.assign(static_cast<std::size_t>(f.voxel_count()) * sample_size(type), std::byte{0});
+  f.id = next_field_id();
+  return f;
+}
+
+namespace {
+template <class T>
+std::array<double, 2> minmax_of(std::span<const T> s) {
+  if (s.empty()) return {0, 0};
+  auto [lo, hi] = std::minmax_element(s.begin(), s.end());
+  return {static_cast<double>(*lo), static_cast<double>(*hi)};
+}
+}  // namespace
+
+void finish_field(Field& f) {
+  switch (f.type) {
+    case SampleType::uint8: f.range = minmax_of(f.samples<std::uint8_t>()); break;
+    case SampleType::uint16: f.range = minmax_of(f.samples<std::uint16_t>()); break;
+    case SampleType::float32: f.range = minmax_of(f.samples<float>()); break;
+  }
+  f.id = next_field_id();
+}
+
+}  // namespace ivie

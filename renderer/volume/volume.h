@@ -1,0 +1,70 @@
+// Volumes: scalar fields on a regular grid (one per fluorescence channel) and their metadata.
+// Depends on: renderer/core (Box, errors).
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "renderer/core/camera.h"
+
+namespace ivie {
+
+enum class SampleType { uint8, uint16, float32 };
+
+std::size_t sample_size(SampleType t);
+const char* to_string(SampleType t);
+
+using Dims = std::array<std::int64_t, 3>;     // nx, ny, nz
+using Spacing = std::array<double, 3>;        // sx, sy, sz in physical units
+
+// One channel: samples x fastest, then y, then z. Immutable once made (shared between sessions,
+// caches and render threads through shared_ptr<const Field>).
+struct Field {
+  Dims dims{0, 0, 0};
+  Spacing spacing{1, 1, 1};
+  SampleType type = SampleType::uint8;
+  std::vector<std::byte> bytes;      // voxel_count() * sample_size(type)
+  std::array<double, 2> range{0, 0};  // min and max of the samples
+  std::uint64_t id = 0;              // unique per content made in this process: a cache key
+
+  std::int64_t voxel_count() const { return dims[0] * dims[1] * dims[2]; }
+  template <class T>
+  std::span<const T> samples() const {
+    return {reinterpret_cast<const T*>(bytes.data()), bytes.size() / sizeof(T)};
+  }
+  template <class T>
+  std::span<T> samples_mut() {
+    return {reinterpret_cast<T*>(bytes.data()), bytes.size() / sizeof(T)};
+  }
+  // Sample (i, j, k) as a double, whatever the type (slow: for tests and tools).
+  double at(std::int64_t i, std::int64_t j, std::int64_t k) const;
+  // World box [0,(n-1)s] per axis.
+  Box box() const;
+  // The contract's unit distance: the smallest voxel spacing.
+  double unit() const;
+};
+
+// Makes a field of the given shape with zeroed samples and a fresh id.
+Field make_field(Dims dims, Spacing spacing, SampleType type);
+// Recomputes range and assigns a fresh id: call after writing samples.
+void finish_field(Field& f);
+// A fresh process-unique id for a new field content.
+std::uint64_t next_field_id();
+
+struct Volume {
+  std::string name;
+  std::string unit;  // "µm", "mm", "" when the file does not say
+  std::vector<std::shared_ptr<const Field>> channels;  // same dims, spacing and type
+
+  const Field& channel(int c) const { return *channels.at(static_cast<std::size_t>(c)); }
+  int channel_count() const { return static_cast<int>(channels.size()); }
+  Dims dims() const { return channels.at(0)->dims; }
+  Spacing spacing() const { return channels.at(0)->spacing; }
+  SampleType type() const { return channels.at(0)->type; }
+};
+
+}  // namespace ivie

@@ -1,0 +1,12 @@
+# Tests mirror the module layout; each folder adds its GoogleTest executables.
+# ivie_add_test(NAME SOURCES... LIBS ...) makes one test executable and registers its cases.
+function(ivie_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}"
+                                             IVIE_SOURCE_ROOT="${IVIE_SOURCE_ROOT}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_subdirectory(protocol)

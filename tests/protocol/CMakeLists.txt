@@ -1,0 +1,1 @@
+ivie_add_test(test_scene SOURCES test_scene.cpp LIBS ivie_protocol)
