@@ -1,0 +1,46 @@
+// The reference renderer: a CPU ray caster in double precision that follows CONTRACT.md to the
+// letter; the ground truth of every accuracy test and benchmark. Depends on: renderer/core, volume.
+#pragma once
+#include <string>
+
+#include "renderer/core/image.h"
+#include "renderer/core/render.h"
+
+namespace ivie {
+
+// RenderParams::step when it is 0: a quarter of the unit distance.
+constexpr double kReferenceDefaultStep = 0.25;
+
+// Front-to-back compositing stops once the transmittance 1 - A falls below this: what is left
+// can move a pixel by at most this much (2.6e-4 of one 8-bit step), so it is still ground truth.
+constexpr double kReferenceTermination = 1e-6;
+
+// The box every renderer draws for a field: Field::box(), except that an axis of dimension 1
+// (zero thickness) becomes a slab one unit (Field::unit()) thick centred on its plane, so a
+// single slice is a visible layer rather than nothing (docs/reference.md).
+Box render_box(const Field& field);
+
+// The same image as ReferenceRenderer::render() before 8-bit rounding, plus what it took.
+struct ReferenceImage {
+  ImageF linear;             // RGBA, alpha = 1 everywhere
+  int samples_longest = 0;   // samples taken on the longest ray
+};
+
+class ReferenceRenderer : public Renderer {
+ public:
+  // `threads` = 0: std::thread::hardware_concurrency().
+  explicit ReferenceRenderer(int threads = 0);
+
+  // Renders every mode of RenderParams; the image is round(clamp(x, 0, 1) * 255) of render_linear.
+  RenderResult render(const RenderInput& input, const RenderParams& params) override;
+  // The render in linear floating point, for comparisons finer than 8 bits.
+  ReferenceImage render_linear(const RenderInput& input, const RenderParams& params) const;
+
+  std::string method() const override { return "reference"; }
+  std::string device() const override;
+
+ private:
+  int threads_;
+};
+
+}  // namespace ivie
