@@ -59,6 +59,7 @@ struct Volume {
   std::string name;
   std::string unit;  // "µm", "mm", "" when the file does not say
   std::vector<std::shared_ptr<const Field>> channels;  // same dims, spacing and type
+  std::vector<std::string> notes;  // what the loader assumed, e.g. "z spacing not stored: ..."
 
   const Field& channel(int c) const { return *channels.at(static_cast<std::size_t>(c)); }
   int channel_count() const { return static_cast<int>(channels.size()); }

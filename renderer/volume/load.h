@@ -1,0 +1,54 @@
+// Volume loaders: TIFF (ImageJ hyperstacks, OME-TIFF), NRRD and headerless raw, with metadata probing.
+// Depends on: renderer/volume/volume.h, renderer/core/errors.h; libtiff and zlib in the .cpp files.
+#pragma once
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "renderer/volume/volume.h"
+
+namespace ivie {
+
+// Limits for one load. The budget is checked against dims * channels * bytes per sample before
+// any sample buffer is allocated.
+struct LoadOptions {
+  std::size_t memory_budget = 8ull << 30;
+};
+
+// What a file holds, read from its header only (no samples): the server lists volumes with it.
+struct VolumeInfo {
+  std::string name;                // the file name, without directories
+  std::string format;              // "tiff", "imagej-tiff", "ome-tiff", "nrrd", "raw", "demo"
+  Dims dims{0, 0, 0};
+  Spacing spacing{1, 1, 1};
+  std::string unit;                // "µm", "mm", ... or "" when the file does not say
+  SampleType type = SampleType::uint8;  // what load_volume() gives (for signed files: see file_type)
+  std::string file_type;           // the type stored in the file: "uint8", "int16", "float32", ...
+  int channels = 1;
+  std::vector<std::string> notes;  // what was assumed, e.g. "spacing not stored: 1 1 1 assumed"
+
+  // Bytes load_volume() needs for the samples (an upper bound for signed files).
+  std::size_t bytes() const;
+};
+
+// How a headerless raw file is laid out. Channels follow one another, each a whole x-y-z block.
+struct RawSpec {
+  Dims dims{0, 0, 0};
+  SampleType type = SampleType::uint8;
+  Spacing spacing{1, 1, 1};
+  bool big_endian = false;
+  int channels = 1;
+  std::size_t header_bytes = 0;  // bytes skipped at the start of the file
+};
+
+// Loads a TIFF or NRRD file, chosen by its magic bytes (and its extension for the error message).
+// Throws UserError naming the file for anything wrong with it; code "too_large" over the budget.
+Volume load_volume(const std::string& path, const LoadOptions& options = {});
+// Reads only the header of a TIFF or NRRD file; throws like load_volume().
+VolumeInfo probe_volume(const std::string& path);
+// Loads a headerless raw file laid out as `spec`.
+Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options = {});
+// The info of an already loaded (or generated) volume, e.g. the demo volume for a listing.
+VolumeInfo describe_volume(const Volume& volume, const std::string& format);
+
+}  // namespace ivie
