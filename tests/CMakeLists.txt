@@ -10,3 +10,4 @@ function(ivie_add_test name)
 endfunction()
 
 add_subdirectory(protocol)
+add_subdirectory(reference)
