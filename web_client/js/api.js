@@ -1,0 +1,106 @@
+// The HTTP API v1 of ivie-server (CONTRACT.md, docs/api.md) as async functions.
+// Depends on: the browser's fetch.
+
+// An error answer {"error": {"code", "message", "field"}} or a network failure.
+export class ApiError extends Error {
+  constructor(status, code, message, field) {
+    super(message);
+    this.status = status;
+    this.code = code;
+    this.field = field || '';
+  }
+}
+
+// Turns a non-2xx response into an ApiError, keeping the server's field when it gives one.
+async function failure(res) {
+  let body = null;
+  try {
+    body = await res.json();
+  } catch {
+    // Not JSON (a proxy's page, say): the status line is all there is.
+  }
+  const e = body && body.error;
+  if (e) return new ApiError(res.status, e.code || '', e.message || res.statusText, e.field || '');
+  return new ApiError(res.status, 'http_' + res.status, `${res.status} ${res.statusText}`, '');
+}
+
+async function call(method, path, body, signal) {
+  const init = { method, signal, headers: {} };
+  if (body !== undefined) {
+    init.body = JSON.stringify(body);
+    init.headers['Content-Type'] = 'application/json';
+  }
+  let res;
+  try {
+    res = await fetch(path, init);
+  } catch (err) {
+    if (err.name === 'AbortError') throw err;
+    throw new ApiError(0, 'network', 'the server cannot be reached', '');
+  }
+  if (!res.ok) throw await failure(res);
+  return res;
+}
+
+async function json(method, path, body) {
+  const res = await call(method, path, body);
+  return res.status === 204 ? null : res.json();
+}
+
+const session = (id) => `/api/v1/sessions/${encodeURIComponent(id)}`;
+
+// GET /healthz.
+export const health = () => json('GET', '/healthz');
+// GET /api/v1/volumes: the list of volumes (accepts a bare array or {"volumes": [...]}).
+export async function volumes() {
+  const v = await json('GET', '/api/v1/volumes');
+  return Array.isArray(v) ? v : v.volumes || [];
+}
+// POST /api/v1/sessions with a scene; resolves to the session id.
+export async function createSession(scene) {
+  return (await json('POST', '/api/v1/sessions', scene)).id;
+}
+// GET /api/v1/sessions/{id}: the session's scene as the server holds it.
+export const getSession = (id) => json('GET', session(id));
+// PATCH /api/v1/sessions/{id} with part of a scene; resolves to the server's answer.
+export const patchSession = (id, patch) => json('PATCH', session(id), patch);
+// DELETE /api/v1/sessions/{id}, also on page unload (keepalive lets it outlive the page).
+export function deleteSession(id) {
+  return fetch(session(id), { method: 'DELETE', keepalive: true }).catch(() => {});
+}
+// GET .../histogram of the filtered volume.
+export const histogram = (id) => json('GET', `${session(id)}/histogram`);
+// GET .../boundary-histogram: boundary voxels' histogram and the iso-values found.
+export const boundaryHistogram = (id) => json('GET', `${session(id)}/boundary-histogram`);
+
+// The numbers a frame carries in its headers (NaN where the server leaves one out).
+function frameInfo(res, blob, started) {
+  const num = (h) => {
+    const v = res.headers.get(h);
+    return v === null ? NaN : Number(v);
+  };
+  return {
+    blob,
+    slices: num('X-Ivie-Slices'),
+    renderMs: num('X-Ivie-Render-Ms'),
+    sceneVersion: num('X-Ivie-Scene-Version'),
+    scale: num('X-Ivie-Scale'),
+    etag: res.headers.get('ETag') || '',
+    latencyMs: performance.now() - started,
+  };
+}
+
+// GET .../frame?motion=0|1 (format optional): the image and its headers.
+export async function frame(id, { motion = false, format = '' } = {}) {
+  const started = performance.now();
+  const q = new URLSearchParams({ motion: motion ? '1' : '0' });
+  if (format) q.set('format', format);
+  const res = await call('GET', `${session(id)}/frame?${q}`);
+  return frameInfo(res, await res.blob(), started);
+}
+
+// POST /api/v1/render: one stateless image of a full scene.
+export async function render(scene, signal) {
+  const started = performance.now();
+  const res = await call('POST', '/api/v1/render', scene, signal);
+  return frameInfo(res, await res.blob(), started);
+}

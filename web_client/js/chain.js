@@ -1,0 +1,218 @@
+// The filter-chain editor: the operators of CONTRACT.md "Operators of a chain" with a control per
+// parameter (slider plus number field); add, remove, reorder, disable. Depends on: the DOM.
+
+// Parameter kinds: num (slider+number), int, odd (odd window width), vec3 (sigma per axis),
+// choice, pairs (intensity table points), list (convolution mask). `data: true` ranges follow
+// the volume's value range.
+export const OPERATORS = {
+  gaussian: { label: 'Gaussian', params: {
+    sigma: { kind: 'vec3', min: 0, max: 8, step: 0.1, value: [1, 1, 1] },
+    units: { kind: 'choice', options: ['voxels', 'physical'], value: 'voxels' } } },
+  median: { label: 'median', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
+  mean: { label: 'box mean', params: { size: { kind: 'odd', min: 3, max: 15, value: 3 } } },
+  unsharp: { label: 'unsharp mask', params: {
+    gamma: { kind: 'num', min: 0, max: 5, step: 0.05, value: 1 },
+    sigma: { kind: 'num', min: 0.1, max: 8, step: 0.1, value: 1 } } },
+  sharpen: { label: 'sharpen (Laplacian masking)', params: {} },
+  laplacian: { label: 'Laplacian', params: {} },
+  gradient_magnitude: { label: 'gradient magnitude', params: {} },
+  gradient_threshold: { label: 'gradient threshold', params: {
+    threshold: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.1, data: true } } },
+  dilate: { label: 'dilate (max)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
+  erode: { label: 'erode (min)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
+  diffusion: { label: 'anisotropic diffusion', params: {
+    kappa: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.1, data: true },
+    iterations: { kind: 'int', min: 1, max: 50, value: 5 },
+    step: { kind: 'num', min: 0.01, max: 0.16, step: 0.01, value: 0.1 } } },
+  window: { label: 'window / level', params: {
+    center: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.5, data: true },
+    width: { kind: 'num', min: 0, max: 1, step: 0.001, value: 1, data: true } } },
+  gamma: { label: 'gamma', params: { gamma: { kind: 'num', min: 0.1, max: 5, step: 0.05, value: 1 } } },
+  equalize: { label: 'histogram equalisation', params: { bins: { kind: 'int', min: 16, max: 4096, value: 256 } } },
+  intensity_table: { label: 'intensity table', params: {
+    points: { kind: 'pairs', value: [[0, 0], [1, 1]], data: true } } },
+  convolve: { label: 'convolution', params: {
+    size: { kind: 'odd', min: 3, max: 7, value: 3 },
+    mask: { kind: 'list', value: Array(27).fill(+(1 / 27).toFixed(6)) } } },
+  bleach_correction: { label: 'bleach correction', params: {} },
+};
+
+// A new stage of `op` with default parameters; `range` = [lo, hi] of the data scales the
+// defaults of data-unit parameters.
+export function newStage(op, range) {
+  const [lo, hi] = range;
+  const stage = { op, enabled: true };
+  for (const [name, p] of Object.entries(OPERATORS[op].params)) {
+    let v = structuredClone(p.value);
+    if (p.data && p.kind === 'num') v = +(lo + v * (hi - lo)).toPrecision(4);
+    if (p.data && p.kind === 'pairs') v = v.map(([a, b]) => [lo + a * (hi - lo), lo + b * (hi - lo)]);
+    stage[name] = v;
+  }
+  return stage;
+}
+
+let uid = 0;
+const el = (tag, props = {}, ...children) => {
+  const e = Object.assign(document.createElement(tag), props);
+  e.append(...children);
+  return e;
+};
+
+// A slider and a number field bound together; `commit(value)` runs when either is settled.
+function sliderRow(label, field, value, { min, max, step }, commit) {
+  const id = `p${++uid}`;
+  const slider = el('input', { type: 'range', min, max: Math.max(max, value), step, value, id });
+  const num = el('input', { type: 'number', min, step, value });
+  num.setAttribute('aria-label', label);
+  slider.addEventListener('input', () => (num.value = slider.value));
+  slider.addEventListener('change', () => commit(Number(slider.value)));
+  num.addEventListener('change', () => {
+    slider.value = num.value;
+    commit(Number(num.value));
+  });
+  const row = el('div', { className: 'row' }, el('label', { htmlFor: id, textContent: label }), slider, num);
+  row.dataset.field = field;
+  return row;
+}
+
+// A text field for lists of numbers; `parse(text)` returns the value or throws a readable Error.
+function textRow(label, field, text, parse, commit) {
+  const id = `p${++uid}`;
+  const input = el('input', { type: 'text', id, value: text, spellcheck: false });
+  const row = el('div', { className: 'row' }, el('label', { htmlFor: id, textContent: label }), input);
+  row.dataset.field = field;
+  input.addEventListener('change', () => {
+    row.querySelector('.field-error')?.remove();
+    try {
+      commit(parse(input.value));
+    } catch (err) {
+      row.append(el('p', { className: 'field-error', textContent: err.message }));
+    }
+  });
+  return row;
+}
+
+const numbers = (text) => {
+  const xs = text.split(/[\s,;]+/).filter(Boolean).map(Number);
+  if (!xs.length || xs.some((x) => !Number.isFinite(x))) throw new Error('give numbers separated by commas');
+  return xs;
+};
+
+export class ChainEditor {
+  // onChange(chain) after every edit; range() = [lo, hi] of the current data.
+  constructor(list, { onChange, range }) {
+    this.list = list;
+    this.onChange = onChange;
+    this.range = range;
+    this.chain = [];
+    this.times = [];
+  }
+
+  setChain(chain) {
+    this.chain = structuredClone(chain);
+    this.render();
+  }
+
+  // Shows each stage's compute time in ms (as the server reports it; shorter arrays are fine).
+  setTimes(times) {
+    this.times = times || [];
+    this.list.querySelectorAll('.stage').forEach((li, i) => {
+      const t = this.times[i];
+      li.querySelector('.ms').textContent = Number.isFinite(t) ? `${t.toFixed(t < 10 ? 1 : 0)} ms` : '';
+    });
+  }
+
+  add(op) {
+    this.chain.push(newStage(op, this.range()));
+    this.commit();
+  }
+
+  commit() {
+    this.render();
+    this.onChange(structuredClone(this.chain));
+  }
+
+  render() {
+    this.list.replaceChildren(...this.chain.map((s, i) => this.stageItem(s, i)));
+    this.setTimes(this.times);
+  }
+
+  stageItem(stage, i) {
+    const spec = OPERATORS[stage.op] || { label: stage.op, params: {} };
+    const field = `transfer.chain[${i}]`;
+    const button = (text, label, action, disabled = false) => {
+      const b = el('button', { type: 'button', className: 'icon', textContent: text, title: label, disabled });
+      b.setAttribute('aria-label', `${label} ${spec.label}`);
+      b.addEventListener('click', action);
+      return b;
+    };
+    const enabled = el('input', { type: 'checkbox', checked: stage.enabled !== false });
+    enabled.setAttribute('aria-label', `Enable ${spec.label}`);
+    enabled.addEventListener('change', () => {
+      stage.enabled = enabled.checked;
+      this.commit();
+    });
+    const move = (d) => () => {
+      [this.chain[i], this.chain[i + d]] = [this.chain[i + d], this.chain[i]];
+      this.commit();
+    };
+    const head = el('div', { className: 'stage-head' },
+      enabled, el('span', { className: 'name', textContent: `${i + 1}. ${spec.label}` }), el('span', { className: 'ms' }),
+      button('↑', 'Move up', move(-1), i === 0),
+      button('↓', 'Move down', move(1), i === this.chain.length - 1),
+      button('✕', 'Remove', () => {
+        this.chain.splice(i, 1);
+        this.commit();
+      }));
+    const li = el('li', { className: 'stage' + (stage.enabled === false ? ' disabled' : '') }, head);
+    li.dataset.field = field;
+    li.dataset.op = stage.op;
+    for (const [name, p] of Object.entries(spec.params)) li.append(this.paramRow(stage, name, p, `${field}.${name}`));
+    return li;
+  }
+
+  paramRow(stage, name, p, field) {
+    const set = (v) => {
+      stage[name] = v;
+      this.commit();
+    };
+    const v = stage[name] ?? p.value;
+    const [lo, hi] = this.range();
+    if (p.kind === 'num' || p.kind === 'int' || p.kind === 'odd') {
+      const scaled = p.data ? { min: lo + p.min * (hi - lo), max: lo + p.max * (hi - lo), step: 'any' } : p;
+      const step = p.kind === 'odd' ? 2 : p.kind === 'int' ? 1 : scaled.step;
+      return sliderRow(name, field, v, { min: scaled.min, max: scaled.max, step }, (x) => {
+        if (p.kind === 'odd') x = 2 * Math.round((x - 1) / 2) + 1;
+        set(p.kind === 'num' ? x : Math.round(x));
+      });
+    }
+    if (p.kind === 'vec3') {
+      // One slider sets all three axes (the common case); the text field edits them apart.
+      const row = sliderRow(name, field, v[0], p, (x) => set([x, x, x]));
+      const axes = textRow(`${name} x,y,z`, field, v.join(', '), (t) => {
+        const xs = numbers(t);
+        if (xs.length !== 3) throw new Error('give three numbers: x, y, z');
+        return xs;
+      }, set);
+      return el('div', {}, row, axes);
+    }
+    if (p.kind === 'choice') {
+      const id = `p${++uid}`;
+      const select = el('select', { id }, ...p.options.map((o) => el('option', { value: o, textContent: o })));
+      select.value = v;
+      select.addEventListener('change', () => set(select.value));
+      const row = el('div', { className: 'row' }, el('label', { htmlFor: id, textContent: name }), select);
+      row.dataset.field = field;
+      return row;
+    }
+    if (p.kind === 'pairs') {
+      return textRow('in:out, …', field, v.map(([a, b]) => `${a}:${b}`).join(', '), (t) =>
+        t.split(',').map((pair) => {
+          const xy = pair.split(':').map(Number);
+          if (xy.length !== 2 || xy.some((x) => !Number.isFinite(x))) throw new Error('give pairs in:out separated by commas');
+          return xy;
+        }), set);
+    }
+    return textRow(name, field, v.join(', '), numbers, set);
+  }
+}
