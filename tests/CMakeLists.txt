@@ -11,3 +11,6 @@ endfunction()
 
 add_subdirectory(protocol)
 add_subdirectory(reference)
+add_subdirectory(imageio)
+add_subdirectory(metrics)
+add_subdirectory(gl)

@@ -1,0 +1,1 @@
+ivie_add_test(test_metrics SOURCES test_metrics.cpp LIBS ivie_metrics)
