@@ -94,7 +94,7 @@ TEST(ImageIo, BadStreamsAreUserErrors) {
 
 TEST(ImageIo, FilesByExtension) {
   const auto dir = temp_dir();
-  const Image im = test_picture(20, 10);
+  const Image im = test_picture(64, 48);
   write_image((dir / "a.png").string(), im);
   EXPECT_EQ(read_image((dir / "a.png").string()), im);
   write_image((dir / "b.JPG").string(), im, 90);
