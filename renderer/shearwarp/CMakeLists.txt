@@ -1,0 +1,4 @@
+# Shear-warp (Lacroute-Levoy) CPU volume renderer.
+add_library(ivie_shearwarp factor.cpp skip.cpp shearwarp.cpp)
+target_include_directories(ivie_shearwarp PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_shearwarp PUBLIC ivie_core ivie_volume Threads::Threads)

@@ -1,0 +1,463 @@
+// Shear-warp: classification tables, front-to-back compositing of the planes into the intermediate
+// image (bands of rows on threads), and the bilinear warp to the output. Depends on: renderer/core,
+// renderer/volume, renderer/shearwarp (factor, skip).
+#include "renderer/shearwarp/shearwarp.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cassert>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "renderer/core/errors.h"
+#include "renderer/shearwarp/factor.h"
+#include "renderer/shearwarp/skip.h"
+
+namespace ivie {
+
+namespace {
+
+using shearwarp::Plane;
+using shearwarp::View;
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+// Runs f(thread index) on `threads` threads (the caller's included).
+template <class F>
+void on_threads(int threads, F&& f) {
+  std::vector<std::jthread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(f, t);
+  f(0);
+}
+
+// Rows of the intermediate image per unit of work handed to a thread.
+constexpr int kBandRows = 8;
+// Planes between two refreshes of a row's list of non-opaque spans.
+constexpr int kSpanRefresh = 4;
+// Slack (in pixels) when mapping a run's voxel interval to pixels: the sampler clamps anyway.
+constexpr double kPixelSlack = 1e-6;
+
+struct Span {
+  int x0, x1;  // [x0, x1)
+};
+
+// The classification of one frame: colour and opacity per table index, as the contract has it
+// (point map, then colour map, then the iso band).
+struct Table {
+  std::vector<float> rgba;             // n x (r, g, b, opacity per unit distance)
+  std::vector<float> mapped;           // point-mapped value per index (mip)
+  std::vector<std::uint8_t> visible;   // opacity > 0
+};
+
+Table make_table(const Field& field, const RenderParams& p, const shearwarp::Quantizer& q) {
+  Table t;
+  const auto n = static_cast<std::size_t>(q.n);
+  t.rgba.resize(n * 4);
+  t.mapped.resize(n);
+  t.visible.resize(n);
+  double mlo = field.range[0], mhi = field.range[1];
+  if (!p.point_map.identity()) {
+    const auto [a, b] = std::minmax_element(p.point_map.table.begin(), p.point_map.table.end());
+    mlo = *a, mhi = *b;
+  }
+  // The reference's default iso band: 2% of the mapped range (any width for a constant field).
+  double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (mhi - mlo);
+  if (!(iso_width > 0)) iso_width = 1.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = q.scale > 0 ? q.lo + static_cast<double>(i) / q.scale : q.lo;
+    const double m = p.point_map(v);
+    glm::dvec4 c = p.colormap.at(m);
+    if (p.mode == Mode::iso) {
+      double band = 0.0;
+      for (double iso : p.iso.values) band = std::max(band, 1.0 - std::abs(m - iso) / iso_width);
+      c.a *= band;
+    }
+    c.a = std::clamp(c.a, 0.0, 1.0);
+    for (int k = 0; k < 4; ++k) t.rgba[i * 4 + static_cast<std::size_t>(k)] = static_cast<float>(c[k]);
+    t.mapped[i] = static_cast<float>(m);
+    t.visible[i] = c.a > 0.0;
+  }
+  return t;
+}
+
+// The table with opacity corrected for a ray length of `k` units per sample.
+std::vector<float> corrected_table(const Table& t, double k) {
+  std::vector<float> out = t.rgba;
+  for (std::size_t i = 3; i < out.size(); i += 4)
+    out[i] = static_cast<float>(corrected_opacity(t.rgba[i], k));
+  return out;
+}
+
+// The table with log2(1 - opacity) in place of opacity: perspective rays correct per pixel.
+std::vector<float> log_table(const Table& t) {
+  std::vector<float> out = t.rgba;
+  for (std::size_t i = 3; i < out.size(); i += 4)
+    out[i] = t.rgba[i] >= 1.0f ? -1e30f : static_cast<float>(std::log2(1.0 - t.rgba[i]));
+  return out;
+}
+
+// Everything the compositing threads share for one frame.
+struct Frame {
+  const View* view = nullptr;
+  const shearwarp::Runs* runs = nullptr;  // null: no empty-space skipping
+  shearwarp::Quantizer q;
+  Mode mode = Mode::composite;
+  std::vector<const float*> plane_table;  // orthographic: per plane, opacity corrected
+  const float* log_rgba = nullptr;        // perspective
+  const float* mapped = nullptr;          // mip with a point map: mapped value per index
+  float threshold = 1.0f;                 // early termination (> 1: never)
+  std::vector<float>* image = nullptr;    // intermediate RGBA (mip: max value, -, -, hit)
+};
+
+// Bilinear (tw = 0) or trilinear sample values of slice rows along one intermediate row.
+template <class T>
+struct Rows {
+  const T* r00;  // slice k, row j
+  const T* r01;  // slice k, row j + 1 (or j at the last row)
+  const T* r10;  // slice k + 1, row j (trilinear only)
+  const T* r11;
+  int di;        // 1, or 0 when the slice has one column
+  int imax;      // last valid cell index
+  float tv, tw;
+};
+
+template <class T, bool Trilinear>
+void sample_row(const Rows<T>& r, float au, float bu, int x0, int x1, float* out) {
+  for (int x = x0; x < x1; ++x) {
+    const float is = au + bu * static_cast<float>(x);
+    const int i = std::clamp(static_cast<int>(is), 0, r.imax);
+    const float t = std::clamp(is - static_cast<float>(i), 0.0f, 1.0f);
+    auto lerp = [](float a, float b, float f) { return a + f * (b - a); };
+    auto row = [&](const T* p) { return lerp(static_cast<float>(p[i]), static_cast<float>(p[i + r.di]), t); };
+    float v = lerp(row(r.r00), row(r.r01), r.tv);
+    if constexpr (Trilinear) v = lerp(v, lerp(row(r.r10), row(r.r11), r.tv), r.tw);
+    out[x - x0] = v;
+  }
+}
+
+int table_index(float v, float qs, float qo, int nmax) {
+  const int i = static_cast<int>(v * qs + qo);
+  return std::clamp(i, 0, nmax);
+}
+
+// Composites one band of intermediate rows through every plane, front to back.
+template <class T>
+std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
+  const View& v = *f.view;
+  const std::int64_t nu = v.n[0], nv = v.n[1];
+  const int w = v.width;
+  std::vector<float>& img = *f.image;
+  std::vector<std::vector<Span>> active(static_cast<std::size_t>(y1 - y0), std::vector<Span>{{0, w}});
+  std::vector<float> vals(static_cast<std::size_t>(w));
+  std::vector<float> kappa;  // perspective: ray length per voxel of w, per pixel of the band
+  if (v.perspective) {
+    kappa.resize(static_cast<std::size_t>((y1 - y0) * w));
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < w; ++x)
+        kappa[static_cast<std::size_t>((y - y0) * w + x)] = static_cast<float>(v.length_per_w(x, y));
+  }
+  const float qs = static_cast<float>(f.q.scale), qo = static_cast<float>(0.5 - f.q.lo * f.q.scale);
+  const int nmax = f.q.n - 1;
+  const std::int64_t nb = std::max<std::int64_t>(1, (nu - 1 + shearwarp::kBlock - 1) / shearwarp::kBlock);
+  std::int64_t samples = 0;
+  std::vector<Span> segs;
+
+  for (std::size_t m = 0; m < v.planes.size(); ++m) {
+    const Plane& pl = v.planes[m];
+    bool any_active = false;
+    for (int y = y0; y < y1; ++y) {
+      const std::vector<Span>& act = active[static_cast<std::size_t>(y - y0)];
+      if (act.empty()) continue;
+      any_active = true;
+      const double js = pl.av + y * pl.bv;
+      if (js < v.lo[1] - kPixelSlack || js > v.hi[1] + kPixelSlack) continue;
+      const auto j = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(js)), 0,
+                                               std::max<std::int64_t>(nv - 2, 0));
+      Rows<T> rows;
+      rows.r00 = data + (pl.k * nv + j) * nu;
+      rows.r01 = rows.r00 + (nv > 1 ? nu : 0);
+      rows.r10 = rows.r00 + nv * nu;
+      rows.r11 = rows.r01 + nv * nu;
+      rows.di = nu > 1 ? 1 : 0;
+      rows.imax = static_cast<int>(std::max<std::int64_t>(nu - 2, 0));
+      rows.tv = static_cast<float>(std::clamp(js - static_cast<double>(j), 0.0, 1.0));
+      rows.tw = pl.tw;
+
+      // Pixels this row can touch: the view cut (orthographic camera inside the volume)...
+      double cx0 = 0, cx1 = w;
+      if (v.cut_active) {
+        const double alpha = v.cut.x * pl.au + v.cut.y * js + v.cut.z * pl.w + v.cut0;
+        const double beta = v.cut.x * pl.bu;
+        if (beta > 0) cx0 = std::max(cx0, std::ceil(-alpha / beta));
+        else if (beta < 0) cx1 = std::min(cx1, std::floor(-alpha / beta) + 1);
+        else if (alpha < 0) continue;
+      }
+      // ...and the runs of blocks that can be visible.
+      segs.clear();
+      auto add_run = [&](double ua, double ub) {
+        const double xa = std::max(cx0, std::ceil((ua - pl.au) / pl.bu - kPixelSlack));
+        const double xb = std::min(cx1, std::floor((ub - pl.au) / pl.bu + kPixelSlack) + 1);
+        if (xb <= xa) return;
+        const int a = static_cast<int>(xa), b = static_cast<int>(xb);
+        for (const Span& s : act) {
+          const int lo = std::max(a, s.x0), hi = std::min(b, s.x1);
+          if (lo < hi) segs.push_back({lo, hi});
+        }
+      };
+      if (f.runs) {
+        for (const auto& run : f.runs->at(pl.k, j))
+          add_run(run[0] == 0 ? v.lo[0] : static_cast<double>(run[0] * shearwarp::kBlock),
+                  run[1] == nb ? v.hi[0] : static_cast<double>(run[1] * shearwarp::kBlock));
+      } else {
+        add_run(v.lo[0], v.hi[0]);
+      }
+
+      float* irow = img.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 4;
+      for (const Span& s : segs) {
+        const auto au = static_cast<float>(pl.au), bu = static_cast<float>(pl.bu);
+        if (pl.tw > 0) sample_row<T, true>(rows, au, bu, s.x0, s.x1, vals.data());
+        else sample_row<T, false>(rows, au, bu, s.x0, s.x1, vals.data());
+        samples += s.x1 - s.x0;
+        if (f.mode == Mode::mip) {
+          for (int x = s.x0; x < s.x1; ++x) {
+            float val = vals[static_cast<std::size_t>(x - s.x0)];
+            if (f.mapped) val = f.mapped[table_index(val, qs, qo, nmax)];
+            float* px = irow + 4 * x;
+            px[0] = px[3] > 0 ? std::max(px[0], val) : val;
+            px[3] = 1.0f;
+          }
+        } else if (v.perspective) {
+          const float* kap = kappa.data() + static_cast<std::size_t>((y - y0) * w);
+          const auto thick = static_cast<float>(pl.thickness);
+          for (int x = s.x0; x < s.x1; ++x) {
+            const float* e = f.log_rgba + 4 * table_index(vals[static_cast<std::size_t>(x - s.x0)], qs, qo, nmax);
+            if (e[3] == 0.0f) continue;
+            const float a = 1.0f - std::exp2(kap[x] * thick * e[3]);
+            float* px = irow + 4 * x;
+            const float wgt = (1.0f - px[3]) * a;
+            px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
+          }
+        } else {
+          const float* table = f.plane_table[m];
+          for (int x = s.x0; x < s.x1; ++x) {
+            const float* e = table + 4 * table_index(vals[static_cast<std::size_t>(x - s.x0)], qs, qo, nmax);
+            float* px = irow + 4 * x;
+            const float wgt = (1.0f - px[3]) * e[3];
+            px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
+          }
+        }
+      }
+    }
+    if (!any_active) break;
+    if (f.threshold <= 1.0f && m % kSpanRefresh == kSpanRefresh - 1) {
+      // Drop the pixels that became opaque from the rows' span lists.
+      for (int y = y0; y < y1; ++y) {
+        std::vector<Span>& act = active[static_cast<std::size_t>(y - y0)];
+        const float* irow = img.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 4;
+        std::vector<Span> next;
+        for (const Span& s : act) {
+          int start = -1;
+          for (int x = s.x0; x < s.x1; ++x) {
+            const bool open = irow[4 * x + 3] < f.threshold;
+            if (open && start < 0) start = x;
+            if (!open && start >= 0) next.push_back({start, x}), start = -1;
+          }
+          if (start >= 0) next.push_back({start, s.x1});
+        }
+        act = std::move(next);
+      }
+    }
+  }
+  return samples;
+}
+
+// Bilinear sample of the intermediate image at (xi, yi); outside it everything is zero.
+void fetch(const std::vector<float>& img, int w, int h, double xi, double yi, float out[4]) {
+  const double fx = std::floor(xi), fy = std::floor(yi);
+  const auto x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  const auto tx = static_cast<float>(xi - fx), ty = static_cast<float>(yi - fy);
+  for (int k = 0; k < 4; ++k) out[k] = 0.0f;
+  const float wts[4] = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
+  for (int c = 0; c < 4; ++c) {
+    const int x = x0 + (c & 1), y = y0 + (c >> 1);
+    if (x < 0 || y < 0 || x >= w || y >= h) continue;
+    const float* px = img.data() + (static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)) * 4;
+    if (px[3] <= 0.0f) continue;
+    for (int k = 0; k < 4; ++k) out[k] += wts[c] * px[k];
+  }
+}
+
+}  // namespace
+
+struct ShearWarpRenderer::Cache {
+  // Per principal axis: the permuted samples and the skipping structures built on them.
+  struct Axis {
+    std::uint64_t field_id = 0;
+    std::vector<std::byte> permuted;  // empty for z: the field is already in that order
+    int ranges_n = 0;  // table size the ranges were quantised for (0: not built)
+    shearwarp::BlockRanges ranges;
+    std::vector<std::uint8_t> runs_visible;  // the classification the runs were built for
+    shearwarp::Runs runs;
+  };
+  Axis axes[3];
+  // The last classification table and what it was made from.
+  std::uint64_t table_field = 0;
+  int table_n = 0;
+  ColorMap colormap;
+  PointMap point_map;
+  Mode mode = Mode::composite;
+  IsoParams iso;
+  Table table;
+};
+
+ShearWarpRenderer::ShearWarpRenderer(ShearWarpOptions options)
+    : options_(options), cache_(std::make_unique<Cache>()) {}
+ShearWarpRenderer::~ShearWarpRenderer() = default;
+ShearWarpRenderer::ShearWarpRenderer(ShearWarpRenderer&&) noexcept = default;
+ShearWarpRenderer& ShearWarpRenderer::operator=(ShearWarpRenderer&&) noexcept = default;
+
+std::string ShearWarpRenderer::device() const {
+  const int t = options_.threads > 0 ? options_.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return "CPU (" + std::to_string(t) + " threads)";
+}
+
+RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderParams& p) {
+  const auto start = Clock::now();
+  assert(input.field && input.field->voxel_count() > 0 && "ShearWarpRenderer::render(): no field");
+  assert(p.width > 0 && p.height > 0 && "ShearWarpRenderer::render(): empty image");
+  assert(options_.table_size >= 2 && options_.table_size <= 65536 && "ShearWarpRenderer::render(): table size");
+  if (p.mode == Mode::boundary)
+    throw UserError("unsupported", "render.mode", "render.mode: shearwarp does not render boundary mode");
+  const Field& field = *input.field;
+  const int threads = options_.threads > 0 ? options_.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  stats_ = {};
+
+  const View view = shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices, options_.oversample);
+  stats_.axis = view.axis;
+  stats_.planes = static_cast<int>(view.planes.size());
+  stats_.intermediate_width = view.width;
+  stats_.intermediate_height = view.height;
+
+  // Classification table: rebuilt only when what it depends on changes.
+  const auto prep = Clock::now();
+  Cache& c = *cache_;
+  const shearwarp::Quantizer q = shearwarp::make_quantizer(field, options_.table_size);
+  if (c.table_field != field.id || c.table_n != q.n || !(c.colormap == p.colormap) ||
+      !(c.point_map == p.point_map) || c.mode != p.mode || !(c.iso == p.iso)) {
+    c.table = make_table(field, p, q);
+    c.table_field = field.id, c.table_n = q.n, c.colormap = p.colormap, c.point_map = p.point_map;
+    c.mode = p.mode, c.iso = p.iso;
+  }
+
+  std::vector<float> img(static_cast<std::size_t>(view.width) * static_cast<std::size_t>(view.height) * 4, 0.0f);
+  if (!view.planes.empty()) {
+    // Samples in the axis' order, and the runs under this classification (cached).
+    Cache::Axis& ax = c.axes[view.axis];
+    if (ax.field_id != field.id) {
+      ax = {};
+      ax.field_id = field.id;
+      if (view.axis != 2) ax.permuted = shearwarp::permute_samples(field, view.perm);
+    }
+    const std::span<const std::byte> samples = view.axis == 2 ? std::span<const std::byte>(field.bytes)
+                                                              : std::span<const std::byte>(ax.permuted);
+    const bool skip = options_.skip_empty && p.mode != Mode::mip;
+    if (skip) {
+      if (ax.ranges_n != q.n) {
+        ax.ranges = shearwarp::block_ranges(samples, field.type, view.n, q);
+        ax.ranges_n = q.n;
+        ax.runs_visible.clear();
+      }
+      if (ax.runs_visible != c.table.visible) {
+        ax.runs = shearwarp::build_runs(ax.ranges, c.table.visible);
+        ax.runs_visible = c.table.visible;
+      }
+    }
+    stats_.prepare_ms = ms_since(prep);
+
+    Frame f;
+    f.view = &view;
+    f.runs = skip ? &ax.runs : nullptr;
+    f.q = q;
+    f.mode = p.mode;
+    f.threshold = options_.early_termination && p.mode != Mode::mip ? static_cast<float>(options_.opacity_threshold) : 2.0f;
+    f.image = &img;
+    std::vector<std::pair<double, std::vector<float>>> tables;  // by ray length per sample
+    std::vector<float> logs;
+    if (p.mode == Mode::mip) {
+      if (!p.point_map.identity()) f.mapped = c.table.mapped.data();
+    } else if (view.perspective) {
+      logs = log_table(c.table);
+      f.log_rgba = logs.data();
+    } else {
+      const double kappa = view.length_per_w(0, 0);
+      tables.reserve(view.planes.size());
+      for (const Plane& pl : view.planes) {
+        const double k = pl.thickness * kappa;
+        auto it = std::find_if(tables.begin(), tables.end(), [&](const auto& e) { return e.first == k; });
+        if (it == tables.end()) it = tables.insert(tables.end(), {k, corrected_table(c.table, k)});
+        f.plane_table.push_back(it->second.data());
+      }
+    }
+
+    const auto comp = Clock::now();
+    std::atomic<int> next{0};
+    std::vector<std::int64_t> counts(static_cast<std::size_t>(threads), 0);
+    on_threads(threads, [&](int t) {
+      for (int band = next++; band * kBandRows < view.height; band = next++) {
+        const int y0 = band * kBandRows, y1 = std::min(view.height, y0 + kBandRows);
+        std::int64_t n = 0;
+        switch (field.type) {
+          case SampleType::uint8: n = composite_band(f, reinterpret_cast<const std::uint8_t*>(samples.data()), y0, y1); break;
+          case SampleType::uint16: n = composite_band(f, reinterpret_cast<const std::uint16_t*>(samples.data()), y0, y1); break;
+          case SampleType::float32: n = composite_band(f, reinterpret_cast<const float*>(samples.data()), y0, y1); break;
+        }
+        counts[static_cast<std::size_t>(t)] += n;
+      }
+    });
+    for (auto n : counts) stats_.samples += n;
+    stats_.composite_ms = ms_since(comp);
+  } else {
+    stats_.prepare_ms = ms_since(prep);
+  }
+
+  // The warp: each output pixel's ray meets the base plane; bilinear in the intermediate image;
+  // the background blended under last.
+  const auto warp = Clock::now();
+  RenderResult result;
+  result.image = Image(p.width, p.height);
+  result.slices = stats_.planes;
+  std::atomic<int> next_row{0};
+  on_threads(threads, [&](int) {
+    for (int y = next_row++; y < p.height; y = next_row++) {
+      for (int x = 0; x < p.width; ++x) {
+        glm::dvec3 rgb = p.background;
+        double xi, yi;
+        if (view.width > 0 && view.to_intermediate(x, y, xi, yi)) {
+          float s[4];
+          fetch(img, view.width, view.height, xi, yi, s);
+          if (p.mode == Mode::mip) {
+            if (s[3] > 0) {
+              const glm::dvec4 col = p.colormap.at(s[0] / s[3]);
+              const double a = std::clamp(col.a, 0.0, 1.0) * s[3];
+              rgb = a * glm::dvec3(col) + (1.0 - a) * p.background;
+            }
+          } else {
+            rgb = glm::dvec3(s[0], s[1], s[2]) + (1.0 - static_cast<double>(s[3])) * p.background;
+          }
+        }
+        std::uint8_t* px = result.image.pixel(x, y);
+        for (int k = 0; k < 3; ++k) px[k] = to_byte(rgb[k]);
+        px[3] = 255;
+      }
+    }
+  });
+  stats_.warp_ms = ms_since(warp);
+  result.render_ms = ms_since(start);
+  return result;
+}
+
+}  // namespace ivie

@@ -1,0 +1,129 @@
+// Empty-space skipping structures: permuted samples, block min-max, visible runs.
+// Depends on: renderer/volume.
+#include "renderer/shearwarp/skip.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+namespace ivie::shearwarp {
+
+int Quantizer::operator()(double v) const {
+  const double x = (v - lo) * scale + 0.5;
+  if (!(x > 0.0)) return 0;  // also NaN
+  return x >= n - 1 ? n - 1 : static_cast<int>(x);
+}
+
+Quantizer make_quantizer(const Field& field, int n) {
+  assert(n >= 2 && "shearwarp::make_quantizer(): a table needs two entries");
+  const double span = field.range[1] - field.range[0];
+  return {field.range[0], span > 0 ? (n - 1) / span : 0.0, n};
+}
+
+namespace {
+
+template <class T>
+void permute_typed(const Field& f, const std::array<int, 3>& perm, std::span<T> out) {
+  const std::span<const T> in = f.samples<T>();
+  const std::int64_t stride[3] = {1, f.dims[0], f.dims[0] * f.dims[1]};
+  const std::int64_t nu = f.dims[static_cast<std::size_t>(perm[0])];
+  const std::int64_t nv = f.dims[static_cast<std::size_t>(perm[1])];
+  const std::int64_t nw = f.dims[static_cast<std::size_t>(perm[2])];
+  const std::int64_t su = stride[perm[0]], sv = stride[perm[1]], sw = stride[perm[2]];
+  std::size_t o = 0;
+  for (std::int64_t w = 0; w < nw; ++w)
+    for (std::int64_t v = 0; v < nv; ++v) {
+      const T* src = in.data() + w * sw + v * sv;
+      for (std::int64_t u = 0; u < nu; ++u) out[o++] = src[u * su];
+    }
+}
+
+template <class T>
+BlockRanges block_ranges_typed(std::span<const T> s, const std::array<std::int64_t, 3>& n,
+                               const Quantizer& q) {
+  BlockRanges r;
+  r.nu = n[0], r.nv = n[1], r.nw = n[2];
+  r.nb = std::max<std::int64_t>(1, (r.nu - 1 + kBlock - 1) / kBlock);
+  const auto cells = static_cast<std::size_t>(r.nw * r.nv * r.nb);
+  r.lo.resize(cells);
+  r.hi.resize(cells);
+  std::vector<T> mn(static_cast<std::size_t>(r.nu)), mx(static_cast<std::size_t>(r.nu));
+  for (std::int64_t k = 0; k < r.nw; ++k)
+    for (std::int64_t j = 0; j < r.nv; ++j) {
+      // The four rows a cell of (k, j) touches, clamped at the last slice and row.
+      const std::int64_t k1 = std::min(k + 1, r.nw - 1), j1 = std::min(j + 1, r.nv - 1);
+      const T* rows[4] = {s.data() + (k * r.nv + j) * r.nu, s.data() + (k * r.nv + j1) * r.nu,
+                          s.data() + (k1 * r.nv + j) * r.nu, s.data() + (k1 * r.nv + j1) * r.nu};
+      for (std::int64_t u = 0; u < r.nu; ++u) {
+        const auto uu = static_cast<std::size_t>(u);
+        mn[uu] = std::min(std::min(rows[0][u], rows[1][u]), std::min(rows[2][u], rows[3][u]));
+        mx[uu] = std::max(std::max(rows[0][u], rows[1][u]), std::max(rows[2][u], rows[3][u]));
+      }
+      for (std::int64_t b = 0; b < r.nb; ++b) {
+        const std::int64_t first = b * kBlock, last = std::min(r.nu, (b + 1) * kBlock + 1);
+        const auto c = static_cast<std::size_t>((k * r.nv + j) * r.nb + b);
+        r.lo[c] = static_cast<std::uint16_t>(q(static_cast<double>(*std::min_element(mn.begin() + first, mn.begin() + last))));
+        r.hi[c] = static_cast<std::uint16_t>(q(static_cast<double>(*std::max_element(mx.begin() + first, mx.begin() + last))));
+      }
+    }
+  return r;
+}
+
+}  // namespace
+
+std::vector<std::byte> permute_samples(const Field& field, const std::array<int, 3>& perm) {
+  std::vector<std::byte> out(field.bytes.size());
+  switch (field.type) {
+    case SampleType::uint8:
+      permute_typed(field, perm, std::span<std::uint8_t>(reinterpret_cast<std::uint8_t*>(out.data()), out.size()));
+      break;
+    case SampleType::uint16:
+      permute_typed(field, perm, std::span<std::uint16_t>(reinterpret_cast<std::uint16_t*>(out.data()), out.size() / 2));
+      break;
+    case SampleType::float32:
+      permute_typed(field, perm, std::span<float>(reinterpret_cast<float*>(out.data()), out.size() / 4));
+      break;
+  }
+  return out;
+}
+
+BlockRanges block_ranges(std::span<const std::byte> samples, SampleType type,
+                         const std::array<std::int64_t, 3>& n, const Quantizer& q) {
+  assert(q.n <= 65536 && "shearwarp::block_ranges(): indices must fit 16 bits");
+  switch (type) {
+    case SampleType::uint8:
+      return block_ranges_typed(std::span(reinterpret_cast<const std::uint8_t*>(samples.data()), samples.size()), n, q);
+    case SampleType::uint16:
+      return block_ranges_typed(std::span(reinterpret_cast<const std::uint16_t*>(samples.data()), samples.size() / 2), n, q);
+    case SampleType::float32:
+      return block_ranges_typed(std::span(reinterpret_cast<const float*>(samples.data()), samples.size() / 4), n, q);
+  }
+  return {};
+}
+
+Runs build_runs(const BlockRanges& r, const std::vector<std::uint8_t>& visible) {
+  // prefix[i] = visible entries below index i: a block is visible iff its range holds one.
+  std::vector<std::int32_t> prefix(visible.size() + 1, 0);
+  for (std::size_t i = 0; i < visible.size(); ++i) prefix[i + 1] = prefix[i] + (visible[i] ? 1 : 0);
+  Runs out;
+  out.nv = r.nv;
+  out.offsets.reserve(static_cast<std::size_t>(r.nw * r.nv) + 1);
+  for (std::int64_t c = 0; c < r.nw * r.nv; ++c) {
+    out.offsets.push_back(static_cast<std::uint32_t>(out.runs.size()));
+    std::int32_t start = -1;
+    for (std::int64_t b = 0; b < r.nb; ++b) {
+      const auto i = static_cast<std::size_t>(c * r.nb + b);
+      const bool vis = prefix[r.hi[i] + 1u] - prefix[r.lo[i]] > 0;
+      if (vis && start < 0) start = static_cast<std::int32_t>(b);
+      if (!vis && start >= 0) {
+        out.runs.push_back({start, static_cast<std::int32_t>(b)});
+        start = -1;
+      }
+    }
+    if (start >= 0) out.runs.push_back({start, static_cast<std::int32_t>(r.nb)});
+  }
+  out.offsets.push_back(static_cast<std::uint32_t>(out.runs.size()));
+  return out;
+}
+
+}  // namespace ivie::shearwarp
