@@ -19,3 +19,21 @@ if ((${#missing[@]})); then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+
+# Browser tests of the web client (tests/web_client): Debian's chromium, Node.js and npm where the
+# machine has none, then playwright-core from the npm registry at the locked version (it drives
+# the Debian chromium; no browser is ever downloaded).
+web_missing=()
+dpkg-query -W -f='${Status}' chromium 2>/dev/null | grep -q "install ok installed" || web_missing+=(chromium)
+command -v node >/dev/null || web_missing+=(nodejs)
+command -v npm >/dev/null || web_missing+=(npm)
+if ((${#web_missing[@]})); then
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${web_missing[@]}"
+fi
+web_tests="$(cd "$(dirname "$0")/../tests/web_client" && pwd)"
+web_locked=$(node -p "require('$web_tests/package-lock.json').packages['node_modules/playwright-core'].version")
+web_have=$(node -p "try { require('$web_tests/node_modules/playwright-core/package.json').version } catch { '' }")
+if [ "$web_have" != "$web_locked" ]; then
+  (cd "$web_tests" && npm ci --no-audit --no-fund --ignore-scripts)
+fi

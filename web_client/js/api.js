@@ -84,6 +84,7 @@ function frameInfo(res, blob, started) {
     renderMs: num('X-Ivie-Render-Ms'),
     sceneVersion: num('X-Ivie-Scene-Version'),
     scale: num('X-Ivie-Scale'),
+    chainMs: num('X-Ivie-Chain-Ms'),
     etag: res.headers.get('ETag') || '',
     latencyMs: performance.now() - started,
   };

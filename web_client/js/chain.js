@@ -4,15 +4,17 @@
 // Parameter kinds: num (slider+number), int, odd (odd window width), vec3 (sigma per axis),
 // choice, pairs (intensity table points), list (convolution mask). `data: true` ranges follow
 // the volume's value range.
+const UNITS = { kind: 'choice', options: ['voxels', 'physical'], value: 'voxels' };
 export const OPERATORS = {
   gaussian: { label: 'Gaussian', params: {
     sigma: { kind: 'vec3', min: 0, max: 8, step: 0.1, value: [1, 1, 1] },
-    units: { kind: 'choice', options: ['voxels', 'physical'], value: 'voxels' } } },
-  median: { label: 'median', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
+    units: UNITS } },
+  median: { label: 'median', params: { size: { kind: 'odd', min: 3, max: 7, value: 3 } } },
   mean: { label: 'box mean', params: { size: { kind: 'odd', min: 3, max: 15, value: 3 } } },
   unsharp: { label: 'unsharp mask', params: {
     gamma: { kind: 'num', min: 0, max: 5, step: 0.05, value: 1 },
-    sigma: { kind: 'num', min: 0.1, max: 8, step: 0.1, value: 1 } } },
+    sigma: { kind: 'num', min: 0.1, max: 8, step: 0.1, value: 1 },
+    units: UNITS } },
   sharpen: { label: 'sharpen (Laplacian masking)', params: {} },
   laplacian: { label: 'Laplacian', params: {} },
   gradient_magnitude: { label: 'gradient magnitude', params: {} },

@@ -330,6 +330,8 @@ async function openSession() {
     onFrame: (f, motion) => {
       app.lastFrame = f;
       viewer.show(f, motion);
+      // The chain's evaluation time, when the server reports it (0: the result was cached).
+      if (f.chainMs > 0) $('chain-ms').textContent = `chain evaluated in ${f.chainMs.toFixed(0)} ms`;
       clearGlobalError();
       setConnection('ok', 'connected');
     },
@@ -369,6 +371,7 @@ const viewer = new Viewer($('viewer'), {
   setCamera,
   reset: () => setCamera(homeCamera(), { motion: false }),
   resize: (width, height) => {
+    if (width === app.scene.image.width && height === app.scene.image.height) return;
     app.scene.image = { ...app.scene.image, width, height };
     if (app.scheduler) change({ image: app.scene.image });
   },
@@ -435,4 +438,5 @@ async function start() {
   });
 }
 
+app.viewer = viewer;
 start();

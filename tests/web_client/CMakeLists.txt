@@ -1,0 +1,13 @@
+# Browser tests of the web client: node drives Debian's chromium (playwright-core) against a real
+# ivie-server that the test starts. Depends on: node, ivie-server, deploy/install-deps.sh (chromium,
+# tests/web_client/node_modules); skips (exit 77) when chromium or node_modules are missing.
+find_program(IVIE_NODE node)
+if(IVIE_NODE AND TARGET ivie-server)
+  # --port 0: the test picks a free loopback port (other servers may run beside it under ctest -j).
+  add_test(NAME web_client
+           COMMAND ${IVIE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/client.test.mjs
+                   --server $<TARGET_FILE:ivie-server> --port 0
+                   --data-root ${IVIE_SHARED_DATA} --web-root ${IVIE_SOURCE_ROOT}/web_client
+                   --shots ${CMAKE_BINARY_DIR}/web_screenshots)
+  set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS browser)
+endif()
