@@ -1,0 +1,457 @@
+// The HTTP layer: routes, the one place errors become answers, auth, CORS, logging, metrics,
+// static files, graceful shutdown. Depends on: cpp-httplib, server modules, protocol.
+#include "server/http/app.h"
+
+#include <httplib.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <regex>
+#include <set>
+
+#include "server/http/errors.h"
+
+namespace ivie::http {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr const char* kSessionPath = R"(/api/v1/sessions/([^/]+))";
+
+// When this request-handling thread started on its current request (set before routing).
+thread_local Clock::time_point t_request_start{};
+
+void send_json(httplib::Response& res, const json& j, int status = 200) {
+  res.status = status;
+  res.set_content(j.dump(), "application/json");
+}
+
+void send_error(httplib::Response& res, const HttpError& e) {
+  res.status = e.status;
+  if (e.code == "too_many_sessions" || e.code == "unavailable") res.set_header("Retry-After", "5");
+  if (e.code == "unauthorized") res.set_header("WWW-Authenticate", "Bearer");
+  res.set_content(error_body(e), "application/json");
+}
+
+// The request body as a JSON object (UserError / parse_error otherwise).
+json body_object(const httplib::Request& req) {
+  if (req.body.empty()) throw UserError("bad_json", "body", "body: a JSON object is required");
+  json j = json::parse(req.body);
+  if (!j.is_object()) throw UserError("bad_json", "body", "body: must be a JSON object");
+  return j;
+}
+
+// Splits the server's own "session" key off a scene document.
+json take_settings(json& doc) {
+  json settings = json::object();
+  if (auto it = doc.find("session"); it != doc.end()) {
+    settings = *it;
+    doc.erase(it);
+  }
+  return settings;
+}
+
+// Rejects query parameters other than `allowed`.
+void allow_params(const httplib::Request& req, std::initializer_list<const char*> allowed) {
+  const std::set<std::string> ok(allowed.begin(), allowed.end());
+  for (const auto& [k, v] : req.params)
+    if (!ok.count(k)) throw bad_query(k, "unknown query parameter");
+}
+
+int int_param(const httplib::Request& req, const std::string& name, int fallback, int lo, int hi) {
+  if (!req.has_param(name.c_str())) return fallback;
+  const std::string v = req.get_param_value(name.c_str());
+  std::size_t used = 0;
+  long x = 0;
+  try {
+    x = std::stol(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != v.size() || v.empty() || x < lo || x > hi)
+    throw bad_query(name, "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return static_cast<int>(x);
+}
+
+pipeline::FrameOptions frame_options(const httplib::Request& req, const protocol::Scene& scene) {
+  allow_params(req, {"motion", "format", "quality", "subsampling", "t"});
+  pipeline::FrameOptions o;
+  o.motion = int_param(req, "motion", 0, 0, 1) == 1;
+  o.image = scene.image;
+  if (req.has_param("format")) {
+    const std::string f = req.get_param_value("format");
+    if (f != "jpeg" && f != "png") throw bad_query("format", "must be jpeg or png");
+    o.image.format = f == "png" ? protocol::ImageFormat::png : protocol::ImageFormat::jpeg;
+  }
+  o.image.quality = int_param(req, "quality", o.image.quality, 1, 100);
+  if (req.has_param("subsampling")) {
+    const std::string s = req.get_param_value("subsampling");
+    if (s != "444" && s != "422" && s != "420" && s != "gray")
+      throw bad_query("subsampling", "must be one of 444, 422, 420, gray");
+    o.image.subsampling = s;
+  }
+  return o;
+}
+
+std::string fixed(double v, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+// A frame answer: the encoded bytes are handed to the socket from the cached frame itself.
+void send_frame(httplib::Response& res, const pool::Result& r, const char* source) {
+  const frames::Frame& f = *r.frame;
+  res.status = 200;
+  res.set_header("ETag", f.etag);
+  res.set_header("Cache-Control", "no-cache");
+  res.set_header("X-Ivie-Scene-Version", std::to_string(r.version));
+  res.set_header("X-Ivie-Slices", std::to_string(f.slices));
+  res.set_header("X-Ivie-Scale", fixed(f.scale, 3));
+  res.set_header("X-Ivie-Render-Ms", fixed(f.render_ms, 2));
+  res.set_header("X-Ivie-Readback-Ms", fixed(f.readback_ms, 2));
+  res.set_header("X-Ivie-Encode-Ms", fixed(f.encode_ms, 2));
+  res.set_header("X-Ivie-Method", f.method);
+  res.set_header("X-Ivie-Motion", f.motion ? "1" : "0");
+  res.set_header("X-Ivie-Frame-Source", source);
+  pool::FramePtr keep = r.frame;
+  res.set_content_provider(
+      f.bytes.size(), f.content_type,
+      [keep](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+        return sink.write(reinterpret_cast<const char*>(keep->bytes.data()) + offset, length);
+      });
+}
+
+// Equal strings, in time that does not depend on where they differ (token checks).
+bool same_secret(const std::string& a, const std::string& b) {
+  unsigned diff = a.size() == b.size() ? 0u : 1u;
+  const std::size_t n = std::max(a.size(), b.size());
+  for (std::size_t i = 0; i < n; ++i)
+    diff |= static_cast<unsigned>(i < a.size() ? a[i] : 0) ^ static_cast<unsigned>(i < b.size() ? b[i] : 0);
+  return diff == 0;
+}
+
+std::string session_of(const std::string& path) {
+  static const std::regex re(std::string(kSessionPath) + ".*");
+  std::smatch m;
+  return std::regex_match(path, m, re) ? m[1].str() : "-";
+}
+
+double resident_set_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  double pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
+}
+
+json volume_json(const VolumeInfo& v) {
+  return {{"name", v.name},
+          {"dims", v.dims},
+          {"spacing", v.spacing},
+          {"type", to_string(v.type)},
+          {"channels", v.channels},
+          {"unit", v.unit},
+          {"format", v.format},
+          {"file_type", v.file_type},
+          {"notes", v.notes},
+          {"bytes", v.bytes()}};
+}
+
+}  // namespace
+
+App::App(Options options, Services services)
+    : options_(std::move(options)),
+      services_(std::move(services)),
+      store_(options_.data_root, options_.memory_budget, services_.volumes),
+      sessions_(options_.max_sessions, options_.session_ttl),
+      frames_(services_.chain, options_.frame_cache_bytes, metrics_),
+      pool_(options_.render_threads, services_.workspace),
+      http_(std::make_unique<httplib::Server>()) {
+  metrics_.counter("ivie_http_requests_total", "HTTP requests answered, by method and status");
+  metrics_.histogram("ivie_http_request_seconds", "Time to answer an HTTP request",
+                     {0.001, 0.005, 0.01, 0.033, 0.1, 0.2, 0.5, 1, 5});
+  metrics_.counter("ivie_frames_superseded_total", "Frame requests answered with a newer frame (latest wins)");
+  metrics_.counter("ivie_frame_cache_hits_total", "Frames served from the frame cache");
+  metrics_.counter("ivie_frame_cache_misses_total", "Frame cache look-ups that missed");
+  metrics_.counter("ivie_sessions_expired_total", "Sessions ended by the idle timeout");
+  metrics_.gauge("ivie_sessions", "Open sessions");
+  metrics_.gauge("ivie_volumes_loaded", "Volumes resident in memory");
+  metrics_.gauge("ivie_volume_bytes", "Bytes of resident volumes");
+  metrics_.gauge("ivie_memory_budget_bytes", "The volume memory budget (--memory-budget)");
+  metrics_.gauge("ivie_frame_cache_bytes", "Bytes held by the frame cache");
+  metrics_.gauge("ivie_render_queue", "Sessions waiting for a render thread");
+  metrics_.gauge("ivie_render_busy", "Render threads rendering now");
+  metrics_.gauge("ivie_process_resident_bytes", "Resident set size of the server process");
+  routes();
+  janitor_ = std::thread(&App::janitor, this);
+}
+
+App::~App() {
+  stop();
+  {
+    const std::lock_guard lock(janitor_mutex_);
+    stopping_ = true;
+  }
+  janitor_wake_.notify_all();
+  janitor_.join();
+  pool_.stop();
+}
+
+int App::bind() {
+  int port = options_.port;
+  if (port == 0) {
+    port = http_->bind_to_any_port(options_.host);
+  } else if (!http_->bind_to_port(options_.host, port)) {
+    port = -1;
+  }
+  if (port < 0)
+    throw UserError("unavailable", "--port",
+                    "cannot listen on " + options_.host + ":" + std::to_string(options_.port));
+  return port;
+}
+
+void App::serve() {
+  http_->listen_after_bind();  // returns once stop() is called and running requests finished
+  pool_.stop();
+}
+
+void App::stop() { http_->stop(); }
+
+void App::janitor() {
+  // Expiry granularity: a quarter of the TTL, at most one second.
+  const auto period = std::clamp(options_.session_ttl / 4, std::chrono::milliseconds(10), std::chrono::milliseconds(1000));
+  std::unique_lock lock(janitor_mutex_);
+  while (!janitor_wake_.wait_for(lock, period, [&] { return stopping_; })) {
+    const auto gone = sessions_.expire();
+    if (!gone.empty()) metrics_.add("ivie_sessions_expired_total", {}, static_cast<double>(gone.size()));
+  }
+}
+
+std::string App::metrics_text() {
+  const auto cache = frames_.cache().bytes();
+  const auto pool = pool_.stats();
+  metrics_.set("ivie_frame_cache_hits_total", {}, static_cast<double>(frames_.cache().hits()));
+  metrics_.set("ivie_frame_cache_misses_total", {}, static_cast<double>(frames_.cache().misses()));
+  metrics_.set("ivie_frames_superseded_total", {}, static_cast<double>(pool.superseded));
+  metrics_.set("ivie_sessions", {}, static_cast<double>(sessions_.size()));
+  metrics_.set("ivie_volumes_loaded", {}, static_cast<double>(store_.resident_count()));
+  metrics_.set("ivie_volume_bytes", {}, static_cast<double>(store_.resident_bytes()));
+  metrics_.set("ivie_memory_budget_bytes", {}, static_cast<double>(store_.memory_budget()));
+  metrics_.set("ivie_frame_cache_bytes", {}, static_cast<double>(cache));
+  metrics_.set("ivie_render_queue", {}, static_cast<double>(pool.queued));
+  metrics_.set("ivie_render_busy", {}, static_cast<double>(pool.busy));
+  metrics_.set("ivie_process_resident_bytes", {}, resident_set_bytes());
+  return metrics_.text();
+}
+
+void App::routes() {
+  httplib::Server& svr = *http_;
+  // Frame requests wait for a render thread: enough request threads that waiting sessions do
+  // not block quick calls (healthz, PATCH) of others.
+  svr.new_task_queue = [] { return new httplib::ThreadPool(32); };
+  svr.set_payload_max_length(options_.max_body_bytes);
+  svr.set_tcp_nodelay(true);
+  svr.set_keep_alive_max_count(1000);
+
+  httplib::Headers defaults;
+  if (!options_.cors_origin.empty()) {
+    defaults.emplace("Access-Control-Allow-Origin", options_.cors_origin);
+    defaults.emplace("Vary", "Origin");
+    defaults.emplace("Access-Control-Expose-Headers",
+                     "ETag, X-Ivie-Slices, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
+                     "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Method, X-Ivie-Motion, X-Ivie-Frame-Source");
+  }
+  svr.set_default_headers(defaults);
+
+  if (!options_.web_root.empty() && !svr.set_mount_point("/", options_.web_root.string()))
+    throw UserError("bad_file", "--web-root", "--web-root " + options_.web_root.string() + ": not a folder");
+
+  svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    t_request_start = Clock::now();
+    if (!options_.cors_origin.empty() && req.method == "OPTIONS") {
+      res.status = 204;
+      res.set_header("Access-Control-Allow-Methods", "GET, POST, PATCH, DELETE, OPTIONS");
+      res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type, If-None-Match");
+      res.set_header("Access-Control-Max-Age", "600");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!options_.token.empty() && req.path.rfind("/api/", 0) == 0 &&
+        !same_secret(req.get_header_value("Authorization"), "Bearer " + options_.token)) {
+      send_error(res, {401, "unauthorized", "this server needs Authorization: Bearer <token>", "Authorization"});
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+
+  svr.set_exception_handler([](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+    const HttpError e = to_http_error(ep);
+    if (e.status >= 500) std::cerr << "ivie-server: " << req.method << " " << req.path << ": " << e.message << "\n";
+    send_error(res, e);
+  });
+  svr.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
+    // Answers httplib made itself (no route, body too large, bad request line) have no body yet.
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    send_error(res, library_error(res.status, req.path));
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  svr.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+    const double ms = t_request_start == Clock::time_point{}
+                          ? 0.0
+                          : std::chrono::duration<double, std::milli>(Clock::now() - t_request_start).count();
+    t_request_start = {};
+    metrics_.add("ivie_http_requests_total", {{"method", req.method}, {"status", std::to_string(res.status)}});
+    metrics_.observe("ivie_http_request_seconds", {}, ms * 1e-3);
+    if (!options_.log_requests) return;
+    static std::mutex log_mutex;
+    const std::lock_guard lock(log_mutex);
+    std::fprintf(stderr, "%s %s %d %.1fms %s\n", req.method.c_str(), req.path.c_str(), res.status, ms,
+                 session_of(req.path).c_str());
+  });
+
+  using Req = const httplib::Request&;
+  using Res = httplib::Response&;
+  struct Route {
+    std::string method, pattern;
+    httplib::Server::Handler handler;
+  };
+  std::vector<Route> table;
+  auto add = [&](std::string method, std::string pattern, httplib::Server::Handler h) {
+    table.push_back({std::move(method), std::move(pattern), std::move(h)});
+  };
+
+  add("GET", "/healthz", [this](Req, Res res) {
+    send_json(res, {{"status", "ok"},
+                    {"gl_renderer", pool_.device()},
+                    {"render_threads", pool_.threads()},
+                    {"methods", protocol::known_methods()},
+                    {"sessions", sessions_.size()}});
+  });
+  add("GET", "/metrics", [this](Req, Res res) {
+    res.set_content(metrics_text(), "text/plain; version=0.0.4");
+  });
+  add("GET", "/api/v1/volumes", [this](Req req, Res res) {
+    allow_params(req, {});
+    json list = json::array();
+    for (const auto& v : store_.list()) list.push_back(volume_json(v));
+    send_json(res, {{"volumes", list}});
+  });
+  add("POST", "/api/v1/render", [this](Req req, Res res) {
+    allow_params(req, {"motion", "format", "quality", "subsampling", "t"});
+    json doc = body_object(req);
+    if (doc.contains("session")) throw field_error("session", "unknown key (sessions only)");
+    session::Snapshot snap;
+    snap.scene = protocol::parse_scene(doc);
+    snap.volume = store_.acquire(snap.scene.volume.path);
+    pipeline::scene_channel(snap);
+    const pipeline::FrameOptions opt = frame_options(req, snap.scene);
+    static std::atomic<std::uint64_t> counter{0};
+    auto future = pool_.submit("render:" + std::to_string(counter++), [this, snap, opt](pool::Workspace& ws) {
+      return pool::Result{frames_.render(ws, snap, opt), snap.version};
+    });
+    send_frame(res, future.get(), "render");
+  });
+  add("POST", "/api/v1/sessions", [this](Req req, Res res) {
+    allow_params(req, {});
+    json doc = body_object(req);
+    const json settings = take_settings(doc);
+    protocol::Scene scene = protocol::parse_scene(doc);
+    const session::Settings s = session::merge_settings({}, settings);
+    auto volume = store_.acquire(scene.volume.path);
+    session::Snapshot probe{"", scene, 1, s, volume};
+    pipeline::scene_channel(probe);
+    const auto snap = sessions_.create(std::move(scene), s, std::move(volume));
+    res.set_header("Location", "/api/v1/sessions/" + snap.id);
+    send_json(res, {{"id", snap.id}, {"version", snap.version}}, 201);
+  });
+  add("GET", kSessionPath, [this](Req req, Res res) {
+    allow_params(req, {});
+    const auto snap = sessions_.get(req.matches[1]);
+    json j = protocol::to_json(snap.scene);
+    j["session"] = session::to_json(snap.settings);
+    res.set_header("X-Ivie-Scene-Version", std::to_string(snap.version));
+    send_json(res, j);
+  });
+  add("PATCH", kSessionPath, [this](Req req, Res res) {
+    allow_params(req, {});
+    json doc = body_object(req);
+    const json settings = take_settings(doc);
+    const auto snap = sessions_.update(req.matches[1], [&](session::Snapshot& s) {
+      const std::string old_path = s.scene.volume.path;
+      s.scene = protocol::merge_scene(s.scene, doc);
+      s.settings = session::merge_settings(s.settings, settings);
+      if (s.scene.volume.path != old_path) s.volume = store_.acquire(s.scene.volume.path);
+      pipeline::scene_channel(s);
+    });
+    send_json(res, {{"id", snap.id}, {"version", snap.version}});
+  });
+  add("DELETE", kSessionPath, [this](Req req, Res res) {
+    allow_params(req, {});
+    sessions_.erase(req.matches[1]);
+    res.status = 204;
+  });
+  add("GET", std::string(kSessionPath) + "/frame", [this](Req req, Res res) {
+    const std::string id = req.matches[1];
+    const auto snap = sessions_.get(id);
+    const pipeline::FrameOptions opt = frame_options(req, snap.scene);
+    const std::string key = frames_.key(snap, opt);
+    const std::string etag = frames::etag_for(key);
+    if (req.get_header_value("If-None-Match") == etag) {
+      res.status = 304;
+      res.set_header("ETag", etag);
+      res.set_header("X-Ivie-Scene-Version", std::to_string(snap.version));
+      return;
+    }
+    if (auto hit = frames_.cached(key)) return send_frame(res, {hit, snap.version}, "cache");
+    // The job reads the session when it starts, so it shows the newest scene even when
+    // PATCHes arrived while it waited.
+    auto future = pool_.submit(id, [this, id, opt](pool::Workspace& ws) {
+      const auto now = sessions_.get(id);
+      return pool::Result{frames_.render(ws, now, opt), now.version};
+    });
+    send_frame(res, future.get(), "render");
+  });
+  add("GET", std::string(kSessionPath) + "/histogram", [this](Req req, Res res) {
+    allow_params(req, {"bins"});
+    const int bins = int_param(req, "bins", 256, 1, 65536);
+    const auto snap = sessions_.get(req.matches[1]);
+    const auto f = frames_.filtered(snap);
+    const double lo = f.field->range[0], hi = f.field->range[1];
+    send_json(res, {{"bins", bins},
+                    {"range", {lo, hi}},
+                    {"counts", pipeline::histogram(*f.field, bins, lo, hi)},
+                    {"version", snap.version}});
+  });
+
+  // Register the table, then answer 405 (with Allow) for the other methods of each path.
+  std::map<std::string, std::set<std::string>> methods_of;
+  for (auto& r : table) {
+    methods_of[r.pattern].insert(r.method);
+    if (r.method == "GET") svr.Get(r.pattern, r.handler);
+    if (r.method == "POST") svr.Post(r.pattern, r.handler);
+    if (r.method == "PATCH") svr.Patch(r.pattern, r.handler);
+    if (r.method == "DELETE") svr.Delete(r.pattern, r.handler);
+  }
+  for (const auto& [pattern, methods] : methods_of) {
+    std::string allow;
+    for (const auto& m : methods) allow += (allow.empty() ? "" : ", ") + m;
+    auto refuse = [allow](Req req, Res res) {
+      res.set_header("Allow", allow);
+      throw UserError("method_not_allowed", "method", req.method + " is not allowed here; use " + allow);
+    };
+    if (!methods.count("GET")) svr.Get(pattern, refuse);
+    if (!methods.count("POST")) svr.Post(pattern, refuse);
+    if (!methods.count("PATCH")) svr.Patch(pattern, refuse);
+    if (!methods.count("DELETE")) svr.Delete(pattern, refuse);
+    svr.Put(pattern, refuse);
+    if (options_.cors_origin.empty()) svr.Options(pattern, refuse);
+  }
+}
+
+}  // namespace ivie::http

@@ -1,0 +1,103 @@
+// ivie-server's command-line flags. Depends on: renderer/core (errors).
+#include <cmath>
+#include <functional>
+#include <map>
+
+#include "renderer/core/errors.h"
+#include "server/http/app.h"
+
+namespace ivie::http {
+
+namespace {
+double number_flag(const std::string& flag, const std::string& v, double lo, double hi) {
+  std::size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != v.size() || v.empty() || !std::isfinite(x) || x < lo || x > hi)
+    throw UserError("invalid_field", flag, flag + ": '" + v + "' is not a number in the allowed range");
+  return x;
+}
+
+// "512M", "2G", "1048576": bytes.
+std::size_t bytes_flag(const std::string& flag, std::string v) {
+  double unit = 1;
+  if (!v.empty()) {
+    const char u = static_cast<char>(std::toupper(static_cast<unsigned char>(v.back())));
+    const std::map<char, double> units = {{'K', 1024.0}, {'M', 1048576.0}, {'G', 1073741824.0}};
+    if (auto it = units.find(u); it != units.end()) {
+      unit = it->second;
+      v.pop_back();
+    }
+  }
+  return static_cast<std::size_t>(number_flag(flag, v, 0, 1e15) * unit);
+}
+}  // namespace
+
+std::string usage() {
+  return R"(ivie-server: the IVIE remote volume-rendering server
+  --host ADDR            address to listen on (127.0.0.1)
+  --port N               port (8080; 0 = any free port)
+  --data-root DIR        folder of volumes; names resolve inside it (none: only "demo")
+  --web-root DIR         folder served at / (default: web_client next to the binary or in the source tree)
+  --render-threads N     render threads, one GL context each (1: the fastest on a 2-core machine)
+  --memory-budget SIZE   bytes of resident volumes, e.g. 512M, 2G (2G)
+  --session-ttl SECONDS  idle time after which a session ends (1800)
+  --max-sessions N       open sessions at most; beyond: 503 (64)
+  --max-body SIZE        largest request body (1M)
+  --frame-cache SIZE     bytes of encoded frames kept (64M)
+  --token T              every /api/ call needs "Authorization: Bearer T"
+  --cors-origin ORIGIN   answer CORS requests from ORIGIN (off)
+  --quiet                no per-request log lines
+)";
+}
+
+Options parse_options(const std::vector<std::string>& args, bool* help) {
+  Options o;
+  using Setter = std::function<void(const std::string&, const std::string&)>;
+  const std::map<std::string, Setter> flags = {
+      {"--host", [&](auto&, auto& v) { o.host = v; }},
+      {"--port", [&](auto& f, auto& v) { o.port = static_cast<int>(number_flag(f, v, 0, 65535)); }},
+      {"--data-root", [&](auto&, auto& v) { o.data_root = v; }},
+      {"--web-root", [&](auto&, auto& v) { o.web_root = v; }},
+      {"--render-threads", [&](auto& f, auto& v) { o.render_threads = static_cast<int>(number_flag(f, v, 1, 64)); }},
+      {"--memory-budget", [&](auto& f, auto& v) { o.memory_budget = bytes_flag(f, v); }},
+      {"--session-ttl",
+       [&](auto& f, auto& v) {
+         o.session_ttl = std::chrono::milliseconds(std::llround(number_flag(f, v, 0.001, 1e7) * 1000));
+       }},
+      {"--max-sessions", [&](auto& f, auto& v) { o.max_sessions = static_cast<std::size_t>(number_flag(f, v, 1, 1e6)); }},
+      {"--max-body", [&](auto& f, auto& v) { o.max_body_bytes = bytes_flag(f, v); }},
+      {"--frame-cache", [&](auto& f, auto& v) { o.frame_cache_bytes = bytes_flag(f, v); }},
+      {"--token", [&](auto&, auto& v) { o.token = v; }},
+      {"--cors-origin", [&](auto&, auto& v) { o.cors_origin = v; }},
+  };
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string flag = args[i], value;
+    if (flag == "--help" || flag == "-h") {
+      if (help) *help = true;
+      continue;
+    }
+    if (flag == "--quiet") {
+      o.log_requests = false;
+      continue;
+    }
+    if (const auto eq = flag.find('='); eq != std::string::npos) {
+      value = flag.substr(eq + 1);
+      flag = flag.substr(0, eq);
+    } else if (i + 1 < args.size()) {
+      value = args[++i];
+    } else if (flags.count(flag)) {
+      throw UserError("invalid_field", flag, flag + ": needs a value");
+    }
+    const auto it = flags.find(flag);
+    if (it == flags.end()) throw UserError("invalid_field", flag, flag + ": unknown flag (see --help)");
+    it->second(flag, value);
+  }
+  return o;
+}
+
+}  // namespace ivie::http

@@ -1,0 +1,113 @@
+// Render threads and their fair, latest-wins scheduling. Depends on: server/frames.
+#include "server/pool/pool.h"
+
+#include <cassert>
+
+#include "renderer/core/errors.h"
+
+namespace ivie::pool {
+
+RenderPool::RenderPool(int threads, WorkspaceFactory factory) {
+  assert(threads >= 1 && "pool::RenderPool(): needs at least one thread");
+  std::vector<std::future<std::string>> ready;
+  for (int i = 0; i < threads; ++i) {
+    std::promise<std::string> p;
+    ready.push_back(p.get_future());
+    threads_.emplace_back(&RenderPool::run, this, factory, std::move(p));
+  }
+  try {
+    for (auto& r : ready) {
+      const std::string d = r.get();
+      if (device_.empty()) device_ = d;
+    }
+  } catch (...) {
+    stop();  // the threads that did start must be joined before the error leaves
+    throw;
+  }
+}
+
+RenderPool::~RenderPool() { stop(); }
+
+std::shared_future<Result> RenderPool::submit(const std::string& key, Work work) {
+  const std::lock_guard lock(mutex_);
+  if (stopping_) throw UserError("unavailable", "", "the server is shutting down");
+  Lane& lane = lanes_[key];
+  if (lane.pending) {
+    lane.pending->work = std::move(work);
+    ++stats_.superseded;
+    return lane.pending->future;
+  }
+  lane.pending = std::make_unique<Job>();
+  lane.pending->work = std::move(work);
+  lane.pending->future = lane.pending->promise.get_future().share();
+  // A running key rejoins the ring when its job ends: one job of a key at a time.
+  if (!lane.running) ring_.push_back(key);
+  wake_.notify_one();
+  return lane.pending->future;
+}
+
+void RenderPool::run(WorkspaceFactory factory, std::promise<std::string> ready) {
+  std::unique_ptr<Workspace> ws;
+  try {
+    ws = factory();
+    ready.set_value(ws->device());
+  } catch (...) {
+    ready.set_exception(std::current_exception());
+    return;
+  }
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    wake_.wait(lock, [&] { return stopping_ || !ring_.empty(); });
+    if (ring_.empty()) return;  // stopping, and nothing left that was started before stop()
+    const std::string key = ring_.front();
+    ring_.pop_front();
+    Lane& lane = lanes_.at(key);
+    std::unique_ptr<Job> job = std::move(lane.pending);
+    assert(job && !lane.running && "pool::run(): a ring key without a pending job");
+    lane.running = true;
+    ++stats_.busy;
+    lock.unlock();
+    try {
+      job->promise.set_value(job->work(*ws));
+    } catch (...) {
+      job->promise.set_exception(std::current_exception());
+    }
+    lock.lock();
+    --stats_.busy;
+    ++stats_.done;
+    Lane& after = lanes_.at(key);
+    after.running = false;
+    if (after.pending)
+      ring_.push_back(key);  // its turn comes after every other waiting key's
+    else
+      lanes_.erase(key);
+  }
+}
+
+void RenderPool::stop() {
+  {
+    const std::lock_guard lock(mutex_);
+    if (stopping_ && threads_.empty()) return;
+    stopping_ = true;
+    // Waiting jobs never started: they fail now rather than delay the shutdown.
+    for (const auto& key : ring_) {
+      Lane& lane = lanes_.at(key);
+      lane.pending->promise.set_exception(
+          std::make_exception_ptr(UserError("unavailable", "", "the server is shutting down")));
+      lane.pending.reset();
+    }
+    ring_.clear();
+  }
+  wake_.notify_all();
+  for (auto& t : threads_) t.join();
+  threads_.clear();
+}
+
+PoolStats RenderPool::stats() const {
+  const std::lock_guard lock(mutex_);
+  PoolStats s = stats_;
+  s.queued = ring_.size();
+  return s;
+}
+
+}  // namespace ivie::pool

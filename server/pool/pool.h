@@ -1,0 +1,93 @@
+// The render pool: N threads, each owning a Workspace (its GL context and renderers), that run
+// frame jobs fairly across sessions: round-robin over the sessions with pending work, one job
+// of a session at a time, and a newer job of a session replaces its queued older one (latest
+// wins: the older request then receives the newer job's frame). Depends on: server/frames.
+#pragma once
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "renderer/core/render.h"
+#include "server/frames/frames.h"
+
+namespace ivie::pool {
+
+// What one render thread owns. Made on that thread (GL objects belong to the thread that owns
+// the context) and used only there.
+class Workspace {
+ public:
+  virtual ~Workspace() = default;
+  // The renderer for a method name (protocol::known_methods()); throws UserError when this
+  // workspace cannot run it (e.g. no GL context could be made).
+  virtual Renderer& renderer(const std::string& method) = 0;
+  // What renders here (GL renderer string, "CPU").
+  virtual std::string device() const = 0;
+};
+using WorkspaceFactory = std::function<std::unique_ptr<Workspace>()>;
+
+using FramePtr = std::shared_ptr<const frames::Frame>;
+// A job's answer: the frame and the version of the session's scene it shows (cached frames are
+// shared between versions and sessions, so the version travels beside the frame).
+struct Result {
+  FramePtr frame;
+  std::uint64_t version = 0;
+};
+using Work = std::function<Result(Workspace&)>;
+
+struct PoolStats {
+  std::uint64_t done = 0;        // jobs run
+  std::uint64_t superseded = 0;  // jobs replaced by a newer one before they ran
+  std::size_t queued = 0;        // sessions with a pending job
+  std::size_t busy = 0;          // jobs running now
+};
+
+class RenderPool {
+ public:
+  // Starts `threads` threads; each calls `factory` once, on itself. Returns when all are ready.
+  RenderPool(int threads, WorkspaceFactory factory);
+  ~RenderPool();
+  RenderPool(const RenderPool&) = delete;
+  RenderPool& operator=(const RenderPool&) = delete;
+
+  // Queues `work` for `key` (a session id; a unique key for one-off jobs). If `key` already has
+  // a job waiting (not running), that job's work is replaced and the same future is returned,
+  // so both requests get the newer frame. A job's exception reaches its future.
+  std::shared_future<Result> submit(const std::string& key, Work work);
+  // Stops taking jobs, lets running ones finish, fails waiting ones; joins the threads.
+  void stop();
+
+  std::string device() const { return device_; }
+  int threads() const { return static_cast<int>(threads_.size()); }
+  PoolStats stats() const;
+
+ private:
+  struct Job {
+    Work work;
+    std::promise<Result> promise;
+    std::shared_future<Result> future;
+  };
+  struct Lane {  // one key's jobs
+    std::unique_ptr<Job> pending;
+    bool running = false;
+  };
+  void run(WorkspaceFactory factory, std::promise<std::string> ready);
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::map<std::string, Lane> lanes_;
+  std::deque<std::string> ring_;  // keys with a pending job and none running, oldest turn first
+  bool stopping_ = false;
+  PoolStats stats_;
+  std::string device_;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace ivie::pool

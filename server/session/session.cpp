@@ -1,0 +1,118 @@
+// Sessions: ids, settings, versioned scenes, idle expiry. Depends on: protocol, nlohmann-json.
+#include "server/session/session.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "renderer/core/errors.h"
+
+namespace ivie::session {
+
+Settings merge_settings(const Settings& base, const nlohmann::json& j) {
+  if (!j.is_object()) throw field_error("session", "must be an object");
+  Settings s = base;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string f = "session." + it.key();
+    if (it.key() != "motion_budget_ms") throw field_error(f, "unknown key");
+    if (!it->is_number()) throw field_error(f, "must be a number");
+    const double v = it->get<double>();
+    if (!std::isfinite(v) || v < 1 || v > 10000) throw field_error(f, "must be in [1, 10000]");
+    s.motion_budget_ms = v;
+  }
+  return s;
+}
+
+nlohmann::json to_json(const Settings& s) { return {{"motion_budget_ms", s.motion_budget_ms}}; }
+
+std::string random_id() {
+  // One random_device per thread: it may be slow to open, and ids are made on request threads.
+  thread_local std::random_device rd;
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string id;
+  for (int word = 0; word < 4; ++word) {
+    const std::uint32_t r = rd();
+    for (int nib = 0; nib < 8; ++nib) id += kHex[(r >> (4 * nib)) & 0xF];
+  }
+  return id;
+}
+
+void check_id(const std::string& id) {
+  const bool ok = id.size() == 32 && std::all_of(id.begin(), id.end(), [](char c) {
+                    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+                  });
+  if (!ok) throw field_error("id", "a session id is 32 lower-case hex digits");
+}
+
+SessionTable::SessionTable(std::size_t max_sessions, std::chrono::milliseconds ttl)
+    : max_(max_sessions), ttl_(ttl) {}
+
+Snapshot SessionTable::create(protocol::Scene scene, Settings settings, std::shared_ptr<const Volume> volume) {
+  auto e = std::make_shared<Entry>();
+  e->state = Snapshot{random_id(), std::move(scene), 1, settings, std::move(volume)};
+  e->last_used = Clock::now();
+  const std::lock_guard lock(mutex_);
+  if (sessions_.size() >= max_)
+    throw UserError("too_many_sessions", "",
+                    "the server already has " + std::to_string(max_) + " sessions (--max-sessions); retry later");
+  sessions_[e->state.id] = e;
+  return e->state;
+}
+
+std::shared_ptr<SessionTable::Entry> SessionTable::find(const std::string& id) {
+  check_id(id);
+  const std::lock_guard lock(mutex_);
+  auto it = sessions_.find(id);
+  if (it == sessions_.end()) throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
+  it->second->last_used = Clock::now();
+  return it->second;
+}
+
+Snapshot SessionTable::get(const std::string& id) {
+  auto e = find(id);
+  const std::lock_guard lock(mutex_);
+  return e->state;
+}
+
+Snapshot SessionTable::update(const std::string& id, const std::function<void(Snapshot&)>& change) {
+  auto e = find(id);
+  const std::lock_guard serial(e->update_mutex);
+  Snapshot next;
+  {
+    const std::lock_guard lock(mutex_);
+    next = e->state;
+  }
+  change(next);
+  const std::lock_guard lock(mutex_);
+  next.version = e->state.version + 1;
+  e->state = next;
+  e->last_used = Clock::now();
+  return next;
+}
+
+void SessionTable::erase(const std::string& id) {
+  check_id(id);
+  const std::lock_guard lock(mutex_);
+  if (sessions_.erase(id) == 0) throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
+}
+
+std::vector<std::string> SessionTable::expire(Clock::time_point now) {
+  std::vector<std::string> gone;
+  const std::lock_guard lock(mutex_);
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    if (now - it->second->last_used > ttl_) {
+      gone.push_back(it->first);
+      it = sessions_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  return gone;
+}
+
+std::size_t SessionTable::size() const {
+  const std::lock_guard lock(mutex_);
+  return sessions_.size();
+}
+
+}  // namespace ivie::session

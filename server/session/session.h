@@ -1,0 +1,79 @@
+// Sessions: one user's scene (with a version bumped on every change), its server-side settings
+// and the volume it holds; 128-bit random ids, an idle timeout and a limit on their number.
+// Depends on: protocol (scene), renderer/volume, nlohmann-json.
+#pragma once
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "protocol/scene.h"
+#include "renderer/volume/volume.h"
+
+namespace ivie::session {
+
+// Per-session settings kept by the server, not by the scene: the "session" key of a POST/PATCH.
+struct Settings {
+  double motion_budget_ms = 33;  // frame-time budget of motion=1 frames
+  bool operator==(const Settings&) const = default;
+};
+
+// Applies a "session" object to `base`; errors name the field ("session.motion_budget_ms").
+Settings merge_settings(const Settings& base, const nlohmann::json& j);
+nlohmann::json to_json(const Settings& s);
+
+// A session's state at one moment: what a frame renders and what GET returns.
+struct Snapshot {
+  std::string id;
+  protocol::Scene scene;
+  std::uint64_t version = 1;
+  Settings settings;
+  std::shared_ptr<const Volume> volume;
+};
+
+// A fresh 128-bit id from std::random_device, as 32 lower-case hex digits.
+std::string random_id();
+// Throws UserError (field "id") unless `id` has the shape random_id() makes.
+void check_id(const std::string& id);
+
+class SessionTable {
+ public:
+  using Clock = std::chrono::steady_clock;
+  SessionTable(std::size_t max_sessions, std::chrono::milliseconds ttl);
+
+  // Adds a session (version 1). Throws UserError "too_many_sessions" at the limit.
+  Snapshot create(protocol::Scene scene, Settings settings, std::shared_ptr<const Volume> volume);
+  // The session's current state; counts as activity. Throws UserError "not_found" (field "id").
+  Snapshot get(const std::string& id);
+  // Runs `change` on a copy of the state and commits it with version + 1. Changes of one session
+  // are serialised; `change` may be slow (a volume load) without blocking other sessions or
+  // readers. If it throws, nothing is applied.
+  Snapshot update(const std::string& id, const std::function<void(Snapshot&)>& change);
+  // Ends a session. Throws UserError "not_found".
+  void erase(const std::string& id);
+  // Ends the sessions idle for longer than the TTL; returns their ids.
+  std::vector<std::string> expire(Clock::time_point now = Clock::now());
+  std::size_t size() const;
+  std::size_t max_sessions() const { return max_; }
+  std::chrono::milliseconds ttl() const { return ttl_; }
+
+ private:
+  struct Entry {
+    std::mutex update_mutex;  // held through a whole update(): one change at a time
+    Snapshot state;           // guarded by the table's mutex_
+    Clock::time_point last_used;
+  };
+  std::shared_ptr<Entry> find(const std::string& id);
+
+  std::size_t max_;
+  std::chrono::milliseconds ttl_;
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<Entry>> sessions_;
+};
+
+}  // namespace ivie::session

@@ -1,0 +1,157 @@
+// The volume store: name resolution inside the data root, shared loading, LRU unloading.
+// Depends on: renderer/volume, renderer/core (errors).
+#include "server/store/store.h"
+
+#include <algorithm>
+#include <cassert>
+
+#include "renderer/core/errors.h"
+#include "renderer/volume/demo.h"
+
+namespace ivie::store {
+
+namespace fs = std::filesystem;
+
+namespace {
+constexpr const char* kField = "volume.path";
+constexpr const char* kDemo = "demo";
+
+// True when `p` is `root` or lies below it, compared component by component (a plain string
+// prefix would let /data-evil pass for /data).
+bool inside(const fs::path& root, const fs::path& p) {
+  auto [r, q] = std::mismatch(root.begin(), root.end(), p.begin(), p.end());
+  return r == root.end();
+}
+
+std::size_t volume_bytes(const Volume& v) {
+  std::size_t n = 0;
+  for (const auto& c : v.channels) n += c->bytes.size();
+  return n;
+}
+}  // namespace
+
+VolumeSource default_source() {
+  return {[](const fs::path& p, std::size_t budget) { return load_volume(p.string(), LoadOptions{budget}); },
+          [](const fs::path& p) { return probe_volume(p.string()); }, [] { return make_demo_volume(); }};
+}
+
+VolumeStore::VolumeStore(fs::path data_root, std::size_t memory_budget, VolumeSource source)
+    : budget_(memory_budget), source_(std::move(source)) {
+  if (!data_root.empty()) {
+    std::error_code ec;
+    root_ = fs::weakly_canonical(fs::absolute(data_root), ec);
+    if (ec || !fs::is_directory(root_))
+      throw UserError("bad_file", "--data-root", "--data-root " + data_root.string() + ": not a folder");
+  }
+}
+
+fs::path VolumeStore::resolve(const std::string& name) const {
+  if (name.empty()) throw field_error(kField, "must not be empty");
+  const fs::path rel(name);
+  if (rel.is_absolute() || rel.has_root_name())
+    throw UserError("forbidden", kField, std::string(kField) + ": absolute paths are not allowed");
+  if (root_.empty()) throw UserError("not_found", kField, std::string(kField) + ": no such volume '" + name + "' (the server has no --data-root)");
+  std::error_code ec;
+  // weakly_canonical follows symlinks and removes "..": what is left must still be inside.
+  const fs::path p = fs::weakly_canonical(root_ / rel, ec);
+  if (ec || !inside(root_, p))
+    throw UserError("forbidden", kField, std::string(kField) + ": '" + name + "' is outside the data root");
+  if (!fs::is_regular_file(p, ec))
+    throw UserError("not_found", kField, std::string(kField) + ": no such volume '" + name + "'");
+  return p;
+}
+
+void VolumeStore::touch(const std::string& name) {
+  lru_.remove(name);
+  lru_.push_front(name);
+}
+
+bool VolumeStore::make_room(std::size_t need) {
+  // Walk from the least recently used end; a volume is unused when the store holds the only
+  // reference (nobody can take a new one without mutex_, so use_count()==1 is stable here).
+  for (auto it = lru_.end(); it != lru_.begin() && resident_ + need > budget_;) {
+    --it;
+    auto e = entries_.find(*it);
+    assert(e != entries_.end() && "store::make_room(): LRU names a missing entry");
+    if (e->second.volume.use_count() != 1) continue;
+    resident_ -= e->second.bytes;
+    entries_.erase(e);
+    it = lru_.erase(it);
+  }
+  return resident_ + need <= budget_;
+}
+
+std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
+  auto cached = [&]() -> std::shared_ptr<const Volume> {
+    const std::lock_guard lock(mutex_);
+    auto it = entries_.find(name);
+    if (it == entries_.end()) return nullptr;
+    touch(name);
+    return it->second.volume;
+  };
+  if (auto v = cached()) return v;
+  const std::lock_guard load_lock(load_mutex_);
+  if (auto v = cached()) return v;  // loaded by another thread while this one waited
+
+  const bool demo = name == kDemo;
+  const fs::path path = demo ? fs::path() : resolve(name);
+  std::size_t need = 0, allow = budget_;
+  if (!demo) {
+    const VolumeInfo info = source_.probe(path);
+    need = info.bytes();
+    const std::lock_guard lock(mutex_);
+    if (!make_room(need))
+      throw UserError("over_memory_budget", kField,
+                      std::string(kField) + ": '" + name + "' needs " + std::to_string(need >> 20) +
+                          " MiB but only " + std::to_string((budget_ - std::min(budget_, resident_)) >> 20) +
+                          " MiB of the " + std::to_string(budget_ >> 20) +
+                          " MiB memory budget can be freed (volumes in use stay loaded)");
+    allow = budget_ - resident_;
+  }
+  auto volume = std::make_shared<Volume>(demo ? source_.demo() : source_.load(path, allow));
+  volume->name = name;
+  const std::size_t bytes = volume_bytes(*volume);
+  const std::lock_guard lock(mutex_);
+  // The probe's size is a promise; a loader that returns more still counts what it returned.
+  if (bytes > need) make_room(bytes - need);
+  entries_[name] = Entry{volume, bytes};
+  resident_ += bytes;
+  touch(name);
+  return volume;
+}
+
+std::vector<VolumeInfo> VolumeStore::list() {
+  std::vector<VolumeInfo> out;
+  // The demo is always present: listing it makes it once.
+  VolumeInfo demo = describe_volume(*acquire(kDemo), "demo");
+  demo.name = kDemo;
+  out.push_back(std::move(demo));
+  if (root_.empty()) return out;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(root_, fs::directory_options::skip_permission_denied, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (!it->is_regular_file(ec)) continue;
+    const std::string name = fs::relative(it->path(), root_, ec).generic_string();
+    try {
+      VolumeInfo info = source_.probe(resolve(name));
+      info.name = name;
+      out.push_back(std::move(info));
+    } catch (const UserError&) {
+      // Not a volume (a README, a checksum list) or outside the root: not listed.
+    }
+  }
+  std::sort(out.begin() + 1, out.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  return out;
+}
+
+std::size_t VolumeStore::resident_bytes() const {
+  const std::lock_guard lock(mutex_);
+  return resident_;
+}
+
+std::size_t VolumeStore::resident_count() const {
+  const std::lock_guard lock(mutex_);
+  return entries_.size();
+}
+
+}  // namespace ivie::store

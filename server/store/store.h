@@ -1,0 +1,71 @@
+// The volume store: resolves names inside the data root (never outside it), loads each volume
+// once, shares it between sessions (reference-counted by shared_ptr) and keeps the resident
+// volumes within a memory budget, unloading unused ones least recently used first.
+// Depends on: renderer/volume (loaders, VolumeInfo), renderer/core (errors).
+#pragma once
+#include <chrono>
+#include <cstddef>
+#include <filesystem>
+#include <functional>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "renderer/volume/load.h"
+#include "renderer/volume/volume.h"
+
+namespace ivie::store {
+
+// How volumes are read: the volume module's loaders in the server, stand-ins in tests.
+// `load` is given the bytes it may use at most.
+struct VolumeSource {
+  std::function<Volume(const std::filesystem::path&, std::size_t budget)> load;
+  std::function<VolumeInfo(const std::filesystem::path&)> probe;
+  std::function<Volume()> demo;
+};
+
+// The volume module's loaders (load_volume, probe_volume, make_demo_volume).
+VolumeSource default_source();
+
+class VolumeStore {
+ public:
+  // `data_root` empty: only "demo" exists. `memory_budget` bytes bounds resident volumes.
+  VolumeStore(std::filesystem::path data_root, std::size_t memory_budget, VolumeSource source);
+
+  // The file a name stands for, inside the data root. Throws UserError (field "volume.path")
+  // for absolute names, names that leave the root (.., symlinks) and missing files.
+  std::filesystem::path resolve(const std::string& name) const;
+  // The volume, loaded if needed; it stays resident while the returned pointer (or a copy) lives.
+  // Throws UserError "over_memory_budget" when it cannot fit even after unloading unused volumes.
+  std::shared_ptr<const Volume> acquire(const std::string& name);
+  // "demo" and every readable volume in the data root (subfolders included), sorted by name.
+  std::vector<VolumeInfo> list();
+
+  std::size_t resident_bytes() const;
+  std::size_t resident_count() const;
+  std::size_t memory_budget() const { return budget_; }
+
+ private:
+  struct Entry {
+    std::shared_ptr<const Volume> volume;
+    std::size_t bytes = 0;
+  };
+  // Unloads unused volumes, least recently used first, until `need` more bytes fit.
+  bool make_room(std::size_t need);
+  void touch(const std::string& name);
+
+  std::filesystem::path root_;  // weakly canonical; empty when there is no data root
+  std::size_t budget_;
+  VolumeSource source_;
+  mutable std::mutex mutex_;   // guards entries_, lru_, resident_
+  std::mutex load_mutex_;      // serialises loads so two sessions never load one file twice
+  std::map<std::string, Entry> entries_;
+  std::list<std::string> lru_;  // front = most recently used
+  std::size_t resident_ = 0;
+};
+
+}  // namespace ivie::store
