@@ -155,6 +155,10 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
   auto sigma = [&](double w) { return v.perspective ? (w - v.eye.z) / (v.w0 - v.eye.z) : 1.0; };
   // Pixel size: `oversample` pixels per voxel on the middle plane (the base plane when orthographic).
   v.p = 1.0 / (oversample * sigma(0.5 * (v.planes.front().w + v.planes.back().w)));
+  // A slice axis of dimension 1 is a layer one unit thick seen edge-on: a few pixels across it
+  // keep it from aliasing, and cost little since the layer is thin.
+  for (int a = 0; a < 2; ++a)
+    if (v.n[a] == 1) v.p = std::min(v.p, 0.25 * (v.hi[a] - v.lo[a]));
 
   // Extent: the union of the first and last planes' slices mapped onto the base plane...
   double umin = HUGE_VAL, umax = -HUGE_VAL, vmin = HUGE_VAL, vmax = -HUGE_VAL;

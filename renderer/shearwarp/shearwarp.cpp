@@ -436,7 +436,10 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       for (int x = 0; x < p.width; ++x) {
         glm::dvec3 rgb = p.background;
         double xi, yi;
-        if (view.width > 0 && view.to_intermediate(x, y, xi, yi)) {
+        // Outside the intermediate image is outside the box: the background exactly, as the
+        // reference's rays that miss it (blending with zero there would smear face-on edges).
+        if (view.width > 0 && view.to_intermediate(x, y, xi, yi) && xi >= 0 && yi >= 0 &&
+            xi <= view.width - 1 && yi <= view.height - 1) {
           float s[4];
           fetch(img, view.width, view.height, xi, yi, s);
           if (p.mode == Mode::mip) {

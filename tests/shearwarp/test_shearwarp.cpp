@@ -60,6 +60,7 @@ void maybe_write(const std::string& name, const Image& a, const Image& b) {
   std::filesystem::create_directories(dir);
   imageio::write_image(std::string(dir) + "/" + name + "_shearwarp.png", a);
   imageio::write_image(std::string(dir) + "/" + name + "_reference.png", b);
+  imageio::write_image(std::string(dir) + "/" + name + "_diff.png", metrics::difference_image(a, b, 4.0));
 }
 
 double psnr_vs_reference(const std::string& name, const RenderInput& in, const RenderParams& p,
@@ -115,6 +116,152 @@ TEST(ShearWarp, MatchesReferencePerspective) {
     // Same bound as orthographic: the per-plane scale keeps the sampling the same order.
     EXPECT_GT(psnr_vs_reference("persp_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0) << az;
   }
+}
+
+TEST(ShearWarp, AnisotropicSpacing) {
+  // z spacing 4x the in-plane one (a microscope stack): the principal axis and the opacity
+  // correction must use voxel units; the 30 dB bound is the same as above.
+  auto field = spots({40, 36, 12}, {0.5, 0.5, 2.0});
+  for (Projection proj : {Projection::orthographic, Projection::perspective})
+    for (double az : {0.0, 30.0, 70.0}) {
+      const RenderParams p = params_for(*field, az, 15, proj);
+      EXPECT_GT(psnr_vs_reference("aniso_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0) << az;
+    }
+}
+
+TEST(ShearWarp, SliceCountKeepsTheImage) {
+  // Opacity correction makes the image independent of the plane count up to sampling error:
+  // twice the planes (trilinear planes between the slices) stays within the 30 dB bound, half of
+  // them loses detail along the axis, hence the looser 25 dB.
+  auto field = spots({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 30, 20, Projection::orthographic);
+  p.slices = 64;
+  EXPECT_GT(psnr_vs_reference("slices64", {field, nullptr}, p), 30.0);
+  p.slices = 16;
+  EXPECT_GT(psnr_vs_reference("slices16", {field, nullptr}, p), 25.0);
+}
+
+TEST(ShearWarp, DimensionOne) {
+  // A single image is a slab one unit thick (docs/reference.md): face-on it shows opacity a,
+  // edge-on a thin layer. Few pixels are covered, so the bound is on the whole image: 30 dB.
+  auto plane = spots({40, 32, 1}, {1, 1, 1});
+  auto wall = spots({1, 32, 24}, {1, 1, 1});
+  for (double az : {0.0, 40.0, 90.0}) {
+    EXPECT_GT(psnr_vs_reference("dim1_z_az" + std::to_string(int(az)), {plane, nullptr},
+                                params_for(*plane, az, 10, Projection::orthographic)), 30.0) << az;
+    EXPECT_GT(psnr_vs_reference("dim1_x_az" + std::to_string(int(az)), {wall, nullptr},
+                                params_for(*wall, az, 10, Projection::perspective)), 30.0) << az;
+  }
+}
+
+TEST(ShearWarp, CameraInsideTheVolume) {
+  // Perspective from the centre looking along an oblique direction: only what lies in front of
+  // the eye counts. Near the eye a plane's perspective scale is large, so the bound is 25 dB.
+  auto field = spots({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 0, 0, Projection::perspective);
+  p.camera.eye = field->box().center();
+  p.camera.center = p.camera.eye + glm::dvec3(1, 0.3, 0.2);
+  p.camera.up = {0, 0, 1};
+  p.camera.fov_y_deg = 60;
+  EXPECT_GT(psnr_vs_reference("inside_persp", {field, nullptr}, p), 25.0);
+  // Orthographic: rays start on the image plane through the eye, which cuts the volume in two.
+  p.camera.projection = Projection::orthographic;
+  p.camera.parallel_scale = 20;
+  EXPECT_GT(psnr_vs_reference("inside_ortho", {field, nullptr}, p), 25.0);
+}
+
+TEST(ShearWarp, MipAndIsoModes) {
+  auto field = spots({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  p.mode = Mode::mip;
+  // The maximum of one sample per slice misses peaks between slices: 30 dB on smooth spots.
+  EXPECT_GT(psnr_vs_reference("mip", {field, nullptr}, p), 30.0);
+  p.mode = Mode::iso;
+  p.iso.values = {120, 200};
+  p.iso.width = 20;
+  EXPECT_GT(psnr_vs_reference("iso", {field, nullptr}, p), 30.0);
+}
+
+TEST(ShearWarp, SampleTypesAndPointMap) {
+  for (SampleType t : {SampleType::uint16, SampleType::float32}) {
+    auto field = spots({40, 36, 24}, {1, 1, 1}, t);
+    RenderParams p = params_for(*field, 45, 30, Projection::orthographic);
+    EXPECT_GT(psnr_vs_reference(std::string("type_") + to_string(t), {field, nullptr}, p), 30.0);
+    // A decreasing intensity table inverts the field: the background becomes bright.
+    p.point_map.table = {field->range[1], 0.0};
+    p.point_map.lo = field->range[0];
+    p.point_map.hi = field->range[1];
+    p.colormap.points = {{0.0, 1, 1, 1, 0.0}, {field->range[1], 1, 1, 1, 0.02}};
+    EXPECT_GT(psnr_vs_reference(std::string("pointmap_") + to_string(t), {field, nullptr}, p), 30.0);
+  }
+}
+
+TEST(ShearWarp, SkippingChangesNothing) {
+  auto field = spots({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  ShearWarpOptions all, none;
+  none.skip_empty = false;
+  none.early_termination = false;
+  ShearWarpRenderer fast(all), slow(none);
+  const Image a = fast.render({field, nullptr}, p).image;
+  const std::int64_t skipped = fast.last_stats().samples;
+  const Image b = slow.render({field, nullptr}, p).image;
+  EXPECT_LT(skipped, slow.last_stats().samples);  // it did skip something
+  // Empty space contributes exactly zero; early termination at 0.999 moves a channel by at most
+  // 0.001 (a quarter step), so a rounded pixel moves by at most one step.
+  EXPECT_LE(metrics::max_abs_error(a, b), 1);
+  // A dense opaque map: early termination is what skips here, same bound.
+  p.colormap.points = {{0, 1, 1, 1, 0.9}, {255, 1, 1, 1, 0.9}};
+  const Image c = fast.render({field, nullptr}, p).image;
+  const std::int64_t terminated = fast.last_stats().samples;
+  const Image d = slow.render({field, nullptr}, p).image;
+  EXPECT_LT(terminated, slow.last_stats().samples / 2);
+  EXPECT_LE(metrics::max_abs_error(c, d), 1);
+}
+
+// The fraction of pixels where any channel differs by more than `tol` 8-bit steps.
+double fraction_off(const Image& a, const Image& b, int tol) {
+  int off = 0;
+  for (std::size_t i = 0; i < a.rgba.size(); i += 4)
+    for (std::size_t k = 0; k < 3; ++k)
+      if (std::abs(int(a.rgba[i + k]) - int(b.rgba[i + k])) > tol) {
+        ++off;
+        break;
+      }
+  return off / double(a.width * a.height);
+}
+
+TEST(ShearWarp, ExtremeOpacitiesStayFinite) {
+  // Opacity 1e-6 (nearly nothing) and 1 (a solid box: the first sample decides). A NaN would come
+  // out as 0 in the 8-bit image and disagree with the reference.
+  auto field = spots({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  p.background = {0.2, 0.4, 0.6};
+  p.colormap.points = {{0, 0.9, 0.5, 0.1, 1e-6}, {255, 0.1, 0.5, 0.9, 1e-6}};
+  EXPECT_GT(psnr_vs_reference("faint", {field, nullptr}, p), 30.0);
+  // The solid box's silhouette is a hard edge in the reference and one intermediate pixel of
+  // bilinear blend here: only pixels on the silhouette (its perimeter, about 3% of this image)
+  // may differ by more than 2 steps.
+  p.colormap.points = {{0, 0.9, 0.5, 0.1, 1.0}, {255, 0.1, 0.5, 0.9, 1.0}};
+  ShearWarpRenderer sw;
+  ReferenceRenderer ref;
+  const Image a = sw.render({field, nullptr}, p).image, b = ref.render({field, nullptr}, p).image;
+  maybe_write("solid", a, b);
+  EXPECT_LT(fraction_off(a, b, 2), 0.04);
+  EXPECT_GT(metrics::psnr(a, b), 27.0);  // the silhouette pixels alone stay above this
+}
+
+TEST(ShearWarp, ZoomAndTinyImages) {
+  auto field = spots({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  p.camera = orbit_camera(field->box(), 30, 20, 8.0, Projection::perspective);
+  // 8x zoom magnifies the intermediate image 8x in the warp while the reference samples every
+  // pixel trilinearly: bilinear-of-bilinear costs more there, hence 28 dB.
+  EXPECT_GT(psnr_vs_reference("zoom8", {field, nullptr}, p), 28.0);
+  p.camera = orbit_camera(field->box(), 30, 20, 0.05, Projection::orthographic);
+  p.width = p.height = 7;
+  // At 1/20 zoom the volume covers under a pixel: the image is nearly all background.
+  EXPECT_GT(psnr_vs_reference("zoom_tiny", {field, nullptr}, p), 30.0);
 }
 
 }  // namespace
