@@ -1,0 +1,153 @@
+// ivie-render: renders one scene (CONTRACT.md's scene JSON) to a PNG or JPEG file without a
+// server, and prints one JSON line about the render. Depends on: protocol, renderer/*.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "protocol/scene.h"
+#include "renderer/core/errors.h"
+#include "renderer/filters/evaluator.h"
+#include "renderer/imageio/imageio.h"
+#include "renderer/reference/reference.h"
+#include "renderer/volume/demo.h"
+#include "renderer/volume/load.h"
+
+namespace {
+
+using namespace ivie;
+using nlohmann::json;
+
+constexpr const char* kUsage =
+    "usage: ivie-render --scene scene.json --out out.png|out.jpg [--method slices2d|reference]\n"
+    "                   [--gl auto|egl|osmesa] [--repeat N] [--data-root DIR]";
+
+struct Options {
+  std::string scene, out, gl = "auto", data_root = ".";
+  std::optional<std::string> method;
+  int repeat = 1;
+};
+
+UserError usage_error(const std::string& flag, const std::string& message) {
+  return UserError("usage", flag, message + "\n" + kUsage);
+}
+
+Options parse_args(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--help" || flag == "-h") throw usage_error(flag, "renders one scene to an image file");
+    if (i + 1 >= argc) throw usage_error(flag, flag + " needs a value");
+    const std::string value = argv[++i];
+    if (flag == "--scene") {
+      o.scene = value;
+    } else if (flag == "--out") {
+      o.out = value;
+    } else if (flag == "--method") {
+      o.method = value;
+    } else if (flag == "--gl") {
+      o.gl = value;
+    } else if (flag == "--data-root") {
+      o.data_root = value;
+    } else if (flag == "--repeat") {
+      std::size_t used = 0;
+      try {
+        o.repeat = std::stoi(value, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != value.size() || o.repeat < 1 || o.repeat > 10000)
+        throw usage_error(flag, "--repeat must be an integer in [1, 10000]");
+    } else {
+      throw usage_error(flag, "unknown option " + flag);
+    }
+  }
+  if (o.scene.empty()) throw usage_error("--scene", "--scene is required");
+  if (o.out.empty()) throw usage_error("--out", "--out is required");
+  return o;
+}
+
+json read_json_file(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw file_error(path, "cannot open the scene file");
+  try {
+    return json::parse(f);
+  } catch (const json::parse_error& e) {
+    throw file_error(path, std::string("not valid JSON: ") + e.what());
+  }
+}
+
+// The scene's volume channel: the embedded demo or a file under the data root.
+std::shared_ptr<const Field> load_channel(const protocol::VolumeSpec& spec, const std::string& data_root) {
+  const std::filesystem::path p(spec.path);
+  const Volume v = spec.path == "demo" ? make_demo_volume()
+                                       : load_volume(p.is_absolute() ? p.string() : (data_root / p).string());
+  if (spec.channel >= v.channel_count())
+    throw field_error("volume.channel", "must be below the volume's channel count (" +
+                                            std::to_string(v.channel_count()) + ")");
+  return v.channels[static_cast<std::size_t>(spec.channel)];
+}
+
+std::unique_ptr<Renderer> make_renderer(const std::string& method, const std::string& /*gl*/) {
+  if (method == "reference") return std::make_unique<ReferenceRenderer>();
+  throw field_error("render.method", "method " + method + " is not available in this build");
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+int run(const Options& o) {
+  protocol::Scene scene = protocol::parse_scene(read_json_file(o.scene));
+  if (o.method) scene = protocol::merge_scene(scene, json{{"render", {{"method", *o.method}}}});
+
+  filters::ChainEvaluator evaluator(std::size_t{1} << 30);
+  const filters::ChainOutput chain = evaluator.evaluate(scene.chain, load_channel(scene.volume, o.data_root));
+  RenderInput input{chain.field, nullptr};
+  if (scene.render.mode == Mode::boundary) input.gradient = filters::gradient_magnitude(*chain.field);
+  RenderParams params = protocol::render_params(scene, chain.field->box());
+  params.point_map = chain.point_map;
+
+  const std::unique_ptr<Renderer> renderer = make_renderer(scene.render.method, o.gl);
+  RenderResult result;
+  std::vector<double> times;
+  for (int i = 0; i < o.repeat; ++i) {
+    result = renderer->render(input, params);
+    times.push_back(result.render_ms);
+  }
+  imageio::write_image(o.out, result.image, scene.image.quality,
+                       imageio::parse_subsampling(scene.image.subsampling));
+
+  const std::string device = renderer->device();
+  const json line = {{"method", renderer->method()},
+                     {"gl_renderer", scene.render.method == "reference" ? json(nullptr) : json(device)},
+                     {"device", device},
+                     {"slices", result.slices},
+                     {"render_ms", median(times)},
+                     {"width", result.image.width},
+                     {"height", result.image.height},
+                     {"out", o.out}};
+  std::cout << line.dump() << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(parse_args(argc, argv));
+  } catch (const UserError& e) {
+    std::cerr << "ivie-render: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "ivie-render: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
