@@ -2,6 +2,11 @@
 # ivie-server that the test starts. Depends on: node, ivie-server, deploy/install-deps.sh (chromium,
 # tests/web_client/node_modules); skips (exit 77) when chromium or node_modules are missing.
 find_program(IVIE_NODE node)
+if(IVIE_NODE)
+  # The browser-free modules (camera maths, links, colour maps, ZIP) need neither server nor browser.
+  add_test(NAME web_client_modules COMMAND ${IVIE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/modules.test.mjs)
+  set_tests_properties(web_client_modules PROPERTIES TIMEOUT 60)
+endif()
 if(IVIE_NODE AND TARGET ivie-server)
   # --port 0: the test picks a free loopback port (other servers may run beside it under ctest -j).
   add_test(NAME web_client

@@ -52,6 +52,7 @@ before(async () => {
   const flags = ['--port', String(port), '--data-root', args['data-root'], '--quiet'];
   if (args['web-root']) flags.push('--web-root', args['web-root']);
   server = spawn(args.server, flags, { stdio: ['ignore', 'pipe', 'pipe'] });
+  server.on('error', (e) => (serverLog += `cannot start ${args.server}: ${e.message}\n`));
   server.stdout.on('data', (d) => (serverLog += d));
   server.stderr.on('data', (d) => (serverLog += d));
   const deadline = Date.now() + 30000;
