@@ -1,0 +1,154 @@
+// Tests that run the real ivie-render program: its output image and JSON line, and a clear
+// message with exit code 2 for every user error. Depends on: ivie-render, imageio, reference.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "protocol/scene.h"
+#include "renderer/filters/evaluator.h"
+#include "renderer/imageio/imageio.h"
+#include "renderer/reference/reference.h"
+#include "renderer/volume/demo.h"
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Outcome {
+  int code = -1;
+  std::string out, err;
+};
+
+class IvieRender : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("ivie_render_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  std::string write_scene(const json& j, const std::string& name = "scene.json") const {
+    std::ofstream(path(name)) << j.dump();
+    return path(name);
+  }
+
+  // Runs ivie-render with `args` (already quoted as needed), capturing stdout and stderr.
+  Outcome run(const std::string& args) const {
+    const std::string cmd = std::string(IVIE_RENDER_EXE) + " " + args + " >" + path("stdout") + " 2>" + path("stderr");
+    const int status = std::system(cmd.c_str());
+    Outcome r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    auto slurp = [](const std::string& p) {
+      std::ifstream f(p);
+      std::stringstream s;
+      s << f.rdbuf();
+      return s.str();
+    };
+    r.out = slurp(path("stdout"));
+    r.err = slurp(path("stderr"));
+    return r;
+  }
+
+  // A small, fast scene of the demo volume.
+  static json small_scene() {
+    return json::parse(R"({"volume": {"path": "demo", "channel": 1},
+      "camera": {"azimuth_deg": 25, "elevation_deg": 35, "zoom": 1.5},
+      "transfer": {"colormap": [[160, 0, 0, 0, 0], [450, 1, 0.6, 0.1, 0.4], [900, 1, 1, 0.7, 0.9]]},
+      "render": {"method": "reference"},
+      "image": {"width": 48, "height": 40}})");
+  }
+
+  fs::path dir_;
+};
+
+// The exit code is 2, stderr is one line naming `needle`, and nothing crashed.
+void expect_user_error(const Outcome& r, const std::string& needle) {
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.rfind("ivie-render: ", 0), 0u) << r.err;
+  EXPECT_EQ(r.err.find("terminate"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+}  // namespace
+
+// The PNG it writes is exactly the library's render of the same scene, and the JSON line says so.
+TEST_F(IvieRender, RendersTheSceneLikeTheLibrary) {
+  const json scene = small_scene();
+  const Outcome r = run("--scene " + write_scene(scene) + " --out " + path("out.png") + " --repeat 3");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json line = json::parse(r.out);
+  EXPECT_EQ(line["method"], "reference");
+  EXPECT_EQ(line["width"], 48);
+  EXPECT_EQ(line["height"], 40);
+  EXPECT_EQ(line["out"], path("out.png"));
+  EXPECT_GT(line["slices"].get<int>(), 0);
+  EXPECT_GT(line["render_ms"].get<double>(), 0.0);
+  EXPECT_TRUE(line.contains("gl_renderer"));
+
+  const ivie::Volume v = ivie::make_demo_volume();
+  const auto s = ivie::protocol::parse_scene(scene);
+  ivie::RenderParams p = ivie::protocol::render_params(s, v.channels[1]->box());
+  const ivie::Image want = ivie::ReferenceRenderer().render({v.channels[1], nullptr}, p).image;
+  const ivie::Image got = ivie::imageio::read_image(path("out.png"));
+  EXPECT_EQ(got, want);
+  EXPECT_GT(std::count_if(got.rgba.begin(), got.rgba.end(), [](std::uint8_t c) { return c > 50 && c < 255; }), 50);
+}
+
+// --method overrides the scene's; a chain is applied; a .jpg is a JPEG.
+TEST_F(IvieRender, MethodOverrideChainAndJpeg) {
+  json scene = small_scene();
+  scene["render"]["method"] = "slices2d";
+  const Outcome plain = run("--scene " + write_scene(scene) + " --out " + path("a.png") + " --method reference");
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  EXPECT_EQ(json::parse(plain.out)["method"], "reference");
+
+  scene["transfer"]["chain"] = json::parse(R"([{"op": "gaussian", "sigma": [2, 2, 1]}])");
+  const Outcome smooth = run("--scene " + write_scene(scene) + " --out " + path("b.jpg") + " --method reference");
+  ASSERT_EQ(smooth.code, 0) << smooth.err;
+  std::ifstream f(path("b.jpg"), std::ios::binary);
+  EXPECT_EQ(f.get(), 0xFF);
+  const ivie::Image a = ivie::imageio::read_image(path("a.png")), b = ivie::imageio::read_image(path("b.jpg"));
+  EXPECT_EQ(b.width, 48);
+  EXPECT_NE(a.rgba, b.rgba);  // the filter changed the picture
+}
+
+TEST_F(IvieRender, UserErrorsExitWithTwo) {
+  const std::string good = write_scene(small_scene());
+  expect_user_error(run("--out " + path("x.png")), "--scene");
+  expect_user_error(run("--scene " + good), "--out");
+  expect_user_error(run("--scene " + good + " --out " + path("x.png") + " --bogus 1"), "--bogus");
+  expect_user_error(run("--scene " + good + " --out " + path("x.png") + " --repeat 0"), "--repeat");
+  expect_user_error(run("--scene " + good + " --out " + path("x.bmp")), "x.bmp");
+  expect_user_error(run("--scene " + path("missing.json") + " --out " + path("x.png")), "missing.json");
+  expect_user_error(run("--scene " + good + " --out " + path("x.png") + " --method raytrace"), "render.method");
+  std::ofstream(path("broken.json")) << "{\"volume\": ";
+  expect_user_error(run("--scene " + path("broken.json") + " --out " + path("x.png")), "broken.json");
+
+  json bad = small_scene();
+  bad["image"]["widht"] = 3;
+  expect_user_error(run("--scene " + write_scene(bad, "b1.json") + " --out " + path("x.png")), "image.widht");
+  bad = small_scene();
+  bad["volume"]["path"] = "no_such_volume.nrrd";
+  expect_user_error(run("--scene " + write_scene(bad, "b2.json") + " --out " + path("x.png") + " --data-root " +
+                        path("")),
+                    "no_such_volume.nrrd");
+  bad = small_scene();
+  bad["volume"]["channel"] = 5;
+  expect_user_error(run("--scene " + write_scene(bad, "b3.json") + " --out " + path("x.png")), "volume.channel");
+  bad = small_scene();
+  bad["transfer"]["chain"] = json::parse(R"([{"op": "gaussian", "sigma": [-1, 1, 1]}])");
+  expect_user_error(run("--scene " + write_scene(bad, "b4.json") + " --out " + path("x.png")), "transfer.chain[0]");
+  expect_user_error(run("--scene " + good + " --out " + path("no/such/dir/x.png")), "x.png");
+}
