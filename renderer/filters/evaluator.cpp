@@ -314,6 +314,18 @@ ChainOutput ChainEvaluator::evaluate(const Chain& chain, std::shared_ptr<const F
   return impl_->evaluate(chain, std::move(input));
 }
 
+std::shared_ptr<const Field> ChainEvaluator::evaluate_voxel_stages(const Chain& chain, std::shared_ptr<const Field> input,
+                                                                   std::size_t count) {
+  const Plan plan = make_plan(chain);
+  assert(count <= plan.voxel.size() && "filters::ChainEvaluator::evaluate_voxel_stages(): too many stages");
+  std::vector<StageTiming> timings;
+  const auto keys = stage_keys(chain, plan, *input);
+  return impl_->run_volume(chain, plan, keys, std::move(input), count, timings);
+}
+
+std::vector<std::size_t> voxel_stages(const Chain& chain) { return make_plan(chain).voxel; }
+std::vector<std::size_t> folded_stages(const Chain& chain) { return make_plan(chain).folded; }
+
 SliceOutput ChainEvaluator::evaluate_slices(const Chain& chain, std::shared_ptr<const Field> input, int axis,
                                             std::int64_t lo, std::int64_t hi) {
   return impl_->evaluate_slices(chain, std::move(input), axis, lo, hi);

@@ -76,6 +76,9 @@ class ChainEvaluator {
   // computed volume-based (cached); so is any stage whose whole result is already cached.
   SliceOutput evaluate_slices(const Chain& chain, std::shared_ptr<const Field> input, int axis, std::int64_t lo,
                               std::int64_t hi);
+  // The whole-volume result of the first `count` voxel stages (see voxel_stages()), cached.
+  std::shared_ptr<const Field> evaluate_voxel_stages(const Chain& chain, std::shared_ptr<const Field> input,
+                                                     std::size_t count);
   // Background completion: evaluate() on a worker thread (results land in the cache).
   std::shared_future<ChainOutput> evaluate_async(const Chain& chain, std::shared_ptr<const Field> input);
 
@@ -87,6 +90,11 @@ class ChainEvaluator {
  private:
   std::shared_ptr<Impl> impl_;
 };
+
+// Indices of the enabled stages evaluated on voxels: all up to the last enabled stage that is not
+// a point operation. The enabled stages after it are the trailing point operations, folded.
+std::vector<std::size_t> voxel_stages(const Chain& chain);
+std::vector<std::size_t> folded_stages(const Chain& chain);
 
 // The float32 copy of a field (shared as is when it already is float32).
 std::shared_ptr<const Field> to_float(std::shared_ptr<const Field> field);

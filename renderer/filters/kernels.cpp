@@ -91,8 +91,11 @@ void line_pass(const BlockView& in, const Dims& dims, const Region& out, float* 
 template <Reduce R>
 void separable_impl(const BlockView& in, const Dims& dims, const Region& out, float* dst,
                     const std::array<std::vector<float>, 3>& k) {
-  // x pass over the input's y/z extent, then y over the input's z extent, then z onto `out`.
-  Region r1 = in.region;
+  // x pass over the y/z extent the later passes read, then y over the z extent, then z onto
+  // `out`. The input block may be larger (a brick reading a whole-volume buffer).
+  Index3 halo;
+  for (std::size_t a = 0; a < 3; ++a) halo[a] = static_cast<I>(k[a].size() / 2);
+  Region r1 = grow(out, halo, dims);
   r1.lo[0] = out.lo[0];
   r1.hi[0] = out.hi[0];
   std::vector<float> t1(static_cast<std::size_t>(r1.count()));

@@ -21,10 +21,17 @@ int worker_count() {
   return n;
 }
 
+namespace {
+thread_local bool serial = false;
+}  // namespace
+
+SerialScope::SerialScope() : previous_(serial) { serial = true; }
+SerialScope::~SerialScope() { serial = previous_; }
+
 void parallel_for(std::int64_t lo, std::int64_t hi, const std::function<void(std::int64_t, std::int64_t)>& body) {
   const std::int64_t n = hi - lo;
   if (n <= 0) return;
-  const std::int64_t workers = std::min<std::int64_t>(worker_count(), n);
+  const std::int64_t workers = serial ? 1 : std::min<std::int64_t>(worker_count(), n);
   if (workers <= 1) {
     body(lo, hi);
     return;

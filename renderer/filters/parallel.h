@@ -13,4 +13,17 @@ int worker_count();
 // in parallel; returns when all are done. Exceptions from a chunk are rethrown here.
 void parallel_for(std::int64_t lo, std::int64_t hi, const std::function<void(std::int64_t, std::int64_t)>& body);
 
+// While one lives, parallel_for on this thread runs serially: for callers that are themselves
+// one of many threads (a ray caster's workers evaluating small bricks on demand).
+class SerialScope {
+ public:
+  SerialScope();
+  ~SerialScope();
+  SerialScope(const SerialScope&) = delete;
+  SerialScope& operator=(const SerialScope&) = delete;
+
+ private:
+  bool previous_;
+};
+
 }  // namespace ivie::filters
