@@ -180,20 +180,29 @@ std::vector<double> bleach_gains(std::span<const float> samples, const Dims& dim
       bg_n += 1;
     }
   background = bg_n > 0 ? bg_sum / bg_n : 0;
-  // The foreground threshold follows the decay being estimated, so deep dim slices keep their
-  // foreground: three rounds of (threshold, per-slice foreground mean, log-linear fit).
+  // The foreground threshold follows the decay being estimated, so the dim foreground of deep
+  // slices is neither lost nor counted as background: four rounds of (per-slice thresholds,
+  // background and foreground means, log-linear fit).
   double slope = 0;
   const double min_count = std::max(8.0, 1e-3 * static_cast<double>(slice));
-  for (int round = 0; round < 3; ++round) {
+  for (int round = 0; round < 4; ++round) {
     double sw = 0, sz = 0, sy = 0, szz = 0, szy = 0;
+    std::vector<double> fg_sum(nz, 0.0), fg_n(nz, 0.0);
+    bg_sum = bg_n = 0;
     for (std::size_t z = 0; z < nz; ++z) {
       const double tz = background + (t - background) * std::exp(slope * static_cast<double>(z));
-      double sum = 0, count = 0;
       for (std::size_t i = z * slice; i < (z + 1) * slice; ++i)
         if (samples[i] > tz) {
-          sum += samples[i] - background;
-          count += 1;
+          fg_sum[z] += samples[i];
+          fg_n[z] += 1;
+        } else {
+          bg_sum += samples[i];
+          bg_n += 1;
         }
+    }
+    if (bg_n > 0) background = bg_sum / bg_n;
+    for (std::size_t z = 0; z < nz; ++z) {
+      const double count = fg_n[z], sum = fg_sum[z] - count * background;
       if (count < min_count || sum <= 0) continue;
       const double y = std::log(sum / count), zz = static_cast<double>(z);
       sw += count;
