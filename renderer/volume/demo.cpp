@@ -188,11 +188,12 @@ void draw_microtubules(const Cell& cell, const DemoOptions& o, Rng& rng, std::ve
 
 // The camera: shot noise (Gaussian with variance = mean, fine above a few photons) on the
 // bleached signal plus autofluorescence, an offset and read noise; 10 grey levels per photon.
-std::uint16_t expose(double photons, double bleach, std::uint64_t h) {
+std::uint16_t expose(double photons, double bleach, std::uint64_t h, bool noise) {
   constexpr double gain = 10.0, offset = 100.0, read_noise = 1.5, autofluorescence = 1.0;
   const double lambda = (photons + autofluorescence) * bleach;
   const double counts =
-      std::max(0.0, lambda + std::sqrt(lambda) * normalish(h) + read_noise * normalish(mix(h)));
+      noise ? std::max(0.0, lambda + std::sqrt(lambda) * normalish(h) + read_noise * normalish(mix(h)))
+            : lambda;
   return static_cast<std::uint16_t>(std::min(65535.0, offset + gain * counts + 0.5));
 }
 
@@ -252,8 +253,8 @@ Volume make_demo_volume(const DemoOptions& o) {
           dna_photons = 4.0 * body + 160.0 * chromatin;
           tubulin_photons += 6.0 * body * (1 - 0.7 * nuc);
         }
-        dna_out[idx] = expose(dna_photons, bleach, mix(salt[0] ^ idx));
-        tubulin_out[idx] = expose(tubulin_photons, bleach, mix(salt[1] ^ idx));
+        dna_out[idx] = expose(dna_photons, bleach, mix(salt[0] ^ idx), o.noise);
+        tubulin_out[idx] = expose(tubulin_photons, bleach, mix(salt[1] ^ idx), o.noise);
       }
   }
   Volume v;

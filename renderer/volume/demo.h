@@ -14,6 +14,7 @@ struct DemoOptions {
   Spacing spacing{0.2, 0.2, 0.5};  // µm: coarser along z, as in a widefield or confocal stack
   double bleach_length = 20.0;     // µm: the signal fades as exp(-z / bleach_length)
   std::uint64_t seed = 1;
+  bool noise = true;  // false: the expected image (no shot or read noise), for exact tests
 };
 
 // A cell (name "demo", unit "µm", uint16): channel 0 a DNA stain (bright nucleus with chromatin

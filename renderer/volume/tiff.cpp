@@ -53,6 +53,9 @@ class TiffFile {
     if (!tif_) throw fail("not a readable TIFF file");
   }
   TIFF* get() const { return tif_.get(); }
+  // Forgets libtiff's last message, so has_error() tells whether the next call reported one.
+  void clear_error() const { messages_->last_error.clear(); }
+  bool has_error() const { return !messages_->last_error.empty(); }
   // A file_error with `what` and libtiff's last message.
   UserError fail(const std::string& what) const {
     const auto& e = messages_->last_error;
@@ -280,7 +283,12 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
   TiffLayout l;
   l.format = page_format(t);
   l.type = file_type_of_page(path, l.format);
+  file.clear_error();
   const auto pages = static_cast<std::int64_t>(TIFFNumberOfDirectories(t));
+  // libtiff stops counting where the chain of directories breaks, and says so.
+  if (file.has_error())
+    throw file.fail("truncated or corrupt: the page directories end after page " +
+                    std::to_string(pages));
   if (l.format.width == 0 || l.format.height == 0)
     throw file_error(path, "zero dims: the first page is " + std::to_string(l.format.width) + "x" +
                                std::to_string(l.format.height));

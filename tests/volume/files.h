@@ -1,0 +1,188 @@
+// Test helpers: a per-test temporary folder and writers for NRRD, gzip, raw and TIFF files
+// (TIFF through libtiff itself, so the loader is checked against the library's own encoder).
+// Depends on: GoogleTest, libtiff, zlib.
+#pragma once
+#include <gtest/gtest.h>
+#include <tiffio.h>
+#include <zlib.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "renderer/core/errors.h"
+
+namespace ivie::test {
+
+// A fresh folder per test, removed afterwards.
+class TempDir : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = std::filesystem::temp_directory_path() /
+           ("ivie-volume-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
+            std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+ private:
+  std::filesystem::path dir_;
+};
+
+inline void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+inline std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+// The bytes of a vector of numbers in the machine's order, optionally reversed per word.
+template <class T>
+std::string as_bytes(const std::vector<T>& values, bool swap = false) {
+  std::string out(values.size() * sizeof(T), '\0');
+  std::memcpy(out.data(), values.data(), out.size());
+  if (swap)
+    for (std::size_t i = 0; i < out.size(); i += sizeof(T))
+      std::reverse(out.begin() + static_cast<std::ptrdiff_t>(i),
+                   out.begin() + static_cast<std::ptrdiff_t>(i + sizeof(T)));
+  return out;
+}
+
+// gzip (not zlib) framing, as NRRD's "encoding: gzip" has it.
+inline std::string gzip(const std::string& data) {
+  z_stream z{};
+  EXPECT_EQ(deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY), Z_OK);
+  std::string out(deflateBound(&z, static_cast<uLong>(data.size())) + 64, '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
+  z.avail_in = static_cast<uInt>(data.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  return out;
+}
+
+// What a test TIFF looks like; value(page, x, y) gives every sample.
+struct TiffSpec {
+  std::uint32_t width = 8, height = 6, pages = 4;
+  std::uint16_t bits = 16, format = SAMPLEFORMAT_UINT, samples = 1;
+  bool big_endian = false;
+  std::uint32_t tile = 0;  // 0: strips of `rows_per_strip` rows; else square tiles of this size
+  std::uint32_t rows_per_strip = 2;
+  std::uint16_t compression = COMPRESSION_NONE;
+  std::string description;  // on the first page
+  float resolution = 0;     // pixels per unit on x and y; 0: no resolution tags
+  std::uint16_t resolution_unit = RESUNIT_NONE;
+  std::function<double(std::uint32_t page, std::uint32_t x, std::uint32_t y)> value =
+      [](std::uint32_t p, std::uint32_t x, std::uint32_t y) { return p * 100.0 + y * 10.0 + x; };
+};
+
+// Encodes one sample of `spec`'s type at `out`.
+inline void put_sample(const TiffSpec& s, double v, unsigned char* out) {
+  if (s.format == SAMPLEFORMAT_IEEEFP) {
+    const auto f = static_cast<float>(v);
+    std::memcpy(out, &f, 4);
+  } else if (s.bits == 8) {
+    const auto b = static_cast<std::int8_t>(static_cast<int>(v));
+    std::memcpy(out, &b, 1);
+  } else if (s.bits == 16) {
+    const auto w = static_cast<std::int16_t>(static_cast<int>(v));
+    std::memcpy(out, &w, 2);
+  } else if (s.bits == 32) {
+    const auto d = static_cast<std::int32_t>(v);
+    std::memcpy(out, &d, 4);
+  }
+}
+
+// Writes `spec` with libtiff ("b"/"l" picks the byte order; libtiff swaps the samples itself).
+// With `append`, the pages are added to an existing file.
+inline void write_tiff(const std::string& path, const TiffSpec& s, bool append = false) {
+  TIFF* t = TIFFOpen(path.c_str(), append ? "a" : s.big_endian ? "wb" : "wl");
+  ASSERT_NE(t, nullptr);
+  const std::size_t bytes = s.bits / 8 * s.samples;  // 0 for 1-bit: those rows stay zero
+  for (std::uint32_t p = 0; p < s.pages; ++p) {
+    TIFFSetField(t, TIFFTAG_IMAGEWIDTH, s.width);
+    TIFFSetField(t, TIFFTAG_IMAGELENGTH, s.height);
+    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, s.bits);
+    TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, s.samples);
+    TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, s.format);
+    TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+    TIFFSetField(t, TIFFTAG_PHOTOMETRIC, s.samples == 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(t, TIFFTAG_COMPRESSION, s.compression);
+    if (p == 0 && !s.description.empty())
+      TIFFSetField(t, TIFFTAG_IMAGEDESCRIPTION, s.description.c_str());
+    if (s.resolution > 0) {
+      TIFFSetField(t, TIFFTAG_XRESOLUTION, s.resolution);
+      TIFFSetField(t, TIFFTAG_YRESOLUTION, s.resolution);
+      TIFFSetField(t, TIFFTAG_RESOLUTIONUNIT, s.resolution_unit);
+    }
+    if (s.tile) {
+      TIFFSetField(t, TIFFTAG_TILEWIDTH, s.tile);
+      TIFFSetField(t, TIFFTAG_TILELENGTH, s.tile);
+      std::vector<unsigned char> tile(s.tile * s.tile * bytes);
+      for (std::uint32_t y0 = 0; y0 < s.height; y0 += s.tile)
+        for (std::uint32_t x0 = 0; x0 < s.width; x0 += s.tile) {
+          std::fill(tile.begin(), tile.end(), 0xAB);  // padding outside the image: must be ignored
+          for (std::uint32_t y = 0; y < s.tile && y0 + y < s.height; ++y)
+            for (std::uint32_t x = 0; x < s.tile && x0 + x < s.width; ++x)
+              for (std::uint16_t c = 0; c < s.samples; ++c)
+                put_sample(s, s.value(p, x0 + x, y0 + y), &tile[((y * s.tile + x) * s.samples + c) * (s.bits / 8)]);
+          ASSERT_GE(TIFFWriteTile(t, tile.data(), x0, y0, 0, 0), 0);
+        }
+    } else {
+      TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, s.rows_per_strip);
+      std::vector<unsigned char> row((s.width * s.samples * s.bits + 7) / 8);
+      for (std::uint32_t y = 0; y < s.height; ++y) {
+        for (std::uint32_t x = 0; x < s.width; ++x)
+          for (std::uint16_t c = 0; c < s.samples; ++c)
+            put_sample(s, s.value(p, x, y), &row[(x * s.samples + c) * (s.bits / 8)]);
+        ASSERT_EQ(TIFFWriteScanline(t, row.data(), y, 0), 1);
+      }
+    }
+    ASSERT_TRUE(TIFFWriteDirectory(t));
+  }
+  TIFFClose(t);
+}
+
+// A little-endian one-page 8-bit TIFF header and directory made by hand (libtiff will not
+// write broken files): width x height, one strip of `strip_bytes` that starts right after the
+// directory. Append the strip's bytes (or fewer) to make the file.
+inline std::string tiny_tiff(unsigned width, unsigned height, unsigned strip_bytes) {
+  auto u16 = [](unsigned v) { return std::string{static_cast<char>(v & 255), static_cast<char>(v >> 8)}; };
+  auto u32 = [&](unsigned v) { return u16(v & 0xFFFF) + u16(v >> 16); };
+  auto entry = [&](unsigned tag, unsigned type, unsigned value) {
+    return u16(tag) + u16(type) + u32(1) + (type == 3 ? u16(value) + u16(0) : u32(value));
+  };
+  constexpr unsigned entries = 8, data_at = 8 + 2 + entries * 12 + 4;
+  return std::string("II*\0", 4) + u32(8) + u16(entries) + entry(256, 3, width) +
+         entry(257, 3, height) + entry(258, 3, 8) + entry(259, 3, 1) + entry(262, 3, 1) +
+         entry(273, 4, data_at) + entry(278, 3, height) + entry(279, 4, strip_bytes) + u32(0);
+}
+
+// The code and message of the UserError `f` throws, or "(no error)" for both.
+struct Caught {
+  std::string code = "(no error)", message = "(no error)";
+};
+inline Caught caught(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const UserError& e) {
+    return {e.code(), e.what()};
+  }
+  return {};
+}
+
+}  // namespace ivie::test
