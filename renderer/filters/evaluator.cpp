@@ -105,6 +105,23 @@ std::shared_ptr<const Field> apply_stage(const Stage& stage, const Field& input,
   return std::make_shared<const Field>(std::move(out));
 }
 
+std::shared_ptr<const Field> apply_chain(const Chain& chain, std::shared_ptr<const Field> input,
+                                         std::vector<StageResult>* results) {
+  std::shared_ptr<const Field> current = to_float(std::move(input));
+  for (std::size_t i = 0; i < chain.size(); ++i) {
+    if (!chain[i].enabled) continue;
+    const auto t0 = std::chrono::steady_clock::now();
+    current = apply_stage(chain[i], *current, i);
+    if (!results) continue;
+    const auto s = current->samples<float>();
+    double sum = 0;
+    for (float v : s) sum += v;
+    results->push_back(StageResult{i, chain[i].op, ms_since(t0), current->range[0], current->range[1],
+                                   s.empty() ? 0.0 : sum / static_cast<double>(s.size())});
+  }
+  return current;
+}
+
 std::shared_ptr<const Field> gradient_magnitude(const Field& field) {
   Stage s;
   s.op = "gradient_magnitude";

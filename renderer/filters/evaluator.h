@@ -100,6 +100,18 @@ std::vector<std::size_t> folded_stages(const Chain& chain);
 std::shared_ptr<const Field> to_float(std::shared_ptr<const Field> field);
 // One stage on a whole field, no cache: the building block of ivie-filter and the tests.
 std::shared_ptr<const Field> apply_stage(const Stage& stage, const Field& input, std::size_t index = 0);
+// One stage's record in apply_chain(): time and the statistics of its output.
+struct StageResult {
+  std::size_t index = 0;
+  std::string op;
+  double ms = 0;
+  double min = 0, max = 0, mean = 0;
+};
+// Every enabled stage on voxels in chain order, trailing point operations included (nothing
+// folded, nothing cached): the exact float32 output ivie-filter writes. `results` (optional)
+// gets one record per enabled stage.
+std::shared_ptr<const Field> apply_chain(const Chain& chain, std::shared_ptr<const Field> input,
+                                         std::vector<StageResult>* results = nullptr);
 // |grad g| by central differences in physical units, replicate borders (float32): what the
 // renderers' boundary mode needs.
 std::shared_ptr<const Field> gradient_magnitude(const Field& field);
