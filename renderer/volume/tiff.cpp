@@ -121,6 +121,10 @@ struct TiffLayout {
   FileType type = FileType::uint8;
   PageFormat format;
   PageOrder order;
+  // ImageJ's layout for stacks over 4 GB: one directory, every plane's samples back to back
+  // from the first strip on.
+  bool contiguous = false;
+  std::uint64_t data_offset = 0;
 };
 
 // ImageJ's "key=value" lines.
@@ -215,10 +219,11 @@ void layout_imagej(const std::string& path, const std::string& description, std:
                                std::to_string(channels) + " x slices=" + std::to_string(slices) +
                                " x frames=" + std::to_string(frames) + " is not images=" +
                                std::to_string(images));
-  if (images != pages)
+  if (images != pages && pages != 1)
     throw file_error(path, "inconsistent page count: ImageJ metadata says images=" +
                                std::to_string(images) + " but the file has " +
                                std::to_string(pages) + " pages");
+  l.contiguous = images != pages;
   if (f.count("unit")) unit = normalize_unit(f["unit"]);
   if (f.count("spacing")) z_spacing = parse_number(path, "ImageJ spacing", f["spacing"]);
   l.info.format = "imagej-tiff";
@@ -278,6 +283,34 @@ void layout_ome(const std::string& path, const std::string& xml, std::int64_t pa
   l.info.format = "ome-tiff";
 }
 
+// Checks that the single directory's strips are uncompressed and back to back, and that the file
+// holds all planes after them; sets the layout's data offset.
+void check_contiguous(const std::string& path, TIFF* t, TiffLayout& l) {
+  std::uint16_t compression = COMPRESSION_NONE;
+  TIFFGetFieldDefaulted(t, TIFFTAG_COMPRESSION, &compression);
+  std::uint64_t* offsets = nullptr;
+  std::uint64_t* counts = nullptr;
+  const auto strips = TIFFNumberOfStrips(t);
+  if (compression != COMPRESSION_NONE || TIFFIsTiled(t) ||
+      !TIFFGetField(t, TIFFTAG_STRIPOFFSETS, &offsets) ||
+      !TIFFGetField(t, TIFFTAG_STRIPBYTECOUNTS, &counts) || strips == 0)
+    throw file_error(path, "inconsistent page count: ImageJ metadata says images=" +
+                               std::to_string(l.order.planes()) +
+                               " but the file has 1 page, and not ImageJ's uncompressed "
+                               "contiguous layout");
+  for (std::uint32_t s = 0; s + 1 < strips; ++s)
+    if (offsets[s + 1] != offsets[s] + counts[s])
+      throw file_error(path, "ImageJ contiguous stack: the first page's strips are not back to back");
+  const std::uint64_t plane = std::uint64_t{l.format.width} * l.format.height * (l.format.bits / 8);
+  const std::uint64_t end = offsets[0] + plane * static_cast<std::uint64_t>(l.order.planes());
+  const std::size_t size = file_size_of(path);
+  if (size < end)
+    throw file_error(path, "truncated: ImageJ says " + std::to_string(l.order.planes()) +
+                               " contiguous planes, which end at byte " + std::to_string(end) +
+                               ", but the file has " + std::to_string(size) + " bytes");
+  l.data_offset = offsets[0];
+}
+
 TiffLayout read_layout(const std::string& path, const TiffFile& file) {
   TIFF* t = file.get();
   TiffLayout l;
@@ -307,6 +340,7 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
   } else if (description.starts_with("ImageJ=")) {
     layout_imagej(path, description, pages, l, unit, z_spacing);
   }
+  if (l.contiguous) check_contiguous(path, t, l);
   if (!have_xy) have_xy = resolution_spacing(t, unit, spacing, unit);
   if (!have_xy) l.info.notes.push_back("x/y spacing not stored: 1 assumed");
   if (z_spacing) {
@@ -388,14 +422,25 @@ Volume load_tiff(const std::string& path, const LoadOptions& options) {
   const std::size_t plane_bytes =
       std::size_t{l.format.width} * l.format.height * file_type_size(l.type);
   const std::int64_t needed = l.order.planes();
+  // The contiguous layout is read plane by plane from the file; libtiff only for directories.
+  const auto source = l.contiguous ? open_plain(path, l.data_offset) : nullptr;
   for (std::int64_t page = 0; page < needed; ++page) {
-    if (page > 0 && !TIFFReadDirectory(file.get()))
+    if (page > 0 && !source && !TIFFReadDirectory(file.get()))
       throw file.fail("page " + std::to_string(page) + " cannot be read");
     std::map<char, std::int64_t> at;
     std::int64_t rest = page;
     for (char axis : l.order.axes) {
       at[axis] = rest % l.order.size[axis];
       rest /= l.order.size[axis];
+    }
+    if (source) {
+      // ImageJ's order puts time slowest: the planes after the first time point are not read.
+      if (at['T'] != 0) break;
+      auto plane = std::span(fields[static_cast<std::size_t>(at['C'])].bytes)
+                       .subspan(static_cast<std::size_t>(at['Z']) * plane_bytes, plane_bytes);
+      source->read(plane);
+      if (TIFFIsByteSwapped(file.get())) swap_bytes(plane, file_type_size(l.type));
+      continue;
     }
     if (at['T'] != 0) continue;
     const PageFormat f = page_format(file.get());

@@ -158,18 +158,26 @@ inline void write_tiff(const std::string& path, const TiffSpec& s, bool append =
 }
 
 // A little-endian one-page 8-bit TIFF header and directory made by hand (libtiff will not
-// write broken files): width x height, one strip of `strip_bytes` that starts right after the
-// directory. Append the strip's bytes (or fewer) to make the file.
-inline std::string tiny_tiff(unsigned width, unsigned height, unsigned strip_bytes) {
+// write broken files): width x height, an optional ImageDescription, then one strip of
+// `strip_bytes` declared to start right after them. Append the strip's bytes (or fewer, or
+// more) to make the file.
+inline std::string tiny_tiff(unsigned width, unsigned height, unsigned strip_bytes,
+                             const std::string& description = "") {
   auto u16 = [](unsigned v) { return std::string{static_cast<char>(v & 255), static_cast<char>(v >> 8)}; };
   auto u32 = [&](unsigned v) { return u16(v & 0xFFFF) + u16(v >> 16); };
-  auto entry = [&](unsigned tag, unsigned type, unsigned value) {
-    return u16(tag) + u16(type) + u32(1) + (type == 3 ? u16(value) + u16(0) : u32(value));
+  auto entry = [&](unsigned tag, unsigned type, unsigned count, unsigned value) {
+    return u16(tag) + u16(type) + u32(count) + (type == 3 ? u16(value) + u16(0) : u32(value));
   };
-  constexpr unsigned entries = 8, data_at = 8 + 2 + entries * 12 + 4;
-  return std::string("II*\0", 4) + u32(8) + u16(entries) + entry(256, 3, width) +
-         entry(257, 3, height) + entry(258, 3, 8) + entry(259, 3, 1) + entry(262, 3, 1) +
-         entry(273, 4, data_at) + entry(278, 3, height) + entry(279, 4, strip_bytes) + u32(0);
+  const unsigned entries = description.empty() ? 8 : 9;
+  const unsigned text_at = 8 + 2 + entries * 12 + 4;
+  const auto text_size = static_cast<unsigned>(description.empty() ? 0 : description.size() + 1);
+  const unsigned data_at = text_at + text_size;
+  std::string ifd = entry(256, 3, 1, width) + entry(257, 3, 1, height) + entry(258, 3, 1, 8) +
+                    entry(259, 3, 1, 1) + entry(262, 3, 1, 1);
+  if (!description.empty()) ifd += entry(270, 2, text_size, text_at);  // tags in ascending order
+  ifd += entry(273, 4, 1, data_at) + entry(278, 3, 1, height) + entry(279, 4, 1, strip_bytes);
+  return std::string("II*\0", 4) + u32(8) + u16(entries) + ifd + u32(0) +
+         (description.empty() ? "" : description + std::string(1, '\0'));
 }
 
 // The code and message of the UserError `f` throws, or "(no error)" for both.

@@ -282,6 +282,26 @@ TEST_F(Formats, ImageJHyperstackInterleavesChannelsFastest) {
       EXPECT_EQ(v.channel(c).at(3, 2, z), s.value(z * 3 + static_cast<std::uint32_t>(c), 3, 2));
 }
 
+TEST_F(Formats, ImageJContiguousStackInOneDirectory) {
+  // ImageJ saves stacks over 4 GB with one directory and all planes back to back after it.
+  std::string planes;
+  for (int i = 0; i < 2 * 3 * 16 * 16; ++i) planes += static_cast<char>((i * 5) % 251);
+  const std::string header =
+      test::tiny_tiff(16, 16, 256, "ImageJ=1.54f\nimages=6\nchannels=2\nslices=3\nspacing=2.5\n");
+  write_bytes(path("c.tif"), header + planes);
+  const Volume v = load_volume(path("c.tif"));
+  ASSERT_EQ(v.channel_count(), 2);
+  EXPECT_EQ(v.dims(), (Dims{16, 16, 3}));
+  EXPECT_EQ(v.spacing()[2], 2.5);
+  for (int c = 0; c < 2; ++c)
+    for (int z = 0; z < 3; ++z)
+      EXPECT_EQ(v.channel(c).at(7, 9, z),
+                static_cast<unsigned char>(planes[static_cast<std::size_t>((z * 2 + c) * 256 + 9 * 16 + 7)]));
+  // One plane short: refused (before allocating, as the size is known from the header).
+  write_bytes(path("d.tif"), header + planes.substr(0, 5 * 256));
+  EXPECT_NE(test::caught([&] { probe_volume(path("d.tif")); }).message.find("truncated"), std::string::npos);
+}
+
 TEST_F(Formats, ImageJFramesLoadTheFirstTimePoint) {
   test::TiffSpec s;
   s.pages = 12;  // 2 channels x 3 slices x 2 frames
