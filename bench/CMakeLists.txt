@@ -1,1 +1,10 @@
 # Benchmarks: programs that print tables, not tests.
+add_executable(bench_methods bench_methods.cpp)
+target_link_libraries(bench_methods PRIVATE ivie_shearwarp ivie_reference ivie_slices2d ivie_gl ivie_metrics ivie_imageio ivie_volume)
+target_compile_definitions(bench_methods PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
+add_executable(bench_volume_load bench_volume_load.cpp)
+target_link_libraries(bench_volume_load PRIVATE ivie_volume)
+target_compile_definitions(bench_volume_load PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
+add_executable(bench_filters bench_filters.cpp)
+target_link_libraries(bench_filters PRIVATE ivie_filters ivie_volume)
+target_compile_definitions(bench_filters PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")

@@ -44,14 +44,19 @@ double length_per_w_of(const View& v, const glm::dvec3& d) {
 
 // The planes along w, front to back, with trapezoid-rule thicknesses: a constant slab's optical
 // depth comes out exact, as in the reference's midpoint rule.
-std::vector<Plane> make_planes(const View& v, int slices, int dir) {
+std::vector<Plane> make_planes(const View& v, int slices, double plane_factor, int dir) {
   const std::int64_t nw = v.n[2];
   std::vector<Plane> planes;
   if (nw == 1) {
     planes.push_back({0.0, 0, 0.0f, v.hi[2] - v.lo[2]});
     return planes;
   }
-  const int count = slices > 0 ? std::max(2, slices) : static_cast<int>(nw);
+  // The default is one plane per unit distance along the axis, and at least one per voxel: on
+  // anisotropic stacks (z spacing > x, y) one per voxel would sample the ray coarser than the
+  // opacity's own unit.
+  const double per_unit = std::ceil(static_cast<double>(nw - 1) * v.s[2] / v.unit - 1e-9) + 1;
+  const int count = slices > 0 ? std::max(2, slices)
+                               : std::max(2, static_cast<int>(std::lround(plane_factor * std::max(static_cast<double>(nw), per_unit))));
   const double last = static_cast<double>(nw - 1), delta = last / (count - 1);
   for (int m = 0; m < count; ++m) {
     const double w = std::clamp(dir > 0 ? m * delta : last - m * delta, 0.0, last);
@@ -87,7 +92,7 @@ bool View::to_intermediate(double x, double y, double& xi, double& yi) const {
 }
 
 View factor_view(const Field& field, const Camera& camera, int out_width, int out_height, int slices,
-                 double oversample, double max_pixels_factor) {
+                 double oversample, double plane_factor, double max_pixels_factor) {
   assert(out_width > 0 && out_height > 0 && oversample > 0 && "shearwarp::factor_view(): bad sizes");
   View v;
   v.perspective = camera.projection == Projection::perspective;
@@ -137,7 +142,7 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
     }
   }
 
-  v.planes = make_planes(v, slices, dir);
+  v.planes = make_planes(v, slices, plane_factor, dir);
   if (v.perspective) {
     // Planes behind (or at) the eye are not seen; the first one left also stands for the part of
     // its slab between it and the eye.

@@ -139,6 +139,32 @@ void sample_row(const Rows<T>& r, float au, float bu, int x0, int x1, float* out
   }
 }
 
+// sample_row() where a pixel is one voxel (orthographic, oversample 1): the interpolation weights
+// are the same for the whole row (Lacroute–Levoy's constant per-slice weights) and the loads
+// contiguous, so the loop vectorises. The ends, where clamping matters, go through sample_row().
+template <class T, bool Trilinear>
+void sample_row_unit(const Rows<T>& r, float au, int x0, int x1, float* out) {
+  const float fa = std::floor(au);
+  const int ia = static_cast<int>(fa);
+  const float t = au - fa;
+  const int xs = std::clamp(-ia, x0, x1), xe = std::clamp(r.imax - ia + 1, xs, x1);
+  if (r.di == 0 || xs >= xe) return sample_row<T, Trilinear>(r, au, 1.0f, x0, x1, out);
+  sample_row<T, Trilinear>(r, au, 1.0f, x0, xs, out);
+  const T *a = r.r00 + ia, *b = r.r01 + ia, *c = r.r10 + ia, *d = r.r11 + ia;
+  const float tv = r.tv, tw = r.tw;
+  float* o = out - x0;
+  for (int x = xs; x < xe; ++x) {
+    auto lerp = [](float p, float q, float f) { return p + f * (q - p); };
+    float v = lerp(lerp(static_cast<float>(a[x]), static_cast<float>(a[x + 1]), t),
+                   lerp(static_cast<float>(b[x]), static_cast<float>(b[x + 1]), t), tv);
+    if constexpr (Trilinear)
+      v = lerp(v, lerp(lerp(static_cast<float>(c[x]), static_cast<float>(c[x + 1]), t),
+                       lerp(static_cast<float>(d[x]), static_cast<float>(d[x + 1]), t), tv), tw);
+    o[x] = v;
+  }
+  sample_row<T, Trilinear>(r, au, 1.0f, xe, x1, out + (xe - x0));
+}
+
 int table_index(float v, float qs, float qo, int nmax) {
   const int i = static_cast<int>(v * qs + qo);
   return std::clamp(i, 0, nmax);
@@ -152,6 +178,9 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
   const int w = v.width;
   std::vector<float>& img = *f.image;
   std::vector<std::vector<Span>> active(static_cast<std::size_t>(y1 - y0), std::vector<Span>{{0, w}});
+  // Per row, the pixels composited since the spans were last refreshed: only they can have
+  // turned opaque, so only they are rescanned.
+  std::vector<Span> dirty(static_cast<std::size_t>(y1 - y0), Span{w, 0});
   std::vector<float> vals(static_cast<std::size_t>(w));
   std::vector<float> kappa;  // perspective: ray length per voxel of w, per pixel of the band
   if (v.perspective) {
@@ -168,6 +197,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
 
   for (std::size_t m = 0; m < v.planes.size(); ++m) {
     const Plane& pl = v.planes[m];
+    const bool unit_step = std::abs(pl.bu - 1.0) < 1e-9;
     bool any_active = false;
     for (int y = y0; y < y1; ++y) {
       const std::vector<Span>& act = active[static_cast<std::size_t>(y - y0)];
@@ -217,10 +247,21 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
       }
 
       float* irow = img.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 4;
+      if (!segs.empty()) {
+        Span& d = dirty[static_cast<std::size_t>(y - y0)];
+        d.x0 = std::min(d.x0, segs.front().x0);
+        d.x1 = std::max(d.x1, segs.back().x1);
+      }
       for (const Span& s : segs) {
         const auto au = static_cast<float>(pl.au), bu = static_cast<float>(pl.bu);
-        if (pl.tw > 0) sample_row<T, true>(rows, au, bu, s.x0, s.x1, vals.data());
-        else sample_row<T, false>(rows, au, bu, s.x0, s.x1, vals.data());
+        if (unit_step) {
+          if (pl.tw > 0) sample_row_unit<T, true>(rows, au, s.x0, s.x1, vals.data());
+          else sample_row_unit<T, false>(rows, au, s.x0, s.x1, vals.data());
+        } else if (pl.tw > 0) {
+          sample_row<T, true>(rows, au, bu, s.x0, s.x1, vals.data());
+        } else {
+          sample_row<T, false>(rows, au, bu, s.x0, s.x1, vals.data());
+        }
         samples += s.x1 - s.x0;
         if (f.mode == Mode::mip) {
           for (int x = s.x0; x < s.x1; ++x) {
@@ -256,39 +297,96 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
     if (f.threshold <= 1.0f && m % kSpanRefresh == kSpanRefresh - 1) {
       // Drop the pixels that became opaque from the rows' span lists.
       for (int y = y0; y < y1; ++y) {
+        Span& d = dirty[static_cast<std::size_t>(y - y0)];
+        if (d.x1 <= d.x0) continue;
         std::vector<Span>& act = active[static_cast<std::size_t>(y - y0)];
         const float* irow = img.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 4;
         std::vector<Span> next;
+        auto keep = [&](int x0, int x1) {
+          if (!next.empty() && next.back().x1 == x0) next.back().x1 = x1;
+          else next.push_back({x0, x1});
+        };
         for (const Span& s : act) {
+          if (s.x1 <= d.x0 || s.x0 >= d.x1) {
+            keep(s.x0, s.x1);
+            continue;
+          }
+          if (s.x0 < d.x0) keep(s.x0, d.x0);
+          const int end = std::min(s.x1, d.x1);
           int start = -1;
-          for (int x = s.x0; x < s.x1; ++x) {
+          for (int x = std::max(s.x0, d.x0); x < end; ++x) {
             const bool open = irow[4 * x + 3] < f.threshold;
             if (open && start < 0) start = x;
-            if (!open && start >= 0) next.push_back({start, x}), start = -1;
+            if (!open && start >= 0) keep(start, x), start = -1;
           }
-          if (start >= 0) next.push_back({start, s.x1});
+          if (start >= 0) keep(start, end);
+          if (s.x1 > d.x1) keep(d.x1, s.x1);
         }
         act = std::move(next);
+        d = {w, 0};
       }
     }
   }
   return samples;
 }
 
-// Bilinear sample of the intermediate image at (xi, yi); outside it everything is zero.
-void fetch(const std::vector<float>& img, int w, int h, double xi, double yi, float out[4]) {
-  const double fx = std::floor(xi), fy = std::floor(yi);
-  const auto x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-  const auto tx = static_cast<float>(xi - fx), ty = static_cast<float>(yi - fy);
-  for (int k = 0; k < 4; ++k) out[k] = 0.0f;
-  const float wts[4] = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
-  for (int c = 0; c < 4; ++c) {
-    const int x = x0 + (c & 1), y = y0 + (c >> 1);
-    if (x < 0 || y < 0 || x >= w || y >= h) continue;
-    const float* px = img.data() + (static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)) * 4;
-    if (px[3] <= 0.0f) continue;
-    for (int k = 0; k < 4; ++k) out[k] += wts[c] * px[k];
+// Output pixel (x, y) -> intermediate (xi, yi) = (n0 . q, n1 . q) / (d . q), q = (x, y, 1);
+// affine when orthographic (d = (0, 0, 1)). The ray exists where d . q > 0.
+struct Homography {
+  glm::dvec3 n0, n1, d;
+};
+
+Homography warp_homography(const View& v) {
+  Homography h;
+  if (v.perspective) {
+    // xi = ((eye.x - u0) a.z + (w0 - eye.z) a.x) / (p a.z) for the ray direction a(x, y).
+    const double k = (v.w0 - v.eye.z) / v.p;
+    const double sign = k >= 0 ? 1.0 : -1.0;  // so that the ray's t > 0 reads d . q > 0
+    for (int c = 0; c < 3; ++c) {
+      const glm::dvec3 a = c == 0 ? v.warp_ox : c == 1 ? v.warp_oy : v.warp_o;
+      h.n0[c] = sign * ((v.eye.x - v.u0) / v.p * a.z + k * a.x);
+      h.n1[c] = sign * ((v.eye.y - v.v0) / v.p * a.z + k * a.y);
+      h.d[c] = sign * a.z;
+    }
+    return h;
   }
+  double x0, y0, x1, y1, x2, y2;
+  v.to_intermediate(0, 0, x0, y0);
+  v.to_intermediate(1, 0, x1, y1);
+  v.to_intermediate(0, 1, x2, y2);
+  h.n0 = {x1 - x0, x2 - x0, x0};
+  h.n1 = {y1 - y0, y2 - y0, y0};
+  h.d = {0, 0, 1};
+  return h;
+}
+
+// The bilinear sample of the intermediate image for output pixel (x, y); false outside it (the
+// background exactly, as the reference's rays that miss the box: blending with zero there would
+// smear face-on edges).
+bool warp_fetch(const std::vector<float>& img, int w, int h, const Homography& m, int x, int y, float out[4]) {
+  const glm::dvec3 q(x, y, 1.0);
+  const double den = glm::dot(m.d, q);
+  if (!(den > 0)) return false;
+  const double xi = glm::dot(m.n0, q) / den, yi = glm::dot(m.n1, q) / den;
+  if (!(xi >= 0 && yi >= 0 && xi <= w - 1 && yi <= h - 1)) return false;
+  const int x0 = std::min(static_cast<int>(xi), std::max(w - 2, 0));
+  const int y0 = std::min(static_cast<int>(yi), std::max(h - 2, 0));
+  const int dx = w > 1 ? 4 : 0;
+  const std::size_t dy = h > 1 ? static_cast<std::size_t>(w) * 4 : 0;
+  const auto tx = static_cast<float>(xi - x0), ty = static_cast<float>(yi - y0);
+  const float* p = img.data() + (static_cast<std::size_t>(y0) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x0)) * 4;
+  for (int k = 0; k < 4; ++k) {
+    const float top = p[k] + tx * (p[k + dx] - p[k]);
+    const float bot = p[k + dy] + tx * (p[k + dy + dx] - p[k + dy]);
+    out[k] = top + ty * (bot - top);
+  }
+  return true;
+}
+
+// round(clamp(v, 0, 1) * 255) (to_byte() without its double and lround).
+std::uint8_t fast_byte(float v) {
+  if (!(v > 0.0f)) return 0;
+  return static_cast<std::uint8_t>(std::min(v, 1.0f) * 255.0f + 0.5f);
 }
 
 }  // namespace
@@ -312,6 +410,8 @@ struct ShearWarpRenderer::Cache {
   Mode mode = Mode::composite;
   IsoParams iso;
   Table table;
+  std::vector<std::pair<double, std::vector<float>>> corrected;  // by ray length per sample
+  std::vector<float> image;  // the intermediate image
 };
 
 ShearWarpRenderer::ShearWarpRenderer(ShearWarpOptions options)
@@ -336,7 +436,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   const int threads = options_.threads > 0 ? options_.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   stats_ = {};
 
-  const View view = shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices, options_.oversample);
+  const View view = shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices, options_.oversample, options_.plane_factor);
   stats_.axis = view.axis;
   stats_.planes = static_cast<int>(view.planes.size());
   stats_.intermediate_width = view.width;
@@ -349,11 +449,14 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   if (c.table_field != field.id || c.table_n != q.n || !(c.colormap == p.colormap) ||
       !(c.point_map == p.point_map) || c.mode != p.mode || !(c.iso == p.iso)) {
     c.table = make_table(field, p, q);
+    c.corrected.clear();
     c.table_field = field.id, c.table_n = q.n, c.colormap = p.colormap, c.point_map = p.point_map;
     c.mode = p.mode, c.iso = p.iso;
   }
 
-  std::vector<float> img(static_cast<std::size_t>(view.width) * static_cast<std::size_t>(view.height) * 4, 0.0f);
+  // The intermediate image lives in the cache: a fresh allocation each frame costs page faults.
+  std::vector<float>& img = c.image;
+  img.assign(static_cast<std::size_t>(view.width) * static_cast<std::size_t>(view.height) * 4, 0.0f);
   if (!view.planes.empty()) {
     // Samples in the axis' order, and the runs under this classification (cached).
     Cache::Axis& ax = c.axes[view.axis];
@@ -385,7 +488,6 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     f.mode = p.mode;
     f.threshold = options_.early_termination && p.mode != Mode::mip ? static_cast<float>(options_.opacity_threshold) : 2.0f;
     f.image = &img;
-    std::vector<std::pair<double, std::vector<float>>> tables;  // by ray length per sample
     std::vector<float> logs;
     if (p.mode == Mode::mip) {
       if (!p.point_map.identity()) f.mapped = c.table.mapped.data();
@@ -394,12 +496,19 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       f.log_rgba = logs.data();
     } else {
       const double kappa = view.length_per_w(0, 0);
-      tables.reserve(view.planes.size());
+      // A frame needs two or three lengths (end planes are half as thick); a few views' worth
+      // stay cached, so a still camera rebuilds nothing.
+      if (c.corrected.size() > 16) c.corrected.clear();
       for (const Plane& pl : view.planes) {
         const double k = pl.thickness * kappa;
-        auto it = std::find_if(tables.begin(), tables.end(), [&](const auto& e) { return e.first == k; });
-        if (it == tables.end()) it = tables.insert(tables.end(), {k, corrected_table(c.table, k)});
-        f.plane_table.push_back(it->second.data());
+        auto it = std::find_if(c.corrected.begin(), c.corrected.end(), [&](const auto& e) { return e.first == k; });
+        if (it == c.corrected.end()) it = c.corrected.insert(c.corrected.end(), {k, corrected_table(c.table, k)});
+        f.plane_table.push_back(nullptr);
+      }
+      // Pointers only once the cache stops growing.
+      for (std::size_t m = 0; m < view.planes.size(); ++m) {
+        const double k = view.planes[m].thickness * kappa;
+        f.plane_table[m] = std::find_if(c.corrected.begin(), c.corrected.end(), [&](const auto& e) { return e.first == k; })->second.data();
       }
     }
 
@@ -430,31 +539,28 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   RenderResult result;
   result.image = Image(p.width, p.height);
   result.slices = stats_.planes;
+  const Homography h = warp_homography(view);
   std::atomic<int> next_row{0};
+  const auto bg = glm::vec3(p.background);
   on_threads(threads, [&](int) {
     for (int y = next_row++; y < p.height; y = next_row++) {
-      for (int x = 0; x < p.width; ++x) {
-        glm::dvec3 rgb = p.background;
-        double xi, yi;
-        // Outside the intermediate image is outside the box: the background exactly, as the
-        // reference's rays that miss it (blending with zero there would smear face-on edges).
-        if (view.width > 0 && view.to_intermediate(x, y, xi, yi) && xi >= 0 && yi >= 0 &&
-            xi <= view.width - 1 && yi <= view.height - 1) {
-          float s[4];
-          fetch(img, view.width, view.height, xi, yi, s);
+      std::uint8_t* out = result.image.pixel(0, y);
+      for (int x = 0; x < p.width; ++x, out += 4) {
+        glm::vec3 rgb = bg;
+        float s[4];
+        if (view.width > 0 && warp_fetch(img, view.width, view.height, h, x, y, s)) {
           if (p.mode == Mode::mip) {
             if (s[3] > 0) {
               const glm::dvec4 col = p.colormap.at(s[0] / s[3]);
-              const double a = std::clamp(col.a, 0.0, 1.0) * s[3];
-              rgb = a * glm::dvec3(col) + (1.0 - a) * p.background;
+              const auto a = static_cast<float>(std::clamp(col.a, 0.0, 1.0)) * s[3];
+              rgb = a * glm::vec3(col) + (1.0f - a) * bg;
             }
           } else {
-            rgb = glm::dvec3(s[0], s[1], s[2]) + (1.0 - static_cast<double>(s[3])) * p.background;
+            rgb = glm::vec3(s[0], s[1], s[2]) + (1.0f - s[3]) * bg;
           }
         }
-        std::uint8_t* px = result.image.pixel(x, y);
-        for (int k = 0; k < 3; ++k) px[k] = to_byte(rgb[k]);
-        px[3] = 255;
+        for (int k = 0; k < 3; ++k) out[k] = fast_byte(rgb[k]);
+        out[3] = 255;
       }
     }
   });

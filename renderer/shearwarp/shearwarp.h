@@ -15,6 +15,9 @@ struct ShearWarpOptions {
   // Intermediate pixels per voxel on the middle plane: 1 is Lacroute–Levoy's volume resolution;
   // more is sharper when the output magnifies the volume (and costs the square of it).
   double oversample = 1.0;
+  // Planes per default plane (one per unit distance along the principal axis) when
+  // RenderParams::slices is 0: below 1 for motion frames.
+  double plane_factor = 1.0;
   bool skip_empty = true;          // skip runs of blocks that are transparent under the colour map
   bool early_termination = true;   // stop compositing pixels once their opacity reaches threshold
   // Early termination error bound: what is skipped changes a channel by at most 1 - threshold

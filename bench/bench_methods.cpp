@@ -1,0 +1,313 @@
+// The methods benchmark (issue 6): every method x quality setting on real and synthetic
+// fluorescence scenes, median render and frame (render + JPEG) times against the error to the
+// cached reference image; a table on stdout and a CSV for bench/plot_methods.py.
+// Depends on: renderer/{reference,shearwarp,slices2d,gl,metrics,imageio,volume}.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "renderer/core/errors.h"
+#include "renderer/gl/context.h"
+#include "renderer/imageio/imageio.h"
+#include "renderer/metrics/metrics.h"
+#include "renderer/reference/reference.h"
+#include "renderer/reference/synthetic.h"
+#include "renderer/shearwarp/shearwarp.h"
+#include "renderer/slices2d/slices2d.h"
+#include "renderer/volume/load.h"
+
+namespace fs = std::filesystem;
+using namespace ivie;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+struct Options {
+  std::string data = IVIE_SHARED_DATA;
+  std::string cache;
+  std::string csv = "bench_methods.csv";
+  std::string only_scene, only_method;
+  int size = 512;
+  int reps = 5;
+  bool quick = false;
+  bool no_gl = false;
+};
+
+struct Scene {
+  std::string name;
+  std::shared_ptr<const Field> field;
+};
+
+// The synthetic fluorescence stack of reference/synthetic.h, in 8 bits (values 0..255).
+std::shared_ptr<const Field> fluorescence8(Dims dims) {
+  const auto f16 = synthetic_fluorescence(dims, {1, 1, 2}, 250.0, 7);
+  Field f = make_field(dims, f16->spacing, SampleType::uint8);
+  const auto in = f16->samples<std::uint16_t>();
+  auto out = f.samples_mut<std::uint8_t>();
+  for (std::size_t i = 0; i < in.size(); ++i) out[i] = static_cast<std::uint8_t>(std::min<int>(in[i], 255));
+  finish_field(f);
+  return std::make_shared<const Field>(std::move(f));
+}
+
+std::vector<Scene> make_scenes(const Options& o) {
+  std::vector<Scene> s;
+  s.push_back({"fluo256x256x64", fluorescence8({256, 256, 64})});
+  if (!o.quick) s.push_back({"fluo512x512x64", fluorescence8({512, 512, 64})});
+  const std::vector<std::string> files =
+      o.quick ? std::vector<std::string>{"nuclear_envelope_drosophila.nrrd"}
+              : std::vector<std::string>{"dna_confocal.nrrd", "nuclear_envelope_drosophila.nrrd",
+                                         "xyz_calibrated_16bit__golgi_bfa.tif",
+                                         "xyz_8bit_calibrated_anisotropic__mri_head.tif", "embryo.nrrd"};
+  for (const auto& name : files) {
+    const fs::path path = fs::path(o.data) / name;
+    if (!fs::exists(path)) {
+      std::fprintf(stderr, "skipping %s: not found\n", path.c_str());
+      continue;
+    }
+    Volume v = load_volume(path.string());
+    s.push_back({fs::path(name).stem().string(), v.channels.at(0)});
+  }
+  return s;
+}
+
+// The value below which a fraction q of the samples lie.
+double quantile(const Field& f, double q) {
+  std::vector<double> v;
+  const std::int64_t n = f.voxel_count(), stride = std::max<std::int64_t>(1, n / 200000);
+  for (std::int64_t i = 0; i < n; i += stride) {
+    const std::int64_t x = i % f.dims[0], y = (i / f.dims[0]) % f.dims[1], z = i / (f.dims[0] * f.dims[1]);
+    v.push_back(f.at(x, y, z));
+  }
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+struct Look {
+  std::string name;
+  ColorMap map;
+};
+
+// Sparse: only the brightest few percent of voxels are visible (fluorescence as usually viewed);
+// dense: nearly everything is semi-transparent (the worst case for skipping).
+std::vector<Look> make_looks(const Field& f) {
+  const double top = f.range[1];
+  const double p95 = quantile(f, 0.95), p30 = quantile(f, 0.30), p70 = quantile(f, 0.70);
+  const double hi = std::max(p95 + 1, 0.5 * (p95 + top));
+  std::vector<Look> looks(2);
+  looks[0].name = "sparse";
+  looks[0].map.points = {{p95, 0, 0, 0, 0}, {hi, 1.0, 0.7, 0.2, 0.3}, {std::max(top, hi + 1), 1, 1, 0.8, 0.8}};
+  looks[1].name = "dense";
+  looks[1].map.points = {{p30, 0, 0, 0, 0}, {std::max(p70, p30 + 1), 0.2, 0.5, 1.0, 0.03},
+                         {std::max(top, p70 + 2), 1, 1, 1, 0.3}};
+  return looks;
+}
+
+struct ViewSpec {
+  std::string name;
+  double az, el;
+  Projection proj;
+};
+
+std::vector<ViewSpec> make_views(bool quick) {
+  if (quick) return {{"axis", 0, 0, Projection::orthographic}, {"persp", 30, 20, Projection::perspective}};
+  return {{"axis", 0, 0, Projection::orthographic},
+          {"az30", 30, 0, Projection::orthographic},
+          {"az45", 45, 0, Projection::orthographic},
+          {"oblique", 37, 28, Projection::orthographic},
+          {"persp", 30, 20, Projection::perspective}};
+}
+
+// One method at one quality setting.
+struct Setting {
+  std::string method, quality;
+  bool motion = false;  // a motion-frame setting (judged against the 30 dB target)
+  std::function<RenderResult(const RenderInput&, RenderParams)> render;
+};
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+// The reference image of a scene, from the cache when it was made before.
+Image reference_image(const Options& o, const std::string& key, const RenderInput& in, const RenderParams& p,
+                      double& ms) {
+  fs::create_directories(o.cache);
+  char name[32];
+  std::snprintf(name, sizeof name, "%016llx", static_cast<unsigned long long>(fnv1a(key)));
+  const fs::path png = fs::path(o.cache) / (std::string(name) + ".png");
+  const fs::path txt = fs::path(o.cache) / (std::string(name) + ".txt");
+  if (fs::exists(png) && fs::exists(txt)) {
+    std::ifstream t(txt);
+    std::string stored;
+    std::getline(t, stored);
+    double stored_ms = 0;
+    t >> stored_ms;
+    if (stored == key) {
+      ms = stored_ms;
+      return imageio::read_image(png.string());
+    }
+  }
+  ReferenceRenderer ref;
+  const auto t0 = Clock::now();
+  Image img = ref.render(in, p).image;
+  ms = ms_since(t0);
+  imageio::write_image(png.string(), img);
+  std::ofstream(txt) << key << "\n" << ms << "\n";
+  return img;
+}
+
+std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRenderer>& s2d) {
+  std::vector<Setting> s;
+  auto sw = std::make_shared<ShearWarpRenderer>();
+  struct Q {
+    const char* name;
+    double oversample;
+    double planes;  // planes per unit distance along the principal axis
+    bool motion;
+  };
+  for (const Q& q : {Q{"f2-p2", 2.0, 2, false}, Q{"f1.5-p2", 1.5, 2, false}, Q{"f1-p2", 1.0, 2, false},
+                     Q{"f1-p1", 1.0, 1, false}, Q{"f1-p0.5", 1.0, 0.5, true}, Q{"f0.75-p0.5", 0.75, 0.5, true},
+                     Q{"f0.5-p0.5", 0.5, 0.5, true}}) {
+    s.push_back({"shearwarp", q.name, q.motion, [sw, q](const RenderInput& in, const RenderParams& p) {
+                   ShearWarpOptions opt;
+                   opt.oversample = q.oversample;
+                   opt.plane_factor = q.planes;
+                   sw->set_options(opt);
+                   return sw->render(in, p);
+                 }});
+  }
+  for (double step : {1.0, 2.0}) {
+    auto ref = std::make_shared<ReferenceRenderer>();
+    s.push_back({"reference", "step" + std::to_string(static_cast<int>(step)), false,
+                 [ref, step](const RenderInput& in, RenderParams p) {
+                   p.step = step;
+                   return ref->render(in, p);
+                 }});
+  }
+  if (gl) {
+    s2d = std::make_unique<Slices2dRenderer>(*gl);
+    Slices2dRenderer* r = s2d.get();
+    s.push_back({"slices2d", "default", false, [r](const RenderInput& in, const RenderParams& p) { return r->render(in, p); }});
+  }
+  return s;
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  const char* home = std::getenv("HOME");
+  o.cache = std::string(home ? home : "/tmp") + "/.cache/ivie/bench_methods";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::runtime_error(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--data") o.data = next();
+    else if (a == "--cache") o.cache = next();
+    else if (a == "--csv") o.csv = next();
+    else if (a == "--size") o.size = std::stoi(next());
+    else if (a == "--reps") o.reps = std::stoi(next());
+    else if (a == "--scene") o.only_scene = next();
+    else if (a == "--method") o.only_method = next();
+    else if (a == "--quick") o.quick = true;
+    else if (a == "--no-gl") o.no_gl = true;
+    else {
+      std::printf(
+          "usage: bench_methods [--quick] [--size N] [--reps N] [--scene SUBSTR] [--method NAME]\n"
+          "                     [--data DIR] [--cache DIR] [--csv FILE] [--no-gl]\n");
+      std::exit(a == "--help" ? 0 : 2);
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = parse(argc, argv);
+  std::optional<gl::Context> gl;
+  if (!o.no_gl) {
+    try {
+      gl.emplace(gl::Context::create());
+    } catch (const UserError& e) {
+      std::fprintf(stderr, "no GL context, GL methods skipped: %s\n", e.what());
+    }
+  }
+  std::unique_ptr<Slices2dRenderer> s2d;
+  const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d);
+  std::printf("# GL renderer: %s\n", gl ? gl->renderer().c_str() : "none");
+  std::printf("# image %dx%d, %d repetitions, reference cache %s\n", o.size, o.size, o.reps, o.cache.c_str());
+
+  std::ofstream csv(o.csv);
+  csv << "scene,dims,type,view,look,method,quality,motion,render_ms,frame_ms,rmse,psnr,ssim,max_abs,"
+         "slices,reference_ms\n";
+  std::printf("%-30s %-8s %-6s %-10s %-13s %9s %9s %7s %7s %6s %4s\n", "scene", "view", "look", "method",
+              "quality", "render_ms", "frame_ms", "rmse", "psnr", "ssim", "max");
+  for (const Scene& sc : make_scenes(o)) {
+    if (!o.only_scene.empty() && sc.name.find(o.only_scene) == std::string::npos) continue;
+    const Field& f = *sc.field;
+    const RenderInput in{sc.field, nullptr};
+    const std::string dims = std::to_string(f.dims[0]) + "x" + std::to_string(f.dims[1]) + "x" + std::to_string(f.dims[2]);
+    for (const Look& look : make_looks(f)) {
+      for (const ViewSpec& vs : make_views(o.quick)) {
+        RenderParams p;
+        p.camera = orbit_camera(render_box(f), vs.az, vs.el, 1.0, vs.proj);
+        p.colormap = look.map;
+        p.width = p.height = o.size;
+        std::ostringstream key;
+        key << "v1 " << sc.name << " " << dims << " " << look.name << " " << vs.name << " " << o.size;
+        double ref_ms = 0;
+        const Image ref = reference_image(o, key.str(), in, p, ref_ms);
+        for (const Setting& s : settings) {
+          if (!o.only_method.empty() && s.method != o.only_method) continue;
+          RenderResult r = s.render(in, p);  // warm-up: caches, uploads
+          std::vector<double> render_ms, frame_ms;
+          for (int i = 0; i < o.reps; ++i) {
+            const auto t0 = Clock::now();
+            r = s.render(in, p);
+            render_ms.push_back(ms_since(t0));
+            const auto jpeg = imageio::encode_jpeg(r.image, 90);
+            frame_ms.push_back(ms_since(t0));
+            if (jpeg.empty()) return 1;
+          }
+          const double rmse = metrics::rmse(r.image, ref), psnr = metrics::psnr(r.image, ref);
+          const double ssim = metrics::ssim(r.image, ref);
+          const int maxabs = metrics::max_abs_error(r.image, ref);
+          std::printf("%-30s %-8s %-6s %-10s %-13s %9.2f %9.2f %7.3f %7.2f %6.4f %4d\n", (sc.name).c_str(),
+                      vs.name.c_str(), look.name.c_str(), s.method.c_str(), s.quality.c_str(), median(render_ms),
+                      median(frame_ms), rmse, psnr, ssim, maxabs);
+          csv << sc.name << "," << dims << "," << to_string(f.type) << "," << vs.name << "," << look.name << ","
+              << s.method << "," << s.quality << "," << (s.motion ? 1 : 0) << "," << median(render_ms) << ","
+              << median(frame_ms) << "," << rmse << "," << psnr << "," << ssim << "," << maxabs << "," << r.slices
+              << "," << ref_ms << "\n";
+          std::fflush(stdout);
+        }
+      }
+    }
+  }
+  std::printf("# CSV: %s\n", o.csv.c_str());
+  return 0;
+}
