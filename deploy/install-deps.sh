@@ -10,6 +10,7 @@ packages=(
   libtiff-dev zlib1g-dev libpng-dev libssl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-scipy
+  python3-matplotlib
 )
 missing=()
 for p in "${packages[@]}"; do
