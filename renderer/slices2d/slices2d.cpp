@@ -1,0 +1,457 @@
+// slices2d: per frame, the stack facing the viewer is drawn slice by slice (instanced quads) into
+// an RGBA32F target, then converted to RGBA8 over the background and read back top row first.
+// Depends on: renderer/gl, renderer/slices2d (plan, stacks, shaders), renderer/core, volume.
+#include "renderer/slices2d/slices2d.h"
+
+#include <algorithm>
+#include <cassert>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "renderer/core/errors.h"
+#include "renderer/gl/objects.h"
+#include "renderer/slices2d/plan.h"
+#include "renderer/slices2d/shaders.h"
+#include "renderer/slices2d/stacks.h"
+
+namespace ivie {
+
+using namespace slices2d;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+// ln(1 - a) stands for a = 1 as this (finite, so linear filtering between LUT entries never
+// makes inf - inf): times any slice weight it still gives a' = 1 to float precision.
+constexpr double kOpaqueLog = -1e9;
+
+// Everything a look-up table depends on: a frame with an equal key reuses the uploaded one.
+struct LutKey {
+  Mode mode = Mode::composite;
+  ColorMap colormap;
+  PointMap point_map;
+  IsoParams iso;
+  std::array<double, 2> range{0, 0};
+  int size = 0;
+  bool operator==(const LutKey&) const = default;
+};
+
+// The values that reach the colour map: the field's range through the point map.
+std::array<double, 2> mapped_range(const Field& f, const PointMap& m) {
+  if (m.identity()) return f.range;
+  const auto [lo, hi] = std::minmax_element(m.table.begin(), m.table.end());
+  return {*lo, *hi};
+}
+
+// A range with room in it: a constant field still maps to a valid LUT coordinate.
+std::array<double, 2> widened(std::array<double, 2> r) {
+  if (!(r[1] > r[0])) r[1] = r[0] + 1.0;
+  return r;
+}
+
+// The look-up tables of one transfer function, on the CPU.
+struct LutData {
+  std::vector<float> rgba;          // `size` entries over the field's range (mip: mapped range)
+  std::vector<float> point_map;     // mip with a point map: colour-LUT coordinate per entry
+  std::vector<int> opaque_prefix;   // entries with opacity > 0 before each index (not mip)
+};
+
+LutData build_lut(const Field& f, const RenderParams& p, int n) {
+  LutData d;
+  d.rgba.resize(static_cast<std::size_t>(n) * 4);
+  const auto in = widened(f.range);
+  const auto out = widened(mapped_range(f, p.point_map));
+  auto value_at = [n](const std::array<double, 2>& r, int i) {
+    return r[0] + (r[1] - r[0]) * i / (n - 1);
+  };
+  auto put = [&](int i, const glm::dvec4& c, double alpha) {
+    for (int k = 0; k < 3; ++k) d.rgba[static_cast<std::size_t>(i) * 4 + k] = static_cast<float>(c[k]);
+    d.rgba[static_cast<std::size_t>(i) * 4 + 3] = static_cast<float>(alpha);
+  };
+  if (p.mode == Mode::mip) {
+    for (int i = 0; i < n; ++i) {
+      const glm::dvec4 c = p.colormap.at(value_at(out, i));
+      put(i, c, std::clamp(c.a, 0.0, 1.0));
+    }
+    if (!p.point_map.identity()) {
+      d.point_map.resize(static_cast<std::size_t>(n));
+      for (int i = 0; i < n; ++i) {
+        const double t = (p.point_map(value_at(in, i)) - out[0]) / (out[1] - out[0]);
+        d.point_map[static_cast<std::size_t>(i)] = static_cast<float>((t * (n - 1) + 0.5) / n);
+      }
+    }
+    return d;
+  }
+  // The iso band's default width, as the reference defines it: 2% of the mapped range.
+  const auto mr = mapped_range(f, p.point_map);
+  double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (mr[1] - mr[0]);
+  if (!(iso_width > 0)) iso_width = 1.0;
+  d.opaque_prefix.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    const double m = p.point_map(value_at(in, i));
+    const glm::dvec4 c = p.colormap.at(m);
+    double a = std::clamp(c.a, 0.0, 1.0);
+    if (p.mode == Mode::iso) {
+      double band = 0.0;
+      for (double v : p.iso.values) band = std::max(band, 1.0 - std::abs(m - v) / iso_width);
+      a *= band;
+    }
+    const double stored =
+        p.mode == Mode::boundary ? a : (a >= 1.0 ? kOpaqueLog : std::max(std::log1p(-a), kOpaqueLog));
+    put(i, c, stored);
+    d.opaque_prefix[static_cast<std::size_t>(i) + 1] = d.opaque_prefix[static_cast<std::size_t>(i)] + (a > 0.0);
+  }
+  return d;
+}
+
+gl::Texture make_lut_texture(const gl::Api& gl, GLenum internal, GLenum format,
+                             const std::vector<float>& data, int n) {
+  gl::Texture t = gl::Texture::create(gl);
+  gl.BindTexture(GL_TEXTURE_1D, t.id());
+  gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_BASE_LEVEL, 0);
+  gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MAX_LEVEL, 0);
+  gl.TexImage1D(GL_TEXTURE_1D, 0, static_cast<GLint>(internal), n, 0, format, GL_FLOAT,
+                data.data());
+  return t;
+}
+
+// True when some slice lies between two layers (then each fragment mixes two fetches).
+bool needs_interpolation(const SlicePlan& plan, const Field& f) {
+  const double inv = 1.0 / f.spacing[plan.axis];
+  const double last = static_cast<double>(f.dims[plan.axis] - 1);
+  for (int i = 0; i < plan.count; ++i) {
+    const double layer = std::clamp(plan.position(i) * inv, 0.0, last);
+    if (std::abs(layer - std::round(layer)) > 1e-6) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+struct Slices2dRenderer::State {
+  State(gl::Context& c, Slices2dOptions o)
+      : context(c), gl(c.gl()), options(o), stacks(c.gl(), o.cache_fields) {}
+
+  gl::Context& context;
+  const gl::Api& gl;
+  Slices2dOptions options;
+  StackCache stacks;
+  Slices2dStats stats;
+  gl::VertexArray vao;  // empty: the quads come from gl_VertexID, but core GL needs one bound
+
+  // Look-up tables and what they were made from.
+  LutKey lut_key;
+  LutData lut;
+  gl::Texture lut_texture, point_map_texture;
+
+  // Render targets, kept while frames keep their size.
+  int width = 0, height = 0;
+  gl::Texture accumulation;
+  gl::Framebuffer accumulation_fb;
+  gl::Renderbuffer output;
+  gl::Framebuffer output_fb;
+
+  std::map<int, gl::Program> slice_programs;
+  gl::Program final_programs[2];  // composite, mip
+
+  void ensure_targets(int w, int h);
+  int lut_size(const Field& f) const;
+  void ensure_lut(const Field& f, const RenderParams& p);
+  const gl::Program& slice_program(const SliceVariant& v);
+  const gl::Program& final_program(bool mip);
+  bool may_show(const Stack& stack, const SlicePlan& plan, const Field& f, int i) const;
+  int draw_slices(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
+  void draw_final(const RenderParams& p, const SlicePlan& plan);
+};
+
+void Slices2dRenderer::State::ensure_targets(int w, int h) {
+  if (w == width && h == height) return;
+  GLint max_rb = 0, max_tex = 0, max_vp[2] = {0, 0};
+  gl.GetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
+  gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
+  gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, max_vp);
+  const int limit = std::min({max_rb, max_tex, max_vp[0], max_vp[1]});
+  if (w > limit || h > limit)
+    throw UserError("too_large", w > limit ? "image.width" : "image.height",
+                    "image: " + std::to_string(w) + "x" + std::to_string(h) +
+                        " exceeds this GL's limit of " + std::to_string(limit) + " pixels a side");
+  accumulation = gl::Texture::create(gl);
+  gl.BindTexture(GL_TEXTURE_2D, accumulation.id());
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+  gl.TexImage2D(GL_TEXTURE_2D, 0, options.half_float ? GL_RGBA16F : GL_RGBA32F, w, h, 0, GL_RGBA,
+                GL_FLOAT, nullptr);
+  accumulation_fb = gl::Framebuffer::create(gl);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, accumulation_fb.id());
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, accumulation.id(), 0);
+  const GLenum acc_status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+  output = gl::Renderbuffer::create(gl);
+  gl.BindRenderbuffer(GL_RENDERBUFFER, output.id());
+  gl.RenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, w, h);
+  output_fb = gl::Framebuffer::create(gl);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, output_fb.id());
+  gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, output.id());
+  const GLenum out_status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+  gl::check_error(gl, "Slices2dRenderer: render targets");
+  assert(acc_status == GL_FRAMEBUFFER_COMPLETE && out_status == GL_FRAMEBUFFER_COMPLETE &&
+         "Slices2dRenderer::render(): float or RGBA8 render target incomplete");
+  (void)acc_status, (void)out_status;
+  width = w, height = h;
+}
+
+int Slices2dRenderer::State::lut_size(const Field& f) const {
+  // 8-bit data: 16 entries per data step. 16-bit and float data: as fine as a 1-D texture
+  // allows up to 16384 (4 data steps per entry over a full 16-bit range).
+  GLint max_tex = 0;
+  gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
+  return std::min(f.type == SampleType::uint8 ? 4096 : 16384, static_cast<int>(max_tex));
+}
+
+void Slices2dRenderer::State::ensure_lut(const Field& f, const RenderParams& p) {
+  LutKey key{p.mode, p.colormap, p.point_map, p.iso, f.range, lut_size(f)};
+  // Iso parameters and the point map only matter where the mode uses them.
+  if (p.mode != Mode::iso) key.iso = {};
+  if (lut_texture && key == lut_key) return;
+  lut = build_lut(f, p, key.size);
+  lut_texture = make_lut_texture(gl, GL_RGBA32F, GL_RGBA, lut.rgba, key.size);
+  point_map_texture = lut.point_map.empty()
+                          ? gl::Texture()
+                          : make_lut_texture(gl, GL_R32F, GL_RED, lut.point_map, key.size);
+  gl::check_error(gl, "Slices2dRenderer: look-up tables");
+  lut_key = std::move(key);
+  ++stats.lut_uploads;
+}
+
+const gl::Program& Slices2dRenderer::State::slice_program(const SliceVariant& v) {
+  auto it = slice_programs.find(v.key());
+  if (it == slice_programs.end())
+    it = slice_programs
+             .emplace(v.key(), gl::make_program(gl, slice_vertex_source(v),
+                                                slice_fragment_source(v), "slices2d slice pass"))
+             .first;
+  return it->second;
+}
+
+const gl::Program& Slices2dRenderer::State::final_program(bool mip) {
+  gl::Program& prog = final_programs[mip];
+  if (!prog)
+    prog = gl::make_program(gl, final_vertex_source(), final_fragment_source(mip),
+                            "slices2d final pass");
+  return prog;
+}
+
+bool Slices2dRenderer::State::may_show(const Stack& stack, const SlicePlan& plan, const Field& f,
+                                       int i) const {
+  const int n = lut_key.size;
+  const double last = static_cast<double>(f.dims[plan.axis] - 1);
+  const double layer = std::clamp(plan.position(i) / f.spacing[plan.axis], 0.0, last);
+  const auto k0 = static_cast<std::size_t>(std::floor(layer)), k1 = static_cast<std::size_t>(std::ceil(layer));
+  const double vlo = std::min(stack.layer_range[k0][0], stack.layer_range[k1][0]);
+  const double vhi = std::max(stack.layer_range[k0][1], stack.layer_range[k1][1]);
+  const auto in = widened(f.range);
+  // The LUT entries the slice's values can touch, with the neighbours linear filtering reads.
+  auto entry = [&](double v) { return (v - in[0]) / (in[1] - in[0]) * (n - 1); };
+  const int lo = std::clamp(static_cast<int>(std::floor(entry(vlo))), 0, n - 1);
+  const int hi = std::clamp(static_cast<int>(std::ceil(entry(vhi))), 0, n - 1);
+  return lut.opaque_prefix[static_cast<std::size_t>(hi) + 1] > lut.opaque_prefix[static_cast<std::size_t>(lo)];
+}
+
+int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderParams& p,
+                                         const SlicePlan& plan) {
+  const Field& f = *in.field;
+  const int a = plan.axis;
+  const auto [u, v] = plane_axes(a);
+  const Stack& stack = stacks.get(f, a);
+  const Stack* gradient = p.mode == Mode::boundary ? &stacks.get(*in.gradient, a) : nullptr;
+  const bool mip = p.mode == Mode::mip;
+  const bool perspective = p.camera.projection == Projection::perspective;
+  SliceVariant variant;
+  variant.kind = mip ? (lut.point_map.empty() ? SliceKind::mip : SliceKind::mip_mapped)
+                     : (gradient ? SliceKind::boundary : SliceKind::composite);
+  variant.perspective = perspective;
+  variant.interpolate = needs_interpolation(plan, f);
+  const GLuint prog = slice_program(variant).id();
+  gl.UseProgram(prog);
+  auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
+  auto vec3 = [&](const char* name, const glm::dvec3& x) {
+    gl.Uniform3f(loc(name), static_cast<float>(x.x), static_cast<float>(x.y), static_cast<float>(x.z));
+  };
+  auto real = [&](const char* name, double x) { gl.Uniform1f(loc(name), static_cast<float>(x)); };
+
+  const CameraRays rays(p.camera, p.width, p.height);
+  const glm::mat4 mvp(rays.projection_matrix(plan.near, plan.far) * rays.view_matrix());
+  gl.UniformMatrix4fv(loc("u_mvp"), 1, GL_FALSE, &mvp[0][0]);
+  glm::dvec3 origin(0.0), edge_u(0.0), edge_v(0.0), axis(0.0);
+  origin[u] = plan.box.lo[u], origin[v] = plan.box.lo[v];
+  edge_u[u] = plan.box.hi[u] - plan.box.lo[u];
+  edge_v[v] = plan.box.hi[v] - plan.box.lo[v];
+  axis[a] = 1.0;
+  vec3("u_origin", origin), vec3("u_edge_u", edge_u), vec3("u_edge_v", edge_v), vec3("u_axis", axis);
+  // Texel centres sit on the voxels: coordinate (x / s + 0.5) / n.
+  auto dim = [&](int b) { return static_cast<double>(f.dims[b]); };
+  auto tc_scale = [&](int b) { return (plan.box.hi[b] - plan.box.lo[b]) / f.spacing[b] / dim(b); };
+  auto tc_offset = [&](int b) { return (plan.box.lo[b] / f.spacing[b] + 0.5) / dim(b); };
+  gl.Uniform2f(loc("u_tc_scale"), static_cast<float>(tc_scale(u)), static_cast<float>(tc_scale(v)));
+  gl.Uniform2f(loc("u_tc_offset"), static_cast<float>(tc_offset(u)), static_cast<float>(tc_offset(v)));
+  real("u_first_pos", plan.first), real("u_spacing", plan.count > 1 ? plan.spacing : 0.0);
+  real("u_layer_scale", 1.0 / f.spacing[a]);
+  real("u_last_layer", static_cast<double>(f.dims[a] - 1));
+  gl.Uniform1i(loc("u_count"), plan.count);
+
+  const double scale = texel_scale(f.type);
+  const auto range = widened(f.range);
+  const int n = lut_key.size;
+  real("u_lut_a", scale / (range[1] - range[0]) * (n - 1) / n);
+  real("u_lut_b", (0.5 - range[0] / (range[1] - range[0]) * (n - 1)) / n);
+  const double k = plan.spacing / f.unit();
+  real("u_k", perspective ? k : k / std::abs(rays.forward()[a]));
+  vec3("u_eye", p.camera.eye);
+  gl.Uniform1i(loc("u_stack"), 0), gl.Uniform1i(loc("u_lut"), 1);
+  gl.Uniform1i(loc("u_gradient"), 2), gl.Uniform1i(loc("u_point_map"), 3);
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.BindTexture(GL_TEXTURE_2D_ARRAY, stack.texture.id());
+  gl.ActiveTexture(GL_TEXTURE1);
+  gl.BindTexture(GL_TEXTURE_1D, lut_texture.id());
+  if (gradient) {
+    const Field& g = *in.gradient;
+    const double threshold = p.boundary.threshold;
+    const double bscale = p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - threshold;
+    real("u_gradient_scale", texel_scale(g.type));
+    real("u_threshold", threshold);
+    // scale <= 0 (no gradient above the threshold): the factor is the step g > threshold.
+    real("u_inv_scale", bscale > 0 ? 1.0 / bscale : 1e30);
+    gl.ActiveTexture(GL_TEXTURE2);
+    gl.BindTexture(GL_TEXTURE_2D_ARRAY, gradient->texture.id());
+  }
+  if (point_map_texture) {
+    gl.ActiveTexture(GL_TEXTURE3);
+    gl.BindTexture(GL_TEXTURE_1D, point_map_texture.id());
+  }
+  gl.ActiveTexture(GL_TEXTURE0);
+
+  gl.Enable(GL_BLEND);
+  if (mip) {
+    gl.BlendEquation(GL_MAX);
+  } else {
+    // Front to back, colours not premultiplied: C += (1 - A) a' c, A += (1 - A) a'.
+    gl.BlendEquation(GL_FUNC_ADD);
+    gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
+  }
+  gl.BindVertexArray(vao.id());
+
+  // Two runs in front-to-back order; transparent slices at either end of each are not drawn
+  // (mip has no transparent slices: its colour map comes after the maximum).
+  int drawn = 0;
+  auto run = [&](int from, int to, int step) {  // slices from, from+step, ..., to (inclusive)
+    if (!mip) {
+      while (from != to + step && !may_show(stack, plan, f, from)) from += step;
+      if (from == to + step) return;
+      while (!may_show(stack, plan, f, to)) to -= step;
+    }
+    const int count = (to - from) * step + 1;
+    gl.Uniform1i(loc("u_first"), from);
+    gl.Uniform1i(loc("u_step"), step);
+    gl.DrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, count);
+    drawn += count;
+  };
+  if (plan.split < plan.count) run(plan.split, plan.count - 1, +1);
+  if (plan.split > 0) run(plan.split - 1, 0, -1);
+  gl.Disable(GL_BLEND);
+  return drawn;
+}
+
+void Slices2dRenderer::State::draw_final(const RenderParams& p, const SlicePlan& plan) {
+  const bool mip = p.mode == Mode::mip;
+  const GLuint prog = final_program(mip).id();
+  gl.UseProgram(prog);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "u_acc"), 0);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "u_lut"), 1);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "u_height"), height);
+  gl.Uniform3f(gl.GetUniformLocation(prog, "u_background"), static_cast<float>(p.background.r),
+               static_cast<float>(p.background.g), static_cast<float>(p.background.b));
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.BindTexture(GL_TEXTURE_2D, accumulation.id());
+  gl.ActiveTexture(GL_TEXTURE1);
+  gl.BindTexture(GL_TEXTURE_1D, lut_texture.id());
+  gl.ActiveTexture(GL_TEXTURE0);
+  // Only the footprint, flipped: the clear already put the background everywhere else.
+  gl.Enable(GL_SCISSOR_TEST);
+  gl.Scissor(plan.x0, height - plan.y1, plan.x1 - plan.x0, plan.y1 - plan.y0);
+  gl.BindVertexArray(vao.id());
+  gl.DrawArrays(GL_TRIANGLES, 0, 3);
+  gl.Disable(GL_SCISSOR_TEST);
+}
+
+Slices2dRenderer::Slices2dRenderer(gl::Context& context, Slices2dOptions options)
+    : s_(std::make_unique<State>(context, options)) {
+  s_->vao = gl::VertexArray::create(s_->gl);
+}
+
+Slices2dRenderer::~Slices2dRenderer() = default;
+
+std::string Slices2dRenderer::device() const { return s_->context.renderer(); }
+
+const Slices2dStats& Slices2dRenderer::stats() const { return s_->stats; }
+
+RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderParams& p) {
+  const auto start = Clock::now();
+  assert(input.field && input.field->voxel_count() > 0 && "Slices2dRenderer::render(): no field");
+  assert(p.width > 0 && p.height > 0 && "Slices2dRenderer::render(): empty image");
+  assert((p.mode != Mode::boundary ||
+          (input.gradient && input.gradient->dims == input.field->dims)) &&
+         "Slices2dRenderer::render(): boundary mode needs a gradient of the field's dims");
+  State& s = *s_;
+  const gl::Api& gl = s.gl;
+  s.context.make_current();
+  const Field& f = *input.field;
+  s.ensure_targets(p.width, p.height);
+  s.ensure_lut(f, p);
+  const SlicePlan plan = plan_slices(f, p.camera, p.width, p.height, p.slices);
+
+  gl.BindFramebuffer(GL_FRAMEBUFFER, s.accumulation_fb.id());
+  gl.Viewport(0, 0, p.width, p.height);
+  gl.Enable(GL_SCISSOR_TEST);
+  gl.Scissor(plan.x0, plan.y0, plan.x1 - plan.x0, plan.y1 - plan.y0);
+  const float clear[4] = {p.mode == Mode::mip ? -1.0f : 0.0f, 0.0f, 0.0f, 0.0f};
+  gl.ClearBufferfv(GL_COLOR, 0, clear);
+  gl.Disable(GL_SCISSOR_TEST);
+  const int drawn = plan.visible ? s.draw_slices(input, p, plan) : 0;
+
+  gl.BindFramebuffer(GL_FRAMEBUFFER, s.output_fb.id());
+  gl.ClearColor(static_cast<float>(p.background.r), static_cast<float>(p.background.g),
+                static_cast<float>(p.background.b), 1.0f);
+  gl.Clear(GL_COLOR_BUFFER_BIT);
+  if (plan.visible) s.draw_final(p, plan);
+  gl.Finish();
+
+  RenderResult result;
+  result.image = Image(p.width, p.height);
+  const auto readback = Clock::now();
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+  gl.ReadPixels(0, 0, p.width, p.height, GL_RGBA, GL_UNSIGNED_BYTE, result.image.rgba.data());
+  result.readback_ms = ms_since(readback);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  gl::check_error(gl, "Slices2dRenderer::render()");
+
+  s.stats.axis = plan.axis;
+  s.stats.slices = plan.count;
+  s.stats.drawn = drawn;
+  s.stats.texture_uploads = s.stacks.uploads();
+  result.slices = plan.count;
+  result.render_ms = ms_since(start);
+  return result;
+}
+
+}  // namespace ivie
