@@ -70,7 +70,8 @@ struct Ellipsoid {
   // The squared norm's x-y part: voxel loops compute it once per column.
   double planar2(double x, double y) const {
     const double dx = x - center.x, dy = y - center.y;
-    const double qx = (cos_a * dx + sin_a * dy) / radii.x, qy = (-sin_a * dx + cos_a * dy) / radii.y;
+    const double qx = (cos_a * dx + sin_a * dy) / radii.x,
+                 qy = (-sin_a * dx + cos_a * dy) / radii.y;
     return qx * qx + qy * qy;
   }
   double norm_from(double planar2, double z) const {
@@ -100,16 +101,21 @@ struct Cell {
     const double wave = 1.0 + 0.07 * (e3 * lobes[0]).imag() + 0.05 * (e5 * lobes[1]).imag();
     return body.planar2(body.center.x + dx / wave, body.center.y + dy / wave);
   }
-  double body_norm(const glm::dvec3& p) const { return body.norm_from(body_planar2(p.x, p.y), p.z); }
+  double body_norm(const glm::dvec3& p) const {
+    return body.norm_from(body_planar2(p.x, p.y), p.z);
+  }
 };
 
 Cell make_cell(const glm::dvec3& extent, Rng& rng) {
   const glm::dvec3 mid = 0.5 * extent;
   const Ellipsoid nucleus(mid + extent * glm::dvec3(0.07, -0.04, 0.0),
                           extent * glm::dvec3(0.16, 0.13, 0.14), 0.5);
-  Cell cell{Ellipsoid(mid, extent * glm::dvec3(0.44, 0.36, 0.3), 0.25), nucleus, {},
+  Cell cell{Ellipsoid(mid, extent * glm::dvec3(0.44, 0.36, 0.3), 0.25),
+            nucleus,
+            {},
             // Beside the nucleus, on the side of the cell's larger cytoplasm.
-            nucleus.center + glm::dvec3(-1.35 * nucleus.radii.x, 0.2, 0), {}};
+            nucleus.center + glm::dvec3(-1.35 * nucleus.radii.x, 0.2, 0),
+            {}};
   for (int i = 0; i < 2; ++i) {
     const glm::dvec3 offset{rng.normal() * 0.3, rng.normal() * 0.3, rng.normal() * 0.2};
     cell.nucleoli.emplace_back(nucleus.center + offset * nucleus.radii,
@@ -123,14 +129,16 @@ Cell make_cell(const glm::dvec3& extent, Rng& rng) {
 // along z. It is separable, so a splat costs three short rows of exponentials, not a cube.
 class PsfSplat {
  public:
-  PsfSplat(Dims dims, glm::dvec3 spacing, glm::dvec3 sigma) : dims_(dims), sp_(spacing), sigma_(sigma) {}
+  PsfSplat(Dims dims, glm::dvec3 spacing, glm::dvec3 sigma)
+      : dims_(dims), sp_(spacing), sigma_(sigma) {}
   void add(const glm::dvec3& p, double weight, std::vector<float>& out) {
     std::array<std::int64_t, 3> lo{}, hi{};
     for (int a = 0; a < 3; ++a) {
       const double reach = 3 * sigma_[a];
-      lo[a] = std::max<std::int64_t>(0, static_cast<std::int64_t>(std::ceil((p[a] - reach) / sp_[a])));
-      hi[a] = std::min<std::int64_t>(dims_[a] - 1,
-                                     static_cast<std::int64_t>(std::floor((p[a] + reach) / sp_[a])));
+      lo[a] =
+          std::max<std::int64_t>(0, static_cast<std::int64_t>(std::ceil((p[a] - reach) / sp_[a])));
+      hi[a] = std::min<std::int64_t>(
+          dims_[a] - 1, static_cast<std::int64_t>(std::floor((p[a] + reach) / sp_[a])));
       if (hi[a] < lo[a]) return;
       g_[a].clear();
       for (auto i = lo[a]; i <= hi[a]; ++i) {
@@ -158,8 +166,8 @@ class PsfSplat {
 // persistent random curvature, slide around the nucleus and end at the cell's rim.
 void draw_microtubules(const Cell& cell, const DemoOptions& o, Rng& rng, std::vector<float>& out) {
   constexpr int filaments = 64;
-  constexpr double step = 0.1;   // µm along the filament
-  constexpr double peak = 90.0;  // photons on a filament's axis
+  constexpr double step = 0.1;               // µm along the filament
+  constexpr double peak = 90.0;              // photons on a filament's axis
   const glm::dvec3 sigma{0.18, 0.18, 0.45};  // µm: a high-NA objective's PSF
   PsfSplat psf(o.dims, glm::dvec3(o.spacing[0], o.spacing[1], o.spacing[2]), sigma);
   // Integrating the PSF along the line gives sqrt(2π)·σ per unit weight: divide it out so the
@@ -167,7 +175,8 @@ void draw_microtubules(const Cell& cell, const DemoOptions& o, Rng& rng, std::ve
   const double weight = peak * step / (std::sqrt(2 * std::numbers::pi) * sigma.x);
   for (int f = 0; f < filaments; ++f) {
     const double theta0 = 2 * std::numbers::pi * (f + rng.uniform()) / filaments;
-    glm::dvec3 dir = glm::normalize(glm::dvec3(std::cos(theta0), std::sin(theta0), 0.25 * rng.normal()));
+    glm::dvec3 dir =
+        glm::normalize(glm::dvec3(std::cos(theta0), std::sin(theta0), 0.25 * rng.normal()));
     glm::dvec3 p = cell.centrosome + 0.3 * dir;
     const double curvature = 0.004 * rng.normal();  // rad per step: radii of 25 µm and more
     for (int s = 0; s < 600 && cell.body_norm(p) < 0.96; ++s) {
@@ -191,9 +200,9 @@ void draw_microtubules(const Cell& cell, const DemoOptions& o, Rng& rng, std::ve
 std::uint16_t expose(double photons, double bleach, std::uint64_t h, bool noise) {
   constexpr double gain = 10.0, offset = 100.0, read_noise = 1.5, autofluorescence = 1.0;
   const double lambda = (photons + autofluorescence) * bleach;
-  const double counts =
-      noise ? std::max(0.0, lambda + std::sqrt(lambda) * normalish(h) + read_noise * normalish(mix(h)))
-            : lambda;
+  const double counts = noise ? std::max(0.0, lambda + std::sqrt(lambda) * normalish(h) +
+                                                  read_noise * normalish(mix(h)))
+                              : lambda;
   return static_cast<std::uint16_t>(std::min(65535.0, offset + gain * counts + 0.5));
 }
 
@@ -246,7 +255,8 @@ Volume make_demo_volume(const DemoOptions& o) {
                                    0.3 * value_noise(2.0 * q, o.seed + 1) +
                                    0.1 * value_noise(4.0 * q, o.seed + 2);
             // Heterochromatin lines the envelope; nucleoli are dark holes.
-            double c = 0.25 + 1.2 * texture * texture + 0.5 * std::exp(-std::pow((1 - rn) / 0.1, 2));
+            double c =
+                0.25 + 1.2 * texture * texture + 0.5 * std::exp(-std::pow((1 - rn) / 0.1, 2));
             for (const auto& nl : cell.nucleoli) c *= 1 - 0.75 * inside(nl.norm(p), 0.3);
             chromatin = nuc * c;
           }

@@ -28,30 +28,41 @@ namespace volume {
 std::size_t file_type_size(FileType t) {
   switch (t) {
     case FileType::uint8:
-    case FileType::int8: return 1;
+    case FileType::int8:
+      return 1;
     case FileType::uint16:
-    case FileType::int16: return 2;
-    case FileType::float32: return 4;
+    case FileType::int16:
+      return 2;
+    case FileType::float32:
+      return 4;
   }
   return 0;
 }
 
 const char* to_string(FileType t) {
   switch (t) {
-    case FileType::uint8: return "uint8";
-    case FileType::int8: return "int8";
-    case FileType::uint16: return "uint16";
-    case FileType::int16: return "int16";
-    case FileType::float32: return "float32";
+    case FileType::uint8:
+      return "uint8";
+    case FileType::int8:
+      return "int8";
+    case FileType::uint16:
+      return "uint16";
+    case FileType::int16:
+      return "int16";
+    case FileType::float32:
+      return "float32";
   }
   return "?";
 }
 
 FileType file_type_of(SampleType t) {
   switch (t) {
-    case SampleType::uint8: return FileType::uint8;
-    case SampleType::uint16: return FileType::uint16;
-    case SampleType::float32: return FileType::float32;
+    case SampleType::uint8:
+      return FileType::uint8;
+    case SampleType::uint16:
+      return FileType::uint16;
+    case SampleType::float32:
+      return FileType::float32;
   }
   return FileType::uint8;
 }
@@ -63,10 +74,13 @@ SampleType loaded_type(FileType t) {
 SampleType storage_type(FileType t) {
   switch (t) {
     case FileType::uint8:
-    case FileType::int8: return SampleType::uint8;
+    case FileType::int8:
+      return SampleType::uint8;
     case FileType::uint16:
-    case FileType::int16: return SampleType::uint16;
-    case FileType::float32: return SampleType::float32;
+    case FileType::int16:
+      return SampleType::uint16;
+    case FileType::float32:
+      return SampleType::float32;
   }
   return SampleType::uint8;
 }
@@ -183,8 +197,8 @@ Volume finish_volume(const std::string& path, std::vector<Field> fields, FileTyp
 
 std::string normalize_unit(const std::string& unit) {
   static const std::vector<std::pair<std::vector<std::string>, std::string>> names = {
-      {{"micron", "microns", "micrometer", "micrometre", "um", "\\u00B5m", "\\u00b5m",
-        "\xC2\xB5m", "\xCE\xBCm", "µm"},
+      {{"micron", "microns", "micrometer", "micrometre", "um", "\\u00B5m", "\\u00b5m", "\xC2\xB5m",
+        "\xCE\xBCm", "µm"},
        "µm"},
       {{"nanometer", "nanometre", "nm"}, "nm"},
       {{"millimeter", "millimetre", "mm"}, "mm"},
@@ -298,7 +312,8 @@ class GzipSource final : public ByteSource {
         // Concatenated gzip members (as `cat a.gz b.gz` makes) are one stream.
         if (left > 0 && inflateReset(&z_) != Z_OK) throw file_error(path_, "zlib reset failed");
       } else if (rc != Z_OK && rc != Z_BUF_ERROR) {
-        throw file_error(path_, std::string("corrupt gzip data: ") + (z_.msg ? z_.msg : "zlib error"));
+        throw file_error(path_,
+                         std::string("corrupt gzip data: ") + (z_.msg ? z_.msg : "zlib error"));
       }
     }
   }
@@ -377,15 +392,17 @@ Format sniff(const std::string& path) {
   if (m.starts_with("NRRD000")) return Format::nrrd;
 
   std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (got == 0) throw file_error(path, "the file is empty");
   if (ext == ".tif" || ext == ".tiff")
     throw file_error(path, "wrong magic bytes for a TIFF file (expected II*\\0 or MM\\0*)");
   if (ext == ".nrrd" || ext == ".nhdr")
     throw file_error(path, "wrong magic bytes for a NRRD file (expected NRRD000x)");
   if (ext == ".raw")
-    throw file_error(path, "a raw file has no header: load it with explicit dims, type and "
-                           "spacing (load_raw)");
+    throw file_error(path,
+                     "a raw file has no header: load it with explicit dims, type and "
+                     "spacing (load_raw)");
   const std::string what = ext.empty() ? "the file" : "the '" + ext + "' file";
   throw file_error(path, "unsupported format: " + what +
                              " is neither TIFF nor NRRD (supported: TIFF, OME-TIFF, NRRD, raw)");
@@ -405,13 +422,14 @@ VolumeInfo probe_volume(const std::string& path) {
 Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options) {
   const auto type = volume::file_type_of(spec.type);
   auto info = volume::make_info(path, "raw", spec.dims, spec.channels, type, spec.spacing, "");
-  const std::size_t need = volume::checked_bytes(path, spec.dims, spec.channels, sample_size(spec.type));
+  const std::size_t need =
+      volume::checked_bytes(path, spec.dims, spec.channels, sample_size(spec.type));
   volume::check_budget(path, need, options);
   const std::size_t have = volume::file_size_of(path);
   if (have < spec.header_bytes || have - spec.header_bytes < need)
-    throw file_error(path, "truncated: " + std::to_string(spec.header_bytes) + " header bytes and " +
-                               std::to_string(need) + " sample bytes expected, the file has " +
-                               std::to_string(have));
+    throw file_error(path, "truncated: " + std::to_string(spec.header_bytes) +
+                               " header bytes and " + std::to_string(need) +
+                               " sample bytes expected, the file has " + std::to_string(have));
   auto fields = volume::allocate_channels(path, info, type, options);
   auto source = volume::open_plain(path, spec.header_bytes);
   const bool swap = spec.big_endian != (std::endian::native == std::endian::big);

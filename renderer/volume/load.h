@@ -1,5 +1,6 @@
-// Volume loaders: TIFF (ImageJ hyperstacks, OME-TIFF), NRRD and headerless raw, with metadata probing.
-// Depends on: renderer/volume/volume.h, renderer/core/errors.h; libtiff and zlib in the .cpp files.
+// Volume loaders: TIFF (ImageJ hyperstacks, OME-TIFF), NRRD and headerless raw, with metadata
+// probing. Depends on: renderer/volume/volume.h, renderer/core/errors.h; libtiff and zlib in the
+// .cpp files.
 #pragma once
 #include <cstddef>
 #include <string>
@@ -17,13 +18,14 @@ struct LoadOptions {
 
 // What a file holds, read from its header only (no samples): the server lists volumes with it.
 struct VolumeInfo {
-  std::string name;                // the file name, without directories
-  std::string format;              // "tiff", "imagej-tiff", "ome-tiff", "nrrd", "raw", "demo"
+  std::string name;    // the file name, without directories
+  std::string format;  // "tiff", "imagej-tiff", "ome-tiff", "nrrd", "raw", "demo"
   Dims dims{0, 0, 0};
   Spacing spacing{1, 1, 1};
-  std::string unit;                // "µm", "mm", ... or "" when the file does not say
-  SampleType type = SampleType::uint8;  // what load_volume() gives (for signed files: see file_type)
-  std::string file_type;           // the type stored in the file: "uint8", "int16", "float32", ...
+  std::string unit;  // "µm", "mm", ... or "" when the file does not say
+  SampleType type =
+      SampleType::uint8;  // what load_volume() gives (for signed files: see file_type)
+  std::string file_type;  // the type stored in the file: "uint8", "int16", "float32", ...
   int channels = 1;
   std::vector<std::string> notes;  // what was assumed, e.g. "spacing not stored: 1 1 1 assumed"
 

@@ -17,7 +17,7 @@ namespace {
 struct NrrdHeader {
   VolumeInfo info;
   FileType type = FileType::uint8;
-  std::string data_path;    // the header's own file when attached
+  std::string data_path;  // the header's own file when attached
   std::size_t data_offset = 0;
   std::int64_t byte_skip = 0;  // -1: the data is the last bytes of the file (raw only)
   std::int64_t line_skip = 0;
@@ -40,21 +40,21 @@ std::vector<std::string> words(const std::string& s) {
 
 FileType parse_type(const std::string& path, const std::string& t) {
   static const std::map<std::string, FileType> types = {
-      {"uchar", FileType::uint8},        {"unsigned char", FileType::uint8},
-      {"uint8", FileType::uint8},        {"uint8_t", FileType::uint8},
-      {"signed char", FileType::int8},   {"int8", FileType::int8},
-      {"int8_t", FileType::int8},        {"ushort", FileType::uint16},
+      {"uchar", FileType::uint8},           {"unsigned char", FileType::uint8},
+      {"uint8", FileType::uint8},           {"uint8_t", FileType::uint8},
+      {"signed char", FileType::int8},      {"int8", FileType::int8},
+      {"int8_t", FileType::int8},           {"ushort", FileType::uint16},
       {"unsigned short", FileType::uint16}, {"unsigned short int", FileType::uint16},
-      {"uint16", FileType::uint16},      {"uint16_t", FileType::uint16},
-      {"short", FileType::int16},        {"short int", FileType::int16},
-      {"signed short", FileType::int16}, {"signed short int", FileType::int16},
-      {"int16", FileType::int16},        {"int16_t", FileType::int16},
+      {"uint16", FileType::uint16},         {"uint16_t", FileType::uint16},
+      {"short", FileType::int16},           {"short int", FileType::int16},
+      {"signed short", FileType::int16},    {"signed short int", FileType::int16},
+      {"int16", FileType::int16},           {"int16_t", FileType::int16},
       {"float", FileType::float32},
   };
   const auto it = types.find(t);
   if (it == types.end())
-    throw file_error(path, "type: '" + t +
-                               "' is not supported (uint8, int8, uint16, int16 and float are)");
+    throw file_error(
+        path, "type: '" + t + "' is not supported (uint8, int8, uint16, int16 and float are)");
   return it->second;
 }
 
@@ -119,8 +119,8 @@ NrrdHeader read_header(const std::string& path) {
                                " is not supported (3, or 4 with a leading channel axis)");
   const auto size_words = words(need("sizes"));
   if (static_cast<std::int64_t>(size_words.size()) != dimension)
-    throw file_error(path, "sizes: " + std::to_string(size_words.size()) + " numbers for dimension " +
-                               std::to_string(dimension));
+    throw file_error(path, "sizes: " + std::to_string(size_words.size()) +
+                               " numbers for dimension " + std::to_string(dimension));
   std::vector<std::int64_t> sizes;
   for (const auto& w : size_words) sizes.push_back(parse_integer(path, "sizes", w));
   const std::size_t first = dimension == 4 ? 1 : 0;  // the first spatial axis
@@ -145,7 +145,8 @@ NrrdHeader read_header(const std::string& path) {
                                  " vectors for dimension " + std::to_string(dimension));
     for (int a = 0; a < 3; ++a) {
       const double len = direction_length(path, w[first + a]);
-      if (len < 0) notes.push_back("space directions are not axis-aligned: only their lengths are used");
+      if (len < 0)
+        notes.push_back("space directions are not axis-aligned: only their lengths are used");
       spacing[a] = std::abs(len);
     }
   } else {
@@ -182,8 +183,9 @@ NrrdHeader read_header(const std::string& path) {
   if (const auto* s = get("byte skip")) h.byte_skip = parse_integer(path, "byte skip", *s);
   if (const auto* s = get("line skip")) h.line_skip = parse_integer(path, "line skip", *s);
   if (h.byte_skip < -1 || h.line_skip < 0 || (h.byte_skip == -1 && h.gzip))
-    throw file_error(path, "byte skip / line skip: negative values other than 'byte skip: -1' "
-                           "for raw data are not valid");
+    throw file_error(path,
+                     "byte skip / line skip: negative values other than 'byte skip: -1' "
+                     "for raw data are not valid");
 
   const std::string* data = get("data file");
   if (!data) data = get("datafile");
@@ -191,11 +193,12 @@ NrrdHeader read_header(const std::string& path) {
     if (data->starts_with("LIST") || words(*data).size() > 1)
       throw file_error(path, "data file: lists of data files are not supported");
     const std::filesystem::path p(*data);
-    h.data_path = p.is_absolute() ? p.string()
-                                  : (std::filesystem::path(path).parent_path() / p).string();
+    h.data_path =
+        p.is_absolute() ? p.string() : (std::filesystem::path(path).parent_path() / p).string();
   } else {
     if (!ended_by_blank)
-      throw file_error(path, "the header has neither a blank line before the data nor a 'data file'");
+      throw file_error(path,
+                       "the header has neither a blank line before the data nor a 'data file'");
     h.data_path = path;
     h.data_offset = static_cast<std::size_t>(in.tellg());
   }

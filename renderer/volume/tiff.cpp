@@ -3,8 +3,8 @@
 #include <tiffio.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cctype>
+#include <cmath>
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
@@ -167,7 +167,8 @@ std::string ome_pixels_tag(const std::string& xml) {
     const auto after = at + 6;
     if (after >= xml.size() || !std::isspace(static_cast<unsigned char>(xml[after]))) continue;
     auto b = at;
-    while (b > 0 && (std::isalnum(static_cast<unsigned char>(xml[b - 1])) || xml[b - 1] == ':')) --b;
+    while (b > 0 && (std::isalnum(static_cast<unsigned char>(xml[b - 1])) || xml[b - 1] == ':'))
+      --b;
     if (b == 0 || xml[b - 1] != '<') continue;
     const auto end = xml.find('>', after);
     return xml.substr(at, end == std::string::npos ? std::string::npos : end - at);
@@ -200,8 +201,10 @@ void layout_imagej(const std::string& path, const std::string& description, std:
   auto f = imagej_fields(description);
   auto count = [&](const char* key, std::int64_t fallback) {
     const auto it = f.find(key);
-    const auto v = it == f.end() ? fallback : parse_integer(path, std::string("ImageJ ") + key, it->second);
-    if (v < 1) throw file_error(path, std::string("ImageJ metadata: ") + key + "=" + std::to_string(v));
+    const auto v =
+        it == f.end() ? fallback : parse_integer(path, std::string("ImageJ ") + key, it->second);
+    if (v < 1)
+      throw file_error(path, std::string("ImageJ metadata: ") + key + "=" + std::to_string(v));
     return v;
   };
   const auto images = count("images", pages);
@@ -215,14 +218,14 @@ void layout_imagej(const std::string& path, const std::string& description, std:
   l.order.axes = "CZT";  // ImageJ hyperstacks: channel fastest, then slice, then frame
   l.order.size = {{'C', channels}, {'Z', slices}, {'T', frames}};
   if (l.order.planes() != images)
-    throw file_error(path, "inconsistent channel count: ImageJ channels=" +
-                               std::to_string(channels) + " x slices=" + std::to_string(slices) +
-                               " x frames=" + std::to_string(frames) + " is not images=" +
-                               std::to_string(images));
+    throw file_error(
+        path, "inconsistent channel count: ImageJ channels=" + std::to_string(channels) +
+                  " x slices=" + std::to_string(slices) + " x frames=" + std::to_string(frames) +
+                  " is not images=" + std::to_string(images));
   if (images != pages && pages != 1)
-    throw file_error(path, "inconsistent page count: ImageJ metadata says images=" +
-                               std::to_string(images) + " but the file has " +
-                               std::to_string(pages) + " pages");
+    throw file_error(
+        path, "inconsistent page count: ImageJ metadata says images=" + std::to_string(images) +
+                  " but the file has " + std::to_string(pages) + " pages");
   l.contiguous = images != pages;
   if (f.count("unit")) unit = normalize_unit(f["unit"]);
   if (f.count("spacing")) z_spacing = parse_number(path, "ImageJ spacing", f["spacing"]);
@@ -238,12 +241,14 @@ void layout_ome(const std::string& path, const std::string& xml, std::int64_t pa
     const auto v = xml_attribute(tag, key);
     if (!v) return 1;
     const auto n = parse_integer(path, std::string("OME-XML ") + key, *v);
-    if (n < 1) throw file_error(path, std::string("OME-XML ") + key + "=" + *v + ": zero or negative");
+    if (n < 1)
+      throw file_error(path, std::string("OME-XML ") + key + "=" + *v + ": zero or negative");
     return n;
   };
   if (count("SizeX") != l.format.width || count("SizeY") != l.format.height)
     throw file_error(path, "OME-XML SizeX/SizeY do not match the TIFF page size " +
-                               std::to_string(l.format.width) + "x" + std::to_string(l.format.height));
+                               std::to_string(l.format.width) + "x" +
+                               std::to_string(l.format.height));
   const std::string order = xml_attribute(tag, "DimensionOrder").value_or("XYZCT");
   std::string zct = order.size() == 5 && order.starts_with("XY") ? order.substr(2) : "";
   std::string sorted = zct;
@@ -300,7 +305,8 @@ void check_contiguous(const std::string& path, TIFF* t, TiffLayout& l) {
                                "contiguous layout");
   for (std::uint32_t s = 0; s + 1 < strips; ++s)
     if (offsets[s + 1] != offsets[s] + counts[s])
-      throw file_error(path, "ImageJ contiguous stack: the first page's strips are not back to back");
+      throw file_error(path,
+                       "ImageJ contiguous stack: the first page's strips are not back to back");
   const std::uint64_t plane = std::uint64_t{l.format.width} * l.format.height * (l.format.bits / 8);
   const std::uint64_t end = offsets[0] + plane * static_cast<std::uint64_t>(l.order.planes());
   const std::size_t size = file_size_of(path);
@@ -335,7 +341,8 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
   std::optional<double> z_spacing;
   l.info.format = "tiff";
   l.order.size['Z'] = pages;
-  if (description.find("<OME") != std::string::npos || description.find(":OME") != std::string::npos) {
+  if (description.find("<OME") != std::string::npos ||
+      description.find(":OME") != std::string::npos) {
     layout_ome(path, description, pages, l, spacing, unit, have_xy, z_spacing);
   } else if (description.starts_with("ImageJ=")) {
     layout_imagej(path, description, pages, l, unit, z_spacing);
@@ -360,7 +367,8 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
   auto notes = std::move(l.info.notes);
   const auto format = l.info.format;
   const Dims dims{l.format.width, l.format.height, l.order.size['Z']};
-  l.info = make_info(path, format, dims, static_cast<int>(l.order.size['C']), l.type, spacing, unit);
+  l.info =
+      make_info(path, format, dims, static_cast<int>(l.order.size['C']), l.type, spacing, unit);
   l.info.notes.insert(l.info.notes.end(), notes.begin(), notes.end());
   return l;
 }
@@ -388,7 +396,8 @@ void read_page(const std::string& path, const TiffFile& file, std::int64_t page,
                                      " (truncated or corrupt)");
         const std::size_t cols = std::min(tw, f.width - x0) * width;
         for (std::uint32_t y = 0; y < th && y0 + y < f.height; ++y)
-          std::memcpy(plane.data() + (y0 + y) * row + x0 * width, tile.data() + y * tw * width, cols);
+          std::memcpy(plane.data() + (y0 + y) * row + x0 * width, tile.data() + y * tw * width,
+                      cols);
       }
     return;
   }
@@ -402,9 +411,11 @@ void read_page(const std::string& path, const TiffFile& file, std::int64_t page,
     const std::size_t y0 = std::size_t{s} * rows_per_strip;
     if (y0 >= f.height) break;
     const std::size_t bytes = std::min<std::size_t>(rows_per_strip, f.height - y0) * row;
-    const auto got = TIFFReadEncodedStrip(t, s, plane.data() + y0 * row, static_cast<tmsize_t>(bytes));
+    const auto got =
+        TIFFReadEncodedStrip(t, s, plane.data() + y0 * row, static_cast<tmsize_t>(bytes));
     if (got < 0 || static_cast<std::size_t>(got) < bytes)
-      throw file.fail(where + ": cannot read strip " + std::to_string(s) + " (truncated or corrupt)");
+      throw file.fail(where + ": cannot read strip " + std::to_string(s) +
+                      " (truncated or corrupt)");
   }
 }
 
@@ -449,8 +460,8 @@ Volume load_tiff(const std::string& path, const LoadOptions& options) {
                                  " but page 0 is " + describe(l.format));
     auto& field = fields[static_cast<std::size_t>(at['C'])];
     read_page(path, file, page, f,
-              std::span(field.bytes).subspan(static_cast<std::size_t>(at['Z']) * plane_bytes,
-                                             plane_bytes));
+              std::span(field.bytes)
+                  .subspan(static_cast<std::size_t>(at['Z']) * plane_bytes, plane_bytes));
   }
   return finish_volume(path, std::move(fields), l.type, std::move(l.info), options);
 }

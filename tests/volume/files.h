@@ -4,9 +4,8 @@
 #pragma once
 #include <gtest/gtest.h>
 #include <tiffio.h>
-#include <zlib.h>
-
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cstring>
@@ -139,7 +138,8 @@ inline void write_tiff(const std::string& path, const TiffSpec& s, bool append =
           for (std::uint32_t y = 0; y < s.tile && y0 + y < s.height; ++y)
             for (std::uint32_t x = 0; x < s.tile && x0 + x < s.width; ++x)
               for (std::uint16_t c = 0; c < s.samples; ++c)
-                put_sample(s, s.value(p, x0 + x, y0 + y), &tile[((y * s.tile + x) * s.samples + c) * (s.bits / 8)]);
+                put_sample(s, s.value(p, x0 + x, y0 + y),
+                           &tile[((y * s.tile + x) * s.samples + c) * (s.bits / 8)]);
           ASSERT_GE(TIFFWriteTile(t, tile.data(), x0, y0, 0, 0), 0);
         }
     } else {
@@ -163,7 +163,9 @@ inline void write_tiff(const std::string& path, const TiffSpec& s, bool append =
 // more) to make the file.
 inline std::string tiny_tiff(unsigned width, unsigned height, unsigned strip_bytes,
                              const std::string& description = "") {
-  auto u16 = [](unsigned v) { return std::string{static_cast<char>(v & 255), static_cast<char>(v >> 8)}; };
+  auto u16 = [](unsigned v) {
+    return std::string{static_cast<char>(v & 255), static_cast<char>(v >> 8)};
+  };
   auto u32 = [&](unsigned v) { return u16(v & 0xFFFF) + u16(v >> 16); };
   auto entry = [&](unsigned tag, unsigned type, unsigned count, unsigned value) {
     return u16(tag) + u16(type) + u32(count) + (type == 3 ? u16(value) + u16(0) : u32(value));

@@ -103,7 +103,8 @@ TEST(Demo, BleachingIsMeasurableInTheNoisyData) {
       const auto plane = static_cast<std::size_t>(192 * 192);
       double sum_a = 0, sum_b = 0;
       std::size_t n = 0;
-      for (std::size_t i = static_cast<std::size_t>(k) * plane; i < static_cast<std::size_t>(k + 1) * plane; ++i)
+      for (std::size_t i = static_cast<std::size_t>(k) * plane;
+           i < static_cast<std::size_t>(k + 1) * plane; ++i)
         if (sb[i] >= offset + 500) {
           sum_a += sa[i] - offset;
           sum_b += sb[i] - offset;

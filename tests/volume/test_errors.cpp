@@ -77,15 +77,21 @@ TEST_F(BadFiles, TruncatedNrrdIsRefusedBeforeAllocating) {
 TEST_F(BadFiles, TruncatedGzipNrrd) {
   const std::vector<std::uint16_t> values(64 * 64 * 4, 7);
   const std::string gz = test::gzip(as_bytes(values));
-  write_bytes(path("g.nrrd"), "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 4\n"
-                              "endian: little\nencoding: gzip\n\n" + gz.substr(0, gz.size() / 2));
+  write_bytes(path("g.nrrd"),
+              "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 4\n"
+              "endian: little\nencoding: gzip\n\n" +
+                  gz.substr(0, gz.size() / 2));
   expect_load_error("g.nrrd", "truncated");
   // A stream that decodes fine but holds too few samples.
-  write_bytes(path("s.nrrd"), "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 5\n"
-                              "endian: little\nencoding: gzip\n\n" + gz);
+  write_bytes(path("s.nrrd"),
+              "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 5\n"
+              "endian: little\nencoding: gzip\n\n" +
+                  gz);
   expect_load_error("s.nrrd", "truncated");
-  write_bytes(path("c.nrrd"), "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 4\n"
-                              "endian: little\nencoding: gzip\n\n" + std::string(300, 'z'));
+  write_bytes(path("c.nrrd"),
+              "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 4\n"
+              "endian: little\nencoding: gzip\n\n" +
+                  std::string(300, 'z'));
   expect_load_error("c.nrrd", "corrupt gzip");
 }
 
@@ -106,8 +112,8 @@ TEST_F(BadFiles, TruncatedTiff) {
 TEST_F(BadFiles, TruncatedTiffDirectoriesOrSamples) {
   // ImageJ writes the first directory, then all samples, then the other directories: a cut
   // file loses directories, which libtiff notices while counting them.
-  const std::string whole = test::read_bytes(std::string(IVIE_SHARED_DATA) +
-                                             "/xyz_calibrated_16bit__golgi_bfa.tif");
+  const std::string whole =
+      test::read_bytes(std::string(IVIE_SHARED_DATA) + "/xyz_calibrated_16bit__golgi_bfa.tif");
   write_bytes(path("golgi.tif"), whole.substr(0, whole.size() * 9 / 10));
   expect_load_error("golgi.tif", "truncated or corrupt: the page directories end");
   // Directories intact, samples cut: one strip of 256 bytes, 100 present.
@@ -118,10 +124,16 @@ TEST_F(BadFiles, TruncatedTiffDirectoriesOrSamples) {
 TEST_F(BadFiles, TruncatedRaw) {
   write_bytes(path("r.raw"), std::string(1000, '\0'));
   const std::string p = path("r.raw");
-  expect_error([&] { load_raw(p, {{10, 10, 10}, SampleType::uint16, {1, 1, 1}, false, 1, 0}); }, p,
-               "truncated");
-  expect_error([&] { load_raw(p, {{10, 10, 10}, SampleType::uint8, {1, 1, 1}, false, 1, 8}); }, p,
-               "truncated");
+  expect_error(
+      [&] {
+        load_raw(p, {{10, 10, 10}, SampleType::uint16, {1, 1, 1}, false, 1, 0});
+      },
+      p, "truncated");
+  expect_error(
+      [&] {
+        load_raw(p, {{10, 10, 10}, SampleType::uint8, {1, 1, 1}, false, 1, 8});
+      },
+      p, "truncated");
 }
 
 TEST_F(BadFiles, WrongMagic) {
@@ -160,12 +172,17 @@ TEST_F(BadFiles, OverBudgetIsRefusedBeforeAllocating) {
   // Raw with a declared size that overflows 64 bits.
   write_bytes(path("r.raw"), "tiny");
   const std::string p = path("r.raw");
-  expect_error([&] {
-    load_raw(p, {{1ll << 40, 1ll << 40, 1ll << 40}, SampleType::float32, {1, 1, 1}, false, 1, 0});
-  }, p, "overflows", 1 << 20, "too_large");
-  expect_error([&] {
-    load_raw(p, {{4096, 4096, 4096}, SampleType::float32, {1, 1, 1}, false, 1, 0}, {1 << 20});
-  }, p, "memory budget", 1 << 20, "too_large");
+  expect_error(
+      [&] {
+        load_raw(p,
+                 {{1ll << 40, 1ll << 40, 1ll << 40}, SampleType::float32, {1, 1, 1}, false, 1, 0});
+      },
+      p, "overflows", 1 << 20, "too_large");
+  expect_error(
+      [&] {
+        load_raw(p, {{4096, 4096, 4096}, SampleType::float32, {1, 1, 1}, false, 1, 0}, {1 << 20});
+      },
+      p, "memory budget", 1 << 20, "too_large");
   // The budget lets a file that fits through, and the allocation hook does see its buffer
   // (otherwise the checks above would pass vacuously).
   g_largest = 0;
@@ -190,10 +207,16 @@ TEST_F(BadFiles, ZeroDims) {
   expect_load_error("c.nrrd", "channel");
   write_bytes(path("r.raw"), "abc");
   const std::string p = path("r.raw");
-  expect_error([&] { load_raw(p, {{0, 1, 1}, SampleType::uint8, {1, 1, 1}, false, 1, 0}); }, p,
-               "dimension x is 0");
-  expect_error([&] { load_raw(p, {{1, 1, 1}, SampleType::uint8, {1, 1, 1}, false, 0, 0}); }, p,
-               "channel count is 0");
+  expect_error(
+      [&] {
+        load_raw(p, {{0, 1, 1}, SampleType::uint8, {1, 1, 1}, false, 1, 0});
+      },
+      p, "dimension x is 0");
+  expect_error(
+      [&] {
+        load_raw(p, {{1, 1, 1}, SampleType::uint8, {1, 1, 1}, false, 0, 0});
+      },
+      p, "channel count is 0");
   // A TIFF whose ImageWidth is 0: a hand-made file, as libtiff will not write one.
   write_bytes(path("z.tif"), test::tiny_tiff(0, 4, 0));
   expect_load_error("z.tif", "TIFF");
@@ -211,14 +234,17 @@ TEST_F(BadFiles, InconsistentChannelCount) {
   s.description = "ImageJ=1.54f\nimages=5\nchannels=2\nslices=3\n";  // 2 x 3 is not 5
   test::write_tiff(path("c.tif"), s);
   expect_load_error("c.tif", "inconsistent channel count");
-  s.description = "<OME><Image><Pixels DimensionOrder=\"XYZCT\" SizeX=\"8\" SizeY=\"6\" "
-                  "SizeZ=\"3\" SizeC=\"2\" SizeT=\"1\"/></Image></OME>";
+  s.description =
+      "<OME><Image><Pixels DimensionOrder=\"XYZCT\" SizeX=\"8\" SizeY=\"6\" "
+      "SizeZ=\"3\" SizeC=\"2\" SizeT=\"1\"/></Image></OME>";
   test::write_tiff(path("d.ome.tif"), s);
   expect_load_error("d.ome.tif", "inconsistent channel count");
-  s.description = "<OME><Image><Pixels DimensionOrder=\"XYZCT\" SizeX=\"9\" SizeY=\"6\"/></Image></OME>";
+  s.description =
+      "<OME><Image><Pixels DimensionOrder=\"XYZCT\" SizeX=\"9\" SizeY=\"6\"/></Image></OME>";
   test::write_tiff(path("e.ome.tif"), s);
   expect_load_error("e.ome.tif", "SizeX");
-  s.description = "<OME><Image><Pixels DimensionOrder=\"XYZZT\" SizeX=\"8\" SizeY=\"6\"/></Image></OME>";
+  s.description =
+      "<OME><Image><Pixels DimensionOrder=\"XYZZT\" SizeX=\"8\" SizeY=\"6\"/></Image></OME>";
   test::write_tiff(path("f.ome.tif"), s);
   expect_load_error("f.ome.tif", "DimensionOrder");
   // Pages of different sizes cannot be one stack.
@@ -255,14 +281,18 @@ TEST_F(BadFiles, UnsupportedSampleFormat) {
 
   write_bytes(path("d.nrrd"), nrrd("double", "2 2 2") + std::string(64, '\0'));
   expect_load_error("d.nrrd", "type: 'double' is not supported");
-  write_bytes(path("a.nrrd"), "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: ascii\n\n1 2 3 4 5 6 7 8\n");
+  write_bytes(
+      path("a.nrrd"),
+      "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: ascii\n\n1 2 3 4 5 6 7 8\n");
   expect_load_error("a.nrrd", "encoding: 'ascii' is not supported");
   write_bytes(path("2d.nrrd"), nrrd("uchar", "4 4", "", 2) + std::string(16, '\0'));
   expect_load_error("2d.nrrd", "dimension: 2 is not supported");
-  write_bytes(path("e.nrrd"), "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n" +
-                                  std::string(16, '\0'));
+  write_bytes(path("e.nrrd"),
+              "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n" +
+                  std::string(16, '\0'));
   expect_load_error("e.nrrd", "no 'endian' field");
-  write_bytes(path("s.nrrd"), nrrd("uchar", "2 2 2", "spacings: 1 zero 1\n") + std::string(8, '\0'));
+  write_bytes(path("s.nrrd"),
+              nrrd("uchar", "2 2 2", "spacings: 1 zero 1\n") + std::string(8, '\0'));
   expect_load_error("s.nrrd", "spacings: 'zero' is not a number");
   write_bytes(path("l.nrrd"), nrrd("uchar", "2 2 2", "data file: LIST\n") + "a.raw\n");
   expect_load_error("l.nrrd", "lists of data files");

@@ -20,8 +20,8 @@ class Formats : public test::TempDir {};
 // A NRRD header with the given extra lines, ended by the blank line.
 std::string nrrd_header(const std::string& type, const std::string& sizes, const std::string& extra,
                         int dimension = 3) {
-  return "NRRD0004\n# written by the IVIE volume tests\ntype: " + type + "\ndimension: " +
-         std::to_string(dimension) + "\nsizes: " + sizes + "\n" + extra + "\n\n";
+  return "NRRD0004\n# written by the IVIE volume tests\ntype: " + type +
+         "\ndimension: " + std::to_string(dimension) + "\nsizes: " + sizes + "\n" + extra + "\n\n";
 }
 
 // 0, 1, 2, ... (mod 60000): every voxel distinct within a small volume.
@@ -65,8 +65,9 @@ TEST_F(Formats, NrrdGzipConcatenatedMembersAreOneStream) {
 TEST_F(Formats, NrrdDetachedHeaderBigEndian) {
   const auto values = ramp16(5 * 4 * 3);
   write_bytes(path("d.raw"), as_bytes(values, !big_host));
-  write_bytes(path("d.nhdr"), "NRRD0004\ntype: unsigned short\ndimension: 3\nsizes: 5 4 3\n"
-                              "spacings: 1 2 3\nendian: big\nencoding: raw\ndata file: d.raw\n");
+  write_bytes(path("d.nhdr"),
+              "NRRD0004\ntype: unsigned short\ndimension: 3\nsizes: 5 4 3\n"
+              "spacings: 1 2 3\nendian: big\nencoding: raw\ndata file: d.raw\n");
   const Volume v = load_volume(path("d.nhdr"));
   expect_samples(v.channel(0), values);
   EXPECT_EQ(v.spacing(), (Spacing{1, 2, 3}));
@@ -77,18 +78,21 @@ TEST_F(Formats, NrrdDetachedGzipWithByteSkip) {
   // byte skip applies to the decompressed stream's start in the file: here 0, gzip after.
   const auto values = ramp16(3 * 3 * 3);
   write_bytes(path("e.raw.gz"), test::gzip(as_bytes(values, big_host)));
-  write_bytes(path("e.nhdr"), "NRRD0005\ntype: uint16\ndimension: 3\nsizes: 3 3 3\n"
-                              "endian: little\nencoding: gzip\ndatafile: e.raw.gz\n");
+  write_bytes(path("e.nhdr"),
+              "NRRD0005\ntype: uint16\ndimension: 3\nsizes: 3 3 3\n"
+              "endian: little\nencoding: gzip\ndatafile: e.raw.gz\n");
   expect_samples(load_volume(path("e.nhdr")).channel(0), values);
 
   write_bytes(path("f.raw"), std::string(16, 'x') + as_bytes(values, big_host));
-  write_bytes(path("f.nhdr"), "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 3 3 3\n"
-                              "endian: little\nencoding: raw\nbyte skip: 16\ndata file: f.raw\n");
+  write_bytes(path("f.nhdr"),
+              "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 3 3 3\n"
+              "endian: little\nencoding: raw\nbyte skip: 16\ndata file: f.raw\n");
   expect_samples(load_volume(path("f.nhdr")).channel(0), values);
 
   write_bytes(path("g.raw"), std::string(9, 'y') + as_bytes(values, big_host));
-  write_bytes(path("g.nhdr"), "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 3 3 3\n"
-                              "endian: little\nencoding: raw\nbyte skip: -1\ndata file: g.raw\n");
+  write_bytes(path("g.nhdr"),
+              "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 3 3 3\n"
+              "endian: little\nencoding: raw\nbyte skip: -1\ndata file: g.raw\n");
   expect_samples(load_volume(path("g.nhdr")).channel(0), values);
 }
 
@@ -115,11 +119,11 @@ TEST_F(Formats, NrrdFourDimensionalChannelsAreDeinterleaved) {
 
 TEST_F(Formats, NrrdTypeAliases) {
   const std::vector<std::pair<std::string, SampleType>> aliases = {
-      {"uchar", SampleType::uint8},          {"unsigned char", SampleType::uint8},
-      {"uint8", SampleType::uint8},          {"ushort", SampleType::uint16},
+      {"uchar", SampleType::uint8},           {"unsigned char", SampleType::uint8},
+      {"uint8", SampleType::uint8},           {"ushort", SampleType::uint16},
       {"unsigned short", SampleType::uint16}, {"uint16", SampleType::uint16},
-      {"short", SampleType::uint16},         {"int16", SampleType::uint16},
-      {"signed short", SampleType::uint16},  {"float", SampleType::float32}};
+      {"short", SampleType::uint16},          {"int16", SampleType::uint16},
+      {"signed short", SampleType::uint16},   {"float", SampleType::float32}};
   for (const auto& [name, type] : aliases) {
     const std::size_t width = sample_size(type);
     // Sample i holds i (as the type's bits), small and non-negative so signed ones stay unsigned.
@@ -161,12 +165,11 @@ TEST_F(Formats, SignedNrrdWithNegativesBecomesExactFloat) {
 }
 
 TEST_F(Formats, NrrdSpaceDirectionsAndUnits) {
-  write_bytes(path("s.nrrd"),
-              nrrd_header("uchar", "2 2 2",
-                          "space: right-anterior-superior\n"
-                          "space directions: (0.5,0,0) (0,-0.25,0) (0,0,2)\n"
-                          "space units: \"um\" \"um\" \"um\"\nencoding: raw") +
-                  std::string(8, '\x01'));
+  write_bytes(path("s.nrrd"), nrrd_header("uchar", "2 2 2",
+                                          "space: right-anterior-superior\n"
+                                          "space directions: (0.5,0,0) (0,-0.25,0) (0,0,2)\n"
+                                          "space units: \"um\" \"um\" \"um\"\nencoding: raw") +
+                                  std::string(8, '\x01'));
   const VolumeInfo info = probe_volume(path("s.nrrd"));
   EXPECT_EQ(info.spacing, (Spacing{0.5, 0.25, 2}));
   EXPECT_EQ(info.unit, "µm");
@@ -179,14 +182,16 @@ TEST_F(Formats, ProbeReadsNoSamples) {
   const VolumeInfo info = probe_volume(path("p.nrrd"));
   EXPECT_EQ(info.dims, (Dims{1000, 500, 1}));
   EXPECT_EQ(info.bytes(), 1000u * 500u * 2u);
-  EXPECT_NE(test::caught([&] { load_volume(path("p.nrrd")); }).message.find("truncated"), std::string::npos);
+  EXPECT_NE(test::caught([&] { load_volume(path("p.nrrd")); }).message.find("truncated"),
+            std::string::npos);
 }
 
 class RawByteOrder : public test::TempDir, public ::testing::WithParamInterface<bool> {};
 
 TEST_P(RawByteOrder, TwoChannelsOfFloatAndUint16) {
   const bool big = GetParam();
-  const std::vector<float> f = {1.5f, -2.25f, 3e6f, 0.f, 7.f, 8.f, 9.f, 10.f, 11.f, 12.f, 13.f, 14.f};
+  const std::vector<float> f = {1.5f, -2.25f, 3e6f, 0.f,  7.f,  8.f,
+                                9.f,  10.f,   11.f, 12.f, 13.f, 14.f};
   write_bytes(path("f.raw"), std::string(32, 'h') + as_bytes(f, big != big_host));
   RawSpec spec{{3, 2, 1}, SampleType::float32, {0.1, 0.2, 0.3}, big, 2, 32};
   const Volume v = load_raw(path("f.raw"), spec);
@@ -194,11 +199,13 @@ TEST_P(RawByteOrder, TwoChannelsOfFloatAndUint16) {
   EXPECT_EQ(v.spacing(), (Spacing{0.1, 0.2, 0.3}));
   for (int c = 0; c < 2; ++c)
     for (int i = 0; i < 6; ++i)
-      EXPECT_EQ(v.channel(c).samples<float>()[static_cast<std::size_t>(i)], f[static_cast<std::size_t>(c * 6 + i)]);
+      EXPECT_EQ(v.channel(c).samples<float>()[static_cast<std::size_t>(i)],
+                f[static_cast<std::size_t>(c * 6 + i)]);
 
   const auto u = ramp16(4 * 3 * 2);
   write_bytes(path("u.raw"), as_bytes(u, big != big_host));
-  expect_samples(load_raw(path("u.raw"), {{4, 3, 2}, SampleType::uint16, {1, 1, 1}, big, 1, 0}).channel(0), u);
+  expect_samples(
+      load_raw(path("u.raw"), {{4, 3, 2}, SampleType::uint16, {1, 1, 1}, big, 1, 0}).channel(0), u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Endian, RawByteOrder, ::testing::Values(false, true),
@@ -224,7 +231,8 @@ TEST_P(TiffVariants, SamplesRoundTrip) {
   for (std::uint32_t p = 0; p < s.pages; ++p)
     for (std::uint32_t y = 0; y < s.height; ++y)
       for (std::uint32_t x = 0; x < s.width; ++x)
-        ASSERT_EQ(v.channel(0).at(x, y, p), s.value(p, x, y)) << "page " << p << " x " << x << " y " << y;
+        ASSERT_EQ(v.channel(0).at(x, y, p), s.value(p, x, y))
+            << "page " << p << " x " << x << " y " << y;
 }
 
 test::TiffSpec tiff(std::uint16_t bits, std::uint16_t format, bool big, std::uint32_t tile = 0,
@@ -239,9 +247,14 @@ test::TiffSpec tiff(std::uint16_t bits, std::uint16_t format, bool big, std::uin
   s.big_endian = big;
   s.tile = tile;
   s.compression = compression;
-  if (bits == 8) s.value = [](std::uint32_t p, std::uint32_t x, std::uint32_t y) { return (p * 50 + x + y) % 256; };
+  if (bits == 8)
+    s.value = [](std::uint32_t p, std::uint32_t x, std::uint32_t y) {
+      return (p * 50 + x + y) % 256;
+    };
   if (format == SAMPLEFORMAT_IEEEFP)
-    s.value = [](std::uint32_t p, std::uint32_t x, std::uint32_t y) { return p - x * 0.25 + y * 1e3; };
+    s.value = [](std::uint32_t p, std::uint32_t x, std::uint32_t y) {
+      return p - x * 0.25 + y * 1e3;
+    };
   return s;
 }
 
@@ -256,8 +269,10 @@ INSTANTIATE_TEST_SUITE_P(
         TiffCase{"f32_big", tiff(32, SAMPLEFORMAT_IEEEFP, true), SampleType::float32},
         TiffCase{"u16_big_tiled", tiff(16, SAMPLEFORMAT_UINT, true, 16), SampleType::uint16},
         TiffCase{"f32_tiled", tiff(32, SAMPLEFORMAT_IEEEFP, false, 16), SampleType::float32},
-        TiffCase{"u16_lzw", tiff(16, SAMPLEFORMAT_UINT, true, 0, COMPRESSION_LZW), SampleType::uint16},
-        TiffCase{"u8_deflate_tiled", tiff(8, SAMPLEFORMAT_UINT, false, 16, COMPRESSION_ADOBE_DEFLATE),
+        TiffCase{"u16_lzw", tiff(16, SAMPLEFORMAT_UINT, true, 0, COMPRESSION_LZW),
+                 SampleType::uint16},
+        TiffCase{"u8_deflate_tiled",
+                 tiff(8, SAMPLEFORMAT_UINT, false, 16, COMPRESSION_ADOBE_DEFLATE),
                  SampleType::uint8},
         TiffCase{"i16_nonnegative", tiff(16, SAMPLEFORMAT_INT, false), SampleType::uint16}),
     [](const auto& p) { return p.param.name; });
@@ -265,8 +280,9 @@ INSTANTIATE_TEST_SUITE_P(
 TEST_F(Formats, ImageJHyperstackInterleavesChannelsFastest) {
   test::TiffSpec s;
   s.pages = 12;  // 3 channels x 4 slices, c fastest
-  s.description = "ImageJ=1.54f\nimages=12\nchannels=3\nslices=4\nhyperstack=true\nmode=composite\n"
-                  "unit=micron\nspacing=0.75\nloop=false\n";
+  s.description =
+      "ImageJ=1.54f\nimages=12\nchannels=3\nslices=4\nhyperstack=true\nmode=composite\n"
+      "unit=micron\nspacing=0.75\nloop=false\n";
   s.resolution = 5;  // pixels per micron
   test::write_tiff(path("h.tif"), s);
   const Volume v = load_volume(path("h.tif"));
@@ -296,10 +312,12 @@ TEST_F(Formats, ImageJContiguousStackInOneDirectory) {
   for (int c = 0; c < 2; ++c)
     for (int z = 0; z < 3; ++z)
       EXPECT_EQ(v.channel(c).at(7, 9, z),
-                static_cast<unsigned char>(planes[static_cast<std::size_t>((z * 2 + c) * 256 + 9 * 16 + 7)]));
+                static_cast<unsigned char>(
+                    planes[static_cast<std::size_t>((z * 2 + c) * 256 + 9 * 16 + 7)]));
   // One plane short: refused (before allocating, as the size is known from the header).
   write_bytes(path("d.tif"), header + planes.substr(0, 5 * 256));
-  EXPECT_NE(test::caught([&] { probe_volume(path("d.tif")); }).message.find("truncated"), std::string::npos);
+  EXPECT_NE(test::caught([&] { probe_volume(path("d.tif")); }).message.find("truncated"),
+            std::string::npos);
 }
 
 TEST_F(Formats, ImageJFramesLoadTheFirstTimePoint) {
@@ -322,8 +340,9 @@ TEST_F(Formats, TiffResolutionUnits) {
     double spacing;
     const char* name;
   };
-  for (const Case& c : {Case{RESUNIT_CENTIMETER, 10000.f, 1.0, "µm"},
-                        Case{RESUNIT_INCH, 25400.f, 1.0, "µm"}, Case{RESUNIT_NONE, 4.f, 0.25, ""}}) {
+  for (const Case& c :
+       {Case{RESUNIT_CENTIMETER, 10000.f, 1.0, "µm"}, Case{RESUNIT_INCH, 25400.f, 1.0, "µm"},
+        Case{RESUNIT_NONE, 4.f, 0.25, ""}}) {
     test::TiffSpec s;
     s.resolution = c.resolution;
     s.resolution_unit = c.unit;
@@ -349,12 +368,13 @@ TEST_P(OmeTiff, PlanesFollowDimensionOrder) {
   const OmeCase& c = GetParam();
   test::TiffSpec s;
   s.pages = 6;
-  s.description = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-                  "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">"
-                  "<Image ID=\"Image:0\" Name=\"test\"><Pixels ID=\"Pixels:0\" DimensionOrder=\"" +
-                  c.order + "\" Type=\"uint16\" SizeX=\"8\" SizeY=\"6\" SizeZ=\"3\" SizeC=\"2\" " +
-                  "SizeT=\"1\" " + c.pixels_extra + ">" +
-                  "<Channel ID=\"Channel:0:0\" SamplesPerPixel=\"1\"/><TiffData/></Pixels></Image></OME>";
+  s.description =
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+      "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">"
+      "<Image ID=\"Image:0\" Name=\"test\"><Pixels ID=\"Pixels:0\" DimensionOrder=\"" +
+      c.order + "\" Type=\"uint16\" SizeX=\"8\" SizeY=\"6\" SizeZ=\"3\" SizeC=\"2\" " +
+      "SizeT=\"1\" " + c.pixels_extra + ">" +
+      "<Channel ID=\"Channel:0:0\" SamplesPerPixel=\"1\"/><TiffData/></Pixels></Image></OME>";
   test::write_tiff(path("o.ome.tif"), s);
   const Volume v = load_volume(path("o.ome.tif"));
   ASSERT_EQ(v.channel_count(), 2);
@@ -373,13 +393,16 @@ TEST_P(OmeTiff, PlanesFollowDimensionOrder) {
 INSTANTIATE_TEST_SUITE_P(
     Orders, OmeTiff,
     ::testing::Values(
-        OmeCase{"XYZCT", "PhysicalSizeX=\"0.1\" PhysicalSizeY=\"0.1\" PhysicalSizeZ=\"0.3\"",
-                {0.1, 0.1, 0.3}, "µm"},
+        OmeCase{"XYZCT",
+                "PhysicalSizeX=\"0.1\" PhysicalSizeY=\"0.1\" PhysicalSizeZ=\"0.3\"",
+                {0.1, 0.1, 0.3},
+                "µm"},
         // Z in nanometres is brought into x's unit.
         OmeCase{"XYCZT",
                 "PhysicalSizeX=\"0.065\" PhysicalSizeXUnit=\"&#181;m\" PhysicalSizeY=\"0.065\" "
                 "PhysicalSizeZ=\"250\" PhysicalSizeZUnit=\"nm\"",
-                {0.065, 0.065, 0.25}, "µm"}),
+                {0.065, 0.065, 0.25},
+                "µm"}),
     [](const auto& p) { return p.param.order; });
 
 }  // namespace

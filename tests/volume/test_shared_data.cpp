@@ -34,27 +34,75 @@ struct Expected {
 const std::vector<Expected>& expected_files() {
   // NRRD spacings are the exact numbers the .nrrd files carry (tolerance: double printing).
   static const std::vector<Expected> files = {
-      {"xyzc_16bit__dna_conf_wf.tif", {133, 130, 45}, 2, SampleType::uint16,
-       {0.5119, 0.5119, 0.4994}, kReadmeDigits, "µm", {{0, 61711}, {608, 7480}}},
-      {"dna_confocal.nrrd", {133, 130, 45}, 1, SampleType::uint16,
-       {0.5118778700352326, 0.5118778700352326, 0.4994126016284111}, 1e-12, "", {{0, 61711}}},
-      {"dna_widefield.nrrd", {133, 130, 45}, 1, SampleType::uint16,
-       {0.5118778700352326, 0.5118778700352326, 0.4994126016284111}, 1e-12, "", {{608, 7480}}},
+      {"xyzc_16bit__dna_conf_wf.tif",
+       {133, 130, 45},
+       2,
+       SampleType::uint16,
+       {0.5119, 0.5119, 0.4994},
+       kReadmeDigits,
+       "µm",
+       {{0, 61711}, {608, 7480}}},
+      {"dna_confocal.nrrd",
+       {133, 130, 45},
+       1,
+       SampleType::uint16,
+       {0.5118778700352326, 0.5118778700352326, 0.4994126016284111},
+       1e-12,
+       "",
+       {{0, 61711}}},
+      {"dna_widefield.nrrd",
+       {133, 130, 45},
+       1,
+       SampleType::uint16,
+       {0.5118778700352326, 0.5118778700352326, 0.4994126016284111},
+       1e-12,
+       "",
+       {{608, 7480}}},
       // z step not stored: the loader assumes the x spacing (docs/volumes.md). The README's
       // 0.2417 is 0.241650 rounded at a tie (the NRRD copy's comment has six decimals): use that.
-      {"xyz_nuclear_envelope_drosophila.tif", {305, 224, 14}, 1, SampleType::uint8,
-       {0.241650, 0.241650, 0.241650}, 5e-7, "µm", {{1, 251}}},
-      {"nuclear_envelope_drosophila.nrrd", {305, 224, 14}, 1, SampleType::uint8, {1, 1, 1}, 0, "",
+      {"xyz_nuclear_envelope_drosophila.tif",
+       {305, 224, 14},
+       1,
+       SampleType::uint8,
+       {0.241650, 0.241650, 0.241650},
+       5e-7,
+       "µm",
+       {{1, 251}}},
+      {"nuclear_envelope_drosophila.nrrd",
+       {305, 224, 14},
+       1,
+       SampleType::uint8,
+       {1, 1, 1},
+       0,
+       "",
        {{1, 251}}},
       {"embryo.nrrd", {256, 256, 256}, 1, SampleType::uint8, {1, 1, 1}, 0, "", {{0, 197}}},
       // int16 with no negative sample: stored as uint16, the same values.
       {"stent.nrrd", {128, 128, 256}, 1, SampleType::uint16, {1, 1, 1}, 0, "", {{0, 2000}}},
-      {"xyz_calibrated_16bit__golgi_bfa.tif", {147, 137, 25}, 1, SampleType::uint16,
-       {0.3514, 0.3514, 0.3876}, kReadmeDigits, "µm", {{0, 14421}}},
-      {"xyzc_16bit__spots.tif", {89, 88, 17}, 2, SampleType::uint16, {0.0941, 0.0941, 0.4},
-       kReadmeDigits, "µm", {{208, 54004}}},
-      {"xyz_8bit_calibrated_anisotropic__mri_head.tif", {186, 226, 27}, 1, SampleType::uint8,
-       {0.5, 0.5, 7.0}, 1e-6, "mm", {}},
+      {"xyz_calibrated_16bit__golgi_bfa.tif",
+       {147, 137, 25},
+       1,
+       SampleType::uint16,
+       {0.3514, 0.3514, 0.3876},
+       kReadmeDigits,
+       "µm",
+       {{0, 14421}}},
+      {"xyzc_16bit__spots.tif",
+       {89, 88, 17},
+       2,
+       SampleType::uint16,
+       {0.0941, 0.0941, 0.4},
+       kReadmeDigits,
+       "µm",
+       {{208, 54004}}},
+      {"xyz_8bit_calibrated_anisotropic__mri_head.tif",
+       {186, 226, 27},
+       1,
+       SampleType::uint8,
+       {0.5, 0.5, 7.0},
+       1e-6,
+       "mm",
+       {}},
   };
   return files;
 }
@@ -151,9 +199,12 @@ TEST(SharedData, MissingSpacingIsNoted) {
                        [&](const std::string& n) { return n.find(word) != std::string::npos; });
   };
   EXPECT_TRUE(has_note(probe_volume(data("stent.nrrd")).notes, "spacing not stored"));
-  EXPECT_TRUE(has_note(load_volume(data("nuclear_envelope_drosophila.nrrd")).notes, "spacing not stored"));
-  EXPECT_TRUE(has_note(load_volume(data("xyz_nuclear_envelope_drosophila.tif")).notes, "z spacing not stored"));
-  EXPECT_FALSE(has_note(load_volume(data("xyz_calibrated_16bit__golgi_bfa.tif")).notes, "not stored"));
+  EXPECT_TRUE(
+      has_note(load_volume(data("nuclear_envelope_drosophila.nrrd")).notes, "spacing not stored"));
+  EXPECT_TRUE(has_note(load_volume(data("xyz_nuclear_envelope_drosophila.tif")).notes,
+                       "z spacing not stored"));
+  EXPECT_FALSE(
+      has_note(load_volume(data("xyz_calibrated_16bit__golgi_bfa.tif")).notes, "not stored"));
 }
 
 TEST(SharedData, StentSignedSamplesKeepTheirValues) {
@@ -165,7 +216,8 @@ TEST(SharedData, StentSignedSamplesKeepTheirValues) {
   std::vector<std::int16_t> raw(n);
   std::memcpy(raw.data(), bytes.data() + bytes.size() - n * 2, n * 2);  // the data ends the file
   const auto s = v.channel(0).samples<std::uint16_t>();
-  for (std::size_t i = 0; i < n; i += 97) ASSERT_EQ(static_cast<int>(s[i]), raw[i]) << "sample " << i;
+  for (std::size_t i = 0; i < n; i += 97)
+    ASSERT_EQ(static_cast<int>(s[i]), raw[i]) << "sample " << i;
   EXPECT_EQ(probe_volume(data("stent.nrrd")).file_type, "int16");
 }
 
