@@ -1,0 +1,2 @@
+ivie_add_test(test_accuracy SOURCES test_accuracy.cpp
+              LIBS ivie_slices2d ivie_gl ivie_reference ivie_filters ivie_metrics ivie_imageio ivie_volume)
