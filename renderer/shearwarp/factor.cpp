@@ -159,7 +159,18 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
   // Perspective: plane w is the base plane scaled by sigma(w) about the eye's foot.
   auto sigma = [&](double w) { return v.perspective ? (w - v.eye.z) / (v.w0 - v.eye.z) : 1.0; };
   // Pixel size: `oversample` pixels per voxel on the middle plane (the base plane when orthographic).
-  v.p = 1.0 / (oversample * sigma(0.5 * (v.planes.front().w + v.planes.back().w)));
+  const double w_mid = 0.5 * (v.planes.front().w + v.planes.back().w);
+  if (oversample <= 0) {
+    // Auto: as many intermediate pixels per voxel as the output has there (at least 1, at most
+    // 2): classification then happens at the output's resolution, as post-classification asks;
+    // the warp would otherwise magnify composited colours.
+    const double world_per_pixel =
+        v.perspective ? 2.0 * std::abs((w_mid - v.eye.z) * v.s[2] / fwd[v.axis]) *
+                            std::tan(0.5 * camera.fov_y_deg * 3.14159265358979 / 180.0) / out_height
+                      : 2.0 * camera.parallel_scale / out_height;
+    oversample = std::clamp(std::min(v.s[0], v.s[1]) / world_per_pixel, 1.0, 2.0);
+  }
+  v.p = 1.0 / (oversample * sigma(w_mid));
   // A slice axis of dimension 1 is a layer one unit thick seen edge-on: a few pixels across it
   // keep it from aliasing, and cost little since the layer is thin.
   for (int a = 0; a < 2; ++a)

@@ -63,7 +63,7 @@ struct View {
 // Factorises `camera` (an image of out_width x out_height) for `field`. `slices` is
 // RenderParams::slices (0: one plane per unit distance along the principal axis, at least one per
 // voxel, times `plane_factor`); `oversample` is the number of intermediate pixels per voxel
-// (1 = Lacroute–Levoy's volume resolution), capped so that the intermediate image has at most
+// (1 = Lacroute–Levoy's volume resolution; 0 = the output's, clamped to [1, 2]), capped so that the intermediate image has at most
 // `max_pixels_factor` times the output's pixels.
 View factor_view(const Field& field, const Camera& camera, int out_width, int out_height,
                  int slices, double oversample, double plane_factor = 1.0,
