@@ -102,8 +102,10 @@ async function nextStill(page, count) {
   await page.evaluate(() => window.ivie.scheduler.idle());
 }
 
-// The shown frame's pixels, summarised in the page: mean RGB, the fraction of pixels that differ
-// from the corner (background) pixel, and the pixels themselves (RGB, downsampled 4x for speed).
+// The shown frame's pixels, summarised in the page: mean RGB over all pixels and over the
+// foreground (pixels that differ from the corner, background, pixel by more than 24 levels
+// summed over RGB: JPEG ringing on a flat background stays well below that), the foreground
+// fraction, and the pixels themselves (RGB, downsampled 4x for speed).
 async function pixels(page) {
   return page.evaluate(async () => {
     const img = document.getElementById('frame');
@@ -113,24 +115,39 @@ async function pixels(page) {
     ctx.drawImage(img, 0, 0, c.width, c.height);
     const d = ctx.getImageData(0, 0, c.width, c.height).data;
     const mean = [0, 0, 0];
-    let differ = 0;
+    const fgMean = [0, 0, 0];
+    let fg = 0;
     const rgb = [];
+    const mask = [];
     for (let i = 0; i < d.length; i += 4) {
-      for (let k = 0; k < 3; k++) mean[k] += d[i + k];
-      if (Math.abs(d[i] - d[0]) + Math.abs(d[i + 1] - d[1]) + Math.abs(d[i + 2] - d[2]) > 24) differ++;
+      const isFg = Math.abs(d[i] - d[0]) + Math.abs(d[i + 1] - d[1]) + Math.abs(d[i + 2] - d[2]) > 24;
+      for (let k = 0; k < 3; k++) {
+        mean[k] += d[i + k];
+        if (isFg) fgMean[k] += d[i + k];
+      }
+      fg += isFg;
       rgb.push(d[i], d[i + 1], d[i + 2]);
+      mask.push(isFg);
     }
     const n = d.length / 4;
-    return { w: img.naturalWidth, h: img.naturalHeight, mean: mean.map((m) => m / n), differ: differ / n, rgb };
+    return { w: img.naturalWidth, h: img.naturalHeight, mean: mean.map((m) => m / n),
+      fgMean: fgMean.map((m) => m / (fg || 1)), differ: fg / n, rgb, mask };
   });
 }
 
-// Mean absolute difference per channel value (0..255) of two equally sized pixel sets.
-function meanAbsDiff(a, b) {
+// Mean absolute difference per channel value (0..255) of two equally sized pixel sets, over all
+// pixels or only over those in the foreground of either.
+function meanAbsDiff(a, b, { foreground = false } = {}) {
   assert.equal(a.rgb.length, b.rgb.length, 'frames of different sizes');
   let s = 0;
-  for (let i = 0; i < a.rgb.length; i++) s += Math.abs(a.rgb[i] - b.rgb[i]);
-  return s / a.rgb.length;
+  let n = 0;
+  for (let i = 0; i < a.rgb.length; i++) {
+    const px = Math.floor(i / 3);
+    if (foreground && !a.mask[px] && !b.mask[px]) continue;
+    s += Math.abs(a.rgb[i] - b.rgb[i]);
+    n++;
+  }
+  return s / (n || 1);
 }
 
 // JPEG at quality 90 and the 4x downsampling leave well under 2 levels of mean difference
@@ -171,6 +188,7 @@ test('a drag asks for motion frames, one at a time, then a still frame', async (
   page.on('requestfinished', onDone);
   page.on('requestfailed', onDone);
   const before = await stats(page);
+  const restMs = await page.evaluate(() => window.ivie.scheduler.restMs);
   const eye0 = await page.evaluate(() => window.ivie.scene.camera.eye);
   const box = await page.locator('#viewer').boundingBox();
   const cx = box.x + box.width / 2;
@@ -178,10 +196,17 @@ test('a drag asks for motion frames, one at a time, then a still frame', async (
   await page.mouse.move(cx, cy);
   await page.mouse.down();
   // 30 moves 25 ms apart: a drag of 0.75 s, longer than a motion frame takes on this machine.
+  // A pause of restMs between moves (a loaded machine can stall the test) rightly asks for a
+  // still frame: count them, so that a still during the drag is only allowed after one.
+  let pauses = 0;
+  let last = Date.now();
   for (let i = 1; i <= 30; i++) {
     await page.mouse.move(cx + i * 8, cy + i * 3);
+    if (Date.now() - last >= restMs) pauses++;
+    last = Date.now();
     await page.waitForTimeout(25);
   }
+  const stillsDuring = kinds.filter((k) => k === '0').length;
   const during = await stats(page);
   await page.screenshot({ path: path.join(shots, '02-dragging.png') });
   await page.mouse.up();
@@ -190,7 +215,7 @@ test('a drag asks for motion frames, one at a time, then a still frame', async (
   page.off('requestfinished', onDone);
   page.off('requestfailed', onDone);
   assert.ok(during.motionFrames > before.motionFrames, 'motion frames arrived during the drag');
-  assert.equal(during.stillFrames, before.stillFrames, 'no still frame while the pointer moved');
+  assert.ok(stillsDuring <= pauses, `${stillsDuring} still requests during the drag, ${pauses} pauses`);
   assert.equal(maxInFlight, 1, 'at most one frame request in flight');
   assert.ok(kinds.includes('1'), 'motion=1 was asked');
   assert.equal(kinds[kinds.length - 1], '0', 'the last request is a still frame');
@@ -206,16 +231,16 @@ test('a drag asks for motion frames, one at a time, then a still frame', async (
 test('a colour-map preset changes the image colours', async () => {
   const page = shared;
   const grey = await pixels(page);
-  // The grey preset maps to r = g = b: the mean red and blue agree up to JPEG chroma error.
-  assert.ok(Math.abs(grey.mean[0] - grey.mean[2]) < 2, `grey frame is not grey: ${grey.mean}`);
+  // The grey preset maps to r = g = b: red and blue agree up to JPEG chroma error (a few levels).
+  assert.ok(Math.abs(grey.fgMean[0] - grey.fgMean[2]) < 4, `grey frame is not grey: ${grey.fgMean}`);
   const n = (await stats(page)).stillFrames;
   await page.selectOption('#preset-select', 'fire');
   await nextStill(page, n);
   const fire = await pixels(page);
   await page.screenshot({ path: path.join(shots, '04-fire.png') });
-  // "fire" runs black, red, orange, white: visible structure turns red far more than blue.
-  assert.ok(fire.mean[0] > fire.mean[2] + 5, `fire frame not red: ${fire.mean}`);
-  assert.ok(meanAbsDiff(grey, fire) > SAME, 'the image changed');
+  // "fire" runs black, red, orange, white: the structure turns far more red than blue.
+  assert.ok(fire.fgMean[0] > 1.5 * fire.fgMean[2] + 10, `fire frame not red: ${fire.fgMean}`);
+  assert.ok(meanAbsDiff(grey, fire, { foreground: true }) > 4 * SAME, 'the image changed');
   const map = await page.evaluate(() => window.ivie.scene.transfer.colormap);
   assert.ok(map.length >= 4, 'the preset added its colour stops');
 });
@@ -240,7 +265,8 @@ test('adding a Gaussian stage shows in the chain and changes the frame', async (
   assert.deepEqual(chain.map((s) => s.op), ['gaussian']);
   const held = await page.evaluate(async () => (await fetch(`/api/v1/sessions/${window.ivie.sessionId}`)).json());
   assert.deepEqual(held.transfer.chain.map((s) => s.op), ['gaussian'], 'the server holds the chain');
-  assert.ok(meanAbsDiff(sharp, blurred) > SAME, 'the frame changed');
+  const change = meanAbsDiff(sharp, blurred, { foreground: true });
+  assert.ok(change > 4 * SAME, `the frame changed by only ${change.toFixed(2)} levels on the structure`);
   assert.deepEqual(page.errors, []);
 });
 
@@ -256,6 +282,8 @@ test('an invalid value shows the server’s error beside its control', async () 
   await page.fill('#iso-values', '');
   await page.dispatchEvent('#iso-values', 'change');
   await msg.waitFor({ state: 'detached', timeout: 10000 });
+  // The browser logs the rejected request as a console error: expected here.
+  page.errors = page.errors.filter((e) => !/status of 4\d\d/.test(e));
 });
 
 test('a link with the scene restores it in a new page', async () => {
@@ -274,7 +302,8 @@ test('a link with the scene restores it in a new page', async () => {
   const second = await pixels(copy);
   await copy.screenshot({ path: path.join(shots, '07-restored.png') });
   // Same scene, same size, a deterministic renderer: the same image up to JPEG noise.
-  assert.ok(meanAbsDiff(first, second) < SAME, 'the restored frame matches');
+  const diff = meanAbsDiff(first, second, { foreground: true });
+  assert.ok(diff < SAME, `the restored frame differs by ${diff.toFixed(2)} levels`);
   assert.deepEqual(copy.errors, []);
   await copy.close();
 });
@@ -316,7 +345,18 @@ test('a short orbit movie is recorded as WebM and as a ZIP of PNG frames', async
     assert.equal(await page.locator('#movie-progress').evaluate((p) => p.value), 1, 'progress reached the end');
     if (format === 'webm') {
       assert.deepEqual(bytes.slice(0, 4), [0x1a, 0x45, 0xdf, 0xa3], 'EBML (WebM) header');
-      assert.ok(bytes.length > 200, 'the video has content');
+      // The browser's own decoder is the independent reader: it must find a 64x64 video track.
+      const size = await page.evaluate(async () => {
+        const v = document.createElement('video');
+        v.muted = true;
+        v.src = document.querySelector('#downloads a').href;
+        await new Promise((resolve, reject) => {
+          v.onloadeddata = resolve;
+          v.onerror = () => reject(new Error(`video error ${v.error && v.error.code}`));
+        });
+        return [v.videoWidth, v.videoHeight];
+      });
+      assert.deepEqual(size, [64, 64], `a decodable 64x64 video (${bytes.length} bytes)`);
     } else {
       // Four local file headers "PK\3\4", each holding a 64x64 PNG.
       const le32 = (o) => bytes[o] | (bytes[o + 1] << 8) | (bytes[o + 2] << 16) | (bytes[o + 3] << 24);

@@ -94,14 +94,16 @@ function dataRange() {
   return v && v.type === 'uint16' ? [0, 65535] : [0, 255];
 }
 
+// Sets a ramp over the histogram's 1st..99.5th percentiles; false when there is no histogram.
 function autoContrast() {
-  if (!app.histogram) return;
+  if (!app.histogram) return false;
   const lo = percentile(app.histogram, 0.01);
   const hi = percentile(app.histogram, 0.995);
   const alpha = Math.max(...app.scene.transfer.colormap.map((p) => p[4])) || 0.2;
   const map = ramp($('preset-select').value, lo, hi > lo ? hi : lo + 1, alpha);
   tf.setColormap(map);
   setTransfer({ colormap: map });
+  return true;
 }
 
 // ---- panels --------------------------------------------------------------------------------
@@ -355,8 +357,16 @@ async function openSession() {
       }
     },
   });
-  app.scheduler.still();
-  refreshHistogram();
+  // Without a link, the default grey ramp over 0..255 rarely suits the data: the first frame
+  // waits for the histogram and uses auto-contrast instead.
+  if (app.pendingAutoContrast) {
+    app.pendingAutoContrast = false;
+    await refreshHistogram();
+    if (!autoContrast()) app.scheduler.still();
+  } else {
+    app.scheduler.still();
+    refreshHistogram();
+  }
 }
 
 function setConnection(kind, text) {
@@ -402,9 +412,13 @@ async function start() {
   }
   const [width, height] = viewer.size();
   app.scene.image = { ...app.scene.image, width, height };
+  app.pendingAutoContrast = true;
   try {
     const linked = sceneFromLink();
-    if (linked) app.scene = linked;
+    if (linked) {
+      app.scene = linked;
+      app.pendingAutoContrast = false;
+    }
   } catch (err) {
     showError(err);
   }
