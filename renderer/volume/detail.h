@@ -27,7 +27,8 @@ SampleType loaded_type(FileType t);
 // The field type the raw samples are read into: same width, unsigned for signed types.
 SampleType storage_type(FileType t);
 
-// An info with the name taken from `path`, everything else from the arguments.
+// An info with the name taken from `path`, everything else from the arguments; throws like
+// checked_bytes() for zero dims or an overflowing size.
 VolumeInfo make_info(const std::string& path, std::string format, Dims dims, int channels,
                      FileType type, Spacing spacing, std::string unit);
 

@@ -87,6 +87,8 @@ SampleType storage_type(FileType t) {
 
 VolumeInfo make_info(const std::string& path, std::string format, Dims dims, int channels,
                      FileType type, Spacing spacing, std::string unit) {
+  // Refuses zero dims and sizes that overflow: a listing must not show an impossible volume.
+  checked_bytes(path, dims, channels, file_type_size(type));
   VolumeInfo info;
   info.name = std::filesystem::path(path).filename().string();
   info.format = std::move(format);

@@ -164,7 +164,6 @@ NrrdHeader read_header(const std::string& path) {
     if (e != std::string::npos) unit = normalize_unit(u->substr(q + 1, e - q - 1));
   }
 
-  checked_bytes(path, dims, static_cast<int>(channels), file_type_size(h.type));
   h.info = make_info(path, "nrrd", dims, static_cast<int>(channels), h.type, spacing, unit);
   h.info.notes.insert(h.info.notes.end(), notes.begin(), notes.end());
 
