@@ -79,6 +79,7 @@ struct TiffSpec {
   std::uint32_t width = 8, height = 6, pages = 4;
   std::uint16_t bits = 16, format = SAMPLEFORMAT_UINT, samples = 1;
   bool big_endian = false;
+  bool big_tiff = false;   // 64-bit offsets (BigTIFF)
   std::uint32_t tile = 0;  // 0: strips of `rows_per_strip` rows; else square tiles of this size
   std::uint32_t rows_per_strip = 2;
   std::uint16_t compression = COMPRESSION_NONE;
@@ -109,7 +110,9 @@ inline void put_sample(const TiffSpec& s, double v, unsigned char* out) {
 // Writes `spec` with libtiff ("b"/"l" picks the byte order; libtiff swaps the samples itself).
 // With `append`, the pages are added to an existing file.
 inline void write_tiff(const std::string& path, const TiffSpec& s, bool append = false) {
-  TIFF* t = TIFFOpen(path.c_str(), append ? "a" : s.big_endian ? "wb" : "wl");
+  const std::string mode =
+      append ? "a" : std::string("w") + (s.big_endian ? "b" : "l") + (s.big_tiff ? "8" : "");
+  TIFF* t = TIFFOpen(path.c_str(), mode.c_str());
   ASSERT_NE(t, nullptr);
   const std::size_t bytes = s.bits / 8 * s.samples;  // 0 for 1-bit: those rows stay zero
   for (std::uint32_t p = 0; p < s.pages; ++p) {

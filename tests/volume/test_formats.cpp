@@ -258,6 +258,11 @@ test::TiffSpec tiff(std::uint16_t bits, std::uint16_t format, bool big, std::uin
   return s;
 }
 
+test::TiffSpec bigtiff(test::TiffSpec s) {
+  s.big_tiff = true;
+  return s;
+}
+
 INSTANTIATE_TEST_SUITE_P(
     Tiff, TiffVariants,
     ::testing::Values(
@@ -274,7 +279,8 @@ INSTANTIATE_TEST_SUITE_P(
         TiffCase{"u8_deflate_tiled",
                  tiff(8, SAMPLEFORMAT_UINT, false, 16, COMPRESSION_ADOBE_DEFLATE),
                  SampleType::uint8},
-        TiffCase{"i16_nonnegative", tiff(16, SAMPLEFORMAT_INT, false), SampleType::uint16}),
+        TiffCase{"i16_nonnegative", tiff(16, SAMPLEFORMAT_INT, false), SampleType::uint16},
+        TiffCase{"u16_bigtiff", bigtiff(tiff(16, SAMPLEFORMAT_UINT, true)), SampleType::uint16}),
     [](const auto& p) { return p.param.name; });
 
 TEST_F(Formats, ImageJHyperstackInterleavesChannelsFastest) {
