@@ -24,8 +24,12 @@ target_link_libraries(ivie_server_pipeline PUBLIC ivie_server_session ivie_serve
                       PRIVATE ivie_imageio ivie_reference)
 
 add_library(ivie_server_methods methods/methods.cpp)
-target_link_libraries(ivie_server_methods PUBLIC ivie_server_pool ivie_gl PRIVATE ivie_reference)
+target_link_libraries(ivie_server_methods PUBLIC ivie_server_pool ivie_gl PRIVATE ivie_reference ivie_slices2d ivie_shearwarp)
 
 add_library(ivie_server_http http/errors.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
                       ivie_server_pool PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+
+add_executable(ivie-server main.cpp)
+target_link_libraries(ivie-server PRIVATE ivie_server_http ivie_server_methods ivie_filters)
+target_compile_definitions(ivie-server PRIVATE IVIE_SOURCE_ROOT="${IVIE_SOURCE_ROOT}")

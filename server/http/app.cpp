@@ -58,16 +58,51 @@ json take_settings(json& doc) {
   return settings;
 }
 
-// Rejects query parameters other than `allowed`.
-void allow_params(const httplib::Request& req, std::initializer_list<const char*> allowed) {
-  const std::set<std::string> ok(allowed.begin(), allowed.end());
-  for (const auto& [k, v] : req.params)
-    if (!ok.count(k)) throw bad_query(k, "unknown query parameter");
+// The URL's query parameters, percent-decoded. (httplib's Request::params also holds the fields
+// of a form-encoded body, which is not a query: curl -d sends scenes that way.)
+using Query = std::map<std::string, std::string>;
+
+std::string percent_decode(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '+') {
+      out += ' ';
+    } else if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+               std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+      out += static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += s[i];
+    }
+  }
+  return out;
 }
 
-int int_param(const httplib::Request& req, const std::string& name, int fallback, int lo, int hi) {
-  if (!req.has_param(name.c_str())) return fallback;
-  const std::string v = req.get_param_value(name.c_str());
+// Parses the query and rejects parameters other than `allowed` (and repeated ones).
+Query query(const httplib::Request& req, std::initializer_list<const char*> allowed) {
+  const std::set<std::string> ok(allowed.begin(), allowed.end());
+  Query q;
+  const auto mark = req.target.find('?');
+  if (mark == std::string::npos) return q;
+  std::size_t pos = mark + 1;
+  while (pos <= req.target.size()) {
+    const std::size_t end = std::min(req.target.find('&', pos), req.target.size());
+    const std::string item = req.target.substr(pos, end - pos);
+    pos = end + 1;
+    if (item.empty()) continue;
+    const auto eq = item.find('=');
+    const std::string key = percent_decode(item.substr(0, eq));
+    const std::string value = eq == std::string::npos ? "" : percent_decode(item.substr(eq + 1));
+    if (!ok.count(key)) throw bad_query(key, "unknown query parameter");
+    if (!q.emplace(key, value).second) throw bad_query(key, "given more than once");
+  }
+  return q;
+}
+
+int int_param(const Query& q, const std::string& name, int fallback, int lo, int hi) {
+  const auto it = q.find(name);
+  if (it == q.end()) return fallback;
+  const std::string& v = it->second;
   std::size_t used = 0;
   long x = 0;
   try {
@@ -80,19 +115,20 @@ int int_param(const httplib::Request& req, const std::string& name, int fallback
   return static_cast<int>(x);
 }
 
-pipeline::FrameOptions frame_options(const httplib::Request& req, const protocol::Scene& scene) {
-  allow_params(req, {"motion", "format", "quality", "subsampling", "t"});
+constexpr std::initializer_list<const char*> kFrameParams = {"motion", "format", "quality", "subsampling", "t"};
+
+pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene) {
   pipeline::FrameOptions o;
-  o.motion = int_param(req, "motion", 0, 0, 1) == 1;
+  o.motion = int_param(q, "motion", 0, 0, 1) == 1;
   o.image = scene.image;
-  if (req.has_param("format")) {
-    const std::string f = req.get_param_value("format");
+  if (auto it = q.find("format"); it != q.end()) {
+    const std::string& f = it->second;
     if (f != "jpeg" && f != "png") throw bad_query("format", "must be jpeg or png");
     o.image.format = f == "png" ? protocol::ImageFormat::png : protocol::ImageFormat::jpeg;
   }
-  o.image.quality = int_param(req, "quality", o.image.quality, 1, 100);
-  if (req.has_param("subsampling")) {
-    const std::string s = req.get_param_value("subsampling");
+  o.image.quality = int_param(q, "quality", o.image.quality, 1, 100);
+  if (auto it = q.find("subsampling"); it != q.end()) {
+    const std::string& s = it->second;
     if (s != "444" && s != "422" && s != "420" && s != "gray")
       throw bad_query("subsampling", "must be one of 444, 422, 420, gray");
     o.image.subsampling = s;
@@ -106,7 +142,7 @@ std::string fixed(double v, int digits) {
   return buf;
 }
 
-// A frame answer: the encoded bytes are handed to the socket from the cached frame itself.
+// A frame answer with the X-Ivie-* headers that say how it was made.
 void send_frame(httplib::Response& res, const pool::Result& r, const char* source) {
   const frames::Frame& f = *r.frame;
   res.status = 200;
@@ -121,12 +157,9 @@ void send_frame(httplib::Response& res, const pool::Result& r, const char* sourc
   res.set_header("X-Ivie-Method", f.method);
   res.set_header("X-Ivie-Motion", f.motion ? "1" : "0");
   res.set_header("X-Ivie-Frame-Source", source);
-  pool::FramePtr keep = r.frame;
-  res.set_content_provider(
-      f.bytes.size(), f.content_type,
-      [keep](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-        return sink.write(reinterpret_cast<const char*>(keep->bytes.data()) + offset, length);
-      });
+  // One copy into the response: httplib's content providers stop mid-body once stop() is
+  // called, which would cut the frames a graceful shutdown promises to finish.
+  res.set_content(reinterpret_cast<const char*>(f.bytes.data()), f.bytes.size(), f.content_type.c_str());
 }
 
 // Equal strings, in time that does not depend on where they differ (token checks).
@@ -337,20 +370,20 @@ void App::routes() {
     res.set_content(metrics_text(), "text/plain; version=0.0.4");
   });
   add("GET", "/api/v1/volumes", [this](Req req, Res res) {
-    allow_params(req, {});
+    query(req, {});
     json list = json::array();
     for (const auto& v : store_.list()) list.push_back(volume_json(v));
     send_json(res, {{"volumes", list}});
   });
   add("POST", "/api/v1/render", [this](Req req, Res res) {
-    allow_params(req, {"motion", "format", "quality", "subsampling", "t"});
+    const Query q = query(req, kFrameParams);
     json doc = body_object(req);
     if (doc.contains("session")) throw field_error("session", "unknown key (sessions only)");
     session::Snapshot snap;
     snap.scene = protocol::parse_scene(doc);
     snap.volume = store_.acquire(snap.scene.volume.path);
     pipeline::scene_channel(snap);
-    const pipeline::FrameOptions opt = frame_options(req, snap.scene);
+    const pipeline::FrameOptions opt = frame_options(q, snap.scene);
     static std::atomic<std::uint64_t> counter{0};
     auto future = pool_.submit("render:" + std::to_string(counter++), [this, snap, opt](pool::Workspace& ws) {
       return pool::Result{frames_.render(ws, snap, opt), snap.version};
@@ -358,7 +391,7 @@ void App::routes() {
     send_frame(res, future.get(), "render");
   });
   add("POST", "/api/v1/sessions", [this](Req req, Res res) {
-    allow_params(req, {});
+    query(req, {});
     json doc = body_object(req);
     const json settings = take_settings(doc);
     protocol::Scene scene = protocol::parse_scene(doc);
@@ -371,7 +404,7 @@ void App::routes() {
     send_json(res, {{"id", snap.id}, {"version", snap.version}}, 201);
   });
   add("GET", kSessionPath, [this](Req req, Res res) {
-    allow_params(req, {});
+    query(req, {});
     const auto snap = sessions_.get(req.matches[1]);
     json j = protocol::to_json(snap.scene);
     j["session"] = session::to_json(snap.settings);
@@ -379,7 +412,7 @@ void App::routes() {
     send_json(res, j);
   });
   add("PATCH", kSessionPath, [this](Req req, Res res) {
-    allow_params(req, {});
+    query(req, {});
     json doc = body_object(req);
     const json settings = take_settings(doc);
     const auto snap = sessions_.update(req.matches[1], [&](session::Snapshot& s) {
@@ -392,14 +425,15 @@ void App::routes() {
     send_json(res, {{"id", snap.id}, {"version", snap.version}});
   });
   add("DELETE", kSessionPath, [this](Req req, Res res) {
-    allow_params(req, {});
+    query(req, {});
     sessions_.erase(req.matches[1]);
     res.status = 204;
   });
   add("GET", std::string(kSessionPath) + "/frame", [this](Req req, Res res) {
     const std::string id = req.matches[1];
+    const Query q = query(req, kFrameParams);
     const auto snap = sessions_.get(id);
-    const pipeline::FrameOptions opt = frame_options(req, snap.scene);
+    const pipeline::FrameOptions opt = frame_options(q, snap.scene);
     const std::string key = frames_.key(snap, opt);
     const std::string etag = frames::etag_for(key);
     if (req.get_header_value("If-None-Match") == etag) {
@@ -418,8 +452,7 @@ void App::routes() {
     send_frame(res, future.get(), "render");
   });
   add("GET", std::string(kSessionPath) + "/histogram", [this](Req req, Res res) {
-    allow_params(req, {"bins"});
-    const int bins = int_param(req, "bins", 256, 1, 65536);
+    const int bins = int_param(query(req, {"bins"}), "bins", 256, 1, 65536);
     const auto snap = sessions_.get(req.matches[1]);
     const auto f = frames_.filtered(snap);
     const double lo = f.field->range[0], hi = f.field->range[1];

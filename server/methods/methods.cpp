@@ -1,4 +1,5 @@
-// Method registry and the GL workspace of a render thread. Depends on: renderer/{gl,reference}.
+// Method registry and the GL workspace of a render thread.
+// Depends on: renderer/{gl,reference,slices2d,shearwarp}.
 #include "server/methods/methods.h"
 
 #include <map>
@@ -6,6 +7,8 @@
 
 #include "renderer/core/errors.h"
 #include "renderer/reference/reference.h"
+#include "renderer/shearwarp/shearwarp.h"
+#include "renderer/slices2d/slices2d.h"
 
 namespace ivie::methods {
 
@@ -13,7 +16,9 @@ const std::vector<Method>& registry() {
   static const std::vector<Method> methods = {
       // One CPU thread per render thread would starve nothing, but the reference is the
       // slow ground truth: let it use every core when asked.
+      {"slices2d", true, [](gl::Context* gl) { return std::make_unique<Slices2dRenderer>(*gl); }},
       {"reference", false, [](gl::Context*) { return std::make_unique<ReferenceRenderer>(0); }},
+      {"shearwarp", false, [](gl::Context*) { return std::make_unique<ShearWarpRenderer>(); }},
   };
   return methods;
 }

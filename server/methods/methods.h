@@ -1,6 +1,6 @@
 // The rendering methods the server can run, by the names protocol::known_methods() lists, and
 // the render-thread workspace that owns one GL context and makes each method's renderer once.
-// Depends on: server/pool (Workspace), renderer/{gl,reference,slices2d}.
+// Depends on: server/pool (Workspace), renderer/{gl,reference,slices2d,shearwarp}.
 #pragma once
 #include <functional>
 #include <memory>

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
+#include <mutex>
 
 #include "renderer/core/errors.h"
 #include "renderer/imageio/imageio.h"
@@ -45,6 +47,31 @@ std::vector<std::uint8_t> encode(const Image& image, const protocol::ImageSpec& 
 const char* format_name(protocol::ImageFormat f) { return f == protocol::ImageFormat::png ? "png" : "jpeg"; }
 }  // namespace
 
+ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator) {
+  struct Gradients {
+    std::mutex mutex;
+    std::deque<std::pair<std::uint64_t, std::shared_ptr<const Field>>> recent;  // newest first
+  };
+  auto gradients = std::make_shared<Gradients>();
+  return [evaluator, gradients](const Volume& volume, int channel, const filters::Chain& chain, bool need_gradient) {
+    filters::ChainOutput out = evaluator->evaluate(chain, volume.channels.at(static_cast<std::size_t>(channel)));
+    Filtered f{out.field, out.point_map, nullptr, 0.0};
+    for (const auto& t : out.timings) f.ms += t.ms;
+    if (!need_gradient) return f;
+    const std::lock_guard lock(gradients->mutex);
+    for (const auto& [id, g] : gradients->recent)
+      if (id == out.field->id) f.gradient = g;
+    if (!f.gradient) {
+      const auto t0 = Clock::now();
+      f.gradient = filters::gradient_magnitude(*out.field);
+      f.ms += ms_since(t0);
+      gradients->recent.emplace_front(out.field->id, f.gradient);
+      if (gradients->recent.size() > 4) gradients->recent.pop_back();
+    }
+    return f;
+  };
+}
+
 const Field& scene_channel(const session::Snapshot& s) {
   const int c = s.scene.volume.channel;
   if (c < 0 || c >= s.volume->channel_count())
@@ -67,7 +94,8 @@ FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes, prometheu
 FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOptions& o) const {
   const Field& f = scene_channel(s);
   Plan p;
-  p.params = protocol::render_params(s.scene, render_box(f));
+  // The box ivie-render gives render_params(): a session's frame is ivie-render's image.
+  p.params = protocol::render_params(s.scene, f.box());
   p.params.width = o.image.width;
   p.params.height = o.image.height;
   const std::string& method = s.scene.render.method;

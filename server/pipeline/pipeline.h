@@ -8,6 +8,7 @@
 #include <string>
 
 #include "protocol/scene.h"
+#include "renderer/filters/evaluator.h"
 #include "server/adaptive/adaptive.h"
 #include "server/frames/frames.h"
 #include "server/metrics/metrics.h"
@@ -32,6 +33,10 @@ struct Filtered {
 // Evaluates a chain on a volume's channel (thread-safe; the filters module caches results).
 using ChainRunner = std::function<Filtered(const Volume& volume, int channel, const filters::Chain& chain,
                                            bool need_gradient)>;
+
+// The filters module's evaluator as a ChainRunner; gradients for boundary mode are kept for the
+// last few chain outputs so a boundary view does not recompute them every frame.
+ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator);
 
 // The field a scene renders: its channel of the volume, checked (UserError "volume.channel").
 const Field& scene_channel(const session::Snapshot& s);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cstdio>
 
 #include "renderer/core/errors.h"
 #include "renderer/volume/demo.h"
@@ -21,6 +22,12 @@ constexpr const char* kDemo = "demo";
 bool inside(const fs::path& root, const fs::path& p) {
   auto [r, q] = std::mismatch(root.begin(), root.end(), p.begin(), p.end());
   return r == root.end();
+}
+
+std::string mib(std::size_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f MiB", static_cast<double>(bytes) / 1048576.0);
+  return buf;
 }
 
 std::size_t volume_bytes(const Volume& v) {
@@ -95,6 +102,19 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
 
   const bool demo = name == kDemo;
   const fs::path path = demo ? fs::path() : resolve(name);
+  try {
+    return load(name, path);
+  } catch (const UserError& e) {
+    // The loaders name the file by its absolute path: name the field, and not the server's folders.
+    std::string message = e.what();
+    for (auto at = message.find(path.string()); !path.empty() && at != std::string::npos; at = message.find(path.string()))
+      message.replace(at, path.string().size(), "'" + name + "'");
+    throw UserError(e.code(), kField, e.field() == kField ? message : std::string(kField) + ": " + message);
+  }
+}
+
+std::shared_ptr<const Volume> VolumeStore::load(const std::string& name, const fs::path& path) {
+  const bool demo = path.empty();
   std::size_t need = 0, allow = budget_;
   if (!demo) {
     const VolumeInfo info = source_.probe(path);
@@ -102,10 +122,9 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
     const std::lock_guard lock(mutex_);
     if (!make_room(need))
       throw UserError("over_memory_budget", kField,
-                      std::string(kField) + ": '" + name + "' needs " + std::to_string(need >> 20) +
-                          " MiB but only " + std::to_string((budget_ - std::min(budget_, resident_)) >> 20) +
-                          " MiB of the " + std::to_string(budget_ >> 20) +
-                          " MiB memory budget can be freed (volumes in use stay loaded)");
+                      std::string(kField) + ": '" + name + "' needs " + mib(need) + " but only " +
+                          mib(budget_ - std::min(budget_, resident_)) + " of the " + mib(budget_) +
+                          " memory budget can be freed (volumes in use stay loaded)");
     allow = budget_ - resident_;
   }
   auto volume = std::make_shared<Volume>(demo ? source_.demo() : source_.load(path, allow));
@@ -131,7 +150,8 @@ std::vector<VolumeInfo> VolumeStore::list() {
   for (auto it = fs::recursive_directory_iterator(root_, fs::directory_options::skip_permission_denied, ec);
        !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (!it->is_regular_file(ec)) continue;
-    const std::string name = fs::relative(it->path(), root_, ec).generic_string();
+    // Lexical: fs::relative would follow a symlink and list it under its target's name.
+    const std::string name = it->path().lexically_relative(root_).generic_string();
     try {
       VolumeInfo info = source_.probe(resolve(name));
       info.name = name;

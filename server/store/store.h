@@ -56,6 +56,8 @@ class VolumeStore {
   };
   // Unloads unused volumes, least recently used first, until `need` more bytes fit.
   bool make_room(std::size_t need);
+  // Probes, makes room for and loads a volume (`path` empty: the demo). Holds load_mutex_.
+  std::shared_ptr<const Volume> load(const std::string& name, const std::filesystem::path& path);
   void touch(const std::string& name);
 
   std::filesystem::path root_;  // weakly canonical; empty when there is no data root

@@ -1,0 +1,2 @@
+ivie_add_test(test_server_units SOURCES test_units.cpp LIBS ivie_server_http ivie_server_pool ivie_server_adaptive)
+ivie_add_test(test_server_http SOURCES test_http.cpp LIBS ivie_server_http ivie_imageio PkgConfig::HTTPLIB)

@@ -1,0 +1,421 @@
+// The server over real HTTP with stand-in renderers: every route, errors, sessions, frames,
+// caching, latest-wins, TTL, limits, token, CORS and data-root escapes.
+#include <nlohmann/json.hpp>
+
+#include "harness.h"
+#include "renderer/imageio/imageio.h"
+
+using namespace ivie;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A data root with two fake volumes, a non-volume, a folder, and escapes: a file outside the
+// root, a symlink to it and a symlink inside.
+struct DataRoot {
+  fs::path base, root;
+  DataRoot() {
+    base = fs::temp_directory_path() / ("ivie-server-test-" + session::random_id());
+    root = base / "root";
+    fs::create_directories(root / "sub");
+    std::ofstream(root / "a.vol") << "FAKE 16 16 16";
+    std::ofstream(root / "sub" / "b.vol") << "FAKE 32 32 32";
+    std::ofstream(root / "c.vol") << "FAKE 32 32 32";
+    std::ofstream(root / "README") << "not a volume";
+    std::ofstream(base / "outside.vol") << "FAKE 8 8 8";
+    fs::create_symlink(base / "outside.vol", root / "link-out.vol");
+    fs::create_symlink(root / "a.vol", root / "link-in.vol");
+  }
+  ~DataRoot() { fs::remove_all(base); }
+};
+
+json body(const httplib::Result& r) { return json::parse(r->body); }
+
+// The error's field of a 4xx JSON answer (and checks it is one).
+std::string error_field(const httplib::Result& r, int status) {
+  EXPECT_TRUE(r) << "no answer";
+  if (!r) return "(no answer)";
+  EXPECT_EQ(r->status, status) << r->body;
+  EXPECT_EQ(r->get_header_value("Content-Type"), "application/json");
+  const json j = json::parse(r->body);
+  EXPECT_TRUE(j["error"]["message"].is_string() && !j["error"]["message"].get<std::string>().empty());
+  EXPECT_TRUE(j["error"]["code"].is_string());
+  return j["error"]["field"];
+}
+
+std::string create(httplib::Client& c, const json& scene) {
+  auto r = c.Post("/api/v1/sessions", scene.dump(), "application/json");
+  EXPECT_TRUE(r);
+  EXPECT_EQ(r->status, 201) << r->body;
+  return body(r)["id"];
+}
+
+const json kSmall = {{"image", {{"width", 128}, {"height", 128}}}};
+
+struct Http : ::testing::Test {
+  test::FakeStats stats;
+  DataRoot data;
+  http::Options options() {
+    http::Options o;
+    o.data_root = data.root;
+    return o;
+  }
+};
+
+}  // namespace
+
+TEST_F(Http, HealthzAndMetrics) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  auto h = c.Get("/healthz");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+  EXPECT_EQ(body(h)["status"], "ok");
+  EXPECT_EQ(body(h)["gl_renderer"], "fake device");
+  const std::string id = create(c, kSmall);
+  ASSERT_EQ(c.Get("/api/v1/sessions/" + id + "/frame")->status, 200);
+  auto m = c.Get("/metrics");
+  ASSERT_TRUE(m);
+  EXPECT_EQ(m->status, 200);
+  for (const char* line : {"ivie_frames_total{method=\"slices2d\",mode=\"still\"} 1", "ivie_sessions 1",
+                           "# TYPE ivie_frame_render_seconds histogram", "ivie_frame_encode_seconds_count{format=\"jpeg\"} 1",
+                           "ivie_volumes_loaded 1", "ivie_memory_budget_bytes"})
+    EXPECT_NE(m->body.find(line), std::string::npos) << line << "\n" << m->body;
+}
+
+TEST_F(Http, VolumesListsTheDataRootAndDemo) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  auto r = c.Get("/api/v1/volumes");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200);
+  const json list = body(r)["volumes"];
+  std::set<std::string> names;
+  for (const auto& v : list) names.insert(v["name"].get<std::string>());
+  // The symlink that stays inside is listed; the one that leaves is not, nor is the README.
+  EXPECT_EQ(names, (std::set<std::string>{"demo", "a.vol", "c.vol", "link-in.vol", "sub/b.vol"}));
+  for (const auto& v : list)
+    if (v["name"] == "sub/b.vol") {
+      EXPECT_EQ(v["dims"], json({32, 32, 32}));
+    }
+}
+
+TEST_F(Http, SessionLifecycle) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, {{"volume", {{"path", "sub/b.vol"}}}, {"camera", {{"azimuth_deg", 10}}}});
+  EXPECT_EQ(id.size(), 32u);
+  EXPECT_NE(id, create(c, kSmall));  // ids are random, not counters
+  auto g = c.Get("/api/v1/sessions/" + id);
+  ASSERT_EQ(g->status, 200);
+  EXPECT_EQ(body(g)["camera"]["azimuth_deg"], 10);
+  EXPECT_EQ(body(g)["volume"]["path"], "sub/b.vol");
+  EXPECT_EQ(g->get_header_value("X-Ivie-Scene-Version"), "1");
+  auto p = c.Patch("/api/v1/sessions/" + id, R"({"camera": {"azimuth_deg": 50}, "session": {"motion_budget_ms": 12}})",
+                   "application/json");
+  ASSERT_EQ(p->status, 200) << p->body;
+  EXPECT_EQ(body(p)["version"], 2);
+  g = c.Get("/api/v1/sessions/" + id);
+  EXPECT_EQ(body(g)["camera"]["azimuth_deg"], 50);
+  EXPECT_EQ(body(g)["session"]["motion_budget_ms"], 12);
+  EXPECT_EQ(g->get_header_value("X-Ivie-Scene-Version"), "2");
+  EXPECT_EQ(c.Delete("/api/v1/sessions/" + id)->status, 204);
+  EXPECT_EQ(error_field(c.Get("/api/v1/sessions/" + id), 404), "id");
+  EXPECT_EQ(error_field(c.Delete("/api/v1/sessions/" + id), 404), "id");
+}
+
+TEST_F(Http, FrameDecodesToTheRequestedSizeWithHeaders) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, {{"image", {{"width", 96}, {"height", 64}}}});
+  auto r = c.Get("/api/v1/sessions/" + id + "/frame");
+  ASSERT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "image/jpeg");
+  const Image jpg = imageio::decode_jpeg({reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+  EXPECT_EQ(jpg.width, 96);
+  EXPECT_EQ(jpg.height, 64);
+  EXPECT_EQ(r->get_header_value("X-Ivie-Slices"), "64");  // the fake's full quality: nz
+  EXPECT_EQ(r->get_header_value("X-Ivie-Scene-Version"), "1");
+  EXPECT_EQ(r->get_header_value("X-Ivie-Scale"), "1.000");
+  EXPECT_FALSE(r->get_header_value("X-Ivie-Render-Ms").empty());
+  EXPECT_FALSE(r->get_header_value("ETag").empty());
+  auto png = c.Get("/api/v1/sessions/" + id + "/frame?format=png");
+  ASSERT_EQ(png->status, 200);
+  EXPECT_EQ(png->get_header_value("Content-Type"), "image/png");
+  const Image lossless = imageio::decode_png({reinterpret_cast<const std::uint8_t*>(png->body.data()), png->body.size()});
+  ASSERT_EQ(lossless.width, 96);
+  EXPECT_EQ(lossless.pixel(5, 5)[0], 64);  // the fake paints slices mod 256, exactly (PNG)
+  // The stateless endpoint renders the same scene to the same pixels.
+  auto st = c.Post("/api/v1/render?format=png", json{{"image", {{"width", 96}, {"height", 64}}}}.dump(), "application/json");
+  ASSERT_EQ(st->status, 200) << st->body;
+  EXPECT_EQ(imageio::decode_png({reinterpret_cast<const std::uint8_t*>(st->body.data()), st->body.size()}), lossless);
+}
+
+TEST_F(Http, ETagGives304AndTheCacheSkipsRendering) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, kSmall);
+  const std::string url = "/api/v1/sessions/" + id + "/frame";
+  auto first = c.Get(url);
+  ASSERT_EQ(first->status, 200);
+  const std::string etag = first->get_header_value("ETag");
+  const int renders = stats.renders;
+  auto again = c.Get(url);
+  EXPECT_EQ(again->status, 200);
+  EXPECT_EQ(again->get_header_value("X-Ivie-Frame-Source"), "cache");
+  EXPECT_EQ(again->body, first->body);
+  auto not_modified = c.Get(url, {{"If-None-Match", etag}});
+  EXPECT_EQ(not_modified->status, 304);
+  EXPECT_TRUE(not_modified->body.empty());
+  EXPECT_EQ(stats.renders, renders);  // neither the cached frame nor the 304 rendered
+  // Another JPEG quality is another frame.
+  auto q = c.Get(url + "?quality=50");
+  EXPECT_NE(q->get_header_value("ETag"), etag);
+  // A change of the scene changes the frame: the old ETag no longer matches.
+  c.Patch("/api/v1/sessions/" + id, R"({"camera": {"azimuth_deg": 80}})", "application/json");
+  auto changed = c.Get(url, {{"If-None-Match", etag}});
+  EXPECT_EQ(changed->status, 200);
+  EXPECT_EQ(changed->get_header_value("X-Ivie-Scene-Version"), "2");
+}
+
+TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {
+  // Fake cost 2000 ms per slice per MP: a still frame at 128^2 with 64 slices takes ~2.1 s... too
+  // slow; 200 ms/(slice MP) gives 1 + 0.2*64*0.016*1000 = 211 ms still, and a 20 ms budget
+  // leaves room for ~5 slices at full size: below the 16-slice floor, so the scale drops too.
+  test::Running s(options(), test::fake_services(stats, 200.0));
+  auto c = s.client();
+  const std::string id = create(c, {{"image", {{"width", 128}, {"height", 128}}}, {"session", {{"motion_budget_ms", 20}}}});
+  const std::string url = "/api/v1/sessions/" + id + "/frame";
+  auto still = c.Get(url);
+  ASSERT_EQ(still->status, 200);
+  const int still_slices = std::stoi(still->get_header_value("X-Ivie-Slices"));
+  const double still_ms = std::stod(still->get_header_value("X-Ivie-Render-Ms"));
+  // Motion frames of changing views (each PATCH a new scene, so no cache): the model learns
+  // from the first ones; from the third on every frame must meet the budget.
+  for (int i = 0; i < 6; ++i) {
+    c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", 10 * i}}}}.dump(), "application/json");
+    auto m = c.Get(url + "?motion=1");
+    ASSERT_EQ(m->status, 200);
+    const int slices = std::stoi(m->get_header_value("X-Ivie-Slices"));
+    const double ms = std::stod(m->get_header_value("X-Ivie-Render-Ms"));
+    const double scale = std::stod(m->get_header_value("X-Ivie-Scale"));
+    EXPECT_LT(slices, still_slices);
+    EXPECT_LT(ms, still_ms);
+    const Image img = imageio::decode_jpeg({reinterpret_cast<const std::uint8_t*>(m->body.data()), m->body.size()});
+    EXPECT_EQ(img.width, 128);  // scaled back up to the requested size
+    if (i >= 2) {
+      EXPECT_LE(ms, 20.0) << "frame " << i << " slices " << slices << " scale " << scale;
+      EXPECT_LT(scale, 1.0);
+    }
+  }
+}
+
+TEST_F(Http, LatestWinsUnderABurstOfPatches) {
+  // 60 ms per frame: while the first frame renders, a burst of PATCH + frame requests queues up.
+  test::Running s(options(), test::fake_services(stats, 60.0 / (64 * 0.016384)));
+  const std::string id = [&] {
+    auto c = s.client();
+    return create(c, kSmall);
+  }();
+  const std::string url = "/api/v1/sessions/" + id + "/frame";
+  std::thread first([&] { s.client().Get(url); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  constexpr int kBurst = 8;
+  std::vector<std::thread> gets;
+  std::vector<std::string> versions(kBurst);
+  auto c = s.client();
+  for (int i = 0; i < kBurst; ++i) {
+    ASSERT_EQ(c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", i}}}}.dump(), "application/json")->status, 200);
+    gets.emplace_back([&, i] { versions[static_cast<std::size_t>(i)] = s.client().Get(url)->get_header_value("X-Ivie-Scene-Version"); });
+  }
+  first.join();
+  for (auto& t : gets) t.join();
+  // Every queued request got the frame of the final version; only it was rendered.
+  for (const auto& v : versions) EXPECT_EQ(v, std::to_string(kBurst + 1));
+  EXPECT_LE(stats.renders, 3);  // the first frame, the final one (and at most one in between)
+  EXPECT_EQ(stats.max_running, 1);  // one session's frames never run at once
+}
+
+TEST_F(Http, IdleSessionsExpire) {
+  auto o = options();
+  o.session_ttl = std::chrono::milliseconds(150);
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, kSmall);
+  for (int i = 0; i < 4; ++i) {  // activity keeps it alive past the TTL
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    ASSERT_EQ(c.Get("/api/v1/sessions/" + id)->status, 200);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  EXPECT_EQ(error_field(c.Get("/api/v1/sessions/" + id), 404), "id");
+}
+
+TEST_F(Http, SessionLimitAnswers503WithRetryAfter) {
+  auto o = options();
+  o.max_sessions = 2;
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  create(c, kSmall);
+  const std::string second = create(c, kSmall);
+  auto r = c.Post("/api/v1/sessions", kSmall.dump(), "application/json");
+  error_field(r, 503);
+  EXPECT_FALSE(r->get_header_value("Retry-After").empty());
+  c.Delete("/api/v1/sessions/" + second);
+  create(c, kSmall);
+}
+
+TEST_F(Http, TokenIsRequiredOnTheApi) {
+  auto o = options();
+  o.token = "s3cret";
+  test::Running s(o, test::fake_services(stats));
+  auto anon = s.client();
+  EXPECT_EQ(error_field(anon.Get("/api/v1/volumes"), 401), "Authorization");
+  EXPECT_EQ(error_field(s.client("wrong").Get("/api/v1/volumes"), 401), "Authorization");
+  EXPECT_EQ(error_field(anon.Post("/api/v1/sessions", kSmall.dump(), "application/json"), 401), "Authorization");
+  EXPECT_EQ(s.client("s3cret").Get("/api/v1/volumes")->status, 200);
+  EXPECT_EQ(anon.Get("/healthz")->status, 200);
+}
+
+TEST_F(Http, CorsIsOffByDefaultAndConfigurable) {
+  {
+    test::Running s(options(), test::fake_services(stats));
+    EXPECT_FALSE(s.client().Get("/healthz")->has_header("Access-Control-Allow-Origin"));
+  }
+  auto o = options();
+  o.cors_origin = "http://viewer.example";
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  EXPECT_EQ(c.Get("/healthz")->get_header_value("Access-Control-Allow-Origin"), "http://viewer.example");
+  auto pre = c.Options("/api/v1/sessions");
+  ASSERT_TRUE(pre);
+  EXPECT_EQ(pre->status, 204);
+  EXPECT_NE(pre->get_header_value("Access-Control-Allow-Methods").find("PATCH"), std::string::npos);
+}
+
+TEST_F(Http, DataRootEscapesAreRefused) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  auto post = [&](const std::string& path) {
+    return c.Post("/api/v1/sessions", json{{"volume", {{"path", path}}}}.dump(), "application/json");
+  };
+  EXPECT_EQ(error_field(post("../outside.vol"), 403), "volume.path");
+  EXPECT_EQ(error_field(post("sub/../../outside.vol"), 403), "volume.path");
+  EXPECT_EQ(error_field(post((data.base / "outside.vol").string()), 403), "volume.path");
+  EXPECT_EQ(error_field(post("link-out.vol"), 403), "volume.path");
+  EXPECT_EQ(error_field(post("missing.vol"), 404), "volume.path");
+  EXPECT_EQ(error_field(post("README"), 400), "volume.path");
+  EXPECT_EQ(post("link-in.vol")->status, 201);
+  EXPECT_EQ(post("sub/../a.vol")->status, 201);
+}
+
+TEST_F(Http, MemoryBudgetUnloadsUnusedVolumesAndRefusesWhatCannotFit) {
+  auto o = options();
+  o.memory_budget = 40000;  // a.vol is 4096 bytes, b.vol and c.vol 32768 each: not b and c at once
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  const std::string b = create(c, {{"volume", {{"path", "sub/b.vol"}}}});
+  // b is in use, so it stays: c cannot fit beside it.
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"volume": {"path": "c.vol"}})", "application/json"), 507),
+            "volume.path");
+  create(c, {{"volume", {{"path", "a.vol"}}}});  // 4096 fits beside b
+  c.Delete("/api/v1/sessions/" + b);
+  create(c, {{"volume", {{"path", "c.vol"}}}});  // b is unused now: unloaded to make room
+  auto m = c.Get("/metrics")->body;
+  EXPECT_NE(m.find("ivie_volumes_loaded 2"), std::string::npos) << m;
+  EXPECT_NE(m.find("ivie_volume_bytes 36864"), std::string::npos) << m;
+}
+
+TEST_F(Http, MalformedRequestsGet4xxJsonNamingTheFieldAndTheServerKeepsServing) {
+  auto o = options();
+  o.max_body_bytes = 4096;
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, kSmall);
+  const std::string sess = "/api/v1/sessions/" + id;
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", "{not json", "application/json"), 400), "body");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", "[1, 2]", "application/json"), 400), "body");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", "", "application/json"), 400), "body");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"colour": 1})", "application/json"), 400), "colour");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"image": {"width": "wide"}})", "application/json"), 400),
+            "image.width");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"session": {"motion_budget_ms": -1}})", "application/json"), 400),
+            "session.motion_budget_ms");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"volume": {"channel": 3}})", "application/json"), 400),
+            "volume.channel");
+  EXPECT_EQ(error_field(c.Patch(sess, R"({"camera": {"zoom": 0}})", "application/json"), 400), "camera.zoom");
+  EXPECT_EQ(error_field(c.Patch(sess, R"({"render": {"mode": "xray"}})", "application/json"), 400), "render.mode");
+  EXPECT_EQ(body(c.Get(sess))["camera"]["zoom"], 1);  // nothing of a refused PATCH was applied
+  EXPECT_EQ(error_field(c.Get("/api/v1/nothing"), 404), "path");
+  EXPECT_EQ(error_field(c.Put("/api/v1/sessions", "{}", "application/json"), 405), "method");
+  EXPECT_EQ(error_field(c.Delete("/api/v1/volumes"), 405), "method");
+  EXPECT_EQ(error_field(c.Get("/api/v1/sessions/not-an-id"), 400), "id");
+  EXPECT_EQ(error_field(c.Get("/api/v1/sessions/0123456789abcdef0123456789abcdef/frame"), 404), "id");
+  EXPECT_EQ(error_field(c.Get(sess + "/frame?motion=2"), 400), "motion");
+  EXPECT_EQ(error_field(c.Get(sess + "/frame?motion=yes"), 400), "motion");
+  EXPECT_EQ(error_field(c.Get(sess + "/frame?quality=0"), 400), "quality");
+  EXPECT_EQ(error_field(c.Get(sess + "/frame?format=gif"), 400), "format");
+  EXPECT_EQ(error_field(c.Get(sess + "/frame?zoom=2"), 400), "zoom");
+  EXPECT_EQ(error_field(c.Get(sess + "/histogram?bins=0"), 400), "bins");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", std::string(8000, ' ') + "{}", "application/json"), 413), "body");
+  EXPECT_EQ(error_field(c.Post("/api/v1/render", R"({"render": {"method": "reference"}})", "application/json"), 422),
+            "render.method");  // the fake workspace has only slices2d
+  auto h = c.Get("/healthz");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+  EXPECT_EQ(c.Get(sess + "/frame")->status, 200);
+}
+
+TEST_F(Http, HistogramCountsEveryVoxel) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, {{"volume", {{"path", "a.vol"}}}});  // 16^3, values (i+j+k) in 0..45
+  auto r = c.Get("/api/v1/sessions/" + id + "/histogram?bins=46");
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json h = body(r);
+  EXPECT_EQ(h["range"], json({0.0, 45.0}));
+  ASSERT_EQ(h["counts"].size(), 46u);
+  // Bin width 45/46 < 1: value v lands in bin floor(v * 46 / 45); brute force the expected counts.
+  std::vector<std::uint64_t> expect(46, 0);
+  for (int k = 0; k < 16; ++k)
+    for (int j = 0; j < 16; ++j)
+      for (int i = 0; i < 16; ++i) ++expect[static_cast<std::size_t>(std::min(45, (i + j + k) * 46 / 45))];
+  EXPECT_EQ(h["counts"].get<std::vector<std::uint64_t>>(), expect);
+}
+
+TEST_F(Http, StaticFilesAreServedWithoutEscapes) {
+  const fs::path web = data.base / "web";
+  fs::create_directories(web);
+  std::ofstream(web / "index.html") << "<html>ivie</html>";
+  std::ofstream(web / "app.js") << "let x = 1;";
+  auto o = options();
+  o.web_root = web;
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  auto index = c.Get("/");
+  ASSERT_EQ(index->status, 200);
+  EXPECT_EQ(index->body, "<html>ivie</html>");
+  EXPECT_NE(index->get_header_value("Content-Type").find("text/html"), std::string::npos);
+  EXPECT_NE(c.Get("/app.js")->get_header_value("Content-Type").find("javascript"), std::string::npos);
+  EXPECT_EQ(c.Get("/../root/a.vol")->status, 404);
+  EXPECT_EQ(c.Get("/%2e%2e/outside.vol")->status, 404);
+}
+
+TEST_F(Http, ShutdownFinishesFramesInFlight) {
+  test::FakeStats slow;
+  auto s = std::make_unique<test::Running>(options(), test::fake_services(slow, 300.0 / (64 * 0.016384)));
+  const std::string id = [&] {
+    auto c = s->client();
+    return create(c, kSmall);
+  }();
+  int status = 0;
+  auto client = s->client();
+  std::thread get([&] {
+    auto r = client.Get("/api/v1/sessions/" + id + "/frame");
+    status = r ? r->status : -static_cast<int>(r.error());
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  s.reset();  // stop() while the frame renders
+  get.join();
+  EXPECT_EQ(status, 200);
+}
