@@ -8,3 +8,10 @@ target_compile_definitions(bench_volume_load PRIVATE IVIE_SHARED_DATA="${IVIE_SH
 add_executable(bench_filters bench_filters.cpp)
 target_link_libraries(bench_filters PRIVATE ivie_filters ivie_volume)
 target_compile_definitions(bench_filters PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
+add_executable(bench_slices2d_quick bench_slices2d_quick.cpp)
+target_link_libraries(bench_slices2d_quick PRIVATE ivie_slices2d ivie_imageio ivie_volume)
+target_compile_definitions(bench_slices2d_quick PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
+add_executable(bench_slices2d bench_slices2d.cpp)
+target_link_libraries(bench_slices2d PRIVATE ivie_slices2d ivie_gl ivie_reference ivie_metrics ivie_imageio ivie_volume)
+target_compile_definitions(bench_slices2d PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}"
+                                                  IVIE_BENCH_CACHE="${CMAKE_CURRENT_BINARY_DIR}/reference_cache")

@@ -14,6 +14,7 @@
 
 #include "renderer/filters/ops.h"
 #include "renderer/filters/parallel.h"
+#include "renderer/filters/scratch.h"
 
 namespace ivie::filters {
 
@@ -62,29 +63,34 @@ void convert_region(const Field& f, const Region& r, float* dst) {
     }
 }
 
-// The samples of `r` as float32, dense over r.
+// Writes the samples of `r` as float32, dense over r.
+void extract_into(const Field& f, const Region& r, float* dst) {
+  switch (f.type) {
+    case SampleType::uint8: convert_region<std::uint8_t>(f, r, dst); break;
+    case SampleType::uint16: convert_region<std::uint16_t>(f, r, dst); break;
+    case SampleType::float32: convert_region<float>(f, r, dst); break;
+  }
+}
+
 std::vector<float> extract(const Field& f, const Region& r) {
   std::vector<float> out(static_cast<std::size_t>(r.count()));
-  switch (f.type) {
-    case SampleType::uint8: convert_region<std::uint8_t>(f, r, out.data()); break;
-    case SampleType::uint16: convert_region<std::uint16_t>(f, r, out.data()); break;
-    case SampleType::float32: convert_region<float>(f, r, out.data()); break;
-  }
+  extract_into(f, r, out.data());
   return out;
 }
 
 std::shared_ptr<const Field> float_field(const Dims& dims, const Spacing& spacing, std::vector<float>&& data) {
-  Field f = make_field(dims, spacing, SampleType::float32);
+  Field f = make_float_field(dims, spacing);
   std::memcpy(f.bytes.data(), data.data(), data.size() * sizeof(float));
-  finish_field(f);
-  return std::make_shared<const Field>(std::move(f));
+  return share_float_field(std::move(f));
 }
 
 }  // namespace
 
 std::shared_ptr<const Field> to_float(std::shared_ptr<const Field> field) {
   if (field->type == SampleType::float32) return field;
-  return float_field(field->dims, field->spacing, extract(*field, whole_region(field->dims)));
+  Field f = make_float_field(field->dims, field->spacing);
+  extract_into(*field, whole_region(field->dims), f.samples_mut<float>().data());
+  return share_float_field(std::move(f));
 }
 
 std::shared_ptr<const Field> apply_stage(const Stage& stage, const Field& input, std::size_t index) {
@@ -98,11 +104,10 @@ std::shared_ptr<const Field> apply_stage(const Stage& stage, const Field& input,
     in = converted;
   }
   if (op.needs_whole_input()) op.prepare(in);
-  Field out = make_field(input.dims, input.spacing, SampleType::float32);
+  Field out = make_float_field(input.dims, input.spacing);
   const Region all = whole_region(input.dims);
   op.apply({in.data(), all}, all, out.samples_mut<float>().data());
-  finish_field(out);
-  return std::make_shared<const Field>(std::move(out));
+  return share_float_field(std::move(out));
 }
 
 std::shared_ptr<const Field> apply_chain(const Chain& chain, std::shared_ptr<const Field> input,

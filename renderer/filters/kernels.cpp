@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "renderer/filters/parallel.h"
+#include "renderer/filters/scratch.h"
 
 namespace ivie::filters::detail {
 
@@ -52,21 +53,37 @@ float* dst_row(float* dst, const Region& r, I y, I z) {
   return dst + ((z - r.lo[2]) * r.extent(1) + (y - r.lo[1])) * r.extent(0);
 }
 
+// The innermost loops, compiled twice (AVX2 and baseline x86-64) and picked at load time: the
+// build targets any x86-64, the machines that run it mostly have AVX2.
+#define IVIE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+
+IVIE_VECTOR_CLONES void scaled_copy(float* acc, const float* src, float w, I n) {
+  for (I i = 0; i < n; ++i) acc[i] = w * src[i];
+}
+IVIE_VECTOR_CLONES void scaled_add(float* acc, const float* src, float w, I n) {
+  for (I i = 0; i < n; ++i) acc[i] += w * src[i];
+}
+IVIE_VECTOR_CLONES void max_into(float* acc, const float* src, I n) {
+  for (I i = 0; i < n; ++i) acc[i] = std::max(acc[i], src[i]);
+}
+IVIE_VECTOR_CLONES void min_into(float* acc, const float* src, I n) {
+  for (I i = 0; i < n; ++i) acc[i] = std::min(acc[i], src[i]);
+}
+
 template <Reduce R>
 void combine(float* acc, const float* src, float w, I n, bool first) {
   if (first) {
     if constexpr (R == Reduce::sum)
-      for (I i = 0; i < n; ++i) acc[i] = w * src[i];
+      scaled_copy(acc, src, w, n);
     else
       std::memcpy(acc, src, static_cast<std::size_t>(n) * sizeof(float));
-    return;
+  } else if constexpr (R == Reduce::sum) {
+    scaled_add(acc, src, w, n);
+  } else if constexpr (R == Reduce::max) {
+    max_into(acc, src, n);
+  } else {
+    min_into(acc, src, n);
   }
-  if constexpr (R == Reduce::sum)
-    for (I i = 0; i < n; ++i) acc[i] += w * src[i];
-  else if constexpr (R == Reduce::max)
-    for (I i = 0; i < n; ++i) acc[i] = std::max(acc[i], src[i]);
-  else
-    for (I i = 0; i < n; ++i) acc[i] = std::min(acc[i], src[i]);
 }
 
 template <Reduce R>
@@ -98,12 +115,12 @@ void separable_impl(const BlockView& in, const Dims& dims, const Region& out, fl
   Region r1 = grow(out, halo, dims);
   r1.lo[0] = out.lo[0];
   r1.hi[0] = out.hi[0];
-  std::vector<float> t1(static_cast<std::size_t>(r1.count()));
+  Scratch t1(static_cast<std::size_t>(r1.count()));
   line_pass<R>(in, dims, r1, t1.data(), 0, k[0]);
   Region r2 = r1;
   r2.lo[1] = out.lo[1];
   r2.hi[1] = out.hi[1];
-  std::vector<float> t2(static_cast<std::size_t>(r2.count()));
+  Scratch t2(static_cast<std::size_t>(r2.count()));
   line_pass<R>({t1.data(), r1}, dims, r2, t2.data(), 1, k[1]);
   line_pass<R>({t2.data(), r2}, dims, out, dst, 2, k[2]);
 }
@@ -176,6 +193,20 @@ Network make_median_network(int count) {
   }
   std::reverse(net.comparators.begin(), net.comparators.end());
   return net;
+}
+
+// Runs the network on `chunk`-wide wires (wire w at wires + w * chunk).
+constexpr I kMedianChunk = 64;  // x voxels per pass: a chunk's wires stay in L1/L2
+IVIE_VECTOR_CLONES void apply_network(const Network& net, float* wires) {
+  for (const auto& [a, b] : net.comparators) {
+    float* wa = wires + a * kMedianChunk;
+    float* wb = wires + b * kMedianChunk;
+    for (I i = 0; i < kMedianChunk; ++i) {
+      const float lo = std::min(wa[i], wb[i]), hi = std::max(wa[i], wb[i]);
+      wa[i] = lo;
+      wb[i] = hi;
+    }
+  }
 }
 
 const Network& median_network(int count) {
@@ -260,7 +291,7 @@ void median(const BlockView& in, const Dims& dims, const Region& out, float* dst
   const Src s(in, dims);
   const I n = out.extent(0), rad = size / 2, sz = size, count = sz * sz * sz;
   const Network& net = median_network(static_cast<int>(count));
-  constexpr I chunk = 64;  // x voxels per pass: the wires of a chunk stay in L1/L2
+  constexpr I chunk = kMedianChunk;
   parallel_for(out.lo[2], out.hi[2], [&](I z0, I z1) {
     std::vector<float> pad(static_cast<std::size_t>(sz * sz * (n + 2 * rad)));
     std::vector<float> wires(static_cast<std::size_t>(count * chunk));
@@ -276,15 +307,7 @@ void median(const BlockView& in, const Dims& dims, const Region& out, float* dst
             for (I dx = 0; dx < sz; ++dx)
               std::memcpy(wires.data() + (r * sz + dx) * chunk, pad.data() + r * (n + 2 * rad) + x0 + dx,
                           static_cast<std::size_t>(m) * sizeof(float));
-          for (const auto& [a, b] : net.comparators) {
-            float* wa = wires.data() + a * chunk;
-            float* wb = wires.data() + b * chunk;
-            for (I i = 0; i < chunk; ++i) {
-              const float lo = std::min(wa[i], wb[i]), hi = std::max(wa[i], wb[i]);
-              wa[i] = lo;
-              wb[i] = hi;
-            }
-          }
+          apply_network(net, wires.data());
           std::memcpy(o + x0, wires.data() + net.output * chunk, static_cast<std::size_t>(m) * sizeof(float));
         }
       }
@@ -298,11 +321,15 @@ void diffusion(const BlockView& in, const Dims& dims, const Region& out, float* 
   const Region& r = in.region;
   const Dims local{r.extent(0), r.extent(1), r.extent(2)};
   const Region lr = whole_region(local);
-  std::vector<float> a(in.data, in.data + r.count()), b(a.size());
+  const auto count = static_cast<std::size_t>(r.count());
+  Scratch sa(count), sb(count);
+  float* a = sa.data();
+  float* b = sb.data();
+  std::copy(in.data, in.data + count, a);
   const auto inv_k2 = static_cast<float>(1.0 / (kappa * kappa));
   const auto st = static_cast<float>(step);
   for (int it = 0; it < iterations; ++it) {
-    stencil6({a.data(), lr}, local, lr, b.data(),
+    stencil6({a, lr}, local, lr, b,
              [&](I n, const float* c, const float* ym, const float* yp, const float* zm, const float* zp, float* o) {
                auto flux = [inv_k2](float d) { return d * std::exp(-d * d * inv_k2); };
                for (I i = 0; i < n; ++i)
@@ -316,7 +343,7 @@ void diffusion(const BlockView& in, const Dims& dims, const Region& out, float* 
     shifted.lo[static_cast<std::size_t>(k)] -= r.lo[static_cast<std::size_t>(k)];
     shifted.hi[static_cast<std::size_t>(k)] -= r.lo[static_cast<std::size_t>(k)];
   }
-  copy_region({a.data(), lr}, shifted, dst);
+  copy_region({a, lr}, shifted, dst);
 }
 
 }  // namespace ivie::filters::detail

@@ -10,6 +10,7 @@
 #include "renderer/core/errors.h"
 #include "renderer/filters/kernels.h"
 #include "renderer/filters/parallel.h"
+#include "renderer/filters/scratch.h"
 
 namespace ivie::filters {
 
@@ -294,10 +295,14 @@ void Operator::apply(const BlockView& in, const Region& out, float* dst) const {
     detail::gradient(in, dims_, spacing_, out, dst, p["threshold"].get<double>());
   } else if (op_ == "unsharp") {
     detail::separable(in, dims_, out, dst, kernels_, Reduce::sum);
-    std::vector<float> g(static_cast<std::size_t>(out.count()));
+    const auto n = static_cast<std::size_t>(out.count());
+    Scratch g(n);
     detail::copy_region(in, out, g.data());
     const auto gamma = static_cast<float>(p["gamma"].get<double>());
-    for (std::size_t i = 0; i < g.size(); ++i) dst[i] = g[i] + gamma * (g[i] - dst[i]);
+    const float* gv = g.data();
+    parallel_for(0, static_cast<I>(n), [&](I a, I b) {
+      for (I i = a; i < b; ++i) dst[i] = gv[i] + gamma * (gv[i] - dst[i]);
+    });
   } else if (op_ == "diffusion") {
     detail::diffusion(in, dims_, out, dst, p["kappa"].get<double>(), p["iterations"].get<int>(), p["step"].get<double>());
   } else {
