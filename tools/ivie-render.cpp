@@ -13,8 +13,10 @@
 #include "protocol/scene.h"
 #include "renderer/core/errors.h"
 #include "renderer/filters/evaluator.h"
+#include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/reference/reference.h"
+#include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 
@@ -93,9 +95,34 @@ std::shared_ptr<const Field> load_channel(const protocol::VolumeSpec& spec, cons
   return v.channels[static_cast<std::size_t>(spec.channel)];
 }
 
-std::unique_ptr<Renderer> make_renderer(const std::string& method, const std::string& /*gl*/) {
-  if (method == "reference") return std::make_unique<ReferenceRenderer>();
-  throw field_error("render.method", "method " + method + " is not available in this build");
+// --gl: "auto", "egl" (a GPU through the EGL device platform, else EGL surfaceless), "osmesa",
+// or one of the gl module's own names.
+gl::Context make_context(const std::string& name) {
+  if (name != "egl") return gl::Context::create(gl::parse_backend(name));
+  try {
+    return gl::Context::create(gl::Backend::egl_device);
+  } catch (const UserError&) {
+    return gl::Context::create(gl::Backend::egl_surfaceless);
+  }
+}
+
+// A renderer and the GL context it needs (declared first, so destroyed after the renderer).
+struct Method {
+  std::unique_ptr<gl::Context> context;
+  std::unique_ptr<Renderer> renderer;
+};
+
+Method make_method(const std::string& method, const std::string& gl_name) {
+  Method m;
+  if (method == "reference") {
+    m.renderer = std::make_unique<ReferenceRenderer>();
+  } else if (method == "slices2d") {
+    m.context = std::make_unique<gl::Context>(make_context(gl_name));
+    m.renderer = std::make_unique<Slices2dRenderer>(*m.context);
+  } else {
+    throw field_error("render.method", "method " + method + " is not available in ivie-render");
+  }
+  return m;
 }
 
 double median(std::vector<double> v) {
@@ -115,7 +142,8 @@ int run(const Options& o) {
   RenderParams params = protocol::render_params(scene, chain.field->box());
   params.point_map = chain.point_map;
 
-  const std::unique_ptr<Renderer> renderer = make_renderer(scene.render.method, o.gl);
+  const Method method = make_method(scene.render.method, o.gl);
+  Renderer* renderer = method.renderer.get();
   RenderResult result;
   std::vector<double> times;
   for (int i = 0; i < o.repeat; ++i) {
@@ -127,7 +155,7 @@ int run(const Options& o) {
 
   const std::string device = renderer->device();
   const json line = {{"method", renderer->method()},
-                     {"gl_renderer", scene.render.method == "reference" ? json(nullptr) : json(device)},
+                     {"gl_renderer", method.context ? json(method.context->renderer()) : json(nullptr)},
                      {"device", device},
                      {"slices", result.slices},
                      {"render_ms", median(times)},

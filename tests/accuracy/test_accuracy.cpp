@@ -17,6 +17,7 @@
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
 #include "renderer/slices2d/slices2d.h"
+#include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 
 using namespace ivie;
@@ -186,7 +187,7 @@ TEST_F(Accuracy, ErrorFallsWithSlices) {
     ASSERT_EQ(pair.axis, 2);  // the view is near z: the layers counted are z's
     const double db = pair.psnr;
     // Trapezoid sampling of trilinear data is second order (12 dB per doubling when smooth);
-    // measured 24.8, 36.5, 43.3, 59.4 dB. Each doubling must gain 3 dB: a method whose error
+    // measured 24.8, 35.7, 43.3, 59.4 dB. Each doubling must gain 3 dB: a method whose error
     // does not fall (wrong interpolation between layers, opacity not corrected) gains ~0.
     if (last > 0) {
       EXPECT_GT(db, last + 3.0) << slices << " slices";
@@ -292,6 +293,20 @@ TEST_F(Accuracy, FullRangeSixteenBit) {
           view(*f, 35, 25, 1.4, Projection::perspective, 128, warm_map(0, 65535, 0.4)), 45);
 }
 
+// A narrow 16-bit range above a camera offset (100..3700, like a fluorescence camera's): values
+// must be read in data units, not relative to the type's or the data's range.
+TEST_F(Accuracy, SixteenBitWithOffset) {
+  const auto f = sampled_field({40, 36, 32}, {1, 1, 1}, SampleType::uint16, [](const glm::dvec3& x) {
+    const glm::dvec3 d = x - glm::dvec3(19.5, 17.5, 15.5);
+    return 100 + 3600 * std::exp(-glm::dot(d, d) / 50.0) + 800 * (std::sin(x.x * 0.7) * std::sin(x.y * 0.5) > 0.6);
+  });
+  ASSERT_EQ(f->range[0], 100.0);
+  // The same field as above at an 18x smaller scale under a proportionally scaled colour map,
+  // measured 55.8 dB.
+  compare("uint16_offset", {f, nullptr}, view(*f, 35, 25, 1.4, Projection::perspective, 128, warm_map(300, 4500, 0.4)),
+          45);
+}
+
 // Views exactly along each axis and exactly at 45 degrees between two (a tie between stacks), and
 // on both sides of the switch: the images there must be close to each other, not just each to
 // the reference.
@@ -373,4 +388,17 @@ TEST_F(Accuracy, Modes) {
   p.mode = Mode::boundary;
   p.boundary.threshold = 2000;
   compare("mode_boundary", {f, filters::gradient_magnitude(*f)}, p, 44);  // measured 47.3 dB
+}
+
+// The embedded demo volume as deploy/run.sh shows it (tools/demo_scene.json's transfer function).
+TEST_F(Accuracy, DemoVolume) {
+  const Volume v = make_demo_volume();
+  const ColorMap map{{{160, 0, 0, 0, 0}, {250, 0.6, 0.1, 0, 0.08}, {450, 1, 0.6, 0.1, 0.4}, {900, 1, 1, 0.7, 0.9}}};
+  RenderParams p = view(*v.channels[1], 25, 35, 1.5, Projection::perspective, 128, map);
+  // Filaments about one voxel thick under a steep colour map (opacity 0 to 0.9 over 740 data
+  // units), slices 2.5 units apart: the hardest case for one slice per layer. Measured 29.7 dB
+  // at 48 slices and 43.7 dB at 96: more slices must gain at least 3 dB.
+  const double at_layers = compare("demo_microtubules_48", {v.channels[1], nullptr}, p, 26).psnr;
+  p.slices = 96;
+  compare("demo_microtubules_96", {v.channels[1], nullptr}, p, at_layers + 3);
 }
