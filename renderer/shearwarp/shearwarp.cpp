@@ -10,7 +10,6 @@
 #include <cmath>
 #include <thread>
 
-#include "renderer/core/errors.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/skip.h"
 
@@ -109,6 +108,11 @@ struct Frame {
   std::vector<const float*> plane_table;  // orthographic: per plane, opacity corrected
   const float* log_rgba = nullptr;        // perspective
   const float* mapped = nullptr;          // mip with a point map: mapped value per index
+  // boundary: the permuted gradient magnitude, the uncorrected table, and the factor
+  // clamp((g - threshold) * inv_scale, 0, 1) (inv_scale 0: the step g > threshold).
+  const float* gradient = nullptr;
+  const float* rgba = nullptr;
+  float g_threshold = 0, g_inv_scale = 0;
   float threshold = 1.0f;                 // early termination (> 1: never)
   std::vector<float>* image = nullptr;    // intermediate RGBA (mip: max value, -, -, hit)
 };
@@ -165,6 +169,35 @@ void sample_row_unit(const Rows<T>& r, float au, int x0, int x1, float* out) {
   sample_row<T, Trilinear>(r, au, 1.0f, xe, x1, out + (xe - x0));
 }
 
+// The sample rows of slice k, row j of a permuted volume (nu x nv per slice).
+template <class T>
+Rows<T> rows_at(const T* data, const Plane& pl, std::int64_t j, std::int64_t nu, std::int64_t nv, float tv) {
+  Rows<T> rows;
+  rows.r00 = data + (pl.k * nv + j) * nu;
+  rows.r01 = rows.r00 + (nv > 1 ? nu : 0);
+  rows.r10 = rows.r00 + nv * nu;
+  rows.r11 = rows.r01 + nv * nu;
+  rows.di = nu > 1 ? 1 : 0;
+  rows.imax = static_cast<int>(std::max<std::int64_t>(nu - 2, 0));
+  rows.tv = tv;
+  rows.tw = pl.tw;
+  return rows;
+}
+
+// Samples pixels [x0, x1) of one intermediate row of plane `pl` into out[0, x1 - x0).
+template <class T>
+void sample_span(const Rows<T>& rows, const Plane& pl, bool unit_step, int x0, int x1, float* out) {
+  const auto au = static_cast<float>(pl.au), bu = static_cast<float>(pl.bu);
+  if (unit_step) {
+    if (pl.tw > 0) sample_row_unit<T, true>(rows, au, x0, x1, out);
+    else sample_row_unit<T, false>(rows, au, x0, x1, out);
+  } else if (pl.tw > 0) {
+    sample_row<T, true>(rows, au, bu, x0, x1, out);
+  } else {
+    sample_row<T, false>(rows, au, bu, x0, x1, out);
+  }
+}
+
 int table_index(float v, float qs, float qo, int nmax) {
   const int i = static_cast<int>(v * qs + qo);
   return std::clamp(i, 0, nmax);
@@ -181,9 +214,11 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
   // Per row, the pixels composited since the spans were last refreshed: only they can have
   // turned opaque, so only they are rescanned.
   std::vector<Span> dirty(static_cast<std::size_t>(y1 - y0), Span{w, 0});
-  std::vector<float> vals(static_cast<std::size_t>(w));
-  std::vector<float> kappa;  // perspective: ray length per voxel of w, per pixel of the band
-  if (v.perspective) {
+  std::vector<float> vals(static_cast<std::size_t>(w)), gvals(f.gradient ? vals.size() : 0);
+  // Perspective and boundary mode: ray length per voxel of w, per pixel of the band (boundary
+  // corrects opacity per sample since its factor comes before the correction).
+  std::vector<float> kappa;
+  if (v.perspective || f.gradient) {
     kappa.resize(static_cast<std::size_t>((y1 - y0) * w));
     for (int y = y0; y < y1; ++y)
       for (int x = 0; x < w; ++x)
@@ -207,15 +242,8 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
       if (js < v.lo[1] - kPixelSlack || js > v.hi[1] + kPixelSlack) continue;
       const auto j = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(js)), 0,
                                                std::max<std::int64_t>(nv - 2, 0));
-      Rows<T> rows;
-      rows.r00 = data + (pl.k * nv + j) * nu;
-      rows.r01 = rows.r00 + (nv > 1 ? nu : 0);
-      rows.r10 = rows.r00 + nv * nu;
-      rows.r11 = rows.r01 + nv * nu;
-      rows.di = nu > 1 ? 1 : 0;
-      rows.imax = static_cast<int>(std::max<std::int64_t>(nu - 2, 0));
-      rows.tv = static_cast<float>(std::clamp(js - static_cast<double>(j), 0.0, 1.0));
-      rows.tw = pl.tw;
+      const auto tv = static_cast<float>(std::clamp(js - static_cast<double>(j), 0.0, 1.0));
+      const Rows<T> rows = rows_at(data, pl, j, nu, nv, tv);
 
       // Pixels this row can touch: the view cut (orthographic camera inside the volume)...
       double cx0 = 0, cx1 = w;
@@ -253,15 +281,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
         d.x1 = std::max(d.x1, segs.back().x1);
       }
       for (const Span& s : segs) {
-        const auto au = static_cast<float>(pl.au), bu = static_cast<float>(pl.bu);
-        if (unit_step) {
-          if (pl.tw > 0) sample_row_unit<T, true>(rows, au, s.x0, s.x1, vals.data());
-          else sample_row_unit<T, false>(rows, au, s.x0, s.x1, vals.data());
-        } else if (pl.tw > 0) {
-          sample_row<T, true>(rows, au, bu, s.x0, s.x1, vals.data());
-        } else {
-          sample_row<T, false>(rows, au, bu, s.x0, s.x1, vals.data());
-        }
+        sample_span(rows, pl, unit_step, s.x0, s.x1, vals.data());
         samples += s.x1 - s.x0;
         if (f.mode == Mode::mip) {
           for (int x = s.x0; x < s.x1; ++x) {
@@ -270,6 +290,22 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
             float* px = irow + 4 * x;
             px[0] = px[3] > 0 ? std::max(px[0], val) : val;
             px[3] = 1.0f;
+          }
+        } else if (f.gradient) {
+          sample_span(rows_at(f.gradient, pl, j, nu, nv, tv), pl, unit_step, s.x0, s.x1, gvals.data());
+          const float* kap = kappa.data() + static_cast<std::size_t>((y - y0) * w);
+          const auto thick = static_cast<float>(pl.thickness);
+          for (int x = s.x0; x < s.x1; ++x) {
+            const auto i = static_cast<std::size_t>(x - s.x0);
+            const float* e = f.rgba + 4 * table_index(vals[i], qs, qo, nmax);
+            const float g = gvals[i] - f.g_threshold;
+            const float b = f.g_inv_scale > 0 ? std::clamp(g * f.g_inv_scale, 0.0f, 1.0f) : (g > 0 ? 1.0f : 0.0f);
+            const float a0 = e[3] * b;
+            if (!(a0 > 0.0f)) continue;
+            const float a = a0 >= 1.0f ? 1.0f : 1.0f - std::exp2(kap[x] * thick * std::log2(1.0f - a0));
+            float* px = irow + 4 * x;
+            const float wgt = (1.0f - px[3]) * a;
+            px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
           }
         } else if (v.perspective) {
           const float* kap = kappa.data() + static_cast<std::size_t>((y - y0) * w);
@@ -396,6 +432,8 @@ struct ShearWarpRenderer::Cache {
   struct Axis {
     std::uint64_t field_id = 0;
     std::vector<std::byte> permuted;  // empty for z: the field is already in that order
+    std::uint64_t gradient_id = 0;    // boundary mode: the gradient permuted as floats
+    std::vector<float> gradient;
     int ranges_n = 0;  // table size the ranges were quantised for (0: not built)
     shearwarp::BlockRanges ranges;
     std::vector<std::uint8_t> runs_visible;  // the classification the runs were built for
@@ -430,8 +468,8 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   assert(input.field && input.field->voxel_count() > 0 && "ShearWarpRenderer::render(): no field");
   assert(p.width > 0 && p.height > 0 && "ShearWarpRenderer::render(): empty image");
   assert(options_.table_size >= 2 && options_.table_size <= 65536 && "ShearWarpRenderer::render(): table size");
-  if (p.mode == Mode::boundary)
-    throw UserError("unsupported", "render.mode", "render.mode: shearwarp does not render boundary mode");
+  assert((p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
+         "ShearWarpRenderer::render(): boundary mode needs a gradient of the field's dims");
   const Field& field = *input.field;
   const int threads = options_.threads > 0 ? options_.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   stats_ = {};
@@ -491,6 +529,18 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     std::vector<float> logs;
     if (p.mode == Mode::mip) {
       if (!p.point_map.identity()) f.mapped = c.table.mapped.data();
+    } else if (p.mode == Mode::boundary) {
+      const Field& g = *input.gradient;
+      if (ax.gradient_id != g.id) {
+        ax.gradient = shearwarp::permute_as_float(g, view.perm);
+        ax.gradient_id = g.id;
+      }
+      // The reference's factor: scale 0 means (max gradient - threshold); <= 0 there: a step.
+      const double scale = p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
+      f.gradient = ax.gradient.data();
+      f.rgba = c.table.rgba.data();
+      f.g_threshold = static_cast<float>(p.boundary.threshold);
+      f.g_inv_scale = scale > 0 ? static_cast<float>(1.0 / scale) : 0.0f;
     } else if (view.perspective) {
       logs = log_table(c.table);
       f.log_rgba = logs.data();

@@ -45,7 +45,7 @@ class ShearWarpRenderer : public Renderer {
   ShearWarpRenderer(ShearWarpRenderer&&) noexcept;
   ShearWarpRenderer& operator=(ShearWarpRenderer&&) noexcept;
 
-  // Renders composite, mip and iso modes (boundary: UserError); see docs/methods.md.
+  // Renders every mode (boundary needs RenderInput::gradient); see docs/methods.md.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   std::string method() const override { return "shearwarp"; }
   std::string device() const override;

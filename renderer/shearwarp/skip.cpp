@@ -22,8 +22,9 @@ Quantizer make_quantizer(const Field& field, int n) {
 
 namespace {
 
-template <class T>
-void permute_typed(const Field& f, const std::array<int, 3>& perm, std::span<T> out) {
+// Reorders f's samples of type T into `out` (of type O: T itself, or float for the gradient).
+template <class T, class O>
+void permute_typed(const Field& f, const std::array<int, 3>& perm, std::span<O> out) {
   const std::span<const T> in = f.samples<T>();
   const std::int64_t stride[3] = {1, f.dims[0], f.dims[0] * f.dims[1]};
   const std::int64_t nu = f.dims[static_cast<std::size_t>(perm[0])];
@@ -34,7 +35,7 @@ void permute_typed(const Field& f, const std::array<int, 3>& perm, std::span<T> 
   for (std::int64_t w = 0; w < nw; ++w)
     for (std::int64_t v = 0; v < nv; ++v) {
       const T* src = in.data() + w * sw + v * sv;
-      for (std::int64_t u = 0; u < nu; ++u) out[o++] = src[u * su];
+      for (std::int64_t u = 0; u < nu; ++u) out[o++] = static_cast<O>(src[u * su]);
     }
 }
 
@@ -75,14 +76,24 @@ std::vector<std::byte> permute_samples(const Field& field, const std::array<int,
   std::vector<std::byte> out(field.bytes.size());
   switch (field.type) {
     case SampleType::uint8:
-      permute_typed(field, perm, std::span<std::uint8_t>(reinterpret_cast<std::uint8_t*>(out.data()), out.size()));
+      permute_typed<std::uint8_t>(field, perm, std::span<std::uint8_t>(reinterpret_cast<std::uint8_t*>(out.data()), out.size()));
       break;
     case SampleType::uint16:
-      permute_typed(field, perm, std::span<std::uint16_t>(reinterpret_cast<std::uint16_t*>(out.data()), out.size() / 2));
+      permute_typed<std::uint16_t>(field, perm, std::span<std::uint16_t>(reinterpret_cast<std::uint16_t*>(out.data()), out.size() / 2));
       break;
     case SampleType::float32:
-      permute_typed(field, perm, std::span<float>(reinterpret_cast<float*>(out.data()), out.size() / 4));
+      permute_typed<float>(field, perm, std::span<float>(reinterpret_cast<float*>(out.data()), out.size() / 4));
       break;
+  }
+  return out;
+}
+
+std::vector<float> permute_as_float(const Field& field, const std::array<int, 3>& perm) {
+  std::vector<float> out(static_cast<std::size_t>(field.voxel_count()));
+  switch (field.type) {
+    case SampleType::uint8: permute_typed<std::uint8_t>(field, perm, std::span<float>(out)); break;
+    case SampleType::uint16: permute_typed<std::uint16_t>(field, perm, std::span<float>(out)); break;
+    case SampleType::float32: permute_typed<float>(field, perm, std::span<float>(out)); break;
   }
   return out;
 }

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "renderer/filters/evaluator.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
@@ -180,6 +181,28 @@ TEST(ShearWarp, MipAndIsoModes) {
   p.iso.values = {120, 200};
   p.iso.width = 20;
   EXPECT_GT(psnr_vs_reference("iso", {field, nullptr}, p), 30.0);
+}
+
+TEST(ShearWarp, BoundaryMode) {
+  // The paper's boundary detection: opacity times clamp((|grad| - threshold) / scale, 0, 1), the
+  // gradient trilinear like the scalar. Both projections, the default scale and an explicit one.
+  auto field = spots({48, 40, 32}, {1, 1, 1});
+  const RenderInput in{field, filters::gradient_magnitude(*field)};
+  for (Projection proj : {Projection::orthographic, Projection::perspective}) {
+    RenderParams p = params_for(*field, 30, 20, proj);
+    p.colormap.points = {{0, 1.0, 0.8, 0.4, 0.6}, {255, 0.4, 0.8, 1.0, 0.6}};
+    const Image composite = ShearWarpRenderer().render(in, p).image;
+    p.mode = Mode::boundary;
+    const std::string name = proj == Projection::orthographic ? "boundary_ortho" : "boundary_persp";
+    // The gradient is one more smooth trilinear field sampled like the scalar: the 30 dB bound of
+    // the composite tests holds.
+    EXPECT_GT(psnr_vs_reference(name, in, p), 30.0);
+    p.boundary.threshold = 0.3 * in.gradient->range[1];
+    p.boundary.scale = 0.2 * in.gradient->range[1];
+    EXPECT_GT(psnr_vs_reference(name + "_thr", in, p), 30.0);
+    // Not vacuous: with an opaque-ish map, hiding the low-gradient interiors changes the image a lot.
+    EXPECT_LT(metrics::psnr(ShearWarpRenderer().render(in, p).image, composite), 20.0);
+  }
 }
 
 TEST(ShearWarp, SampleTypesAndPointMap) {
