@@ -13,6 +13,7 @@
 #include "protocol/scene.h"
 #include "renderer/filters/evaluator.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
 #include "renderer/volume/demo.h"
 
@@ -122,6 +123,27 @@ TEST_F(IvieRender, MethodOverrideChainAndJpeg) {
   const ivie::Image a = ivie::imageio::read_image(path("a.png")), b = ivie::imageio::read_image(path("b.jpg"));
   EXPECT_EQ(b.width, 48);
   EXPECT_NE(a.rgba, b.rgba);  // the filter changed the picture
+}
+
+// slices2d through --gl: the GL renderer is reported and the picture is the reference's, up to
+// the method's sampling error (see tests/accuracy for the thresholds' reasoning).
+TEST_F(IvieRender, Slices2dThroughGl) {
+  const std::string scene = write_scene(small_scene());
+  const Outcome ref = run("--scene " + scene + " --out " + path("ref.png") + " --method reference");
+  ASSERT_EQ(ref.code, 0) << ref.err;
+  const Outcome r = run("--scene " + scene + " --out " + path("s2d.png") + " --method slices2d --gl auto");
+  if (r.code == 2 && r.err.find("GL") != std::string::npos) GTEST_SKIP() << "no GL context: " << r.err;
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json line = json::parse(r.out);
+  EXPECT_EQ(line["method"], "slices2d");
+  EXPECT_TRUE(line["gl_renderer"].is_string());
+  EXPECT_FALSE(line["gl_renderer"].get<std::string>().empty());
+  EXPECT_EQ(line["slices"], 48);  // one per layer of the demo's 48 z planes, the stack facing this view
+  // tests/accuracy measures 29.7 dB for this volume and colour map at 128^2; 24 leaves room for
+  // this smaller image, where a filament's error is a larger share of the pixels.
+  EXPECT_GT(ivie::metrics::psnr(ivie::imageio::read_image(path("ref.png")), ivie::imageio::read_image(path("s2d.png"))),
+            24.0);
+  expect_user_error(run("--scene " + scene + " --out " + path("x.png") + " --method slices2d --gl vulkan"), "gl");
 }
 
 TEST_F(IvieRender, UserErrorsExitWithTwo) {
