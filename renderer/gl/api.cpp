@@ -5,8 +5,8 @@ namespace ivie::gl {
 
 const char* load_api(Api& api, void* (*get_proc)(const char* name)) {
   const char* missing = nullptr;
-#define IVIE_GL_LOAD(type, name)                                       \
-  api.name = reinterpret_cast<type>(get_proc("gl" #name));           \
+#define IVIE_GL_LOAD(type, name)                           \
+  api.name = reinterpret_cast<type>(get_proc("gl" #name)); \
   if (!api.name && !missing) missing = "gl" #name;
   IVIE_GL_FUNCTIONS(IVIE_GL_LOAD)
 #undef IVIE_GL_LOAD

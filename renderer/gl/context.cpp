@@ -2,10 +2,10 @@
 // OSMesa opened at run time. Depends on: libEGL, libdl, renderer/gl/api.h, renderer/core/errors.h.
 #include "renderer/gl/context.h"
 
-#include <dlfcn.h>
-
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
+#include <dlfcn.h>
+
 #include <cassert>
 #include <cstdio>
 #include <map>
@@ -122,9 +122,13 @@ class EglImpl final : public Context::Impl {
       if (!eglChooseConfig(display_, want, &config, 1, &n) || n < 1)
         return egl_error("eglChooseConfig(OpenGL)");
     }
-    const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
+    const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                              3,
+                              EGL_CONTEXT_MINOR_VERSION,
+                              3,
                               EGL_CONTEXT_OPENGL_PROFILE_MASK,
-                              EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+                              EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                              EGL_NONE};
     context_ = eglCreateContext(display_, config, EGL_NO_CONTEXT, attribs);
     if (context_ == EGL_NO_CONTEXT) return egl_error("eglCreateContext(OpenGL 3.3 core)");
     if (!eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_))
@@ -137,8 +141,8 @@ class EglImpl final : public Context::Impl {
     eglBindAPI(EGL_OPENGL_API);
     if (eglGetCurrentContext() == context_) return;
     if (!eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_))
-      throw UserError("no_gl", "gl", egl_error("eglMakeCurrent") +
-                                         ": is the context current on another thread?");
+      throw UserError("no_gl", "gl",
+                      egl_error("eglMakeCurrent") + ": is the context current on another thread?");
   }
 
   void release_current() override {
@@ -270,9 +274,7 @@ const OsmesaLib& osmesa_lib() {
   return lib;
 }
 
-void* osmesa_proc(const char* name) {
-  return reinterpret_cast<void*>(osmesa_lib().get_proc(name));
-}
+void* osmesa_proc(const char* name) { return reinterpret_cast<void*>(osmesa_lib().get_proc(name)); }
 
 class OsmesaImpl final : public Context::Impl {
  public:
@@ -289,10 +291,21 @@ class OsmesaImpl final : public Context::Impl {
     backend = Backend::osmesa;
     const OsmesaLib& lib = osmesa_lib();
     if (!lib.error.empty()) return lib.error;
-    const int attribs[] = {kOsmesaFormat, GL_RGBA,          kOsmesaDepthBits, 0,
-                           kOsmesaStencilBits, 0,           kOsmesaAccumBits, 0,
-                           kOsmesaProfile, kOsmesaCoreProfile, kOsmesaMajor, 3,
-                           kOsmesaMinor, 3,                 0};
+    const int attribs[] = {kOsmesaFormat,
+                           GL_RGBA,
+                           kOsmesaDepthBits,
+                           0,
+                           kOsmesaStencilBits,
+                           0,
+                           kOsmesaAccumBits,
+                           0,
+                           kOsmesaProfile,
+                           kOsmesaCoreProfile,
+                           kOsmesaMajor,
+                           3,
+                           kOsmesaMinor,
+                           3,
+                           0};
     context_ = lib.create(attribs, nullptr);
     if (!context_) return "OSMesaCreateContextAttribs(OpenGL 3.3 core) failed";
     make_current();
@@ -328,20 +341,24 @@ std::unique_ptr<Context::Impl> try_osmesa(std::string& why) {
 
 const char* to_string(Backend b) {
   switch (b) {
-    case Backend::automatic: return "auto";
-    case Backend::egl_device: return "egl_device";
-    case Backend::egl_surfaceless: return "egl_surfaceless";
-    case Backend::osmesa: return "osmesa";
+    case Backend::automatic:
+      return "auto";
+    case Backend::egl_device:
+      return "egl_device";
+    case Backend::egl_surfaceless:
+      return "egl_surfaceless";
+    case Backend::osmesa:
+      return "osmesa";
   }
   return "?";
 }
 
 Backend parse_backend(const std::string& name) {
-  for (Backend b : {Backend::automatic, Backend::egl_device, Backend::egl_surfaceless,
-                    Backend::osmesa})
+  for (Backend b :
+       {Backend::automatic, Backend::egl_device, Backend::egl_surfaceless, Backend::osmesa})
     if (name == to_string(b)) return b;
-  throw field_error("gl", "unknown GL backend \"" + name +
-                              "\" (auto, egl_device, egl_surfaceless, osmesa)");
+  throw field_error(
+      "gl", "unknown GL backend \"" + name + "\" (auto, egl_device, egl_surfaceless, osmesa)");
 }
 
 Context Context::create(Backend backend) {

@@ -1,5 +1,6 @@
 // A headless OpenGL 3.3+ core context (no default framebuffer: render to FBOs) through the EGL
-// device platform, EGL surfaceless or OSMesa. Depends on: renderer/gl/api.h, renderer/core/errors.h.
+// device platform, EGL surfaceless or OSMesa. Depends on: renderer/gl/api.h,
+// renderer/core/errors.h.
 #pragma once
 #include <memory>
 #include <string>

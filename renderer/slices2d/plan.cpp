@@ -1,5 +1,6 @@
 // The CPU side of a slices2d frame: stack choice, slice positions, order, clipping, footprint.
-// Depends on: renderer/core (camera), renderer/reference (render_box: the box every renderer draws).
+// Depends on: renderer/core (camera), renderer/reference (render_box: the box every renderer
+// draws).
 #include "renderer/slices2d/plan.h"
 
 #include <algorithm>
@@ -55,7 +56,8 @@ void clip_and_footprint(SlicePlan& p, const CameraRays& rays, int width, int hei
   double xmin = HUGE_VAL, xmax = -HUGE_VAL, ymin = HUGE_VAL, ymax = -HUGE_VAL;
   for (const glm::dvec3& c : corners) {
     const glm::dvec4 clip = m * glm::dvec4(c, 1.0);
-    const double x = (clip.x / clip.w + 1.0) * 0.5 * width, y = (clip.y / clip.w + 1.0) * 0.5 * height;
+    const double x = (clip.x / clip.w + 1.0) * 0.5 * width,
+                 y = (clip.y / clip.w + 1.0) * 0.5 * height;
     xmin = std::min(xmin, x), xmax = std::max(xmax, x);
     ymin = std::min(ymin, y), ymax = std::max(ymax, y);
   }
@@ -79,9 +81,9 @@ SlicePlan plan_slices(const Field& field, const Camera& camera, int width, int h
   p.axis = principal_axis(rays.forward());
   const int a = p.axis;
   const double lo = p.box.lo[a], hi = p.box.hi[a];
-  p.count = std::clamp(slices > 0 ? slices : static_cast<int>(std::min<std::int64_t>(
-                                                  field.dims[a], kMaxSlices)),
-                       1, kMaxSlices);
+  p.count = std::clamp(
+      slices > 0 ? slices : static_cast<int>(std::min<std::int64_t>(field.dims[a], kMaxSlices)), 1,
+      kMaxSlices);
   if (p.count == 1) {
     p.first = 0.5 * (lo + hi);
     p.spacing = hi - lo;  // render_box gives every axis a thickness > 0

@@ -1,5 +1,6 @@
 // The geometry of one slices2d frame, computed on the CPU: which stack, where the slices lie, in
-// which order they are drawn, the clip distances and the screen footprint. Depends on: core, volume.
+// which order they are drawn, the clip distances and the screen footprint. Depends on: core,
+// volume.
 #pragma once
 #include <array>
 
@@ -19,11 +20,11 @@ int principal_axis(const glm::dvec3& forward);
 std::array<int, 2> plane_axes(int axis);
 
 struct SlicePlan {
-  Box box;            // the box drawn (reference's render_box: a dimension 1 is one unit thick)
-  int axis = 2;       // slicing axis
-  int count = 1;      // slices
-  double first = 0;   // world coordinate along `axis` of slice 0
-  double spacing = 0; // between consecutive slices; the slab thickness when count == 1
+  Box box;             // the box drawn (reference's render_box: a dimension 1 is one unit thick)
+  int axis = 2;        // slicing axis
+  int count = 1;       // slices
+  double first = 0;    // world coordinate along `axis` of slice 0
+  double spacing = 0;  // between consecutive slices; the slab thickness when count == 1
   // Front-to-back order: slices [split, count) ascending, then [0, split) descending. Rays with
   // a positive direction along `axis` meet only the first group, the others only the second, so
   // this is front to back for every ray, even with the eye between the slices.

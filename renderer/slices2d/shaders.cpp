@@ -16,25 +16,28 @@ std::string header(const SliceVariant& v) {
 }
 
 constexpr const char* kSliceVertex = R"(
+// One instance per rectangle of a slice: the non-transparent runs of tiles, front to back.
+layout(location = 0) in vec4 a_rect;  // u0, v0, u1, v1: world coordinates in the slice's plane
+layout(location = 1) in int a_slice;  // slice index
 uniform mat4 u_mvp;
-uniform vec3 u_origin;                 // corner (0, 0) of the quad at axis coordinate 0
-uniform vec3 u_edge_u, u_edge_v;       // the quad's edges: the box's cross-section
+uniform vec3 u_axis_u, u_axis_v;       // unit vectors of the in-plane axes
 uniform vec3 u_axis;                   // unit vector of the slicing axis
-uniform vec2 u_tc_scale, u_tc_offset;  // texture coordinate of corner c = c * scale + offset
+uniform vec2 u_tc_scale, u_tc_offset;  // texture coordinate of in-plane world point w
 uniform float u_first_pos, u_spacing;  // axis coordinate of slice i = first_pos + i * spacing
 uniform float u_layer_scale;           // layer index per world unit along the axis (1 / s_a)
 uniform float u_last_layer;            // n_a - 1
-uniform int u_first, u_step, u_count;  // this draw's first slice, +1 or -1, slices in all
+uniform int u_count;                   // slices in all
 out vec3 v_world;
 out vec2 v_tc;
 flat out float v_layer;
 flat out float v_frac;
 flat out float v_weight;
 void main() {
-  int i = u_first + u_step * gl_InstanceID;
-  float s = u_first_pos + float(i) * u_spacing;
-  vec2 c = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1));
-  vec3 p = u_origin + c.x * u_edge_u + c.y * u_edge_v + s * u_axis;
+  float s = u_first_pos + float(a_slice) * u_spacing;
+  // Selected, not interpolated: neighbouring rectangles then share bit-identical edges, and the
+  // rasteriser's fill rule draws every pixel of a slice exactly once.
+  vec2 w = mix(a_rect.xy, a_rect.zw, bvec2((gl_VertexID & 1) != 0, (gl_VertexID & 2) != 0));
+  vec3 p = w.x * u_axis_u + w.y * u_axis_v + s * u_axis;
   float layer = clamp(s * u_layer_scale, 0.0, u_last_layer);
 #ifdef INTERPOLATE
   v_layer = min(floor(layer), max(u_last_layer - 1.0, 0.0));
@@ -44,9 +47,9 @@ void main() {
   v_frac = 0.0;
 #endif
   // Trapezoid rule: the end slices carry half a spacing.
-  v_weight = (u_count > 1 && (i == 0 || i == u_count - 1)) ? 0.5 : 1.0;
+  v_weight = (u_count > 1 && (a_slice == 0 || a_slice == u_count - 1)) ? 0.5 : 1.0;
   v_world = p;
-  v_tc = c * u_tc_scale + u_tc_offset;
+  v_tc = w * u_tc_scale + u_tc_offset;
   gl_Position = u_mvp * vec4(p, 1.0);
 }
 )";

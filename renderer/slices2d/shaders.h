@@ -7,10 +7,10 @@ namespace ivie::slices2d {
 
 // What the slice pass accumulates.
 enum class SliceKind {
-  composite,  // LUT alpha holds ln(1 - a): the opacity correction is one multiply and one exp
-  boundary,   // LUT alpha holds a, times the gradient stack's boundary factor, then the log
-  mip,        // the colour map's LUT coordinate of the value, GL_MAX blended
-  mip_mapped, // the same through the point map's LUT (its maximum is not the map of the maximum)
+  composite,   // LUT alpha holds ln(1 - a): the opacity correction is one multiply and one exp
+  boundary,    // LUT alpha holds a, times the gradient stack's boundary factor, then the log
+  mip,         // the colour map's LUT coordinate of the value, GL_MAX blended
+  mip_mapped,  // the same through the point map's LUT (its maximum is not the map of the maximum)
 };
 
 struct SliceVariant {

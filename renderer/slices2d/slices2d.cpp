@@ -7,6 +7,7 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <map>
 #include <string>
 #include <vector>
@@ -59,9 +60,9 @@ std::array<double, 2> widened(std::array<double, 2> r) {
 
 // The look-up tables of one transfer function, on the CPU.
 struct LutData {
-  std::vector<float> rgba;          // `size` entries over the field's range (mip: mapped range)
-  std::vector<float> point_map;     // mip with a point map: colour-LUT coordinate per entry
-  std::vector<int> opaque_prefix;   // entries with opacity > 0 before each index (not mip)
+  std::vector<float> rgba;         // `size` entries over the field's range (mip: mapped range)
+  std::vector<float> point_map;    // mip with a point map: colour-LUT coordinate per entry
+  std::vector<int> opaque_prefix;  // entries with opacity > 0 before each index (not mip)
 };
 
 LutData build_lut(const Field& f, const RenderParams& p, int n) {
@@ -73,7 +74,8 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
     return r[0] + (r[1] - r[0]) * i / (n - 1);
   };
   auto put = [&](int i, const glm::dvec4& c, double alpha) {
-    for (int k = 0; k < 3; ++k) d.rgba[static_cast<std::size_t>(i) * 4 + k] = static_cast<float>(c[k]);
+    for (int k = 0; k < 3; ++k)
+      d.rgba[static_cast<std::size_t>(i) * 4 + k] = static_cast<float>(c[k]);
     d.rgba[static_cast<std::size_t>(i) * 4 + 3] = static_cast<float>(alpha);
   };
   if (p.mode == Mode::mip) {
@@ -104,10 +106,12 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
       for (double v : p.iso.values) band = std::max(band, 1.0 - std::abs(m - v) / iso_width);
       a *= band;
     }
-    const double stored =
-        p.mode == Mode::boundary ? a : (a >= 1.0 ? kOpaqueLog : std::max(std::log1p(-a), kOpaqueLog));
+    const double stored = p.mode == Mode::boundary
+                              ? a
+                              : (a >= 1.0 ? kOpaqueLog : std::max(std::log1p(-a), kOpaqueLog));
     put(i, c, stored);
-    d.opaque_prefix[static_cast<std::size_t>(i) + 1] = d.opaque_prefix[static_cast<std::size_t>(i)] + (a > 0.0);
+    d.opaque_prefix[static_cast<std::size_t>(i) + 1] =
+        d.opaque_prefix[static_cast<std::size_t>(i)] + (a > 0.0);
   }
   return d;
 }
@@ -137,6 +141,23 @@ bool needs_interpolation(const SlicePlan& plan, const Field& f) {
   return false;
 }
 
+// One rectangle of one slice, as the vertex shader reads it (a per-instance attribute).
+struct Instance {
+  float u0, v0, u1, v1;  // world coordinates in the slice's plane
+  std::int32_t slice;
+};
+
+// World coordinates of the tile edges along in-plane axis b: edge j at texel j * kTile, the last
+// at the box's face (render_box: a dimension of 1 is one unit thick).
+std::vector<float> tile_edges(const SlicePlan& plan, const Field& f, int b, int tiles) {
+  std::vector<float> e(static_cast<std::size_t>(tiles) + 1);
+  for (int j = 0; j <= tiles; ++j)
+    e[static_cast<std::size_t>(j)] = static_cast<float>(j == 0       ? plan.box.lo[b]
+                                                        : j == tiles ? plan.box.hi[b]
+                                                                     : j * kTile * f.spacing[b]);
+  return e;
+}
+
 }  // namespace
 
 struct Slices2dRenderer::State {
@@ -148,7 +169,9 @@ struct Slices2dRenderer::State {
   Slices2dOptions options;
   StackCache stacks;
   Slices2dStats stats;
-  gl::VertexArray vao;  // empty: the quads come from gl_VertexID, but core GL needs one bound
+  gl::VertexArray vao;  // per-instance rectangles; the corners come from gl_VertexID
+  gl::Buffer instance_buffer;
+  std::vector<Instance> instances;  // this frame's, kept to reuse the allocation
 
   // Look-up tables and what they were made from.
   LutKey lut_key;
@@ -170,7 +193,8 @@ struct Slices2dRenderer::State {
   void ensure_lut(const Field& f, const RenderParams& p);
   const gl::Program& slice_program(const SliceVariant& v);
   const gl::Program& final_program(bool mip);
-  bool may_show(const Stack& stack, const SlicePlan& plan, const Field& f, int i) const;
+  bool opaque(double lo, double hi, const Field& f) const;
+  int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, bool skip);
   int draw_slices(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
   void draw_final(const RenderParams& p, const SlicePlan& plan);
 };
@@ -195,7 +219,8 @@ void Slices2dRenderer::State::ensure_targets(int w, int h) {
                 GL_FLOAT, nullptr);
   accumulation_fb = gl::Framebuffer::create(gl);
   gl.BindFramebuffer(GL_FRAMEBUFFER, accumulation_fb.id());
-  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, accumulation.id(), 0);
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, accumulation.id(),
+                          0);
   const GLenum acc_status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
   output = gl::Renderbuffer::create(gl);
   gl.BindRenderbuffer(GL_RENDERBUFFER, output.id());
@@ -252,20 +277,63 @@ const gl::Program& Slices2dRenderer::State::final_program(bool mip) {
   return prog;
 }
 
-bool Slices2dRenderer::State::may_show(const Stack& stack, const SlicePlan& plan, const Field& f,
-                                       int i) const {
+bool Slices2dRenderer::State::opaque(double lo, double hi, const Field& f) const {
   const int n = lut_key.size;
-  const double last = static_cast<double>(f.dims[plan.axis] - 1);
-  const double layer = std::clamp(plan.position(i) / f.spacing[plan.axis], 0.0, last);
-  const auto k0 = static_cast<std::size_t>(std::floor(layer)), k1 = static_cast<std::size_t>(std::ceil(layer));
-  const double vlo = std::min(stack.layer_range[k0][0], stack.layer_range[k1][0]);
-  const double vhi = std::max(stack.layer_range[k0][1], stack.layer_range[k1][1]);
   const auto in = widened(f.range);
-  // The LUT entries the slice's values can touch, with the neighbours linear filtering reads.
+  // The LUT entries values in [lo, hi] can touch, with the neighbours linear filtering reads.
   auto entry = [&](double v) { return (v - in[0]) / (in[1] - in[0]) * (n - 1); };
-  const int lo = std::clamp(static_cast<int>(std::floor(entry(vlo))), 0, n - 1);
-  const int hi = std::clamp(static_cast<int>(std::ceil(entry(vhi))), 0, n - 1);
-  return lut.opaque_prefix[static_cast<std::size_t>(hi) + 1] > lut.opaque_prefix[static_cast<std::size_t>(lo)];
+  const int a = std::clamp(static_cast<int>(std::floor(entry(lo))), 0, n - 1);
+  const int b = std::clamp(static_cast<int>(std::ceil(entry(hi))), 0, n - 1);
+  return lut.opaque_prefix[static_cast<std::size_t>(b) + 1] >
+         lut.opaque_prefix[static_cast<std::size_t>(a)];
+}
+
+int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan& plan,
+                                             const Field& f, bool skip) {
+  const auto [u, v] = plane_axes(plan.axis);
+  const std::vector<float> eu = tile_edges(plan, f, u, stack.tiles_u);
+  const std::vector<float> ev = tile_edges(plan, f, v, stack.tiles_v);
+  const double inv = 1.0 / f.spacing[plan.axis];
+  const double last = static_cast<double>(f.dims[plan.axis] - 1);
+  instances.clear();
+  int drawn = 0;
+  std::vector<char> visible(static_cast<std::size_t>(stack.tiles_u));
+  auto add_slice = [&](int i) {
+    const std::size_t before = instances.size();
+    const double layer = std::clamp(plan.position(i) * inv, 0.0, last);
+    const auto k0 = static_cast<std::int64_t>(std::floor(layer));
+    const auto k1 = static_cast<std::int64_t>(std::ceil(layer));
+    bool all = true;
+    for (int tv = 0; tv < stack.tiles_v; ++tv) {
+      // Runs of visible tiles in this row become one rectangle each.
+      for (int tu = 0; tu < stack.tiles_u; ++tu) {
+        const auto& r0 = stack.range(k0, tv, tu);
+        const auto& r1 = stack.range(k1, tv, tu);
+        visible[static_cast<std::size_t>(tu)] =
+            !skip || opaque(std::min(r0[0], r1[0]), std::max(r0[1], r1[1]), f);
+        all = all && visible[static_cast<std::size_t>(tu)];
+      }
+      for (int tu = 0; tu < stack.tiles_u;) {
+        if (!visible[static_cast<std::size_t>(tu)]) {
+          ++tu;
+          continue;
+        }
+        const int start = tu;
+        while (tu < stack.tiles_u && visible[static_cast<std::size_t>(tu)]) ++tu;
+        instances.push_back({eu[static_cast<std::size_t>(start)], ev[static_cast<std::size_t>(tv)],
+                             eu[static_cast<std::size_t>(tu)], ev[static_cast<std::size_t>(tv) + 1],
+                             i});
+      }
+    }
+    if (all) {  // the whole slice: one rectangle instead of a row each
+      instances.resize(before);
+      instances.push_back({eu.front(), ev.front(), eu.back(), ev.back(), i});
+    }
+    drawn += instances.size() > before;
+  };
+  for (int i = plan.split; i < plan.count; ++i) add_slice(i);
+  for (int i = plan.split - 1; i >= 0; --i) add_slice(i);
+  return drawn;
 }
 
 int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderParams& p,
@@ -286,25 +354,24 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
   gl.UseProgram(prog);
   auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
   auto vec3 = [&](const char* name, const glm::dvec3& x) {
-    gl.Uniform3f(loc(name), static_cast<float>(x.x), static_cast<float>(x.y), static_cast<float>(x.z));
+    gl.Uniform3f(loc(name), static_cast<float>(x.x), static_cast<float>(x.y),
+                 static_cast<float>(x.z));
   };
   auto real = [&](const char* name, double x) { gl.Uniform1f(loc(name), static_cast<float>(x)); };
 
   const CameraRays rays(p.camera, p.width, p.height);
   const glm::mat4 mvp(rays.projection_matrix(plan.near, plan.far) * rays.view_matrix());
   gl.UniformMatrix4fv(loc("u_mvp"), 1, GL_FALSE, &mvp[0][0]);
-  glm::dvec3 origin(0.0), edge_u(0.0), edge_v(0.0), axis(0.0);
-  origin[u] = plan.box.lo[u], origin[v] = plan.box.lo[v];
-  edge_u[u] = plan.box.hi[u] - plan.box.lo[u];
-  edge_v[v] = plan.box.hi[v] - plan.box.lo[v];
-  axis[a] = 1.0;
-  vec3("u_origin", origin), vec3("u_edge_u", edge_u), vec3("u_edge_v", edge_v), vec3("u_axis", axis);
+  glm::dvec3 axis_u(0.0), axis_v(0.0), axis(0.0);
+  axis_u[u] = 1.0, axis_v[v] = 1.0, axis[a] = 1.0;
+  vec3("u_axis_u", axis_u), vec3("u_axis_v", axis_v), vec3("u_axis", axis);
   // Texel centres sit on the voxels: coordinate (x / s + 0.5) / n.
   auto dim = [&](int b) { return static_cast<double>(f.dims[b]); };
-  auto tc_scale = [&](int b) { return (plan.box.hi[b] - plan.box.lo[b]) / f.spacing[b] / dim(b); };
-  auto tc_offset = [&](int b) { return (plan.box.lo[b] / f.spacing[b] + 0.5) / dim(b); };
+  auto tc_scale = [&](int b) { return 1.0 / (f.spacing[b] * dim(b)); };
+  auto tc_offset = [&](int b) { return 0.5 / dim(b); };
   gl.Uniform2f(loc("u_tc_scale"), static_cast<float>(tc_scale(u)), static_cast<float>(tc_scale(v)));
-  gl.Uniform2f(loc("u_tc_offset"), static_cast<float>(tc_offset(u)), static_cast<float>(tc_offset(v)));
+  gl.Uniform2f(loc("u_tc_offset"), static_cast<float>(tc_offset(u)),
+               static_cast<float>(tc_offset(v)));
   real("u_first_pos", plan.first), real("u_spacing", plan.count > 1 ? plan.spacing : 0.0);
   real("u_layer_scale", 1.0 / f.spacing[a]);
   real("u_last_layer", static_cast<double>(f.dims[a] - 1));
@@ -349,25 +416,15 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
     gl.BlendEquation(GL_FUNC_ADD);
     gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
   }
+  // Front-to-back order; the transparent tiles of every slice are not drawn (mip draws whole
+  // slices: its colour map comes after the maximum).
+  const int drawn = build_instances(stack, plan, f, !mip);
   gl.BindVertexArray(vao.id());
-
-  // Two runs in front-to-back order; transparent slices at either end of each are not drawn
-  // (mip has no transparent slices: its colour map comes after the maximum).
-  int drawn = 0;
-  auto run = [&](int from, int to, int step) {  // slices from, from+step, ..., to (inclusive)
-    if (!mip) {
-      while (from != to + step && !may_show(stack, plan, f, from)) from += step;
-      if (from == to + step) return;
-      while (!may_show(stack, plan, f, to)) to -= step;
-    }
-    const int count = (to - from) * step + 1;
-    gl.Uniform1i(loc("u_first"), from);
-    gl.Uniform1i(loc("u_step"), step);
-    gl.DrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, count);
-    drawn += count;
-  };
-  if (plan.split < plan.count) run(plan.split, plan.count - 1, +1);
-  if (plan.split > 0) run(plan.split - 1, 0, -1);
+  gl.BindBuffer(GL_ARRAY_BUFFER, instance_buffer.id());
+  gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(instances.size() * sizeof(Instance)),
+                instances.data(), GL_STREAM_DRAW);
+  gl.DrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(instances.size()));
+  gl.BindBuffer(GL_ARRAY_BUFFER, 0);
   gl.Disable(GL_BLEND);
   return drawn;
 }
@@ -396,7 +453,21 @@ void Slices2dRenderer::State::draw_final(const RenderParams& p, const SlicePlan&
 
 Slices2dRenderer::Slices2dRenderer(gl::Context& context, Slices2dOptions options)
     : s_(std::make_unique<State>(context, options)) {
-  s_->vao = gl::VertexArray::create(s_->gl);
+  const gl::Api& gl = s_->gl;
+  s_->vao = gl::VertexArray::create(gl);
+  s_->instance_buffer = gl::Buffer::create(gl);
+  gl.BindVertexArray(s_->vao.id());
+  gl.BindBuffer(GL_ARRAY_BUFFER, s_->instance_buffer.id());
+  constexpr auto stride = static_cast<GLsizei>(sizeof(Instance));
+  gl.EnableVertexAttribArray(0);
+  gl.VertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, stride, nullptr);
+  gl.VertexAttribDivisor(0, 1);
+  gl.EnableVertexAttribArray(1);
+  gl.VertexAttribIPointer(1, 1, GL_INT, stride,
+                          reinterpret_cast<const void*>(offsetof(Instance, slice)));
+  gl.VertexAttribDivisor(1, 1);
+  gl.BindVertexArray(0);
+  gl.BindBuffer(GL_ARRAY_BUFFER, 0);
 }
 
 Slices2dRenderer::~Slices2dRenderer() = default;
@@ -409,9 +480,9 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   const auto start = Clock::now();
   assert(input.field && input.field->voxel_count() > 0 && "Slices2dRenderer::render(): no field");
   assert(p.width > 0 && p.height > 0 && "Slices2dRenderer::render(): empty image");
-  assert((p.mode != Mode::boundary ||
-          (input.gradient && input.gradient->dims == input.field->dims)) &&
-         "Slices2dRenderer::render(): boundary mode needs a gradient of the field's dims");
+  assert(
+      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
+      "Slices2dRenderer::render(): boundary mode needs a gradient of the field's dims");
   State& s = *s_;
   const gl::Api& gl = s.gl;
   s.context.make_current();
@@ -448,6 +519,7 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   s.stats.axis = plan.axis;
   s.stats.slices = plan.count;
   s.stats.drawn = drawn;
+  s.stats.rectangles = plan.visible ? static_cast<int>(s.instances.size()) : 0;
   s.stats.texture_uploads = s.stacks.uploads();
   result.slices = plan.count;
   result.render_ms = ms_since(start);

@@ -19,9 +19,10 @@ struct Slices2dOptions {
 
 // What the last frame did, and counters since construction.
 struct Slices2dStats {
-  int axis = -1;     // the stack drawn: 0 = x, 1 = y, 2 = z
-  int slices = 0;    // slices planned (RenderResult::slices)
-  int drawn = 0;     // slices drawn: transparent ones at either end of the order are skipped
+  int axis = -1;       // the stack drawn: 0 = x, 1 = y, 2 = z
+  int slices = 0;      // slices planned (RenderResult::slices)
+  int drawn = 0;       // slices with something drawn (a transparent slice is skipped)
+  int rectangles = 0;  // rectangles drawn: runs of tiles that are not transparent
   std::uint64_t texture_uploads = 0;  // stacks uploaded (one per field and axis, first use)
   std::uint64_t lut_uploads = 0;      // look-up table uploads (one per transfer-function change)
 };

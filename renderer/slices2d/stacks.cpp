@@ -23,9 +23,12 @@ struct Format {
 
 Format texture_format(SampleType t) {
   switch (t) {
-    case SampleType::uint8: return {GL_R8, GL_UNSIGNED_BYTE};
-    case SampleType::uint16: return {GL_R16, GL_UNSIGNED_SHORT};  // full 16-bit precision
-    case SampleType::float32: return {GL_R32F, GL_FLOAT};
+    case SampleType::uint8:
+      return {GL_R8, GL_UNSIGNED_BYTE};
+    case SampleType::uint16:
+      return {GL_R16, GL_UNSIGNED_SHORT};  // full 16-bit precision
+    case SampleType::float32:
+      return {GL_R32F, GL_FLOAT};
   }
   return {GL_R8, GL_UNSIGNED_BYTE};
 }
@@ -44,32 +47,52 @@ void gather_x(const Field& f, std::int64_t first, std::int64_t count, std::byte*
     }
 }
 
+// The tile ranges of `count` layers of w x h texels (layer-major, u fastest).
 template <class T>
-void layer_ranges(const std::byte* data, std::int64_t layer_size, std::int64_t count,
-                  std::array<float, 2>* out) {
+void tile_ranges(const std::byte* data, std::int64_t w, std::int64_t h, std::int64_t count,
+                 int tiles_u, int tiles_v, std::array<float, 2>* out) {
   const auto* v = reinterpret_cast<const T*>(data);
-  for (std::int64_t l = 0; l < count; ++l) {
-    const auto [lo, hi] = std::minmax_element(v + l * layer_size, v + (l + 1) * layer_size);
-    out[l] = {static_cast<float>(*lo), static_cast<float>(*hi)};
-  }
+  for (std::int64_t l = 0; l < count; ++l)
+    for (int tv = 0; tv < tiles_v; ++tv)
+      for (int tu = 0; tu < tiles_u; ++tu) {
+        const std::int64_t u0 = std::int64_t{tu} * kTile, u1 = std::min(u0 + kTile, w - 1);
+        const std::int64_t v0 = std::int64_t{tv} * kTile, v1 = std::min(v0 + kTile, h - 1);
+        T lo = v[(l * h + v0) * w + u0], hi = lo;
+        for (std::int64_t y = v0; y <= v1; ++y) {
+          const T* row = v + (l * h + y) * w;
+          const auto [a, b] = std::minmax_element(row + u0, row + u1 + 1);
+          lo = std::min(lo, *a), hi = std::max(hi, *b);
+        }
+        *out++ = {static_cast<float>(lo), static_cast<float>(hi)};
+      }
 }
 
-void compute_ranges(SampleType t, const std::byte* data, std::int64_t layer_size,
-                    std::int64_t count, std::array<float, 2>* out) {
+void compute_tile_ranges(SampleType t, const std::byte* data, std::int64_t w, std::int64_t h,
+                         std::int64_t count, int tiles_u, int tiles_v, std::array<float, 2>* out) {
   switch (t) {
-    case SampleType::uint8: return layer_ranges<std::uint8_t>(data, layer_size, count, out);
-    case SampleType::uint16: return layer_ranges<std::uint16_t>(data, layer_size, count, out);
-    case SampleType::float32: return layer_ranges<float>(data, layer_size, count, out);
+    case SampleType::uint8:
+      return tile_ranges<std::uint8_t>(data, w, h, count, tiles_u, tiles_v, out);
+    case SampleType::uint16:
+      return tile_ranges<std::uint16_t>(data, w, h, count, tiles_u, tiles_v, out);
+    case SampleType::float32:
+      return tile_ranges<float>(data, w, h, count, tiles_u, tiles_v, out);
   }
 }
 
 }  // namespace
 
+int tile_count(std::int64_t n) {
+  return static_cast<int>(std::max<std::int64_t>(1, (n - 1 + kTile - 1) / kTile));
+}
+
 double texel_scale(SampleType t) {
   switch (t) {
-    case SampleType::uint8: return 255.0;
-    case SampleType::uint16: return 65535.0;
-    case SampleType::float32: return 1.0;
+    case SampleType::uint8:
+      return 255.0;
+    case SampleType::uint16:
+      return 65535.0;
+    case SampleType::float32:
+      return 1.0;
   }
   return 1.0;
 }
@@ -100,7 +123,8 @@ std::vector<std::byte> gather_layers(const Field& f, int axis, std::int64_t firs
   return out;
 }
 
-StackCache::StackCache(const gl::Api& gl, int capacity) : gl_(gl), capacity_(std::max(capacity, 2)) {}
+StackCache::StackCache(const gl::Api& gl, int capacity)
+    : gl_(gl), capacity_(std::max(capacity, 2)) {}
 
 const Stack& StackCache::get(const Field& field, int axis) {
   auto it = std::find_if(entries_.begin(), entries_.end(),
@@ -125,8 +149,8 @@ void StackCache::upload(Stack& stack, const Field& field, int axis) {
   gl_.GetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
   if (w > max_size || h > max_size || layers > max_layers)
     throw UserError("too_large", "volume",
-                    "volume: " + std::to_string(field.dims[0]) + "x" + std::to_string(field.dims[1]) +
-                        "x" + std::to_string(field.dims[2]) +
+                    "volume: " + std::to_string(field.dims[0]) + "x" +
+                        std::to_string(field.dims[1]) + "x" + std::to_string(field.dims[2]) +
                         " exceeds this GL's 2-D texture limits (" + std::to_string(max_size) +
                         " texels a side, " + std::to_string(max_layers) + " layers)");
   const Format fmt = texture_format(field.type);
@@ -142,9 +166,12 @@ void StackCache::upload(Stack& stack, const Field& field, int axis) {
   const auto W = static_cast<GLsizei>(w), H = static_cast<GLsizei>(h);
   gl_.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, static_cast<GLint>(fmt.internal), W, H,
                  static_cast<GLsizei>(layers), 0, GL_RED, fmt.type, nullptr);
-  stack.layer_range.assign(static_cast<std::size_t>(layers), {0.0f, 0.0f});
+  stack.tiles_u = tile_count(w), stack.tiles_v = tile_count(h);
+  const auto tiles_per_layer = static_cast<std::size_t>(stack.tiles_u * stack.tiles_v);
+  stack.tile_range.assign(tiles_per_layer * static_cast<std::size_t>(layers), {0.0f, 0.0f});
   const std::int64_t layer_bytes = w * h * static_cast<std::int64_t>(sample_size(field.type));
-  const std::int64_t chunk = std::max<std::int64_t>(1, static_cast<std::int64_t>(kChunkBytes) / layer_bytes);
+  const std::int64_t chunk =
+      std::max<std::int64_t>(1, static_cast<std::int64_t>(kChunkBytes) / layer_bytes);
   for (std::int64_t first = 0; first < layers; first += chunk) {
     const std::int64_t count = std::min(chunk, layers - first);
     // z layers are the field's own memory order: no copy.
@@ -154,8 +181,9 @@ void StackCache::upload(Stack& stack, const Field& field, int axis) {
       gathered = gather_layers(field, axis, first, count);
       data = gathered.data();
     }
-    compute_ranges(field.type, data, w * h, count,
-                   stack.layer_range.data() + static_cast<std::size_t>(first));
+    compute_tile_ranges(
+        field.type, data, w, h, count, stack.tiles_u, stack.tiles_v,
+        stack.tile_range.data() + tiles_per_layer * static_cast<std::size_t>(first));
     gl_.TexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, static_cast<GLint>(first), W, H,
                       static_cast<GLsizei>(count), GL_RED, fmt.type, data);
   }

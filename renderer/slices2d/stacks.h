@@ -13,10 +13,22 @@
 
 namespace ivie::slices2d {
 
+// Texels a side of the tiles whose value ranges let a frame skip transparent parts of a slice.
+constexpr int kTile = 16;
+
+// Tiles along an axis of n texels: tile t covers texels [t*kTile, min((t+1)*kTile, n-1)], so
+// neighbours share their edge texel (what bilinear filtering between them reads).
+int tile_count(std::int64_t n);
+
 // One axis's stack of a field.
 struct Stack {
-  gl::Texture texture;                            // empty until uploaded
-  std::vector<std::array<float, 2>> layer_range;  // min and max sample of each layer
+  gl::Texture texture;  // empty until uploaded
+  int tiles_u = 0, tiles_v = 0;
+  // Min and max sample of each tile of each layer, layer-major, then v, then u.
+  std::vector<std::array<float, 2>> tile_range;
+  const std::array<float, 2>& range(std::int64_t layer, int tv, int tu) const {
+    return tile_range[static_cast<std::size_t>((layer * tiles_v + tv) * tiles_u + tu)];
+  }
 };
 
 // How the shader turns a texel back into data units: value = texel * scale (R8 and R16 are

@@ -25,8 +25,8 @@ inline std::optional<Context> try_context(Backend backend, std::string& why) {
 
 // Declares `gl::Context& var` made with `backend`, or skips the test (GTEST_SKIP must be
 // in the test body itself, hence a macro).
-#define IVIE_GL_CONTEXT_OR_SKIP(var, backend)                                  \
-  std::string var##_why;                                                       \
-  auto var##_opt = ::ivie::gl::test::try_context(backend, var##_why);          \
+#define IVIE_GL_CONTEXT_OR_SKIP(var, backend)                                 \
+  std::string var##_why;                                                      \
+  auto var##_opt = ::ivie::gl::test::try_context(backend, var##_why);         \
   if (!var##_opt) GTEST_SKIP() << "no GL context can be made: " << var##_why; \
   ::ivie::gl::Context& var = *var##_opt

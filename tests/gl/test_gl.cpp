@@ -66,8 +66,8 @@ void expect_drawn(const Api& gl) {
 }
 
 TEST(GlBackend, NamesRoundTrip) {
-  for (Backend b : {Backend::automatic, Backend::egl_device, Backend::egl_surfaceless,
-                    Backend::osmesa})
+  for (Backend b :
+       {Backend::automatic, Backend::egl_device, Backend::egl_surfaceless, Backend::osmesa})
     EXPECT_EQ(parse_backend(to_string(b)), b);
   try {
     parse_backend("glx");

@@ -25,8 +25,10 @@ std::shared_ptr<const Field> field_of(Dims d, Spacing s, SampleType t, const Val
     for (std::int64_t j = 0; j < d[1]; ++j)
       for (std::int64_t i = 0; i < d[0]; ++i, ++at) {
         const double v = value(i, j, k);
-        if (t == SampleType::uint8) f.samples_mut<std::uint8_t>()[at] = static_cast<std::uint8_t>(v);
-        if (t == SampleType::uint16) f.samples_mut<std::uint16_t>()[at] = static_cast<std::uint16_t>(v);
+        if (t == SampleType::uint8)
+          f.samples_mut<std::uint8_t>()[at] = static_cast<std::uint8_t>(v);
+        if (t == SampleType::uint16)
+          f.samples_mut<std::uint16_t>()[at] = static_cast<std::uint16_t>(v);
         if (t == SampleType::float32) f.samples_mut<float>()[at] = static_cast<float>(v);
       }
   finish_field(f);
@@ -187,7 +189,8 @@ TEST_F(Slices2d, ConstantSlabMatchesBeerLambertOrthographic) {
   const double a = 0.15;
   for (double tilt_deg : {0.0, 30.0, 40.0}) {
     const double t = tilt_deg * std::numbers::pi / 180;
-    RenderParams p = params(look_from(*f, {std::sin(t), 0, std::cos(t)}, 100, Projection::orthographic));
+    RenderParams p =
+        params(look_from(*f, {std::sin(t), 0, std::cos(t)}, 100, Projection::orthographic));
     p.colormap.points = {{0, c.r, c.g, c.b, a}, {255, c.r, c.g, c.b, a}};
     p.background = bg;
     for (int slices : {0, 3, 11, 40}) {
@@ -255,7 +258,8 @@ TEST_F(Slices2d, CameraInsideAConstantVolume) {
       const glm::dvec3 exit = ray.origin + length * ray.dir;
       if (std::abs(exit[axis] - 0) > 1e-6 && std::abs(exit[axis] - 19) > 1e-6) continue;
       ++checked;
-      const double lo = slab_color(c, a, std::max(length - 1.0 / std::abs(ray.dir[axis]), 0.0), bg).r;
+      const double lo =
+          slab_color(c, a, std::max(length - 1.0 / std::abs(ray.dir[axis]), 0.0), bg).r;
       const double hi = slab_color(c, a, length + 1.0 / std::abs(ray.dir[axis]), bg).r;
       const int got = r.image.pixel(x, y)[0];
       ASSERT_GE(got, to_byte(lo) - 1) << x << "," << y;
@@ -344,7 +348,8 @@ TEST_F(Slices2d, SixteenBitDataKeepsFullPrecision) {
 
 TEST_F(Slices2d, FloatData) {
   const auto f = constant({10, 10, 10}, {2, 2, 2}, SampleType::float32, -3.25);
-  RenderParams p = params(look_from(*f, {0, 1, 0}, 80, Projection::orthographic, {0, 0, 1}), 24, 24);
+  RenderParams p =
+      params(look_from(*f, {0, 1, 0}, 80, Projection::orthographic, {0, 0, 1}), 24, 24);
   p.colormap.points = {{-4, 0, 1, 1, 0.1}, {-3, 1, 1, 0, 0.3}};
   const glm::dvec4 m = p.colormap.at(-3.25);
   expect_pixel(render(f, p).image, 12, 12, slab_color(glm::dvec3(m), m.a, 18.0 / 2.0, {0, 0, 0}),
@@ -385,7 +390,8 @@ TEST_F(Slices2d, FrontToBackFromEverySide) {
   const auto f = field_of({16, 16, 16}, {1, 1, 1}, SampleType::uint8,
                           [](auto, auto, auto k) { return 50.0 * static_cast<double>(1 + k / 4); });
   RenderParams p = params(Camera{}, 40, 40);
-  p.colormap.points = {{50, 0, 1, 0, 0.9}, {100, 1, 0, 0, 0.9}, {150, 0, 0, 1, 0.9}, {200, 1, 1, 1, 0.9}};
+  p.colormap.points = {
+      {50, 0, 1, 0, 0.9}, {100, 1, 0, 0, 0.9}, {150, 0, 0, 1, 0.9}, {200, 1, 1, 1, 0.9}};
   // The eye inside the blue band (layers 8..11), rays heading both up (blue, then white) and down
   // (blue, then red). Not on a band's edge: there the path from the eye to the first slice runs
   // through interpolated colours no slice holds, a real limit of slicing, not of the order.
@@ -434,7 +440,8 @@ TEST_F(Slices2d, ColourMapChangeUploadsOnlyTheLut) {
   EXPECT_EQ(renderer_->stats().lut_uploads, 1u) << "an unchanged colour map is not uploaded again";
   p.colormap.points = {{0, 1, 0, 0, 0}, {200, 1, 0, 0, 0.5}};
   const Image after = render(f, p).image;
-  EXPECT_EQ(renderer_->stats().texture_uploads, 1u) << "a colour-map change must not reload textures";
+  EXPECT_EQ(renderer_->stats().texture_uploads, 1u)
+      << "a colour-map change must not reload textures";
   EXPECT_EQ(renderer_->stats().lut_uploads, 2u);
   EXPECT_NE(before, after);
   // Another view on another axis uploads that axis once; a new field uploads again.
@@ -458,7 +465,8 @@ TEST_F(Slices2d, StackFlipsAt45DegreesAndTheImagesAgree) {
   // Both sides approximate the same integral with slices of equal spacing: a smooth ball differs
   // by a few steps at most (the accuracy tests bound it against the reference).
   int worst = 0;
-  for (std::size_t i = 0; i < a.rgba.size(); ++i) worst = std::max(worst, std::abs(a.rgba[i] - b.rgba[i]));
+  for (std::size_t i = 0; i < a.rgba.size(); ++i)
+    worst = std::max(worst, std::abs(a.rgba[i] - b.rgba[i]));
   EXPECT_LE(worst, 6);
 }
 
@@ -476,6 +484,31 @@ TEST_F(Slices2d, SkipsTransparentSlicesAtTheEnds) {
   // would differ; here every drawn slice is a full-weight interior one: path 4 units.
   expect_pixel(r.image, 16, 16, slab_color({1, 1, 1}, 0.5, 4, {0, 0, 0}), kAnalyticTolerance,
                "trimmed");
+}
+
+TEST_F(Slices2d, SkippedTilesLeaveNoSeams) {
+  // A constant slab with a transparent 40x40 corner: the slices are drawn as runs of tiles. Pixel
+  // centres sit exactly on world integers, so on every tile edge (multiples of 16): a pixel drawn
+  // twice or not at all there would be off the analytic value by far more than a step.
+  const auto f = field_of({100, 100, 6}, {1, 1, 1}, SampleType::uint8,
+                          [](auto i, auto j, auto) { return i < 40 && j < 40 ? 0.0 : 100.0; });
+  Camera cam;
+  cam.center = {50, 50, 2.5};
+  cam.eye = {50, 50, 80};
+  cam.projection = Projection::orthographic;
+  cam.parallel_scale = 50.5;  // 101 pixels over [-0.5, 100.5]: pixel x at world x
+  RenderParams p = params(cam, 101, 101);
+  p.colormap.points = {{50, 1, 1, 1, 0}, {100, 1, 1, 1, 0.3}};
+  const RenderResult r = render(f, p);
+  EXPECT_GT(renderer_->stats().rectangles, renderer_->stats().drawn)
+      << "the transparent corner should split slices into runs";
+  const glm::dvec3 want = slab_color({1, 1, 1}, 0.3, 5, {0, 0, 0});
+  for (int y = 0; y <= 100; ++y)
+    for (int x = 0; x <= 100; ++x) {
+      const int j = 100 - y;  // row 0 is the top: world y = 100
+      if ((x <= 41 && j <= 41) || x == 0 || j == 0 || x >= 99 || j >= 99) continue;  // box [0, 99]
+      expect_pixel(r.image, x, y, want, kAnalyticTolerance, "seam");
+    }
 }
 
 TEST_F(Slices2d, DimensionOneAndTwo) {
@@ -514,7 +547,8 @@ TEST_F(Slices2d, LargestImage) {
   for (int y : {100, 256, 300})
     for (int x : {200, 256, 350})
       for (int k = 0; k < 3; ++k)
-        EXPECT_NEAR(big.image.pixel(x * 8 + 4, y * 8 + 4)[k], small.pixel(x, y)[k], 2) << x << "," << y;
+        EXPECT_NEAR(big.image.pixel(x * 8 + 4, y * 8 + 4)[k], small.pixel(x, y)[k], 2)
+            << x << "," << y;
   p.width = 4097;
   p.height = 16384 * 2;
   EXPECT_THROW(render(f, p), UserError);
