@@ -63,6 +63,9 @@ IVIE_VECTOR_CLONES void scaled_copy(float* acc, const float* src, float w, I n) 
 IVIE_VECTOR_CLONES void scaled_add(float* acc, const float* src, float w, I n) {
   for (I i = 0; i < n; ++i) acc[i] += w * src[i];
 }
+IVIE_VECTOR_CLONES void scaled_add_pair(float* acc, const float* a, const float* b, float w, I n) {
+  for (I i = 0; i < n; ++i) acc[i] += w * (a[i] + b[i]);
+}
 IVIE_VECTOR_CLONES void max_into(float* acc, const float* src, I n) {
   for (I i = 0; i < n; ++i) acc[i] = std::max(acc[i], src[i]);
 }
@@ -90,18 +93,35 @@ template <Reduce R>
 void line_pass(const BlockView& in, const Dims& dims, const Region& out, float* dst, int axis, std::span<const float> w) {
   const Src s(in, dims);
   const I rad = static_cast<I>(w.size() - 1) / 2, n = out.extent(0);
+  // Symmetric weights (Gaussian, box) add mirrored taps first: half the multiplies.
+  bool symmetric = R == Reduce::sum;
+  for (I k = 0; k < rad; ++k) symmetric = symmetric && w[static_cast<std::size_t>(k)] == w[static_cast<std::size_t>(2 * rad - k)];
+  auto row = [&](I y, I z, float* pad) {
+    float* o = dst_row(dst, out, y, z);
+    if (axis == 0) s.padded_row(out.lo[0], n, rad, y, z, pad);
+    auto tap = [&](I k) {
+      return axis == 0 ? pad + k : s.at(out.lo[0], y + (axis == 1 ? k - rad : 0), z + (axis == 2 ? k - rad : 0));
+    };
+    if (symmetric) {
+      combine<R>(o, tap(rad), w[static_cast<std::size_t>(rad)], n, true);
+      for (I k = 0; k < rad; ++k) scaled_add_pair(o, tap(k), tap(2 * rad - k), w[static_cast<std::size_t>(k)], n);
+      return;
+    }
+    for (I k = 0; k <= 2 * rad; ++k) combine<R>(o, tap(k), w[static_cast<std::size_t>(k)], n, k == 0);
+  };
+  if (axis == 2) {
+    // Along z, consecutive output rows of one y share 2r of their 2r + 1 input rows: walking z
+    // innermost keeps a column of rows in cache instead of re-reading 2r + 1 slices per row.
+    parallel_for(out.lo[1], out.hi[1], [&](I y0, I y1) {
+      for (I y = y0; y < y1; ++y)
+        for (I z = out.lo[2]; z < out.hi[2]; ++z) row(y, z, nullptr);
+    });
+    return;
+  }
   parallel_for(out.lo[2], out.hi[2], [&](I z0, I z1) {
     std::vector<float> pad(static_cast<std::size_t>(axis == 0 ? n + 2 * rad : 0));
     for (I z = z0; z < z1; ++z)
-      for (I y = out.lo[1]; y < out.hi[1]; ++y) {
-        float* o = dst_row(dst, out, y, z);
-        if (axis == 0) s.padded_row(out.lo[0], n, rad, y, z, pad.data());
-        for (I k = 0; k <= 2 * rad; ++k) {
-          const float* src = axis == 0 ? pad.data() + k
-                                       : s.at(out.lo[0], y + (axis == 1 ? k - rad : 0), z + (axis == 2 ? k - rad : 0));
-          combine<R>(o, src, w[static_cast<std::size_t>(k)], n, k == 0);
-        }
-      }
+      for (I y = out.lo[1]; y < out.hi[1]; ++y) row(y, z, pad.data());
   });
 }
 
