@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -88,6 +89,34 @@ std::pair<double, double> median_ms(const filters::Stage& stage, const Field& in
   return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
+double ms_of(const std::function<void()>& fn) {
+  const auto t0 = std::chrono::steady_clock::now();
+  fn();
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// What an edit costs through the cached evaluator on 256x256x64: a cold chain, the same chain
+// again (a colour-map-only edit), a trailing point-operation edit, a late-stage edit, and a
+// 16-slice slab of the cold chain (a motion frame's slices).
+void integration(const std::shared_ptr<const Field>& input) {
+  auto chain = filters::parse_chain(json::parse(R"([{"op":"gaussian","sigma":2},{"op":"median","size":3},
+      {"op":"unsharp","gamma":2,"sigma":1},{"op":"window","center":60,"width":120}])"));
+  filters::ChainEvaluator ev(std::size_t{1} << 30);
+  std::printf("\nintegration (256x256x64; chain gaussian 2, median 3, unsharp, window)\n");
+  std::printf("  %-44s %8.1f ms\n", "cold evaluate", ms_of([&] { ev.evaluate(chain, input); }));
+  std::printf("  %-44s %8.3f ms\n", "colour-map edit (same chain again)", ms_of([&] { ev.evaluate(chain, input); }));
+  chain[3].params["width"] = 80;
+  std::printf("  %-44s %8.3f ms\n", "trailing point-op edit (window width)", ms_of([&] { ev.evaluate(chain, input); }));
+  chain[2].params["gamma"] = 3;
+  std::printf("  %-44s %8.1f ms\n", "late-stage edit (unsharp gamma)", ms_of([&] { ev.evaluate(chain, input); }));
+  filters::ChainEvaluator cold(std::size_t{1} << 30);
+  std::printf("  %-44s %8.1f ms\n", "slices 24..40 of the cold chain (z)",
+              ms_of([&] { cold.evaluate_slices(chain, input, 2, 24, 40); }));
+  std::printf("  cache: %zu entries, %.0f MB, %llu computations, %llu slab computations\n", ev.stats().entries,
+              static_cast<double>(ev.stats().bytes) / (1 << 20), static_cast<unsigned long long>(ev.stats().computations),
+              static_cast<unsigned long long>(cold.stats().slab_computations));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -121,6 +150,7 @@ int main(int argc, char** argv) {
           << "\n";
     }
   }
+  integration(make_input(embryo.channel(0), 256, 256));
   std::printf("CSV: %s\n", csv_path.c_str());
   return 0;
 }

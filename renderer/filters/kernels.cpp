@@ -348,14 +348,48 @@ void diffusion(const BlockView& in, const Dims& dims, const Region& out, float* 
   std::copy(in.data, in.data + count, a);
   const auto inv_k2 = static_cast<float>(1.0 / (kappa * kappa));
   const auto st = static_cast<float>(step);
+  auto flux = [inv_k2](float d) { return d * std::exp(-d * d * inv_k2); };
+  // c is odd, so the flux a voxel receives from a neighbour is the one that neighbour loses:
+  // each face's flux is computed once (3 exponentials per voxel, not 6). Faces of the block
+  // carry no flux (replicate border: difference 0).
+  const I nx = local[0], ny = local[1], nz = local[2], slice = nx * ny;
+  Scratch sz(count);
+  float* fz = sz.data();  // fz[v]: flux from the voxel above v (z + 1) into v
+  const std::vector<float> zeros(static_cast<std::size_t>(nx), 0.0f);
   for (int it = 0; it < iterations; ++it) {
-    stencil6({a, lr}, local, lr, b,
-             [&](I n, const float* c, const float* ym, const float* yp, const float* zm, const float* zp, float* o) {
-               auto flux = [inv_k2](float d) { return d * std::exp(-d * d * inv_k2); };
-               for (I i = 0; i < n; ++i)
-                 o[i] = c[i] + st * (flux(c[i - 1] - c[i]) + flux(c[i + 1] - c[i]) + flux(ym[i] - c[i]) +
-                                     flux(yp[i] - c[i]) + flux(zm[i] - c[i]) + flux(zp[i] - c[i]));
-             });
+    parallel_for(0, nz, [&](I z0, I z1) {
+      for (I z = z0; z < z1; ++z) {
+        float* f = fz + z * slice;
+        const float* g = a + z * slice;
+        if (z == nz - 1) std::fill(f, f + slice, 0.0f);
+        else
+          for (I i = 0; i < slice; ++i) f[i] = flux(g[i + slice] - g[i]);
+      }
+    });
+    parallel_for(0, nz, [&](I z0, I z1) {
+      std::vector<float> fx(static_cast<std::size_t>(nx + 1), 0.0f), fy(static_cast<std::size_t>(nx)),
+          fy_prev(static_cast<std::size_t>(nx));
+      for (I z = z0; z < z1; ++z) {
+        std::fill(fy_prev.begin(), fy_prev.end(), 0.0f);
+        for (I y = 0; y < ny; ++y) {
+          const float* c = a + z * slice + y * nx;
+          float* o = b + z * slice + y * nx;
+          for (I i = 0; i + 1 < nx; ++i) fx[static_cast<std::size_t>(i + 1)] = flux(c[i + 1] - c[i]);
+          if (y + 1 < ny)
+            for (I i = 0; i < nx; ++i) fy[static_cast<std::size_t>(i)] = flux(c[i + nx] - c[i]);
+          else
+            std::fill(fy.begin(), fy.end(), 0.0f);
+          const float* up = fz + z * slice + y * nx;
+          const float* down = z > 0 ? up - slice : zeros.data();
+          for (I i = 0; i < nx; ++i) {
+            const auto u = static_cast<std::size_t>(i);
+            const float right = i + 1 < nx ? fx[u + 1] : 0.0f;
+            o[i] = c[i] + st * (right - fx[u] + fy[u] - fy_prev[u] + up[i] - down[i]);
+          }
+          std::swap(fy, fy_prev);
+        }
+      }
+    });
     std::swap(a, b);
   }
   Region shifted = out;
