@@ -21,14 +21,15 @@ std::optional<std::pair<double, double>> CostModel::coefficients() const {
   const double mx = sx_ / n_, mt = st_ / n_;
   const double var = sxx_ / n_ - mx * mx;
   const double cov = sxt_ / n_ - mx * mt;
-  // With one distinct x the line is not determined: assume all the time scales with x (a = 0),
-  // which overestimates the cost of fewer slices and so errs on the side of meeting the budget.
   if (var > 1e-9 * std::max(mx * mx, 1e-12) && cov > 0) {
     const double b = cov / var;
     const double a = mt - b * mx;
     if (a >= 0) return std::pair{a, b};
   }
-  return std::pair{0.0, mx > 0 ? mt / mx : 0.0};
+  // With one distinct x the line is not determined. Splitting the time half fixed, half
+  // proportional moves the next choice away from x (all-proportional would pick the same x
+  // again for ever), and the frame after that pins the line down.
+  return std::pair{0.5 * mt, mx > 0 ? 0.5 * mt / mx : 0.0};
 }
 
 std::optional<double> CostModel::predict(double slices, double megapixels) const {

@@ -170,22 +170,34 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
 }
 
 Image resize_bilinear(const Image& src, int w, int h) {
+  // Fixed point (8 fractional bits) with the column taps computed once: it runs on every
+  // reduced-resolution motion frame, at the output size.
+  struct Tap {
+    int i0, i1, t;  // source indices and the weight of i1 in 1/256
+  };
+  auto taps = [](int n_out, int n_in) {
+    std::vector<Tap> out(static_cast<std::size_t>(n_out));
+    const double s = static_cast<double>(n_in) / n_out;
+    for (int x = 0; x < n_out; ++x) {
+      const double f = std::clamp((x + 0.5) * s - 0.5, 0.0, n_in - 1.0);
+      const int i0 = std::min(static_cast<int>(f), n_in - 1);
+      out[static_cast<std::size_t>(x)] = {i0, std::min(i0 + 1, n_in - 1), static_cast<int>(std::lround((f - i0) * 256))};
+    }
+    return out;
+  };
+  const auto cols = taps(w, src.width), rows = taps(h, src.height);
   Image out(w, h);
-  const double sx = static_cast<double>(src.width) / w, sy = static_cast<double>(src.height) / h;
   for (int y = 0; y < h; ++y) {
-    const double fy = std::clamp((y + 0.5) * sy - 0.5, 0.0, src.height - 1.0);
-    const int y0 = std::min(static_cast<int>(fy), src.height - 1), y1 = std::min(y0 + 1, src.height - 1);
-    const double ty = fy - y0;
-    for (int x = 0; x < w; ++x) {
-      const double fx = std::clamp((x + 0.5) * sx - 0.5, 0.0, src.width - 1.0);
-      const int x0 = std::min(static_cast<int>(fx), src.width - 1), x1 = std::min(x0 + 1, src.width - 1);
-      const double tx = fx - x0;
-      const std::uint8_t *a = src.pixel(x0, y0), *b = src.pixel(x1, y0), *c = src.pixel(x0, y1),
-                         *d = src.pixel(x1, y1);
-      std::uint8_t* o = out.pixel(x, y);
+    const Tap& r = rows[static_cast<std::size_t>(y)];
+    const std::uint8_t* top = src.pixel(0, r.i0);
+    const std::uint8_t* bottom = src.pixel(0, r.i1);
+    std::uint8_t* o = out.pixel(0, y);
+    for (const Tap& c : cols) {
+      const int a0 = c.i0 * 4, a1 = c.i1 * 4;
       for (int k = 0; k < 4; ++k) {
-        const double top = a[k] + tx * (b[k] - a[k]), bottom = c[k] + tx * (d[k] - c[k]);
-        o[k] = static_cast<std::uint8_t>(std::lround(top + ty * (bottom - top)));
+        const int t = top[a0 + k] * (256 - c.t) + top[a1 + k] * c.t;
+        const int b = bottom[a0 + k] * (256 - c.t) + bottom[a1 + k] * c.t;
+        *o++ = static_cast<std::uint8_t>((t * (256 - r.t) + b * r.t + 32768) >> 16);
       }
     }
   }

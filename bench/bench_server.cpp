@@ -1,0 +1,159 @@
+// Frames per second of one session over HTTP (a real ivie-server in this process, a real
+// client), motion and still, with each frame's time split into render (readback included),
+// readback, encode and the rest (HTTP, queueing, chain look-up); then the aggregate rate of two
+// sessions with 1 and 2 render threads. Prints a table and CSV.
+// Depends on: server/{http,methods,store,pipeline}, renderer/{reference (synthetic volume),filters}.
+#include <httplib.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <vector>
+
+#include "renderer/filters/evaluator.h"
+#include "renderer/reference/synthetic.h"
+#include "server/http/app.h"
+#include "server/methods/methods.h"
+
+using namespace ivie;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+// The real services, except that "demo" is a 256x256x64 synthetic fluorescence stack.
+http::Services services() {
+  store::VolumeSource src = store::default_source();
+  src.demo = [] {
+    Volume v;
+    v.name = "synthetic-256x256x64";
+    v.channels.push_back(synthetic_fluorescence({256, 256, 64}, {1, 1, 1}, 4000));
+    return v;
+  };
+  return {src, methods::workspace_factory(),
+          pipeline::evaluator_runner(std::make_shared<filters::ChainEvaluator>(std::size_t{512} << 20))};
+}
+
+struct Row {
+  std::string volume, mode;
+  double fps, total, render, readback, encode, http;
+  int slices;
+  double scale;
+};
+
+// `frames` frames of one session; each motion frame follows a PATCH of the azimuth (a new view:
+// no cache), as a drag does; still frames too change the view (else the cache answers).
+Row run_session(httplib::Client& c, const std::string& volume, const json& colormap, bool motion, int frames) {
+  json doc = {{"volume", {{"path", volume}}},
+              {"transfer", {{"colormap", colormap}}},
+              {"image", {{"width", 512}, {"height", 512}, {"quality", 85}}}};
+  auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
+  if (!r || r->status != 201) throw std::runtime_error("session: " + (r ? r->body : std::string("no answer")));
+  const std::string sess = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>();
+  std::vector<double> total, render, readback, encode, http, slices, scale;
+  for (int i = 0; i < frames + 3; ++i) {
+    c.Patch(sess, json{{"camera", {{"azimuth_deg", 30 + 2 * i}}}}.dump(), "application/json");
+    const auto t0 = Clock::now();
+    auto f = c.Get(sess + "/frame?motion=" + std::string(motion ? "1" : "0"));
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (!f || f->status != 200) throw std::runtime_error("frame: " + (f ? f->body : std::string("no answer")));
+    if (i < 3) continue;  // warm-up: texture uploads, the cost model's first points
+    const double rm = std::stod(f->get_header_value("X-Ivie-Render-Ms"));
+    const double em = std::stod(f->get_header_value("X-Ivie-Encode-Ms"));
+    total.push_back(ms);
+    render.push_back(rm);
+    readback.push_back(std::stod(f->get_header_value("X-Ivie-Readback-Ms")));
+    encode.push_back(em);
+    http.push_back(ms - rm - em);
+    slices.push_back(std::stod(f->get_header_value("X-Ivie-Slices")));
+    scale.push_back(std::stod(f->get_header_value("X-Ivie-Scale")));
+  }
+  c.Delete(sess);
+  const double t = median(total);
+  return {volume, motion ? "motion" : "still", 1000.0 / t, t, median(render), median(readback), median(encode),
+          median(http), static_cast<int>(median(slices)), median(scale)};
+}
+
+// Frames per second of two sessions dragging at once (each its own client thread).
+double two_sessions(int threads, const std::string& volume, const json& colormap, int frames) {
+  http::Options o;
+  o.port = 0;
+  o.log_requests = false;
+  o.data_root = IVIE_SHARED_DATA;
+  o.render_threads = threads;
+  http::App app(o, services());
+  const int port = app.bind();
+  std::thread server([&] { app.serve(); });
+  {
+    // Load the volume before the clock starts: the rate is of frames, not of a load.
+    httplib::Client c("127.0.0.1", port);
+    auto r = c.Post("/api/v1/sessions", json{{"volume", {{"path", volume}}}}.dump(), "application/json");
+    c.Delete("/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>());
+  }
+  const auto t0 = Clock::now();
+  std::vector<std::thread> users;
+  for (int u = 0; u < 2; ++u)
+    users.emplace_back([&] {
+      httplib::Client c("127.0.0.1", port);
+      c.set_keep_alive(true);
+      run_session(c, volume, colormap, true, frames);
+    });
+  for (auto& t : users) t.join();
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  app.stop();
+  server.join();
+  return 2.0 * (frames + 3) / s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int frames = argc > 1 ? std::atoi(argv[1]) : 30;
+  const json embryo_map = {{20, 0, 0, 0, 0}, {80, 0.9, 0.6, 0.4, 0.05}, {197, 1, 1, 1, 0.5}};
+  const json synth_map = {{300, 0, 0, 0, 0}, {1500, 0.3, 0.9, 0.4, 0.05}, {4000, 1, 1, 1, 0.5}};
+  const bool have_data = std::filesystem::exists(std::filesystem::path(IVIE_SHARED_DATA) / "embryo.nrrd");
+
+  http::Options o;
+  o.port = 0;
+  o.log_requests = false;
+  o.data_root = IVIE_SHARED_DATA;
+  http::App app(o, services());
+  const int port = app.bind();
+  std::thread server([&] { app.serve(); });
+  httplib::Client c("127.0.0.1", port);
+  c.set_keep_alive(true);
+  c.set_read_timeout(120, 0);
+  std::vector<Row> rows;
+  for (bool motion : {true, false}) {
+    if (have_data) rows.push_back(run_session(c, "embryo.nrrd", embryo_map, motion, frames));
+    rows.push_back(run_session(c, "demo", synth_map, motion, frames));
+  }
+  app.stop();
+  server.join();
+  for (auto& r : rows)
+    if (r.volume == "demo") r.volume = "synthetic 256x256x64";
+
+  std::printf("ivie-server, one session over HTTP, 512x512 JPEG q85, slices2d, %d frames (medians, ms)\n", frames);
+  std::printf("%-22s %-7s %7s %8s %8s %9s %7s %7s %7s %6s\n", "volume", "mode", "fps", "total", "render",
+              "readback", "encode", "http", "slices", "scale");
+  for (const auto& r : rows)
+    std::printf("%-22s %-7s %7.1f %8.1f %8.1f %9.1f %7.1f %7.1f %7d %6.3f\n", r.volume.c_str(), r.mode.c_str(), r.fps,
+                r.total, r.render, r.readback, r.encode, r.http, r.slices, r.scale);
+  const double fps1 = two_sessions(1, "demo", synth_map, frames), fps2 = two_sessions(2, "demo", synth_map, frames);
+  std::printf("\ntwo sessions in motion on the synthetic volume: --render-threads 1: %.1f frames/s, 2: %.1f frames/s\n",
+              fps1, fps2);
+  std::printf("\ncsv\nvolume,mode,fps,total_ms,render_ms,readback_ms,encode_ms,http_ms,slices,scale\n");
+  for (const auto& r : rows)
+    std::printf("%s,%s,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%.3f\n", r.volume.c_str(), r.mode.c_str(), r.fps, r.total,
+                r.render, r.readback, r.encode, r.http, r.slices, r.scale);
+  std::printf("two_sessions,threads1,%.2f\ntwo_sessions,threads2,%.2f\n", fps1, fps2);
+  return 0;
+}
