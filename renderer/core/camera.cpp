@@ -1,6 +1,7 @@
 // The contract's camera: orbit shorthand and per-pixel rays. Depends on: GLM.
 #include "renderer/core/camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
 #include <numbers>
@@ -21,7 +22,8 @@ Camera orbit_camera(const Box& box, double azimuth_deg, double elevation_deg, do
   c.eye = c.center + d * glm::dvec3(std::cos(e) * std::sin(a), std::sin(e), std::cos(e) * std::cos(a));
   c.up = glm::dvec3(-std::sin(e) * std::sin(a), std::cos(e), -std::sin(e) * std::cos(a));
   c.projection = projection;
-  c.fov_y_deg = 30.0 / zoom;
+  // VTK clamps its view angle to (0, 179] degrees; so do we, whatever the zoom.
+  c.fov_y_deg = std::min(30.0 / zoom, 179.0);
   c.parallel_scale = r / zoom;
   return c;
 }

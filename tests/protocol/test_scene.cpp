@@ -85,3 +85,10 @@ TEST(Scene, OrbitCameraFollowsTheContract) {
   EXPECT_NEAR(c90.eye.x, 1 + d, 1e-9);
   EXPECT_NEAR(c90.fov_y_deg, 15, 1e-12);
 }
+
+TEST(Scene, OrbitFieldOfViewIsClampedLikeVtk) {
+  Box box{{0, 0, 0}, {1, 1, 1}};
+  // zoom 1e-3 would ask for 30000 degrees; VTK's vtkCamera clamps the view angle at 179.
+  EXPECT_DOUBLE_EQ(orbit_camera(box, 0, 0, 1e-3).fov_y_deg, 179.0);
+  EXPECT_DOUBLE_EQ(orbit_camera(box, 0, 0, 0.5).fov_y_deg, 60.0);
+}
