@@ -15,6 +15,8 @@ add_executable(bench_slices2d bench_slices2d.cpp)
 target_link_libraries(bench_slices2d PRIVATE ivie_slices2d ivie_gl ivie_reference ivie_metrics ivie_imageio ivie_volume)
 target_compile_definitions(bench_slices2d PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}"
                                                   IVIE_BENCH_CACHE="${CMAKE_CURRENT_BINARY_DIR}/reference_cache")
+target_link_libraries(bench_methods PRIVATE nlohmann_json::nlohmann_json)
 add_executable(bench_server bench_server.cpp)
 target_link_libraries(bench_server PRIVATE ivie_server_http ivie_server_methods ivie_reference ivie_filters PkgConfig::HTTPLIB)
 target_compile_definitions(bench_server PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
+target_link_libraries(bench_methods PRIVATE ivie_autoselect)

@@ -1,7 +1,8 @@
 // The methods benchmark (issue 6): every method x quality setting on real and synthetic
 // fluorescence scenes, median render and frame (render + JPEG) times against the error to the
-// cached reference image; a table on stdout and a CSV for bench/plot_methods.py.
-// Depends on: renderer/{reference,shearwarp,slices2d,gl,metrics,imageio,volume}.
+// cached reference image; a table on stdout and a CSV for bench/plot_methods.py; --export-peer
+// writes each scene for bench/vtk_peer.py. Depends on: renderer/{reference,shearwarp,slices2d,gl,
+// metrics,imageio,volume}, nlohmann-json.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -11,11 +12,13 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
@@ -47,11 +50,13 @@ struct Options {
   std::string data = IVIE_SHARED_DATA;
   std::string cache;
   std::string csv = "bench_methods.csv";
-  std::string only_scene, only_method;
+  std::string only_scene, only_method, only_look;
+  std::string peer_dir;  // --export-peer: volumes, scenes and reference images for vtk_peer.py
   int size = 512;
   int reps = 5;
   bool quick = false;
   bool no_gl = false;
+  bool calibrate = false;  // --calibrate: only render.method "auto"'s calibration, printed
 };
 
 struct Scene {
@@ -216,6 +221,52 @@ std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRend
   return s;
 }
 
+// The field as NRRD (raw, little-endian, x fastest: CONTRACT.md's layout) for a peer renderer.
+void write_nrrd(const fs::path& path, const Field& f) {
+  const char* type = f.type == SampleType::uint8 ? "uint8" : f.type == SampleType::uint16 ? "uint16" : "float";
+  std::ofstream out(path, std::ios::binary);
+  out << "NRRD0004\ntype: " << type << "\ndimension: 3\nsizes: " << f.dims[0] << " " << f.dims[1] << " "
+      << f.dims[2] << "\nspacings: " << f.spacing[0] << " " << f.spacing[1] << " " << f.spacing[2]
+      << "\nendian: little\nencoding: raw\n\n";
+  out.write(reinterpret_cast<const char*>(f.bytes.data()), static_cast<std::streamsize>(f.bytes.size()));
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+}
+
+// One case for bench/vtk_peer.py: the volume, the orbit view, the colour map and the reference.
+void export_peer_case(const Options& o, const std::string& scene, const Field& f, const std::string& look,
+                      const ViewSpec& vs, const ColorMap& map, const Image& ref) {
+  fs::create_directories(o.peer_dir);
+  const fs::path volume = fs::path(o.peer_dir) / (scene + ".nrrd");
+  if (!fs::exists(volume)) write_nrrd(volume, f);
+  const std::string name = scene + "_" + look + "_" + vs.name;
+  imageio::write_image((fs::path(o.peer_dir) / (name + "_reference.png")).string(), ref);
+  nlohmann::json j;
+  j["case"] = name;
+  j["scene"] = scene, j["look"] = look, j["view"] = vs.name;
+  j["volume"] = volume.filename().string();
+  j["dims"] = f.dims, j["spacing"] = f.spacing, j["unit"] = f.unit();
+  j["camera"] = {{"azimuth_deg", vs.az}, {"elevation_deg", vs.el}, {"zoom", 1.0},
+                 {"projection", vs.proj == Projection::perspective ? "perspective" : "orthographic"}};
+  j["colormap"] = map.points;
+  j["width"] = o.size, j["height"] = o.size;
+  j["reference"] = name + "_reference.png";
+  std::ofstream(fs::path(o.peer_dir) / (name + ".json")) << j.dump(1) << "\n";
+}
+
+// render.method "auto": a fresh calibration with the default options, as a table; the choice.
+int print_calibration(gl::Context* gl) {
+  const auto t0 = Clock::now();
+  const autoselect::Calibration c = autoselect::calibrate({}, gl);
+  std::printf("# auto calibration on: %s (%.1f s)\n", c.machine.c_str(), ms_since(t0) / 1e3);
+  std::printf("%-10s %8s %10s %8s\n", "method", "factor", "ms(views)", "psnr");
+  for (const auto& m : c.measurements)
+    std::printf("%-10s %8.2f %10.2f %8.2f\n", m.setting.method.c_str(), m.setting.slice_factor, m.ms, m.psnr_db);
+  std::printf("# still (>= %g dB): %s x%.2f; motion (>= %g dB): %s x%.2f\n", c.targets.still_db,
+              c.still.method.c_str(), c.still.slice_factor, c.targets.motion_db, c.motion.method.c_str(),
+              c.motion.slice_factor);
+  return 0;
+}
+
 Options parse(int argc, char** argv) {
   Options o;
   const char* home = std::getenv("HOME");
@@ -233,12 +284,16 @@ Options parse(int argc, char** argv) {
     else if (a == "--reps") o.reps = std::stoi(next());
     else if (a == "--scene") o.only_scene = next();
     else if (a == "--method") o.only_method = next();
+    else if (a == "--look") o.only_look = next();
+    else if (a == "--export-peer") o.peer_dir = next();
     else if (a == "--quick") o.quick = true;
     else if (a == "--no-gl") o.no_gl = true;
+    else if (a == "--calibrate") o.calibrate = true;
     else {
       std::printf(
           "usage: bench_methods [--quick] [--size N] [--reps N] [--scene SUBSTR] [--method NAME]\n"
-          "                     [--data DIR] [--cache DIR] [--csv FILE] [--no-gl]\n");
+          "                     [--look sparse|dense] [--data DIR] [--cache DIR] [--csv FILE] [--no-gl]\n"
+          "                     [--export-peer DIR] [--calibrate]\n");
       std::exit(a == "--help" ? 0 : 2);
     }
   }
@@ -257,6 +312,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "no GL context, GL methods skipped: %s\n", e.what());
     }
   }
+  if (o.calibrate) return print_calibration(gl ? &*gl : nullptr);
   std::unique_ptr<Slices2dRenderer> s2d;
   const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d);
   std::printf("# GL renderer: %s\n", gl ? gl->renderer().c_str() : "none");
@@ -273,6 +329,7 @@ int main(int argc, char** argv) {
     const RenderInput in{sc.field, nullptr};
     const std::string dims = std::to_string(f.dims[0]) + "x" + std::to_string(f.dims[1]) + "x" + std::to_string(f.dims[2]);
     for (const Look& look : make_looks(f)) {
+      if (!o.only_look.empty() && look.name != o.only_look) continue;
       for (const ViewSpec& vs : make_views(o.quick)) {
         RenderParams p;
         p.camera = orbit_camera(render_box(f), vs.az, vs.el, 1.0, vs.proj);
@@ -282,6 +339,7 @@ int main(int argc, char** argv) {
         key << "v1 " << sc.name << " " << dims << " " << look.name << " " << vs.name << " " << o.size;
         double ref_ms = 0;
         const Image ref = reference_image(o, key.str(), in, p, ref_ms);
+        if (!o.peer_dir.empty()) export_peer_case(o, sc.name, f, look.name, vs, look.map, ref);
         for (const Setting& s : settings) {
           if (!o.only_method.empty() && s.method != o.only_method) continue;
           RenderResult r = s.render(in, p);  // warm-up: caches, uploads

@@ -4,11 +4,8 @@
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 packages=(python3-vtk9 xvfb xauth python3-numpy)
-missing=()
-for p in "${packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if ((${#missing[@]})); then
+# dpkg -s fails when any of them is missing; apt-get installs only what is.
+if ! dpkg -s "${packages[@]}" >/dev/null 2>&1; then
   apt-get update -qq
-  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  apt-get install -y -qq --no-install-recommends "${packages[@]}"
 fi

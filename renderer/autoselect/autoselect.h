@@ -1,0 +1,95 @@
+// render.method "auto": the fastest method (and slice factor) that meets an error target on
+// this machine, from a short calibration against the reference, cached per machine in a JSON file.
+// Depends on: renderer/{core,reference,shearwarp,slices2d,gl,metrics}, nlohmann-json.
+#pragma once
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "renderer/core/render.h"
+#include "renderer/gl/context.h"
+
+namespace ivie::autoselect {
+
+// PSNR (dB, 8-bit RGB) against the reference that a still and a motion frame must reach (issue 6).
+struct Targets {
+  double still_db = 40.0;
+  double motion_db = 30.0;
+  bool operator==(const Targets&) const = default;
+};
+
+// A method at a quality: `slice_factor` times the method's full-quality slice count (1 = the
+// scene's `slices: 0`; 2 = twice the planes for a still frame, below 1 for motion frames); for
+// the reference, its default step divided by it.
+struct Setting {
+  std::string method;
+  double slice_factor = 1.0;
+  bool operator==(const Setting&) const = default;
+};
+
+// One setting on the calibration scene: median ms per frame summed over its views, and the
+// worst PSNR over them.
+struct Measurement {
+  Setting setting;
+  double ms = 0;
+  double psnr_db = 0;
+};
+
+struct Calibration {
+  std::string machine;  // machine_key() it was measured on
+  Targets targets;
+  std::vector<Measurement> measurements;
+  Setting still, motion;  // the choices
+  bool from_cache = false;  // loaded rather than measured in this call
+};
+
+struct CalibrationOptions {
+  Targets targets;
+  Dims dims{128, 128, 32};  // the synthetic calibration volume
+  int size = 256;           // image width and height
+  int reps = 3;             // timed renders per setting and view (after one warm-up)
+  std::string cache_file;   // empty: default_cache_file()
+};
+
+// The cache key of this machine: CPU model, hardware threads and the GL renderer ("no GL"
+// without a context), so a different GPU or driver recalibrates.
+std::string machine_key(const gl::Context* gl);
+// $XDG_CACHE_HOME/ivie/auto.json, else $HOME/.cache/ivie/auto.json.
+std::string default_cache_file();
+
+// The calibration scene: a synthetic fluorescence stack under a sparse colour map, seen from an
+// oblique orthographic and a perspective orbit view.
+struct CalibrationScene {
+  std::shared_ptr<const Field> field;
+  std::vector<RenderParams> views;
+};
+CalibrationScene calibration_scene(const CalibrationOptions& options);
+
+// Sets `p` for `s`; `full_slices` is what the method drew at slices 0 (RenderResult::slices).
+void apply_setting(const Setting& s, int full_slices, RenderParams& p);
+// The renderer of a method ("reference", "shearwarp", "slices2d"; GL methods need `gl`), or null
+// when it cannot run here.
+std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl);
+
+// Measures every method and slice factor that can run here (GL methods only with `gl`, which
+// must be current) and picks the fastest meeting each target (the reference at full quality
+// always meets them). Does not touch the cache.
+Calibration calibrate(const CalibrationOptions& options, gl::Context* gl);
+// The cached calibration for machine_key(gl) and these targets, or calibrate() and store it.
+Calibration load_or_calibrate(const CalibrationOptions& options, gl::Context* gl);
+
+// The method "auto" stands for: the still or the motion choice.
+std::string choose_method(const Calibration& c, bool motion);
+// The still or motion choice of this process' calibration with default options (calibrated or
+// loaded on first use, once per GL renderer, thread-safe): what ivie-render and the server's
+// motion controller call; apply_setting() turns its slice factor into RenderParams.
+Setting choose_setting(bool motion, gl::Context* gl);
+// choose_setting(motion, gl).method.
+std::string choose_method(bool motion, gl::Context* gl);
+
+nlohmann::json to_json(const Calibration& c);
+// Throws std::runtime_error on a malformed document.
+Calibration calibration_from_json(const nlohmann::json& j);
+
+}  // namespace ivie::autoselect

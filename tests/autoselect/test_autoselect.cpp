@@ -1,0 +1,150 @@
+// Tests of render.method "auto": the calibration's choice meets its error targets on the
+// calibration scene, is the fastest that does, and is cached, reloaded and recalibrated when
+// the cache is damaged or made for other targets. Depends on: renderer/autoselect, reference,
+// metrics, gl, GoogleTest.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <unistd.h>
+
+#include "renderer/autoselect/autoselect.h"
+#include "renderer/core/errors.h"
+#include "renderer/metrics/metrics.h"
+#include "renderer/reference/reference.h"
+
+namespace ivie::autoselect {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A small calibration (64x64x16 at 128x128, one timed render per setting) in a private cache.
+class AutoSelect : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() / ("ivie_autoselect_" + std::to_string(::getpid())));
+    fs::remove_all(*dir_);
+    try {
+      gl_ = new std::optional<gl::Context>(gl::Context::create());
+    } catch (const UserError& e) {
+      std::printf("no GL context (%s): CPU methods only\n", e.what());
+      gl_ = new std::optional<gl::Context>();
+    }
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete gl_;
+    delete dir_;
+  }
+  static CalibrationOptions options(const std::string& file) {
+    CalibrationOptions o;
+    o.dims = {64, 64, 16};
+    o.size = 128;
+    o.reps = 1;
+    o.cache_file = (*dir_ / file).string();
+    return o;
+  }
+  static gl::Context* context() { return *gl_ ? &**gl_ : nullptr; }
+
+  static fs::path* dir_;
+  static std::optional<gl::Context>* gl_;
+};
+fs::path* AutoSelect::dir_ = nullptr;
+std::optional<gl::Context>* AutoSelect::gl_ = nullptr;
+
+// The PSNR of `s` against the reference on every calibration view, rendered afresh.
+double worst_psnr(const CalibrationOptions& o, const Setting& s, gl::Context* gl) {
+  const CalibrationScene scene = calibration_scene(o);
+  const RenderInput in{scene.field, nullptr};
+  std::unique_ptr<Renderer> r = make_renderer(s.method, gl);
+  EXPECT_TRUE(r) << s.method;
+  ReferenceRenderer ref;
+  double worst = 1e9;
+  for (const RenderParams& view : scene.views) {
+    RenderParams p = view;
+    apply_setting(s, r->render(in, view).slices, p);
+    worst = std::min(worst, metrics::psnr(r->render(in, p).image, ref.render(in, view).image));
+  }
+  return worst;
+}
+
+TEST_F(AutoSelect, ChoiceIsCachedAndReloaded) {
+  const CalibrationOptions o = options("auto.json");
+  const Calibration first = load_or_calibrate(o, context());
+  EXPECT_FALSE(first.from_cache);
+  ASSERT_TRUE(fs::exists(o.cache_file));
+  EXPECT_EQ(first.machine, machine_key(context()));
+  const Calibration again = load_or_calibrate(o, context());
+  EXPECT_TRUE(again.from_cache);  // not measured a second time
+  EXPECT_EQ(again.still, first.still);
+  EXPECT_EQ(again.motion, first.motion);
+  ASSERT_EQ(again.measurements.size(), first.measurements.size());
+  for (std::size_t i = 0; i < first.measurements.size(); ++i) {
+    EXPECT_EQ(again.measurements[i].setting, first.measurements[i].setting);
+    EXPECT_DOUBLE_EQ(again.measurements[i].ms, first.measurements[i].ms);
+  }
+  EXPECT_EQ(choose_method(again, false), first.still.method);
+  EXPECT_EQ(choose_method(again, true), first.motion.method);
+}
+
+TEST_F(AutoSelect, ChoiceMeetsTheTargetsAndIsTheFastest) {
+  const CalibrationOptions o = options("meets.json");
+  const Calibration c = calibrate(o, context());
+  // The candidates include the CPU shear-warp at four slice factors, not only the exact reference.
+  ASSERT_GE(c.measurements.size(), 4u);
+  for (bool motion : {false, true}) {
+    const Setting& s = motion ? c.motion : c.still;
+    const double target = motion ? o.targets.motion_db : o.targets.still_db;
+    double chosen_ms = -1;
+    for (const Measurement& m : c.measurements)
+      if (m.setting == s) chosen_ms = m.ms;
+    ASSERT_GE(chosen_ms, 0) << "the choice is one of the measurements";
+    for (const Measurement& m : c.measurements) {
+      if (m.psnr_db >= target) {
+        EXPECT_LE(chosen_ms, m.ms) << m.setting.method << " " << m.setting.slice_factor;
+      }
+    }
+    // Rendered afresh, by a new renderer, against a new reference: renders are deterministic, so
+    // the calibration's PSNR is reproduced and the target is met with no tolerance.
+    if (!(s.method == "reference" && s.slice_factor == 1.0)) {
+      EXPECT_GE(worst_psnr(o, s, context()), target) << s.method << " " << s.slice_factor;
+    }
+  }
+  // Something faster than the exact reference meets the 30 dB motion target (shear-warp does by
+  // 20+ dB on this smooth scene): the choice is not a fallback.
+  EXPECT_FALSE(c.motion.method == "reference" && c.motion.slice_factor == 1.0);
+}
+
+TEST_F(AutoSelect, DamagedOrForeignCacheRecalibrates) {
+  CalibrationOptions o = options("damaged.json");
+  fs::create_directories(fs::path(o.cache_file).parent_path());
+  std::ofstream(o.cache_file) << "{not json";
+  EXPECT_FALSE(load_or_calibrate(o, context()).from_cache);
+  EXPECT_TRUE(load_or_calibrate(o, context()).from_cache);  // the file was rewritten whole
+  o.targets.still_db = 35;  // an entry made for other targets is not reused
+  const Calibration c = load_or_calibrate(o, context());
+  EXPECT_FALSE(c.from_cache);
+  EXPECT_EQ(c.targets.still_db, 35);
+}
+
+TEST(AutoSelectJson, RoundTrip) {
+  Calibration c;
+  c.machine = "cpu | 2 threads | no GL";
+  c.targets = {41, 31};
+  c.measurements = {{{"shearwarp", 0.5}, 12.5, 38.25}, {{"reference", 1.0}, 900, 100}};
+  c.still = {"reference", 1.0};
+  c.motion = {"shearwarp", 0.5};
+  const Calibration d = calibration_from_json(to_json(c));
+  EXPECT_EQ(d.machine, c.machine);
+  EXPECT_EQ(d.targets, c.targets);
+  EXPECT_EQ(d.still, c.still);
+  EXPECT_EQ(d.motion, c.motion);
+  ASSERT_EQ(d.measurements.size(), 2u);
+  EXPECT_EQ(d.measurements[0].setting, c.measurements[0].setting);
+  EXPECT_DOUBLE_EQ(d.measurements[0].psnr_db, 38.25);
+  EXPECT_THROW(calibration_from_json(nlohmann::json{{"machine", 3}}), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace ivie::autoselect
