@@ -62,7 +62,7 @@ std::array<double, 2> widened(std::array<double, 2> r) {
 struct LutData {
   std::vector<float> rgba;         // `size` entries over the field's range (mip: mapped range)
   std::vector<float> point_map;    // mip with a point map: colour-LUT coordinate per entry
-  std::vector<int> opaque_prefix;  // entries with opacity > 0 before each index (not mip)
+  std::vector<int> opaque_prefix;  // entries with opacity > 0 before each index
 };
 
 LutData build_lut(const Field& f, const RenderParams& p, int n) {
@@ -78,10 +78,16 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
       d.rgba[static_cast<std::size_t>(i) * 4 + k] = static_cast<float>(c[k]);
     d.rgba[static_cast<std::size_t>(i) * 4 + 3] = static_cast<float>(alpha);
   };
+  d.opaque_prefix.assign(static_cast<std::size_t>(n) + 1, 0);
+  auto count_opaque = [&](int i, double a) {
+    d.opaque_prefix[static_cast<std::size_t>(i) + 1] =
+        d.opaque_prefix[static_cast<std::size_t>(i)] + (a > 0.0);
+  };
   if (p.mode == Mode::mip) {
     for (int i = 0; i < n; ++i) {
       const glm::dvec4 c = p.colormap.at(value_at(out, i));
       put(i, c, std::clamp(c.a, 0.0, 1.0));
+      count_opaque(i, c.a);
     }
     if (!p.point_map.identity()) {
       d.point_map.resize(static_cast<std::size_t>(n));
@@ -96,7 +102,6 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
   const auto mr = mapped_range(f, p.point_map);
   double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (mr[1] - mr[0]);
   if (!(iso_width > 0)) iso_width = 1.0;
-  d.opaque_prefix.assign(static_cast<std::size_t>(n) + 1, 0);
   for (int i = 0; i < n; ++i) {
     const double m = p.point_map(value_at(in, i));
     const glm::dvec4 c = p.colormap.at(m);
@@ -110,8 +115,7 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
                               ? a
                               : (a >= 1.0 ? kOpaqueLog : std::max(std::log1p(-a), kOpaqueLog));
     put(i, c, stored);
-    d.opaque_prefix[static_cast<std::size_t>(i) + 1] =
-        d.opaque_prefix[static_cast<std::size_t>(i)] + (a > 0.0);
+    count_opaque(i, a);
   }
   return d;
 }
@@ -194,7 +198,14 @@ struct Slices2dRenderer::State {
   const gl::Program& slice_program(const SliceVariant& v);
   const gl::Program& final_program(bool mip);
   bool opaque(double lo, double hi, const Field& f) const;
-  int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, bool skip);
+  // Which tiles a frame may leave out.
+  enum class Skip {
+    nothing,       // mip through a point map: the maximum of mapped values can come from anywhere
+    transparent,   // composite, iso, boundary: tiles whose values all have zero opacity
+    below_opaque,  // mip: tiles whose values all lie below the first value with opacity (were
+                   // one the maximum, the pixel would show the background either way)
+  };
+  int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, Skip skip);
   int draw_slices(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
   void draw_final(const RenderParams& p, const SlicePlan& plan);
 };
@@ -289,7 +300,7 @@ bool Slices2dRenderer::State::opaque(double lo, double hi, const Field& f) const
 }
 
 int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan& plan,
-                                             const Field& f, bool skip) {
+                                             const Field& f, Skip skip) {
   const auto [u, v] = plane_axes(plan.axis);
   const std::vector<float> eu = tile_edges(plan, f, u, stack.tiles_u);
   const std::vector<float> ev = tile_edges(plan, f, v, stack.tiles_v);
@@ -310,7 +321,9 @@ int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan
         const auto& r0 = stack.range(k0, tv, tu);
         const auto& r1 = stack.range(k1, tv, tu);
         visible[static_cast<std::size_t>(tu)] =
-            !skip || opaque(std::min(r0[0], r1[0]), std::max(r0[1], r1[1]), f);
+            skip == Skip::nothing ||
+            opaque(skip == Skip::transparent ? std::min(r0[0], r1[0]) : f.range[0],
+                   std::max(r0[1], r1[1]), f);
         all = all && visible[static_cast<std::size_t>(tu)];
       }
       for (int tu = 0; tu < stack.tiles_u;) {
@@ -416,9 +429,11 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
     gl.BlendEquation(GL_FUNC_ADD);
     gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
   }
-  // Front-to-back order; the transparent tiles of every slice are not drawn (mip draws whole
-  // slices: its colour map comes after the maximum).
-  const int drawn = build_instances(stack, plan, f, !mip);
+  // Front-to-back order; tiles that cannot change the image are not drawn.
+  const int drawn = build_instances(stack, plan, f,
+                                    !mip                    ? Skip::transparent
+                                    : lut.point_map.empty() ? Skip::below_opaque
+                                                            : Skip::nothing);
   gl.BindVertexArray(vao.id());
   gl.BindBuffer(GL_ARRAY_BUFFER, instance_buffer.id());
   gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(instances.size() * sizeof(Instance)),

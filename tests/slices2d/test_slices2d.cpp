@@ -312,6 +312,32 @@ TEST_F(Slices2d, MipShowsTheColourOfTheMaximum) {
   expect_pixel(mapped.image, 15, 15, over(p.colormap.at(90)), 1, "mip of the mapped value");
 }
 
+TEST_F(Slices2d, MipSkipsOnlyTilesBelowTheFirstOpaqueValue) {
+  // x < 32: 0 (below every opaque value: skippable). Elsewhere 30 (red, opaque) in layers 0..3,
+  // and in layers 4..7 a block of 80 (transparent) over rows 16..48: rays through the block have
+  // the maximum 80 and show the background. Skipping the block's tiles because 80 is transparent
+  // would leave the maximum 30, red: wrong.
+  const auto f = field_of({64, 64, 8}, {1, 1, 1}, SampleType::uint8, [](auto i, auto j, auto k) {
+    if (i < 32) return 0.0;
+    return k >= 4 && j >= 16 && j <= 48 ? 80.0 : 30.0;
+  });
+  Camera cam;
+  cam.center = {31.5, 31.5, 3.5};
+  cam.eye = {31.5, 31.5, 80};
+  cam.projection = Projection::orthographic;
+  cam.parallel_scale = 32;  // pixel x at world x, row y at world 63 - y
+  RenderParams p = params(cam, 64, 64);
+  p.mode = Mode::mip;
+  p.background = {0, 0, 1};
+  p.colormap.points = {{15, 0, 0, 0, 0}, {20, 1, 0, 0, 1},  {40, 1, 0, 0, 1},
+                       {50, 0, 0, 0, 0}, {150, 0, 0, 0, 0}, {180, 0, 1, 0, 1}};
+  const RenderResult r = render(f, p);
+  EXPECT_GT(renderer_->stats().rectangles, renderer_->stats().drawn) << "x < 32 should be skipped";
+  expect_pixel(r.image, 10, 32, {0, 0, 1}, 0, "all 0: background");
+  expect_pixel(r.image, 48, 63 - 8, {1, 0, 0}, 0, "maximum 30");
+  expect_pixel(r.image, 48, 63 - 32, {0, 0, 1}, 0, "maximum 80 is transparent");
+}
+
 TEST_F(Slices2d, PointMapAndAColourMapOutsideTheRange) {
   // A constant field of 100 (range [100, 100]) with control points far outside it.
   const auto f = constant({12, 12, 8}, {1, 1, 1}, SampleType::uint8, 100);
@@ -534,8 +560,10 @@ TEST_F(Slices2d, DimensionOneAndTwo) {
 }
 
 TEST_F(Slices2d, LargestImage) {
+  // Zoomed out to half: the ball covers a sixteenth of the image, which keeps a 4096^2 frame on
+  // llvmpipe near a second (its cost is the fragments drawn, ~30 ns each on one core).
   const auto f = ball({16, 16, 16}, {1, 1, 1});
-  RenderParams p = params(orbit_camera(f->box(), 20, 10, 1), 512, 512);
+  RenderParams p = params(orbit_camera(f->box(), 20, 10, 0.5), 512, 512);
   p.colormap.points = {{0, 1, 1, 1, 0}, {200, 1, 1, 1, 0.4}};
   const Image small = render(f, p).image;
   p.width = p.height = 4096;
@@ -544,11 +572,16 @@ TEST_F(Slices2d, LargestImage) {
   ASSERT_EQ(big.image.rgba.size(), 4096u * 4096u * 4u);
   // The same view at 8x the resolution: pixel centres differ by < 1/16 of a small pixel, and the
   // ball is smooth, so the centres agree to a couple of steps.
-  for (int y : {100, 256, 300})
-    for (int x : {200, 256, 350})
+  int inside = 0;
+  for (int y : {226, 246, 256, 266, 286})
+    for (int x : {226, 246, 256, 266, 286}) {
+      inside += small.pixel(x, y)[0] > 0;
       for (int k = 0; k < 3; ++k)
         EXPECT_NEAR(big.image.pixel(x * 8 + 4, y * 8 + 4)[k], small.pixel(x, y)[k], 2)
             << x << "," << y;
+    }
+  EXPECT_GT(inside, 5) << "the compared pixels should show the ball";
+  EXPECT_EQ(big.image.pixel(0, 0)[0], 0);
   p.width = 4097;
   p.height = 16384 * 2;
   EXPECT_THROW(render(f, p), UserError);
