@@ -10,6 +10,7 @@
 #include <cmath>
 #include <thread>
 
+#include "renderer/shearwarp/classify.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/skip.h"
 
@@ -18,6 +19,7 @@ namespace ivie {
 namespace {
 
 using shearwarp::Plane;
+using shearwarp::Table;
 using shearwarp::View;
 using Clock = std::chrono::steady_clock;
 
@@ -43,45 +45,6 @@ constexpr double kPixelSlack = 1e-6;
 struct Span {
   int x0, x1;  // [x0, x1)
 };
-
-// The classification of one frame: colour and opacity per table index, as the contract has it
-// (point map, then colour map, then the iso band).
-struct Table {
-  std::vector<float> rgba;             // n x (r, g, b, opacity per unit distance)
-  std::vector<float> mapped;           // point-mapped value per index (mip)
-  std::vector<std::uint8_t> visible;   // opacity > 0
-};
-
-Table make_table(const Field& field, const RenderParams& p, const shearwarp::Quantizer& q) {
-  Table t;
-  const auto n = static_cast<std::size_t>(q.n);
-  t.rgba.resize(n * 4);
-  t.mapped.resize(n);
-  t.visible.resize(n);
-  double mlo = field.range[0], mhi = field.range[1];
-  if (!p.point_map.identity()) {
-    const auto [a, b] = std::minmax_element(p.point_map.table.begin(), p.point_map.table.end());
-    mlo = *a, mhi = *b;
-  }
-  // The reference's default iso band: 2% of the mapped range (any width for a constant field).
-  double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (mhi - mlo);
-  if (!(iso_width > 0)) iso_width = 1.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double v = q.scale > 0 ? q.lo + static_cast<double>(i) / q.scale : q.lo;
-    const double m = p.point_map(v);
-    glm::dvec4 c = p.colormap.at(m);
-    if (p.mode == Mode::iso) {
-      double band = 0.0;
-      for (double iso : p.iso.values) band = std::max(band, 1.0 - std::abs(m - iso) / iso_width);
-      c.a *= band;
-    }
-    c.a = std::clamp(c.a, 0.0, 1.0);
-    for (int k = 0; k < 4; ++k) t.rgba[i * 4 + static_cast<std::size_t>(k)] = static_cast<float>(c[k]);
-    t.mapped[i] = static_cast<float>(m);
-    t.visible[i] = c.a > 0.0;
-  }
-  return t;
-}
 
 // The table with opacity corrected for a ray length of `k` units per sample.
 std::vector<float> corrected_table(const Table& t, double k) {
@@ -486,7 +449,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   const shearwarp::Quantizer q = shearwarp::make_quantizer(field, options_.table_size);
   if (c.table_field != field.id || c.table_n != q.n || !(c.colormap == p.colormap) ||
       !(c.point_map == p.point_map) || c.mode != p.mode || !(c.iso == p.iso)) {
-    c.table = make_table(field, p, q);
+    c.table = shearwarp::make_table(field, p, q);
     c.corrected.clear();
     c.table_field = field.id, c.table_n = q.n, c.colormap = p.colormap, c.point_map = p.point_map;
     c.mode = p.mode, c.iso = p.iso;
