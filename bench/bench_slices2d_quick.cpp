@@ -3,6 +3,7 @@
 // renderer/volume (loader), renderer/imageio (optional PNGs).
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -38,6 +39,37 @@ std::shared_ptr<const Field> crop_z(const Field& f, std::int64_t first, std::int
               out.bytes.size());
   finish_field(out);
   return std::make_shared<const Field>(std::move(out));
+}
+
+// RGBA32F against RGBA16F accumulation: the centre pixel of a constant slab 256 units thick seen
+// along its axis, against the exact 255 (1 - (1 - a)^256).
+void precision_table(gl::Context& context) {
+  Field f = make_field({32, 32, 257}, {1, 1, 1}, SampleType::uint8);
+  std::fill(f.bytes.begin(), f.bytes.end(), std::byte{100});
+  finish_field(f);
+  const auto slab = std::make_shared<const Field>(std::move(f));
+  RenderParams p;
+  p.width = p.height = 32;
+  p.camera.center = {15.5, 15.5, 128};
+  p.camera.eye = {15.5, 15.5, 1000};
+  p.camera.projection = Projection::orthographic;
+  p.camera.parallel_scale = 10;
+  std::printf("\nprecision: centre pixel of a constant slab 256 units thick (8-bit)\n");
+  std::printf("%10s %7s %8s %8s %8s\n", "a/unit", "slices", "exact", "RGBA32F", "RGBA16F");
+  for (double a : {1e-4, 1e-3, 1e-2})
+    for (int slices : {256, 1024, 4096}) {
+      p.colormap.points = {{0, 1, 1, 1, a}};
+      p.slices = slices;
+      int got[2];
+      for (int half = 0; half < 2; ++half) {
+        Slices2dOptions options;
+        options.half_float = half == 1;
+        Slices2dRenderer renderer(context, options);
+        got[half] = renderer.render({slab, nullptr}, p).image.pixel(16, 16)[0];
+      }
+      std::printf("%10g %7d %8.2f %8d %8d\n", a, slices, 255.0 * (1 - std::pow(1 - a, 256.0)),
+                  got[0], got[1]);
+    }
 }
 
 struct Args {
@@ -152,4 +184,5 @@ int main(int argc, char** argv) {
   }
   std::printf("\nCSV\n");
   for (const std::string& l : csv) std::printf("%s\n", l.c_str());
+  precision_table(context);
 }
