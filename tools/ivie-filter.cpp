@@ -13,6 +13,7 @@
 #include "renderer/filters/evaluator.h"
 #include "renderer/filters/export.h"
 #include "renderer/volume/load.h"
+#include "tools/cli.h"
 
 namespace {
 
@@ -35,18 +36,6 @@ UserError usage_error(const std::string& flag, const std::string& message) {
   return UserError("usage", flag, message + "\n" + kUsage);
 }
 
-double parse_double(const std::string& flag, const std::string& s) {
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(s, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != s.size()) throw usage_error(flag, flag + ": \"" + s + "\" is not a number");
-  return v;
-}
-
 Options parse_args(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
@@ -67,12 +56,12 @@ Options parse_args(int argc, char** argv) {
     else if (flag == "--out") o.out = value;
     else if (flag == "--boundary-options") o.boundary_options = value;
     else if (flag == "--channel") {
-      const double c = parse_double(flag, value);
+      const double c = cli::parse_number(flag, value, kUsage);
       if (c < 0 || c > 1023 || c != static_cast<int>(c)) throw usage_error(flag, "--channel must be an integer >= 0");
       o.channel = static_cast<int>(c);
     } else if (flag == "--scales") {
       std::stringstream ss(value);
-      for (std::string part; std::getline(ss, part, ',');) o.scales.push_back(parse_double(flag, part));
+      for (std::string part; std::getline(ss, part, ',');) o.scales.push_back(cli::parse_number(flag, part, kUsage));
     } else {
       throw usage_error(flag, "unknown option " + flag);
     }
@@ -84,14 +73,7 @@ Options parse_args(int argc, char** argv) {
 }
 
 filters::Chain read_chain(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw file_error(path, "cannot be opened");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw file_error(path, std::string("not JSON: ") + e.what());
-  }
+  const json j = cli::read_json_file(path);
   if (j.is_object() && j.contains("transfer") && j["transfer"].is_object() && j["transfer"].contains("chain"))
     return filters::parse_chain(j["transfer"]["chain"], "transfer.chain");
   if (j.is_object() && j.contains("chain")) return filters::parse_chain(j["chain"], "chain");
@@ -143,13 +125,5 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(parse_args(argc, argv));
-  } catch (const UserError& e) {
-    std::cerr << "ivie-filter: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "ivie-filter: internal error: " << e.what() << "\n";
-    return 1;
-  }
+  return ivie::cli::run("ivie-filter", [&] { return run(parse_args(argc, argv)); });
 }

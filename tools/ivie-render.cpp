@@ -19,6 +19,7 @@
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
+#include "tools/cli.h"
 
 namespace {
 
@@ -57,14 +58,10 @@ Options parse_args(int argc, char** argv) {
     } else if (flag == "--data-root") {
       o.data_root = value;
     } else if (flag == "--repeat") {
-      std::size_t used = 0;
-      try {
-        o.repeat = std::stoi(value, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != value.size() || o.repeat < 1 || o.repeat > 10000)
+      const double r = cli::parse_number(flag, value, kUsage);
+      if (r < 1 || r > 10000 || r != static_cast<int>(r))
         throw usage_error(flag, "--repeat must be an integer in [1, 10000]");
+      o.repeat = static_cast<int>(r);
     } else {
       throw usage_error(flag, "unknown option " + flag);
     }
@@ -72,16 +69,6 @@ Options parse_args(int argc, char** argv) {
   if (o.scene.empty()) throw usage_error("--scene", "--scene is required");
   if (o.out.empty()) throw usage_error("--out", "--out is required");
   return o;
-}
-
-json read_json_file(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw file_error(path, "cannot open the scene file");
-  try {
-    return json::parse(f);
-  } catch (const json::parse_error& e) {
-    throw file_error(path, std::string("not valid JSON: ") + e.what());
-  }
 }
 
 // The scene's volume channel: the embedded demo or a file under the data root.
@@ -132,7 +119,7 @@ double median(std::vector<double> v) {
 }
 
 int run(const Options& o) {
-  protocol::Scene scene = protocol::parse_scene(read_json_file(o.scene));
+  protocol::Scene scene = protocol::parse_scene(cli::read_json_file(o.scene));
   if (o.method) scene = protocol::merge_scene(scene, json{{"render", {{"method", *o.method}}}});
 
   filters::ChainEvaluator evaluator(std::size_t{1} << 30);
@@ -169,13 +156,5 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(parse_args(argc, argv));
-  } catch (const UserError& e) {
-    std::cerr << "ivie-render: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "ivie-render: internal error: " << e.what() << "\n";
-    return 1;
-  }
+  return ivie::cli::run("ivie-render", [&] { return run(parse_args(argc, argv)); });
 }
