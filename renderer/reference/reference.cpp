@@ -152,17 +152,6 @@ std::array<double, 2> mapped_range(const Field& f, const PointMap& m) {
 
 }  // namespace
 
-Box render_box(const Field& field) {
-  Box b = field.box();
-  const double unit = field.unit();
-  for (int a = 0; a < 3; ++a) {
-    if (field.dims[a] != 1) continue;
-    b.lo[a] -= 0.5 * unit;
-    b.hi[a] += 0.5 * unit;
-  }
-  return b;
-}
-
 ReferenceRenderer::ReferenceRenderer(int threads)
     : threads_(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))) {}
 

@@ -15,11 +15,6 @@ constexpr double kReferenceDefaultStep = 0.25;
 // can move a pixel by at most this much (2.6e-4 of one 8-bit step), so it is still ground truth.
 constexpr double kReferenceTermination = 1e-6;
 
-// The box every renderer draws for a field: Field::box(), except that an axis of dimension 1
-// (zero thickness) becomes a slab one unit (Field::unit()) thick centred on its plane, so a
-// single slice is a visible layer rather than nothing (docs/reference.md).
-Box render_box(const Field& field);
-
 // The same image as ReferenceRenderer::render() before 8-bit rounding, plus what it took.
 struct ReferenceImage {
   ImageF linear;             // RGBA, alpha = 1 everywhere

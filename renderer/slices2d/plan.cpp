@@ -1,13 +1,11 @@
 // The CPU side of a slices2d frame: stack choice, slice positions, order, clipping, footprint.
-// Depends on: renderer/core (camera), renderer/reference (render_box: the box every renderer
-// draws).
+// Depends on: renderer/core (camera), renderer/volume (render_box: the box every renderer draws).
 #include "renderer/slices2d/plan.h"
 
 #include <algorithm>
 #include <cassert>
 #include <cmath>
 
-#include "renderer/reference/reference.h"
 
 namespace ivie::slices2d {
 

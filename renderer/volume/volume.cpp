@@ -51,6 +51,17 @@ Box Field::box() const {
 
 double Field::unit() const { return std::min({spacing[0], spacing[1], spacing[2]}); }
 
+Box render_box(const Field& field) {
+  Box b = field.box();
+  const double unit = field.unit();
+  for (int a = 0; a < 3; ++a) {
+    if (field.dims[a] != 1) continue;
+    b.lo[a] -= 0.5 * unit;
+    b.hi[a] += 0.5 * unit;
+  }
+  return b;
+}
+
 Field make_field(Dims dims, Spacing spacing, SampleType type) {
   Field f;
   f.dims = dims;

@@ -48,6 +48,11 @@ struct Field {
   double unit() const;
 };
 
+// The box every renderer draws for a field: Field::box(), except that an axis of dimension 1
+// (zero thickness) becomes a slab one unit (Field::unit()) thick centred on its plane, so a
+// single slice is a visible layer rather than nothing (docs/reference.md).
+Box render_box(const Field& field);
+
 // Makes a field of the given shape with zeroed samples and a fresh id.
 Field make_field(Dims dims, Spacing spacing, SampleType type);
 // Recomputes range and assigns a fresh id: call after writing samples.
