@@ -1,0 +1,52 @@
+// raycast: GPU ray casting in a fragment shader on a 3-D texture of the field, with the
+// reference's midpoint sampling, early ray termination and empty-space skipping over bricks.
+// Depends on: renderer/gl (context, RAII objects), renderer/core, renderer/volume.
+#pragma once
+#include <memory>
+#include <string>
+
+#include "renderer/core/render.h"
+#include "renderer/gl/context.h"
+
+namespace ivie {
+
+struct RaycastOptions {
+  double step = 0.5;               // sample distance in unit distances when RenderParams::step is 0
+  bool skip_empty = true;          // jump over bricks that are transparent under the colour map
+  bool early_termination = true;   // stop a ray once its opacity reaches opacity_threshold
+  // What termination leaves out changes a channel by at most 1 - threshold (a quarter step).
+  double opacity_threshold = 0.999;
+  int brick = 8;                   // voxels a side of a skipping brick
+  int table_size = 4096;           // classification entries over the field's range (nearest)
+};
+
+// What the last frame did.
+struct RaycastStats {
+  int texture_uploads = 0;   // 3-D textures uploaded since construction (field, gradient)
+  int bricks_visible = 0, bricks = 0;  // under the last classification
+};
+
+class RaycastRenderer : public Renderer {
+ public:
+  // Must be constructed, used and destroyed on the thread that has `context` current.
+  explicit RaycastRenderer(gl::Context& context, RaycastOptions options = {});
+  ~RaycastRenderer() override;
+  RaycastRenderer(const RaycastRenderer&) = delete;
+  RaycastRenderer& operator=(const RaycastRenderer&) = delete;
+
+  // Renders every mode (boundary needs RenderInput::gradient). UserError "too_large" when the
+  // field or image exceeds the GL's limits.
+  RenderResult render(const RenderInput& input, const RenderParams& params) override;
+  std::string method() const override { return "raycast"; }
+  std::string device() const override;
+
+  const RaycastStats& stats() const;
+  void set_options(const RaycastOptions& options);
+
+  struct State;
+
+ private:
+  std::unique_ptr<State> s_;
+};
+
+}  // namespace ivie

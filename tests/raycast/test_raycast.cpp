@@ -1,0 +1,195 @@
+// Tests of the GL ray caster against the reference: an analytic slab, views and projections, the
+// modes, sample types, the camera inside, extreme opacities, and skipping that changes nothing.
+// Skips when no GL context can be made. Depends on: renderer/raycast, reference, metrics,
+// imageio, filters (gradient), tests/gl/gl_test.h, GoogleTest.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "renderer/filters/evaluator.h"
+#include "renderer/imageio/imageio.h"
+#include "renderer/metrics/metrics.h"
+#include "renderer/raycast/raycast.h"
+#include "renderer/reference/reference.h"
+#include "renderer/reference/synthetic.h"
+#include "tests/gl/gl_test.h"
+
+namespace ivie {
+namespace {
+
+// Three Gaussian cells of different sizes on a dim background, sampled in world units.
+std::shared_ptr<const Field> cells(Dims dims, Spacing spacing, SampleType type = SampleType::uint8) {
+  const double peak = type == SampleType::uint8 ? 250.0 : 60000.0;
+  glm::dvec3 size;
+  for (int a = 0; a < 3; ++a) size[a] = static_cast<double>(dims[a] - 1) * spacing[a];
+  return sampled_field(dims, spacing, type, [=](const glm::dvec3& x) {
+    const glm::dvec3 u = x / glm::max(size, glm::dvec3(1e-9));
+    const double blobs[3][4] = {{0.3, 0.4, 0.5, 0.18}, {0.7, 0.6, 0.4, 0.12}, {0.5, 0.25, 0.7, 0.1}};
+    double v = 0.04 * peak;
+    for (const auto& b : blobs) {
+      const glm::dvec3 d = u - glm::dvec3(b[0], b[1], b[2]);
+      v += 0.9 * peak * std::exp(-glm::dot(d, d) / (2 * b[3] * b[3]));
+    }
+    return std::min(v, peak);
+  });
+}
+
+RenderParams params_for(const Field& f, double az, double el, Projection proj, int size = 96) {
+  RenderParams p;
+  p.camera = orbit_camera(render_box(f), az, el, 1.0, proj);
+  p.width = p.height = size;
+  const double top = f.range[1];
+  p.colormap.points = {{0.1 * top, 0, 0, 0, 0}, {0.5 * top, 1.0, 0.6, 0.2, 0.15}, {top, 0.3, 0.8, 1.0, 0.5}};
+  return p;
+}
+
+class Raycast : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    try {
+      context_.emplace(gl::Context::create());
+    } catch (const UserError& e) {
+      GTEST_SKIP() << "no GL context can be made: " << e.what();
+    }
+  }
+  // Renders with the ray caster and the reference; PSNR of the pair (written when IVIE_TEST_OUT
+  // names a folder).
+  double psnr_vs_reference(const std::string& name, const RenderInput& in, const RenderParams& p,
+                           RaycastOptions opt = {}) {
+    RaycastRenderer rc(*context_, opt);
+    const Image a = rc.render(in, p).image, b = ReferenceRenderer().render(in, p).image;
+    if (const char* dir = std::getenv("IVIE_TEST_OUT")) {
+      std::filesystem::create_directories(dir);
+      imageio::write_image(std::string(dir) + "/" + name + "_raycast.png", a);
+      imageio::write_image(std::string(dir) + "/" + name + "_reference.png", b);
+    }
+    const double db = metrics::psnr(a, b);
+    std::printf("%s: PSNR %.2f dB, max error %d\n", name.c_str(), db, metrics::max_abs_error(a, b));
+    return db;
+  }
+  std::optional<gl::Context> context_;
+};
+
+TEST_F(Raycast, ConstantSlabMatchesAnalyticOpacity) {
+  // A constant field along z: the optical depth is L / unit whatever the step, so
+  // A = 1 - (1 - a)^(L / unit) up to float rounding of the per-step correction.
+  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
+  for (auto& v : f.samples_mut<std::uint8_t>()) v = 100;
+  finish_field(f);
+  auto field = std::make_shared<const Field>(std::move(f));
+  RenderParams p;
+  p.width = p.height = 32;
+  p.camera.projection = Projection::orthographic;
+  p.camera.center = field->box().center();
+  p.camera.eye = p.camera.center + glm::dvec3(0, 0, 50);
+  p.camera.parallel_scale = 4;
+  const double a = 0.1;
+  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
+  RaycastRenderer rc(*context_);
+  const Image img = rc.render({field, nullptr}, p).image;
+  const double expect = 255.0 * (1.0 - std::pow(1.0 - a, 10.0));  // L = 5 world = 10 units
+  for (int y = 0; y < 32; y += 5)
+    for (int x = 0; x < 32; x += 5) EXPECT_NEAR(img.pixel(x, y)[0], expect, 0.51) << x << "," << y;
+}
+
+TEST_F(Raycast, MatchesReferenceOverViews) {
+  auto field = cells({48, 40, 32}, {1, 1, 1});
+  for (Projection proj : {Projection::orthographic, Projection::perspective})
+    for (double az : {0.0, 30.0, 45.0, 200.0}) {
+      const RenderParams p = params_for(*field, az, az == 0 ? 0 : 20, proj);
+      // Same midpoint rule as the reference at twice its step (0.5 vs 0.25 units) on a smooth
+      // field, with GPU-precision trilinear weights: measured 61-66 dB (llvmpipe); 50 dB (RMSE
+      // 0.8 steps) leaves room for a GPU's 8-bit filtering weights, while a wrong ray, texel
+      // offset or opacity correction costs far more.
+      EXPECT_GT(psnr_vs_reference("view_" + std::to_string(int(az)) + (proj == Projection::perspective ? "p" : "o"),
+                                  {field, nullptr}, p), 50.0) << az;
+    }
+}
+
+TEST_F(Raycast, AnisotropicAndTypes) {
+  auto aniso = cells({40, 36, 12}, {0.5, 0.5, 2.0});
+  // z spacing 4x: texture coordinates and the unit distance (0.5) per axis; same 50 dB bound.
+  EXPECT_GT(psnr_vs_reference("aniso", {aniso, nullptr}, params_for(*aniso, 30, 15, Projection::perspective)), 50.0);
+  for (SampleType t : {SampleType::uint16, SampleType::float32}) {
+    auto field = cells({40, 36, 24}, {1, 1, 1}, t);
+    EXPECT_GT(psnr_vs_reference(std::string("type_") + to_string(t), {field, nullptr},
+                                params_for(*field, 45, 30, Projection::orthographic)), 50.0);
+  }
+}
+
+TEST_F(Raycast, Modes) {
+  auto field = cells({48, 40, 32}, {1, 1, 1});
+  const RenderInput in{field, filters::gradient_magnitude(*field)};
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  p.mode = Mode::mip;
+  // The maximum of samples 0.5 units apart on smooth cells (measured 63 dB): 50 dB as composite.
+  EXPECT_GT(psnr_vs_reference("mip", in, p), 50.0);
+  p.mode = Mode::iso;
+  p.iso.values = {120, 200};
+  p.iso.width = 20;
+  // A band 20 units wide is a thin shell: twice the reference's step samples it more coarsely
+  // (measured 57 dB), hence 45.
+  EXPECT_GT(psnr_vs_reference("iso", in, p), 45.0);
+  p.mode = Mode::boundary;
+  p.colormap.points = {{0, 1.0, 0.8, 0.4, 0.6}, {255, 0.4, 0.8, 1.0, 0.6}};
+  EXPECT_GT(psnr_vs_reference("boundary", in, p), 50.0);  // the gradient is one more smooth field
+}
+
+TEST_F(Raycast, CameraInsideAndExtremes) {
+  auto field = cells({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 0, 0, Projection::perspective);
+  p.camera.eye = field->box().center();
+  p.camera.center = p.camera.eye + glm::dvec3(1, 0.3, 0.2);
+  p.camera.up = {0, 0, 1};
+  p.camera.fov_y_deg = 60;
+  // Rays start at the eye (t0 clamped to 0) as in the reference (measured 58 dB): 50 dB.
+  EXPECT_GT(psnr_vs_reference("inside", {field, nullptr}, p), 50.0);
+  p = params_for(*field, 30, 20, Projection::perspective);
+  p.background = {0.2, 0.4, 0.6};
+  p.colormap.points = {{0, 0.9, 0.5, 0.1, 1e-6}, {255, 0.1, 0.5, 0.9, 1e-6}};
+  EXPECT_GT(psnr_vs_reference("faint", {field, nullptr}, p), 50.0);  // a NaN would read 0 and fail
+  // Opacity 1: the first sample decides; it sits half a step inside the box in both renderers,
+  // but on the silhouette rays graze the box and float and double disagree (measured 57 dB): 45.
+  p.colormap.points = {{0, 0.9, 0.5, 0.1, 1.0}, {255, 0.1, 0.5, 0.9, 1.0}};
+  EXPECT_GT(psnr_vs_reference("solid", {field, nullptr}, p), 45.0);
+}
+
+TEST_F(Raycast, DimensionOne) {
+  // A single image is a slab one unit thick (docs/reference.md): the box, not the texture,
+  // gives its thickness; the texture clamps to the one layer. Measured 47-80 dB, the lowest
+  // face-on where the slab's edge cuts pixels (two samples here, four in the reference): 40 dB.
+  auto plane = cells({40, 32, 1}, {1, 1, 1});
+  auto wall = cells({1, 32, 24}, {1, 1, 1});
+  for (double az : {0.0, 40.0, 90.0}) {
+    EXPECT_GT(psnr_vs_reference("dim1_z_" + std::to_string(int(az)), {plane, nullptr},
+                                params_for(*plane, az, 10, Projection::orthographic)), 40.0) << az;
+    EXPECT_GT(psnr_vs_reference("dim1_x_" + std::to_string(int(az)), {wall, nullptr},
+                                params_for(*wall, az, 10, Projection::perspective)), 40.0) << az;
+  }
+}
+
+TEST_F(Raycast, SkippingChangesNothing) {
+  auto field = cells({64, 64, 48}, {1, 1, 1});
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  // Sparse: only the cores of the cells are visible, so most bricks are empty.
+  p.colormap.points = {{0.6 * field->range[1], 0, 0, 0, 0}, {field->range[1], 1, 0.8, 0.3, 0.4}};
+  RaycastOptions none;
+  none.skip_empty = false;
+  none.early_termination = false;
+  RaycastRenderer fast(*context_), slow(*context_, none);
+  const Image a = fast.render({field, nullptr}, p).image, b = slow.render({field, nullptr}, p).image;
+  EXPECT_GT(fast.stats().bricks_visible, 0);
+  EXPECT_LT(fast.stats().bricks_visible, fast.stats().bricks / 2);  // it does skip
+  // Skipped samples contribute exactly 0; termination at 0.999 moves a channel by at most 0.001:
+  // one 8-bit step at most after rounding.
+  EXPECT_LE(metrics::max_abs_error(a, b), 1);
+  EXPECT_EQ(fast.stats().texture_uploads, 1);
+  fast.render({field, nullptr}, p);
+  EXPECT_EQ(fast.stats().texture_uploads, 1);  // an unchanged field is not uploaded again
+}
+
+}  // namespace
+}  // namespace ivie
