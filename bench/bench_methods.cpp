@@ -1,7 +1,7 @@
 // The methods benchmark (issue 6): every method x quality setting on real and synthetic
 // fluorescence scenes, median render and frame (render + JPEG) times against the error to the
 // cached reference image; a table on stdout and a CSV for bench/plot_methods.py; --export-peer
-// writes each scene for bench/vtk_peer.py. Depends on: renderer/{reference,shearwarp,slices2d,gl,
+// writes each scene for bench/vtk_peer.py. Depends on: renderer/{reference,shearwarp,slices2d,raycast,gl,
 // metrics,imageio,volume}, nlohmann-json.
 #include <algorithm>
 #include <chrono>
@@ -23,6 +23,7 @@
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
+#include "renderer/raycast/raycast.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
@@ -184,7 +185,8 @@ Image reference_image(const Options& o, const std::string& key, const RenderInpu
   return img;
 }
 
-std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRenderer>& s2d) {
+std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRenderer>& s2d,
+                                   std::unique_ptr<RaycastRenderer>& rc) {
   std::vector<Setting> s;
   auto sw = std::make_shared<ShearWarpRenderer>();
   struct Q {
@@ -217,6 +219,14 @@ std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRend
     s2d = std::make_unique<Slices2dRenderer>(*gl);
     Slices2dRenderer* r = s2d.get();
     s.push_back({"slices2d", "default", false, [r](const RenderInput& in, const RenderParams& p) { return r->render(in, p); }});
+    rc = std::make_unique<RaycastRenderer>(*gl);
+    RaycastRenderer* c = rc.get();
+    for (double step : {0.5, 1.0, 2.0})  // sample distance in units; 0.5 is the default
+      s.push_back({"raycast", "step" + std::to_string(step).substr(0, 3), step > 0.5,
+                   [c, step](const RenderInput& in, RenderParams p) {
+                     p.step = step;
+                     return c->render(in, p);
+                   }});
   }
   return s;
 }
@@ -314,7 +324,8 @@ int main(int argc, char** argv) {
   }
   if (o.calibrate) return print_calibration(gl ? &*gl : nullptr);
   std::unique_ptr<Slices2dRenderer> s2d;
-  const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d);
+  std::unique_ptr<RaycastRenderer> rc;
+  const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d, rc);
   std::printf("# GL renderer: %s\n", gl ? gl->renderer().c_str() : "none");
   std::printf("# image %dx%d, %d repetitions, reference cache %s\n", o.size, o.size, o.reps, o.cache.c_str());
 

@@ -1,8 +1,7 @@
 // raycast: one full-screen pass whose fragment shader casts the pixel's ray through a 3-D texture
 // (the reference's midpoint rule, opacity corrected per step), skipping transparent bricks and
 // stopping at opacity 0.999; RGBA8 target read back top row first.
-// Depends on: renderer/gl, renderer/core, renderer/volume, renderer/reference (render_box),
-// renderer/shearwarp (classification table).
+// Depends on: renderer/gl, renderer/core, renderer/volume, renderer/shearwarp (classification table).
 #include "renderer/raycast/raycast.h"
 
 #include <algorithm>
@@ -14,7 +13,6 @@
 
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
-#include "renderer/reference/reference.h"
 #include "renderer/shearwarp/classify.h"
 
 namespace ivie {
@@ -130,7 +128,10 @@ void main() {
 }
 )";
 
-// How the shader turns a texel back into data units (R8 and R16 are normalised).
+// How the shader turns a texel back into data units: 8-bit data is uploaded as R16 (v * 257, so
+// the normalised texel is still v / 255) because llvmpipe filters R8 in 8-bit fixed point,
+// rounding every interpolated value to a whole data unit (measured: 39 dB instead of 59 on a
+// dense colour map); R16 is normalised, R32F holds the value itself.
 double texel_scale(SampleType t) {
   return t == SampleType::uint8 ? 255.0 : t == SampleType::uint16 ? 65535.0 : 1.0;
 }
@@ -239,7 +240,13 @@ void RaycastRenderer::State::upload_field(gl::Texture& tex, std::uint64_t& id, c
   gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
   const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]), nz = static_cast<GLsizei>(f.dims[2]);
   switch (f.type) {
-    case SampleType::uint8: gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R8, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_BYTE, f.bytes.data()); break;
+    case SampleType::uint8: {
+      std::vector<std::uint16_t> wide(f.bytes.size());
+      std::transform(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(), wide.begin(),
+                     [](std::uint8_t v) { return static_cast<std::uint16_t>(v * 257); });
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, wide.data());
+      break;
+    }
     case SampleType::uint16: gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, f.bytes.data()); break;
     case SampleType::float32: gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data()); break;
   }

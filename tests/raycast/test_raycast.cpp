@@ -101,7 +101,7 @@ TEST_F(Raycast, MatchesReferenceOverViews) {
     for (double az : {0.0, 30.0, 45.0, 200.0}) {
       const RenderParams p = params_for(*field, az, az == 0 ? 0 : 20, proj);
       // Same midpoint rule as the reference at twice its step (0.5 vs 0.25 units) on a smooth
-      // field, with GPU-precision trilinear weights: measured 61-66 dB (llvmpipe); 50 dB (RMSE
+      // field, with GPU-precision trilinear weights: measured 70-73 dB (llvmpipe); 50 dB (RMSE
       // 0.8 steps) leaves room for a GPU's 8-bit filtering weights, while a wrong ray, texel
       // offset or opacity correction costs far more.
       EXPECT_GT(psnr_vs_reference("view_" + std::to_string(int(az)) + (proj == Projection::perspective ? "p" : "o"),
@@ -125,7 +125,7 @@ TEST_F(Raycast, Modes) {
   const RenderInput in{field, filters::gradient_magnitude(*field)};
   RenderParams p = params_for(*field, 30, 20, Projection::perspective);
   p.mode = Mode::mip;
-  // The maximum of samples 0.5 units apart on smooth cells (measured 63 dB): 50 dB as composite.
+  // The maximum of samples 0.5 units apart on smooth cells (measured 67 dB): 50 dB as composite.
   EXPECT_GT(psnr_vs_reference("mip", in, p), 50.0);
   p.mode = Mode::iso;
   p.iso.values = {120, 200};
@@ -145,7 +145,7 @@ TEST_F(Raycast, CameraInsideAndExtremes) {
   p.camera.center = p.camera.eye + glm::dvec3(1, 0.3, 0.2);
   p.camera.up = {0, 0, 1};
   p.camera.fov_y_deg = 60;
-  // Rays start at the eye (t0 clamped to 0) as in the reference (measured 58 dB): 50 dB.
+  // Rays start at the eye (t0 clamped to 0) as in the reference (measured 65 dB): 50 dB.
   EXPECT_GT(psnr_vs_reference("inside", {field, nullptr}, p), 50.0);
   p = params_for(*field, 30, 20, Projection::perspective);
   p.background = {0.2, 0.4, 0.6};
@@ -159,8 +159,9 @@ TEST_F(Raycast, CameraInsideAndExtremes) {
 
 TEST_F(Raycast, DimensionOne) {
   // A single image is a slab one unit thick (docs/reference.md): the box, not the texture,
-  // gives its thickness; the texture clamps to the one layer. Measured 47-80 dB, the lowest
-  // face-on where the slab's edge cuts pixels (two samples here, four in the reference): 40 dB.
+  // gives its thickness; the texture clamps to the one layer. Measured 73-84 dB; the bound is lower
+  // for the slab's edges, where rays graze a box one unit thick (two samples here, four in the
+  // reference): 40 dB.
   auto plane = cells({40, 32, 1}, {1, 1, 1});
   auto wall = cells({1, 32, 24}, {1, 1, 1});
   for (double az : {0.0, 40.0, 90.0}) {
