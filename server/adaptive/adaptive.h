@@ -1,7 +1,9 @@
-// Adaptive quality for motion frames: a cost model per (method, volume), time = a + b*slices*MP
-// fitted to measured frames with exponential forgetting, and the choice of slice count and
-// render scale that meets a frame-time budget. Depends on: nothing.
+// Adaptive quality for motion frames: a cost model per (method, volume) of the whole frame
+// (draw + readback + upscale + encode), fitted to measured frames, and the choice of slice count
+// and render scale that meets a frame-time budget. Depends on: nothing.
 #pragma once
+#include <cstddef>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -9,21 +11,25 @@
 
 namespace ivie::adaptive {
 
-// Least squares of t against x = slices * megapixels, each older frame weighted by `forget`
-// less than the next: it follows a changing machine load within ~1/(1-forget) frames.
+// Least squares of t against x = slices * megapixels over the last `window` frames. A window,
+// not exponential forgetting: with forgetting, one slow frame (a texture upload) far from a
+// cluster of identical frames fixes the slope for ever, because both the variance and the
+// covariance decay at the same rate. A single frame far above the prediction (a spike) is left
+// out; two in a row are a new load and are kept.
 class CostModel {
  public:
-  explicit CostModel(double forget = 0.85) : forget_(forget) {}
+  explicit CostModel(std::size_t window = 8) : window_(window) {}
   void observe(double slices, double megapixels, double ms);
   // Predicted ms, or nothing before the first observation.
   std::optional<double> predict(double slices, double megapixels) const;
   // The fitted overhead a (ms) and cost b (ms per slice per megapixel).
   std::optional<std::pair<double, double>> coefficients() const;
-  double frames() const { return n_; }
+  std::size_t frames() const { return points_.size(); }
 
  private:
-  double forget_;
-  double n_ = 0, sx_ = 0, sxx_ = 0, st_ = 0, sxt_ = 0;
+  std::size_t window_;
+  std::deque<std::pair<double, double>> points_;  // (x, ms), newest last
+  bool last_was_spike_ = false;
 };
 
 struct Quality {
@@ -31,27 +37,53 @@ struct Quality {
   double scale = 1;   // render resolution / requested resolution
 };
 
-// The best quality whose predicted render time fits `render_budget_ms`: as many slices as fit at
-// full resolution; when fewer than `min_slices` fit, a lower resolution (scaled back up later).
-// Before any measurement: a quarter of the full slices at full resolution.
-Quality choose(const CostModel& model, double render_budget_ms, int full_slices, int width, int height);
+// Resolution steps of about 1/sqrt(2) in each direction: each halves the pixel count.
+inline constexpr double kScales[] = {1.0, 0.707, 0.5, 0.354, 0.25, 0.177};
 
-// The models of every (method, volume) seen, and an encode cost per megapixel per format.
+// The predicted time of a whole frame of `slices` at render scale `scale`.
+struct FrameCost {
+  CostModel draw;              // draw time against slices * render megapixels
+  double readback_per_mp = 0;  // per render megapixel
+  double encode_ms = 0;        // encode of the requested size
+  double upscale_ms = 0;       // bilinear scale-up to the requested size (scale < 1 only)
+  double megapixels = 0;       // requested size
+  double predict(int slices, double scale) const;
+};
+
+// The best quality that fits `budget_ms`: the highest resolution at which at least
+// min_slices(full) slices fit, with the most slices that fit there (up to `full_slices`): fewer
+// slices first, a lower resolution only when even min_slices miss the budget. The smallest scale
+// with min_slices when nothing fits. Before any measurement: a quarter of the slices at full
+// resolution.
+Quality choose(const FrameCost& cost, double budget_ms, int full_slices);
+
+// The smallest slice count a motion frame uses before it lowers the resolution further.
+int min_slices(int full_slices);
+
+// The models of every (method, volume) seen, the per-megapixel costs of readback (per model),
+// encode (per format) and upscale, and the full slice count the renderer reported per view axis.
 class CostModels {
  public:
-  // Records a rendered frame.
-  void observe_render(const std::string& key, double slices, double megapixels, double ms);
-  // Records an encode.
-  void observe_encode(const std::string& format, double megapixels, double ms);
-  // The quality for a motion frame of `budget_ms` in total (render + encode), with a margin
-  // for HTTP and jitter.
+  // A frame's measured times; `render_mp` is the render size, `out_mp` the requested size.
+  struct Measured {
+    int slices = 0;
+    double render_mp = 0, out_mp = 0;
+    double draw_ms = 0, readback_ms = 0, upscale_ms = 0, encode_ms = 0;
+  };
+  void observe(const std::string& key, const std::string& format, const Measured& m);
+  // Records what the renderer drew for slices = 0 (its full quality) along `axis`.
+  void observe_full(const std::string& key, int axis, int slices);
+  // The full slice count reported for (key, axis), else `estimate`.
+  int full_slices(const std::string& key, int axis, int estimate) const;
+  // The quality for a motion frame of `budget_ms` in total, with 10% kept for HTTP and jitter.
   Quality choose(const std::string& key, const std::string& format, double budget_ms, int full_slices,
                  int width, int height) const;
 
  private:
   mutable std::mutex mutex_;
-  std::map<std::string, CostModel> render_;
-  std::map<std::string, double> encode_ms_per_mp_;  // EWMA
+  std::map<std::string, CostModel> draw_;
+  std::map<std::string, double> per_mp_;  // EWMA: "readback|key", "encode|format", "upscale"
+  std::map<std::string, int> full_;
 };
 
 }  // namespace ivie::adaptive

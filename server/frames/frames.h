@@ -23,6 +23,7 @@ struct Frame {
   int slices = 0;             // what the renderer drew
   double scale = 1;           // render resolution / requested resolution
   double render_ms = 0, readback_ms = 0, encode_ms = 0, chain_ms = 0;
+  bool partial = false;  // a motion frame of a chain output evaluated on its drawn slices only
 };
 
 // A strong ETag for a cache key: 64-bit FNV-1a in hex, quoted.

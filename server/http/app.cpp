@@ -115,6 +115,60 @@ int int_param(const Query& q, const std::string& name, int fallback, int lo, int
   return static_cast<int>(x);
 }
 
+double number_param(const std::string& name, const std::string& v) {
+  std::size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (v.empty() || used != v.size() || !std::isfinite(x)) throw bad_query(name, "must be a number");
+  return x;
+}
+
+// The boundary histogram's options from the query (the filters module's keys; `sigma` is
+// `presmooth`) and `scales`, a comma-separated list of pre-smoothing sigmas (multiscale).
+std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Query& q) {
+  json j = json::object();
+  for (const auto& [key, v] : q) {
+    if (key == "scales") continue;
+    const std::string name = key == "sigma" ? "presmooth" : key;
+    if (name == "percentile" || name == "thin") {
+      if (v != "true" && v != "false" && v != "1" && v != "0") throw bad_query(key, "must be true or false");
+      j[name] = v == "true" || v == "1";
+    } else {
+      j[name] = number_param(key, v);
+    }
+  }
+  if (q.count("sigma") && q.count("presmooth")) throw bad_query("sigma", "sigma and presmooth are the same");
+  filters::BoundaryOptions o;
+  try {
+    o = filters::parse_boundary_options(j, "query");
+  } catch (const UserError& e) {
+    // "query.presmooth" -> the parameter as the client spelled it.
+    std::string name = e.field().substr(std::min<std::size_t>(6, e.field().size()));
+    if (name == "presmooth" && q.count("sigma")) name = "sigma";
+    std::string message = e.what();
+    if (const auto colon = message.find(": "); colon != std::string::npos) message = message.substr(colon + 2);
+    throw bad_query(name, message);
+  }
+  std::vector<double> sigmas;
+  if (auto it = q.find("scales"); it != q.end()) {
+    std::size_t pos = 0;
+    const std::string& v = it->second;
+    while (pos <= v.size()) {
+      const std::size_t end = std::min(v.find(',', pos), v.size());
+      const double s = number_param("scales", v.substr(pos, end - pos));
+      if (s < 0 || s > 32) throw bad_query("scales", "each sigma must be in [0, 32]");
+      sigmas.push_back(s);
+      pos = end + 1;
+    }
+    if (sigmas.size() > 8) throw bad_query("scales", "at most 8 sigmas");
+  }
+  return {o, sigmas};
+}
+
 constexpr std::initializer_list<const char*> kFrameParams = {"motion", "format", "quality", "subsampling", "t"};
 
 pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene) {
@@ -154,6 +208,8 @@ void send_frame(httplib::Response& res, const pool::Result& r, const char* sourc
   res.set_header("X-Ivie-Render-Ms", fixed(f.render_ms, 2));
   res.set_header("X-Ivie-Readback-Ms", fixed(f.readback_ms, 2));
   res.set_header("X-Ivie-Encode-Ms", fixed(f.encode_ms, 2));
+  res.set_header("X-Ivie-Chain-Ms", fixed(f.chain_ms, 2));
+  res.set_header("X-Ivie-Partial", f.partial ? "1" : "0");
   res.set_header("X-Ivie-Method", f.method);
   res.set_header("X-Ivie-Motion", f.motion ? "1" : "0");
   res.set_header("X-Ivie-Frame-Source", source);
@@ -299,7 +355,8 @@ void App::routes() {
     defaults.emplace("Vary", "Origin");
     defaults.emplace("Access-Control-Expose-Headers",
                      "ETag, X-Ivie-Slices, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
-                     "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Method, X-Ivie-Motion, X-Ivie-Frame-Source");
+                     "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Chain-Ms, X-Ivie-Partial, X-Ivie-Method, "
+                     "X-Ivie-Motion, X-Ivie-Frame-Source");
   }
   svr.set_default_headers(defaults);
 
@@ -456,10 +513,26 @@ void App::routes() {
     const auto snap = sessions_.get(req.matches[1]);
     const auto f = frames_.filtered(snap);
     const double lo = f.field->range[0], hi = f.field->range[1];
+    json stage_ms = json::array();
+    for (const auto& t : f.stage_ms) stage_ms.push_back(t ? json(*t) : json(nullptr));
     send_json(res, {{"bins", bins},
+                    {"lo", lo},
+                    {"hi", hi},
                     {"range", {lo, hi}},
-                    {"counts", pipeline::histogram(*f.field, bins, lo, hi)},
+                    {"counts", frames_.histogram(*f.field, bins)},
+                    {"stage_ms", stage_ms},
+                    {"chain_ms", f.ms},
                     {"version", snap.version}});
+  });
+  add("GET", std::string(kSessionPath) + "/boundary-histogram", [this](Req req, Res res) {
+    const Query q = query(req, {"threshold", "percentile", "bins", "smoothing", "sigma", "presmooth",
+                                "min_prominence", "thin", "scales"});
+    const auto [options, sigmas] = boundary_query(q);
+    const auto snap = sessions_.get(req.matches[1]);
+    const auto f = frames_.filtered(snap);
+    json j = frames_.boundary_histogram(*f.field, options, sigmas);
+    j["version"] = snap.version;
+    send_json(res, j);
   });
 
   // Register the table, then answer 405 (with Allow) for the other methods of each path.

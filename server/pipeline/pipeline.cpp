@@ -3,6 +3,7 @@
 #include "server/pipeline/pipeline.h"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -21,13 +22,13 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-// The slice count of full quality: one slice per voxel along the axis the view looks down most.
-int full_slices(const Field& f, const Camera& c) {
+// The axis the view looks down most: the one slices2d draws its stack along.
+int view_axis(const Camera& c) {
   const glm::dvec3 forward = glm::abs(c.center - c.eye);
   int axis = 0;
   for (int a = 1; a < 3; ++a)
     if (forward[a] > forward[axis]) axis = a;
-  return static_cast<int>(f.dims[static_cast<std::size_t>(axis)]);
+  return axis;
 }
 
 // Ray casters take a step instead of a slice count: the same number of samples along the axis.
@@ -47,29 +48,140 @@ std::vector<std::uint8_t> encode(const Image& image, const protocol::ImageSpec& 
 const char* format_name(protocol::ImageFormat f) { return f == protocol::ImageFormat::png ? "png" : "jpeg"; }
 }  // namespace
 
+std::vector<std::int64_t> slice_indices(std::int64_t n, int slices) {
+  assert(n >= 1 && slices >= 1 && "pipeline::slice_indices(): empty");
+  std::vector<std::int64_t> out(static_cast<std::size_t>(slices), 0);
+  for (int k = 1; k < slices; ++k)
+    out[static_cast<std::size_t>(k)] =
+        std::llround(static_cast<double>(k) * static_cast<double>(n - 1) / static_cast<double>(slices - 1));
+  return out;
+}
+
+namespace {
+// The key of a chain (or of its first `count` stages) on an input field.
+std::string chain_key(const Field& input, const filters::Chain& chain, std::size_t count) {
+  const filters::Chain prefix(chain.begin(), chain.begin() + static_cast<std::ptrdiff_t>(std::min(count, chain.size())));
+  return std::to_string(input.id) + "|" + filters::to_json(prefix).dump();
+}
+
+// Copies layer `from` along `axis` of `src` into layer `to` of `dst` (float32 fields whose other
+// two extents agree).
+void copy_layer(const Field& src, std::int64_t from, Field& dst, std::int64_t to, int axis) {
+  const auto a = static_cast<std::size_t>(axis);
+  const auto in = src.samples<float>();
+  auto out = dst.samples_mut<float>();
+  Dims at{0, 0, 0};
+  Dims end = src.dims;
+  end[a] = 1;
+  for (at[2] = 0; at[2] < end[2]; ++at[2])
+    for (at[1] = 0; at[1] < end[1]; ++at[1])
+      for (at[0] = 0; at[0] < end[0]; ++at[0]) {
+        Dims s = at, d = at;
+        s[a] = from, d[a] = to;
+        out[static_cast<std::size_t>((d[2] * dst.dims[1] + d[1]) * dst.dims[0] + d[0])] =
+            in[static_cast<std::size_t>((s[2] * src.dims[1] + s[1]) * src.dims[0] + s[0])];
+      }
+}
+}  // namespace
+
 ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator) {
-  struct Gradients {
+  struct State {
     std::mutex mutex;
-    std::deque<std::pair<std::uint64_t, std::shared_ptr<const Field>>> recent;  // newest first
+    std::deque<std::pair<std::uint64_t, std::shared_ptr<const Field>>> gradients;  // newest first
+    std::map<std::string, double> stage_ms;  // chain_key of a prefix -> the time its last stage took
+    std::map<std::string, std::shared_future<filters::ChainOutput>> background;  // whole outputs running
+    std::map<std::string, bool> done;        // chain_key -> the whole output has been computed
+    std::map<std::string, Filtered> partial;  // chain_key|axis|slices -> a motion frame's slices
   };
-  auto gradients = std::make_shared<Gradients>();
-  return [evaluator, gradients](const Volume& volume, int channel, const filters::Chain& chain, bool need_gradient) {
-    filters::ChainOutput out = evaluator->evaluate(chain, volume.channels.at(static_cast<std::size_t>(channel)));
-    Filtered f{out.field, out.point_map, nullptr, 0.0};
+  auto state = std::make_shared<State>();
+
+  // Records the compute times of the stages computed now; the times of every stage shown.
+  auto times = [state](const Field& input, const filters::Chain& chain, const std::vector<filters::StageTiming>& t) {
+    std::vector<std::optional<double>> out(chain.size());
+    const std::lock_guard lock(state->mutex);
+    for (const auto& s : t) {
+      const std::string key = chain_key(input, chain, s.index + 1);
+      if (!s.cached && !s.folded) state->stage_ms[key] = s.ms;
+      const auto it = state->stage_ms.find(key);
+      if (s.index < out.size()) out[s.index] = it == state->stage_ms.end() ? s.ms : it->second;
+    }
+    return out;
+  };
+
+  ChainRunner runner;
+  runner.full = [evaluator, state, times](const Volume& volume, int channel, const filters::Chain& chain,
+                                          bool need_gradient) {
+    const auto& input = volume.channels.at(static_cast<std::size_t>(channel));
+    filters::ChainOutput out = evaluator->evaluate(chain, input);
+    Filtered f{out.field, out.point_map, nullptr, 0.0, times(*input, chain, out.timings), false};
     for (const auto& t : out.timings) f.ms += t.ms;
+    const std::string key = chain_key(*input, chain, chain.size());
+    const std::lock_guard lock(state->mutex);
+    state->done[key] = true;
+    state->background.erase(key);
+    std::erase_if(state->partial, [&](const auto& p) { return p.first.starts_with(key + "|"); });
     if (!need_gradient) return f;
-    const std::lock_guard lock(gradients->mutex);
-    for (const auto& [id, g] : gradients->recent)
+    for (const auto& [id, g] : state->gradients)
       if (id == out.field->id) f.gradient = g;
     if (!f.gradient) {
       const auto t0 = Clock::now();
       f.gradient = filters::gradient_magnitude(*out.field);
       f.ms += ms_since(t0);
-      gradients->recent.emplace_front(out.field->id, f.gradient);
-      if (gradients->recent.size() > 4) gradients->recent.pop_back();
+      state->gradients.emplace_front(out.field->id, f.gradient);
+      if (state->gradients.size() > 4) state->gradients.pop_back();
     }
     return f;
   };
+  runner.partial = [evaluator, state](const Volume& volume, int channel, const filters::Chain& chain,
+                                             int axis, int slices) -> std::optional<Filtered> {
+    if (filters::voxel_stages(chain).empty() || slices < 2) return std::nullopt;
+    const auto& input = volume.channels.at(static_cast<std::size_t>(channel));
+    const std::string key = chain_key(*input, chain, chain.size());
+    const std::string pkey = key + "|" + std::to_string(axis) + "|" + std::to_string(slices);
+    {
+      const std::lock_guard lock(state->mutex);
+      if (state->done.count(key)) return std::nullopt;
+      auto bg = state->background.find(key);
+      if (bg == state->background.end()) {
+        // The whole output for the next still frame; evaluate() joins it instead of starting over.
+        state->background.emplace(key, evaluator->evaluate_async(chain, input));
+      } else if (bg->second.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
+        return std::nullopt;  // the whole output is cached: full() takes it
+      }
+      if (auto it = state->partial.find(pkey); it != state->partial.end()) {
+        Filtered again = it->second;
+        again.ms = 0;
+        return again;
+      }
+    }
+    const auto a = static_cast<std::size_t>(axis);
+    const std::vector<std::int64_t> at = slice_indices(input->dims[a], slices);
+    Dims dims = input->dims;
+    dims[a] = slices;
+    Spacing spacing = input->spacing;
+    // The same box: `slices` layers spread over the volume's extent along the axis.
+    spacing[a] = input->spacing[a] * static_cast<double>(input->dims[a] - 1) / (slices - 1);
+    Field field = make_field(dims, spacing, SampleType::float32);
+    Filtered f;
+    f.partial = true;
+    // Runs of consecutive indices are one slab: their halos are shared.
+    for (std::size_t k = 0; k < at.size();) {
+      std::size_t e = k + 1;
+      while (e < at.size() && at[e] <= at[e - 1] + 1) ++e;
+      const filters::SliceOutput out = evaluator->evaluate_slices(chain, input, axis, at[k], at[e - 1] + 1);
+      assert(out.slab->type == SampleType::float32 && "pipeline::partial(): a voxel stage's slab is float32");
+      for (std::size_t i = k; i < e; ++i) copy_layer(*out.slab, at[i] - out.lo, field, static_cast<std::int64_t>(i), axis);
+      if (k == 0) f.point_map = out.point_map;
+      for (const auto& t : out.timings) f.ms += t.ms;
+      k = e;
+    }
+    finish_field(field);
+    f.field = std::make_shared<const Field>(std::move(field));
+    const std::lock_guard lock(state->mutex);
+    state->partial[pkey] = f;
+    return f;
+  };
+  return runner;
 }
 
 const Field& scene_channel(const session::Snapshot& s) {
@@ -100,15 +212,17 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
   p.params.height = o.image.height;
   const std::string& method = s.scene.render.method;
   p.model_key = method + "|" + s.volume->name + "|" + std::to_string(s.scene.volume.channel);
-  const int full = full_slices(f, p.params.camera);
+  p.axis = view_axis(p.params.camera);
+  // What the renderer drew for slices = 0 along this axis; one slice per voxel until then.
+  p.full = models_.full_slices(p.model_key, p.axis, static_cast<int>(f.dims[static_cast<std::size_t>(p.axis)]));
   if (o.motion) {
-    p.quality = models_.choose(p.model_key, format_name(o.image.format), s.settings.motion_budget_ms, full,
+    p.quality = models_.choose(p.model_key, format_name(o.image.format), s.settings.motion_budget_ms, p.full,
                                o.image.width, o.image.height);
     if (s.scene.render.slices > 0) p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
   } else {
     p.quality = {s.scene.render.slices, 1.0};
   }
-  apply_slices(method, p.params, p.quality.slices, full);
+  apply_slices(method, p.params, p.quality.slices, p.full);
   protocol::Scene shown = s.scene;
   shown.image = o.image;
   p.key = protocol::to_json(shown).dump() + "|field " + std::to_string(f.id) + "|" +
@@ -123,7 +237,7 @@ pool::FramePtr FrameService::cached(const std::string& key) { return cache_.find
 
 Filtered FrameService::filtered(const session::Snapshot& s) const {
   scene_channel(s);
-  return chain_(*s.volume, s.scene.volume.channel, s.scene.chain, s.scene.render.mode == Mode::boundary);
+  return chain_.full(*s.volume, s.scene.volume.channel, s.scene.chain, s.scene.render.mode == Mode::boundary);
 }
 
 pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot& s, const FrameOptions& o) {
@@ -132,21 +246,28 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   const std::string& method = s.scene.render.method;
   Renderer& renderer = ws.renderer(method);  // first: a method this thread cannot run fails fast
 
-  const Filtered in = filtered(s);
+  // A motion frame right after a chain edit: only the slices it draws (slice-based methods).
+  std::optional<Filtered> partial;
+  if (o.motion && chain_.partial && method != "reference" && s.scene.render.mode != Mode::boundary)
+    partial = chain_.partial(*s.volume, s.scene.volume.channel, s.scene.chain, p.axis,
+                             p.quality.slices > 0 ? p.quality.slices : p.full);
+  const Filtered in = partial ? std::move(*partial) : filtered(s);
   p.params.point_map = in.point_map;
+  if (in.partial) p.params.slices = 0;  // one slice per layer of the partial field: the ones computed
   const int w = o.image.width, h = o.image.height;
   p.params.width = std::max(1, static_cast<int>(std::lround(w * p.quality.scale)));
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));
   RenderResult r = renderer.render(RenderInput{in.field, in.gradient}, p.params);
 
-  const auto t0 = Clock::now();
-  const Image image = p.params.width == w && p.params.height == h ? std::move(r.image)
-                                                                   : resize_bilinear(r.image, w, h);
   auto frame = std::make_shared<frames::Frame>();
+  const auto t0 = Clock::now();
+  const bool scaled = p.params.width != w || p.params.height != h;
+  const Image image = scaled ? resize_bilinear(r.image, w, h) : std::move(r.image);
+  const double upscale_ms = ms_since(t0);
   frame->bytes = encode(image, o.image);
   frame->encode_ms = ms_since(t0);
   frame->content_type = o.image.format == protocol::ImageFormat::png ? "image/png" : "image/jpeg";
-  frame->etag = frames::etag_for(p.key);
+  frame->etag = frames::etag_for(in.partial ? p.key + "|partial" : p.key);
   frame->method = method;
   frame->motion = o.motion;
   frame->width = w;
@@ -156,17 +277,59 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->render_ms = r.render_ms;
   frame->readback_ms = r.readback_ms;
   frame->chain_ms = in.ms;
+  frame->partial = in.partial;
 
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
-  models_.observe_render(p.model_key, r.slices, render_mp, r.render_ms);
-  models_.observe_encode(format_name(o.image.format), w * static_cast<double>(h) * 1e-6, frame->encode_ms);
+  if (!o.motion && s.scene.render.slices == 0 && !in.partial) models_.observe_full(p.model_key, p.axis, r.slices);
+  models_.observe(p.model_key, format_name(o.image.format),
+                  {r.slices, render_mp, w * static_cast<double>(h) * 1e-6, r.render_ms - r.readback_ms,
+                   r.readback_ms, upscale_ms, frame->encode_ms - upscale_ms});
   const prometheus::Labels labels = {{"method", method}, {"mode", o.motion ? "motion" : "still"}};
   metrics_.add("ivie_frames_total", labels);
   metrics_.observe("ivie_frame_render_seconds", labels, r.render_ms * 1e-3);
   metrics_.observe("ivie_frame_encode_seconds", {{"format", format_name(o.image.format)}}, frame->encode_ms * 1e-3);
   metrics_.observe("ivie_frame_chain_seconds", {}, in.ms * 1e-3);
-  cache_.insert(p.key, frame);
+  // A partial frame is not what this key shows once the whole chain output is ready.
+  if (!in.partial) cache_.insert(p.key, frame);
   return frame;
+}
+
+template <class T>
+std::shared_ptr<const T> FrameService::Recent<T>::get(const std::string& key, const std::function<T()>& make) {
+  {
+    const std::lock_guard lock(mutex);
+    for (const auto& [k, v] : items)
+      if (k == key) return v;
+  }
+  // Computed outside the lock: another histogram request need not wait for this one.
+  auto v = std::make_shared<const T>(make());
+  const std::lock_guard lock(mutex);
+  items.emplace_front(key, v);
+  if (items.size() > 8) items.pop_back();
+  return v;
+}
+
+std::vector<std::uint64_t> FrameService::histogram(const Field& f, int bins) {
+  return *histograms_.get(std::to_string(f.id) + "|" + std::to_string(bins),
+                          [&] { return pipeline::histogram(f, bins, f.range[0], f.range[1]); });
+}
+
+nlohmann::json FrameService::boundary_histogram(const Field& f, const filters::BoundaryOptions& options,
+                                                const std::vector<double>& sigmas) {
+  nlohmann::json key = {f.id, filters::to_json(options), sigmas};
+  return *boundary_.get(key.dump(), [&] {
+    nlohmann::json out = {{"options", filters::to_json(options)}};
+    if (sigmas.empty()) {
+      out.update(filters::to_json(filters::boundary_histogram(f, options)));
+      return out;
+    }
+    // Several scales: the first is also the answer's top level (what a single-scale client reads).
+    nlohmann::json scales = nlohmann::json::array();
+    for (const auto& h : filters::boundary_histograms(f, options, sigmas)) scales.push_back(filters::to_json(h));
+    out.update(scales.at(0));
+    out["scales"] = scales;
+    return out;
+  });
 }
 
 Image resize_bilinear(const Image& src, int w, int h) {

@@ -3,11 +3,17 @@
 // workspace, scale up, encode, cache and count. Depends on: server/{session,pool,frames,
 // adaptive,metrics}, protocol, renderer/{imageio,reference,filters}.
 #pragma once
+#include <deque>
 #include <functional>
+#include <map>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "protocol/scene.h"
+#include "renderer/filters/boundary.h"
 #include "renderer/filters/evaluator.h"
 #include "server/adaptive/adaptive.h"
 #include "server/frames/frames.h"
@@ -28,15 +34,33 @@ struct Filtered {
   std::shared_ptr<const Field> field;
   PointMap point_map;
   std::shared_ptr<const Field> gradient;  // for Mode::boundary
-  double ms = 0;                          // time the evaluation took (0 when cached)
+  double ms = 0;                          // time the evaluation took in this call (0 when cached)
+  // Per chain stage (by its index in the chain): the time computing it took when it was
+  // computed, even if this call found it cached; nothing for disabled stages.
+  std::vector<std::optional<double>> stage_ms;
+  // Slice-based (motion frames only): `field` holds only the voxel slices the frame draws.
+  bool partial = false;
 };
-// Evaluates a chain on a volume's channel (thread-safe; the filters module caches results).
-using ChainRunner = std::function<Filtered(const Volume& volume, int channel, const filters::Chain& chain,
-                                           bool need_gradient)>;
+// Evaluates chains on a volume's channel (thread-safe; the filters module caches results).
+struct ChainRunner {
+  // The whole output.
+  std::function<Filtered(const Volume& volume, int channel, const filters::Chain& chain, bool need_gradient)> full;
+  // For a motion frame of `slices` slices along `axis`: the output on only those slices (the
+  // field has `slices` layers along `axis` and the volume's box) while the whole output is
+  // computed in the background. Nothing when the whole output is ready or cheap (no stage looks
+  // at neighbours). Empty: motion frames always use `full`.
+  std::function<std::optional<Filtered>(const Volume& volume, int channel, const filters::Chain& chain, int axis,
+                                        int slices)>
+      partial;
+};
 
 // The filters module's evaluator as a ChainRunner; gradients for boundary mode are kept for the
 // last few chain outputs so a boundary view does not recompute them every frame.
 ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator);
+
+// The voxel slice of each of `slices` slices spread evenly over `n` voxels (first and last
+// included): round(k (n-1) / (slices-1)).
+std::vector<std::int64_t> slice_indices(std::int64_t n, int slices);
 
 // The field a scene renders: its channel of the volume, checked (UserError "volume.channel").
 const Field& scene_channel(const session::Snapshot& s);
@@ -53,6 +77,12 @@ class FrameService {
   pool::FramePtr render(pool::Workspace& ws, const session::Snapshot& s, const FrameOptions& o);
   // The chain's output for the session's scene (for histograms).
   Filtered filtered(const session::Snapshot& s) const;
+  // Counts of the chain output's values in `bins` bins over its range, cached per (field, bins).
+  std::vector<std::uint64_t> histogram(const Field& f, int bins);
+  // The boundary histograms (one per pre-smoothing sigma; `sigmas` empty: options.presmooth
+  // alone) of the chain's output, cached per (field, options, sigmas).
+  nlohmann::json boundary_histogram(const Field& f, const filters::BoundaryOptions& options,
+                                    const std::vector<double>& sigmas);
 
   const frames::FrameCache& cache() const { return cache_; }
 
@@ -61,11 +91,24 @@ class FrameService {
     RenderParams params;
     adaptive::Quality quality;
     std::string key, model_key;
+    int axis = 2;  // the axis the view looks down most (slices2d's stack)
+    int full = 0;  // the renderer's full slice count along it
   };
   Plan plan(const session::Snapshot& s, const FrameOptions& o) const;
 
+  // The last few answers of a histogram kind, newest first (a request thread asking again for
+  // an unchanged field gets the answer without recomputing it).
+  template <class T>
+  struct Recent {
+    std::mutex mutex;
+    std::deque<std::pair<std::string, std::shared_ptr<const T>>> items;
+    std::shared_ptr<const T> get(const std::string& key, const std::function<T()>& make);
+  };
+
   ChainRunner chain_;
   frames::FrameCache cache_;
+  Recent<std::vector<std::uint64_t>> histograms_;
+  Recent<nlohmann::json> boundary_;
   adaptive::CostModels models_;
   prometheus::Registry& metrics_;
 };

@@ -105,9 +105,11 @@ class FakeWorkspace : public pool::Workspace {
 
 // The chain stand-in: the channel itself (tests here send empty chains).
 inline pipeline::ChainRunner identity_chain() {
-  return [](const Volume& v, int channel, const filters::Chain&, bool) {
-    return pipeline::Filtered{v.channels.at(static_cast<std::size_t>(channel)), {}, nullptr, 0.0};
+  pipeline::ChainRunner r;
+  r.full = [](const Volume& v, int channel, const filters::Chain&, bool) {
+    return pipeline::Filtered{v.channels.at(static_cast<std::size_t>(channel)), {}, nullptr, 0.0, {}, false};
   };
+  return r;
 }
 
 // A server on a free loopback port, serving from a thread; stopped and joined on destruction.

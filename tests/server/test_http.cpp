@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "harness.h"
+#include "renderer/filters/boundary.h"
 #include "renderer/imageio/imageio.h"
 
 using namespace ivie;
@@ -381,6 +382,51 @@ TEST_F(Http, HistogramCountsEveryVoxel) {
     for (int j = 0; j < 16; ++j)
       for (int i = 0; i < 16; ++i) ++expect[static_cast<std::size_t>(std::min(45, (i + j + k) * 46 / 45))];
   EXPECT_EQ(h["counts"].get<std::vector<std::uint64_t>>(), expect);
+}
+
+TEST_F(Http, BoundaryHistogramPassesTheQueryToTheFiltersModule) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, {{"volume", {{"path", "a.vol"}}}});
+  const std::string url = "/api/v1/sessions/" + id + "/boundary-histogram";
+  auto r = c.Get(url + "?threshold=50&bins=32&sigma=0.5&thin=false");
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json h = body(r);
+  // The reference: the filters module on the same field (the identity chain's output is the
+  // volume itself) with the options the query spells; the server must add nothing else.
+  filters::BoundaryOptions o;
+  o.threshold = 50, o.bins = 32, o.presmooth = 0.5, o.thin = false;
+  const json expect = filters::to_json(filters::boundary_histogram(*test::ramp_volume({16, 16, 16}, "a").channels[0], o));
+  for (const char* key : {"lo", "hi", "bins", "counts", "iso_values", "threshold", "boundary_voxels"})
+    EXPECT_EQ(h[key], expect[key]) << key;
+  EXPECT_EQ(h["counts"].size(), 32u);
+  EXPECT_GT(h["boundary_voxels"].get<double>(), 0);  // not vacuous: a ramp's gradient is everywhere
+  // Several scales: one answer each, the first also at the top level.
+  auto m = c.Get(url + "?scales=0,1,2");
+  ASSERT_EQ(m->status, 200) << m->body;
+  EXPECT_EQ(body(m)["scales"].size(), 3u);
+  EXPECT_EQ(body(m)["scales"][0]["counts"], body(m)["counts"]);
+  EXPECT_EQ(error_field(c.Get(url + "?threshold=101"), 400), "threshold");  // a percentile
+  EXPECT_EQ(error_field(c.Get(url + "?bins=x"), 400), "bins");
+  EXPECT_EQ(error_field(c.Get(url + "?sigma=-1"), 400), "sigma");
+  EXPECT_EQ(error_field(c.Get(url + "?thin=maybe"), 400), "thin");
+  EXPECT_EQ(error_field(c.Get(url + "?scales=1,,2"), 400), "scales");
+  EXPECT_EQ(error_field(c.Get(url + "?colour=1"), 400), "colour");
+  EXPECT_EQ(c.Get(url)->status, 200);  // and it keeps serving
+}
+
+TEST_F(Http, FramesAndHistogramsReportChainTimes) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, {{"volume", {{"path", "a.vol"}}}});
+  auto f = c.Get("/api/v1/sessions/" + id + "/frame");
+  ASSERT_EQ(f->status, 200);
+  EXPECT_EQ(f->get_header_value("X-Ivie-Chain-Ms"), "0.00");  // the identity stand-in takes no time
+  EXPECT_EQ(f->get_header_value("X-Ivie-Partial"), "0");
+  const json h = body(c.Get("/api/v1/sessions/" + id + "/histogram"));
+  EXPECT_TRUE(h["stage_ms"].is_array());
+  EXPECT_EQ(h["lo"], 0.0);
+  EXPECT_EQ(h["hi"], 45.0);
 }
 
 TEST_F(Http, StaticFilesAreServedWithoutEscapes) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include "renderer/core/errors.h"
@@ -86,22 +87,72 @@ TEST(CostModel, RecoversALinearCostExactly) {
 }
 
 TEST(CostModel, ChoosesTheMostSlicesThatFitThenLowersTheResolution) {
-  adaptive::CostModel m;
-  for (int s : {64, 16}) m.observe(s, 0.25, 3 + 40 * s * 0.25);  // 512x512 ~ 0.262 MP
-  // Budget 30 ms at 500x500 (0.25 MP): (30 - 3) / (40 * 0.25) = 2.7 slices: below the floor of
-  // 16, so the resolution drops: scale 0.5 gives 10.8 slices, still too few; scale 0.354 gives
-  // 27 / (40 * 0.25 * 0.354^2) = 21.5, the first step at or above 16.
-  auto q = adaptive::choose(m, 30, 128, 500, 500);
+  adaptive::FrameCost cost;
+  for (int s : {64, 16}) cost.draw.observe(s, 0.25, 3 + 40 * s * 0.25);
+  cost.megapixels = 0.25;
+  // Budget 30 ms: (30 - 3) / (40 * 0.25 * scale^2) slices fit: 2.7 at scale 1, below the floor
+  // of 16, so the resolution drops: 10.8 at 0.5, still too few; 21.5 at 0.354, the first step
+  // at or above 16.
+  auto q = adaptive::choose(cost, 30, 128);
   EXPECT_EQ(q.scale, 0.354);
   EXPECT_EQ(q.slices, 21);
   // A generous budget: every slice at full resolution, never more than full quality.
-  q = adaptive::choose(m, 1e6, 128, 500, 500);
+  q = adaptive::choose(cost, 1e6, 128);
   EXPECT_EQ(q.scale, 1.0);
   EXPECT_EQ(q.slices, 128);
-  // 163 ms: (160)/(10) = 16 slices at full resolution, exactly the floor.
-  q = adaptive::choose(m, 163, 128, 500, 500);
+  // 163 ms: 160 / 10 = 16 slices at full resolution, exactly the floor.
+  q = adaptive::choose(cost, 163, 128);
   EXPECT_EQ(q.scale, 1.0);
   EXPECT_EQ(q.slices, 16);
+  // Readback, encode and scale-up count: 3 ms encode + 8 ms readback at 0.25 MP leave 152 ms
+  // at scale 1 (15 slices: too few); at 0.707 (0.125 MP): 163 - 3 - 4 - 1 - 3 = 152 ms over
+  // 5 ms per slice = 30.4 slices.
+  cost.encode_ms = 3, cost.readback_per_mp = 32, cost.upscale_ms = 1;
+  q = adaptive::choose(cost, 163, 128);
+  EXPECT_EQ(q.scale, 0.707);
+  EXPECT_EQ(q.slices, 30);
+}
+
+TEST(CostModel, ConvergesToTheBestSettingWithinBudgetAfterASlowFirstFrame) {
+  // A stand-in renderer of known cost at 512^2: draw 1 + 30 ms per slice-megapixel, readback
+  // 2 ms per megapixel, encode 3 ms, scale-up 1.5 ms. Its first frame also uploads textures
+  // (400 ms more): the model must not keep that frame's slope.
+  const int w = 512, h = 512, full = 256;
+  const double mp = w * h * 1e-6, budget = 33;
+  auto draw = [&](int slices, double s) { return 1 + 30 * slices * mp * s * s; };
+  auto total = [&](int slices, double s) { return draw(slices, s) + 2 * mp * s * s + 3 + (s < 1 ? 1.5 : 0); };
+  adaptive::CostModels models;
+  adaptive::Quality q;
+  for (int frame = 0; frame < 30; ++frame) {
+    q = models.choose("m", "jpeg", budget, full, w, h);
+    const double s = q.scale;
+    const int rw = static_cast<int>(std::lround(w * s)), rh = static_cast<int>(std::lround(h * s));
+    const double rmp = rw * rh * 1e-6;
+    const double d = 1 + 30 * q.slices * rmp + (frame == 0 ? 400 : 0);
+    models.observe("m", "jpeg", {q.slices, rmp, mp, d, 2 * rmp, s < 1 ? 1.5 : 0, 3});
+  }
+  // Brute force over every setting within 90% of the budget (10% is kept for HTTP): the highest
+  // scale that takes min_slices, and the most slices there. The render size is rounded to
+  // pixels, so allow one slice.
+  int best_slices = 0;
+  double best_scale = 0;
+  for (const double s : adaptive::kScales) {
+    for (int n = adaptive::min_slices(full); n <= full; ++n)
+      if (total(n, s) <= 0.9 * budget) best_slices = n, best_scale = s;
+    if (best_slices > 0) break;
+  }
+  ASSERT_GT(best_slices, 0);
+  EXPECT_NEAR(q.slices, best_slices, 1);
+  EXPECT_EQ(q.scale, best_scale);
+  EXPECT_LE(total(q.slices, q.scale), budget);
+}
+
+TEST(CostModel, FullSliceCountIsWhatTheRendererReported) {
+  adaptive::CostModels models;
+  EXPECT_EQ(models.full_slices("m", 2, 64), 64);  // nothing reported yet: the estimate
+  models.observe_full("m", 2, 48);
+  EXPECT_EQ(models.full_slices("m", 2, 64), 48);
+  EXPECT_EQ(models.full_slices("m", 0, 200), 200);  // another axis
 }
 
 TEST(FrameCache, StaysWithinItsBoundLeastRecentlyUsedFirst) {
