@@ -58,6 +58,7 @@ struct Options {
   bool quick = false;
   bool no_gl = false;
   bool calibrate = false;  // --calibrate: only render.method "auto"'s calibration, printed
+  bool skipping = false;   // --skipping: each skipping technique on and off, sparse map
 };
 
 struct Scene {
@@ -277,6 +278,56 @@ int print_calibration(gl::Context* gl) {
   return 0;
 }
 
+// Median render ms of `render` over o.reps after a warm-up.
+double median_ms(const Options& o, const std::function<void()>& render) {
+  render();
+  std::vector<double> ms;
+  for (int i = 0; i < o.reps; ++i) {
+    const auto t0 = Clock::now();
+    render();
+    ms.push_back(ms_since(t0));
+  }
+  return median(ms);
+}
+
+// Empty-space skipping and early termination, each on and off, for shear-warp and the ray caster
+// on every scene under the sparse map, perspective view: the speed-up of each.
+int print_skipping(const Options& o, gl::Context* gl) {
+  std::printf("%-30s %-10s %9s %9s %9s %9s %7s %7s %7s\n", "scene", "method", "none_ms", "skip_ms", "term_ms",
+              "both_ms", "x_skip", "x_term", "x_both");
+  for (const Scene& sc : make_scenes(o)) {
+    if (!o.only_scene.empty() && sc.name.find(o.only_scene) == std::string::npos) continue;
+    const Field& f = *sc.field;
+    const RenderInput in{sc.field, nullptr};
+    RenderParams p;
+    p.camera = orbit_camera(render_box(f), 30, 20, 1.0, Projection::perspective);
+    p.colormap = make_looks(f).front().map;
+    p.width = p.height = o.size;
+    for (const char* method : {"shearwarp", "raycast"}) {
+      if (std::string(method) == "raycast" && !gl) continue;
+      double ms[4];
+      for (int k = 0; k < 4; ++k) {
+        const bool skip = k & 1, term = k & 2;
+        if (std::string(method) == "shearwarp") {
+          ShearWarpOptions opt;
+          opt.skip_empty = skip, opt.early_termination = term;
+          ShearWarpRenderer r(opt);
+          ms[k] = median_ms(o, [&] { r.render(in, p); });
+        } else {
+          RaycastOptions opt;
+          opt.skip_empty = skip, opt.early_termination = term;
+          RaycastRenderer r(*gl, opt);
+          ms[k] = median_ms(o, [&] { r.render(in, p); });
+        }
+      }
+      std::printf("%-30s %-10s %9.2f %9.2f %9.2f %9.2f %7.2f %7.2f %7.2f\n", sc.name.c_str(), method, ms[0], ms[1],
+                  ms[2], ms[3], ms[0] / ms[1], ms[0] / ms[2], ms[0] / ms[3]);
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
 Options parse(int argc, char** argv) {
   Options o;
   const char* home = std::getenv("HOME");
@@ -299,11 +350,12 @@ Options parse(int argc, char** argv) {
     else if (a == "--quick") o.quick = true;
     else if (a == "--no-gl") o.no_gl = true;
     else if (a == "--calibrate") o.calibrate = true;
+    else if (a == "--skipping") o.skipping = true;
     else {
       std::printf(
           "usage: bench_methods [--quick] [--size N] [--reps N] [--scene SUBSTR] [--method NAME]\n"
           "                     [--look sparse|dense] [--data DIR] [--cache DIR] [--csv FILE] [--no-gl]\n"
-          "                     [--export-peer DIR] [--calibrate]\n");
+          "                     [--export-peer DIR] [--calibrate] [--skipping]\n");
       std::exit(a == "--help" ? 0 : 2);
     }
   }
@@ -323,6 +375,7 @@ int main(int argc, char** argv) {
     }
   }
   if (o.calibrate) return print_calibration(gl ? &*gl : nullptr);
+  if (o.skipping) return print_skipping(o, gl ? &*gl : nullptr);
   std::unique_ptr<Slices2dRenderer> s2d;
   std::unique_ptr<RaycastRenderer> rc;
   const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d, rc);
