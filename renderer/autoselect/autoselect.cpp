@@ -1,6 +1,8 @@
-// render.method "auto": calibration on a synthetic scene, the choice, and its per-machine JSON cache.
-// Depends on: renderer/{core,reference,shearwarp,slices2d,gl,metrics}, nlohmann-json.
+// render.method "auto": calibration on a synthetic scene, the choice, and its per-machine JSON
+// cache. Depends on: renderer/{core,reference,shearwarp,slices2d,gl,metrics}, nlohmann-json.
 #include "renderer/autoselect/autoselect.h"
+
+#include <unistd.h>
 
 #include <algorithm>
 #include <cassert>
@@ -14,7 +16,6 @@
 #include <stdexcept>
 #include <thread>
 #include <tuple>
-#include <unistd.h>
 
 #include "renderer/core/errors.h"
 #include "renderer/metrics/metrics.h"
@@ -67,9 +68,13 @@ double quantile(const Field& f, double q) {
   return *nth;
 }
 
-json setting_json(const Setting& s) { return {{"method", s.method}, {"slice_factor", s.slice_factor}}; }
+json setting_json(const Setting& s) {
+  return {{"method", s.method}, {"slice_factor", s.slice_factor}};
+}
 
-Setting setting_from(const json& j) { return {j.at("method").get<std::string>(), j.at("slice_factor").get<double>()}; }
+Setting setting_from(const json& j) {
+  return {j.at("method").get<std::string>(), j.at("slice_factor").get<double>()};
+}
 
 // The fastest measurement at or above `db`; the exact reference when none is.
 Setting fastest(const std::vector<Measurement>& ms, double db) {
@@ -85,7 +90,8 @@ json read_cache(const std::string& path) {
   if (!in) return json::object();
   try {
     json j = json::parse(in);
-    if (j.is_object() && j.value("version", 0) == kCacheVersion && j.contains("machines") && j["machines"].is_object())
+    if (j.is_object() && j.value("version", 0) == kCacheVersion && j.contains("machines") &&
+        j["machines"].is_object())
       return j;
   } catch (const json::exception&) {
   }
@@ -94,7 +100,10 @@ json read_cache(const std::string& path) {
 
 // The entry's calibration options as stored beside it: an entry made for others recalibrates.
 json options_json(const CalibrationOptions& o) {
-  return {{"dims", o.dims}, {"size", o.size}, {"still_db", o.targets.still_db}, {"motion_db", o.targets.motion_db}};
+  return {{"dims", o.dims},
+          {"size", o.size},
+          {"still_db", o.targets.still_db},
+          {"motion_db", o.targets.motion_db}};
 }
 
 // Writes through a temporary file and a rename, so a reader never sees half a file.
@@ -133,7 +142,8 @@ CalibrationScene calibration_scene(const CalibrationOptions& o) {
   const double p95 = quantile(f, 0.95), top = f.range[1];
   const double hi = std::max(p95 + 1, 0.5 * (p95 + top));
   ColorMap map;
-  map.points = {{p95, 0, 0, 0, 0}, {hi, 1.0, 0.7, 0.2, 0.3}, {std::max(top, hi + 1), 1, 1, 0.8, 0.8}};
+  map.points = {
+      {p95, 0, 0, 0, 0}, {hi, 1.0, 0.7, 0.2, 0.3}, {std::max(top, hi + 1), 1, 1, 0.8, 0.8}};
   for (const auto& [az, el, proj] : {std::tuple{37.0, 28.0, Projection::orthographic},
                                      std::tuple{30.0, 20.0, Projection::perspective}}) {
     RenderParams p;
@@ -146,14 +156,16 @@ CalibrationScene calibration_scene(const CalibrationOptions& o) {
 }
 
 void apply_setting(const Setting& s, int full_slices, RenderParams& p) {
-  assert(s.slice_factor > 0 && s.slice_factor <= 4 && "autoselect::apply_setting(): factor in (0, 4]");
+  assert(s.slice_factor > 0 && s.slice_factor <= 4 &&
+         "autoselect::apply_setting(): factor in (0, 4]");
   if (s.method == "reference") {
     p.step = kReferenceDefaultStep / s.slice_factor;
     return;
   }
-  p.slices = s.slice_factor == 1.0
-                 ? 0
-                 : std::max(1, static_cast<int>(std::lround(s.slice_factor * std::max(full_slices, 1))));
+  p.slices =
+      s.slice_factor == 1.0
+          ? 0
+          : std::max(1, static_cast<int>(std::lround(s.slice_factor * std::max(full_slices, 1))));
 }
 
 std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl) {
@@ -201,7 +213,8 @@ Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
             r = renderer->render(in, p);
             ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
           }
-          Measurement& m = by_factor.try_emplace(factor, Measurement{s, 0.0, kExactDb}).first->second;
+          Measurement& m =
+              by_factor.try_emplace(factor, Measurement{s, 0.0, kExactDb}).first->second;
           m.ms += median(ms);
           m.psnr_db = std::min(m.psnr_db, std::min(metrics::psnr(r.image, truth[v]), kExactDb));
         }
@@ -239,7 +252,9 @@ Calibration load_or_calibrate(const CalibrationOptions& o, gl::Context* gl) {
   return c;
 }
 
-std::string choose_method(const Calibration& c, bool motion) { return (motion ? c.motion : c.still).method; }
+std::string choose_method(const Calibration& c, bool motion) {
+  return (motion ? c.motion : c.still).method;
+}
 
 Setting choose_setting(bool motion, gl::Context* gl) {
   static std::mutex mutex;
@@ -251,7 +266,9 @@ Setting choose_setting(bool motion, gl::Context* gl) {
   return motion ? it->second.motion : it->second.still;
 }
 
-std::string choose_method(bool motion, gl::Context* gl) { return choose_setting(motion, gl).method; }
+std::string choose_method(bool motion, gl::Context* gl) {
+  return choose_setting(motion, gl).method;
+}
 
 json to_json(const Calibration& c) {
   json ms = json::array();
@@ -271,7 +288,8 @@ Calibration calibration_from_json(const json& j) {
     c.targets.still_db = j.at("targets").at("still_db").get<double>();
     c.targets.motion_db = j.at("targets").at("motion_db").get<double>();
     for (const json& m : j.at("measurements"))
-      c.measurements.push_back({setting_from(m.at("setting")), m.at("ms").get<double>(), m.at("psnr_db").get<double>()});
+      c.measurements.push_back(
+          {setting_from(m.at("setting")), m.at("ms").get<double>(), m.at("psnr_db").get<double>()});
     c.still = setting_from(j.at("still"));
     c.motion = setting_from(j.at("motion"));
     return c;

@@ -40,7 +40,7 @@ struct Calibration {
   std::string machine;  // machine_key() it was measured on
   Targets targets;
   std::vector<Measurement> measurements;
-  Setting still, motion;  // the choices
+  Setting still, motion;    // the choices
   bool from_cache = false;  // loaded rather than measured in this call
 };
 

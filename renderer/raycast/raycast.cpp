@@ -1,7 +1,8 @@
 // raycast: one full-screen pass whose fragment shader casts the pixel's ray through a 3-D texture
 // (the reference's midpoint rule, opacity corrected per step), skipping transparent bricks and
 // stopping at opacity 0.999; RGBA8 target read back top row first.
-// Depends on: renderer/gl, renderer/core, renderer/volume, renderer/shearwarp (classification table).
+// Depends on: renderer/gl, renderer/core, renderer/volume, renderer/shearwarp (classification
+// table).
 #include "renderer/raycast/raycast.h"
 
 #include <algorithm>
@@ -142,7 +143,8 @@ template <class T>
 void brick_ranges(const Field& f, const shearwarp::Quantizer& q, int B, const glm::ivec3& nb,
                   std::vector<int>& lo, std::vector<int>& hi) {
   const std::span<const T> s = f.samples<T>();
-  const auto count = static_cast<std::size_t>(nb.x) * static_cast<std::size_t>(nb.y) * static_cast<std::size_t>(nb.z);
+  const auto count = static_cast<std::size_t>(nb.x) * static_cast<std::size_t>(nb.y) *
+                     static_cast<std::size_t>(nb.z);
   lo.assign(count, q.n);
   hi.assign(count, -1);
   const std::int64_t nx = f.dims[0], ny = f.dims[1], nz = f.dims[2];
@@ -151,17 +153,22 @@ void brick_ranges(const Field& f, const shearwarp::Quantizer& q, int B, const gl
       for (int bx = 0; bx < nb.x; ++bx) {
         T mn = s[0], mx = s[0];
         bool first = true;
-        for (std::int64_t z = std::int64_t{bz} * B; z <= std::min<std::int64_t>((bz + 1) * std::int64_t{B}, nz - 1); ++z)
-          for (std::int64_t y = std::int64_t{by} * B; y <= std::min<std::int64_t>((by + 1) * std::int64_t{B}, ny - 1); ++y) {
+        for (std::int64_t z = std::int64_t{bz} * B;
+             z <= std::min<std::int64_t>((bz + 1) * std::int64_t{B}, nz - 1); ++z)
+          for (std::int64_t y = std::int64_t{by} * B;
+               y <= std::min<std::int64_t>((by + 1) * std::int64_t{B}, ny - 1); ++y) {
             const T* row = s.data() + (z * ny + y) * nx;
-            const std::int64_t x0 = std::int64_t{bx} * B, x1 = std::min<std::int64_t>((bx + 1) * std::int64_t{B}, nx - 1);
+            const std::int64_t x0 = std::int64_t{bx} * B,
+                               x1 = std::min<std::int64_t>((bx + 1) * std::int64_t{B}, nx - 1);
             const auto [a, b] = std::minmax_element(row + x0, row + x1 + 1);
             if (first || *a < mn) mn = *a;
             if (first || *b > mx) mx = *b;
             first = false;
           }
-        const auto i = (static_cast<std::size_t>(bz) * static_cast<std::size_t>(nb.y) + static_cast<std::size_t>(by)) *
-                           static_cast<std::size_t>(nb.x) + static_cast<std::size_t>(bx);
+        const auto i = (static_cast<std::size_t>(bz) * static_cast<std::size_t>(nb.y) +
+                        static_cast<std::size_t>(by)) *
+                           static_cast<std::size_t>(nb.x) +
+                       static_cast<std::size_t>(bx);
         lo[i] = std::max(0, q(static_cast<double>(mn)) - 1);
         hi[i] = std::min(q.n - 1, q(static_cast<double>(mx)) + 1);
       }
@@ -184,7 +191,7 @@ struct RaycastRenderer::State {
   glm::ivec3 nbricks{1};
   std::vector<int> brick_lo, brick_hi;  // table entries per brick, for the field bricks_for
   int brick_size = 0, brick_table_n = 0;
-  std::vector<std::uint8_t> bricks_visible;  // the classification the brick texture holds
+  std::vector<std::uint8_t> bricks_visible;          // the classification the brick texture holds
   std::vector<float> lut_rgba, lut_mapped, lut_mip;  // what the LUT textures hold
 
   State(gl::Context& c, RaycastOptions o) : context(c), gl(c.gl()), options(o) {}
@@ -192,7 +199,8 @@ struct RaycastRenderer::State {
   void ensure_target(int w, int h);
   void upload_field(gl::Texture& tex, std::uint64_t& id, const Field& f, const char* field_name);
   void upload_lut(gl::Texture& tex, std::vector<float>& held, std::vector<float> data, bool rgba);
-  void ensure_bricks(const Field& f, const shearwarp::Quantizer& q, const std::vector<std::uint8_t>& visible);
+  void ensure_bricks(const Field& f, const shearwarp::Quantizer& q,
+                     const std::vector<std::uint8_t>& visible);
 };
 
 void RaycastRenderer::State::ensure_target(int w, int h) {
@@ -203,8 +211,8 @@ void RaycastRenderer::State::ensure_target(int w, int h) {
   const int limit = std::min({max_tex, max_vp[0], max_vp[1]});
   if (w > limit || h > limit)
     throw UserError("too_large", w > limit ? "image.width" : "image.height",
-                    "image: " + std::to_string(w) + "x" + std::to_string(h) + " exceeds this GL's limit of " +
-                        std::to_string(limit) + " pixels a side");
+                    "image: " + std::to_string(w) + "x" + std::to_string(h) +
+                        " exceeds this GL's limit of " + std::to_string(limit) + " pixels a side");
   target = gl::Texture::create(gl);
   gl.BindTexture(GL_TEXTURE_2D, target.id());
   gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
@@ -220,7 +228,8 @@ void RaycastRenderer::State::ensure_target(int w, int h) {
   width = w, height = h;
 }
 
-void RaycastRenderer::State::upload_field(gl::Texture& tex, std::uint64_t& id, const Field& f, const char* field_name) {
+void RaycastRenderer::State::upload_field(gl::Texture& tex, std::uint64_t& id, const Field& f,
+                                          const char* field_name) {
   if (tex && id == f.id) return;
   GLint max3d = 0;
   gl.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3d);
@@ -233,29 +242,39 @@ void RaycastRenderer::State::upload_field(gl::Texture& tex, std::uint64_t& id, c
   gl.BindTexture(GL_TEXTURE_3D, tex.id());
   gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  // Positions outside the grid clamp to its faces, as in the reference (a dimension of 1 is a slab).
+  // Positions outside the grid clamp to its faces, as in the reference (a dimension of 1 is a
+  // slab).
   for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
     gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
   gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
   gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]), nz = static_cast<GLsizei>(f.dims[2]);
+  const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]),
+             nz = static_cast<GLsizei>(f.dims[2]);
   switch (f.type) {
     case SampleType::uint8: {
       std::vector<std::uint16_t> wide(f.bytes.size());
-      std::transform(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(), wide.begin(),
+      std::transform(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(),
+                     wide.begin(),
                      [](std::uint8_t v) { return static_cast<std::uint16_t>(v * 257); });
-      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, wide.data());
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
+                    wide.data());
       break;
     }
-    case SampleType::uint16: gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, f.bytes.data()); break;
-    case SampleType::float32: gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data()); break;
+    case SampleType::uint16:
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
+                    f.bytes.data());
+      break;
+    case SampleType::float32:
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data());
+      break;
   }
   gl::check_error(gl, "RaycastRenderer: 3-D texture upload");
   id = f.id;
   ++stats.texture_uploads;
 }
 
-void RaycastRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& held, std::vector<float> data, bool rgba) {
+void RaycastRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& held,
+                                        std::vector<float> data, bool rgba) {
   if (tex && held == data) return;
   if (!tex) {
     tex = gl::Texture::create(gl);
@@ -266,7 +285,8 @@ void RaycastRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& he
   }
   gl.BindTexture(GL_TEXTURE_1D, tex.id());
   const auto n = static_cast<GLsizei>(data.size() / (rgba ? 4 : 1));
-  gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED, GL_FLOAT, data.data());
+  gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED,
+                GL_FLOAT, data.data());
   held = std::move(data);
 }
 
@@ -277,9 +297,15 @@ void RaycastRenderer::State::ensure_bricks(const Field& f, const shearwarp::Quan
     for (int a = 0; a < 3; ++a)
       nbricks[a] = static_cast<int>(std::max<std::int64_t>(1, (f.dims[a] - 1 + B - 1) / B));
     switch (f.type) {
-      case SampleType::uint8: brick_ranges<std::uint8_t>(f, q, B, nbricks, brick_lo, brick_hi); break;
-      case SampleType::uint16: brick_ranges<std::uint16_t>(f, q, B, nbricks, brick_lo, brick_hi); break;
-      case SampleType::float32: brick_ranges<float>(f, q, B, nbricks, brick_lo, brick_hi); break;
+      case SampleType::uint8:
+        brick_ranges<std::uint8_t>(f, q, B, nbricks, brick_lo, brick_hi);
+        break;
+      case SampleType::uint16:
+        brick_ranges<std::uint16_t>(f, q, B, nbricks, brick_lo, brick_hi);
+        break;
+      case SampleType::float32:
+        brick_ranges<float>(f, q, B, nbricks, brick_lo, brick_hi);
+        break;
     }
     bricks_for = f.id, brick_size = B, brick_table_n = q.n;
     bricks_visible.clear();
@@ -291,7 +317,11 @@ void RaycastRenderer::State::ensure_bricks(const Field& f, const shearwarp::Quan
   std::vector<std::uint8_t> texels(brick_lo.size());
   int count = 0;
   for (std::size_t i = 0; i < texels.size(); ++i) {
-    texels[i] = prefix[static_cast<std::size_t>(brick_hi[i]) + 1] - prefix[static_cast<std::size_t>(brick_lo[i])] > 0 ? 255 : 0;
+    texels[i] = prefix[static_cast<std::size_t>(brick_hi[i]) + 1] -
+                            prefix[static_cast<std::size_t>(brick_lo[i])] >
+                        0
+                    ? 255
+                    : 0;
     count += texels[i] ? 1 : 0;
   }
   if (!bricks) {
@@ -303,7 +333,8 @@ void RaycastRenderer::State::ensure_bricks(const Field& f, const shearwarp::Quan
   }
   gl.BindTexture(GL_TEXTURE_3D, bricks.id());
   gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R8, nbricks.x, nbricks.y, nbricks.z, 0, GL_RED, GL_UNSIGNED_BYTE, texels.data());
+  gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R8, nbricks.x, nbricks.y, nbricks.z, 0, GL_RED,
+                GL_UNSIGNED_BYTE, texels.data());
   bricks_visible = visible;
   stats.bricks = static_cast<int>(texels.size());
   stats.bricks_visible = count;
@@ -325,8 +356,9 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   const auto start = Clock::now();
   assert(input.field && input.field->voxel_count() > 0 && "RaycastRenderer::render(): no field");
   assert(p.width > 0 && p.height > 0 && "RaycastRenderer::render(): empty image");
-  assert((p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
-         "RaycastRenderer::render(): boundary mode needs a gradient of the field's dims");
+  assert(
+      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
+      "RaycastRenderer::render(): boundary mode needs a gradient of the field's dims");
   State& s = *s_;
   const RaycastOptions& o = s.options;
   assert(o.brick >= 1 && o.table_size >= 2 && o.step > 0 && "RaycastRenderer::render(): options");
@@ -348,7 +380,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
     mip_lo = *a, mip_hi = *b > *a ? *b : *a + 1.0;
     s.upload_lut(s.mapped, s.lut_mapped, table.mapped, false);
     std::vector<float> mip_lut = sample_colormap(p.colormap, mip_lo, mip_hi, q.n);
-    for (std::size_t i = 3; i < mip_lut.size(); i += 4) mip_lut[i] = std::clamp(mip_lut[i], 0.0f, 1.0f);
+    for (std::size_t i = 3; i < mip_lut.size(); i += 4)
+      mip_lut[i] = std::clamp(mip_lut[i], 0.0f, 1.0f);
     s.upload_lut(s.mip_lut, s.lut_mip, std::move(mip_lut), true);
   } else {
     s.upload_lut(s.lut, s.lut_rgba, std::move(table.rgba), true);
@@ -359,7 +392,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
   auto real = [&](const char* name, double v) { gl.Uniform1f(loc(name), static_cast<float>(v)); };
   auto vec3 = [&](const char* name, const glm::dvec3& v) {
-    gl.Uniform3f(loc(name), static_cast<float>(v.x), static_cast<float>(v.y), static_cast<float>(v.z));
+    gl.Uniform3f(loc(name), static_cast<float>(v.x), static_cast<float>(v.y),
+                 static_cast<float>(v.z));
   };
   // The rays of CameraRays, as linear functions of the pixel (unnormalised directions).
   const CameraRays rays(p.camera, p.width, p.height);
@@ -367,7 +401,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   auto dir = [&](const Ray& r) { return r.dir / glm::dot(r.dir, rays.forward()); };
   const Ray r00 = rays.ray(0, 0), r10 = rays.ray(1, 0), r01 = rays.ray(0, 1);
   gl.Uniform1i(loc("u_perspective"), perspective ? 1 : 0);
-  vec3("u_o00", r00.origin), vec3("u_ox", r10.origin - r00.origin), vec3("u_oy", r01.origin - r00.origin);
+  vec3("u_o00", r00.origin), vec3("u_ox", r10.origin - r00.origin),
+      vec3("u_oy", r01.origin - r00.origin);
   vec3("u_d00", dir(r00)), vec3("u_dx", dir(r10) - dir(r00)), vec3("u_dy", dir(r01) - dir(r00));
   const Box box = render_box(f);
   vec3("u_box_lo", box.lo), vec3("u_box_hi", box.hi);
@@ -396,7 +431,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   vec3("u_background", p.background);
   if (boundary) {
     const Field& g = *input.gradient;
-    const double bscale = p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
+    const double bscale =
+        p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
     real("u_gradient_scale", texel_scale(g.type));
     real("u_threshold", p.boundary.threshold);
     // scale <= 0 (no gradient above the threshold): the factor is the step g > threshold.
@@ -406,8 +442,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
     const char* name;
     GLenum target;
     const gl::Texture& tex;
-  } units[] = {{"u_volume", GL_TEXTURE_3D, s.volume},  {"u_gradient", GL_TEXTURE_3D, s.gradient},
-               {"u_bricks", GL_TEXTURE_3D, s.bricks},  {"u_lut", GL_TEXTURE_1D, s.lut},
+  } units[] = {{"u_volume", GL_TEXTURE_3D, s.volume}, {"u_gradient", GL_TEXTURE_3D, s.gradient},
+               {"u_bricks", GL_TEXTURE_3D, s.bricks}, {"u_lut", GL_TEXTURE_1D, s.lut},
                {"u_mapped", GL_TEXTURE_1D, s.mapped}, {"u_mip_lut", GL_TEXTURE_1D, s.mip_lut}};
   for (int i = 0; i < 6; ++i) {
     gl.Uniform1i(loc(units[i].name), i);
@@ -430,7 +466,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   result.readback_ms = ms_since(readback);
   gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
   gl::check_error(gl, "RaycastRenderer::render()");
-  result.slices = static_cast<int>(std::ceil(2.0 * box.radius() / step));  // samples on the longest ray
+  result.slices =
+      static_cast<int>(std::ceil(2.0 * box.radius() / step));  // samples on the longest ray
   result.render_ms = ms_since(start);
   return result;
 }

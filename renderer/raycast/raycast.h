@@ -11,18 +11,18 @@
 namespace ivie {
 
 struct RaycastOptions {
-  double step = 0.5;               // sample distance in unit distances when RenderParams::step is 0
-  bool skip_empty = true;          // jump over bricks that are transparent under the colour map
-  bool early_termination = true;   // stop a ray once its opacity reaches opacity_threshold
+  double step = 0.5;              // sample distance in unit distances when RenderParams::step is 0
+  bool skip_empty = true;         // jump over bricks that are transparent under the colour map
+  bool early_termination = true;  // stop a ray once its opacity reaches opacity_threshold
   // What termination leaves out changes a channel by at most 1 - threshold (a quarter step).
   double opacity_threshold = 0.999;
-  int brick = 8;                   // voxels a side of a skipping brick
-  int table_size = 4096;           // classification entries over the field's range (nearest)
+  int brick = 8;          // voxels a side of a skipping brick
+  int table_size = 4096;  // classification entries over the field's range (nearest)
 };
 
 // What the last frame did.
 struct RaycastStats {
-  int texture_uploads = 0;   // 3-D textures uploaded since construction (field, gradient)
+  int texture_uploads = 0;             // 3-D textures uploaded since construction (field, gradient)
   int bricks_visible = 0, bricks = 0;  // under the last classification
 };
 

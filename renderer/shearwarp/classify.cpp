@@ -30,7 +30,8 @@ Table make_table(const Field& field, const RenderParams& p, const Quantizer& q) 
       c.a *= band;
     }
     c.a = std::clamp(c.a, 0.0, 1.0);
-    for (int k = 0; k < 4; ++k) t.rgba[i * 4 + static_cast<std::size_t>(k)] = static_cast<float>(c[k]);
+    for (int k = 0; k < 4; ++k)
+      t.rgba[i * 4 + static_cast<std::size_t>(k)] = static_cast<float>(c[k]);
     t.mapped[i] = static_cast<float>(m);
     t.visible[i] = c.a > 0.0;
   }

@@ -12,9 +12,9 @@ namespace ivie::shearwarp {
 
 // The classification of one frame: colour and opacity per table index.
 struct Table {
-  std::vector<float> rgba;             // n x (r, g, b, opacity per unit distance, clamped to [0, 1])
-  std::vector<float> mapped;           // point-mapped value per index (mip)
-  std::vector<std::uint8_t> visible;   // opacity > 0
+  std::vector<float> rgba;            // n x (r, g, b, opacity per unit distance, clamped to [0, 1])
+  std::vector<float> mapped;          // point-mapped value per index (mip)
+  std::vector<std::uint8_t> visible;  // opacity > 0
 };
 
 // The table of `p` for values quantised by `q` (boundary mode's factor is not in it: it needs

@@ -3,11 +3,11 @@
 // the cache is damaged or made for other targets. Depends on: renderer/autoselect, reference,
 // metrics, gl, GoogleTest.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <unistd.h>
 
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
@@ -23,7 +23,8 @@ namespace fs = std::filesystem;
 class AutoSelect : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new fs::path(fs::temp_directory_path() / ("ivie_autoselect_" + std::to_string(::getpid())));
+    dir_ =
+        new fs::path(fs::temp_directory_path() / ("ivie_autoselect_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
     try {
       gl_ = new std::optional<gl::Context>(gl::Context::create());

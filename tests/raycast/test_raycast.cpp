@@ -21,13 +21,15 @@ namespace ivie {
 namespace {
 
 // Three Gaussian cells of different sizes on a dim background, sampled in world units.
-std::shared_ptr<const Field> cells(Dims dims, Spacing spacing, SampleType type = SampleType::uint8) {
+std::shared_ptr<const Field> cells(Dims dims, Spacing spacing,
+                                   SampleType type = SampleType::uint8) {
   const double peak = type == SampleType::uint8 ? 250.0 : 60000.0;
   glm::dvec3 size;
   for (int a = 0; a < 3; ++a) size[a] = static_cast<double>(dims[a] - 1) * spacing[a];
   return sampled_field(dims, spacing, type, [=](const glm::dvec3& x) {
     const glm::dvec3 u = x / glm::max(size, glm::dvec3(1e-9));
-    const double blobs[3][4] = {{0.3, 0.4, 0.5, 0.18}, {0.7, 0.6, 0.4, 0.12}, {0.5, 0.25, 0.7, 0.1}};
+    const double blobs[3][4] = {
+        {0.3, 0.4, 0.5, 0.18}, {0.7, 0.6, 0.4, 0.12}, {0.5, 0.25, 0.7, 0.1}};
     double v = 0.04 * peak;
     for (const auto& b : blobs) {
       const glm::dvec3 d = u - glm::dvec3(b[0], b[1], b[2]);
@@ -42,7 +44,8 @@ RenderParams params_for(const Field& f, double az, double el, Projection proj, i
   p.camera = orbit_camera(render_box(f), az, el, 1.0, proj);
   p.width = p.height = size;
   const double top = f.range[1];
-  p.colormap.points = {{0.1 * top, 0, 0, 0, 0}, {0.5 * top, 1.0, 0.6, 0.2, 0.15}, {top, 0.3, 0.8, 1.0, 0.5}};
+  p.colormap.points = {
+      {0.1 * top, 0, 0, 0, 0}, {0.5 * top, 1.0, 0.6, 0.2, 0.15}, {top, 0.3, 0.8, 1.0, 0.5}};
   return p;
 }
 
@@ -104,19 +107,25 @@ TEST_F(Raycast, MatchesReferenceOverViews) {
       // field, with GPU-precision trilinear weights: measured 70-73 dB (llvmpipe); 50 dB (RMSE
       // 0.8 steps) leaves room for a GPU's 8-bit filtering weights, while a wrong ray, texel
       // offset or opacity correction costs far more.
-      EXPECT_GT(psnr_vs_reference("view_" + std::to_string(int(az)) + (proj == Projection::perspective ? "p" : "o"),
-                                  {field, nullptr}, p), 50.0) << az;
+      EXPECT_GT(psnr_vs_reference("view_" + std::to_string(int(az)) +
+                                      (proj == Projection::perspective ? "p" : "o"),
+                                  {field, nullptr}, p),
+                50.0)
+          << az;
     }
 }
 
 TEST_F(Raycast, AnisotropicAndTypes) {
   auto aniso = cells({40, 36, 12}, {0.5, 0.5, 2.0});
   // z spacing 4x: texture coordinates and the unit distance (0.5) per axis; same 50 dB bound.
-  EXPECT_GT(psnr_vs_reference("aniso", {aniso, nullptr}, params_for(*aniso, 30, 15, Projection::perspective)), 50.0);
+  EXPECT_GT(psnr_vs_reference("aniso", {aniso, nullptr},
+                              params_for(*aniso, 30, 15, Projection::perspective)),
+            50.0);
   for (SampleType t : {SampleType::uint16, SampleType::float32}) {
     auto field = cells({40, 36, 24}, {1, 1, 1}, t);
     EXPECT_GT(psnr_vs_reference(std::string("type_") + to_string(t), {field, nullptr},
-                                params_for(*field, 45, 30, Projection::orthographic)), 50.0);
+                                params_for(*field, 45, 30, Projection::orthographic)),
+              50.0);
   }
 }
 
@@ -166,9 +175,13 @@ TEST_F(Raycast, DimensionOne) {
   auto wall = cells({1, 32, 24}, {1, 1, 1});
   for (double az : {0.0, 40.0, 90.0}) {
     EXPECT_GT(psnr_vs_reference("dim1_z_" + std::to_string(int(az)), {plane, nullptr},
-                                params_for(*plane, az, 10, Projection::orthographic)), 40.0) << az;
+                                params_for(*plane, az, 10, Projection::orthographic)),
+              40.0)
+        << az;
     EXPECT_GT(psnr_vs_reference("dim1_x_" + std::to_string(int(az)), {wall, nullptr},
-                                params_for(*wall, az, 10, Projection::perspective)), 40.0) << az;
+                                params_for(*wall, az, 10, Projection::perspective)),
+              40.0)
+        << az;
   }
 }
 
@@ -181,7 +194,8 @@ TEST_F(Raycast, SkippingChangesNothing) {
   none.skip_empty = false;
   none.early_termination = false;
   RaycastRenderer fast(*context_), slow(*context_, none);
-  const Image a = fast.render({field, nullptr}, p).image, b = slow.render({field, nullptr}, p).image;
+  const Image a = fast.render({field, nullptr}, p).image,
+              b = slow.render({field, nullptr}, p).image;
   EXPECT_GT(fast.stats().bricks_visible, 0);
   EXPECT_LT(fast.stats().bricks_visible, fast.stats().bricks / 2);  // it does skip
   // Skipped samples contribute exactly 0; termination at 0.999 moves a channel by at most 0.001:
