@@ -174,6 +174,16 @@ void brick_ranges(const Field& f, const shearwarp::Quantizer& q, int B, const gl
       }
 }
 
+// A new texture of `target` without mipmaps, sampled nearest (targets, tables, the brick mask).
+gl::Texture nearest_texture(const gl::Api& gl, GLenum target) {
+  gl::Texture tex = gl::Texture::create(gl);
+  gl.BindTexture(target, tex.id());
+  gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+  return tex;
+}
+
 }  // namespace
 
 struct RaycastRenderer::State {
@@ -213,11 +223,7 @@ void RaycastRenderer::State::ensure_target(int w, int h) {
     throw UserError("too_large", w > limit ? "image.width" : "image.height",
                     "image: " + std::to_string(w) + "x" + std::to_string(h) +
                         " exceeds this GL's limit of " + std::to_string(limit) + " pixels a side");
-  target = gl::Texture::create(gl);
-  gl.BindTexture(GL_TEXTURE_2D, target.id());
-  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAX_LEVEL, 0);
+  target = nearest_texture(gl, GL_TEXTURE_2D);
   gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
   fb = gl::Framebuffer::create(gl);
   gl.BindFramebuffer(GL_FRAMEBUFFER, fb.id());
@@ -276,13 +282,7 @@ void RaycastRenderer::State::upload_field(gl::Texture& tex, std::uint64_t& id, c
 void RaycastRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& held,
                                         std::vector<float> data, bool rgba) {
   if (tex && held == data) return;
-  if (!tex) {
-    tex = gl::Texture::create(gl);
-    gl.BindTexture(GL_TEXTURE_1D, tex.id());
-    gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    gl.TexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MAX_LEVEL, 0);
-  }
+  if (!tex) tex = nearest_texture(gl, GL_TEXTURE_1D);
   gl.BindTexture(GL_TEXTURE_1D, tex.id());
   const auto n = static_cast<GLsizei>(data.size() / (rgba ? 4 : 1));
   gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED,
@@ -324,13 +324,7 @@ void RaycastRenderer::State::ensure_bricks(const Field& f, const shearwarp::Quan
                     : 0;
     count += texels[i] ? 1 : 0;
   }
-  if (!bricks) {
-    bricks = gl::Texture::create(gl);
-    gl.BindTexture(GL_TEXTURE_3D, bricks.id());
-    gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-  }
+  if (!bricks) bricks = nearest_texture(gl, GL_TEXTURE_3D);
   gl.BindTexture(GL_TEXTURE_3D, bricks.id());
   gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
   gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R8, nbricks.x, nbricks.y, nbricks.z, 0, GL_RED,

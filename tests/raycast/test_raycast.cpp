@@ -185,6 +185,23 @@ TEST_F(Raycast, DimensionOne) {
   }
 }
 
+TEST_F(Raycast, ExtremeStepsAndZoom) {
+  auto field = cells({48, 40, 32}, {1, 1, 1});
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective, 48);
+  // 50 samples per unit (about 4000 on the longest ray): tiny per-step opacities, float
+  // accumulation over thousands of steps; the image must not drift from the reference.
+  p.step = 0.02;
+  EXPECT_GT(psnr_vs_reference("step0.02", {field, nullptr}, p), 50.0);
+  p.step = 0;
+  p.camera = orbit_camera(field->box(), 30, 20, 8.0, Projection::perspective);
+  // 8x zoom: each voxel covers many pixels, the same rays as the reference: 50 dB.
+  EXPECT_GT(psnr_vs_reference("zoom8", {field, nullptr}, p), 50.0);
+  p.camera = orbit_camera(field->box(), 30, 20, 0.05, Projection::orthographic);
+  p.width = p.height = 7;
+  // 1/20 zoom: the volume covers under a pixel; nearly all background.
+  EXPECT_GT(psnr_vs_reference("zoom_tiny", {field, nullptr}, p), 40.0);
+}
+
 TEST_F(Raycast, SkippingChangesNothing) {
   auto field = cells({64, 64, 48}, {1, 1, 1});
   RenderParams p = params_for(*field, 30, 20, Projection::perspective);
