@@ -28,6 +28,9 @@ struct VolumeInfo {
   std::string file_type;  // the type stored in the file: "uint8", "int16", "float32", ...
   int channels = 1;
   std::vector<std::string> notes;  // what was assumed, e.g. "spacing not stored: 1 1 1 assumed"
+  // Other files the samples are read from (a detached NRRD header's "data file"), as the
+  // header resolves them: a server checks they stay inside its data root.
+  std::vector<std::string> data_files;
 
   // Bytes load_volume() needs for the samples (an upper bound for signed files).
   std::size_t bytes() const;

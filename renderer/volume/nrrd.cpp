@@ -194,6 +194,7 @@ NrrdHeader read_header(const std::string& path) {
     const std::filesystem::path p(*data);
     h.data_path =
         p.is_absolute() ? p.string() : (std::filesystem::path(path).parent_path() / p).string();
+    h.info.data_files.push_back(h.data_path);
   } else {
     if (!ended_by_blank)
       throw file_error(path,

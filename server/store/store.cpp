@@ -35,6 +35,18 @@ std::size_t volume_bytes(const Volume& v) {
   for (const auto& c : v.channels) n += c->bytes.size();
   return n;
 }
+
+// Refuses a volume whose header reads its samples from a file outside the root (a detached
+// NRRD header with "data file: ../../etc/x" or an absolute path).
+void check_data_files(const fs::path& root, const VolumeInfo& info, const std::string& name) {
+  for (const std::string& f : info.data_files) {
+    std::error_code ec;
+    const fs::path p = fs::weakly_canonical(fs::absolute(f), ec);
+    if (ec || !inside(root, p))
+      throw UserError("forbidden", kField,
+                      std::string(kField) + ": '" + name + "' reads its samples from a file outside the data root");
+  }
+}
 }  // namespace
 
 VolumeSource default_source() {
@@ -118,6 +130,7 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& name, const f
   std::size_t need = 0, allow = budget_;
   if (!demo) {
     const VolumeInfo info = source_.probe(path);
+    check_data_files(root_, info, name);
     need = info.bytes();
     const std::lock_guard lock(mutex_);
     if (!make_room(need))
@@ -154,6 +167,7 @@ std::vector<VolumeInfo> VolumeStore::list() {
     const std::string name = it->path().lexically_relative(root_).generic_string();
     try {
       VolumeInfo info = source_.probe(resolve(name));
+      check_data_files(root_, info, name);
       info.name = name;
       out.push_back(std::move(info));
     } catch (const UserError&) {

@@ -429,6 +429,36 @@ TEST_F(Http, FramesAndHistogramsReportChainTimes) {
   EXPECT_EQ(h["hi"], 45.0);
 }
 
+TEST_F(Http, DetachedNrrdDataFilesOutsideTheRootAreRefused) {
+  // Real NRRD headers read by the volume module: a detached header names its data file.
+  const std::string raw(64, '\x07');
+  std::ofstream(data.base / "secret.raw", std::ios::binary) << raw;
+  std::ofstream(data.root / "ok.raw", std::ios::binary) << raw;
+  auto header = [&](const std::string& name, const std::string& file) {
+    std::ofstream(data.root / name) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: "
+                                    << file << "\n";
+  };
+  header("up.nrrd", "../secret.raw");
+  header("abs.nrrd", (data.base / "secret.raw").string());
+  header("ok.nrrd", "ok.raw");
+  http::Services services = test::fake_services(stats);
+  services.volumes = store::default_source();
+  test::Running s(options(), std::move(services));
+  auto c = s.client();
+  auto post = [&](const std::string& path) {
+    return c.Post("/api/v1/sessions", json{{"volume", {{"path", path}}}}.dump(), "application/json");
+  };
+  EXPECT_EQ(error_field(post("up.nrrd"), 403), "volume.path");
+  EXPECT_EQ(error_field(post("abs.nrrd"), 403), "volume.path");
+  EXPECT_EQ(post("ok.nrrd")->status, 201);  // a data file beside its header is fine
+  std::set<std::string> names;
+  const json list = body(c.Get("/api/v1/volumes"));
+  for (const auto& v : list["volumes"]) names.insert(v["name"].get<std::string>());
+  EXPECT_TRUE(names.count("ok.nrrd"));
+  EXPECT_FALSE(names.count("up.nrrd"));
+  EXPECT_FALSE(names.count("abs.nrrd"));
+}
+
 TEST_F(Http, StaticFilesAreServedWithoutEscapes) {
   const fs::path web = data.base / "web";
   fs::create_directories(web);
