@@ -267,7 +267,9 @@ void export_peer_case(const Options& o, const std::string& scene, const Field& f
 // render.method "auto": a fresh calibration with the default options, as a table; the choice.
 int print_calibration(gl::Context* gl) {
   const auto t0 = Clock::now();
-  const autoselect::Calibration c = autoselect::calibrate({}, gl);
+  autoselect::CalibrationOptions options;
+  if (gl) options.methods.push_back("raycast");  // the library's default leaves it to the caller
+  const autoselect::Calibration c = autoselect::calibrate(options, gl);
   std::printf("# auto calibration on: %s (%.1f s)\n", c.machine.c_str(), ms_since(t0) / 1e3);
   std::printf("%-10s %8s %10s %8s\n", "method", "factor", "ms(views)", "psnr");
   for (const auto& m : c.measurements)

@@ -1,5 +1,6 @@
 // render.method "auto": calibration on a synthetic scene, the choice, and its per-machine JSON
-// cache. Depends on: renderer/{core,reference,shearwarp,slices2d,gl,metrics}, nlohmann-json.
+// cache. Depends on: renderer/{core,reference,shearwarp,slices2d,raycast,gl,metrics},
+// nlohmann-json.
 #include "renderer/autoselect/autoselect.h"
 
 #include <unistd.h>
@@ -19,6 +20,7 @@
 
 #include "renderer/core/errors.h"
 #include "renderer/metrics/metrics.h"
+#include "renderer/raycast/raycast.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
@@ -102,6 +104,7 @@ json read_cache(const std::string& path) {
 json options_json(const CalibrationOptions& o) {
   return {{"dims", o.dims},
           {"size", o.size},
+          {"methods", o.methods},
           {"still_db", o.targets.still_db},
           {"motion_db", o.targets.motion_db}};
 }
@@ -158,8 +161,10 @@ CalibrationScene calibration_scene(const CalibrationOptions& o) {
 void apply_setting(const Setting& s, int full_slices, RenderParams& p) {
   assert(s.slice_factor > 0 && s.slice_factor <= 4 &&
          "autoselect::apply_setting(): factor in (0, 4]");
-  if (s.method == "reference") {
-    p.step = kReferenceDefaultStep / s.slice_factor;
+  // Ray casters take a step, not a slice count: their default step divided by the factor.
+  if (s.method == "reference" || s.method == "raycast") {
+    const double step = s.method == "reference" ? kReferenceDefaultStep : RaycastOptions{}.step;
+    p.step = step / s.slice_factor;
     return;
   }
   p.slices =
@@ -172,6 +177,7 @@ std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* 
   if (method == "reference") return std::make_unique<ReferenceRenderer>();
   if (method == "shearwarp") return std::make_unique<ShearWarpRenderer>();
   if (method == "slices2d" && gl) return std::make_unique<Slices2dRenderer>(*gl);
+  if (method == "raycast" && gl) return std::make_unique<RaycastRenderer>(*gl);
   return nullptr;
 }
 
@@ -194,7 +200,7 @@ Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
   }
   c.measurements.push_back({{"reference", 1.0}, truth_ms, kExactDb});
 
-  for (const char* method : {"shearwarp", "slices2d", "reference"}) {
+  for (const std::string& method : o.methods) {
     std::unique_ptr<Renderer> renderer = make_renderer(method, gl);
     if (!renderer) continue;
     std::map<double, Measurement> by_factor;

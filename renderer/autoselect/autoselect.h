@@ -1,6 +1,6 @@
 // render.method "auto": the fastest method (and slice factor) that meets an error target on
 // this machine, from a short calibration against the reference, cached per machine in a JSON file.
-// Depends on: renderer/{core,reference,shearwarp,slices2d,gl,metrics}, nlohmann-json.
+// Depends on: renderer/{core,reference,shearwarp,slices2d,raycast,gl,metrics}, nlohmann-json.
 #pragma once
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -21,7 +21,7 @@ struct Targets {
 
 // A method at a quality: `slice_factor` times the method's full-quality slice count (1 = the
 // scene's `slices: 0`; 2 = twice the planes for a still frame, below 1 for motion frames); for
-// the reference, its default step divided by it.
+// the ray casters (reference, raycast), their default step divided by it.
 struct Setting {
   std::string method;
   double slice_factor = 1.0;
@@ -50,6 +50,9 @@ struct CalibrationOptions {
   int size = 256;           // image width and height
   int reps = 3;             // timed renders per setting and view (after one warm-up)
   std::string cache_file;   // empty: default_cache_file()
+  // The candidates: the methods the caller can run ("raycast" is not in the default list while
+  // the server's method registry lacks it; a GPU server that has it should add it).
+  std::vector<std::string> methods{"shearwarp", "slices2d", "reference"};
 };
 
 // The cache key of this machine: CPU model, hardware threads and the GL renderer ("no GL"
@@ -68,8 +71,8 @@ CalibrationScene calibration_scene(const CalibrationOptions& options);
 
 // Sets `p` for `s`; `full_slices` is what the method drew at slices 0 (RenderResult::slices).
 void apply_setting(const Setting& s, int full_slices, RenderParams& p);
-// The renderer of a method ("reference", "shearwarp", "slices2d"; GL methods need `gl`), or null
-// when it cannot run here.
+// The renderer of a method ("reference", "shearwarp", "slices2d", "raycast"; GL methods need
+// `gl`), or null when it cannot run here.
 std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl);
 
 // Measures every method and slice factor that can run here (GL methods only with `gl`, which

@@ -44,6 +44,7 @@ class AutoSelect : public ::testing::Test {
     o.size = 128;
     o.reps = 1;
     o.cache_file = (*dir_ / file).string();
+    if (context()) o.methods.push_back("raycast");  // every method the library has, here
     return o;
   }
   static gl::Context* context() { return *gl_ ? &**gl_ : nullptr; }
