@@ -70,6 +70,17 @@ void clip_and_footprint(SlicePlan& p, const CameraRays& rays, int width, int hei
 
 }  // namespace
 
+int full_quality_slices(const Field& field, int axis) {
+  // One slice per voxel layer; on an axis coarser than the unit distance (a confocal z step is
+  // often 2-10x the pixel size) one per unit distance, so the slice spacing never exceeds the
+  // reference's sampling scale and layers do not show as contour bands.
+  if (field.dims[axis] == 1) return 1;  // a single layer is drawn once, as a unit-thick slab
+  const Box box = render_box(field);
+  const double per_unit = std::ceil((box.hi[axis] - box.lo[axis]) / field.unit() - 1e-9) + 1.0;
+  const double layers = static_cast<double>(field.dims[axis]);
+  return static_cast<int>(std::min(std::max(layers, per_unit), static_cast<double>(kMaxSlices)));
+}
+
 SlicePlan plan_slices(const Field& field, const Camera& camera, int width, int height, int slices) {
   assert(slices >= 0 && "slices2d::plan_slices(): negative slice count");
   assert(field.voxel_count() > 0 && "slices2d::plan_slices(): empty field");
@@ -79,9 +90,7 @@ SlicePlan plan_slices(const Field& field, const Camera& camera, int width, int h
   p.axis = principal_axis(rays.forward());
   const int a = p.axis;
   const double lo = p.box.lo[a], hi = p.box.hi[a];
-  p.count = std::clamp(
-      slices > 0 ? slices : static_cast<int>(std::min<std::int64_t>(field.dims[a], kMaxSlices)), 1,
-      kMaxSlices);
+  p.count = std::clamp(slices > 0 ? slices : full_quality_slices(field, a), 1, kMaxSlices);
   if (p.count == 1) {
     p.first = 0.5 * (lo + hi);
     p.spacing = hi - lo;  // render_box gives every axis a thickness > 0

@@ -41,8 +41,12 @@ struct SlicePlan {
   double weight(int i) const { return count > 1 && (i == 0 || i == count - 1) ? 0.5 : 1.0; }
 };
 
-// Plans a frame of `width` x `height` of `field` seen by `camera` with `slices` slices (0: one per
-// voxel layer along the chosen axis; more interpolates between layers), clamped to kMaxSlices.
+// The full-quality slice count along `axis`: one per voxel layer, or one per unit distance where
+// the axis's spacing is coarser than the unit, whichever is more (at most kMaxSlices).
+int full_quality_slices(const Field& field, int axis);
+
+// Plans a frame of `width` x `height` of `field` seen by `camera` with `slices` slices (0:
+// full_quality_slices(); more than the layers interpolates between them), clamped to kMaxSlices.
 SlicePlan plan_slices(const Field& field, const Camera& camera, int width, int height, int slices);
 
 }  // namespace ivie::slices2d

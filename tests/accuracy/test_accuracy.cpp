@@ -396,9 +396,11 @@ TEST_F(Accuracy, DemoVolume) {
   const ColorMap map{{{160, 0, 0, 0, 0}, {250, 0.6, 0.1, 0, 0.08}, {450, 1, 0.6, 0.1, 0.4}, {900, 1, 1, 0.7, 0.9}}};
   RenderParams p = view(*v.channels[1], 25, 35, 1.5, Projection::perspective, 128, map);
   // Filaments about one voxel thick under a steep colour map (opacity 0 to 0.9 over 740 data
-  // units), slices 2.5 units apart: the hardest case for one slice per layer. Measured 29.7 dB
-  // at 48 slices and 43.7 dB at 96: more slices must gain at least 3 dB.
+  // units), layers 2.5 units apart: the hardest case for one slice per layer. Measured 29.7 dB
+  // with one slice per layer (48) and 47.7 dB with the default, one per unit distance (119):
+  // the default must keep at least 44 dB (3.7 below measured) and gain 10 dB over the layers.
+  p.slices = 48;
   const double at_layers = compare("demo_microtubules_48", {v.channels[1], nullptr}, p, 26).psnr;
-  p.slices = 96;
-  compare("demo_microtubules_96", {v.channels[1], nullptr}, p, at_layers + 3);
+  p.slices = 0;
+  compare("demo_microtubules_default", {v.channels[1], nullptr}, p, std::max(44.0, at_layers + 10));
 }

@@ -46,7 +46,8 @@ TEST(Slices2dPlan, SlicesSpanTheBoxAndWeightsIntegrateItsThickness) {
   for (int slices : {0, 2, 5, 9, 33}) {
     const SlicePlan p = plan_slices(f, cam, 32, 32, slices);
     ASSERT_EQ(p.axis, 2);
-    EXPECT_EQ(p.count, slices == 0 ? 9 : slices);
+    // slices = 0: one per unit distance (16 / 0.5 + 1 = 33), more than the 9 layers 2.0 apart.
+    EXPECT_EQ(p.count, slices == 0 ? 33 : slices);
     EXPECT_DOUBLE_EQ(p.position(0), 0.0);
     EXPECT_NEAR(p.position(p.count - 1), 16.0, 1e-12);
     double thickness = 0;

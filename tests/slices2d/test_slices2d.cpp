@@ -269,15 +269,15 @@ TEST_F(Slices2d, CameraInsideAConstantVolume) {
 }
 
 TEST_F(Slices2d, IntermediateSlicesInterpolateBetweenLayers) {
-  // Two layers, 0 and 200; only values near 100 are visible. The default two slices sit on the
-  // layers and show nothing; three slices put one at z = 0.5 where the value is 100, with weight 1
+  // Two layers, 0 and 200; only values near 100 are visible. Two slices sit on the layers and
+  // show nothing; three slices put one at z = 0.5 where the value is 100, with weight 1
   // and a spacing of half the layer distance.
   const auto f = field_of({16, 16, 2}, {1, 1, 2}, SampleType::uint8,
                           [](auto, auto, auto k) { return k == 0 ? 0.0 : 200.0; });
   RenderParams p = params(look_from(*f, {0, 0, 1}, 50, Projection::orthographic), 32, 32);
   const glm::dvec3 c{1, 0.5, 0};
   p.colormap.points = {{80, c.r, c.g, c.b, 0}, {100, c.r, c.g, c.b, 0.6}, {120, c.r, c.g, c.b, 0}};
-  p.slices = 0;
+  p.slices = 2;
   expect_pixel(render(f, p).image, 16, 16, {0, 0, 0}, 0, "on the layers");
   p.slices = 3;
   expect_pixel(render(f, p).image, 16, 16, slab_color(c, 0.6, 1.0, {0, 0, 0}), kAnalyticTolerance,
@@ -544,7 +544,8 @@ TEST_F(Slices2d, DimensionOneAndTwo) {
     RenderParams p = params(look_from(*f, {0, 0, 1}, 50, Projection::orthographic), 32, 32);
     p.colormap.points = {{0, c.r, c.g, c.b, 0.4}};
     const RenderResult r = render(f, p);
-    EXPECT_EQ(r.slices, nz);
+    // nz = 1: one slice; nz = 2: one per unit distance over the 1.5 thickness (ceil(1.5) + 1).
+    EXPECT_EQ(r.slices, nz == 1 ? 1 : 3);
     // nz = 1: a slab one unit (1.0) thick; nz = 2: the box's 1.5.
     expect_pixel(r.image, 16, 16, slab_color(c, 0.4, nz == 1 ? 1.0 : 1.5, {0, 0, 0}),
                  kAnalyticTolerance, "nz = " + std::to_string(nz));

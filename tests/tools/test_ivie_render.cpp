@@ -138,8 +138,9 @@ TEST_F(IvieRender, Slices2dThroughGl) {
   EXPECT_EQ(line["method"], "slices2d");
   EXPECT_TRUE(line["gl_renderer"].is_string());
   EXPECT_FALSE(line["gl_renderer"].get<std::string>().empty());
-  EXPECT_EQ(line["slices"], 48);  // one per layer of the demo's 48 z planes, the stack facing this view
-  // tests/accuracy measures 29.7 dB for this volume and colour map at 128^2; 24 leaves room for
+  // One per unit distance along the demo's z axis (47 x 0.5 / 0.2 + 1), the stack facing this view.
+  EXPECT_EQ(line["slices"], 119);
+  // tests/accuracy measures 47.7 dB for this volume and colour map at 128^2; 24 leaves room for
   // this smaller image, where a filament's error is a larger share of the pixels.
   EXPECT_GT(ivie::metrics::psnr(ivie::imageio::read_image(path("ref.png")), ivie::imageio::read_image(path("s2d.png"))),
             24.0);
