@@ -199,7 +199,8 @@ std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRend
   for (const Q& q : {Q{"auto-p2", 0.0, 2, false}, Q{"auto-p1", 0.0, 1, false}, Q{"f2-p2", 2.0, 2, false},
                      Q{"f1.5-p2", 1.5, 2, false}, Q{"f1-p2", 1.0, 2, false},
                      Q{"f1-p1", 1.0, 1, false}, Q{"f1-p0.5", 1.0, 0.5, true}, Q{"f0.75-p0.5", 0.75, 0.5, true},
-                     Q{"f0.5-p0.5", 0.5, 0.5, true}}) {
+                     Q{"f0.5-p0.5", 0.5, 0.5, true}, Q{"f1-p0.75", 1.0, 0.75, true},
+                     Q{"f0.5-p0.75", 0.5, 0.75, true}}) {
     s.push_back({"shearwarp", q.name, q.motion, [sw, q](const RenderInput& in, const RenderParams& p) {
                    ShearWarpOptions opt;
                    opt.oversample = q.oversample;
