@@ -2,8 +2,8 @@
 // parameter (slider plus number field); add, remove, reorder, disable. Depends on: the DOM.
 
 // Parameter kinds: num (slider+number), int, odd (odd window width), vec3 (sigma per axis),
-// choice, pairs (intensity table points), list (convolution mask). `data: true` ranges follow
-// the volume's value range.
+// choice, pairs (intensity table points), list (convolution mask). `data: true` ranges are values
+// in the volume's range [lo, hi]; `data: 'span'` ranges are differences, fractions of hi - lo.
 const UNITS = { kind: 'choice', options: ['voxels', 'physical'], value: 'voxels' };
 export const OPERATORS = {
   gaussian: { label: 'Gaussian', params: {
@@ -19,16 +19,16 @@ export const OPERATORS = {
   laplacian: { label: 'Laplacian', params: {} },
   gradient_magnitude: { label: 'gradient magnitude', params: {} },
   gradient_threshold: { label: 'gradient threshold', params: {
-    threshold: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.1, data: true } } },
+    threshold: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.1, data: 'span' } } },
   dilate: { label: 'dilate (max)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
   erode: { label: 'erode (min)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
   diffusion: { label: 'anisotropic diffusion', params: {
-    kappa: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.1, data: true },
+    kappa: { kind: 'num', min: 0.001, max: 1, step: 0.001, value: 0.1, data: 'span' },
     iterations: { kind: 'int', min: 1, max: 50, value: 5 },
     step: { kind: 'num', min: 0.01, max: 0.16, step: 0.01, value: 0.1 } } },
   window: { label: 'window / level', params: {
     center: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.5, data: true },
-    width: { kind: 'num', min: 0, max: 1, step: 0.001, value: 1, data: true } } },
+    width: { kind: 'num', min: 0.001, max: 1, step: 0.001, value: 1, data: 'span' } } },
   gamma: { label: 'gamma', params: { gamma: { kind: 'num', min: 0.1, max: 5, step: 0.05, value: 1 } } },
   equalize: { label: 'histogram equalisation', params: { bins: { kind: 'int', min: 16, max: 4096, value: 256 } } },
   intensity_table: { label: 'intensity table', params: {
@@ -46,7 +46,7 @@ export function newStage(op, range) {
   const stage = { op, enabled: true };
   for (const [name, p] of Object.entries(OPERATORS[op].params)) {
     let v = structuredClone(p.value);
-    if (p.data && p.kind === 'num') v = +(lo + v * (hi - lo)).toPrecision(4);
+    if (p.data && p.kind === 'num') v = +((p.data === 'span' ? 0 : lo) + v * (hi - lo)).toPrecision(4);
     if (p.data && p.kind === 'pairs') v = v.map(([a, b]) => [lo + a * (hi - lo), lo + b * (hi - lo)]);
     stage[name] = v;
   }
@@ -181,7 +181,8 @@ export class ChainEditor {
     const v = stage[name] ?? p.value;
     const [lo, hi] = this.range();
     if (p.kind === 'num' || p.kind === 'int' || p.kind === 'odd') {
-      const scaled = p.data ? { min: lo + p.min * (hi - lo), max: lo + p.max * (hi - lo), step: 'any' } : p;
+      const base = p.data === 'span' ? 0 : lo;
+      const scaled = p.data ? { min: base + p.min * (hi - lo), max: base + p.max * (hi - lo), step: 'any' } : p;
       const step = p.kind === 'odd' ? 2 : p.kind === 'int' ? 1 : scaled.step;
       return sliderRow(name, field, v, { min: scaled.min, max: scaled.max, step }, (x) => {
         if (p.kind === 'odd') x = 2 * Math.round((x - 1) / 2) + 1;
