@@ -113,7 +113,9 @@ json options_json(const CalibrationOptions& o) {
 void write_cache(const std::string& path, const json& doc) {
   const fs::path p(path);
   if (p.has_parent_path()) fs::create_directories(p.parent_path());
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  // Unique per process and thread: two writers never share a temporary file.
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." +
+                          std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id()));
   {
     std::ofstream out(tmp);
     out << doc.dump(1) << "\n";

@@ -140,6 +140,10 @@ TEST(ShearWarp, SliceCountKeepsTheImage) {
   EXPECT_GT(psnr_vs_reference("slices64", {field, nullptr}, p), 30.0);
   p.slices = 16;
   EXPECT_GT(psnr_vs_reference("slices16", {field, nullptr}, p), 25.0);
+  // 4096 planes (128 per voxel): per-plane opacities near 1e-4 and float accumulation over
+  // thousands of planes must not drift (issue 6's stress case); same 30 dB bound.
+  p.slices = 4096;
+  EXPECT_GT(psnr_vs_reference("slices4096", {field, nullptr}, p), 30.0);
 }
 
 TEST(ShearWarp, DimensionOne) {
