@@ -203,10 +203,10 @@ Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
   c.measurements.push_back({{"reference", 1.0}, truth_ms, kExactDb});
 
   for (const std::string& method : o.methods) {
-    std::unique_ptr<Renderer> renderer = make_renderer(method, gl);
-    if (!renderer) continue;
     std::map<double, Measurement> by_factor;
     try {
+      std::unique_ptr<Renderer> renderer = make_renderer(method, gl);
+      if (!renderer) continue;
       for (std::size_t v = 0; v < scene.views.size(); ++v) {
         const int full = renderer->render(in, scene.views[v]).slices;  // also warms caches up
         for (double factor : kFactors) {
@@ -227,8 +227,10 @@ Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
           m.psnr_db = std::min(m.psnr_db, std::min(metrics::psnr(r.image, truth[v]), kExactDb));
         }
       }
-    } catch (const UserError&) {
-      continue;  // the method cannot render here (e.g. a GL limit): it is not a candidate
+    } catch (const std::runtime_error&) {
+      // The method cannot render here (a GL limit, a shader this driver refuses: UserError,
+      // gl::ShaderError): it is not a candidate. Bugs are assertions and still stop.
+      continue;
     }
     for (const auto& [factor, m] : by_factor) c.measurements.push_back(m);
   }
