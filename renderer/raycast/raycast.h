@@ -38,9 +38,12 @@ class RaycastRenderer : public Renderer {
   // field or image exceeds the GL's limits.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   std::string method() const override { return "raycast"; }
+  // The GL renderer string of the context.
   std::string device() const override;
 
+  // Counters of the last frame and since construction.
   const RaycastStats& stats() const;
+  // Changes the options; uploaded textures stay (the brick mask is rebuilt if `brick` changes).
   void set_options(const RaycastOptions& options);
 
   struct State;
