@@ -249,11 +249,21 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   // A motion frame right after a chain edit: only the slices it draws (slice-based methods).
   std::optional<Filtered> partial;
   if (o.motion && chain_.partial && method != "reference" && s.scene.render.mode != Mode::boundary)
-    partial = chain_.partial(*s.volume, s.scene.volume.channel, s.scene.chain, p.axis,
-                             p.quality.slices > 0 ? p.quality.slices : p.full);
+  {
+    // The frame is a stand-in shown while the whole output computes. Each of its slices costs
+    // the chain on that layer and its halo (1 + 2h layers), so it pays only for few slices: at
+    // most the model's slice floor and an eighth of the layers (cheaper than the whole for
+    // halos up to 3 layers).
+    const auto layers = scene_channel(s).dims[static_cast<std::size_t>(p.axis)];
+    const int n = std::min({p.quality.slices > 0 ? p.quality.slices : p.full, adaptive::min_slices(p.full),
+                            static_cast<int>(layers / 8)});
+    partial = chain_.partial(*s.volume, s.scene.volume.channel, s.scene.chain, p.axis, n);
+  }
   const Filtered in = partial ? std::move(*partial) : filtered(s);
   p.params.point_map = in.point_map;
-  if (in.partial) p.params.slices = 0;  // one slice per layer of the partial field: the ones computed
+  // One slice on each layer of the partial field (the slices computed): its layers span the box
+  // as the renderer spreads its slices over it.
+  if (in.partial) p.params.slices = static_cast<int>(in.field->dims[static_cast<std::size_t>(p.axis)]);
   const int w = o.image.width, h = o.image.height;
   p.params.width = std::max(1, static_cast<int>(std::lround(w * p.quality.scale)));
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));

@@ -2,6 +2,9 @@
 // the library's render of the same scene, motion frames are cheaper, real volumes are listed.
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <chrono>
+
 #include "harness.h"
 #include "protocol/scene.h"
 #include "renderer/filters/evaluator.h"
@@ -10,6 +13,7 @@
 #include "renderer/reference/reference.h"
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
+#include "renderer/volume/load.h"
 #include "server/methods/methods.h"
 
 using namespace ivie;
@@ -134,4 +138,122 @@ TEST(ServerRender, ListsTheSharedVolumes) {
       EXPECT_EQ(v["type"], "uint8");
     }
   EXPECT_TRUE(embryo);
+}
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double header_ms(const httplib::Result& r, const char* name) { return std::stod(r->get_header_value(name)); }
+}  // namespace
+
+TEST(ServerRender, EmbryoWithTheDefaultSceneThroughThePool) {
+  // Regression: this request once crashed a render thread inside Slices2dRenderer::draw_slices.
+  if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
+  const std::filesystem::path file = std::filesystem::path(IVIE_SHARED_DATA) / "embryo.nrrd";
+  if (!std::filesystem::is_regular_file(file)) GTEST_SKIP() << "no " << file;
+  http::Options o;
+  o.data_root = IVIE_SHARED_DATA;
+  test::Running s(o, real_services());
+  auto c = s.client();
+  const json doc = {{"volume", {{"path", "embryo.nrrd"}}}, {"image", {{"width", 128}, {"height", 128}}}};
+  for (int i = 0; i < 2; ++i) {  // twice: the second frame reuses the uploaded stacks
+    auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
+    ASSERT_TRUE(r) << "no answer: the server died";
+    ASSERT_EQ(r->status, 200) << r->body;
+    const Image img = decode(r);
+    EXPECT_EQ(img.width, 128);
+    EXPECT_EQ(img.height, 128);
+  }
+  EXPECT_EQ(c.Get("/healthz")->status, 200);  // still serving
+}
+
+TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
+  if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
+  test::Running s({}, real_services());
+  auto c = s.client();
+  json doc = scene("slices2d");
+  doc["transfer"]["chain"] = json::array();
+  doc["image"] = {{"width", 256}, {"height", 256}};
+  auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string sess = "/api/v1/sessions/" + std::string(json::parse(r->body)["id"]);
+  const auto still = c.Get(sess + "/frame");  // uploads the stack, reports the full slice count
+  ASSERT_EQ(still->status, 200);
+  const double still_total = header_ms(still, "X-Ivie-Render-Ms") + header_ms(still, "X-Ivie-Encode-Ms");
+  std::vector<double> totals, scales;
+  for (int i = 0; i < 16; ++i) {
+    c.Patch(sess, json{{"camera", {{"azimuth_deg", 35 + 2 * i}}}}.dump(), "application/json");
+    auto m = c.Get(sess + "/frame?motion=1");
+    ASSERT_EQ(m->status, 200);
+    if (i < 6) continue;  // the model learns from the first frames
+    totals.push_back(header_ms(m, "X-Ivie-Render-Ms") + header_ms(m, "X-Ivie-Encode-Ms"));
+    scales.push_back(std::stod(m->get_header_value("X-Ivie-Scale")));
+  }
+  std::sort(totals.begin(), totals.end());
+  std::sort(scales.begin(), scales.end());
+  // The median frame meets the default 33 ms budget; 50% slack for a loaded 2-core machine
+  // (other engineers build and test on it at the same time).
+  EXPECT_LE(totals[totals.size() / 2], 1.5 * 33) << "still frame " << still_total << " ms";
+  // When a still frame itself fits the budget with room, motion must not drop to the smallest
+  // scale: the old model settled there at 2 ms of 33.
+  if (still_total < 20) EXPECT_GT(scales[scales.size() / 2], 0.177) << "still frame " << still_total << " ms";
+}
+
+TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole) {
+  if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
+  const std::filesystem::path file = std::filesystem::path(IVIE_SHARED_DATA) / "embryo.nrrd";
+  if (!std::filesystem::is_regular_file(file)) GTEST_SKIP() << "no " << file;
+  // A median costs per output voxel; looking down z the motion frame computes 32 of the 256
+  // layers (each with a halo of 1 on either side: 96 layers' input), the whole chain all 256.
+  const json chain = {{{"op", "median"}, {"size", 3}}};
+  const Volume embryo = load_volume(file.string());
+  double full_ms = 0;
+  {
+    filters::ChainEvaluator ev(std::size_t{256} << 20);
+    const auto t0 = Clock::now();
+    ev.evaluate(protocol::parse_scene(json{{"transfer", {{"chain", chain}}}}).chain, embryo.channels.at(0));
+    full_ms = ms_since(t0);
+  }
+  http::Options o;
+  o.data_root = IVIE_SHARED_DATA;
+  test::Running s(o, real_services());
+  auto c = s.client();
+  json doc = {{"volume", {{"path", "embryo.nrrd"}}},
+              {"transfer", {{"colormap", {{40, 0, 0, 0, 0}, {150, 1, 0.9, 0.7, 0.1}}}}},
+              {"image", {{"width", 128}, {"height", 128}}}};
+  auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string sess = "/api/v1/sessions/" + std::string(json::parse(r->body)["id"]);
+  const auto first = c.Get(sess + "/frame");
+  ASSERT_EQ(first->status, 200);
+  const int full_slices = std::stoi(first->get_header_value("X-Ivie-Slices"));
+  for (int i = 0; i < 4; ++i) {  // the model learns this view's cost
+    c.Patch(sess, json{{"camera", {{"azimuth_deg", i}}}}.dump(), "application/json");
+    c.Get(sess + "/frame?motion=1");
+  }
+  ASSERT_EQ(c.Patch(sess, json{{"transfer", {{"chain", chain}}}}.dump(), "application/json")->status, 200);
+  const auto t0 = Clock::now();
+  auto m = c.Get(sess + "/frame?motion=1");
+  const double motion_ms = ms_since(t0);
+  ASSERT_EQ(m->status, 200) << m->body;
+  EXPECT_EQ(m->get_header_value("X-Ivie-Partial"), "1");
+  EXPECT_LE(std::stoi(m->get_header_value("X-Ivie-Slices")), full_slices / 8);
+  EXPECT_LT(motion_ms, full_ms) << "chain " << m->get_header_value("X-Ivie-Chain-Ms") << " ms, render "
+                                << m->get_header_value("X-Ivie-Render-Ms") << " ms";
+  // The next still frame: the whole chain (finished in the background), as a fresh render.
+  auto still = c.Get(sess + "/frame?format=png");
+  ASSERT_EQ(still->status, 200);
+  EXPECT_EQ(still->get_header_value("X-Ivie-Partial"), "0");
+  const Image served = imageio::decode_png({reinterpret_cast<const std::uint8_t*>(still->body.data()), still->body.size()});
+  doc["transfer"]["chain"] = chain;
+  doc["camera"] = {{"azimuth_deg", 3}};
+  const protocol::Scene scene = protocol::parse_scene(doc);
+  filters::ChainEvaluator ev(std::size_t{256} << 20);
+  const auto out = ev.evaluate(scene.chain, embryo.channels.at(0));
+  RenderParams p = protocol::render_params(scene, out.field->box());
+  p.point_map = out.point_map;
+  auto ctx = gl::Context::create();
+  Slices2dRenderer direct(ctx);
+  // PNG is lossless and the renderer deterministic: the same pixels (PSNR is infinite then).
+  EXPECT_GE(metrics::psnr(served, direct.render({out.field, nullptr}, p).image), 60.0);
 }
