@@ -13,6 +13,7 @@
 #include "protocol/scene.h"
 #include "renderer/core/errors.h"
 #include "renderer/filters/evaluator.h"
+#include "renderer/filters/point_evaluator.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/reference/reference.h"
@@ -28,12 +29,15 @@ using nlohmann::json;
 
 constexpr const char* kUsage =
     "usage: ivie-render --scene scene.json --out out.png|out.jpg [--method slices2d|reference]\n"
-    "                   [--gl auto|egl|osmesa] [--repeat N] [--data-root DIR]";
+    "                   [--gl auto|egl|osmesa] [--repeat N] [--data-root DIR]\n"
+    "                   [--chain-integration volume|point]  (point: reference only, the chain\n"
+    "                   evaluated at the voxels the rays touch)";
 
 struct Options {
   std::string scene, out, gl = "auto", data_root = ".";
   std::optional<std::string> method;
   int repeat = 1;
+  bool point_based = false;
 };
 
 UserError usage_error(const std::string& flag, const std::string& message) {
@@ -44,7 +48,8 @@ Options parse_args(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
-    if (flag == "--help" || flag == "-h") throw usage_error(flag, "renders one scene to an image file");
+    if (flag == "--help" || flag == "-h")
+      throw usage_error(flag, "renders one scene to an image file");
     if (i + 1 >= argc) throw usage_error(flag, flag + " needs a value");
     const std::string value = argv[++i];
     if (flag == "--scene") {
@@ -57,6 +62,10 @@ Options parse_args(int argc, char** argv) {
       o.gl = value;
     } else if (flag == "--data-root") {
       o.data_root = value;
+    } else if (flag == "--chain-integration") {
+      if (value != "volume" && value != "point")
+        throw usage_error(flag, "--chain-integration must be volume or point");
+      o.point_based = value == "point";
     } else if (flag == "--repeat") {
       const double r = cli::parse_number(flag, value, kUsage);
       if (r < 1 || r > 10000 || r != static_cast<int>(r))
@@ -72,10 +81,12 @@ Options parse_args(int argc, char** argv) {
 }
 
 // The scene's volume channel: the embedded demo or a file under the data root.
-std::shared_ptr<const Field> load_channel(const protocol::VolumeSpec& spec, const std::string& data_root) {
+std::shared_ptr<const Field> load_channel(const protocol::VolumeSpec& spec,
+                                          const std::string& data_root) {
   const std::filesystem::path p(spec.path);
-  const Volume v = spec.path == "demo" ? make_demo_volume()
-                                       : load_volume(p.is_absolute() ? p.string() : (data_root / p).string());
+  const Volume v = spec.path == "demo"
+                       ? make_demo_volume()
+                       : load_volume(p.is_absolute() ? p.string() : (data_root / p).string());
   if (spec.channel >= v.channel_count())
     throw field_error("volume.channel", "must be below the volume's channel count (" +
                                             std::to_string(v.channel_count()) + ")");
@@ -123,11 +134,28 @@ int run(const Options& o) {
   if (o.method) scene = protocol::merge_scene(scene, json{{"render", {{"method", *o.method}}}});
 
   filters::ChainEvaluator evaluator(std::size_t{1} << 30);
-  const filters::ChainOutput chain = evaluator.evaluate(scene.chain, load_channel(scene.volume, o.data_root));
-  RenderInput input{chain.field, nullptr};
-  if (scene.render.mode == Mode::boundary) input.gradient = filters::gradient_magnitude(*chain.field);
-  RenderParams params = protocol::render_params(scene, chain.field->box());
-  params.point_map = chain.point_map;
+  const auto volume = load_channel(scene.volume, o.data_root);
+  RenderInput input;
+  RenderParams params = protocol::render_params(scene, volume->box());
+  std::unique_ptr<filters::PointEvaluator> points;
+  if (o.point_based) {
+    if (scene.render.method != "reference" || scene.render.mode == Mode::boundary)
+      throw usage_error(
+          "--chain-integration",
+          "--chain-integration point needs the reference method and a mode other than boundary");
+    points = std::make_unique<filters::PointEvaluator>(evaluator, scene.chain, volume);
+    input.field = volume;
+    input.voxels = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
+      return points->value(i, j, k);
+    };
+    params.point_map = points->point_map();
+  } else {
+    const filters::ChainOutput chain = evaluator.evaluate(scene.chain, volume);
+    input.field = chain.field;
+    if (scene.render.mode == Mode::boundary)
+      input.gradient = filters::gradient_magnitude(*chain.field);
+    params.point_map = chain.point_map;
+  }
 
   const Method method = make_method(scene.render.method, o.gl);
   Renderer* renderer = method.renderer.get();
@@ -141,14 +169,15 @@ int run(const Options& o) {
                        imageio::parse_subsampling(scene.image.subsampling));
 
   const std::string device = renderer->device();
-  const json line = {{"method", renderer->method()},
-                     {"gl_renderer", method.context ? json(method.context->renderer()) : json(nullptr)},
-                     {"device", device},
-                     {"slices", result.slices},
-                     {"render_ms", median(times)},
-                     {"width", result.image.width},
-                     {"height", result.image.height},
-                     {"out", o.out}};
+  json line = {{"method", renderer->method()},
+               {"gl_renderer", method.context ? json(method.context->renderer()) : json(nullptr)},
+               {"device", device},
+               {"slices", result.slices},
+               {"render_ms", median(times)},
+               {"width", result.image.width},
+               {"height", result.image.height},
+               {"out", o.out}};
+  if (points) line["voxels_computed"] = points->voxels_computed();
   std::cout << line.dump() << std::endl;
   return 0;
 }

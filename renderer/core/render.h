@@ -1,6 +1,8 @@
 // What a renderer is asked (a view, a transfer function, a mode, an image size) and what it
 // answers; the interface every rendering method implements. Depends on: core, volume.
 #pragma once
+#include <cstdint>
+#include <functional>
 #include <glm/glm.hpp>
 #include <memory>
 #include <string>
@@ -62,6 +64,10 @@ struct RenderParams {
 struct RenderInput {
   std::shared_ptr<const Field> field;
   std::shared_ptr<const Field> gradient;  // required for Mode::boundary, else may be null
+  // Point-based chain evaluation (the paper's Figure 2a), for CPU renderers that support it
+  // (reference): when set, voxel (i, j, k)'s value is read through this, computed on demand,
+  // and `field` only gives the grid (dims, spacing) and the range.
+  std::function<float(std::int64_t, std::int64_t, std::int64_t)> voxels;
 };
 
 struct RenderResult {

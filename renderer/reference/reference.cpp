@@ -7,6 +7,7 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <span>
 #include <thread>
 #include <vector>
@@ -20,12 +21,16 @@ namespace {
 // a constant slab.
 class Grid {
  public:
-  explicit Grid(const Field& f) {
+  // `voxels`, when set, gives the samples on demand (point-based chain evaluation); `f` then
+  // gives only the grid.
+  explicit Grid(const Field& f, const RenderInput* lazy = nullptr) {
     for (int a = 0; a < 3; ++a) {
       n_[a] = f.dims[a];
       inv_spacing_[a] = 1.0 / f.spacing[a];
     }
-    if (f.type == SampleType::float32) {
+    if (lazy && lazy->voxels) {
+      voxels_ = &lazy->voxels;
+    } else if (f.type == SampleType::float32) {
       data_ = f.samples<float>();
     } else {
       copy_.resize(static_cast<std::size_t>(f.voxel_count()));
@@ -49,6 +54,7 @@ class Grid {
       f[a] = x - static_cast<double>(i0[a]);
       step[a] = n_[a] > 1 ? stride[a] : 0;
     }
+    if (voxels_) return on_demand(i0, f);
     const float* c = data_.data() + i0[0] + i0[1] * stride[1] + i0[2] * stride[2];
     auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
     auto row = [&](const float* r) { return lerp(r[0], r[step[0]], f[0]); };
@@ -57,10 +63,23 @@ class Grid {
   }
 
  private:
+  // The same trilinear blend with the eight corners computed on demand, in the same order.
+  double on_demand(const std::int64_t i0[3], const double f[3]) const {
+    auto at = [&](int di, int dj, int dk) -> double {
+      return (*voxels_)(std::min(i0[0] + di, n_[0] - 1), std::min(i0[1] + dj, n_[1] - 1),
+                        std::min(i0[2] + dk, n_[2] - 1));
+    };
+    auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
+    auto row = [&](int dj, int dk) { return lerp(at(0, dj, dk), at(1, dj, dk), f[0]); };
+    auto plane = [&](int dk) { return lerp(row(0, dk), row(1, dk), f[1]); };
+    return lerp(plane(0), plane(1), f[2]);
+  }
+
   std::int64_t n_[3];
   double inv_spacing_[3];
   std::vector<float> copy_;
   std::span<const float> data_;
+  const std::function<float(std::int64_t, std::int64_t, std::int64_t)>* voxels_ = nullptr;
 };
 
 // Clips a ray to a box: the parameter interval [t0, t1] inside it, false when it misses.
@@ -166,7 +185,7 @@ ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input, const 
           (input.gradient && input.gradient->dims == input.field->dims)) &&
          "ReferenceRenderer::render_linear(): boundary mode needs a gradient of the field's dims");
   const Field& f = *input.field;
-  const Grid field(f);
+  const Grid field(f, &input);
   std::unique_ptr<Grid> gradient;
   if (p.mode == Mode::boundary) gradient = std::make_unique<Grid>(*input.gradient);
 

@@ -1,1 +1,2 @@
 ivie_add_test(test_reference SOURCES test_reference.cpp LIBS ivie_reference)
+ivie_add_test(test_point_based SOURCES test_point_based.cpp LIBS ivie_reference ivie_filters)
