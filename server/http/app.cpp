@@ -102,29 +102,16 @@ Query query(const httplib::Request& req, std::initializer_list<const char*> allo
 int int_param(const Query& q, const std::string& name, int fallback, int lo, int hi) {
   const auto it = q.find(name);
   if (it == q.end()) return fallback;
-  const std::string& v = it->second;
-  std::size_t used = 0;
-  long x = 0;
-  try {
-    x = std::stol(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty() || x < lo || x > hi)
+  const auto x = parse_number(it->second);
+  if (!x || *x != std::floor(*x) || *x < lo || *x > hi)
     throw bad_query(name, "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  return static_cast<int>(x);
+  return static_cast<int>(*x);
 }
 
 double number_param(const std::string& name, const std::string& v) {
-  std::size_t used = 0;
-  double x = 0;
-  try {
-    x = std::stod(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (v.empty() || used != v.size() || !std::isfinite(x)) throw bad_query(name, "must be a number");
-  return x;
+  const auto x = parse_number(v);
+  if (!x) throw bad_query(name, "must be a number");
+  return *x;
 }
 
 // The boundary histogram's options from the query (the filters module's keys; `sigma` is

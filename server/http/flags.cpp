@@ -8,18 +8,24 @@
 
 namespace ivie::http {
 
-namespace {
-double number_flag(const std::string& flag, const std::string& v, double lo, double hi) {
+std::optional<double> parse_number(const std::string& v) {
   std::size_t used = 0;
   double x = 0;
   try {
     x = std::stod(v, &used);
   } catch (const std::exception&) {
-    used = 0;
+    return std::nullopt;
   }
-  if (used != v.size() || v.empty() || !std::isfinite(x) || x < lo || x > hi)
-    throw UserError("invalid_field", flag, flag + ": '" + v + "' is not a number in the allowed range");
+  if (used != v.size() || v.empty() || !std::isfinite(x)) return std::nullopt;
   return x;
+}
+
+namespace {
+double number_flag(const std::string& flag, const std::string& v, double lo, double hi) {
+  const auto x = parse_number(v);
+  if (!x || *x < lo || *x > hi)
+    throw UserError("invalid_field", flag, flag + ": '" + v + "' is not a number in the allowed range");
+  return *x;
 }
 
 // "512M", "2G", "1048576": bytes.

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 
 #include "harness.h"
 #include "protocol/scene.h"
@@ -177,7 +178,9 @@ TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
   auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
   ASSERT_EQ(r->status, 201) << r->body;
   const std::string sess = "/api/v1/sessions/" + std::string(json::parse(r->body)["id"]);
-  const auto still = c.Get(sess + "/frame");  // uploads the stack, reports the full slice count
+  ASSERT_EQ(c.Get(sess + "/frame")->status, 200);  // uploads the stack, reports the full slice count
+  c.Patch(sess, json{{"camera", {{"azimuth_deg", 34}}}}.dump(), "application/json");
+  const auto still = c.Get(sess + "/frame");  // a full-quality frame's cost without the upload
   ASSERT_EQ(still->status, 200);
   const double still_total = header_ms(still, "X-Ivie-Render-Ms") + header_ms(still, "X-Ivie-Encode-Ms");
   std::vector<double> totals, scales;
@@ -194,9 +197,17 @@ TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
   // The median frame meets the default 33 ms budget; 50% slack for a loaded 2-core machine
   // (other engineers build and test on it at the same time).
   EXPECT_LE(totals[totals.size() / 2], 1.5 * 33) << "still frame " << still_total << " ms";
-  // When a still frame itself fits the budget with room, motion must not drop to the smallest
-  // scale: the old model settled there at 2 ms of 33.
-  if (still_total < 20) EXPECT_GT(scales[scales.size() / 2], 0.177) << "still frame " << still_total << " ms";
+  // A full-quality frame's cost scaled to the fewest slices a motion frame keeps at a scale
+  // (max(16, full/8)) estimates that setting at full resolution; when it is well within the
+  // budget (20 of 33 ms: the fixed costs do not shrink with the slices), motion must not drop
+  // to the smallest scale (the old model settled at 0.177 with 2 ms of 33 used).
+  const int full = std::stoi(still->get_header_value("X-Ivie-Slices"));
+  const double floor_ms = still_total * std::min(full, std::max(16, full / 8)) / full;
+  if (floor_ms < 20) {
+    EXPECT_GT(scales[scales.size() / 2], 0.177) << "still frame " << still_total << " ms";
+  } else {
+    std::printf("note: the fewest slices at full resolution take about %.1f ms here: no scale check\n", floor_ms);
+  }
 }
 
 TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole) {
