@@ -62,6 +62,11 @@ struct RenderParams {
 
 // The data to render: the (filtered) scalar field and, for boundary mode, its gradient magnitude.
 struct RenderInput {
+  RenderInput() = default;
+  // The common case, {field} or {field, gradient}: volume-based data, no on-demand voxels.
+  RenderInput(std::shared_ptr<const Field> f, std::shared_ptr<const Field> g = nullptr)
+      : field(std::move(f)), gradient(std::move(g)) {}
+
   std::shared_ptr<const Field> field;
   std::shared_ptr<const Field> gradient;  // required for Mode::boundary, else may be null
   // Point-based chain evaluation (the paper's Figure 2a), for CPU renderers that support it

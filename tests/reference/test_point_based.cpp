@@ -37,11 +37,11 @@ TEST(PointBased, SameImageAsVolumeBasedWithFewerVoxels) {
   const filters::ChainOutput whole = volume_eval.evaluate(chain, input);
   RenderParams p = zoomed_view(*input, 5.0);
   p.point_map = whole.point_map;
-  const ReferenceImage by_volume = renderer.render_linear({whole.field, nullptr, {}}, p);
+  const ReferenceImage by_volume = renderer.render_linear({whole.field, nullptr}, p);
 
   filters::ChainEvaluator point_eval(std::size_t{1} << 28);
   filters::PointEvaluator points(point_eval, chain, input);
-  RenderInput lazy{input, nullptr, {}};
+  RenderInput lazy{input};
   lazy.voxels = [&](std::int64_t i, std::int64_t j, std::int64_t k) { return points.value(i, j, k); };
   p.point_map = points.point_map();
   const ReferenceImage by_point = renderer.render_linear(lazy, p);
