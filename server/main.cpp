@@ -22,7 +22,8 @@ fs::path default_web_root(const char* argv0) {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   const fs::path dir = ec ? fs::path(argv0).parent_path() : exe.parent_path();
-  for (const fs::path& p : {dir / "web_client", dir / "../share/ivie/web_client", fs::path(IVIE_SOURCE_ROOT) / "web_client"})
+  for (const fs::path& p : {dir / "web_client", dir / "../share/ivie/web_client",
+                            fs::path(IVIE_SOURCE_ROOT) / "web_client"})
     if (fs::is_regular_file(p / "index.html", ec)) return p;
   return {};
 }
@@ -47,11 +48,13 @@ int main(int argc, char** argv) {
 
     ivie::http::Services services{
         ivie::store::default_source(), ivie::methods::workspace_factory(),
-        ivie::pipeline::evaluator_runner(std::make_shared<ivie::filters::ChainEvaluator>(options.memory_budget / 2))};
+        ivie::pipeline::evaluator_runner(
+            std::make_shared<ivie::filters::ChainEvaluator>(options.memory_budget / 2))};
     ivie::http::App app(options, std::move(services));
     const int port = app.bind();
     std::fprintf(stderr, "ivie-server: listening on http://%s:%d/ (data root: %s, web root: %s)\n",
-                 options.host.c_str(), port, options.data_root.empty() ? "none" : options.data_root.c_str(),
+                 options.host.c_str(), port,
+                 options.data_root.empty() ? "none" : options.data_root.c_str(),
                  options.web_root.empty() ? "none" : options.web_root.c_str());
     std::thread waiter([&] {
       int sig = 0;

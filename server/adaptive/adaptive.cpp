@@ -64,7 +64,8 @@ Quality choose(const FrameCost& cost, double budget_ms, int full_slices) {
     const double fixed = cost.predict(0, s);
     const double per_slice = cost.predict(1, s) - fixed;
     if (per_slice <= 0) return fixed <= budget_ms ? full_slices : 0;
-    return static_cast<int>(std::clamp(std::floor((budget_ms - fixed) / per_slice), 0.0, double(full_slices)));
+    return static_cast<int>(
+        std::clamp(std::floor((budget_ms - fixed) / per_slice), 0.0, double(full_slices)));
   };
   // Slices first (the order): at the highest resolution where at least `least` slices
   // fit, as many as fit.

@@ -33,8 +33,8 @@ class CostModel {
 };
 
 struct Quality {
-  int slices = 0;     // explicit slice count for the renderer
-  double scale = 1;   // render resolution / requested resolution
+  int slices = 0;    // explicit slice count for the renderer
+  double scale = 1;  // render resolution / requested resolution
 };
 
 // Resolution steps of about 1/sqrt(2) in each direction: each halves the pixel count.
@@ -47,6 +47,7 @@ struct FrameCost {
   double encode_ms = 0;        // encode of the requested size
   double upscale_ms = 0;       // bilinear scale-up to the requested size (scale < 1 only)
   double megapixels = 0;       // requested size
+  // The whole frame's predicted ms (0 for the draw before its first observation).
   double predict(int slices, double scale) const;
 };
 
@@ -76,8 +77,8 @@ class CostModels {
   // The full slice count reported for (key, axis), else `estimate`.
   int full_slices(const std::string& key, int axis, int estimate) const;
   // The quality for a motion frame of `budget_ms` in total, with 10% kept for HTTP and jitter.
-  Quality choose(const std::string& key, const std::string& format, double budget_ms, int full_slices,
-                 int width, int height) const;
+  Quality choose(const std::string& key, const std::string& format, double budget_ms,
+                 int full_slices, int width, int height) const;
 
  private:
   mutable std::mutex mutex_;

@@ -15,8 +15,8 @@ namespace ivie::frames {
 // One encoded frame and how it was made (the X-Ivie-* headers).
 struct Frame {
   std::vector<std::uint8_t> bytes;  // JPEG or PNG file
-  std::string content_type;  // "image/jpeg" or "image/png"
-  std::string etag;          // quoted, from the cache key
+  std::string content_type;         // "image/jpeg" or "image/png"
+  std::string etag;                 // quoted, from the cache key
   std::string method;
   bool motion = false;
   int width = 0, height = 0;  // encoded size (the requested size)

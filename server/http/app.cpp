@@ -67,7 +67,8 @@ std::string percent_decode(const std::string& s) {
   for (std::size_t i = 0; i < s.size(); ++i) {
     if (s[i] == '+') {
       out += ' ';
-    } else if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+    } else if (s[i] == '%' && i + 2 < s.size() &&
+               std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
                std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
       out += static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16));
       i += 2;
@@ -104,7 +105,8 @@ int int_param(const Query& q, const std::string& name, int fallback, int lo, int
   if (it == q.end()) return fallback;
   const auto x = parse_number(it->second);
   if (!x || *x != std::floor(*x) || *x < lo || *x > hi)
-    throw bad_query(name, "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    throw bad_query(
+        name, "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
   return static_cast<int>(*x);
 }
 
@@ -122,13 +124,15 @@ std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Qu
     if (key == "scales") continue;
     const std::string name = key == "sigma" ? "presmooth" : key;
     if (name == "percentile" || name == "thin") {
-      if (v != "true" && v != "false" && v != "1" && v != "0") throw bad_query(key, "must be true or false");
+      if (v != "true" && v != "false" && v != "1" && v != "0")
+        throw bad_query(key, "must be true or false");
       j[name] = v == "true" || v == "1";
     } else {
       j[name] = number_param(key, v);
     }
   }
-  if (q.count("sigma") && q.count("presmooth")) throw bad_query("sigma", "sigma and presmooth are the same");
+  if (q.count("sigma") && q.count("presmooth"))
+    throw bad_query("sigma", "sigma and presmooth are the same");
   filters::BoundaryOptions o;
   try {
     o = filters::parse_boundary_options(j, "query");
@@ -137,7 +141,8 @@ std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Qu
     std::string name = e.field().substr(std::min<std::size_t>(6, e.field().size()));
     if (name == "presmooth" && q.count("sigma")) name = "sigma";
     std::string message = e.what();
-    if (const auto colon = message.find(": "); colon != std::string::npos) message = message.substr(colon + 2);
+    if (const auto colon = message.find(": "); colon != std::string::npos)
+      message = message.substr(colon + 2);
     throw bad_query(name, message);
   }
   std::vector<double> sigmas;
@@ -156,7 +161,8 @@ std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Qu
   return {o, sigmas};
 }
 
-constexpr std::initializer_list<const char*> kFrameParams = {"motion", "format", "quality", "subsampling", "t"};
+constexpr std::initializer_list<const char*> kFrameParams = {"motion", "format", "quality",
+                                                             "subsampling", "t"};
 
 pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene) {
   pipeline::FrameOptions o;
@@ -202,7 +208,8 @@ void send_frame(httplib::Response& res, const pool::Result& r, const char* sourc
   res.set_header("X-Ivie-Frame-Source", source);
   // One copy into the response: httplib's content providers stop mid-body once stop() is
   // called, which would cut the frames a graceful shutdown promises to finish.
-  res.set_content(reinterpret_cast<const char*>(f.bytes.data()), f.bytes.size(), f.content_type.c_str());
+  res.set_content(reinterpret_cast<const char*>(f.bytes.data()), f.bytes.size(),
+                  f.content_type.c_str());
 }
 
 // Equal strings, in time that does not depend on where they differ (token checks).
@@ -210,7 +217,8 @@ bool same_secret(const std::string& a, const std::string& b) {
   unsigned diff = a.size() == b.size() ? 0u : 1u;
   const std::size_t n = std::max(a.size(), b.size());
   for (std::size_t i = 0; i < n; ++i)
-    diff |= static_cast<unsigned>(i < a.size() ? a[i] : 0) ^ static_cast<unsigned>(i < b.size() ? b[i] : 0);
+    diff |= static_cast<unsigned>(i < a.size() ? a[i] : 0) ^
+            static_cast<unsigned>(i < b.size() ? b[i] : 0);
   return diff == 0;
 }
 
@@ -228,16 +236,11 @@ double resident_set_bytes() {
 }
 
 json volume_json(const VolumeInfo& v) {
-  return {{"name", v.name},
-          {"dims", v.dims},
-          {"spacing", v.spacing},
-          {"type", to_string(v.type)},
-          {"channels", v.channels},
-          {"unit", v.unit},
-          {"format", v.format},
-          {"file_type", v.file_type},
-          {"notes", v.notes},
-          {"bytes", v.bytes()}};
+  return {{"name", v.name},         {"dims", v.dims},
+          {"spacing", v.spacing},   {"type", to_string(v.type)},
+          {"channels", v.channels}, {"unit", v.unit},
+          {"format", v.format},     {"file_type", v.file_type},
+          {"notes", v.notes},       {"bytes", v.bytes()}};
 }
 
 }  // namespace
@@ -253,7 +256,8 @@ App::App(Options options, Services services)
   metrics_.counter("ivie_http_requests_total", "HTTP requests answered, by method and status");
   metrics_.histogram("ivie_http_request_seconds", "Time to answer an HTTP request",
                      {0.001, 0.005, 0.01, 0.033, 0.1, 0.2, 0.5, 1, 5});
-  metrics_.counter("ivie_frames_superseded_total", "Frame requests answered with a newer frame (latest wins)");
+  metrics_.counter("ivie_frames_superseded_total",
+                   "Frame requests answered with a newer frame (latest wins)");
   metrics_.counter("ivie_frame_cache_hits_total", "Frames served from the frame cache");
   metrics_.counter("ivie_frame_cache_misses_total", "Frame cache look-ups that missed");
   metrics_.counter("ivie_sessions_expired_total", "Sessions ended by the idle timeout");
@@ -302,11 +306,13 @@ void App::stop() { http_->stop(); }
 
 void App::janitor() {
   // Expiry granularity: a quarter of the TTL, at most one second.
-  const auto period = std::clamp(options_.session_ttl / 4, std::chrono::milliseconds(10), std::chrono::milliseconds(1000));
+  const auto period = std::clamp(options_.session_ttl / 4, std::chrono::milliseconds(10),
+                                 std::chrono::milliseconds(1000));
   std::unique_lock lock(janitor_mutex_);
   while (!janitor_wake_.wait_for(lock, period, [&] { return stopping_; })) {
     const auto gone = sessions_.expire();
-    if (!gone.empty()) metrics_.add("ivie_sessions_expired_total", {}, static_cast<double>(gone.size()));
+    if (!gone.empty())
+      metrics_.add("ivie_sessions_expired_total", {}, static_cast<double>(gone.size()));
   }
 }
 
@@ -340,15 +346,17 @@ void App::routes() {
   if (!options_.cors_origin.empty()) {
     defaults.emplace("Access-Control-Allow-Origin", options_.cors_origin);
     defaults.emplace("Vary", "Origin");
-    defaults.emplace("Access-Control-Expose-Headers",
-                     "ETag, X-Ivie-Slices, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
-                     "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Chain-Ms, X-Ivie-Partial, X-Ivie-Method, "
-                     "X-Ivie-Motion, X-Ivie-Frame-Source");
+    defaults.emplace(
+        "Access-Control-Expose-Headers",
+        "ETag, X-Ivie-Slices, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
+        "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Chain-Ms, X-Ivie-Partial, X-Ivie-Method, "
+        "X-Ivie-Motion, X-Ivie-Frame-Source");
   }
   svr.set_default_headers(defaults);
 
   if (!options_.web_root.empty() && !svr.set_mount_point("/", options_.web_root.string()))
-    throw UserError("bad_file", "--web-root", "--web-root " + options_.web_root.string() + ": not a folder");
+    throw UserError("bad_file", "--web-root",
+                    "--web-root " + options_.web_root.string() + ": not a folder");
 
   svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     t_request_start = Clock::now();
@@ -361,35 +369,42 @@ void App::routes() {
     }
     if (!options_.token.empty() && req.path.rfind("/api/", 0) == 0 &&
         !same_secret(req.get_header_value("Authorization"), "Bearer " + options_.token)) {
-      send_error(res, {401, "unauthorized", "this server needs Authorization: Bearer <token>", "Authorization"});
+      send_error(res, {401, "unauthorized", "this server needs Authorization: Bearer <token>",
+                       "Authorization"});
       return httplib::Server::HandlerResponse::Handled;
     }
     return httplib::Server::HandlerResponse::Unhandled;
   });
 
-  svr.set_exception_handler([](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+  svr.set_exception_handler([](const httplib::Request& req, httplib::Response& res,
+                               std::exception_ptr ep) {
     const HttpError e = to_http_error(ep);
-    if (e.status >= 500) std::cerr << "ivie-server: " << req.method << " " << req.path << ": " << e.message << "\n";
+    if (e.status >= 500)
+      std::cerr << "ivie-server: " << req.method << " " << req.path << ": " << e.message << "\n";
     send_error(res, e);
   });
-  svr.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
-    // Answers httplib made itself (no route, body too large, bad request line) have no body yet.
-    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    send_error(res, library_error(res.status, req.path));
-    return httplib::Server::HandlerResponse::Handled;
-  }));
+  svr.set_error_handler(
+      httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
+        // Answers httplib made itself (no route, body too large, bad request line) have no body
+        // yet.
+        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+        send_error(res, library_error(res.status, req.path));
+        return httplib::Server::HandlerResponse::Handled;
+      }));
   svr.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    const double ms = t_request_start == Clock::time_point{}
-                          ? 0.0
-                          : std::chrono::duration<double, std::milli>(Clock::now() - t_request_start).count();
+    const double ms =
+        t_request_start == Clock::time_point{}
+            ? 0.0
+            : std::chrono::duration<double, std::milli>(Clock::now() - t_request_start).count();
     t_request_start = {};
-    metrics_.add("ivie_http_requests_total", {{"method", req.method}, {"status", std::to_string(res.status)}});
+    metrics_.add("ivie_http_requests_total",
+                 {{"method", req.method}, {"status", std::to_string(res.status)}});
     metrics_.observe("ivie_http_request_seconds", {}, ms * 1e-3);
     if (!options_.log_requests) return;
     static std::mutex log_mutex;
     const std::lock_guard lock(log_mutex);
-    std::fprintf(stderr, "%s %s %d %.1fms %s\n", req.method.c_str(), req.path.c_str(), res.status, ms,
-                 session_of(req.path).c_str());
+    std::fprintf(stderr, "%s %s %d %.1fms %s\n", req.method.c_str(), req.path.c_str(), res.status,
+                 ms, session_of(req.path).c_str());
   });
 
   using Req = const httplib::Request&;
@@ -410,9 +425,8 @@ void App::routes() {
                     {"methods", protocol::known_methods()},
                     {"sessions", sessions_.size()}});
   });
-  add("GET", "/metrics", [this](Req, Res res) {
-    res.set_content(metrics_text(), "text/plain; version=0.0.4");
-  });
+  add("GET", "/metrics",
+      [this](Req, Res res) { res.set_content(metrics_text(), "text/plain; version=0.0.4"); });
   add("GET", "/api/v1/volumes", [this](Req req, Res res) {
     query(req, {});
     json list = json::array();
@@ -429,9 +443,10 @@ void App::routes() {
     pipeline::scene_channel(snap);
     const pipeline::FrameOptions opt = frame_options(q, snap.scene);
     static std::atomic<std::uint64_t> counter{0};
-    auto future = pool_.submit("render:" + std::to_string(counter++), [this, snap, opt](pool::Workspace& ws) {
-      return pool::Result{frames_.render(ws, snap, opt), snap.version};
-    });
+    auto future =
+        pool_.submit("render:" + std::to_string(counter++), [this, snap, opt](pool::Workspace& ws) {
+          return pool::Result{frames_.render(ws, snap, opt), snap.version};
+        });
     send_frame(res, future.get(), "render");
   });
   add("POST", "/api/v1/sessions", [this](Req req, Res res) {
@@ -512,8 +527,8 @@ void App::routes() {
                     {"version", snap.version}});
   });
   add("GET", std::string(kSessionPath) + "/boundary-histogram", [this](Req req, Res res) {
-    const Query q = query(req, {"threshold", "percentile", "bins", "smoothing", "sigma", "presmooth",
-                                "min_prominence", "thin", "scales"});
+    const Query q = query(req, {"threshold", "percentile", "bins", "smoothing", "sigma",
+                                "presmooth", "min_prominence", "thin", "scales"});
     const auto [options, sigmas] = boundary_query(q);
     const auto snap = sessions_.get(req.matches[1]);
     const auto f = frames_.filtered(snap);
@@ -536,7 +551,8 @@ void App::routes() {
     for (const auto& m : methods) allow += (allow.empty() ? "" : ", ") + m;
     auto refuse = [allow](Req req, Res res) {
       res.set_header("Allow", allow);
-      throw UserError("method_not_allowed", "method", req.method + " is not allowed here; use " + allow);
+      throw UserError("method_not_allowed", "method",
+                      req.method + " is not allowed here; use " + allow);
     };
     if (!methods.count("GET")) svr.Get(pattern, refuse);
     if (!methods.count("POST")) svr.Post(pattern, refuse);

@@ -26,7 +26,7 @@ namespace ivie::http {
 
 struct Options {
   std::string host = "127.0.0.1";
-  int port = 8080;  // 0: any free port (see App::bind)
+  int port = 8080;                  // 0: any free port (see App::bind)
   std::filesystem::path data_root;  // empty: only the demo volume
   std::filesystem::path web_root;   // empty: no static files
   std::string token;                // non-empty: /api/ calls need "Authorization: Bearer <token>"

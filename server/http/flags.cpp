@@ -24,7 +24,8 @@ namespace {
 double number_flag(const std::string& flag, const std::string& v, double lo, double hi) {
   const auto x = parse_number(v);
   if (!x || *x < lo || *x > hi)
-    throw UserError("invalid_field", flag, flag + ": '" + v + "' is not a number in the allowed range");
+    throw UserError("invalid_field", flag,
+                    flag + ": '" + v + "' is not a number in the allowed range");
   return *x;
 }
 
@@ -69,13 +70,18 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
       {"--port", [&](auto& f, auto& v) { o.port = static_cast<int>(number_flag(f, v, 0, 65535)); }},
       {"--data-root", [&](auto&, auto& v) { o.data_root = v; }},
       {"--web-root", [&](auto&, auto& v) { o.web_root = v; }},
-      {"--render-threads", [&](auto& f, auto& v) { o.render_threads = static_cast<int>(number_flag(f, v, 1, 64)); }},
+      {"--render-threads",
+       [&](auto& f, auto& v) { o.render_threads = static_cast<int>(number_flag(f, v, 1, 64)); }},
       {"--memory-budget", [&](auto& f, auto& v) { o.memory_budget = bytes_flag(f, v); }},
       {"--session-ttl",
        [&](auto& f, auto& v) {
-         o.session_ttl = std::chrono::milliseconds(std::llround(number_flag(f, v, 0.001, 1e7) * 1000));
+         o.session_ttl =
+             std::chrono::milliseconds(std::llround(number_flag(f, v, 0.001, 1e7) * 1000));
        }},
-      {"--max-sessions", [&](auto& f, auto& v) { o.max_sessions = static_cast<std::size_t>(number_flag(f, v, 1, 1e6)); }},
+      {"--max-sessions",
+       [&](auto& f, auto& v) {
+         o.max_sessions = static_cast<std::size_t>(number_flag(f, v, 1, 1e6));
+       }},
       {"--max-body", [&](auto& f, auto& v) { o.max_body_bytes = bytes_flag(f, v); }},
       {"--frame-cache", [&](auto& f, auto& v) { o.frame_cache_bytes = bytes_flag(f, v); }},
       {"--token", [&](auto&, auto& v) { o.token = v; }},
@@ -100,7 +106,8 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
       throw UserError("invalid_field", flag, flag + ": needs a value");
     }
     const auto it = flags.find(flag);
-    if (it == flags.end()) throw UserError("invalid_field", flag, flag + ": unknown flag (see --help)");
+    if (it == flags.end())
+      throw UserError("invalid_field", flag, flag + ": unknown flag (see --help)");
     it->second(flag, value);
   }
   return o;

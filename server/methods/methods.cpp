@@ -43,13 +43,17 @@ class GlWorkspace : public pool::Workspace {
     for (const auto& m : registry()) {
       if (m.name != name) continue;
       if (m.needs_gl && !context_)
-        throw UserError("no_gl", "render.method", "render.method: " + name + " needs OpenGL: " + gl_error_);
+        throw UserError("no_gl", "render.method",
+                        "render.method: " + name + " needs OpenGL: " + gl_error_);
       return *(renderers_[name] = m.make(context_ ? &*context_ : nullptr));
     }
-    throw UserError("unsupported", "render.method", "render.method: " + name + " is not built into this server");
+    throw UserError("unsupported", "render.method",
+                    "render.method: " + name + " is not built into this server");
   }
 
-  std::string device() const override { return context_ ? context_->renderer() : "CPU (no GL: " + gl_error_ + ")"; }
+  std::string device() const override {
+    return context_ ? context_->renderer() : "CPU (no GL: " + gl_error_ + ")";
+  }
 
  private:
   std::optional<gl::Context> context_;

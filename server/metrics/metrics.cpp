@@ -43,14 +43,16 @@ void Registry::gauge(const std::string& name, const std::string& help) {
   families_[name] = Family{"gauge", help, {}, {}};
 }
 
-void Registry::histogram(const std::string& name, const std::string& help, std::vector<double> bounds) {
+void Registry::histogram(const std::string& name, const std::string& help,
+                         std::vector<double> bounds) {
   const std::lock_guard lock(mutex_);
   families_[name] = Family{"histogram", help, std::move(bounds), {}};
 }
 
 Registry::Family& Registry::family(const std::string& name, const char* type) {
   auto it = families_.find(name);
-  assert(it != families_.end() && it->second.type == type && "metrics::family(): undeclared metric or wrong type");
+  assert(it != families_.end() && it->second.type == type &&
+         "metrics::family(): undeclared metric or wrong type");
   (void)type;
   return it->second;
 }
@@ -64,7 +66,8 @@ void Registry::set(const std::string& name, const Labels& labels, double v) {
   const std::lock_guard lock(mutex_);
   auto it = families_.find(name);
   // A counter kept elsewhere (e.g. the frame cache's hits) is mirrored here at scrape time.
-  assert(it != families_.end() && it->second.type != "histogram" && "metrics::set(): undeclared or a histogram");
+  assert(it != families_.end() && it->second.type != "histogram" &&
+         "metrics::set(): undeclared or a histogram");
   it->second.series[render_labels(labels)].value = v;
 }
 
@@ -100,7 +103,8 @@ std::string Registry::text() const {
       // The label set is stored rendered; "le" goes inside the braces.
       const std::string inner = labels.empty() ? "" : labels.substr(1, labels.size() - 2) + ",";
       for (std::size_t i = 0; i < f.bounds.size(); ++i)
-        out += name + "_bucket{" + inner + "le=\"" + number(f.bounds[i]) + "\"} " + number(s.buckets[i]) + "\n";
+        out += name + "_bucket{" + inner + "le=\"" + number(f.bounds[i]) + "\"} " +
+               number(s.buckets[i]) + "\n";
       out += name + "_bucket{" + inner + "le=\"+Inf\"} " + number(s.count) + "\n";
       out += name + "_sum" + labels + " " + number(s.sum) + "\n";
       out += name + "_count" + labels + " " + number(s.count) + "\n";

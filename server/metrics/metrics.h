@@ -31,8 +31,8 @@ class Registry {
 
  private:
   struct Series {
-    double value = 0;               // counter / gauge
-    std::vector<double> buckets;    // histogram: cumulative counts per bound
+    double value = 0;             // counter / gauge
+    std::vector<double> buckets;  // histogram: cumulative counts per bound
     double sum = 0, count = 0;
   };
   struct Family {

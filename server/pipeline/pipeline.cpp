@@ -45,22 +45,25 @@ std::vector<std::uint8_t> encode(const Image& image, const protocol::ImageSpec& 
   return imageio::encode_jpeg(image, spec.quality, imageio::parse_subsampling(spec.subsampling));
 }
 
-const char* format_name(protocol::ImageFormat f) { return f == protocol::ImageFormat::png ? "png" : "jpeg"; }
+const char* format_name(protocol::ImageFormat f) {
+  return f == protocol::ImageFormat::png ? "png" : "jpeg";
+}
 }  // namespace
 
 std::vector<std::int64_t> slice_indices(std::int64_t n, int slices) {
   assert(n >= 1 && slices >= 1 && "pipeline::slice_indices(): empty");
   std::vector<std::int64_t> out(static_cast<std::size_t>(slices), 0);
   for (int k = 1; k < slices; ++k)
-    out[static_cast<std::size_t>(k)] =
-        std::llround(static_cast<double>(k) * static_cast<double>(n - 1) / static_cast<double>(slices - 1));
+    out[static_cast<std::size_t>(k)] = std::llround(
+        static_cast<double>(k) * static_cast<double>(n - 1) / static_cast<double>(slices - 1));
   return out;
 }
 
 namespace {
 // The key of a chain (or of its first `count` stages) on an input field.
 std::string chain_key(const Field& input, const filters::Chain& chain, std::size_t count) {
-  const filters::Chain prefix(chain.begin(), chain.begin() + static_cast<std::ptrdiff_t>(std::min(count, chain.size())));
+  const filters::Chain prefix(
+      chain.begin(), chain.begin() + static_cast<std::ptrdiff_t>(std::min(count, chain.size())));
   return std::to_string(input.id) + "|" + filters::to_json(prefix).dump();
 }
 
@@ -88,15 +91,18 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
   struct State {
     std::mutex mutex;
     std::deque<std::pair<std::uint64_t, std::shared_ptr<const Field>>> gradients;  // newest first
-    std::map<std::string, double> stage_ms;  // chain_key of a prefix -> the time its last stage took
-    std::map<std::string, std::shared_future<filters::ChainOutput>> background;  // whole outputs running
-    std::map<std::string, bool> done;        // chain_key -> the whole output has been computed
+    std::map<std::string, double>
+        stage_ms;  // chain_key of a prefix -> the time its last stage took
+    std::map<std::string, std::shared_future<filters::ChainOutput>>
+        background;                           // whole outputs running
+    std::map<std::string, bool> done;         // chain_key -> the whole output has been computed
     std::map<std::string, Filtered> partial;  // chain_key|axis|slices -> a motion frame's slices
   };
   auto state = std::make_shared<State>();
 
   // Records the compute times of the stages computed now; the times of every stage shown.
-  auto times = [state](const Field& input, const filters::Chain& chain, const std::vector<filters::StageTiming>& t) {
+  auto times = [state](const Field& input, const filters::Chain& chain,
+                       const std::vector<filters::StageTiming>& t) {
     std::vector<std::optional<double>> out(chain.size());
     const std::lock_guard lock(state->mutex);
     for (const auto& s : t) {
@@ -109,14 +115,16 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
   };
 
   ChainRunner runner;
-  runner.full = [evaluator, state, times](const Volume& volume, int channel, const filters::Chain& chain,
-                                          bool need_gradient) {
+  runner.full = [evaluator, state, times](const Volume& volume, int channel,
+                                          const filters::Chain& chain, bool need_gradient) {
     const auto& input = volume.channels.at(static_cast<std::size_t>(channel));
     filters::ChainOutput out = evaluator->evaluate(chain, input);
     Filtered f{out.field, out.point_map, nullptr, 0.0, times(*input, chain, out.timings), false};
     for (const auto& t : out.timings) f.ms += t.ms;
     const std::string key = chain_key(*input, chain, chain.size());
     const std::lock_guard lock(state->mutex);
+    if (state->done.size() > 1024)
+      state->done.clear();  // a bound: forgetting only costs a partial frame
     state->done[key] = true;
     state->background.erase(key);
     std::erase_if(state->partial, [&](const auto& p) { return p.first.starts_with(key + "|"); });
@@ -132,8 +140,9 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     }
     return f;
   };
-  runner.partial = [evaluator, state](const Volume& volume, int channel, const filters::Chain& chain,
-                                             int axis, int slices) -> std::optional<Filtered> {
+  runner.partial = [evaluator, state](const Volume& volume, int channel,
+                                      const filters::Chain& chain, int axis,
+                                      int slices) -> std::optional<Filtered> {
     if (filters::voxel_stages(chain).empty() || slices < 2) return std::nullopt;
     const auto& input = volume.channels.at(static_cast<std::size_t>(channel));
     const std::string key = chain_key(*input, chain, chain.size());
@@ -168,9 +177,12 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     for (std::size_t k = 0; k < at.size();) {
       std::size_t e = k + 1;
       while (e < at.size() && at[e] <= at[e - 1] + 1) ++e;
-      const filters::SliceOutput out = evaluator->evaluate_slices(chain, input, axis, at[k], at[e - 1] + 1);
-      assert(out.slab->type == SampleType::float32 && "pipeline::partial(): a voxel stage's slab is float32");
-      for (std::size_t i = k; i < e; ++i) copy_layer(*out.slab, at[i] - out.lo, field, static_cast<std::int64_t>(i), axis);
+      const filters::SliceOutput out =
+          evaluator->evaluate_slices(chain, input, axis, at[k], at[e - 1] + 1);
+      assert(out.slab->type == SampleType::float32 &&
+             "pipeline::partial(): a voxel stage's slab is float32");
+      for (std::size_t i = k; i < e; ++i)
+        copy_layer(*out.slab, at[i] - out.lo, field, static_cast<std::int64_t>(i), axis);
       if (k == 0) f.point_map = out.point_map;
       for (const auto& t : out.timings) f.ms += t.ms;
       k = e;
@@ -187,12 +199,14 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
 const Field& scene_channel(const session::Snapshot& s) {
   const int c = s.scene.volume.channel;
   if (c < 0 || c >= s.volume->channel_count())
-    throw field_error("volume.channel", "the volume has " + std::to_string(s.volume->channel_count()) +
-                                            " channel(s); channel " + std::to_string(c) + " does not exist");
+    throw field_error("volume.channel",
+                      "the volume has " + std::to_string(s.volume->channel_count()) +
+                          " channel(s); channel " + std::to_string(c) + " does not exist");
   return s.volume->channel(c);
 }
 
-FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes, prometheus::Registry& metrics)
+FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes,
+                           prometheus::Registry& metrics)
     : chain_(std::move(chain)), cache_(cache_bytes), metrics_(metrics) {
   metrics_.counter("ivie_frames_total", "Frames rendered, by method and mode (motion or still)");
   metrics_.histogram("ivie_frame_render_seconds", "Render time of a frame, readback included",
@@ -214,11 +228,13 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
   p.model_key = method + "|" + s.volume->name + "|" + std::to_string(s.scene.volume.channel);
   p.axis = view_axis(p.params.camera);
   // What the renderer drew for slices = 0 along this axis; one slice per voxel until then.
-  p.full = models_.full_slices(p.model_key, p.axis, static_cast<int>(f.dims[static_cast<std::size_t>(p.axis)]));
+  p.full = models_.full_slices(p.model_key, p.axis,
+                               static_cast<int>(f.dims[static_cast<std::size_t>(p.axis)]));
   if (o.motion) {
-    p.quality = models_.choose(p.model_key, format_name(o.image.format), s.settings.motion_budget_ms, p.full,
-                               o.image.width, o.image.height);
-    if (s.scene.render.slices > 0) p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
+    p.quality = models_.choose(p.model_key, format_name(o.image.format),
+                               s.settings.motion_budget_ms, p.full, o.image.width, o.image.height);
+    if (s.scene.render.slices > 0)
+      p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
   } else {
     p.quality = {s.scene.render.slices, 1.0};
   }
@@ -226,21 +242,26 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
   protocol::Scene shown = s.scene;
   shown.image = o.image;
   p.key = protocol::to_json(shown).dump() + "|field " + std::to_string(f.id) + "|" +
-          (o.motion ? "motion " + std::to_string(p.quality.slices) + " " + std::to_string(p.quality.scale)
+          (o.motion ? "motion " + std::to_string(p.quality.slices) + " " +
+                          std::to_string(p.quality.scale)
                     : "still");
   return p;
 }
 
-std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o) const { return plan(s, o).key; }
+std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o) const {
+  return plan(s, o).key;
+}
 
 pool::FramePtr FrameService::cached(const std::string& key) { return cache_.find(key); }
 
 Filtered FrameService::filtered(const session::Snapshot& s) const {
   scene_channel(s);
-  return chain_.full(*s.volume, s.scene.volume.channel, s.scene.chain, s.scene.render.mode == Mode::boundary);
+  return chain_.full(*s.volume, s.scene.volume.channel, s.scene.chain,
+                     s.scene.render.mode == Mode::boundary);
 }
 
-pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot& s, const FrameOptions& o) {
+pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot& s,
+                                    const FrameOptions& o) {
   Plan p = plan(s, o);
   if (auto hit = cache_.find(p.key)) return hit;
   const std::string& method = s.scene.render.method;
@@ -248,22 +269,23 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
 
   // A motion frame right after a chain edit: only the slices it draws (slice-based methods).
   std::optional<Filtered> partial;
-  if (o.motion && chain_.partial && method != "reference" && s.scene.render.mode != Mode::boundary)
-  {
+  if (o.motion && chain_.partial && method != "reference" &&
+      s.scene.render.mode != Mode::boundary) {
     // The frame is a stand-in shown while the whole output computes. Each of its slices costs
     // the chain on that layer and its halo (1 + 2h layers), so it pays only for few slices: at
     // most the model's slice floor and an eighth of the layers (cheaper than the whole for
     // halos up to 3 layers).
     const auto layers = scene_channel(s).dims[static_cast<std::size_t>(p.axis)];
-    const int n = std::min({p.quality.slices > 0 ? p.quality.slices : p.full, adaptive::min_slices(p.full),
-                            static_cast<int>(layers / 8)});
+    const int n = std::min({p.quality.slices > 0 ? p.quality.slices : p.full,
+                            adaptive::min_slices(p.full), static_cast<int>(layers / 8)});
     partial = chain_.partial(*s.volume, s.scene.volume.channel, s.scene.chain, p.axis, n);
   }
   const Filtered in = partial ? std::move(*partial) : filtered(s);
   p.params.point_map = in.point_map;
   // One slice on each layer of the partial field (the slices computed): its layers span the box
   // as the renderer spreads its slices over it.
-  if (in.partial) p.params.slices = static_cast<int>(in.field->dims[static_cast<std::size_t>(p.axis)]);
+  if (in.partial)
+    p.params.slices = static_cast<int>(in.field->dims[static_cast<std::size_t>(p.axis)]);
   const int w = o.image.width, h = o.image.height;
   p.params.width = std::max(1, static_cast<int>(std::lround(w * p.quality.scale)));
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));
@@ -290,14 +312,17 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->partial = in.partial;
 
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
-  if (!o.motion && s.scene.render.slices == 0 && !in.partial) models_.observe_full(p.model_key, p.axis, r.slices);
-  models_.observe(p.model_key, format_name(o.image.format),
-                  {r.slices, render_mp, w * static_cast<double>(h) * 1e-6, r.render_ms - r.readback_ms,
-                   r.readback_ms, upscale_ms, frame->encode_ms - upscale_ms});
+  if (!o.motion && s.scene.render.slices == 0 && !in.partial)
+    models_.observe_full(p.model_key, p.axis, r.slices);
+  models_.observe(
+      p.model_key, format_name(o.image.format),
+      {r.slices, render_mp, w * static_cast<double>(h) * 1e-6, r.render_ms - r.readback_ms,
+       r.readback_ms, upscale_ms, frame->encode_ms - upscale_ms});
   const prometheus::Labels labels = {{"method", method}, {"mode", o.motion ? "motion" : "still"}};
   metrics_.add("ivie_frames_total", labels);
   metrics_.observe("ivie_frame_render_seconds", labels, r.render_ms * 1e-3);
-  metrics_.observe("ivie_frame_encode_seconds", {{"format", format_name(o.image.format)}}, frame->encode_ms * 1e-3);
+  metrics_.observe("ivie_frame_encode_seconds", {{"format", format_name(o.image.format)}},
+                   frame->encode_ms * 1e-3);
   metrics_.observe("ivie_frame_chain_seconds", {}, in.ms * 1e-3);
   // A partial frame is not what this key shows once the whole chain output is ready.
   if (!in.partial) cache_.insert(p.key, frame);
@@ -305,7 +330,8 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
 }
 
 template <class T>
-std::shared_ptr<const T> FrameService::Recent<T>::get(const std::string& key, const std::function<T()>& make) {
+std::shared_ptr<const T> FrameService::Recent<T>::get(const std::string& key,
+                                                      const std::function<T()>& make) {
   {
     const std::lock_guard lock(mutex);
     for (const auto& [k, v] : items)
@@ -324,7 +350,8 @@ std::vector<std::uint64_t> FrameService::histogram(const Field& f, int bins) {
                           [&] { return pipeline::histogram(f, bins, f.range[0], f.range[1]); });
 }
 
-nlohmann::json FrameService::boundary_histogram(const Field& f, const filters::BoundaryOptions& options,
+nlohmann::json FrameService::boundary_histogram(const Field& f,
+                                                const filters::BoundaryOptions& options,
                                                 const std::vector<double>& sigmas) {
   nlohmann::json key = {f.id, filters::to_json(options), sigmas};
   return *boundary_.get(key.dump(), [&] {
@@ -335,7 +362,8 @@ nlohmann::json FrameService::boundary_histogram(const Field& f, const filters::B
     }
     // Several scales: the first is also the answer's top level (what a single-scale client reads).
     nlohmann::json scales = nlohmann::json::array();
-    for (const auto& h : filters::boundary_histograms(f, options, sigmas)) scales.push_back(filters::to_json(h));
+    for (const auto& h : filters::boundary_histograms(f, options, sigmas))
+      scales.push_back(filters::to_json(h));
     out.update(scales.at(0));
     out["scales"] = scales;
     return out;
@@ -354,7 +382,8 @@ Image resize_bilinear(const Image& src, int w, int h) {
     for (int x = 0; x < n_out; ++x) {
       const double f = std::clamp((x + 0.5) * s - 0.5, 0.0, n_in - 1.0);
       const int i0 = std::min(static_cast<int>(f), n_in - 1);
-      out[static_cast<std::size_t>(x)] = {i0, std::min(i0 + 1, n_in - 1), static_cast<int>(std::lround((f - i0) * 256))};
+      out[static_cast<std::size_t>(x)] = {i0, std::min(i0 + 1, n_in - 1),
+                                          static_cast<int>(std::lround((f - i0) * 256))};
     }
     return out;
   };
@@ -379,7 +408,8 @@ Image resize_bilinear(const Image& src, int w, int h) {
 
 namespace {
 template <class T>
-void count_into(std::span<const T> samples, std::vector<std::uint64_t>& counts, double lo, double hi) {
+void count_into(std::span<const T> samples, std::vector<std::uint64_t>& counts, double lo,
+                double hi) {
   const double n = static_cast<double>(counts.size());
   const double scale = hi > lo ? n / (hi - lo) : 0.0;
   const auto last = static_cast<std::int64_t>(counts.size()) - 1;
@@ -393,9 +423,15 @@ void count_into(std::span<const T> samples, std::vector<std::uint64_t>& counts, 
 std::vector<std::uint64_t> histogram(const Field& f, int bins, double lo, double hi) {
   std::vector<std::uint64_t> counts(static_cast<std::size_t>(std::max(bins, 1)), 0);
   switch (f.type) {
-    case SampleType::uint8: count_into(f.samples<std::uint8_t>(), counts, lo, hi); break;
-    case SampleType::uint16: count_into(f.samples<std::uint16_t>(), counts, lo, hi); break;
-    case SampleType::float32: count_into(f.samples<float>(), counts, lo, hi); break;
+    case SampleType::uint8:
+      count_into(f.samples<std::uint8_t>(), counts, lo, hi);
+      break;
+    case SampleType::uint16:
+      count_into(f.samples<std::uint16_t>(), counts, lo, hi);
+      break;
+    case SampleType::float32:
+      count_into(f.samples<float>(), counts, lo, hi);
+      break;
   }
   return counts;
 }

@@ -44,13 +44,15 @@ struct Filtered {
 // Evaluates chains on a volume's channel (thread-safe; the filters module caches results).
 struct ChainRunner {
   // The whole output.
-  std::function<Filtered(const Volume& volume, int channel, const filters::Chain& chain, bool need_gradient)> full;
+  std::function<Filtered(const Volume& volume, int channel, const filters::Chain& chain,
+                         bool need_gradient)>
+      full;
   // For a motion frame of `slices` slices along `axis`: the output on only those slices (the
   // field has `slices` layers along `axis` and the volume's box) while the whole output is
   // computed in the background. Nothing when the whole output is ready or cheap (no stage looks
   // at neighbours). Empty: motion frames always use `full`.
-  std::function<std::optional<Filtered>(const Volume& volume, int channel, const filters::Chain& chain, int axis,
-                                        int slices)>
+  std::function<std::optional<Filtered>(const Volume& volume, int channel,
+                                        const filters::Chain& chain, int axis, int slices)>
       partial;
 };
 

@@ -47,14 +47,16 @@ void check_id(const std::string& id) {
 SessionTable::SessionTable(std::size_t max_sessions, std::chrono::milliseconds ttl)
     : max_(max_sessions), ttl_(ttl) {}
 
-Snapshot SessionTable::create(protocol::Scene scene, Settings settings, std::shared_ptr<const Volume> volume) {
+Snapshot SessionTable::create(protocol::Scene scene, Settings settings,
+                              std::shared_ptr<const Volume> volume) {
   auto e = std::make_shared<Entry>();
   e->state = Snapshot{random_id(), std::move(scene), 1, settings, std::move(volume)};
   e->last_used = Clock::now();
   const std::lock_guard lock(mutex_);
   if (sessions_.size() >= max_)
     throw UserError("too_many_sessions", "",
-                    "the server already has " + std::to_string(max_) + " sessions (--max-sessions); retry later");
+                    "the server already has " + std::to_string(max_) +
+                        " sessions (--max-sessions); retry later");
   sessions_[e->state.id] = e;
   return e->state;
 }
@@ -63,7 +65,8 @@ std::shared_ptr<SessionTable::Entry> SessionTable::find(const std::string& id) {
   check_id(id);
   const std::lock_guard lock(mutex_);
   auto it = sessions_.find(id);
-  if (it == sessions_.end()) throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
+  if (it == sessions_.end())
+    throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
   it->second->last_used = Clock::now();
   return it->second;
 }
@@ -93,7 +96,8 @@ Snapshot SessionTable::update(const std::string& id, const std::function<void(Sn
 void SessionTable::erase(const std::string& id) {
   check_id(id);
   const std::lock_guard lock(mutex_);
-  if (sessions_.erase(id) == 0) throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
+  if (sessions_.erase(id) == 0)
+    throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
 }
 
 std::vector<std::string> SessionTable::expire(Clock::time_point now) {

@@ -44,14 +44,18 @@ void check_data_files(const fs::path& root, const VolumeInfo& info, const std::s
     const fs::path p = fs::weakly_canonical(fs::absolute(f), ec);
     if (ec || !inside(root, p))
       throw UserError("forbidden", kField,
-                      std::string(kField) + ": '" + name + "' reads its samples from a file outside the data root");
+                      std::string(kField) + ": '" + name +
+                          "' reads its samples from a file outside the data root");
   }
 }
 }  // namespace
 
 VolumeSource default_source() {
-  return {[](const fs::path& p, std::size_t budget) { return load_volume(p.string(), LoadOptions{budget}); },
-          [](const fs::path& p) { return probe_volume(p.string()); }, [] { return make_demo_volume(); }};
+  return {[](const fs::path& p, std::size_t budget) {
+            return load_volume(p.string(), LoadOptions{budget});
+          },
+          [](const fs::path& p) { return probe_volume(p.string()); },
+          [] { return make_demo_volume(); }};
 }
 
 VolumeStore::VolumeStore(fs::path data_root, std::size_t memory_budget, VolumeSource source)
@@ -60,7 +64,8 @@ VolumeStore::VolumeStore(fs::path data_root, std::size_t memory_budget, VolumeSo
     std::error_code ec;
     root_ = fs::weakly_canonical(fs::absolute(data_root), ec);
     if (ec || !fs::is_directory(root_))
-      throw UserError("bad_file", "--data-root", "--data-root " + data_root.string() + ": not a folder");
+      throw UserError("bad_file", "--data-root",
+                      "--data-root " + data_root.string() + ": not a folder");
   }
 }
 
@@ -69,12 +74,16 @@ fs::path VolumeStore::resolve(const std::string& name) const {
   const fs::path rel(name);
   if (rel.is_absolute() || rel.has_root_name())
     throw UserError("forbidden", kField, std::string(kField) + ": absolute paths are not allowed");
-  if (root_.empty()) throw UserError("not_found", kField, std::string(kField) + ": no such volume '" + name + "' (the server has no --data-root)");
+  if (root_.empty())
+    throw UserError(
+        "not_found", kField,
+        std::string(kField) + ": no such volume '" + name + "' (the server has no --data-root)");
   std::error_code ec;
   // weakly_canonical follows symlinks and removes "..": what is left must still be inside.
   const fs::path p = fs::weakly_canonical(root_ / rel, ec);
   if (ec || !inside(root_, p))
-    throw UserError("forbidden", kField, std::string(kField) + ": '" + name + "' is outside the data root");
+    throw UserError("forbidden", kField,
+                    std::string(kField) + ": '" + name + "' is outside the data root");
   if (!fs::is_regular_file(p, ec))
     throw UserError("not_found", kField, std::string(kField) + ": no such volume '" + name + "'");
   return p;
@@ -119,9 +128,11 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
   } catch (const UserError& e) {
     // The loaders name the file by its absolute path: name the field, and not the server's folders.
     std::string message = e.what();
-    for (auto at = message.find(path.string()); !path.empty() && at != std::string::npos; at = message.find(path.string()))
+    for (auto at = message.find(path.string()); !path.empty() && at != std::string::npos;
+         at = message.find(path.string()))
       message.replace(at, path.string().size(), "'" + name + "'");
-    throw UserError(e.code(), kField, e.field() == kField ? message : std::string(kField) + ": " + message);
+    throw UserError(e.code(), kField,
+                    e.field() == kField ? message : std::string(kField) + ": " + message);
   }
 }
 
@@ -160,7 +171,8 @@ std::vector<VolumeInfo> VolumeStore::list() {
   out.push_back(std::move(demo));
   if (root_.empty()) return out;
   std::error_code ec;
-  for (auto it = fs::recursive_directory_iterator(root_, fs::directory_options::skip_permission_denied, ec);
+  for (auto it = fs::recursive_directory_iterator(
+           root_, fs::directory_options::skip_permission_denied, ec);
        !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (!it->is_regular_file(ec)) continue;
     // Lexical: fs::relative would follow a symlink and list it under its target's name.
@@ -174,7 +186,8 @@ std::vector<VolumeInfo> VolumeStore::list() {
       // Not a volume (a README, a checksum list) or outside the root: not listed.
     }
   }
-  std::sort(out.begin() + 1, out.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  std::sort(out.begin() + 1, out.end(),
+            [](const auto& a, const auto& b) { return a.name < b.name; });
   return out;
 }
 

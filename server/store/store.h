@@ -63,8 +63,8 @@ class VolumeStore {
   std::filesystem::path root_;  // weakly canonical; empty when there is no data root
   std::size_t budget_;
   VolumeSource source_;
-  mutable std::mutex mutex_;   // guards entries_, lru_, resident_
-  std::mutex load_mutex_;      // serialises loads so two sessions never load one file twice
+  mutable std::mutex mutex_;  // guards entries_, lru_, resident_
+  std::mutex load_mutex_;     // serialises loads so two sessions never load one file twice
   std::map<std::string, Entry> entries_;
   std::list<std::string> lru_;  // front = most recently used
   std::size_t resident_ = 0;

@@ -25,7 +25,8 @@ inline Volume ramp_volume(Dims dims, const std::string& name) {
   for (std::int64_t k = 0; k < dims[2]; ++k)
     for (std::int64_t j = 0; j < dims[1]; ++j)
       for (std::int64_t i = 0; i < dims[0]; ++i)
-        s[static_cast<std::size_t>((k * dims[1] + j) * dims[0] + i)] = static_cast<std::uint8_t>((i + j + k) % 256);
+        s[static_cast<std::size_t>((k * dims[1] + j) * dims[0] + i)] =
+            static_cast<std::uint8_t>((i + j + k) % 256);
   finish_field(f);
   Volume v;
   v.name = name;
@@ -40,7 +41,8 @@ inline store::VolumeSource fake_source() {
     std::string magic;
     Dims d{0, 0, 0};
     in >> magic >> d[0] >> d[1] >> d[2];
-    if (magic != "FAKE" || d[0] < 1 || d[1] < 1 || d[2] < 1) throw file_error(p.string(), "not a fake volume");
+    if (magic != "FAKE" || d[0] < 1 || d[1] < 1 || d[2] < 1)
+      throw file_error(p.string(), "not a fake volume");
     return d;
   };
   store::VolumeSource src;
@@ -50,7 +52,9 @@ inline store::VolumeSource fake_source() {
     info.format = "fake";
     return info;
   };
-  src.load = [read](const std::filesystem::path& p, std::size_t) { return ramp_volume(read(p), p.filename().string()); };
+  src.load = [read](const std::filesystem::path& p, std::size_t) {
+    return ramp_volume(read(p), p.filename().string());
+  };
   src.demo = [] { return ramp_volume({24, 24, 64}, "demo"); };
   return src;
 }
@@ -68,7 +72,8 @@ class FakeRenderer : public Renderer {
   FakeRenderer(FakeStats& stats, double ms_per_slice_mp) : stats_(stats), cost_(ms_per_slice_mp) {}
   RenderResult render(const RenderInput& in, const RenderParams& p) override {
     const int now = ++stats_.running;
-    for (int m = stats_.max_running; now > m && !stats_.max_running.compare_exchange_weak(m, now);) {
+    for (int m = stats_.max_running;
+         now > m && !stats_.max_running.compare_exchange_weak(m, now);) {
     }
     RenderResult r;
     r.slices = p.slices > 0 ? p.slices : static_cast<int>(in.field->dims[2]);
@@ -94,7 +99,8 @@ class FakeWorkspace : public pool::Workspace {
  public:
   FakeWorkspace(FakeStats& stats, double cost) : renderer_(stats, cost) {}
   Renderer& renderer(const std::string& method) override {
-    if (method != "slices2d") throw UserError("unsupported", "render.method", "fake: only slices2d");
+    if (method != "slices2d")
+      throw UserError("unsupported", "render.method", "fake: only slices2d");
     return renderer_;
   }
   std::string device() const override { return "fake device"; }
@@ -107,7 +113,8 @@ class FakeWorkspace : public pool::Workspace {
 inline pipeline::ChainRunner identity_chain() {
   pipeline::ChainRunner r;
   r.full = [](const Volume& v, int channel, const filters::Chain&, bool) {
-    return pipeline::Filtered{v.channels.at(static_cast<std::size_t>(channel)), {}, nullptr, 0.0, {}, false};
+    return pipeline::Filtered{
+        v.channels.at(static_cast<std::size_t>(channel)), {}, nullptr, 0.0, {}, false};
   };
   return r;
 }
@@ -115,7 +122,8 @@ inline pipeline::ChainRunner identity_chain() {
 // A server on a free loopback port, serving from a thread; stopped and joined on destruction.
 class Running {
  public:
-  Running(http::Options o, http::Services s) : app_(std::make_unique<http::App>(adjust(std::move(o)), std::move(s))) {
+  Running(http::Options o, http::Services s)
+      : app_(std::make_unique<http::App>(adjust(std::move(o)), std::move(s))) {
     port_ = app_->bind();
     thread_ = std::thread([this] { app_->serve(); });
   }
@@ -146,7 +154,8 @@ class Running {
 
 // Services with the fake renderer.
 inline http::Services fake_services(FakeStats& stats, double cost = 20.0) {
-  return {fake_source(), [&stats, cost] { return std::make_unique<FakeWorkspace>(stats, cost); }, identity_chain()};
+  return {fake_source(), [&stats, cost] { return std::make_unique<FakeWorkspace>(stats, cost); },
+          identity_chain()};
 }
 
 }  // namespace ivie::test

@@ -40,7 +40,8 @@ std::string error_field(const httplib::Result& r, int status) {
   EXPECT_EQ(r->status, status) << r->body;
   EXPECT_EQ(r->get_header_value("Content-Type"), "application/json");
   const json j = json::parse(r->body);
-  EXPECT_TRUE(j["error"]["message"].is_string() && !j["error"]["message"].get<std::string>().empty());
+  EXPECT_TRUE(j["error"]["message"].is_string() &&
+              !j["error"]["message"].get<std::string>().empty());
   EXPECT_TRUE(j["error"]["code"].is_string());
   return j["error"]["field"];
 }
@@ -79,8 +80,9 @@ TEST_F(Http, HealthzAndMetrics) {
   auto m = c.Get("/metrics");
   ASSERT_TRUE(m);
   EXPECT_EQ(m->status, 200);
-  for (const char* line : {"ivie_frames_total{method=\"slices2d\",mode=\"still\"} 1", "ivie_sessions 1",
-                           "# TYPE ivie_frame_render_seconds histogram", "ivie_frame_encode_seconds_count{format=\"jpeg\"} 1",
+  for (const char* line : {"ivie_frames_total{method=\"slices2d\",mode=\"still\"} 1",
+                           "ivie_sessions 1", "# TYPE ivie_frame_render_seconds histogram",
+                           "ivie_frame_encode_seconds_count{format=\"jpeg\"} 1",
                            "ivie_volumes_loaded 1", "ivie_memory_budget_bytes"})
     EXPECT_NE(m->body.find(line), std::string::npos) << line << "\n" << m->body;
 }
@@ -105,7 +107,8 @@ TEST_F(Http, VolumesListsTheDataRootAndDemo) {
 TEST_F(Http, SessionLifecycle) {
   test::Running s(options(), test::fake_services(stats));
   auto c = s.client();
-  const std::string id = create(c, {{"volume", {{"path", "sub/b.vol"}}}, {"camera", {{"azimuth_deg", 10}}}});
+  const std::string id =
+      create(c, {{"volume", {{"path", "sub/b.vol"}}}, {"camera", {{"azimuth_deg", 10}}}});
   EXPECT_EQ(id.size(), 32u);
   EXPECT_NE(id, create(c, kSmall));  // ids are random, not counters
   auto g = c.Get("/api/v1/sessions/" + id);
@@ -113,7 +116,8 @@ TEST_F(Http, SessionLifecycle) {
   EXPECT_EQ(body(g)["camera"]["azimuth_deg"], 10);
   EXPECT_EQ(body(g)["volume"]["path"], "sub/b.vol");
   EXPECT_EQ(g->get_header_value("X-Ivie-Scene-Version"), "1");
-  auto p = c.Patch("/api/v1/sessions/" + id, R"({"camera": {"azimuth_deg": 50}, "session": {"motion_budget_ms": 12}})",
+  auto p = c.Patch("/api/v1/sessions/" + id,
+                   R"({"camera": {"azimuth_deg": 50}, "session": {"motion_budget_ms": 12}})",
                    "application/json");
   ASSERT_EQ(p->status, 200) << p->body;
   EXPECT_EQ(body(p)["version"], 2);
@@ -133,7 +137,8 @@ TEST_F(Http, FrameDecodesToTheRequestedSizeWithHeaders) {
   auto r = c.Get("/api/v1/sessions/" + id + "/frame");
   ASSERT_EQ(r->status, 200);
   EXPECT_EQ(r->get_header_value("Content-Type"), "image/jpeg");
-  const Image jpg = imageio::decode_jpeg({reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+  const Image jpg =
+      imageio::decode_jpeg({reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
   EXPECT_EQ(jpg.width, 96);
   EXPECT_EQ(jpg.height, 64);
   EXPECT_EQ(r->get_header_value("X-Ivie-Slices"), "64");  // the fake's full quality: nz
@@ -144,13 +149,17 @@ TEST_F(Http, FrameDecodesToTheRequestedSizeWithHeaders) {
   auto png = c.Get("/api/v1/sessions/" + id + "/frame?format=png");
   ASSERT_EQ(png->status, 200);
   EXPECT_EQ(png->get_header_value("Content-Type"), "image/png");
-  const Image lossless = imageio::decode_png({reinterpret_cast<const std::uint8_t*>(png->body.data()), png->body.size()});
+  const Image lossless = imageio::decode_png(
+      {reinterpret_cast<const std::uint8_t*>(png->body.data()), png->body.size()});
   ASSERT_EQ(lossless.width, 96);
   EXPECT_EQ(lossless.pixel(5, 5)[0], 64);  // the fake paints slices mod 256, exactly (PNG)
   // The stateless endpoint renders the same scene to the same pixels.
-  auto st = c.Post("/api/v1/render?format=png", json{{"image", {{"width", 96}, {"height", 64}}}}.dump(), "application/json");
+  auto st = c.Post("/api/v1/render?format=png",
+                   json{{"image", {{"width", 96}, {"height", 64}}}}.dump(), "application/json");
   ASSERT_EQ(st->status, 200) << st->body;
-  EXPECT_EQ(imageio::decode_png({reinterpret_cast<const std::uint8_t*>(st->body.data()), st->body.size()}), lossless);
+  EXPECT_EQ(imageio::decode_png(
+                {reinterpret_cast<const std::uint8_t*>(st->body.data()), st->body.size()}),
+            lossless);
 }
 
 TEST_F(Http, ETagGives304AndTheCacheSkipsRendering) {
@@ -186,7 +195,8 @@ TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {
   // leaves room for ~5 slices at full size: below the 16-slice floor, so the scale drops too.
   test::Running s(options(), test::fake_services(stats, 200.0));
   auto c = s.client();
-  const std::string id = create(c, {{"image", {{"width", 128}, {"height", 128}}}, {"session", {{"motion_budget_ms", 20}}}});
+  const std::string id = create(
+      c, {{"image", {{"width", 128}, {"height", 128}}}, {"session", {{"motion_budget_ms", 20}}}});
   const std::string url = "/api/v1/sessions/" + id + "/frame";
   auto still = c.Get(url);
   ASSERT_EQ(still->status, 200);
@@ -195,7 +205,8 @@ TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {
   // Motion frames of changing views (each PATCH a new scene, so no cache): the model learns
   // from the first ones; from the third on every frame must meet the budget.
   for (int i = 0; i < 6; ++i) {
-    c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", 10 * i}}}}.dump(), "application/json");
+    c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", 10 * i}}}}.dump(),
+            "application/json");
     auto m = c.Get(url + "?motion=1");
     ASSERT_EQ(m->status, 200);
     const int slices = std::stoi(m->get_header_value("X-Ivie-Slices"));
@@ -203,7 +214,8 @@ TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {
     const double scale = std::stod(m->get_header_value("X-Ivie-Scale"));
     EXPECT_LT(slices, still_slices);
     EXPECT_LT(ms, still_ms);
-    const Image img = imageio::decode_jpeg({reinterpret_cast<const std::uint8_t*>(m->body.data()), m->body.size()});
+    const Image img = imageio::decode_jpeg(
+        {reinterpret_cast<const std::uint8_t*>(m->body.data()), m->body.size()});
     EXPECT_EQ(img.width, 128);  // scaled back up to the requested size
     if (i >= 2) {
       EXPECT_LE(ms, 20.0) << "frame " << i << " slices " << slices << " scale " << scale;
@@ -227,14 +239,20 @@ TEST_F(Http, LatestWinsUnderABurstOfPatches) {
   std::vector<std::string> versions(kBurst);
   auto c = s.client();
   for (int i = 0; i < kBurst; ++i) {
-    ASSERT_EQ(c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", i}}}}.dump(), "application/json")->status, 200);
-    gets.emplace_back([&, i] { versions[static_cast<std::size_t>(i)] = s.client().Get(url)->get_header_value("X-Ivie-Scene-Version"); });
+    ASSERT_EQ(c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", i}}}}.dump(),
+                      "application/json")
+                  ->status,
+              200);
+    gets.emplace_back([&, i] {
+      versions[static_cast<std::size_t>(i)] =
+          s.client().Get(url)->get_header_value("X-Ivie-Scene-Version");
+    });
   }
   first.join();
   for (auto& t : gets) t.join();
   // Every queued request got the frame of the final version; only it was rendered.
   for (const auto& v : versions) EXPECT_EQ(v, std::to_string(kBurst + 1));
-  EXPECT_LE(stats.renders, 3);  // the first frame, the final one (and at most one in between)
+  EXPECT_LE(stats.renders, 3);      // the first frame, the final one (and at most one in between)
   EXPECT_EQ(stats.max_running, 1);  // one session's frames never run at once
 }
 
@@ -273,7 +291,8 @@ TEST_F(Http, TokenIsRequiredOnTheApi) {
   auto anon = s.client();
   EXPECT_EQ(error_field(anon.Get("/api/v1/volumes"), 401), "Authorization");
   EXPECT_EQ(error_field(s.client("wrong").Get("/api/v1/volumes"), 401), "Authorization");
-  EXPECT_EQ(error_field(anon.Post("/api/v1/sessions", kSmall.dump(), "application/json"), 401), "Authorization");
+  EXPECT_EQ(error_field(anon.Post("/api/v1/sessions", kSmall.dump(), "application/json"), 401),
+            "Authorization");
   EXPECT_EQ(s.client("s3cret").Get("/api/v1/volumes")->status, 200);
   EXPECT_EQ(anon.Get("/healthz")->status, 200);
 }
@@ -287,7 +306,8 @@ TEST_F(Http, CorsIsOffByDefaultAndConfigurable) {
   o.cors_origin = "http://viewer.example";
   test::Running s(o, test::fake_services(stats));
   auto c = s.client();
-  EXPECT_EQ(c.Get("/healthz")->get_header_value("Access-Control-Allow-Origin"), "http://viewer.example");
+  EXPECT_EQ(c.Get("/healthz")->get_header_value("Access-Control-Allow-Origin"),
+            "http://viewer.example");
   auto pre = c.Options("/api/v1/sessions");
   ASSERT_TRUE(pre);
   EXPECT_EQ(pre->status, 204);
@@ -298,7 +318,8 @@ TEST_F(Http, DataRootEscapesAreRefused) {
   test::Running s(options(), test::fake_services(stats));
   auto c = s.client();
   auto post = [&](const std::string& path) {
-    return c.Post("/api/v1/sessions", json{{"volume", {{"path", path}}}}.dump(), "application/json");
+    return c.Post("/api/v1/sessions", json{{"volume", {{"path", path}}}}.dump(),
+                  "application/json");
   };
   EXPECT_EQ(error_field(post("../outside.vol"), 403), "volume.path");
   EXPECT_EQ(error_field(post("sub/../../outside.vol"), 403), "volume.path");
@@ -317,8 +338,10 @@ TEST_F(Http, MemoryBudgetUnloadsUnusedVolumesAndRefusesWhatCannotFit) {
   auto c = s.client();
   const std::string b = create(c, {{"volume", {{"path", "sub/b.vol"}}}});
   // b is in use, so it stays: c cannot fit beside it.
-  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"volume": {"path": "c.vol"}})", "application/json"), 507),
-            "volume.path");
+  EXPECT_EQ(
+      error_field(
+          c.Post("/api/v1/sessions", R"({"volume": {"path": "c.vol"}})", "application/json"), 507),
+      "volume.path");
   create(c, {{"volume", {{"path", "a.vol"}}}});  // 4096 fits beside b
   c.Delete("/api/v1/sessions/" + b);
   create(c, {{"volume", {{"path", "c.vol"}}}});  // b is unused now: unloaded to make room
@@ -337,29 +360,43 @@ TEST_F(Http, MalformedRequestsGet4xxJsonNamingTheFieldAndTheServerKeepsServing) 
   EXPECT_EQ(error_field(c.Post("/api/v1/sessions", "{not json", "application/json"), 400), "body");
   EXPECT_EQ(error_field(c.Post("/api/v1/sessions", "[1, 2]", "application/json"), 400), "body");
   EXPECT_EQ(error_field(c.Post("/api/v1/sessions", "", "application/json"), 400), "body");
-  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"colour": 1})", "application/json"), 400), "colour");
-  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"image": {"width": "wide"}})", "application/json"), 400),
-            "image.width");
-  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"session": {"motion_budget_ms": -1}})", "application/json"), 400),
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"colour": 1})", "application/json"), 400),
+            "colour");
+  EXPECT_EQ(
+      error_field(c.Post("/api/v1/sessions", R"({"image": {"width": "wide"}})", "application/json"),
+                  400),
+      "image.width");
+  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"session": {"motion_budget_ms": -1}})",
+                               "application/json"),
+                        400),
             "session.motion_budget_ms");
-  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", R"({"volume": {"channel": 3}})", "application/json"), 400),
-            "volume.channel");
-  EXPECT_EQ(error_field(c.Patch(sess, R"({"camera": {"zoom": 0}})", "application/json"), 400), "camera.zoom");
-  EXPECT_EQ(error_field(c.Patch(sess, R"({"render": {"mode": "xray"}})", "application/json"), 400), "render.mode");
+  EXPECT_EQ(
+      error_field(c.Post("/api/v1/sessions", R"({"volume": {"channel": 3}})", "application/json"),
+                  400),
+      "volume.channel");
+  EXPECT_EQ(error_field(c.Patch(sess, R"({"camera": {"zoom": 0}})", "application/json"), 400),
+            "camera.zoom");
+  EXPECT_EQ(error_field(c.Patch(sess, R"({"render": {"mode": "xray"}})", "application/json"), 400),
+            "render.mode");
   EXPECT_EQ(body(c.Get(sess))["camera"]["zoom"], 1);  // nothing of a refused PATCH was applied
   EXPECT_EQ(error_field(c.Get("/api/v1/nothing"), 404), "path");
   EXPECT_EQ(error_field(c.Put("/api/v1/sessions", "{}", "application/json"), 405), "method");
   EXPECT_EQ(error_field(c.Delete("/api/v1/volumes"), 405), "method");
   EXPECT_EQ(error_field(c.Get("/api/v1/sessions/not-an-id"), 400), "id");
-  EXPECT_EQ(error_field(c.Get("/api/v1/sessions/0123456789abcdef0123456789abcdef/frame"), 404), "id");
+  EXPECT_EQ(error_field(c.Get("/api/v1/sessions/0123456789abcdef0123456789abcdef/frame"), 404),
+            "id");
   EXPECT_EQ(error_field(c.Get(sess + "/frame?motion=2"), 400), "motion");
   EXPECT_EQ(error_field(c.Get(sess + "/frame?motion=yes"), 400), "motion");
   EXPECT_EQ(error_field(c.Get(sess + "/frame?quality=0"), 400), "quality");
   EXPECT_EQ(error_field(c.Get(sess + "/frame?format=gif"), 400), "format");
   EXPECT_EQ(error_field(c.Get(sess + "/frame?zoom=2"), 400), "zoom");
   EXPECT_EQ(error_field(c.Get(sess + "/histogram?bins=0"), 400), "bins");
-  EXPECT_EQ(error_field(c.Post("/api/v1/sessions", std::string(8000, ' ') + "{}", "application/json"), 413), "body");
-  EXPECT_EQ(error_field(c.Post("/api/v1/render", R"({"render": {"method": "reference"}})", "application/json"), 422),
+  EXPECT_EQ(error_field(
+                c.Post("/api/v1/sessions", std::string(8000, ' ') + "{}", "application/json"), 413),
+            "body");
+  EXPECT_EQ(error_field(c.Post("/api/v1/render", R"({"render": {"method": "reference"}})",
+                               "application/json"),
+                        422),
             "render.method");  // the fake workspace has only slices2d
   auto h = c.Get("/healthz");
   ASSERT_TRUE(h);
@@ -370,7 +407,8 @@ TEST_F(Http, MalformedRequestsGet4xxJsonNamingTheFieldAndTheServerKeepsServing) 
 TEST_F(Http, HistogramCountsEveryVoxel) {
   test::Running s(options(), test::fake_services(stats));
   auto c = s.client();
-  const std::string id = create(c, {{"volume", {{"path", "a.vol"}}}});  // 16^3, values (i+j+k) in 0..45
+  const std::string id =
+      create(c, {{"volume", {{"path", "a.vol"}}}});  // 16^3, values (i+j+k) in 0..45
   auto r = c.Get("/api/v1/sessions/" + id + "/histogram?bins=46");
   ASSERT_EQ(r->status, 200) << r->body;
   const json h = body(r);
@@ -380,7 +418,8 @@ TEST_F(Http, HistogramCountsEveryVoxel) {
   std::vector<std::uint64_t> expect(46, 0);
   for (int k = 0; k < 16; ++k)
     for (int j = 0; j < 16; ++j)
-      for (int i = 0; i < 16; ++i) ++expect[static_cast<std::size_t>(std::min(45, (i + j + k) * 46 / 45))];
+      for (int i = 0; i < 16; ++i)
+        ++expect[static_cast<std::size_t>(std::min(45, (i + j + k) * 46 / 45))];
   EXPECT_EQ(h["counts"].get<std::vector<std::uint64_t>>(), expect);
 }
 
@@ -396,8 +435,10 @@ TEST_F(Http, BoundaryHistogramPassesTheQueryToTheFiltersModule) {
   // volume itself) with the options the query spells; the server must add nothing else.
   filters::BoundaryOptions o;
   o.threshold = 50, o.bins = 32, o.presmooth = 0.5, o.thin = false;
-  const json expect = filters::to_json(filters::boundary_histogram(*test::ramp_volume({16, 16, 16}, "a").channels[0], o));
-  for (const char* key : {"lo", "hi", "bins", "counts", "iso_values", "threshold", "boundary_voxels"})
+  const json expect = filters::to_json(
+      filters::boundary_histogram(*test::ramp_volume({16, 16, 16}, "a").channels[0], o));
+  for (const char* key :
+       {"lo", "hi", "bins", "counts", "iso_values", "threshold", "boundary_voxels"})
     EXPECT_EQ(h[key], expect[key]) << key;
   EXPECT_EQ(h["counts"].size(), 32u);
   EXPECT_GT(h["boundary_voxels"].get<double>(), 0);  // not vacuous: a ramp's gradient is everywhere
@@ -435,8 +476,9 @@ TEST_F(Http, DetachedNrrdDataFilesOutsideTheRootAreRefused) {
   std::ofstream(data.base / "secret.raw", std::ios::binary) << raw;
   std::ofstream(data.root / "ok.raw", std::ios::binary) << raw;
   auto header = [&](const std::string& name, const std::string& file) {
-    std::ofstream(data.root / name) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: "
-                                    << file << "\n";
+    std::ofstream(data.root / name)
+        << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: " << file
+        << "\n";
   };
   header("up.nrrd", "../secret.raw");
   header("abs.nrrd", (data.base / "secret.raw").string());
@@ -446,7 +488,8 @@ TEST_F(Http, DetachedNrrdDataFilesOutsideTheRootAreRefused) {
   test::Running s(options(), std::move(services));
   auto c = s.client();
   auto post = [&](const std::string& path) {
-    return c.Post("/api/v1/sessions", json{{"volume", {{"path", path}}}}.dump(), "application/json");
+    return c.Post("/api/v1/sessions", json{{"volume", {{"path", path}}}}.dump(),
+                  "application/json");
   };
   EXPECT_EQ(error_field(post("up.nrrd"), 403), "volume.path");
   EXPECT_EQ(error_field(post("abs.nrrd"), 403), "volume.path");
@@ -472,14 +515,16 @@ TEST_F(Http, StaticFilesAreServedWithoutEscapes) {
   ASSERT_EQ(index->status, 200);
   EXPECT_EQ(index->body, "<html>ivie</html>");
   EXPECT_NE(index->get_header_value("Content-Type").find("text/html"), std::string::npos);
-  EXPECT_NE(c.Get("/app.js")->get_header_value("Content-Type").find("javascript"), std::string::npos);
+  EXPECT_NE(c.Get("/app.js")->get_header_value("Content-Type").find("javascript"),
+            std::string::npos);
   EXPECT_EQ(c.Get("/../root/a.vol")->status, 404);
   EXPECT_EQ(c.Get("/%2e%2e/outside.vol")->status, 404);
 }
 
 TEST_F(Http, ShutdownFinishesFramesInFlight) {
   test::FakeStats slow;
-  auto s = std::make_unique<test::Running>(options(), test::fake_services(slow, 300.0 / (64 * 0.016384)));
+  auto s = std::make_unique<test::Running>(options(),
+                                           test::fake_services(slow, 300.0 / (64 * 0.016384)));
   const std::string id = [&] {
     auto c = s->client();
     return create(c, kSmall);

@@ -1,10 +1,9 @@
 // The real server (volume loaders, GL and CPU renderers, chain evaluator) over HTTP: a frame is
 // the library's render of the same scene, motion frames are cheaper, real volumes are listed.
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "harness.h"
 #include "protocol/scene.h"
@@ -24,7 +23,8 @@ namespace {
 
 http::Services real_services() {
   return {store::default_source(), methods::workspace_factory(),
-          pipeline::evaluator_runner(std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20))};
+          pipeline::evaluator_runner(
+              std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20))};
 }
 
 bool have_gl() {
@@ -37,7 +37,8 @@ bool have_gl() {
 }
 
 Image decode(const httplib::Result& r) {
-  return imageio::decode_jpeg({reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+  return imageio::decode_jpeg(
+      {reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
 }
 
 // The library's render of a scene on the demo volume, as ivie-render makes it.
@@ -45,7 +46,8 @@ Image library_render(const json& doc, Renderer& renderer) {
   const protocol::Scene scene = protocol::parse_scene(doc);
   const Volume v = make_demo_volume();
   filters::ChainEvaluator ev(std::size_t{256} << 20);
-  const auto out = ev.evaluate(scene.chain, v.channels.at(static_cast<std::size_t>(scene.volume.channel)));
+  const auto out =
+      ev.evaluate(scene.chain, v.channels.at(static_cast<std::size_t>(scene.volume.channel)));
   RenderParams p = protocol::render_params(scene, out.field->box());
   p.point_map = out.point_map;
   return renderer.render({out.field, nullptr}, p).image;
@@ -55,8 +57,9 @@ Image library_render(const json& doc, Renderer& renderer) {
 json scene(const std::string& method) {
   return {{"volume", {{"path", "demo"}, {"channel", 1}}},
           {"camera", {{"azimuth_deg", 35}, {"elevation_deg", 25}, {"zoom", 1.3}}},
-          {"transfer", {{"chain", {{{"op", "gaussian"}, {"sigma", {1, 1, 0.5}}}}},
-                        {"colormap", {{150, 0, 0, 0, 0}, {400, 0.2, 0.8, 0.3, 0.05}, {1200, 1, 1, 0.6, 0.4}}}}},
+          {"transfer",
+           {{"chain", {{{"op", "gaussian"}, {"sigma", {1, 1, 0.5}}}}},
+            {"colormap", {{150, 0, 0, 0, 0}, {400, 0.2, 0.8, 0.3, 0.05}, {1200, 1, 1, 0.6, 0.4}}}}},
           {"render", {{"method", method}}},
           {"image", {{"width", 128}, {"height", 128}, {"quality", 95}, {"subsampling", "444"}}}};
 }
@@ -92,7 +95,8 @@ TEST(ServerRender, ReferenceFrameMatchesTheLibraryRender) {
   auto f = c.Post("/api/v1/render", doc.dump(), "application/json");
   ASSERT_EQ(f->status, 200) << f->body;
   ReferenceRenderer direct;
-  EXPECT_GE(metrics::psnr(decode(f), library_render(doc, direct)), 40.0);  // as above: JPEG q95 4:4:4 only
+  EXPECT_GE(metrics::psnr(decode(f), library_render(doc, direct)),
+            40.0);  // as above: JPEG q95 4:4:4 only
 }
 
 TEST(ServerRender, Slices2dMotionFramesUseFewerSlicesAndLessTime) {
@@ -112,7 +116,8 @@ TEST(ServerRender, Slices2dMotionFramesUseFewerSlicesAndLessTime) {
   const int still_slices = std::stoi(still->get_header_value("X-Ivie-Slices"));
   std::vector<double> motion_ms;
   for (int i = 0; i < 5; ++i) {
-    c.Patch(url.substr(0, url.size() - 6), json{{"camera", {{"azimuth_deg", 35 + 3 * i}}}}.dump(), "application/json");
+    c.Patch(url.substr(0, url.size() - 6), json{{"camera", {{"azimuth_deg", 35 + 3 * i}}}}.dump(),
+            "application/json");
     auto m = c.Get(url + "?motion=1");
     ASSERT_EQ(m->status, 200);
     EXPECT_LT(std::stoi(m->get_header_value("X-Ivie-Slices")), still_slices);
@@ -126,7 +131,8 @@ TEST(ServerRender, Slices2dMotionFramesUseFewerSlicesAndLessTime) {
 TEST(ServerRender, ListsTheSharedVolumes) {
   http::Options o;
   o.data_root = IVIE_SHARED_DATA;
-  if (!std::filesystem::is_directory(o.data_root)) GTEST_SKIP() << "no shared data at " << IVIE_SHARED_DATA;
+  if (!std::filesystem::is_directory(o.data_root))
+    GTEST_SKIP() << "no shared data at " << IVIE_SHARED_DATA;
   test::Running s(o, real_services());
   auto r = s.client().Get("/api/v1/volumes");
   ASSERT_EQ(r->status, 200);
@@ -143,8 +149,12 @@ TEST(ServerRender, ListsTheSharedVolumes) {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-double header_ms(const httplib::Result& r, const char* name) { return std::stod(r->get_header_value(name)); }
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+double header_ms(const httplib::Result& r, const char* name) {
+  return std::stod(r->get_header_value(name));
+}
 }  // namespace
 
 TEST(ServerRender, EmbryoWithTheDefaultSceneThroughThePool) {
@@ -156,7 +166,8 @@ TEST(ServerRender, EmbryoWithTheDefaultSceneThroughThePool) {
   o.data_root = IVIE_SHARED_DATA;
   test::Running s(o, real_services());
   auto c = s.client();
-  const json doc = {{"volume", {{"path", "embryo.nrrd"}}}, {"image", {{"width", 128}, {"height", 128}}}};
+  const json doc = {{"volume", {{"path", "embryo.nrrd"}}},
+                    {"image", {{"width", 128}, {"height", 128}}}};
   for (int i = 0; i < 2; ++i) {  // twice: the second frame reuses the uploaded stacks
     auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
     ASSERT_TRUE(r) << "no answer: the server died";
@@ -178,11 +189,13 @@ TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
   auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
   ASSERT_EQ(r->status, 201) << r->body;
   const std::string sess = "/api/v1/sessions/" + std::string(json::parse(r->body)["id"]);
-  ASSERT_EQ(c.Get(sess + "/frame")->status, 200);  // uploads the stack, reports the full slice count
+  ASSERT_EQ(c.Get(sess + "/frame")->status,
+            200);  // uploads the stack, reports the full slice count
   c.Patch(sess, json{{"camera", {{"azimuth_deg", 34}}}}.dump(), "application/json");
   const auto still = c.Get(sess + "/frame");  // a full-quality frame's cost without the upload
   ASSERT_EQ(still->status, 200);
-  const double still_total = header_ms(still, "X-Ivie-Render-Ms") + header_ms(still, "X-Ivie-Encode-Ms");
+  const double still_total =
+      header_ms(still, "X-Ivie-Render-Ms") + header_ms(still, "X-Ivie-Encode-Ms");
   std::vector<double> totals, scales;
   for (int i = 0; i < 16; ++i) {
     c.Patch(sess, json{{"camera", {{"azimuth_deg", 35 + 2 * i}}}}.dump(), "application/json");
@@ -206,7 +219,9 @@ TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
   if (floor_ms < 20) {
     EXPECT_GT(scales[scales.size() / 2], 0.177) << "still frame " << still_total << " ms";
   } else {
-    std::printf("note: the fewest slices at full resolution take about %.1f ms here: no scale check\n", floor_ms);
+    std::printf(
+        "note: the fewest slices at full resolution take about %.1f ms here: no scale check\n",
+        floor_ms);
   }
 }
 
@@ -222,7 +237,8 @@ TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole)
   {
     filters::ChainEvaluator ev(std::size_t{256} << 20);
     const auto t0 = Clock::now();
-    ev.evaluate(protocol::parse_scene(json{{"transfer", {{"chain", chain}}}}).chain, embryo.channels.at(0));
+    ev.evaluate(protocol::parse_scene(json{{"transfer", {{"chain", chain}}}}).chain,
+                embryo.channels.at(0));
     full_ms = ms_since(t0);
   }
   http::Options o;
@@ -242,20 +258,24 @@ TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole)
     c.Patch(sess, json{{"camera", {{"azimuth_deg", i}}}}.dump(), "application/json");
     c.Get(sess + "/frame?motion=1");
   }
-  ASSERT_EQ(c.Patch(sess, json{{"transfer", {{"chain", chain}}}}.dump(), "application/json")->status, 200);
+  ASSERT_EQ(
+      c.Patch(sess, json{{"transfer", {{"chain", chain}}}}.dump(), "application/json")->status,
+      200);
   const auto t0 = Clock::now();
   auto m = c.Get(sess + "/frame?motion=1");
   const double motion_ms = ms_since(t0);
   ASSERT_EQ(m->status, 200) << m->body;
   EXPECT_EQ(m->get_header_value("X-Ivie-Partial"), "1");
   EXPECT_LE(std::stoi(m->get_header_value("X-Ivie-Slices")), full_slices / 8);
-  EXPECT_LT(motion_ms, full_ms) << "chain " << m->get_header_value("X-Ivie-Chain-Ms") << " ms, render "
-                                << m->get_header_value("X-Ivie-Render-Ms") << " ms";
+  EXPECT_LT(motion_ms, full_ms) << "chain " << m->get_header_value("X-Ivie-Chain-Ms")
+                                << " ms, render " << m->get_header_value("X-Ivie-Render-Ms")
+                                << " ms";
   // The next still frame: the whole chain (finished in the background), as a fresh render.
   auto still = c.Get(sess + "/frame?format=png");
   ASSERT_EQ(still->status, 200);
   EXPECT_EQ(still->get_header_value("X-Ivie-Partial"), "0");
-  const Image served = imageio::decode_png({reinterpret_cast<const std::uint8_t*>(still->body.data()), still->body.size()});
+  const Image served = imageio::decode_png(
+      {reinterpret_cast<const std::uint8_t*>(still->body.data()), still->body.size()});
   doc["transfer"]["chain"] = chain;
   doc["camera"] = {{"azimuth_deg", 3}};
   const protocol::Scene scene = protocol::parse_scene(doc);

@@ -38,7 +38,7 @@ TEST(Pool, RoundRobinAcrossSessionsNotFifoByFrame) {
   auto a1 = p.submit("a", job("a1", 80));
   std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a1 is running
   auto a2 = p.submit("a", job("a2", 1));                       // a's next frame waits for a1
-  auto b1 = p.submit("b", job("b1", 1));                       // b has waited less, but its turn is first
+  auto b1 = p.submit("b", job("b1", 1));  // b has waited less, but its turn is first
   auto c1 = p.submit("c", job("c1", 1));
   a2.wait();
   b1.wait();
@@ -120,7 +120,9 @@ TEST(CostModel, ConvergesToTheBestSettingWithinBudgetAfterASlowFirstFrame) {
   const int w = 512, h = 512, full = 256;
   const double mp = w * h * 1e-6, budget = 33;
   auto draw = [&](int slices, double s) { return 1 + 30 * slices * mp * s * s; };
-  auto total = [&](int slices, double s) { return draw(slices, s) + 2 * mp * s * s + 3 + (s < 1 ? 1.5 : 0); };
+  auto total = [&](int slices, double s) {
+    return draw(slices, s) + 2 * mp * s * s + 3 + (s < 1 ? 1.5 : 0);
+  };
   adaptive::CostModels models;
   adaptive::Quality q;
   for (int frame = 0; frame < 30; ++frame) {
@@ -155,6 +157,14 @@ TEST(CostModel, FullSliceCountIsWhatTheRendererReported) {
   EXPECT_EQ(models.full_slices("m", 0, 200), 200);  // another axis
 }
 
+TEST(Pipeline, SliceIndicesSpreadEvenlyOverTheLayers) {
+  // A partial motion frame's layers: k (n-1)/(slices-1) rounded; first and last layers included.
+  EXPECT_EQ(pipeline::slice_indices(48, 16).front(), 0);
+  EXPECT_EQ(pipeline::slice_indices(48, 16).back(), 47);
+  EXPECT_EQ(pipeline::slice_indices(9, 5), (std::vector<std::int64_t>{0, 2, 4, 6, 8}));
+  EXPECT_EQ(pipeline::slice_indices(256, 4), (std::vector<std::int64_t>{0, 85, 170, 255}));
+}
+
 TEST(FrameCache, StaysWithinItsBoundLeastRecentlyUsedFirst) {
   frames::FrameCache cache(3000);
   auto frame = [](std::size_t n) {
@@ -164,7 +174,7 @@ TEST(FrameCache, StaysWithinItsBoundLeastRecentlyUsedFirst) {
   };
   cache.insert("a", frame(999));
   cache.insert("b", frame(999));
-  ASSERT_TRUE(cache.find("a"));  // a is now more recent than b
+  ASSERT_TRUE(cache.find("a"));   // a is now more recent than b
   cache.insert("c", frame(999));  // 3 x (999 + 1) = 3000 fits exactly
   EXPECT_EQ(cache.count(), 3u);
   cache.insert("d", frame(999));  // evicts b, the least recently used
@@ -193,8 +203,8 @@ TEST(Prometheus, TextFormat) {
 }
 
 TEST(Flags, ParseAndReject) {
-  const auto o = http::parse_options({"--port", "0", "--memory-budget=512M", "--session-ttl", "2.5", "--token", "t",
-                                      "--render-threads", "2", "--quiet"});
+  const auto o = http::parse_options({"--port", "0", "--memory-budget=512M", "--session-ttl", "2.5",
+                                      "--token", "t", "--render-threads", "2", "--quiet"});
   EXPECT_EQ(o.port, 0);
   EXPECT_EQ(o.memory_budget, std::size_t{512} << 20);
   EXPECT_EQ(o.session_ttl, std::chrono::milliseconds(2500));
