@@ -250,7 +250,7 @@ const char* projection_name(Projection p) {
 }  // namespace
 
 const std::vector<std::string>& known_methods() {
-  static const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp", "auto"};
+  static const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp", "raycast", "auto"};
   return methods;
 }
 

@@ -11,13 +11,12 @@
 #include <vector>
 
 #include "protocol/scene.h"
+#include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
 #include "renderer/filters/evaluator.h"
 #include "renderer/filters/point_evaluator.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
-#include "renderer/reference/reference.h"
-#include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 #include "tools/cli.h"
@@ -28,7 +27,8 @@ using namespace ivie;
 using nlohmann::json;
 
 constexpr const char* kUsage =
-    "usage: ivie-render --scene scene.json --out out.png|out.jpg [--method slices2d|reference]\n"
+    "usage: ivie-render --scene scene.json --out out.png|out.jpg\n"
+    "                   [--method slices2d|reference|shearwarp|raycast|auto]\n"
     "                   [--gl auto|egl|osmesa] [--repeat N] [--data-root DIR]\n"
     "                   [--chain-integration volume|point]  (point: reference only, the chain\n"
     "                   evaluated at the voxels the rays touch)";
@@ -104,22 +104,34 @@ gl::Context make_context(const std::string& name) {
   }
 }
 
-// A renderer and the GL context it needs (declared first, so destroyed after the renderer).
+// A renderer and the GL context it needs (declared first, so destroyed after the renderer), and
+// for "auto" the setting it stands for.
 struct Method {
   std::unique_ptr<gl::Context> context;
   std::unique_ptr<Renderer> renderer;
+  std::optional<autoselect::Setting> setting;
 };
+
+bool needs_gl(const std::string& method) { return method == "slices2d" || method == "raycast"; }
 
 Method make_method(const std::string& method, const std::string& gl_name) {
   Method m;
-  if (method == "reference") {
-    m.renderer = std::make_unique<ReferenceRenderer>();
-  } else if (method == "slices2d") {
-    m.context = std::make_unique<gl::Context>(make_context(gl_name));
-    m.renderer = std::make_unique<Slices2dRenderer>(*m.context);
-  } else {
-    throw field_error("render.method", "method " + method + " is not available in ivie-render");
+  if (method == "auto") {
+    // The calibration includes the GL methods when a context can be made; without one the CPU
+    // methods still compete.
+    try {
+      m.context = std::make_unique<gl::Context>(make_context(gl_name));
+    } catch (const UserError&) {
+      m.context.reset();
+    }
+    m.setting = autoselect::choose_setting(false, m.context.get());
+    m.renderer = autoselect::make_renderer(m.setting->method, m.context.get());
+    return m;
   }
+  if (needs_gl(method)) m.context = std::make_unique<gl::Context>(make_context(gl_name));
+  m.renderer = autoselect::make_renderer(method, m.context.get());
+  if (!m.renderer)
+    throw field_error("render.method", "method " + method + " is not available in ivie-render");
   return m;
 }
 
@@ -159,6 +171,8 @@ int run(const Options& o) {
 
   const Method method = make_method(scene.render.method, o.gl);
   Renderer* renderer = method.renderer.get();
+  if (method.setting && method.setting->slice_factor != 1.0)
+    autoselect::apply_setting(*method.setting, renderer->render(input, params).slices, params);
   RenderResult result;
   std::vector<double> times;
   for (int i = 0; i < o.repeat; ++i) {

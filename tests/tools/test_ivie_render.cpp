@@ -46,7 +46,9 @@ class IvieRender : public ::testing::Test {
 
   // Runs ivie-render with `args` (already quoted as needed), capturing stdout and stderr.
   Outcome run(const std::string& args) const {
-    const std::string cmd = std::string(IVIE_RENDER_EXE) + " " + args + " >" + path("stdout") + " 2>" + path("stderr");
+    // XDG_CACHE_HOME: "auto"'s calibration cache stays inside the test's folder.
+    const std::string cmd = "XDG_CACHE_HOME=" + path("cache") + " " + std::string(IVIE_RENDER_EXE) + " " + args +
+                            " >" + path("stdout") + " 2>" + path("stderr");
     const int status = std::system(cmd.c_str());
     Outcome r;
     r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -174,4 +176,30 @@ TEST_F(IvieRender, UserErrorsExitWithTwo) {
   bad["transfer"]["chain"] = json::parse(R"([{"op": "gaussian", "sigma": [-1, 1, 1]}])");
   expect_user_error(run("--scene " + write_scene(bad, "b4.json") + " --out " + path("x.png")), "transfer.chain[0]");
   expect_user_error(run("--scene " + good + " --out " + path("no/such/dir/x.png")), "x.png");
+}
+
+// Every method ivie-render offers renders the scene close to the reference. Thresholds: shearwarp
+// and raycast measure 45-60 dB on the demo at this size (docs/methods.md); 30 dB still catches a
+// wrong camera, colour map or compositing, which fall below 20 dB. "auto" runs a calibration
+// (cached under XDG_CACHE_HOME, here the test's folder) and must pick a method that meets its own
+// still target of 40 dB on the calibration scene; on this scene it must at least reach 30 dB.
+TEST_F(IvieRender, EveryMethodMatchesTheReference) {
+  json j = small_scene();
+  j["image"]["width"] = j["image"]["height"] = 128;  // filaments span pixels, as in docs/methods.md
+  const std::string scene = write_scene(j);
+  const Outcome ref = run("--scene " + scene + " --out " + path("ref.png") + " --method reference");
+  ASSERT_EQ(ref.code, 0) << ref.err;
+  const auto truth = ivie::imageio::read_image(path("ref.png"));
+  for (const std::string method : {"shearwarp", "raycast", "auto"}) {
+    const std::string out = path(method + ".png");
+    const Outcome r =
+        run("--scene " + scene + " --out " + out + " --method " + method + (method == "auto" ? " --gl auto" : ""));
+    if (method == "raycast" && r.code == 2 && r.err.find("GL") != std::string::npos) continue;  // no GL here
+    ASSERT_EQ(r.code, 0) << method << ": " << r.err;
+    const json line = json::parse(r.out);
+    if (method != "auto") {
+      EXPECT_EQ(line["method"], method);
+    }
+    EXPECT_GT(ivie::metrics::psnr(truth, ivie::imageio::read_image(out)), 30.0) << method;
+  }
 }
