@@ -10,6 +10,7 @@
 #include <mutex>
 
 #include "renderer/core/errors.h"
+#include "renderer/filters/ops.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/reference/reference.h"
 
@@ -118,10 +119,20 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
   runner.full = [evaluator, state, times](const Volume& volume, int channel,
                                           const filters::Chain& chain, bool need_gradient) {
     const auto& input = volume.channels.at(static_cast<std::size_t>(channel));
+    const std::string key = chain_key(*input, chain, chain.size());
+    std::shared_future<filters::ChainOutput> background;
+    {
+      const std::lock_guard lock(state->mutex);
+      if (auto it = state->background.find(key); it != state->background.end())
+        background = it->second;
+    }
     filters::ChainOutput out = evaluator->evaluate(chain, input);
+    // Stages the background evaluation computed are cached now: record its times first.
+    if (background.valid() &&
+        background.wait_for(std::chrono::seconds(0)) == std::future_status::ready)
+      times(*input, chain, background.get().timings);
     Filtered f{out.field, out.point_map, nullptr, 0.0, times(*input, chain, out.timings), false};
     for (const auto& t : out.timings) f.ms += t.ms;
-    const std::string key = chain_key(*input, chain, chain.size());
     const std::lock_guard lock(state->mutex);
     if (state->done.size() > 1024)
       state->done.clear();  // a bound: forgetting only costs a partial frame
@@ -164,6 +175,15 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
       }
     }
     const auto a = static_cast<std::size_t>(axis);
+    // Each computed layer costs the chain on it and its halo: 1 + 2h layers of the first stage,
+    // h the stages' summed reach along the axis. Few enough layers that this is at most half
+    // the whole volume's cost, or none (the frame then waits for the whole output).
+    std::int64_t halo = 0;
+    for (const std::size_t i : filters::voxel_stages(chain))
+      halo += filters::Operator(chain[i], i, input->dims, input->spacing).halo()[a];
+    slices =
+        static_cast<int>(std::min<std::int64_t>(slices, input->dims[a] / (2 * (1 + 2 * halo))));
+    if (slices < 4) return std::nullopt;
     const std::vector<std::int64_t> at = slice_indices(input->dims[a], slices);
     Dims dims = input->dims;
     dims[a] = slices;
@@ -173,10 +193,10 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     Field field = make_field(dims, spacing, SampleType::float32);
     Filtered f;
     f.partial = true;
-    // Runs of consecutive indices are one slab: their halos are shared.
+    // Layers whose halos touch are one slab: the halos are computed once.
     for (std::size_t k = 0; k < at.size();) {
       std::size_t e = k + 1;
-      while (e < at.size() && at[e] <= at[e - 1] + 1) ++e;
+      while (e < at.size() && at[e] <= at[e - 1] + 2 * halo + 1) ++e;
       const filters::SliceOutput out =
           evaluator->evaluate_slices(chain, input, axis, at[k], at[e - 1] + 1);
       assert(out.slab->type == SampleType::float32 &&
@@ -271,13 +291,10 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   std::optional<Filtered> partial;
   if (o.motion && chain_.partial && method != "reference" &&
       s.scene.render.mode != Mode::boundary) {
-    // The frame is a stand-in shown while the whole output computes. Each of its slices costs
-    // the chain on that layer and its halo (1 + 2h layers), so it pays only for few slices: at
-    // most the model's slice floor and an eighth of the layers (cheaper than the whole for
-    // halos up to 3 layers).
-    const auto layers = scene_channel(s).dims[static_cast<std::size_t>(p.axis)];
-    const int n = std::min({p.quality.slices > 0 ? p.quality.slices : p.full,
-                            adaptive::min_slices(p.full), static_cast<int>(layers / 8)});
+    // The frame is a stand-in shown while the whole output computes: at most the model's
+    // slice floor (the runner may draw fewer, see ChainRunner::partial).
+    const int n =
+        std::min(p.quality.slices > 0 ? p.quality.slices : p.full, adaptive::min_slices(p.full));
     partial = chain_.partial(*s.volume, s.scene.volume.channel, s.scene.chain, p.axis, n);
   }
   const Filtered in = partial ? std::move(*partial) : filtered(s);
@@ -314,10 +331,12 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
   if (!o.motion && s.scene.render.slices == 0 && !in.partial)
     models_.observe_full(p.model_key, p.axis, r.slices);
-  models_.observe(
-      p.model_key, format_name(o.image.format),
-      {r.slices, render_mp, w * static_cast<double>(h) * 1e-6, r.render_ms - r.readback_ms,
-       r.readback_ms, upscale_ms, frame->encode_ms - upscale_ms});
+  // A partial frame's draw includes uploading its new field: not the cost of the view.
+  if (!in.partial)
+    models_.observe(
+        p.model_key, format_name(o.image.format),
+        {r.slices, render_mp, w * static_cast<double>(h) * 1e-6, r.render_ms - r.readback_ms,
+         r.readback_ms, upscale_ms, frame->encode_ms - upscale_ms});
   const prometheus::Labels labels = {{"method", method}, {"mode", o.motion ? "motion" : "still"}};
   metrics_.add("ivie_frames_total", labels);
   metrics_.observe("ivie_frame_render_seconds", labels, r.render_ms * 1e-3);

@@ -47,10 +47,11 @@ struct ChainRunner {
   std::function<Filtered(const Volume& volume, int channel, const filters::Chain& chain,
                          bool need_gradient)>
       full;
-  // For a motion frame of `slices` slices along `axis`: the output on only those slices (the
-  // field has `slices` layers along `axis` and the volume's box) while the whole output is
-  // computed in the background. Nothing when the whole output is ready or cheap (no stage looks
-  // at neighbours). Empty: motion frames always use `full`.
+  // For a motion frame of `slices` slices along `axis`: the output on only that many layers
+  // (fewer where the stages' halos would make them cost more than half the whole output) while
+  // the whole output is computed in the background; the field has that many layers along `axis`
+  // and the volume's box. Nothing when the whole output is ready or cheap (no stage looks at
+  // neighbours) or too few layers would pay. Empty: motion frames always use `full`.
   std::function<std::optional<Filtered>(const Volume& volume, int channel,
                                         const filters::Chain& chain, int axis, int slices)>
       partial;
