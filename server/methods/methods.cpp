@@ -1,11 +1,12 @@
 // Method registry and the GL workspace of a render thread.
-// Depends on: renderer/{gl,reference,slices2d,shearwarp}.
+// Depends on: renderer/{gl,reference,slices2d,shearwarp,raycast}.
 #include "server/methods/methods.h"
 
 #include <map>
 #include <optional>
 
 #include "renderer/core/errors.h"
+#include "renderer/raycast/raycast.h"
 #include "renderer/reference/reference.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "renderer/slices2d/slices2d.h"
@@ -18,6 +19,7 @@ const std::vector<Method>& registry() {
       // slow ground truth: let it use every core when asked.
       {"slices2d", true, [](gl::Context* gl) { return std::make_unique<Slices2dRenderer>(*gl); }},
       {"reference", false, [](gl::Context*) { return std::make_unique<ReferenceRenderer>(0); }},
+      {"raycast", true, [](gl::Context* gl) { return std::make_unique<RaycastRenderer>(*gl); }},
       {"shearwarp", false, [](gl::Context*) { return std::make_unique<ShearWarpRenderer>(); }},
   };
   return methods;

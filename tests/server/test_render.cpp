@@ -288,3 +288,17 @@ TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole)
   // PNG is lossless and the renderer deterministic: the same pixels (PSNR is infinite then).
   EXPECT_GE(metrics::psnr(served, direct.render({out.field, nullptr}, p).image), 60.0);
 }
+
+TEST(ServerRender, EveryGlMethodOfTheRegistryRenders) {
+  if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
+  test::Running s({}, real_services());
+  auto c = s.client();
+  for (const std::string method : {"slices2d", "raycast"}) {
+    json doc = scene(method);
+    doc["image"] = {{"width", 64}, {"height", 64}};
+    auto f = c.Post("/api/v1/render", doc.dump(), "application/json");
+    ASSERT_EQ(f->status, 200) << method << ": " << f->body;
+    EXPECT_EQ(f->get_header_value("X-Ivie-Method"), method);
+    EXPECT_EQ(decode(f).width, 64);
+  }
+}
