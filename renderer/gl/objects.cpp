@@ -1,6 +1,8 @@
-// Shader compilation and linking with their logs, GL error checks. Depends on: renderer/gl/api.h.
+// Shader compilation and linking with their logs, GL error checks, RGBA8 readback.
+// Depends on: renderer/gl/api.h, renderer/core (Image).
 #include "renderer/gl/objects.h"
 
+#include <chrono>
 #include <cstdio>
 #include <vector>
 
@@ -58,6 +60,18 @@ Program make_program(const Api& gl, std::string_view vertex_source,
   const Shader vs = compile_shader(gl, GL_VERTEX_SHADER, vertex_source, name);
   const Shader fs = compile_shader(gl, GL_FRAGMENT_SHADER, fragment_source, name);
   return link_program(gl, vs, fs, name);
+}
+
+double read_rgba8(const Api& gl, int width, int height, Image& image, const char* where) {
+  image = Image(width, height);
+  const auto start = std::chrono::steady_clock::now();
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
+  gl.ReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, image.rgba.data());
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  check_error(gl, where);
+  return ms;
 }
 
 void check_error(const Api& gl, const char* where) {

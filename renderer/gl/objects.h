@@ -6,6 +6,7 @@
 #include <string_view>
 #include <utility>
 
+#include "renderer/core/image.h"
 #include "renderer/gl/api.h"
 
 namespace ivie::gl {
@@ -112,5 +113,10 @@ Program make_program(const Api& gl, std::string_view vertex_source,
 // Throws std::runtime_error naming `where` if the context has a pending GL error (out of
 // memory, typically, for a too large image); clears it.
 void check_error(const Api& gl, const char* where);
+
+// Reads the bound framebuffer's width x height RGBA8 pixels into a new `image` (rows as stored:
+// renderers draw their last pass flipped so row 0 is the top), unbinds the framebuffer and
+// check_error()s; returns the milliseconds the read took.
+double read_rgba8(const Api& gl, int width, int height, Image& image, const char* where);
 
 }  // namespace ivie::gl

@@ -453,13 +453,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   gl.Finish();
 
   RenderResult result;
-  result.image = Image(p.width, p.height);
-  const auto readback = Clock::now();
-  gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
-  gl.ReadPixels(0, 0, p.width, p.height, GL_RGBA, GL_UNSIGNED_BYTE, result.image.rgba.data());
-  result.readback_ms = ms_since(readback);
-  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
-  gl::check_error(gl, "RaycastRenderer::render()");
+  result.readback_ms =
+      gl::read_rgba8(gl, p.width, p.height, result.image, "RaycastRenderer::render()");
   result.slices =
       static_cast<int>(std::ceil(2.0 * box.radius() / step));  // samples on the longest ray
   result.render_ms = ms_since(start);

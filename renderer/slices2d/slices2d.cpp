@@ -523,13 +523,8 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   gl.Finish();
 
   RenderResult result;
-  result.image = Image(p.width, p.height);
-  const auto readback = Clock::now();
-  gl.PixelStorei(GL_PACK_ALIGNMENT, 4);
-  gl.ReadPixels(0, 0, p.width, p.height, GL_RGBA, GL_UNSIGNED_BYTE, result.image.rgba.data());
-  result.readback_ms = ms_since(readback);
-  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
-  gl::check_error(gl, "Slices2dRenderer::render()");
+  result.readback_ms =
+      gl::read_rgba8(gl, p.width, p.height, result.image, "Slices2dRenderer::render()");
 
   s.stats.axis = plan.axis;
   s.stats.slices = plan.count;
