@@ -24,7 +24,7 @@ target_link_libraries(ivie_server_pipeline PUBLIC ivie_server_session ivie_serve
                       PRIVATE ivie_imageio ivie_reference)
 
 add_library(ivie_server_methods methods/methods.cpp)
-target_link_libraries(ivie_server_methods PUBLIC ivie_server_pool ivie_gl PRIVATE ivie_reference ivie_slices2d ivie_shearwarp ivie_raycast)
+target_link_libraries(ivie_server_methods PUBLIC ivie_server_pool ivie_gl PRIVATE ivie_autoselect)
 
 add_library(ivie_server_http http/errors.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline

@@ -112,8 +112,6 @@ struct Method {
   std::optional<autoselect::Setting> setting;
 };
 
-bool needs_gl(const std::string& method) { return method == "slices2d" || method == "raycast"; }
-
 Method make_method(const std::string& method, const std::string& gl_name) {
   Method m;
   if (method == "auto") {
@@ -128,7 +126,8 @@ Method make_method(const std::string& method, const std::string& gl_name) {
     m.renderer = autoselect::make_renderer(m.setting->method, m.context.get());
     return m;
   }
-  if (needs_gl(method)) m.context = std::make_unique<gl::Context>(make_context(gl_name));
+  if (autoselect::needs_gl(method))
+    m.context = std::make_unique<gl::Context>(make_context(gl_name));
   m.renderer = autoselect::make_renderer(method, m.context.get());
   if (!m.renderer)
     throw field_error("render.method", "method " + method + " is not available in ivie-render");

@@ -175,6 +175,8 @@ void apply_setting(const Setting& s, int full_slices, RenderParams& p) {
           : std::max(1, static_cast<int>(std::lround(s.slice_factor * std::max(full_slices, 1))));
 }
 
+bool needs_gl(const std::string& method) { return method == "slices2d" || method == "raycast"; }
+
 std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl) {
   if (method == "reference") return std::make_unique<ReferenceRenderer>();
   if (method == "shearwarp") return std::make_unique<ShearWarpRenderer>();

@@ -74,6 +74,8 @@ void apply_setting(const Setting& s, int full_slices, RenderParams& p);
 // The renderer of a method ("reference", "shearwarp", "slices2d", "raycast"; GL methods need
 // `gl`), or null when it cannot run here.
 std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl);
+// Whether a method renders through OpenGL and so needs a context (slices2d, raycast).
+bool needs_gl(const std::string& method);
 
 // Measures every method and slice factor that can run here (GL methods only with `gl`, which
 // must be current) and picks the fastest meeting each target (the reference at full quality

@@ -1,29 +1,14 @@
-// Method registry and the GL workspace of a render thread.
-// Depends on: renderer/{gl,reference,slices2d,shearwarp,raycast}.
+// The GL workspace of a render thread: one context, each method's renderer made once.
+// Depends on: renderer/gl, renderer/autoselect (the method registry and "auto").
 #include "server/methods/methods.h"
 
 #include <map>
 #include <optional>
 
+#include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
-#include "renderer/raycast/raycast.h"
-#include "renderer/reference/reference.h"
-#include "renderer/shearwarp/shearwarp.h"
-#include "renderer/slices2d/slices2d.h"
 
 namespace ivie::methods {
-
-const std::vector<Method>& registry() {
-  static const std::vector<Method> methods = {
-      // One CPU thread per render thread would starve nothing, but the reference is the
-      // slow ground truth: let it use every core when asked.
-      {"slices2d", true, [](gl::Context* gl) { return std::make_unique<Slices2dRenderer>(*gl); }},
-      {"reference", false, [](gl::Context*) { return std::make_unique<ReferenceRenderer>(0); }},
-      {"raycast", true, [](gl::Context* gl) { return std::make_unique<RaycastRenderer>(*gl); }},
-      {"shearwarp", false, [](gl::Context*) { return std::make_unique<ShearWarpRenderer>(); }},
-  };
-  return methods;
-}
 
 namespace {
 
@@ -42,15 +27,23 @@ class GlWorkspace : public pool::Workspace {
 
   Renderer& renderer(const std::string& name) override {
     if (auto it = renderers_.find(name); it != renderers_.end()) return *it->second;
-    for (const auto& m : registry()) {
-      if (m.name != name) continue;
-      if (m.needs_gl && !context_)
-        throw UserError("no_gl", "render.method",
-                        "render.method: " + name + " needs OpenGL: " + gl_error_);
-      return *(renderers_[name] = m.make(context_ ? &*context_ : nullptr));
-    }
-    throw UserError("unsupported", "render.method",
-                    "render.method: " + name + " is not built into this server");
+    if (autoselect::needs_gl(name) && !context_)
+      throw UserError("no_gl", "render.method",
+                      "render.method: " + name + " needs OpenGL: " + gl_error_);
+    std::unique_ptr<Renderer> made =
+        autoselect::make_renderer(name, context_ ? &*context_ : nullptr);
+    if (!made)
+      throw UserError("unsupported", "render.method",
+                      "render.method: " + name + " is not built into this server");
+    return *(renderers_[name] = std::move(made));
+  }
+
+  // The calibrated choice (autoselect: measured once per machine and cached on disk; the first
+  // call on a new machine takes a few seconds on this render thread).
+  std::pair<std::string, double> resolve_auto(bool motion) override {
+    const autoselect::Setting s =
+        autoselect::choose_setting(motion, context_ ? &*context_ : nullptr);
+    return {s.method, s.slice_factor};
   }
 
   std::string device() const override {

@@ -237,14 +237,14 @@ FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes,
                      {0.001, 0.01, 0.1, 1, 10});
 }
 
-FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOptions& o) const {
+FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOptions& o,
+                                      const std::string& method, double slice_factor) const {
   const Field& f = scene_channel(s);
   Plan p;
   // The box ivie-render gives render_params(): a session's frame is ivie-render's image.
   p.params = protocol::render_params(s.scene, f.box());
   p.params.width = o.image.width;
   p.params.height = o.image.height;
-  const std::string& method = s.scene.render.method;
   p.model_key = method + "|" + s.volume->name + "|" + std::to_string(s.scene.volume.channel);
   p.axis = view_axis(p.params.camera);
   // What the renderer drew for slices = 0 along this axis; one slice per voxel until then.
@@ -257,6 +257,8 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
       p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
   } else {
     p.quality = {s.scene.render.slices, 1.0};
+    if (p.quality.slices == 0 && slice_factor != 1.0)
+      p.quality.slices = std::max(1, static_cast<int>(std::lround(p.full * slice_factor)));
   }
   apply_slices(method, p.params, p.quality.slices, p.full);
   protocol::Scene shown = s.scene;
@@ -269,7 +271,7 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
 }
 
 std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o) const {
-  return plan(s, o).key;
+  return plan(s, o, s.scene.render.method).key;
 }
 
 pool::FramePtr FrameService::cached(const std::string& key) { return cache_.find(key); }
@@ -282,9 +284,11 @@ Filtered FrameService::filtered(const session::Snapshot& s) const {
 
 pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot& s,
                                     const FrameOptions& o) {
-  Plan p = plan(s, o);
+  std::string method = s.scene.render.method;
+  double slice_factor = 1.0;
+  if (method == "auto") std::tie(method, slice_factor) = ws.resolve_auto(o.motion);
+  Plan p = plan(s, o, method, slice_factor);
   if (auto hit = cache_.find(p.key)) return hit;
-  const std::string& method = s.scene.render.method;
   Renderer& renderer = ws.renderer(method);  // first: a method this thread cannot run fails fast
 
   // A motion frame right after a chain edit: only the slices it draws (slice-based methods).

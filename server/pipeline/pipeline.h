@@ -97,7 +97,10 @@ class FrameService {
     int axis = 2;  // the axis the view looks down most (slices2d's stack)
     int full = 0;  // the renderer's full slice count along it
   };
-  Plan plan(const session::Snapshot& s, const FrameOptions& o) const;
+  // The frame's plan for `method` (the scene's, or what "auto" resolved to) at `slice_factor`
+  // times the full-quality slice count for still frames.
+  Plan plan(const session::Snapshot& s, const FrameOptions& o, const std::string& method,
+            double slice_factor = 1.0) const;
 
   // The last few answers of a histogram kind, newest first (a request thread asking again for
   // an unchanged field gets the answer without recomputing it).

@@ -7,6 +7,11 @@
 
 namespace ivie::pool {
 
+std::pair<std::string, double> Workspace::resolve_auto(bool) {
+  throw UserError("unsupported", "render.method",
+                  "render.method: auto is not available on this render thread");
+}
+
 RenderPool::RenderPool(int threads, WorkspaceFactory factory) {
   assert(threads >= 1 && "pool::RenderPool(): needs at least one thread");
   std::vector<std::future<std::string>> ready;

@@ -30,6 +30,9 @@ class Workspace {
   virtual Renderer& renderer(const std::string& method) = 0;
   // What renders here (GL renderer string, "CPU").
   virtual std::string device() const = 0;
+  // What render.method "auto" stands for here, for a motion or a still frame: a method and a
+  // slice factor (times its full-quality slice count). Throws UserError where unsupported.
+  virtual std::pair<std::string, double> resolve_auto(bool motion);
 };
 using WorkspaceFactory = std::function<std::unique_ptr<Workspace>()>;
 

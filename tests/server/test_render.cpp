@@ -302,3 +302,28 @@ TEST(ServerRender, EveryGlMethodOfTheRegistryRenders) {
     EXPECT_EQ(decode(f).width, 64);
   }
 }
+
+// render.method "auto": the render thread resolves it to the calibrated method (autoselect; the
+// calibration cache goes to this test's own folder), for stills and motion frames alike, and the
+// frame says which method drew it.
+TEST(ServerRender, AutoResolvesToACalibratedMethod) {
+  const auto cache = std::filesystem::temp_directory_path() / ("ivie_auto_" + std::to_string(::getpid()));
+  ::setenv("XDG_CACHE_HOME", cache.c_str(), 1);
+  test::Running s({}, real_services());
+  auto c = s.client();
+  json doc = scene("auto");
+  doc["image"] = {{"width", 64}, {"height", 64}};
+  auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string id = json::parse(r->body)["id"];
+  const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp", "raycast"};
+  for (const char* motion : {"0", "1"}) {
+    auto f = c.Get("/api/v1/sessions/" + id + "/frame?motion=" + motion);
+    ASSERT_EQ(f->status, 200) << f->body;
+    const std::string used = f->get_header_value("X-Ivie-Method");
+    EXPECT_NE(std::find(methods.begin(), methods.end(), used), methods.end()) << "motion=" << motion << ": " << used;
+    EXPECT_EQ(decode(f).width, 64);
+  }
+  EXPECT_TRUE(std::filesystem::exists(cache / "ivie" / "auto.json")) << "the calibration is cached";
+  std::filesystem::remove_all(cache);
+}
