@@ -9,6 +9,7 @@ function(ivie_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
+add_subdirectory(core)
 add_subdirectory(protocol)
 add_subdirectory(reference)
 add_subdirectory(imageio)

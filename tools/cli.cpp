@@ -5,20 +5,14 @@
 #include <iostream>
 
 #include "renderer/core/errors.h"
+#include "renderer/core/text.h"
 
 namespace ivie::cli {
 
 double parse_number(const std::string& flag, const std::string& text, const std::string& usage) {
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size())
-    throw UserError("usage", flag, flag + ": \"" + text + "\" is not a number\n" + usage);
-  return v;
+  const auto v = ivie::parse_number(text);
+  if (!v) throw UserError("usage", flag, flag + ": \"" + text + "\" is not a number\n" + usage);
+  return *v;
 }
 
 nlohmann::json read_json_file(const std::string& path) {

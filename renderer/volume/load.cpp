@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "renderer/core/errors.h"
+#include "renderer/core/text.h"
 #include "renderer/volume/detail.h"
 
 using namespace std::string_literals;
@@ -225,16 +226,9 @@ double unit_in_metres(const std::string& unit) {
 }
 
 double parse_number(const std::string& path, const std::string& what, const std::string& text) {
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || text.find_first_not_of(" \t\r", used) != std::string::npos || !std::isfinite(v))
-    throw file_error(path, what + ": '" + text + "' is not a number");
-  return v;
+  const auto v = ivie::parse_number(text);
+  if (!v) throw file_error(path, what + ": '" + text + "' is not a number");
+  return *v;
 }
 
 std::int64_t parse_integer(const std::string& path, const std::string& what,

@@ -14,6 +14,7 @@
 #include <regex>
 #include <set>
 
+#include "renderer/core/text.h"
 #include "server/http/errors.h"
 
 namespace ivie::http {

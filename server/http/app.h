@@ -45,8 +45,6 @@ struct Options {
 Options parse_options(const std::vector<std::string>& args, bool* help = nullptr);
 // The flags' help text.
 std::string usage();
-// The whole of `v` as a finite number (flags and query parameters), or nothing.
-std::optional<double> parse_number(const std::string& v);
 
 // The parts of other modules the server is built from.
 struct Services {

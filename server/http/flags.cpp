@@ -4,21 +4,10 @@
 #include <map>
 
 #include "renderer/core/errors.h"
+#include "renderer/core/text.h"
 #include "server/http/app.h"
 
 namespace ivie::http {
-
-std::optional<double> parse_number(const std::string& v) {
-  std::size_t used = 0;
-  double x = 0;
-  try {
-    x = std::stod(v, &used);
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-  if (used != v.size() || v.empty() || !std::isfinite(x)) return std::nullopt;
-  return x;
-}
 
 namespace {
 double number_flag(const std::string& flag, const std::string& v, double lo, double hi) {
