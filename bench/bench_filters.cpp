@@ -1,15 +1,12 @@
-// bench_filters: every chain operator on 256x256x64 and 512x512x64 volumes cut from the shared
-// embryo volume (the paper's sizes): median time and voxels per second, checked against the
-// issue's targets; writes CSV for bench/scipy_compare.py. Depends on: renderer/filters,
-// renderer/volume (loader).
-#include <algorithm>
-#include <chrono>
-#include <ctime>
+// bench_filters: Google Benchmark cases for every chain operator on 256x256x64 and 512x512x64 cut
+// from the shared embryo volume (the paper's sizes), the issue's targets checked on the medians,
+// and what an edit costs through the cached ChainEvaluator. Depends on: renderer/filters,
+// renderer/volume (loader), Google Benchmark.
+#include <benchmark/benchmark.h>
+
 #include <cstdio>
-#include <cstring>
-#include <fstream>
-#include <functional>
-#include <iostream>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -24,9 +21,9 @@ using nlohmann::json;
 
 struct Case {
   const char* label;
-  const char* stage;   // the stage's JSON
-  double target_ms;    // for 256x256x64 (0: none)
-  bool small_only;     // too slow to repeat on 512x512x64
+  const char* stage;  // the stage's JSON
+  double target_ms;   // the issue's target for 256x256x64 (0: none)
+  bool small_only;    // too slow to repeat on 512x512x64
 };
 
 const Case kCases[] = {
@@ -67,90 +64,181 @@ std::shared_ptr<const Field> make_input(const Field& embryo, std::int64_t nx, st
   return std::make_shared<const Field>(std::move(f));
 }
 
-double cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+std::string dims_name(const Field& f) {
+  return std::to_string(f.dims[0]) + "x" + std::to_string(f.dims[1]) + "x" + std::to_string(f.dims[2]);
 }
 
-// Median wall time and median CPU time (all threads) of `repeats` runs. On a shared machine
-// the CPU time divided by the workers estimates the wall time the machine would give alone.
-std::pair<double, double> median_ms(const filters::Stage& stage, const Field& input, int repeats) {
-  std::vector<double> wall, cpu;
-  for (int r = 0; r < repeats; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = cpu_ms();
-    const auto out = filters::apply_stage(stage, input);
-    cpu.push_back(cpu_ms() - c0);
-    wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+// Wall time is what a user waits for; the process CPU time (all worker threads) shows how much
+// of it the shared 2-core machine gave us.
+benchmark::internal::Benchmark* configure(benchmark::internal::Benchmark* b, benchmark::TimeUnit unit) {
+  return b->UseRealTime()->MeasureProcessCPUTime()->DisplayAggregatesOnly(true)->Unit(unit);
+}
+
+// Medians of 5 repetitions after a warm-up (first-touch page faults and worker start stay out of
+// the samples); flags given on the command line come later and win.
+std::vector<char*> with_default_flags(int argc, char** argv) {
+  static char repetitions[] = "--benchmark_repetitions=5", warm_up[] = "--benchmark_min_warmup_time=0.05";
+  std::vector<char*> args{argv[0], repetitions, warm_up};
+  args.insert(args.end(), argv + 1, argv + argc);
+  args.push_back(nullptr);
+  return args;
+}
+
+// Forwards to the default display reporter (so --benchmark_format still works) and keeps each
+// benchmark's median wall time in ms, so the targets are checked on the numbers printed.
+class MedianRecorder : public benchmark::BenchmarkReporter {
+ public:
+  MedianRecorder() : display_(benchmark::CreateDefaultDisplayReporter()) {}
+  bool ReportContext(const Context& context) override { return display_->ReportContext(context); }
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs)
+      if (r.repetitions <= 1 || (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median"))
+        median_ms[r.run_name.function_name] = r.GetAdjustedRealTime() * 1e3 / benchmark::GetTimeUnitMultiplier(r.time_unit);
+    display_->ReportRuns(runs);
   }
-  std::sort(wall.begin(), wall.end());
-  std::sort(cpu.begin(), cpu.end());
-  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
+  void Finalize() override { display_->Finalize(); }
+
+  std::map<std::string, double> median_ms;  // by registered name
+
+ private:
+  benchmark::BenchmarkReporter* display_;  // owned by Google Benchmark (a process-wide static)
+};
+
+struct Target {
+  std::string label, name;  // the operator, the registered benchmark
+  double ms;
+};
+
+// One benchmark per operator and size; returns those that carry a target.
+std::vector<Target> register_operators(const std::shared_ptr<const Field>& input) {
+  std::vector<Target> targets;
+  const bool small = input->dims[0] == 256;
+  const auto voxels = input->voxel_count();
+  for (const Case& c : kCases) {
+    if (!small && c.small_only) continue;
+    const auto stage = filters::parse_chain(json::array({json::parse(c.stage)}))[0];
+    const double target = small ? c.target_ms : 0;
+    const std::string name = std::string("filters/") + c.label + "/" + dims_name(*input);
+    auto* b = benchmark::RegisterBenchmark(name.c_str(), [stage, input, voxels, target](benchmark::State& state) {
+      for (auto _ : state) benchmark::DoNotOptimize(filters::apply_stage(stage, *input));
+      state.SetItemsProcessed(state.iterations() * voxels);
+      if (target > 0) state.SetLabel("target " + std::to_string(static_cast<int>(target)) + " ms");
+    });
+    configure(b, benchmark::kMillisecond);
+    if (target > 0) targets.push_back({c.label, name, target});
+  }
+  return targets;
 }
 
-double ms_of(const std::function<void()>& fn) {
-  const auto t0 = std::chrono::steady_clock::now();
-  fn();
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+// Reports the stage results computed per iteration (whole-volume and slab), to show what the
+// cache saved.
+void count_computations(benchmark::State& state, const filters::ChainEvaluator& ev, std::uint64_t before) {
+  const auto s = ev.stats();
+  state.counters["stages_computed"] =
+      benchmark::Counter(static_cast<double>(s.computations + s.slab_computations - before), benchmark::Counter::kAvgIterations);
 }
 
-// What an edit costs through the cached evaluator on 256x256x64: a cold chain, the same chain
-// again (a colour-map-only edit), a trailing point-operation edit, a late-stage edit, and a
-// 16-slice slab of the cold chain (a motion frame's slices).
-void integration(const std::shared_ptr<const Field>& input) {
-  auto chain = filters::parse_chain(json::parse(R"([{"op":"gaussian","sigma":2},{"op":"median","size":3},
+std::uint64_t computations(const filters::ChainEvaluator& ev) {
+  const auto s = ev.stats();
+  return s.computations + s.slab_computations;
+}
+
+// What an edit costs through the cached evaluator on 256x256x64 with the chain gaussian 2,
+// median 3, unsharp, window: a cold chain, the same chain again (a colour-map-only edit), a
+// trailing point-operation edit, a late-stage edit, and a 16-slice slab of the cold chain (a
+// motion frame's slices).
+void register_integration(const std::shared_ptr<const Field>& input) {
+  const auto chain = filters::parse_chain(json::parse(R"([{"op":"gaussian","sigma":2},{"op":"median","size":3},
       {"op":"unsharp","gamma":2,"sigma":1},{"op":"window","center":60,"width":120}])"));
-  filters::ChainEvaluator ev(std::size_t{1} << 30);
-  std::printf("\nintegration (256x256x64; chain gaussian 2, median 3, unsharp, window)\n");
-  std::printf("  %-44s %8.1f ms\n", "cold evaluate", ms_of([&] { ev.evaluate(chain, input); }));
-  std::printf("  %-44s %8.3f ms\n", "colour-map edit (same chain again)", ms_of([&] { ev.evaluate(chain, input); }));
-  chain[3].params["width"] = 80;
-  std::printf("  %-44s %8.3f ms\n", "trailing point-op edit (window width)", ms_of([&] { ev.evaluate(chain, input); }));
-  chain[2].params["gamma"] = 3;
-  std::printf("  %-44s %8.1f ms\n", "late-stage edit (unsharp gamma)", ms_of([&] { ev.evaluate(chain, input); }));
-  filters::ChainEvaluator cold(std::size_t{1} << 30);
-  std::printf("  %-44s %8.1f ms\n", "slices 24..40 of the cold chain (z)",
-              ms_of([&] { cold.evaluate_slices(chain, input, 2, 24, 40); }));
-  std::printf("  cache: %zu entries, %.0f MB, %llu computations, %llu slab computations\n", ev.stats().entries,
-              static_cast<double>(ev.stats().bytes) / (1 << 20), static_cast<unsigned long long>(ev.stats().computations),
-              static_cast<unsigned long long>(cold.stats().slab_computations));
+  const auto voxels = input->voxel_count();
+  constexpr std::size_t kBudget = std::size_t{1} << 30;
+  const auto add = [&](const char* label, benchmark::TimeUnit unit, auto body) {
+    const std::string name = std::string("integration/") + label + "/" + dims_name(*input);
+    configure(benchmark::RegisterBenchmark(name.c_str(), body), unit);
+  };
+  add("cold evaluate", benchmark::kMillisecond, [=](benchmark::State& state) {
+    filters::ChainEvaluator ev(kBudget);
+    const auto before = computations(ev);
+    for (auto _ : state) {
+      state.PauseTiming();
+      ev.clear();
+      state.ResumeTiming();
+      benchmark::DoNotOptimize(ev.evaluate(chain, input));
+    }
+    count_computations(state, ev, before);
+    state.SetItemsProcessed(state.iterations() * voxels);
+  });
+  add("colour-map edit (same chain again)", benchmark::kMicrosecond, [=](benchmark::State& state) {
+    filters::ChainEvaluator ev(kBudget);
+    ev.evaluate(chain, input);
+    const auto before = computations(ev);
+    for (auto _ : state) benchmark::DoNotOptimize(ev.evaluate(chain, input));
+    count_computations(state, ev, before);  // no voxel rate: nothing is computed on voxels
+  });
+  add("trailing point-op edit (window width)", benchmark::kMicrosecond, [=](benchmark::State& state) {
+    filters::ChainEvaluator ev(kBudget);
+    auto edited = chain;
+    ev.evaluate(edited, input);
+    const auto before = computations(ev);
+    int i = 0;
+    for (auto _ : state) {
+      edited[3].params["width"] = ++i % 2 ? 80 : 120;  // every iteration an edit
+      benchmark::DoNotOptimize(ev.evaluate(edited, input));
+    }
+    count_computations(state, ev, before);  // no voxel rate: only the point map is rebuilt
+  });
+  add("late-stage edit (unsharp gamma)", benchmark::kMillisecond, [=](benchmark::State& state) {
+    filters::ChainEvaluator ev(kBudget);
+    auto edited = chain;
+    ev.evaluate(edited, input);
+    const auto before = computations(ev);
+    int i = 0;
+    for (auto _ : state) {
+      edited[2].params["gamma"] = 2 + 0.001 * ++i;  // a value never cached before
+      benchmark::DoNotOptimize(ev.evaluate(edited, input));
+    }
+    count_computations(state, ev, before);
+    state.SetItemsProcessed(state.iterations() * voxels);
+  });
+  add("slices 24..40 of the cold chain (z)", benchmark::kMillisecond, [=](benchmark::State& state) {
+    filters::ChainEvaluator ev(kBudget);
+    const auto before = computations(ev);
+    for (auto _ : state) {
+      state.PauseTiming();
+      ev.clear();
+      state.ResumeTiming();
+      benchmark::DoNotOptimize(ev.evaluate_slices(chain, input, 2, 24, 40));
+    }
+    count_computations(state, ev, before);
+    state.SetItemsProcessed(state.iterations() * input->dims[0] * input->dims[1] * 16);
+  });
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string csv_path = "bench_filters.csv", only;
-  int repeats = 7;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--csv")) csv_path = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--repeats")) repeats = std::max(1, std::atoi(argv[i + 1]));
-    else if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
-  }
+  std::vector<char*> args = with_default_flags(argc, argv);
+  int count = static_cast<int>(args.size()) - 1;
+  benchmark::Initialize(&count, args.data());
+  if (benchmark::ReportUnrecognizedArguments(count, args.data())) return 1;
   const Volume embryo = load_volume(std::string(IVIE_SHARED_DATA) + "/embryo.nrrd");
-  std::ofstream csv(csv_path);
-  csv << "op,nx,ny,nz,median_ms,cpu_ms,mvoxels_per_s,target_ms\n";
-  std::printf("bench_filters: %d worker thread(s), median of %d runs (3 for the slowest)\n", filters::worker_count(), repeats);
-  std::printf("%-20s %-12s %10s %10s %10s %10s %s\n", "op", "volume", "ms", "cpu ms", "Mvox/s", "target", "");
-  for (const auto size : {256, 512}) {
-    const auto input = make_input(embryo.channel(0), size, size);
-    for (const Case& c : kCases) {
-      if (!only.empty() && std::string(c.label).find(only) == std::string::npos) continue;
-      if (size == 512 && c.small_only) continue;
-      const auto stage = filters::parse_chain(json::array({json::parse(c.stage)}))[0];
-      filters::apply_stage(stage, *input);  // warm-up: page faults, thread start
-      const bool slow = std::string(c.label).starts_with("median 5") || std::string(c.label).starts_with("median 7");
-      const auto [ms, cpu] = median_ms(stage, *input, slow ? std::min(repeats, 3) : repeats);
-      const double mvox = static_cast<double>(input->voxel_count()) / (ms * 1e3);
-      const double target = size == 256 ? c.target_ms : 0;
-      std::printf("%-20s %4dx%dx64 %10.1f %10.1f %10.1f %10s %s\n", c.label, size, size, ms, cpu, mvox,
-                  target > 0 ? std::to_string(static_cast<int>(target)).c_str() : "-",
-                  target > 0 ? (ms <= target ? "ok" : "MISSED") : "");
-      csv << '"' << c.label << "\"," << size << ',' << size << ",64," << ms << ',' << cpu << ',' << mvox << ',' << target
-          << "\n";
-    }
+  const auto small = make_input(embryo.channel(0), 256, 256);
+  std::vector<Target> targets = register_operators(small);
+  register_operators(make_input(embryo.channel(0), 512, 512));
+  register_integration(small);
+  benchmark::AddCustomContext("filters::worker_count", std::to_string(filters::worker_count()));
+
+  MedianRecorder reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  bool header = false;
+  for (const Target& t : targets) {
+    const auto it = reporter.median_ms.find(t.name);
+    if (it == reporter.median_ms.end()) continue;  // filtered out
+    if (!header) std::printf("\ntargets (256x256x64, median wall time)\n");
+    header = true;
+    std::printf("  %-20s %8.1f ms  target %4.0f ms  %s\n", t.label.c_str(), it->second, t.ms,
+                it->second <= t.ms ? "ok" : "MISSED");
   }
-  integration(make_input(embryo.channel(0), 256, 256));
-  std::printf("CSV: %s\n", csv_path.c_str());
   return 0;
 }

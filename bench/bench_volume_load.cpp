@@ -1,7 +1,9 @@
-// Benchmark: probe and load times of every volume in the shared data folder and of the demo
-// volume (medians of N runs), as a table and optionally CSV. Depends on: renderer/volume.
+// bench_volume_load: Google Benchmark cases for probing and loading every volume in the shared
+// data folder (or --data DIR) and for making the demo volume. Depends on: renderer/volume,
+// Google Benchmark.
+#include <benchmark/benchmark.h>
+
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -15,64 +17,76 @@
 
 namespace {
 
-double median_ms(int runs, const std::function<void()>& f) {
-  std::vector<double> ms;
-  for (int r = 0; r < runs; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
-    f();
-    ms.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+// "nrrd 256x256x256 1ch uint8": what was read, beside the times.
+std::string describe(const ivie::VolumeInfo& info) {
+  return info.format + " " + std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) + "x" +
+         std::to_string(info.dims[2]) + " " + std::to_string(info.channels) + "ch " + ivie::to_string(info.type);
+}
+
+// Registers `name` timing `fn`, labelled with `info`'s volume; with `per_voxel`, also voxels and
+// bytes per second (a probe reads the header only, so a rate would mean nothing). A file the
+// loader refuses is reported as that benchmark's error (the loader's message), not a crash.
+void add(const std::string& name, benchmark::TimeUnit unit, const ivie::VolumeInfo& info, bool per_voxel,
+         std::function<void()> fn) {
+  benchmark::RegisterBenchmark(name.c_str(), [info, per_voxel, fn](benchmark::State& state) {
+    try {
+      for (auto _ : state) fn();
+    } catch (const ivie::UserError& e) {
+      state.SkipWithError(e.what());
+      return;
+    }
+    if (per_voxel) {
+      state.SetItemsProcessed(state.iterations() * info.dims[0] * info.dims[1] * info.dims[2] * info.channels);
+      state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(info.bytes()));
+    }
+    state.SetLabel(describe(info));
+  })->UseRealTime()->DisplayAggregatesOnly(true)->Unit(unit);
+}
+
+// Medians of 5 repetitions (page cache warm after the first); flags given on the command line
+// come later and win. Takes --data DIR out of the arguments.
+std::vector<char*> with_default_flags(int argc, char** argv, std::string& dir) {
+  static char repetitions[] = "--benchmark_repetitions=5";
+  std::vector<char*> args{argv[0], repetitions};
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--data") && i + 1 < argc)
+      dir = argv[++i];
+    else
+      args.push_back(argv[i]);
   }
-  std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
+  args.push_back(nullptr);
+  return args;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string dir = IVIE_SHARED_DATA, csv;
-  int runs = 9;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--data"))
-      dir = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--runs"))
-      runs = std::max(1, std::atoi(argv[i + 1]));
-    else if (!std::strcmp(argv[i], "--csv"))
-      csv = argv[i + 1];
-  }
+  std::string dir = IVIE_SHARED_DATA;
+  std::vector<char*> args = with_default_flags(argc, argv, dir);
+  int count = static_cast<int>(args.size()) - 1;
+  benchmark::Initialize(&count, args.data());
+  if (benchmark::ReportUnrecognizedArguments(count, args.data())) return 1;
+
   std::vector<std::string> files;
   for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path().string());
   std::sort(files.begin(), files.end());
-
-  std::FILE* out = csv.empty() ? nullptr : std::fopen(csv.c_str(), "w");
-  if (out) std::fprintf(out, "name,format,nx,ny,nz,channels,type,mbytes,probe_ms,load_ms\n");
-  std::printf("%-48s %-11s %-16s %3s %-7s %8s %9s %9s %8s\n", "volume", "format", "dims", "ch",
-              "type", "MB", "probe ms", "load ms", "MB/s");
-  auto row = [&](const ivie::VolumeInfo& info, double probe, double load) {
-    const double mb = static_cast<double>(info.bytes()) / 1e6;
-    const std::string dims = std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) +
-                             "x" + std::to_string(info.dims[2]);
-    std::printf("%-48s %-11s %-16s %3d %-7s %8.2f %9.2f %9.2f %8.0f\n", info.name.c_str(),
-                info.format.c_str(), dims.c_str(), info.channels, ivie::to_string(info.type), mb,
-                probe, load, mb / (load / 1e3));
-    if (out)
-      std::fprintf(out, "%s,%s,%lld,%lld,%lld,%d,%s,%.3f,%.3f,%.3f\n", info.name.c_str(),
-                   info.format.c_str(), static_cast<long long>(info.dims[0]),
-                   static_cast<long long>(info.dims[1]), static_cast<long long>(info.dims[2]),
-                   info.channels, ivie::to_string(info.type), mb, probe, load);
-  };
   for (const auto& f : files) {
+    const std::string file = std::filesystem::path(f).filename().string();
     try {
       const ivie::VolumeInfo info = ivie::probe_volume(f);
-      const double probe = median_ms(runs, [&] { ivie::probe_volume(f); });
-      const double load = median_ms(runs, [&] { ivie::load_volume(f); });
-      row(ivie::describe_volume(ivie::load_volume(f), info.format), probe, load);
+      add("volume_load/probe/" + file, benchmark::kMicrosecond, info, false,
+          [f] { benchmark::DoNotOptimize(ivie::probe_volume(f)); });
+      add("volume_load/load/" + file, benchmark::kMillisecond, info, true,
+          [f] { benchmark::DoNotOptimize(ivie::load_volume(f)); });
     } catch (const ivie::UserError& e) {
-      std::printf("%-48s skipped: %s\n", std::filesystem::path(f).filename().c_str(), e.what());
+      // Not a volume the loader reads (README, checksums, .slc, .npz): stderr, so that
+      // --benchmark_format=json on stdout stays valid.
+      std::fprintf(stderr, "skipped %s: %s\n", file.c_str(), e.what());
     }
   }
-  const double demo = median_ms(runs, [] { ivie::make_demo_volume(); });
-  row(ivie::describe_volume(ivie::make_demo_volume(), "demo"), 0, demo);
-  if (out) std::fclose(out);
+  add("volume_load/make_demo_volume", benchmark::kMillisecond, ivie::describe_volume(ivie::make_demo_volume(), "demo"),
+      true, [] { benchmark::DoNotOptimize(ivie::make_demo_volume()); });
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
   return 0;
 }
