@@ -1,0 +1,375 @@
+// slices3d: per frame, planes perpendicular to the camera's forward direction, evenly spaced in
+// depth, drawn front to back as instanced full-screen triangles into an RGBA32F target (fragments
+// outside the render box discarded); a last pass blends the background under and writes RGBA8.
+// Depends on: renderer/gl, renderer/core, renderer/volume, renderer/shearwarp (classification).
+#include "renderer/slices3d/slices3d.h"
+
+#include <algorithm>
+#include <cassert>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "renderer/core/errors.h"
+#include "renderer/gl/objects.h"
+#include "renderer/shearwarp/classify.h"
+
+namespace ivie {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+constexpr const char* kVertex = R"(#version 330 core
+// One triangle that covers the viewport; the instance is the plane's index, front first.
+flat out int v_plane;
+void main() {
+  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
+  gl_Position = vec4(p, 0.0, 1.0);
+  v_plane = gl_InstanceID;
+}
+)";
+
+// Plane k lies at depth z0 + k dz along forward; the pixel's ray is o + z d with d . forward = 1,
+// so the ray crosses a slab of thickness dz over a length dz |d| (orthographic: |d| = 1).
+constexpr const char* kSlice = R"(#version 330 core
+uniform sampler3D u_volume;
+uniform sampler1D u_lut;     // composite: colour and opacity per unit distance
+uniform sampler1D u_mapped;  // mip: point-mapped value per entry
+uniform bool u_mip, u_perspective;
+uniform vec3 u_o00, u_ox, u_oy;  // ray origin of pixel (x, y); perspective: the eye
+uniform vec3 u_d00, u_dx, u_dy;  // ray direction of pixel (x, y), d . forward = 1
+uniform float u_z0, u_dz;
+uniform vec3 u_box_lo, u_box_hi;
+uniform vec3 u_tc_scale, u_tc_offset;  // texel centres on the voxels
+uniform float u_value_scale;           // texel -> data units
+uniform float u_q_lo, u_q_scale;       // table entry of value v: round((v - lo) * scale)
+uniform int u_lut_n;
+uniform float u_inv_unit;
+flat in int v_plane;
+out vec4 out_color;
+
+void main() {
+  vec2 px = gl_FragCoord.xy - 0.5;  // target row 0 is the image's top row
+  vec3 o = u_perspective ? u_o00 : u_o00 + px.x * u_ox + px.y * u_oy;
+  vec3 d = u_perspective ? u_d00 + px.x * u_dx + px.y * u_dy : u_d00;
+  vec3 x = o + (u_z0 + float(v_plane) * u_dz) * d;
+  if (any(lessThan(x, u_box_lo)) || any(greaterThan(x, u_box_hi))) discard;
+  float v = texture(u_volume, x * u_tc_scale + u_tc_offset).r * u_value_scale;
+  int e = clamp(int(floor((v - u_q_lo) * u_q_scale + 0.5)), 0, u_lut_n - 1);
+  if (u_mip) {
+    out_color = vec4(texelFetch(u_mapped, e, 0).r, 0.0, 0.0, 0.0);
+    return;
+  }
+  vec4 c = texelFetch(u_lut, e, 0);
+  if (c.a <= 0.0) discard;
+  // The contract's correction for the length of this slab along the pixel's ray.
+  float a = c.a >= 1.0 ? 1.0 : 1.0 - exp2(u_dz * length(d) * u_inv_unit * log2(1.0 - c.a));
+  out_color = vec4(a * c.rgb, a);  // blended under what is in front: (1 - A_dst)
+}
+)";
+
+// The accumulated colour (composite) or maximum (mip) to RGBA8 with the background under it.
+constexpr const char* kFinish = R"(#version 330 core
+uniform sampler2D u_accum;
+uniform sampler1D u_mip_lut;  // mip: the colour map over the mapped range
+uniform bool u_mip;
+uniform float u_mip_lo, u_mip_scale;
+uniform int u_lut_n;
+uniform vec3 u_background;
+out vec4 out_color;
+void main() {
+  vec4 acc = texelFetch(u_accum, ivec2(gl_FragCoord.xy), 0);
+  if (u_mip) {
+    if (acc.r < -1e29) {  // no plane reached this pixel
+      out_color = vec4(u_background, 1.0);
+      return;
+    }
+    int k = clamp(int(floor((acc.r - u_mip_lo) * u_mip_scale + 0.5)), 0, u_lut_n - 1);
+    vec4 c = texelFetch(u_mip_lut, k, 0);
+    out_color = vec4(c.a * c.rgb + (1.0 - c.a) * u_background, 1.0);
+    return;
+  }
+  out_color = vec4(acc.rgb + (1.0 - acc.a) * u_background, 1.0);
+}
+)";
+
+// How the shader turns a texel back into data units: 8-bit data is uploaded as R16 (v * 257, the
+// normalised texel still v / 255) because llvmpipe filters R8 in 8-bit fixed point and rounds
+// every interpolated value to a whole data unit (raycast measured 39 dB instead of 59).
+double texel_scale(SampleType t) {
+  return t == SampleType::uint8 ? 255.0 : t == SampleType::uint16 ? 65535.0 : 1.0;
+}
+
+// A new texture of `target` without mipmaps, sampled nearest (targets and tables).
+gl::Texture nearest_texture(const gl::Api& gl, GLenum target) {
+  gl::Texture tex = gl::Texture::create(gl);
+  gl.BindTexture(target, tex.id());
+  gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+  return tex;
+}
+
+// A render target of `internal` format and its framebuffer.
+struct Target {
+  gl::Texture tex;
+  gl::Framebuffer fb;
+};
+
+Target make_target(const gl::Api& gl, GLenum internal, GLenum type, int w, int h) {
+  Target t{nearest_texture(gl, GL_TEXTURE_2D), gl::Framebuffer::create(gl)};
+  gl.TexImage2D(GL_TEXTURE_2D, 0, static_cast<GLint>(internal), w, h, 0, GL_RGBA, type, nullptr);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, t.fb.id());
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, t.tex.id(), 0);
+  if (gl.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw std::runtime_error("Slices3dRenderer: a render target is not complete");
+  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  return t;
+}
+
+}  // namespace
+
+struct Slices3dRenderer::State {
+  gl::Context& context;
+  const gl::Api& gl;
+  Slices3dOptions options;
+  Slices3dStats stats;
+  gl::Program slice, finish;
+  gl::VertexArray vao;
+  int width = 0, height = 0;
+  Target accum, out;
+  std::uint64_t volume_id = 0;
+  gl::Texture volume, lut, mapped, mip_lut;
+  std::vector<float> lut_rgba, lut_mapped, lut_mip;  // what the LUT textures hold
+
+  State(gl::Context& c, Slices3dOptions o) : context(c), gl(c.gl()), options(o) {}
+
+  void ensure_targets(int w, int h);
+  void upload_field(const Field& f);
+  void upload_lut(gl::Texture& tex, std::vector<float>& held, std::vector<float> data, bool rgba);
+};
+
+void Slices3dRenderer::State::ensure_targets(int w, int h) {
+  if (w == width && h == height) return;
+  GLint max_tex = 0, max_vp[2] = {0, 0};
+  gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
+  gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, max_vp);
+  const int limit = std::min({max_tex, max_vp[0], max_vp[1]});
+  if (w > limit || h > limit)
+    throw UserError("too_large", w > limit ? "image.width" : "image.height",
+                    "image: " + std::to_string(w) + "x" + std::to_string(h) +
+                        " exceeds this GL's limit of " + std::to_string(limit) + " pixels a side");
+  accum = make_target(gl, GL_RGBA32F, GL_FLOAT, w, h);
+  out = make_target(gl, GL_RGBA8, GL_UNSIGNED_BYTE, w, h);
+  width = w, height = h;
+}
+
+void Slices3dRenderer::State::upload_field(const Field& f) {
+  if (volume && volume_id == f.id) return;
+  GLint max3d = 0;
+  gl.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3d);
+  for (int a = 0; a < 3; ++a)
+    if (f.dims[a] > max3d)
+      throw UserError("too_large", "volume",
+                      "volume: a dimension of " + std::to_string(f.dims[a]) +
+                          " exceeds this GL's 3-D texture limit of " + std::to_string(max3d));
+  volume = gl::Texture::create(gl);
+  gl.BindTexture(GL_TEXTURE_3D, volume.id());
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  // Positions outside the grid clamp to its faces, as in the reference (a dimension of 1 is a
+  // slab).
+  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]),
+             nz = static_cast<GLsizei>(f.dims[2]);
+  if (f.type == SampleType::uint8) {
+    std::vector<std::uint16_t> wide(f.bytes.size());
+    std::transform(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(), wide.begin(),
+                   [](std::uint8_t v) { return static_cast<std::uint16_t>(v * 257); });
+    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, wide.data());
+  } else if (f.type == SampleType::uint16) {
+    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
+                  f.bytes.data());
+  } else {
+    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data());
+  }
+  gl::check_error(gl, "Slices3dRenderer: 3-D texture upload");
+  volume_id = f.id;
+  ++stats.texture_uploads;
+}
+
+void Slices3dRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& held,
+                                         std::vector<float> data, bool rgba) {
+  if (tex && held == data) return;
+  if (!tex) tex = nearest_texture(gl, GL_TEXTURE_1D);
+  gl.BindTexture(GL_TEXTURE_1D, tex.id());
+  const auto n = static_cast<GLsizei>(data.size() / (rgba ? 4 : 1));
+  gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED,
+                GL_FLOAT, data.data());
+  held = std::move(data);
+}
+
+Slices3dRenderer::Slices3dRenderer(gl::Context& context, Slices3dOptions options)
+    : s_(std::make_unique<State>(context, options)) {
+  s_->slice = gl::make_program(s_->gl, kVertex, kSlice, "slices3d slice");
+  s_->finish = gl::make_program(s_->gl, kVertex, kFinish, "slices3d finish");
+  s_->vao = gl::VertexArray::create(s_->gl);
+}
+
+Slices3dRenderer::~Slices3dRenderer() = default;
+
+std::string Slices3dRenderer::device() const { return s_->context.renderer(); }
+const Slices3dStats& Slices3dRenderer::stats() const { return s_->stats; }
+
+RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderParams& p) {
+  const auto start = Clock::now();
+  assert(input.field && input.field->voxel_count() > 0 && "Slices3dRenderer::render(): no field");
+  assert(p.width > 0 && p.height > 0 && "Slices3dRenderer::render(): empty image");
+  assert(s_->options.table_size >= 2 && "Slices3dRenderer::render(): options");
+  if (p.mode != Mode::composite && p.mode != Mode::mip)
+    throw UserError(
+        "unsupported", "render.mode",
+        std::string("render.mode: slices3d renders composite and mip, not ") + to_string(p.mode));
+  State& s = *s_;
+  const gl::Api& gl = s.gl;
+  s.context.make_current();
+  const Field& f = *input.field;
+  s.ensure_targets(p.width, p.height);
+  s.upload_field(f);
+  const bool mip = p.mode == Mode::mip;
+
+  const shearwarp::Quantizer q = shearwarp::make_quantizer(f, s.options.table_size);
+  shearwarp::Table table = shearwarp::make_table(f, p, q);
+  double mip_lo = 0, mip_hi = 1;
+  if (mip) {
+    const auto [a, b] = std::minmax_element(table.mapped.begin(), table.mapped.end());
+    mip_lo = *a, mip_hi = *b > *a ? *b : *a + 1.0;
+    s.upload_lut(s.mapped, s.lut_mapped, table.mapped, false);
+    std::vector<float> mip_lut = sample_colormap(p.colormap, mip_lo, mip_hi, q.n);
+    for (std::size_t i = 3; i < mip_lut.size(); i += 4)
+      mip_lut[i] = std::clamp(mip_lut[i], 0.0f, 1.0f);
+    s.upload_lut(s.mip_lut, s.lut_mip, std::move(mip_lut), true);
+  } else {
+    s.upload_lut(s.lut, s.lut_rgba, std::move(table.rgba), true);
+  }
+
+  // The planes: evenly spaced over the box's depth range along forward, clipped at depth 0 (the
+  // eye, or the image plane through it, where orthographic rays start), each at the middle of its
+  // slab like the reference's midpoint samples.
+  const CameraRays rays(p.camera, p.width, p.height);
+  const glm::dvec3 fwd = rays.forward();
+  const Box box = render_box(f);
+  const glm::dvec3 eye = p.camera.eye;
+  double zmin = 1e300, zmax = -1e300;
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 corner((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y,
+                            (c & 4) ? box.hi.z : box.lo.z);
+    const double z = glm::dot(corner - eye, fwd);
+    zmin = std::min(zmin, z), zmax = std::max(zmax, z);
+  }
+  const double extent = zmax - zmin;
+  const double spacing = p.slices > 0 ? extent / p.slices : f.unit();
+  const double z_first = std::max(zmin, 0.0);
+  const int planes =
+      zmax > z_first ? std::max(1, static_cast<int>(std::ceil((zmax - z_first) / spacing - 1e-9)))
+                     : 0;
+  const double dz = planes > 0 ? (zmax - z_first) / planes : spacing;
+
+  const GLuint prog = s.slice.id();
+  gl.UseProgram(prog);
+  auto loc = [&](GLuint pr, const char* name) { return gl.GetUniformLocation(pr, name); };
+  auto real = [&](const char* name, double v) {
+    gl.Uniform1f(loc(prog, name), static_cast<float>(v));
+  };
+  auto vec3 = [&](const char* name, const glm::dvec3& v) {
+    gl.Uniform3f(loc(prog, name), static_cast<float>(v.x), static_cast<float>(v.y),
+                 static_cast<float>(v.z));
+  };
+  const bool perspective = p.camera.projection == Projection::perspective;
+  auto dir = [&](const Ray& r) { return r.dir / glm::dot(r.dir, fwd); };
+  const Ray r00 = rays.ray(0, 0), r10 = rays.ray(1, 0), r01 = rays.ray(0, 1);
+  gl.Uniform1i(loc(prog, "u_perspective"), perspective ? 1 : 0);
+  gl.Uniform1i(loc(prog, "u_mip"), mip ? 1 : 0);
+  vec3("u_o00", r00.origin), vec3("u_ox", r10.origin - r00.origin),
+      vec3("u_oy", r01.origin - r00.origin);
+  vec3("u_d00", dir(r00)), vec3("u_dx", dir(r10) - dir(r00)), vec3("u_dy", dir(r01) - dir(r00));
+  real("u_z0", z_first + 0.5 * dz), real("u_dz", dz);
+  vec3("u_box_lo", box.lo), vec3("u_box_hi", box.hi);
+  glm::dvec3 tc_scale, tc_offset;
+  for (int a = 0; a < 3; ++a) {
+    const auto n = static_cast<double>(f.dims[a]);
+    tc_scale[a] = 1.0 / (f.spacing[a] * n);
+    tc_offset[a] = 0.5 / n;
+  }
+  vec3("u_tc_scale", tc_scale), vec3("u_tc_offset", tc_offset);
+  real("u_value_scale", texel_scale(f.type));
+  real("u_q_lo", q.lo), real("u_q_scale", q.scale);
+  gl.Uniform1i(loc(prog, "u_lut_n"), q.n);
+  real("u_inv_unit", 1.0 / f.unit());
+  const struct {
+    const char* name;
+    GLenum target;
+    const gl::Texture& tex;
+  } units[] = {{"u_volume", GL_TEXTURE_3D, s.volume},
+               {"u_lut", GL_TEXTURE_1D, s.lut},
+               {"u_mapped", GL_TEXTURE_1D, s.mapped}};
+  for (int i = 0; i < 3; ++i) {
+    gl.Uniform1i(loc(prog, units[i].name), i);
+    gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + i));
+    gl.BindTexture(units[i].target, units[i].tex.id());
+  }
+
+  gl.BindFramebuffer(GL_FRAMEBUFFER, s.accum.fb.id());
+  gl.Viewport(0, 0, p.width, p.height);
+  gl.BindVertexArray(s.vao.id());
+  const float clear[4] = {mip ? -1e30f : 0.0f, 0.0f, 0.0f, 0.0f};
+  gl.ClearBufferfv(GL_COLOR, 0, clear);
+  gl.Enable(GL_BLEND);
+  if (mip) {
+    gl.BlendEquation(GL_MAX);
+  } else {
+    // Front to back: what is already there (A_dst) hides (1 - A_dst) of the new plane.
+    gl.BlendEquation(GL_FUNC_ADD);
+    gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
+  }
+  if (planes > 0) gl.DrawArraysInstanced(GL_TRIANGLES, 0, 3, planes);
+  gl.Disable(GL_BLEND);
+  gl.BlendEquation(GL_FUNC_ADD);
+
+  const GLuint fin = s.finish.id();
+  gl.UseProgram(fin);
+  gl.Uniform1i(loc(fin, "u_accum"), 0);
+  gl.Uniform1i(loc(fin, "u_mip_lut"), 1);
+  gl.Uniform1i(loc(fin, "u_mip"), mip ? 1 : 0);
+  gl.Uniform1f(loc(fin, "u_mip_lo"), static_cast<float>(mip_lo));
+  gl.Uniform1f(loc(fin, "u_mip_scale"), static_cast<float>((q.n - 1) / (mip_hi - mip_lo)));
+  gl.Uniform1i(loc(fin, "u_lut_n"), q.n);
+  gl.Uniform3f(loc(fin, "u_background"), static_cast<float>(p.background.x),
+               static_cast<float>(p.background.y), static_cast<float>(p.background.z));
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.BindTexture(GL_TEXTURE_2D, s.accum.tex.id());
+  gl.ActiveTexture(GL_TEXTURE1);
+  gl.BindTexture(GL_TEXTURE_1D, s.mip_lut.id());
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, s.out.fb.id());
+  gl.DrawArrays(GL_TRIANGLES, 0, 3);
+  gl.Finish();
+
+  RenderResult result;
+  result.readback_ms =
+      gl::read_rgba8(gl, p.width, p.height, result.image, "Slices3dRenderer::render()");
+  result.slices = planes;
+  result.render_ms = ms_since(start);
+  return result;
+}
+
+}  // namespace ivie

@@ -1,0 +1,142 @@
+// Tests of the view-aligned 3-D texture slicer against the reference renderer (synthetic
+// volumes, axis and oblique views, both projections, mip, the camera inside) and against the
+// analytic opacity of a constant slab; one texture upload across colour maps. Skips without GL.
+// Depends on: renderer/slices3d, reference, metrics, imageio, tests/gl/gl_test.h, GoogleTest.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "renderer/core/errors.h"
+#include "renderer/imageio/imageio.h"
+#include "renderer/metrics/metrics.h"
+#include "renderer/reference/reference.h"
+#include "renderer/reference/synthetic.h"
+#include "renderer/slices3d/slices3d.h"
+#include "tests/gl/gl_test.h"
+
+namespace ivie {
+namespace {
+
+RenderParams params_for(const Field& f, double az, double el, Projection proj) {
+  RenderParams p;
+  p.camera = orbit_camera(render_box(f), az, el, 1.0, proj);
+  p.width = p.height = 96;
+  const double top = f.range[1];
+  p.colormap.points = {
+      {0.1 * top, 0, 0, 0, 0}, {0.5 * top, 1.0, 0.6, 0.2, 0.15}, {top, 0.3, 0.8, 1.0, 0.5}};
+  return p;
+}
+
+class Slices3d : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    try {
+      context_.emplace(gl::Context::create());
+    } catch (const UserError& e) {
+      GTEST_SKIP() << "no GL context can be made: " << e.what();
+    }
+  }
+  // Renders with slices3d and the reference; PSNR of the pair (PNGs when IVIE_TEST_OUT names a
+  // folder).
+  double psnr_vs_reference(const std::string& name, const RenderInput& in, const RenderParams& p) {
+    Slices3dRenderer r(*context_);
+    const Image a = r.render(in, p).image, b = ReferenceRenderer().render(in, p).image;
+    if (const char* dir = std::getenv("IVIE_TEST_OUT")) {
+      std::filesystem::create_directories(dir);
+      imageio::write_image(std::string(dir) + "/" + name + "_slices3d.png", a);
+      imageio::write_image(std::string(dir) + "/" + name + "_reference.png", b);
+    }
+    const double db = metrics::psnr(a, b);
+    std::printf("%s: PSNR %.2f dB, max error %d\n", name.c_str(), db, metrics::max_abs_error(a, b));
+    return db;
+  }
+  std::optional<gl::Context> context_;
+};
+
+TEST_F(Slices3d, ConstantSlabMatchesAnalyticOpacity) {
+  // A constant field seen along z: the planes' corrected opacities multiply to
+  // A = 1 - (1 - a)^(L / unit) = 1 - exp(-tau L) with tau = -ln(1 - a) / unit, whatever the count.
+  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
+  for (auto& v : f.samples_mut<std::uint8_t>()) v = 100;
+  finish_field(f);
+  auto field = std::make_shared<const Field>(std::move(f));
+  RenderParams p;
+  p.width = p.height = 32;
+  p.camera.projection = Projection::orthographic;
+  p.camera.center = field->box().center();
+  p.camera.eye = p.camera.center + glm::dvec3(0, 0, 50);
+  p.camera.parallel_scale = 4;
+  const double a = 0.1;
+  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
+  const double expect = 255.0 * (1.0 - std::pow(1.0 - a, 10.0));  // L = 5 world = 10 units
+  Slices3dRenderer r(*context_);
+  for (int slices : {0, 7, 40}) {
+    p.slices = slices;
+    const Image img = r.render({field, nullptr}, p).image;
+    // Float accumulation over at most 40 planes, then one 8-bit rounding: half a level.
+    for (int y = 0; y < 32; y += 5)
+      for (int x = 0; x < 32; x += 5)
+        EXPECT_NEAR(img.pixel(x, y)[0], expect, 0.51) << slices << ": " << x << "," << y;
+  }
+}
+
+TEST_F(Slices3d, MatchesReferenceOverViews) {
+  auto blob = gaussian_blob({48, 40, 32}, {1, 1, 1}, SampleType::uint8, 8.0, 250.0);
+  auto cells = synthetic_fluorescence({48, 40, 32}, {1, 1, 1}, 4000.0);
+  // Planes one unit apart against the reference's 0.25-unit midpoint rule, float trilinear
+  // weights (llvmpipe). Smooth blob: measured 67.2-69.7 dB, bound 60; a slab length 1.5x too
+  // long measured 37.7-38.0 dB, texel centres off by half a voxel 38.2-47.9 dB. Noisy
+  // fluorescence (voxel-scale noise, where one-unit planes and 0.25-unit steps differ most):
+  // measured 47.9-54.5 dB, bound 45 (the still-frame target is 40).
+  const struct {
+    const char* name;
+    std::shared_ptr<const Field> field;
+    double bound;
+  } cases[] = {{"blob", blob, 60.0}, {"fluo", cells, 45.0}};
+  for (const auto& c : cases)
+    for (Projection proj : {Projection::orthographic, Projection::perspective})
+      for (double az : {0.0, 30.0, 45.0}) {
+        const RenderParams p = params_for(*c.field, az, az == 0 ? 0 : 20, proj);
+        const std::string id = std::string(c.name) + "_" + std::to_string(int(az)) +
+                               (proj == Projection::perspective ? "p" : "o");
+        EXPECT_GT(psnr_vs_reference(id, {c.field, nullptr}, p), c.bound) << id;
+      }
+}
+
+TEST_F(Slices3d, MipAndCameraInside) {
+  auto field = synthetic_fluorescence({48, 40, 32}, {1, 1, 1}, 4000.0);
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  p.mode = Mode::mip;
+  // The maximum over planes one unit apart misses noise peaks the reference's 0.25-unit samples
+  // find (measured 44.7 dB): 40.
+  EXPECT_GT(psnr_vs_reference("mip", {field, nullptr}, p), 40.0);
+  p.mode = Mode::composite;
+  p.camera.eye = field->box().center();
+  p.camera.center = p.camera.eye + glm::dvec3(1, 0.3, 0.2);
+  p.camera.up = {0, 0, 1};
+  p.camera.fov_y_deg = 60;
+  // Planes start at depth 0 as the reference's rays start at the eye (measured 58.0 dB): 50.
+  EXPECT_GT(psnr_vs_reference("inside", {field, nullptr}, p), 50.0);
+  p.mode = Mode::iso;
+  Slices3dRenderer r(*context_);
+  EXPECT_THROW(r.render({field, nullptr}, p), UserError);
+}
+
+TEST_F(Slices3d, OneUploadAcrossColourMaps) {
+  auto field = gaussian_blob({32, 32, 32}, {1, 1, 1}, SampleType::uint8, 6.0, 250.0);
+  RenderParams p = params_for(*field, 30, 20, Projection::perspective);
+  Slices3dRenderer r(*context_);
+  const Image first = r.render({field, nullptr}, p).image;
+  p.colormap.points = {{0, 0, 0, 0, 0}, {250, 0.2, 1.0, 0.4, 0.8}};
+  const Image second = r.render({field, nullptr}, p).image;
+  EXPECT_EQ(r.stats().texture_uploads, 1);
+  EXPECT_GT(metrics::max_abs_error(first, second), 20);  // the new colour map did take effect
+  // ... and is the reference's image of the new map, not a stale mix (the blob's 60 dB bound).
+  EXPECT_GT(metrics::psnr(second, ReferenceRenderer().render({field, nullptr}, p).image), 60.0);
+}
+
+}  // namespace
+}  // namespace ivie
