@@ -250,7 +250,8 @@ const char* projection_name(Projection p) {
 }  // namespace
 
 const std::vector<std::string>& known_methods() {
-  static const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp", "raycast", "auto"};
+  static const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp", "raycast",
+                                                     "slices3d", "auto"};
   return methods;
 }
 

@@ -1,5 +1,5 @@
 // render.method "auto": calibration on a synthetic scene, the choice, and its per-machine JSON
-// cache. Depends on: renderer/{core,reference,shearwarp,slices2d,raycast,gl,metrics},
+// cache. Depends on: renderer/{core,reference,shearwarp,slices2d,slices3d,raycast,gl,metrics},
 // nlohmann-json.
 #include "renderer/autoselect/autoselect.h"
 
@@ -25,6 +25,7 @@
 #include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "renderer/slices2d/slices2d.h"
+#include "renderer/slices3d/slices3d.h"
 
 namespace ivie::autoselect {
 
@@ -175,13 +176,16 @@ void apply_setting(const Setting& s, int full_slices, RenderParams& p) {
           : std::max(1, static_cast<int>(std::lround(s.slice_factor * std::max(full_slices, 1))));
 }
 
-bool needs_gl(const std::string& method) { return method == "slices2d" || method == "raycast"; }
+bool needs_gl(const std::string& method) {
+  return method == "slices2d" || method == "raycast" || method == "slices3d";
+}
 
 std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl) {
   if (method == "reference") return std::make_unique<ReferenceRenderer>();
   if (method == "shearwarp") return std::make_unique<ShearWarpRenderer>();
   if (method == "slices2d" && gl) return std::make_unique<Slices2dRenderer>(*gl);
   if (method == "raycast" && gl) return std::make_unique<RaycastRenderer>(*gl);
+  if (method == "slices3d" && gl) return std::make_unique<Slices3dRenderer>(*gl);
   return nullptr;
 }
 
