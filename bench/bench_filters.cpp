@@ -27,11 +27,14 @@ struct Case {
 };
 
 const Case kCases[] = {
-    {"intensity_table", R"({"op":"intensity_table","points":[[0,0],[50,10],[120,200],[255,255]]})", 0, false},
+    {"intensity_table", R"({"op":"intensity_table","points":[[0,0],[50,10],[120,200],[255,255]]})",
+     0, false},
     {"window", R"({"op":"window","center":80,"width":100})", 0, false},
     {"gamma 0.5", R"({"op":"gamma","gamma":0.5})", 0, false},
     {"equalize 256", R"({"op":"equalize","bins":256})", 0, false},
-    {"convolve 3", R"({"op":"convolve","size":3,"mask":[1,2,1,2,4,2,1,2,1,2,4,2,4,8,4,2,4,2,1,2,1,2,4,2,1,2,1]})", 0, false},
+    {"convolve 3",
+     R"({"op":"convolve","size":3,"mask":[1,2,1,2,4,2,1,2,1,2,4,2,4,8,4,2,4,2,1,2,1,2,4,2,1,2,1]})",
+     0, false},
     {"mean 3", R"({"op":"mean","size":3})", 0, false},
     {"mean 7", R"({"op":"mean","size":7})", 0, false},
     {"gaussian 1", R"({"op":"gaussian","sigma":1})", 0, false},
@@ -57,27 +60,33 @@ std::shared_ptr<const Field> make_input(const Field& embryo, std::int64_t nx, st
   for (std::int64_t z = 0; z < 64; ++z)
     for (std::int64_t y = 0; y < ny; ++y)
       for (std::int64_t x = 0; x < nx; ++x) {
-        const std::int64_t sx = (x / 256) % 2 ? 255 - x % 256 : x % 256, sy = (y / 256) % 2 ? 255 - y % 256 : y % 256;
-        out[static_cast<std::size_t>((z * ny + y) * nx + x)] = static_cast<float>(embryo.at(sx, sy, z + 96));
+        const std::int64_t sx = (x / 256) % 2 ? 255 - x % 256 : x % 256,
+                           sy = (y / 256) % 2 ? 255 - y % 256 : y % 256;
+        out[static_cast<std::size_t>((z * ny + y) * nx + x)] =
+            static_cast<float>(embryo.at(sx, sy, z + 96));
       }
   finish_field(f);
   return std::make_shared<const Field>(std::move(f));
 }
 
+// "256x256x64": the size part of a benchmark's name.
 std::string dims_name(const Field& f) {
-  return std::to_string(f.dims[0]) + "x" + std::to_string(f.dims[1]) + "x" + std::to_string(f.dims[2]);
+  return std::to_string(f.dims[0]) + "x" + std::to_string(f.dims[1]) + "x" +
+         std::to_string(f.dims[2]);
 }
 
 // Wall time is what a user waits for; the process CPU time (all worker threads) shows how much
 // of it the shared 2-core machine gave us.
-benchmark::internal::Benchmark* configure(benchmark::internal::Benchmark* b, benchmark::TimeUnit unit) {
+benchmark::internal::Benchmark* configure(benchmark::internal::Benchmark* b,
+                                          benchmark::TimeUnit unit) {
   return b->UseRealTime()->MeasureProcessCPUTime()->DisplayAggregatesOnly(true)->Unit(unit);
 }
 
 // Medians of 5 repetitions after a warm-up (first-touch page faults and worker start stay out of
 // the samples); flags given on the command line come later and win.
 std::vector<char*> with_default_flags(int argc, char** argv) {
-  static char repetitions[] = "--benchmark_repetitions=5", warm_up[] = "--benchmark_min_warmup_time=0.05";
+  static char repetitions[] = "--benchmark_repetitions=5",
+              warm_up[] = "--benchmark_min_warmup_time=0.05";
   std::vector<char*> args{argv[0], repetitions, warm_up};
   args.insert(args.end(), argv + 1, argv + argc);
   args.push_back(nullptr);
@@ -93,7 +102,8 @@ class MedianRecorder : public benchmark::BenchmarkReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs)
       if (r.repetitions <= 1 || (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median"))
-        median_ms[r.run_name.function_name] = r.GetAdjustedRealTime() * 1e3 / benchmark::GetTimeUnitMultiplier(r.time_unit);
+        median_ms[r.run_name.function_name] =
+            r.GetAdjustedRealTime() * 1e3 / benchmark::GetTimeUnitMultiplier(r.time_unit);
     display_->ReportRuns(runs);
   }
   void Finalize() override { display_->Finalize(); }
@@ -119,99 +129,88 @@ std::vector<Target> register_operators(const std::shared_ptr<const Field>& input
     const auto stage = filters::parse_chain(json::array({json::parse(c.stage)}))[0];
     const double target = small ? c.target_ms : 0;
     const std::string name = std::string("filters/") + c.label + "/" + dims_name(*input);
-    auto* b = benchmark::RegisterBenchmark(name.c_str(), [stage, input, voxels, target](benchmark::State& state) {
-      for (auto _ : state) benchmark::DoNotOptimize(filters::apply_stage(stage, *input));
-      state.SetItemsProcessed(state.iterations() * voxels);
-      if (target > 0) state.SetLabel("target " + std::to_string(static_cast<int>(target)) + " ms");
-    });
+    auto* b = benchmark::RegisterBenchmark(
+        name.c_str(), [stage, input, voxels, target](benchmark::State& state) {
+          for (auto _ : state) benchmark::DoNotOptimize(filters::apply_stage(stage, *input));
+          state.SetItemsProcessed(state.iterations() * voxels);
+          if (target > 0)
+            state.SetLabel("target " + std::to_string(static_cast<int>(target)) + " ms");
+        });
     configure(b, benchmark::kMillisecond);
     if (target > 0) targets.push_back({c.label, name, target});
   }
   return targets;
 }
 
-// Reports the stage results computed per iteration (whole-volume and slab), to show what the
-// cache saved.
-void count_computations(benchmark::State& state, const filters::ChainEvaluator& ev, std::uint64_t before) {
-  const auto s = ev.stats();
-  state.counters["stages_computed"] =
-      benchmark::Counter(static_cast<double>(s.computations + s.slab_computations - before), benchmark::Counter::kAvgIterations);
-}
-
+// Stage results computed so far (whole-volume and slab): what the cache did not save.
 std::uint64_t computations(const filters::ChainEvaluator& ev) {
   const auto s = ev.stats();
   return s.computations + s.slab_computations;
 }
 
+// Times `edit(ev, chain, i)` for each iteration i on an evaluator that holds the unedited chain's
+// results or, when `cold`, an empty cache (emptying it is not timed). `voxels` computed per
+// iteration give the rate (0: none, only cached results are read).
+template <class Edit>
+void time_edits(benchmark::State& state, filters::Chain chain,
+                const std::shared_ptr<const Field>& input, bool cold, std::int64_t voxels,
+                const Edit& edit) {
+  filters::ChainEvaluator ev(std::size_t{1} << 30);
+  if (!cold) ev.evaluate(chain, input);
+  const auto before = computations(ev);
+  int i = 0;
+  for (auto _ : state) {
+    if (cold) {
+      state.PauseTiming();
+      ev.clear();
+      state.ResumeTiming();
+    }
+    edit(ev, chain, ++i);
+  }
+  state.counters["stages_computed"] = benchmark::Counter(
+      static_cast<double>(computations(ev) - before), benchmark::Counter::kAvgIterations);
+  if (voxels > 0) state.SetItemsProcessed(state.iterations() * voxels);
+}
+
 // What an edit costs through the cached evaluator on 256x256x64 with the chain gaussian 2,
 // median 3, unsharp, window: a cold chain, the same chain again (a colour-map-only edit), a
 // trailing point-operation edit, a late-stage edit, and a 16-slice slab of the cold chain (a
-// motion frame's slices).
+// motion frame's slices). Each reports the stage results it computed per iteration.
 void register_integration(const std::shared_ptr<const Field>& input) {
-  const auto chain = filters::parse_chain(json::parse(R"([{"op":"gaussian","sigma":2},{"op":"median","size":3},
+  using filters::Chain;
+  using filters::ChainEvaluator;
+  const auto chain =
+      filters::parse_chain(json::parse(R"([{"op":"gaussian","sigma":2},{"op":"median","size":3},
       {"op":"unsharp","gamma":2,"sigma":1},{"op":"window","center":60,"width":120}])"));
-  const auto voxels = input->voxel_count();
-  constexpr std::size_t kBudget = std::size_t{1} << 30;
-  const auto add = [&](const char* label, benchmark::TimeUnit unit, auto body) {
+  const auto add = [&](const char* label, benchmark::TimeUnit unit, bool cold, std::int64_t voxels,
+                       auto edit) {
     const std::string name = std::string("integration/") + label + "/" + dims_name(*input);
-    configure(benchmark::RegisterBenchmark(name.c_str(), body), unit);
+    auto* b = benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& state) {
+      time_edits(state, chain, input, cold, voxels, edit);
+    });
+    configure(b, unit);
   };
-  add("cold evaluate", benchmark::kMillisecond, [=](benchmark::State& state) {
-    filters::ChainEvaluator ev(kBudget);
-    const auto before = computations(ev);
-    for (auto _ : state) {
-      state.PauseTiming();
-      ev.clear();
-      state.ResumeTiming();
-      benchmark::DoNotOptimize(ev.evaluate(chain, input));
-    }
-    count_computations(state, ev, before);
-    state.SetItemsProcessed(state.iterations() * voxels);
-  });
-  add("colour-map edit (same chain again)", benchmark::kMicrosecond, [=](benchmark::State& state) {
-    filters::ChainEvaluator ev(kBudget);
-    ev.evaluate(chain, input);
-    const auto before = computations(ev);
-    for (auto _ : state) benchmark::DoNotOptimize(ev.evaluate(chain, input));
-    count_computations(state, ev, before);  // no voxel rate: nothing is computed on voxels
-  });
-  add("trailing point-op edit (window width)", benchmark::kMicrosecond, [=](benchmark::State& state) {
-    filters::ChainEvaluator ev(kBudget);
-    auto edited = chain;
-    ev.evaluate(edited, input);
-    const auto before = computations(ev);
-    int i = 0;
-    for (auto _ : state) {
-      edited[3].params["width"] = ++i % 2 ? 80 : 120;  // every iteration an edit
-      benchmark::DoNotOptimize(ev.evaluate(edited, input));
-    }
-    count_computations(state, ev, before);  // no voxel rate: only the point map is rebuilt
-  });
-  add("late-stage edit (unsharp gamma)", benchmark::kMillisecond, [=](benchmark::State& state) {
-    filters::ChainEvaluator ev(kBudget);
-    auto edited = chain;
-    ev.evaluate(edited, input);
-    const auto before = computations(ev);
-    int i = 0;
-    for (auto _ : state) {
-      edited[2].params["gamma"] = 2 + 0.001 * ++i;  // a value never cached before
-      benchmark::DoNotOptimize(ev.evaluate(edited, input));
-    }
-    count_computations(state, ev, before);
-    state.SetItemsProcessed(state.iterations() * voxels);
-  });
-  add("slices 24..40 of the cold chain (z)", benchmark::kMillisecond, [=](benchmark::State& state) {
-    filters::ChainEvaluator ev(kBudget);
-    const auto before = computations(ev);
-    for (auto _ : state) {
-      state.PauseTiming();
-      ev.clear();
-      state.ResumeTiming();
-      benchmark::DoNotOptimize(ev.evaluate_slices(chain, input, 2, 24, 40));
-    }
-    count_computations(state, ev, before);
-    state.SetItemsProcessed(state.iterations() * input->dims[0] * input->dims[1] * 16);
-  });
+  const auto evaluate = [input](ChainEvaluator& ev, const Chain& c) {
+    benchmark::DoNotOptimize(ev.evaluate(c, input));
+  };
+  add("cold evaluate", benchmark::kMillisecond, true, input->voxel_count(),
+      [=](ChainEvaluator& ev, Chain& c, int) { evaluate(ev, c); });
+  add("colour-map edit (same chain again)", benchmark::kMicrosecond, false, 0,
+      [=](ChainEvaluator& ev, Chain& c, int) { evaluate(ev, c); });
+  add("trailing point-op edit (window width)", benchmark::kMicrosecond, false, 0,
+      [=](ChainEvaluator& ev, Chain& c, int i) {
+        c[3].params["width"] = i % 2 ? 80 : 120;  // an edit every iteration
+        evaluate(ev, c);
+      });
+  add("late-stage edit (unsharp gamma)", benchmark::kMillisecond, false, input->voxel_count(),
+      [=](ChainEvaluator& ev, Chain& c, int i) {
+        c[2].params["gamma"] = 2 + 0.001 * i;  // a value never cached before
+        evaluate(ev, c);
+      });
+  add("slices 24..40 of the cold chain (z)", benchmark::kMillisecond, true,
+      input->dims[0] * input->dims[1] * 16, [input](ChainEvaluator& ev, const Chain& c, int) {
+        benchmark::DoNotOptimize(ev.evaluate_slices(c, input, 2, 24, 40));
+      });
 }
 
 }  // namespace

@@ -19,28 +19,35 @@ namespace {
 
 // "nrrd 256x256x256 1ch uint8": what was read, beside the times.
 std::string describe(const ivie::VolumeInfo& info) {
-  return info.format + " " + std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) + "x" +
-         std::to_string(info.dims[2]) + " " + std::to_string(info.channels) + "ch " + ivie::to_string(info.type);
+  return info.format + " " + std::to_string(info.dims[0]) + "x" + std::to_string(info.dims[1]) +
+         "x" + std::to_string(info.dims[2]) + " " + std::to_string(info.channels) + "ch " +
+         ivie::to_string(info.type);
 }
 
 // Registers `name` timing `fn`, labelled with `info`'s volume; with `per_voxel`, also voxels and
 // bytes per second (a probe reads the header only, so a rate would mean nothing). A file the
 // loader refuses is reported as that benchmark's error (the loader's message), not a crash.
-void add(const std::string& name, benchmark::TimeUnit unit, const ivie::VolumeInfo& info, bool per_voxel,
-         std::function<void()> fn) {
-  benchmark::RegisterBenchmark(name.c_str(), [info, per_voxel, fn](benchmark::State& state) {
-    try {
-      for (auto _ : state) fn();
-    } catch (const ivie::UserError& e) {
-      state.SkipWithError(e.what());
-      return;
-    }
-    if (per_voxel) {
-      state.SetItemsProcessed(state.iterations() * info.dims[0] * info.dims[1] * info.dims[2] * info.channels);
-      state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(info.bytes()));
-    }
-    state.SetLabel(describe(info));
-  })->UseRealTime()->DisplayAggregatesOnly(true)->Unit(unit);
+void add(const std::string& name, benchmark::TimeUnit unit, const ivie::VolumeInfo& info,
+         bool per_voxel, std::function<void()> fn) {
+  benchmark::RegisterBenchmark(
+      name.c_str(),
+      [info, per_voxel, fn](benchmark::State& state) {
+        try {
+          for (auto _ : state) fn();
+        } catch (const ivie::UserError& e) {
+          state.SkipWithError(e.what());
+          return;
+        }
+        if (per_voxel) {
+          state.SetItemsProcessed(state.iterations() * info.dims[0] * info.dims[1] * info.dims[2] *
+                                  info.channels);
+          state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(info.bytes()));
+        }
+        state.SetLabel(describe(info));
+      })
+      ->UseRealTime()
+      ->DisplayAggregatesOnly(true)
+      ->Unit(unit);
 }
 
 // Medians of 5 repetitions (page cache warm after the first); flags given on the command line
@@ -84,8 +91,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "skipped %s: %s\n", file.c_str(), e.what());
     }
   }
-  add("volume_load/make_demo_volume", benchmark::kMillisecond, ivie::describe_volume(ivie::make_demo_volume(), "demo"),
-      true, [] { benchmark::DoNotOptimize(ivie::make_demo_volume()); });
+  add("volume_load/make_demo_volume", benchmark::kMillisecond,
+      ivie::describe_volume(ivie::make_demo_volume(), "demo"), true,
+      [] { benchmark::DoNotOptimize(ivie::make_demo_volume()); });
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -1,14 +1,20 @@
 #!/usr/bin/python3
 """scipy_compare: the chain operators with scipy.ndimage on the same data as bench_filters
 (256x256x64 and 512x512x64 cut from the shared embryo volume), printing scipy's median time and
-the ratio to IVIE's from bench_filters' CSV; with --check, also runs ivie-filter on the embryo and
-prints the largest difference from scipy for the operators both define the same way.
+the ratio to IVIE's, read from bench_filters' Google Benchmark JSON output; with --check, also runs
+ivie-filter on the embryo and prints the largest difference from scipy for the operators both
+define the same way.
+Usage:
+  build-X/bench/bench_filters --benchmark_filter='^filters/' \
+      --benchmark_out=bench_filters.json --benchmark_out_format=json
+  /usr/bin/python3 bench/scipy_compare.py --json bench_filters.json [--check build-X/tools/ivie-filter]
+Run it with /usr/bin/python3 (Debian's): the pyenv python3 first on PATH lacks Debian's scipy.
 Depends on: Debian's python3-numpy, python3-scipy, python3-pil (for --check)."""
 import argparse
-import csv
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -139,19 +145,38 @@ def check(ivie_filter, embryo):
             print(f"  {label:<20} {diff:.3g}")
 
 
+TIME_UNIT_MS = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}
+
+
+def read_ivie(path):
+    """(label, size) -> (median wall ms, median process CPU ms) of bench_filters' "filters/" cases:
+    Google Benchmark's median aggregate, or the single run when there was one repetition."""
+    with open(path) as f:
+        runs = json.load(f)["benchmarks"]
+    out = {}
+    for run in runs:
+        m = re.fullmatch(r"filters/([^/]+)/(\d+)x\d+x\d+(?:/.*)?", run["run_name"])  # ".../real_time"
+        if not m or run.get("error_occurred"):
+            continue
+        median = run["run_type"] == "aggregate" and run["aggregate_name"] == "median"
+        if median or run.get("repetitions", 1) == 1:
+            unit = TIME_UNIT_MS[run["time_unit"]]
+            out[(m.group(1), int(m.group(2)))] = (run["real_time"] * unit, run["cpu_time"] * unit)
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--csv", default="bench_filters.csv", help="bench_filters' CSV (for the ratios)")
+    ap.add_argument("--json", default="bench_filters.json",
+                    help="bench_filters' --benchmark_out=FILE --benchmark_out_format=json (for the ratios)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sizes", default="256,512")
     ap.add_argument("--check", metavar="IVIE_FILTER", help="path of ivie-filter: compare outputs too")
     args = ap.parse_args()
     embryo = read_nrrd(os.path.join(SHARED, "embryo.nrrd"))
-    ivie = {}
-    if os.path.exists(args.csv):
-        with open(args.csv) as f:
-            for row in csv.DictReader(f):
-                ivie[(row["op"], int(row["nx"]))] = (float(row["median_ms"]), float(row["cpu_ms"]))
+    ivie = read_ivie(args.json) if os.path.exists(args.json) else {}
+    if not ivie:
+        print(f"no IVIE times in {args.json}: ratios left out", file=sys.stderr)
     print(f"{'op':<20} {'volume':<12} {'scipy ms':>10} {'scipy cpu':>10} {'ivie ms':>10} {'ivie cpu':>10} "
           f"{'ratio':>7} {'cpu ratio':>9}")
     for size in map(int, args.sizes.split(",")):
