@@ -1,10 +1,12 @@
 // The methods benchmark (issue 6): every method x quality setting on real and synthetic
 // fluorescence scenes, median render and frame (render + JPEG) times against the error to the
 // cached reference image; a table on stdout and a CSV for bench/plot_methods.py; --export-peer
-// writes each scene for bench/vtk_peer.py. Depends on: renderer/{reference,shearwarp,slices2d,raycast,gl,
+// writes each scene for bench/vtk_peer.py; --stability sweeps issue 6's stress cases against
+// each method's stated bound. Depends on: renderer/{reference,shearwarp,slices2d,raycast,gl,
 // metrics,imageio,volume}, nlohmann-json.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -59,6 +61,8 @@ struct Options {
   bool no_gl = false;
   bool calibrate = false;  // --calibrate: only render.method "auto"'s calibration, printed
   bool skipping = false;   // --skipping: each skipping technique on and off, sparse map
+  bool stability = false;  // --stability: the stress cases of issue 6 against each method's bound
+  std::string png_dir;     // --png DIR (with --stability): each case's reference and renders
 };
 
 struct Scene {
@@ -331,6 +335,302 @@ int print_skipping(const Options& o, gl::Context* gl) {
   return 0;
 }
 
+// --stability (issue 6): one stress case of the sweep, with the error bound each method states for
+// it (tests/accuracy, tests/shearwarp, tests/raycast, docs/*.md); a bound < 0 = none stated.
+struct StressBound {
+  double min_psnr = -1;  // dB against the reference
+  int max_abs = -1;      // 8-bit steps, where the test bounds the maximum instead
+  const char* source = "none stated";
+};
+
+struct StressCase {
+  std::string name;
+  std::shared_ptr<const Field> field;
+  RenderParams params;      // slices: what slices2d and shearwarp draw (0 = their default)
+  double raycast_step = 0;  // the ray caster's step (0 = its default, 0.5 units)
+  std::map<std::string, StressBound> bounds;  // by method
+};
+
+// Smooth Gaussian spots on a dim floor (the shape of tests/shearwarp's field), 8 bits.
+std::shared_ptr<const Field> stress_spots(Dims dims) {
+  const glm::dvec3 size(static_cast<double>(dims[0] - 1), static_cast<double>(dims[1] - 1),
+                        static_cast<double>(std::max<std::int64_t>(dims[2] - 1, 1)));
+  return sampled_field(dims, {1, 1, 1}, SampleType::uint8, [size](const glm::dvec3& x) {
+    const double spots[3][4] = {
+        {0.3, 0.4, 0.5, 0.18}, {0.7, 0.6, 0.4, 0.12}, {0.5, 0.25, 0.7, 0.1}};
+    double v = 10;
+    for (const auto& s : spots) {
+      const glm::dvec3 d = x / size - glm::dvec3(s[0], s[1], s[2]);
+      v += 225 * std::exp(-glm::dot(d, d) / (2 * s[3] * s[3]));
+    }
+    return std::min(v, 250.0);
+  });
+}
+
+std::vector<StressCase> make_stress_cases(int size) {
+  // A non-black background in every case: a NaN reads as 0 in the 8-bit image, so it shows as
+  // black where the reference is not (the "finite" check of the methods without a float path).
+  const glm::dvec3 background(0.1, 0.12, 0.16);
+  const ColorMap spots_map{
+      {{25, 0, 0, 0, 0}, {125, 1.0, 0.6, 0.2, 0.15}, {250, 0.3, 0.8, 1.0, 0.5}}};
+  const auto spots = stress_spots({64, 56, 40});
+  auto base = [&](const std::shared_ptr<const Field>& f, double az, double el, double zoom,
+                  Projection proj, const ColorMap& map) {
+    RenderParams p;
+    p.camera = orbit_camera(f->box(), az, el, zoom, proj);
+    p.colormap = map;
+    p.background = background;
+    p.width = p.height = size;
+    return p;
+  };
+  // The bounds the tests state for the ordinary smooth cases: tests/accuracy AxisAndDiagonalViews
+  // (slices2d 39 dB), tests/shearwarp MatchesReference* (30 dB), tests/raycast
+  // MatchesReferenceOverViews (50 dB); the reference at twice its step is the ray caster's
+  // sampling, so the same 50 dB.
+  const std::map<std::string, StressBound> plain{
+      {"slices2d", {39, -1, "accuracy AxisAndDiagonalViews"}},
+      {"shearwarp", {30, -1, "shearwarp MatchesReference"}},
+      {"raycast", {50, -1, "raycast MatchesReferenceOverViews"}},
+      {"reference", {50, -1, "raycast's (same step 0.5)"}}};
+  std::vector<StressCase> c;
+
+  {  // Opacity 1e-4 per unit over 2048 units (tests/accuracy's field): 4096 slices, planes,
+     // samples.
+    const auto f = sampled_field(
+        {32, 32, 2048}, {1, 1, 1}, SampleType::uint8,
+        [](const glm::dvec3& x) { return 128 + 100 * std::sin(x.z / 300.0) * (x.x / 31.0); });
+    RenderParams p = base(f, 0, 0, 1, Projection::orthographic,
+                          {{{28, 0.2, 0.5, 1.0, 0.0}, {228, 1.0, 0.9, 0.5, 1e-4}}});
+    p.camera.eye = p.camera.center + glm::dvec3(0.4, 0.3, 3000);  // nearly along z, as the test
+    p.camera.parallel_scale = 15;
+    p.slices = 4096;
+    c.push_back({"opacity1e-4_4096",
+                 f,
+                 p,
+                 2048.0 / 4096,
+                 {{"slices2d", {-1, 1, "accuracy TinyOpacityManySlices"}},
+                  {"shearwarp", {30, -1, "shearwarp SliceCountKeepsTheImage"}},
+                  {"raycast", {50, -1, "raycast ExtremeStepsAndZoom"}},
+                  {"reference", {50, -1, "raycast's (same step 0.5)"}}}});
+  }
+  // Opacity 0.999 per unit everywhere: a nearly solid box, the first samples decide.
+  c.push_back({"opacity0.999",
+               spots,
+               base(spots, 30, 20, 1, Projection::perspective,
+                    {{{0, 0.9, 0.5, 0.1, 0.999}, {255, 0.1, 0.5, 0.9, 0.999}}}),
+               0,
+               {{"shearwarp", {27, -1, "shearwarp ExtremeOpacitiesStayFinite"}},
+                {"raycast", {45, -1, "raycast CameraInsideAndExtremes (solid)"}},
+                {"reference", {45, -1, "raycast's solid (step 0.5)"}}}});
+  {  // The whole uint16 range, a colour map over all of it.
+    const auto f =
+        sampled_field({40, 36, 32}, {1, 1, 1}, SampleType::uint16, [](const glm::dvec3& x) {
+          const glm::dvec3 d = x - glm::dvec3(19.5, 17.5, 15.5);
+          return 65535.0 * std::exp(-glm::dot(d, d) / 50.0) +
+                 20000 * (std::sin(x.x * 0.7) * std::sin(x.y * 0.5) > 0.6);
+        });
+    c.push_back({"uint16_0..65535",
+                 f,
+                 base(f, 35, 25, 1.4, Projection::perspective,
+                      {{{0, 0, 0, 0, 0}, {32767.5, 0.9, 0.4, 0.2, 0.12}, {65535, 1, 1, 0.9, 0.4}}}),
+                 0,
+                 {{"slices2d", {45, -1, "accuracy FullRangeSixteenBit"}},
+                  {"shearwarp", {30, -1, "shearwarp SampleTypesAndPointMap"}},
+                  {"raycast", {50, -1, "raycast AnisotropicAndTypes"}},
+                  {"reference", {50, -1, "raycast's (same step 0.5)"}}}});
+  }
+  for (std::int64_t nz : {1, 2}) {  // a dimension of 1 (a slab one unit thick) and of 2, oblique
+    const auto f =
+        sampled_field({64, 48, nz}, {0.5, 0.5, 0.8}, SampleType::uint8, [](const glm::dvec3& x) {
+          return 128 + 120 * std::sin(x.x * 0.4) * std::cos(x.y * 0.3 + x.z);
+        });
+    const ColorMap map{{{20, 0, 0, 0, 0}, {135, 0.9, 0.4, 0.2, 0.18}, {250, 1, 1, 0.9, 0.6}}};
+    c.push_back(
+        {"dimension_" + std::to_string(nz),
+         f,
+         base(f, 35, 20, 1.2, Projection::perspective, map),
+         0,
+         {{"slices2d", {nz == 1 ? 36.0 : 30.0, -1, "accuracy ThinVolumes"}},
+          {"shearwarp",
+           {30, -1, nz == 1 ? "shearwarp DimensionOne" : "shearwarp DimensionOne (no nz=2 test)"}},
+          {"raycast",
+           {40, -1, nz == 1 ? "raycast DimensionOne" : "raycast DimensionOne (no nz=2 test)"}},
+          {"reference", {40, -1, "raycast's thin bound (step 0.5)"}}}});
+  }
+  c.push_back(
+      {"view_along_z", spots, base(spots, 0, 0, 1, Projection::orthographic, spots_map), 0, plain});
+  c.push_back(
+      {"view_at_45", spots, base(spots, 45, 0, 1, Projection::orthographic, spots_map), 0, plain});
+  const std::map<std::string, StressBound> inside{
+      {"slices2d", {31, -1, "accuracy CameraInsideThePerspectiveVolume"}},
+      {"shearwarp", {25, -1, "shearwarp CameraInsideTheVolume"}},
+      {"raycast", {50, -1, "raycast CameraInsideAndExtremes"}},
+      {"reference", {50, -1, "raycast's (same step 0.5)"}}};
+  {  // The eye exactly on the box's +z face, looking in; then at the centre, looking obliquely.
+    RenderParams p = base(spots, 0, 0, 1, Projection::perspective, spots_map);
+    const Box b = spots->box();
+    p.camera.eye = glm::dvec3(b.center().x, b.center().y, b.hi.z);
+    p.camera.center = p.camera.eye - glm::dvec3(0.2, 0.1, 1.0);
+    p.camera.fov_y_deg = 60;
+    c.push_back({"eye_on_face", spots, p, 0, inside});
+    p.camera.eye = b.center();
+    p.camera.center = p.camera.eye + glm::dvec3(1, 0.3, 0.2);
+    p.camera.up = {0, 0, 1};
+    c.push_back({"eye_inside", spots, p, 0, inside});
+  }
+  // Zoom 1e-2 (orthographic: a perspective fov of 3000 degrees does not exist) and 1e3.
+  c.push_back({"zoom_1e-2",
+               spots,
+               base(spots, 30, 20, 1e-2, Projection::orthographic, spots_map),
+               0,
+               {{"shearwarp", {30, -1, "shearwarp ZoomAndTinyImages"}},
+                {"raycast", {40, -1, "raycast ExtremeStepsAndZoom"}},
+                {"reference", {40, -1, "raycast's tiny zoom (step 0.5)"}}}});
+  c.push_back({"zoom_1e3",
+               spots,
+               base(spots, 30, 20, 1e3, Projection::perspective, spots_map),
+               0,
+               {{"shearwarp", {28, -1, "shearwarp ZoomAndTinyImages (zoom 8)"}},
+                {"raycast", {50, -1, "raycast ExtremeStepsAndZoom (zoom 8)"}},
+                {"reference", {50, -1, "raycast's (same step 0.5)"}}}});
+  {  // A bright background under a faint (1e-6 per unit) volume: almost all of it shows through.
+    RenderParams p = base(spots, 30, 20, 1, Projection::perspective,
+                          {{{0, 0.9, 0.5, 0.1, 1e-6}, {255, 0.1, 0.5, 0.9, 1e-6}}});
+    p.background = {0.9, 0.85, 0.7};
+    c.push_back({"background_faint",
+                 spots,
+                 p,
+                 0,
+                 {{"shearwarp", {30, -1, "shearwarp ExtremeOpacitiesStayFinite (faint)"}},
+                  {"raycast", {50, -1, "raycast CameraInsideAndExtremes (faint)"}},
+                  {"reference", {50, -1, "raycast's (same step 0.5)"}}}});
+  }
+  return c;
+}
+
+// Pixels that look like a lost (NaN) value: black in all three channels where the reference is
+// more than 8 steps from black in some channel; all of them when the image is one uniform colour
+// and the reference is not.
+int lost_pixels(const Image& img, const Image& ref) {
+  int lost = 0;
+  bool uniform = true, ref_uniform = true;
+  for (std::size_t i = 0; i < img.rgba.size(); i += 4) {
+    const std::uint8_t* a = &img.rgba[i];
+    const std::uint8_t* r = &ref.rgba[i];
+    lost += a[0] == 0 && a[1] == 0 && a[2] == 0 && std::max({r[0], r[1], r[2]}) > 8;
+    uniform &= std::equal(a, a + 3, img.rgba.data());
+    ref_uniform &= std::equal(r, r + 3, ref.rgba.data());
+  }
+  return uniform && !ref_uniform ? img.width * img.height : lost;
+}
+
+// The sweep: every method x stress case at o.size, a table on stdout.
+int print_stability(const Options& o, gl::Context* gl) {
+  std::vector<Setting> methods;
+  auto sw = std::make_shared<ShearWarpRenderer>();
+  methods.push_back(
+      {"shearwarp", "default", false,
+       [sw](const RenderInput& in, const RenderParams& p) { return sw->render(in, p); }});
+  // The reference renders through its float path, kept for the finite check.
+  auto ref = std::make_shared<ReferenceRenderer>();
+  auto linear = std::make_shared<ReferenceImage>();
+  methods.push_back(
+      {"reference", "step0.5", false, [ref, linear](const RenderInput& in, RenderParams p) {
+         p.step = 2 * kReferenceDefaultStep;
+         *linear = ref->render_linear(in, p);
+         RenderResult r;
+         r.image = to_image8(linear->linear);
+         return r;
+       }});
+  std::unique_ptr<Slices2dRenderer> s2d;
+  std::unique_ptr<RaycastRenderer> rc;
+  if (gl) {
+    s2d = std::make_unique<Slices2dRenderer>(*gl);
+    methods.push_back({"slices2d", "default", false,
+                       [r = s2d.get()](const RenderInput& in, const RenderParams& p) {
+                         return r->render(in, p);
+                       }});
+    rc = std::make_unique<RaycastRenderer>(*gl);
+    methods.push_back(
+        {"raycast", "default", false, [r = rc.get()](const RenderInput& in, const RenderParams& p) {
+           return r->render(in, p);
+         }});
+  }
+  std::printf(
+      "# stability sweep: GL renderer %s, image %dx%d, median of %d renders after a warm-up\n",
+      gl ? gl->renderer().c_str() : "none", o.size, o.size, o.reps);
+  std::printf(
+      "# finite: reference = every float of render_linear finite; others = no pixel\n"
+      "# black where the reference is not (a NaN reads as 0; every background is\n"
+      "# non-black) and not one uniform colour where the reference is not\n");
+  std::printf("%-17s %6s %-10s %9s %7s %4s %-6s %9s %-9s %-5s %s\n", "case", "signal", "method",
+              "quality", "psnr", "max", "finite", "render_ms", "bound", "meets", "bound from");
+  int met = 0, missed = 0, unbounded = 0;
+  for (const StressCase& sc : make_stress_cases(o.size)) {
+    const RenderInput in{sc.field, nullptr};
+    const Field& f = *sc.field;
+    std::ostringstream key;
+    key << "stab1 " << sc.name << " " << f.dims[0] << "x" << f.dims[1] << "x" << f.dims[2] << " "
+        << o.size;
+    double ref_ms = 0;
+    const Image truth = reference_image(o, key.str(), in, sc.params, ref_ms);
+    if (!o.png_dir.empty()) fs::create_directories(o.png_dir);
+    auto png = [&](const std::string& who, const Image& img) {
+      if (!o.png_dir.empty())
+        imageio::write_image((fs::path(o.png_dir) / (sc.name + "_" + who + ".png")).string(), img);
+    };
+    png("truth", truth);
+    // How far the volume moves the reference from the bare background: 0 = nothing to compare.
+    int signal = 0;
+    for (std::size_t i = 0; i < truth.rgba.size(); ++i)
+      if (i % 4 != 3)
+        signal = std::max(signal, std::abs(truth.rgba[i] -
+                                           to_byte(sc.params.background[static_cast<int>(i % 4)])));
+    for (const Setting& m : methods) {
+      if (!o.only_method.empty() && m.method != o.only_method) continue;
+      RenderParams p = sc.params;
+      if (m.method == "raycast") p.step = sc.raycast_step;
+      std::string quality = m.method == "raycast" && sc.raycast_step > 0
+                                ? "step" + std::to_string(sc.raycast_step).substr(0, 5)
+                            : p.slices > 0 && m.method != "reference"
+                                ? std::to_string(p.slices) + "sl"
+                                : m.quality;
+      RenderResult r;
+      const double ms = median_ms(o, [&] { r = m.render(in, p); });
+      png(m.method, r.image);
+      const bool finite = m.method == "reference"
+                              ? std::all_of(linear->linear.rgba.begin(), linear->linear.rgba.end(),
+                                            [](float v) { return std::isfinite(v); })
+                              : lost_pixels(r.image, truth) == 0;
+      const double psnr = metrics::psnr(r.image, truth);
+      const int maxabs = metrics::max_abs_error(r.image, truth);
+      const auto it = sc.bounds.find(m.method);
+      const StressBound b = it == sc.bounds.end() ? StressBound{} : it->second;
+      std::string bound = "-", meets = "n/a";
+      if (b.min_psnr >= 0 || b.max_abs >= 0) {
+        const bool ok = finite && (b.min_psnr < 0 || psnr >= b.min_psnr) &&
+                        (b.max_abs < 0 || maxabs <= b.max_abs);
+        bound = b.min_psnr >= 0 ? ">=" + std::to_string(static_cast<int>(b.min_psnr)) + "dB"
+                                : "max<=" + std::to_string(b.max_abs);
+        meets = ok ? "yes" : "NO";
+        (ok ? met : missed)++;
+      } else {
+        meets = finite ? "n/a" : "NO";
+        (finite ? unbounded : missed)++;
+      }
+      std::printf("%-17s %6d %-10s %9s %7.2f %4d %-6s %9.2f %-9s %-5s %s\n", sc.name.c_str(),
+                  signal, m.method.c_str(), quality.c_str(), psnr, maxabs, finite ? "yes" : "NO",
+                  ms, bound.c_str(), meets.c_str(), b.source);
+      std::fflush(stdout);
+    }
+  }
+  std::printf(
+      "# %d rows meet their bound, %d miss it (or are not finite), %d have no stated bound "
+      "(finite)\n",
+      met, missed, unbounded);
+  return 0;
+}
+
 Options parse(int argc, char** argv) {
   Options o;
   const char* home = std::getenv("HOME");
@@ -354,11 +654,13 @@ Options parse(int argc, char** argv) {
     else if (a == "--no-gl") o.no_gl = true;
     else if (a == "--calibrate") o.calibrate = true;
     else if (a == "--skipping") o.skipping = true;
+    else if (a == "--stability") o.stability = true;
+    else if (a == "--png") o.png_dir = next();
     else {
       std::printf(
           "usage: bench_methods [--quick] [--size N] [--reps N] [--scene SUBSTR] [--method NAME]\n"
           "                     [--look sparse|dense] [--data DIR] [--cache DIR] [--csv FILE] [--no-gl]\n"
-          "                     [--export-peer DIR] [--calibrate] [--skipping]\n");
+          "                     [--export-peer DIR] [--calibrate] [--skipping] [--stability [--png DIR]]\n");
       std::exit(a == "--help" ? 0 : 2);
     }
   }
@@ -379,6 +681,7 @@ int main(int argc, char** argv) {
   }
   if (o.calibrate) return print_calibration(gl ? &*gl : nullptr);
   if (o.skipping) return print_skipping(o, gl ? &*gl : nullptr);
+  if (o.stability) return print_stability(o, gl ? &*gl : nullptr);
   std::unique_ptr<Slices2dRenderer> s2d;
   std::unique_ptr<RaycastRenderer> rc;
   const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d, rc);
