@@ -1,6 +1,6 @@
 // slices3d: per frame, planes perpendicular to the camera's forward direction, evenly spaced in
-// depth, drawn front to back as instanced full-screen triangles into an RGBA32F target (fragments
-// outside the render box discarded); a last pass blends the background under and writes RGBA8.
+// depth, each clipped to the render box on the CPU and drawn front to back into an RGBA32F
+// target; a last pass blends the background under and writes RGBA8.
 // Depends on: renderer/gl, renderer/core, renderer/volume, renderer/shearwarp (classification).
 #include "renderer/slices3d/slices3d.h"
 
@@ -8,7 +8,9 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "renderer/core/errors.h"
@@ -25,42 +27,45 @@ double ms_since(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-constexpr const char* kVertex = R"(#version 330 core
-// One triangle that covers the viewport; the instance is the plane's index, front first.
-flat out int v_plane;
+constexpr const char* kFullscreen = R"(#version 330 core
+// One triangle that covers the viewport.
 void main() {
   vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
   gl_Position = vec4(p, 0.0, 1.0);
-  v_plane = gl_InstanceID;
 }
 )";
 
-// Plane k lies at depth z0 + k dz along forward; the pixel's ray is o + z d with d . forward = 1,
-// so the ray crosses a slab of thickness dz over a length dz |d| (orthographic: |d| = 1).
+// A plane's cross-section of the box, in world coordinates, projected with the camera's matrices
+// (clip y flipped so target row 0 is the image's top row).
+constexpr const char* kPlane = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+uniform mat4 u_mvp;
+out vec3 v_x;
+void main() {
+  v_x = a_pos;
+  gl_Position = u_mvp * vec4(a_pos, 1.0);
+}
+)";
+
+// Planes lie a depth dz apart along forward; the pixel's ray crosses a slab of thickness dz over
+// a length dz / cos(ray, forward) (orthographic: dz).
 constexpr const char* kSlice = R"(#version 330 core
 uniform sampler3D u_volume;
 uniform sampler1D u_lut;     // composite: colour and opacity per unit distance
 uniform sampler1D u_mapped;  // mip: point-mapped value per entry
 uniform bool u_mip, u_perspective;
-uniform vec3 u_o00, u_ox, u_oy;  // ray origin of pixel (x, y); perspective: the eye
-uniform vec3 u_d00, u_dx, u_dy;  // ray direction of pixel (x, y), d . forward = 1
-uniform float u_z0, u_dz;
-uniform vec3 u_box_lo, u_box_hi;
+uniform vec3 u_eye, u_forward;
+uniform float u_dz;
 uniform vec3 u_tc_scale, u_tc_offset;  // texel centres on the voxels
 uniform float u_value_scale;           // texel -> data units
 uniform float u_q_lo, u_q_scale;       // table entry of value v: round((v - lo) * scale)
 uniform int u_lut_n;
 uniform float u_inv_unit;
-flat in int v_plane;
+in vec3 v_x;
 out vec4 out_color;
 
 void main() {
-  vec2 px = gl_FragCoord.xy - 0.5;  // target row 0 is the image's top row
-  vec3 o = u_perspective ? u_o00 : u_o00 + px.x * u_ox + px.y * u_oy;
-  vec3 d = u_perspective ? u_d00 + px.x * u_dx + px.y * u_dy : u_d00;
-  vec3 x = o + (u_z0 + float(v_plane) * u_dz) * d;
-  if (any(lessThan(x, u_box_lo)) || any(greaterThan(x, u_box_hi))) discard;
-  float v = texture(u_volume, x * u_tc_scale + u_tc_offset).r * u_value_scale;
+  float v = texture(u_volume, v_x * u_tc_scale + u_tc_offset).r * u_value_scale;
   int e = clamp(int(floor((v - u_q_lo) * u_q_scale + 0.5)), 0, u_lut_n - 1);
   if (u_mip) {
     out_color = vec4(texelFetch(u_mapped, e, 0).r, 0.0, 0.0, 0.0);
@@ -68,8 +73,10 @@ void main() {
   }
   vec4 c = texelFetch(u_lut, e, 0);
   if (c.a <= 0.0) discard;
+  vec3 r = v_x - u_eye;
+  float len = u_perspective ? u_dz * length(r) / dot(r, u_forward) : u_dz;
   // The contract's correction for the length of this slab along the pixel's ray.
-  float a = c.a >= 1.0 ? 1.0 : 1.0 - exp2(u_dz * length(d) * u_inv_unit * log2(1.0 - c.a));
+  float a = c.a >= 1.0 ? 1.0 : 1.0 - exp2(len * u_inv_unit * log2(1.0 - c.a));
   out_color = vec4(a * c.rgb, a);  // blended under what is in front: (1 - A_dst)
 }
 )";
@@ -133,6 +140,50 @@ Target make_target(const gl::Api& gl, GLenum internal, GLenum type, int w, int h
   return t;
 }
 
+// The box's corner c (bit a of c: hi on axis a).
+glm::dvec3 corner(const Box& box, int c) {
+  return {(c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y,
+          (c & 4) ? box.hi.z : box.lo.z};
+}
+
+// Triangles (x, y, z per vertex, world units) covering the box's cross-sections with the planes
+// dot(x - eye, forward) = z0 + k dz, k = 0 .. n-1, front plane first: each section is a convex
+// 3- to 6-gon, fanned after sorting its edge crossings by angle, so only the box's pixels are
+// shaded.
+std::vector<float> plane_triangles(const Box& box, const glm::dvec3& eye, const glm::dvec3& fwd,
+                                   double z0, double dz, int n) {
+  const glm::dvec3 side = std::abs(fwd.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
+  const glm::dvec3 u = glm::normalize(glm::cross(fwd, side)), v = glm::cross(fwd, u);
+  double depth[8];
+  for (int c = 0; c < 8; ++c) depth[c] = glm::dot(corner(box, c) - eye, fwd);
+  std::vector<float> out;
+  out.reserve(static_cast<std::size_t>(n) * 36);
+  std::vector<std::pair<double, glm::dvec3>> ring;
+  for (int k = 0; k < n; ++k) {
+    const double z = z0 + k * dz;
+    ring.clear();
+    glm::dvec3 mean(0.0);
+    for (int c = 0; c < 8; ++c)
+      for (int bit = 1; bit < 8; bit <<= 1) {
+        const int d = c | bit;  // the edge from c to c with this bit set
+        if ((c & bit) || (depth[c] - z) * (depth[d] - z) > 0 || depth[c] == depth[d]) continue;
+        const double t = std::clamp((z - depth[c]) / (depth[d] - depth[c]), 0.0, 1.0);
+        const glm::dvec3 x = corner(box, c) + t * (corner(box, d) - corner(box, c));
+        ring.push_back({0.0, x});
+        mean += x;
+      }
+    if (ring.size() < 3) continue;
+    mean /= static_cast<double>(ring.size());
+    for (auto& [angle, x] : ring) angle = std::atan2(glm::dot(x - mean, v), glm::dot(x - mean, u));
+    std::sort(ring.begin(), ring.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (std::size_t i = 1; i + 1 < ring.size(); ++i)
+      for (const glm::dvec3& x : {ring[0].second, ring[i].second, ring[i + 1].second})
+        for (int a = 0; a < 3; ++a) out.push_back(static_cast<float>(x[a]));
+  }
+  return out;
+}
+
 }  // namespace
 
 struct Slices3dRenderer::State {
@@ -141,7 +192,8 @@ struct Slices3dRenderer::State {
   Slices3dOptions options;
   Slices3dStats stats;
   gl::Program slice, finish;
-  gl::VertexArray vao;
+  gl::VertexArray fullscreen_vao, plane_vao;
+  gl::Buffer plane_vbo;
   int width = 0, height = 0;
   Target accum, out;
   std::uint64_t volume_id = 0;
@@ -220,9 +272,17 @@ void Slices3dRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& h
 
 Slices3dRenderer::Slices3dRenderer(gl::Context& context, Slices3dOptions options)
     : s_(std::make_unique<State>(context, options)) {
-  s_->slice = gl::make_program(s_->gl, kVertex, kSlice, "slices3d slice");
-  s_->finish = gl::make_program(s_->gl, kVertex, kFinish, "slices3d finish");
-  s_->vao = gl::VertexArray::create(s_->gl);
+  const gl::Api& gl = s_->gl;
+  s_->slice = gl::make_program(gl, kPlane, kSlice, "slices3d slice");
+  s_->finish = gl::make_program(gl, kFullscreen, kFinish, "slices3d finish");
+  s_->fullscreen_vao = gl::VertexArray::create(gl);
+  s_->plane_vao = gl::VertexArray::create(gl);
+  s_->plane_vbo = gl::Buffer::create(gl);
+  gl.BindVertexArray(s_->plane_vao.id());
+  gl.BindBuffer(GL_ARRAY_BUFFER, s_->plane_vbo.id());
+  gl.EnableVertexAttribArray(0);
+  gl.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
+  gl.BindVertexArray(0);
 }
 
 Slices3dRenderer::~Slices3dRenderer() = default;
@@ -271,9 +331,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   const glm::dvec3 eye = p.camera.eye;
   double zmin = 1e300, zmax = -1e300;
   for (int c = 0; c < 8; ++c) {
-    const glm::dvec3 corner((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y,
-                            (c & 4) ? box.hi.z : box.lo.z);
-    const double z = glm::dot(corner - eye, fwd);
+    const double z = glm::dot(corner(box, c) - eye, fwd);
     zmin = std::min(zmin, z), zmax = std::max(zmax, z);
   }
   const double extent = zmax - zmin;
@@ -283,6 +341,8 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
       zmax > z_first ? std::max(1, static_cast<int>(std::ceil((zmax - z_first) / spacing - 1e-9)))
                      : 0;
   const double dz = planes > 0 ? (zmax - z_first) / planes : spacing;
+  const std::vector<float> triangles =
+      plane_triangles(box, eye, fwd, z_first + 0.5 * dz, dz, planes);
 
   const GLuint prog = s.slice.id();
   gl.UseProgram(prog);
@@ -294,16 +354,14 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
     gl.Uniform3f(loc(prog, name), static_cast<float>(v.x), static_cast<float>(v.y),
                  static_cast<float>(v.z));
   };
-  const bool perspective = p.camera.projection == Projection::perspective;
-  auto dir = [&](const Ray& r) { return r.dir / glm::dot(r.dir, fwd); };
-  const Ray r00 = rays.ray(0, 0), r10 = rays.ray(1, 0), r01 = rays.ray(0, 1);
-  gl.Uniform1i(loc(prog, "u_perspective"), perspective ? 1 : 0);
+  // Near and far enclose every plane (the nearest lies half a spacing beyond depth 0).
+  const glm::dmat4 flip = glm::scale(glm::dmat4(1.0), glm::dvec3(1, -1, 1));
+  const glm::mat4 mvp(flip * rays.projection_matrix(0.25 * dz, zmax + dz) * rays.view_matrix());
+  gl.UniformMatrix4fv(loc(prog, "u_mvp"), 1, GL_FALSE, &mvp[0][0]);
+  gl.Uniform1i(loc(prog, "u_perspective"), p.camera.projection == Projection::perspective);
   gl.Uniform1i(loc(prog, "u_mip"), mip ? 1 : 0);
-  vec3("u_o00", r00.origin), vec3("u_ox", r10.origin - r00.origin),
-      vec3("u_oy", r01.origin - r00.origin);
-  vec3("u_d00", dir(r00)), vec3("u_dx", dir(r10) - dir(r00)), vec3("u_dy", dir(r01) - dir(r00));
-  real("u_z0", z_first + 0.5 * dz), real("u_dz", dz);
-  vec3("u_box_lo", box.lo), vec3("u_box_hi", box.hi);
+  vec3("u_eye", eye), vec3("u_forward", fwd);
+  real("u_dz", dz);
   glm::dvec3 tc_scale, tc_offset;
   for (int a = 0; a < 3; ++a) {
     const auto n = static_cast<double>(f.dims[a]);
@@ -330,7 +388,6 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
 
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.accum.fb.id());
   gl.Viewport(0, 0, p.width, p.height);
-  gl.BindVertexArray(s.vao.id());
   const float clear[4] = {mip ? -1e30f : 0.0f, 0.0f, 0.0f, 0.0f};
   gl.ClearBufferfv(GL_COLOR, 0, clear);
   gl.Enable(GL_BLEND);
@@ -341,7 +398,13 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
     gl.BlendEquation(GL_FUNC_ADD);
     gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
   }
-  if (planes > 0) gl.DrawArraysInstanced(GL_TRIANGLES, 0, 3, planes);
+  if (!triangles.empty()) {
+    gl.BindBuffer(GL_ARRAY_BUFFER, s.plane_vbo.id());
+    gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(triangles.size() * sizeof(float)),
+                  triangles.data(), GL_STREAM_DRAW);
+    gl.BindVertexArray(s.plane_vao.id());
+    gl.DrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(triangles.size() / 3));
+  }
   gl.Disable(GL_BLEND);
   gl.BlendEquation(GL_FUNC_ADD);
 
@@ -361,6 +424,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   gl.BindTexture(GL_TEXTURE_1D, s.mip_lut.id());
   gl.ActiveTexture(GL_TEXTURE0);
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.out.fb.id());
+  gl.BindVertexArray(s.fullscreen_vao.id());
   gl.DrawArrays(GL_TRIANGLES, 0, 3);
   gl.Finish();
 
