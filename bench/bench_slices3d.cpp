@@ -8,6 +8,7 @@
 #include <ctime>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "renderer/core/errors.h"
@@ -57,7 +58,10 @@ int main(int argc, char** argv) {
       p.colormap.points = {
           {400, 0, 0, 0, 0}, {2000, 1.0, 0.6, 0.2, 0.15}, {4000, 0.3, 0.8, 1.0, 0.5}};
       const Image truth = ref.render(in, p).image;
-      for (Renderer* r : {static_cast<Renderer*>(&s3), static_cast<Renderer*>(&s2)}) {
+      // slices3d at its default (one plane per unit of depth) and at slices2d's plane count.
+      const std::pair<Renderer*, int> runs[] = {{&s3, 0}, {&s3, 64}, {&s2, 0}};
+      for (const auto& [r, slices] : runs) {
+        p.slices = slices;
         RenderResult last = r->render(in, p);  // uploads the field's textures once
         std::vector<double> wall, cpu;
         for (int i = 0; i < frames; ++i) {
