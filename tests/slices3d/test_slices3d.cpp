@@ -83,6 +83,40 @@ TEST_F(Slices3d, ConstantSlabMatchesAnalyticOpacity) {
   }
 }
 
+TEST_F(Slices3d, PerspectiveSlabLengthPerPixel) {
+  // The same slab seen from 5.5 units above its top face with a 60 degree field of view: a ray
+  // at angle theta to forward that enters the top face and leaves the bottom one crosses
+  // 5 / cos(theta) world units, so A = 1 - (1 - a)^(10 / cos(theta)) (up to 20 levels more than
+  // on the axis: the per-pixel correction, not the plane spacing alone, must be applied).
+  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
+  for (auto& v : f.samples_mut<std::uint8_t>()) v = 100;
+  finish_field(f);
+  auto field = std::make_shared<const Field>(std::move(f));
+  RenderParams p;
+  p.width = p.height = 32;
+  p.camera.center = {7.5, 7.5, 0};
+  p.camera.eye = {7.5, 7.5, 10.5};
+  p.camera.fov_y_deg = 60;
+  const double a = 0.1;
+  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
+  const Image img = Slices3dRenderer(*context_).render({field, nullptr}, p).image;
+  const CameraRays rays(p.camera, p.width, p.height);
+  int checked = 0;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      const Ray r = rays.ray(x, y);
+      const glm::dvec3 d = glm::normalize(r.dir);
+      const glm::dvec3 exit = r.origin + (10.5 / -d.z) * d;  // on the bottom face z = 0
+      if (exit.x < 0 || exit.x > 15 || exit.y < 0 || exit.y > 15) continue;  // leaves by a side
+      const double expect = 255.0 * (1.0 - std::pow(1.0 - a, 10.0 / -d.z));
+      // Float accumulation over 10 planes and one 8-bit rounding: half a level, plus a tenth
+      // for the float per-pixel length.
+      EXPECT_NEAR(img.pixel(x, y)[0], expect, 0.6) << x << "," << y;
+      ++checked;
+    }
+  EXPECT_GT(checked, 100);  // the test covers a wide spread of angles, not only the axis
+}
+
 TEST_F(Slices3d, MatchesReferenceOverViews) {
   auto blob = gaussian_blob({48, 40, 32}, {1, 1, 1}, SampleType::uint8, 8.0, 250.0);
   auto cells = synthetic_fluorescence({48, 40, 32}, {1, 1, 1}, 4000.0);
@@ -119,6 +153,7 @@ TEST_F(Slices3d, MipAndCameraInside) {
   p.camera.up = {0, 0, 1};
   p.camera.fov_y_deg = 60;
   // Planes start at depth 0 as the reference's rays start at the eye (measured 58.0 dB): 50.
+  // With a 60 degree view, dropping the per-pixel 1 / cos slab length measured 36.6 dB here.
   EXPECT_GT(psnr_vs_reference("inside", {field, nullptr}, p), 50.0);
   p.mode = Mode::iso;
   Slices3dRenderer r(*context_);
