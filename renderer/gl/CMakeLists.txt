@@ -1,6 +1,6 @@
 # Headless OpenGL: contexts (EGL device, EGL surfaceless, OSMesa), the function table, RAII objects.
 # libEGL (glvnd) is linked; libOSMesa is opened at run time and no libGL/libOpenGL is linked, so
 # every GL call goes through the table the backend's GetProcAddress filled.
-add_library(ivie_gl api.cpp context.cpp objects.cpp)
+add_library(ivie_gl api.cpp context.cpp objects.cpp volume_texture.cpp)
 target_include_directories(ivie_gl PUBLIC ${IVIE_SOURCE_ROOT})
 target_link_libraries(ivie_gl PUBLIC ivie_core PRIVATE OpenGL::EGL ${CMAKE_DL_LIBS})

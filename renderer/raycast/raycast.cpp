@@ -14,6 +14,7 @@
 
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
+#include "renderer/gl/volume_texture.h"
 #include "renderer/shearwarp/classify.h"
 
 namespace ivie {
@@ -129,14 +130,6 @@ void main() {
 }
 )";
 
-// How the shader turns a texel back into data units: 8-bit data is uploaded as R16 (v * 257, so
-// the normalised texel is still v / 255) because llvmpipe filters R8 in 8-bit fixed point,
-// rounding every interpolated value to a whole data unit (measured: 39 dB instead of 59 on a
-// dense colour map); R16 is normalised, R32F holds the value itself.
-double texel_scale(SampleType t) {
-  return t == SampleType::uint8 ? 255.0 : t == SampleType::uint16 ? 65535.0 : 1.0;
-}
-
 // Lowest and highest table entry (widened by one against rounding in the shader) of the voxels
 // each brick's samples can touch: voxels [b B, (b + 1) B] per axis, clamped to the grid.
 template <class T>
@@ -174,16 +167,6 @@ void brick_ranges(const Field& f, const shearwarp::Quantizer& q, int B, const gl
       }
 }
 
-// A new texture of `target` without mipmaps, sampled nearest (targets, tables, the brick mask).
-gl::Texture nearest_texture(const gl::Api& gl, GLenum target) {
-  gl::Texture tex = gl::Texture::create(gl);
-  gl.BindTexture(target, tex.id());
-  gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
-  return tex;
-}
-
 }  // namespace
 
 struct RaycastRenderer::State {
@@ -208,22 +191,14 @@ struct RaycastRenderer::State {
 
   void ensure_target(int w, int h);
   void upload_field(gl::Texture& tex, std::uint64_t& id, const Field& f, const char* field_name);
-  void upload_lut(gl::Texture& tex, std::vector<float>& held, std::vector<float> data, bool rgba);
   void ensure_bricks(const Field& f, const shearwarp::Quantizer& q,
                      const std::vector<std::uint8_t>& visible);
 };
 
 void RaycastRenderer::State::ensure_target(int w, int h) {
   if (w == width && h == height) return;
-  GLint max_tex = 0, max_vp[2] = {0, 0};
-  gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
-  gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, max_vp);
-  const int limit = std::min({max_tex, max_vp[0], max_vp[1]});
-  if (w > limit || h > limit)
-    throw UserError("too_large", w > limit ? "image.width" : "image.height",
-                    "image: " + std::to_string(w) + "x" + std::to_string(h) +
-                        " exceeds this GL's limit of " + std::to_string(limit) + " pixels a side");
-  target = nearest_texture(gl, GL_TEXTURE_2D);
+  gl::check_image_size(gl, w, h);
+  target = gl::nearest_texture(gl, GL_TEXTURE_2D);
   gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
   fb = gl::Framebuffer::create(gl);
   gl.BindFramebuffer(GL_FRAMEBUFFER, fb.id());
@@ -237,57 +212,9 @@ void RaycastRenderer::State::ensure_target(int w, int h) {
 void RaycastRenderer::State::upload_field(gl::Texture& tex, std::uint64_t& id, const Field& f,
                                           const char* field_name) {
   if (tex && id == f.id) return;
-  GLint max3d = 0;
-  gl.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3d);
-  for (int a = 0; a < 3; ++a)
-    if (f.dims[a] > max3d)
-      throw UserError("too_large", field_name,
-                      std::string(field_name) + ": a dimension of " + std::to_string(f.dims[a]) +
-                          " exceeds this GL's 3-D texture limit of " + std::to_string(max3d));
-  tex = gl::Texture::create(gl);
-  gl.BindTexture(GL_TEXTURE_3D, tex.id());
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  // Positions outside the grid clamp to its faces, as in the reference (a dimension of 1 is a
-  // slab).
-  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
-    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]),
-             nz = static_cast<GLsizei>(f.dims[2]);
-  switch (f.type) {
-    case SampleType::uint8: {
-      std::vector<std::uint16_t> wide(f.bytes.size());
-      std::transform(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(),
-                     wide.begin(),
-                     [](std::uint8_t v) { return static_cast<std::uint16_t>(v * 257); });
-      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
-                    wide.data());
-      break;
-    }
-    case SampleType::uint16:
-      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
-                    f.bytes.data());
-      break;
-    case SampleType::float32:
-      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data());
-      break;
-  }
-  gl::check_error(gl, "RaycastRenderer: 3-D texture upload");
+  tex = gl::upload_volume(gl, f, field_name);
   id = f.id;
   ++stats.texture_uploads;
-}
-
-void RaycastRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& held,
-                                        std::vector<float> data, bool rgba) {
-  if (tex && held == data) return;
-  if (!tex) tex = nearest_texture(gl, GL_TEXTURE_1D);
-  gl.BindTexture(GL_TEXTURE_1D, tex.id());
-  const auto n = static_cast<GLsizei>(data.size() / (rgba ? 4 : 1));
-  gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED,
-                GL_FLOAT, data.data());
-  held = std::move(data);
 }
 
 void RaycastRenderer::State::ensure_bricks(const Field& f, const shearwarp::Quantizer& q,
@@ -324,7 +251,7 @@ void RaycastRenderer::State::ensure_bricks(const Field& f, const shearwarp::Quan
                     : 0;
     count += texels[i] ? 1 : 0;
   }
-  if (!bricks) bricks = nearest_texture(gl, GL_TEXTURE_3D);
+  if (!bricks) bricks = gl::nearest_texture(gl, GL_TEXTURE_3D);
   gl.BindTexture(GL_TEXTURE_3D, bricks.id());
   gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
   gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R8, nbricks.x, nbricks.y, nbricks.z, 0, GL_RED,
@@ -372,13 +299,13 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   if (mip) {
     const auto [a, b] = std::minmax_element(table.mapped.begin(), table.mapped.end());
     mip_lo = *a, mip_hi = *b > *a ? *b : *a + 1.0;
-    s.upload_lut(s.mapped, s.lut_mapped, table.mapped, false);
+    gl::upload_table(gl, s.mapped, s.lut_mapped, table.mapped, false);
     std::vector<float> mip_lut = sample_colormap(p.colormap, mip_lo, mip_hi, q.n);
     for (std::size_t i = 3; i < mip_lut.size(); i += 4)
       mip_lut[i] = std::clamp(mip_lut[i], 0.0f, 1.0f);
-    s.upload_lut(s.mip_lut, s.lut_mip, std::move(mip_lut), true);
+    gl::upload_table(gl, s.mip_lut, s.lut_mip, std::move(mip_lut), true);
   } else {
-    s.upload_lut(s.lut, s.lut_rgba, std::move(table.rgba), true);
+    gl::upload_table(gl, s.lut, s.lut_rgba, std::move(table.rgba), true);
   }
 
   const GLuint prog = s.program.id();
@@ -413,7 +340,7 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   vec3("u_voxel_inv", voxel_inv), vec3("u_vmax", vmax), vec3("u_brick_world", brick_world);
   real("u_brick", o.brick);
   vec3("u_nbricks", glm::dvec3(s.nbricks));
-  real("u_value_scale", texel_scale(f.type));
+  real("u_value_scale", gl::texel_scale(f.type));
   real("u_q_lo", q.lo), real("u_q_scale", q.scale);
   gl.Uniform1i(loc("u_lut_n"), q.n);
   real("u_mip_lo", mip_lo), real("u_mip_scale", (q.n - 1) / (mip_hi - mip_lo));
@@ -427,7 +354,7 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
     const Field& g = *input.gradient;
     const double bscale =
         p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
-    real("u_gradient_scale", texel_scale(g.type));
+    real("u_gradient_scale", gl::texel_scale(g.type));
     real("u_threshold", p.boundary.threshold);
     // scale <= 0 (no gradient above the threshold): the factor is the step g > threshold.
     real("u_inv_scale", bscale > 0 ? 1.0 / bscale : 1e30);

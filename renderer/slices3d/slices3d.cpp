@@ -15,6 +15,7 @@
 
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
+#include "renderer/gl/volume_texture.h"
 #include "renderer/shearwarp/classify.h"
 
 namespace ivie {
@@ -106,23 +107,6 @@ void main() {
 }
 )";
 
-// How the shader turns a texel back into data units: 8-bit data is uploaded as R16 (v * 257, the
-// normalised texel still v / 255) because llvmpipe filters R8 in 8-bit fixed point and rounds
-// every interpolated value to a whole data unit (raycast measured 39 dB instead of 59).
-double texel_scale(SampleType t) {
-  return t == SampleType::uint8 ? 255.0 : t == SampleType::uint16 ? 65535.0 : 1.0;
-}
-
-// A new texture of `target` without mipmaps, sampled nearest (targets and tables).
-gl::Texture nearest_texture(const gl::Api& gl, GLenum target) {
-  gl::Texture tex = gl::Texture::create(gl);
-  gl.BindTexture(target, tex.id());
-  gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
-  return tex;
-}
-
 // A render target of `internal` format and its framebuffer.
 struct Target {
   gl::Texture tex;
@@ -130,7 +114,7 @@ struct Target {
 };
 
 Target make_target(const gl::Api& gl, GLenum internal, GLenum type, int w, int h) {
-  Target t{nearest_texture(gl, GL_TEXTURE_2D), gl::Framebuffer::create(gl)};
+  Target t{gl::nearest_texture(gl, GL_TEXTURE_2D), gl::Framebuffer::create(gl)};
   gl.TexImage2D(GL_TEXTURE_2D, 0, static_cast<GLint>(internal), w, h, 0, GL_RGBA, type, nullptr);
   gl.BindFramebuffer(GL_FRAMEBUFFER, t.fb.id());
   gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, t.tex.id(), 0);
@@ -204,19 +188,11 @@ struct Slices3dRenderer::State {
 
   void ensure_targets(int w, int h);
   void upload_field(const Field& f);
-  void upload_lut(gl::Texture& tex, std::vector<float>& held, std::vector<float> data, bool rgba);
 };
 
 void Slices3dRenderer::State::ensure_targets(int w, int h) {
   if (w == width && h == height) return;
-  GLint max_tex = 0, max_vp[2] = {0, 0};
-  gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
-  gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, max_vp);
-  const int limit = std::min({max_tex, max_vp[0], max_vp[1]});
-  if (w > limit || h > limit)
-    throw UserError("too_large", w > limit ? "image.width" : "image.height",
-                    "image: " + std::to_string(w) + "x" + std::to_string(h) +
-                        " exceeds this GL's limit of " + std::to_string(limit) + " pixels a side");
+  gl::check_image_size(gl, w, h);
   accum = make_target(gl, GL_RGBA32F, GL_FLOAT, w, h);
   out = make_target(gl, GL_RGBA8, GL_UNSIGNED_BYTE, w, h);
   width = w, height = h;
@@ -224,50 +200,9 @@ void Slices3dRenderer::State::ensure_targets(int w, int h) {
 
 void Slices3dRenderer::State::upload_field(const Field& f) {
   if (volume && volume_id == f.id) return;
-  GLint max3d = 0;
-  gl.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3d);
-  for (int a = 0; a < 3; ++a)
-    if (f.dims[a] > max3d)
-      throw UserError("too_large", "volume",
-                      "volume: a dimension of " + std::to_string(f.dims[a]) +
-                          " exceeds this GL's 3-D texture limit of " + std::to_string(max3d));
-  volume = gl::Texture::create(gl);
-  gl.BindTexture(GL_TEXTURE_3D, volume.id());
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  // Positions outside the grid clamp to its faces, as in the reference (a dimension of 1 is a
-  // slab).
-  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
-    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]),
-             nz = static_cast<GLsizei>(f.dims[2]);
-  if (f.type == SampleType::uint8) {
-    std::vector<std::uint16_t> wide(f.bytes.size());
-    std::transform(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(), wide.begin(),
-                   [](std::uint8_t v) { return static_cast<std::uint16_t>(v * 257); });
-    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, wide.data());
-  } else if (f.type == SampleType::uint16) {
-    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
-                  f.bytes.data());
-  } else {
-    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data());
-  }
-  gl::check_error(gl, "Slices3dRenderer: 3-D texture upload");
+  volume = gl::upload_volume(gl, f, "volume");
   volume_id = f.id;
   ++stats.texture_uploads;
-}
-
-void Slices3dRenderer::State::upload_lut(gl::Texture& tex, std::vector<float>& held,
-                                         std::vector<float> data, bool rgba) {
-  if (tex && held == data) return;
-  if (!tex) tex = nearest_texture(gl, GL_TEXTURE_1D);
-  gl.BindTexture(GL_TEXTURE_1D, tex.id());
-  const auto n = static_cast<GLsizei>(data.size() / (rgba ? 4 : 1));
-  gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED,
-                GL_FLOAT, data.data());
-  held = std::move(data);
 }
 
 Slices3dRenderer::Slices3dRenderer(gl::Context& context, Slices3dOptions options)
@@ -313,13 +248,13 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   if (mip) {
     const auto [a, b] = std::minmax_element(table.mapped.begin(), table.mapped.end());
     mip_lo = *a, mip_hi = *b > *a ? *b : *a + 1.0;
-    s.upload_lut(s.mapped, s.lut_mapped, table.mapped, false);
+    gl::upload_table(gl, s.mapped, s.lut_mapped, table.mapped, false);
     std::vector<float> mip_lut = sample_colormap(p.colormap, mip_lo, mip_hi, q.n);
     for (std::size_t i = 3; i < mip_lut.size(); i += 4)
       mip_lut[i] = std::clamp(mip_lut[i], 0.0f, 1.0f);
-    s.upload_lut(s.mip_lut, s.lut_mip, std::move(mip_lut), true);
+    gl::upload_table(gl, s.mip_lut, s.lut_mip, std::move(mip_lut), true);
   } else {
-    s.upload_lut(s.lut, s.lut_rgba, std::move(table.rgba), true);
+    gl::upload_table(gl, s.lut, s.lut_rgba, std::move(table.rgba), true);
   }
 
   // The planes: evenly spaced over the box's depth range along forward, clipped at depth 0 (the
@@ -369,7 +304,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
     tc_offset[a] = 0.5 / n;
   }
   vec3("u_tc_scale", tc_scale), vec3("u_tc_offset", tc_offset);
-  real("u_value_scale", texel_scale(f.type));
+  real("u_value_scale", gl::texel_scale(f.type));
   real("u_q_lo", q.lo), real("u_q_scale", q.scale);
   gl.Uniform1i(loc(prog, "u_lut_n"), q.n);
   real("u_inv_unit", 1.0 / f.unit());

@@ -1,0 +1,87 @@
+// 3-D volume textures, float tables and size checks for the 3-D texture methods.
+// Depends on: renderer/gl (objects), renderer/volume, renderer/core (errors).
+#include "renderer/gl/volume_texture.h"
+
+#include <algorithm>
+#include <string>
+
+#include "renderer/core/errors.h"
+
+namespace ivie::gl {
+
+double texel_scale(SampleType t) {
+  return t == SampleType::uint8 ? 255.0 : t == SampleType::uint16 ? 65535.0 : 1.0;
+}
+
+Texture nearest_texture(const Api& gl, GLenum target) {
+  Texture tex = Texture::create(gl);
+  gl.BindTexture(target, tex.id());
+  gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+  return tex;
+}
+
+Texture upload_volume(const Api& gl, const Field& f, const char* field_name) {
+  GLint max3d = 0;
+  gl.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3d);
+  for (int a = 0; a < 3; ++a)
+    if (f.dims[a] > max3d)
+      throw UserError("too_large", field_name,
+                      std::string(field_name) + ": a dimension of " + std::to_string(f.dims[a]) +
+                          " exceeds this GL's 3-D texture limit of " + std::to_string(max3d));
+  Texture tex = Texture::create(gl);
+  gl.BindTexture(GL_TEXTURE_3D, tex.id());
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]),
+             nz = static_cast<GLsizei>(f.dims[2]);
+  switch (f.type) {
+    case SampleType::uint8: {
+      std::vector<std::uint16_t> wide(f.bytes.size());
+      std::transform(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(),
+                     wide.begin(),
+                     [](std::uint8_t v) { return static_cast<std::uint16_t>(v * 257); });
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
+                    wide.data());
+      break;
+    }
+    case SampleType::uint16:
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
+                    f.bytes.data());
+      break;
+    case SampleType::float32:
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data());
+      break;
+  }
+  check_error(gl, "gl::upload_volume()");
+  return tex;
+}
+
+void upload_table(const Api& gl, Texture& tex, std::vector<float>& held, std::vector<float> data,
+                  bool rgba) {
+  if (tex && held == data) return;
+  if (!tex) tex = nearest_texture(gl, GL_TEXTURE_1D);
+  gl.BindTexture(GL_TEXTURE_1D, tex.id());
+  const auto n = static_cast<GLsizei>(data.size() / (rgba ? 4 : 1));
+  gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED,
+                GL_FLOAT, data.data());
+  held = std::move(data);
+}
+
+void check_image_size(const Api& gl, int w, int h) {
+  GLint max_tex = 0, max_vp[2] = {0, 0};
+  gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
+  gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, max_vp);
+  const int limit = std::min({max_tex, max_vp[0], max_vp[1]});
+  if (w > limit || h > limit)
+    throw UserError("too_large", w > limit ? "image.width" : "image.height",
+                    "image: " + std::to_string(w) + "x" + std::to_string(h) +
+                        " exceeds this GL's limit of " + std::to_string(limit) + " pixels a side");
+}
+
+}  // namespace ivie::gl
