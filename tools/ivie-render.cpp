@@ -28,7 +28,7 @@ using nlohmann::json;
 
 constexpr const char* kUsage =
     "usage: ivie-render --scene scene.json --out out.png|out.jpg\n"
-    "                   [--method slices2d|reference|shearwarp|raycast|auto]\n"
+    "                   [--method slices2d|slices3d|shearwarp|raycast|reference|auto]\n"
     "                   [--gl auto|egl|osmesa] [--repeat N] [--data-root DIR]\n"
     "                   [--chain-integration volume|point]  (point: reference only, the chain\n"
     "                   evaluated at the voxels the rays touch)";
