@@ -9,6 +9,11 @@
 namespace ivie::shearwarp {
 
 namespace {
+// The least |cos| between the view and a thin axis that keeps it principal (about 75 degrees).
+constexpr double kThinAxisMinCos = 0.25;
+}  // namespace
+
+namespace {
 
 // Planes closer to the eye than this (voxels along w) are dropped: their perspective scale blows up.
 constexpr double kEyeClearance = 1e-3;
@@ -106,6 +111,14 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
   v.axis = 0;
   for (int a = 1; a < 3; ++a)
     if (std::abs(fwd_vox[a]) > std::abs(fwd_vox[v.axis])) v.axis = a;
+  // A thin axis (1 or 2 layers) stays principal unless the view is nearly edge-on: slices across
+  // a thin layer each add one line of it and show as stripes (22.6 dB against the reference on a
+  // 1-layer volume at 35 degrees, bench_methods --stability), while one or two planes along it
+  // composite the layer whole, whatever the shear.
+  for (int a = 0; a < 3; ++a)
+    if (field.dims[static_cast<std::size_t>(a)] <= 2 && std::abs(fwd[a]) >= kThinAxisMinCos &&
+        field.dims[static_cast<std::size_t>(v.axis)] > 2)
+      v.axis = a;
   v.perm = {(v.axis + 1) % 3, (v.axis + 2) % 3, v.axis};
   for (int a = 0; a < 3; ++a) {
     const auto src = static_cast<std::size_t>(v.perm[a]);

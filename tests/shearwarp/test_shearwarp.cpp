@@ -159,6 +159,20 @@ TEST(ShearWarp, DimensionOne) {
   }
 }
 
+TEST(ShearWarp, ThinAnisotropicLayersSeenObliquely) {
+  // One and two layers 0.8 apart over a 0.5 grid at 35 degrees: in voxel units the view follows x
+  // more than z, and slicing across the layer showed stripes (22.6 / 26.6 dB in the stability
+  // sweep). Kept principal, the thin axis gives 38-41 dB (22-31 without); 30 dB is the
+  // DimensionOne bound.
+  for (std::int64_t nz : {1, 2}) {
+    auto layer = spots({40, 32, nz}, {0.5, 0.5, 0.8});
+    for (Projection proj : {Projection::orthographic, Projection::perspective})
+      EXPECT_GT(psnr_vs_reference("thin_nz" + std::to_string(nz), {layer, nullptr},
+                                  params_for(*layer, 35, 20, proj)), 30.0)
+          << "nz = " << nz;
+  }
+}
+
 TEST(ShearWarp, CameraInsideTheVolume) {
   // Perspective from the centre looking along an oblique direction: only what lies in front of
   // the eye counts. Near the eye a plane's perspective scale is large, so the bound is 25 dB.
