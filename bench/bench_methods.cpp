@@ -2,7 +2,7 @@
 // fluorescence scenes, median render and frame (render + JPEG) times against the error to the
 // cached reference image; a table on stdout and a CSV for bench/plot_methods.py; --export-peer
 // writes each scene for bench/vtk_peer.py; --stability sweeps issue 6's stress cases against
-// each method's stated bound. Depends on: renderer/{reference,shearwarp,slices2d,raycast,gl,
+// each method's stated bound. Depends on: renderer/{reference,shearwarp,slices2d,slices3d,raycast,gl,
 // metrics,imageio,volume}, nlohmann-json.
 #include <algorithm>
 #include <chrono>
@@ -26,6 +26,7 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
+#include "renderer/slices3d/slices3d.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
@@ -191,7 +192,8 @@ Image reference_image(const Options& o, const std::string& key, const RenderInpu
 }
 
 std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRenderer>& s2d,
-                                   std::unique_ptr<RaycastRenderer>& rc) {
+                                   std::unique_ptr<RaycastRenderer>& rc,
+                                   std::unique_ptr<Slices3dRenderer>& s3d) {
   std::vector<Setting> s;
   auto sw = std::make_shared<ShearWarpRenderer>();
   struct Q {
@@ -225,6 +227,9 @@ std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRend
     s2d = std::make_unique<Slices2dRenderer>(*gl);
     Slices2dRenderer* r = s2d.get();
     s.push_back({"slices2d", "default", false, [r](const RenderInput& in, const RenderParams& p) { return r->render(in, p); }});
+    s3d = std::make_unique<Slices3dRenderer>(*gl);
+    Slices3dRenderer* r3 = s3d.get();
+    s.push_back({"slices3d", "default", false, [r3](const RenderInput& in, const RenderParams& p) { return r3->render(in, p); }});
     rc = std::make_unique<RaycastRenderer>(*gl);
     RaycastRenderer* c = rc.get();
     for (double step : {0.5, 1.0, 2.0})  // sample distance in units; 0.5 is the default
@@ -684,7 +689,8 @@ int main(int argc, char** argv) {
   if (o.stability) return print_stability(o, gl ? &*gl : nullptr);
   std::unique_ptr<Slices2dRenderer> s2d;
   std::unique_ptr<RaycastRenderer> rc;
-  const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d, rc);
+  std::unique_ptr<Slices3dRenderer> s3d;
+  const std::vector<Setting> settings = make_settings(gl ? &*gl : nullptr, s2d, rc, s3d);
   std::printf("# GL renderer: %s\n", gl ? gl->renderer().c_str() : "none");
   std::printf("# image %dx%d, %d repetitions, reference cache %s\n", o.size, o.size, o.reps, o.cache.c_str());
 
