@@ -13,6 +13,7 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
+#include "tests/common/method_test.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
 #include "tests/gl/gl_test.h"
@@ -63,39 +64,20 @@ class Raycast : public ::testing::Test {
   double psnr_vs_reference(const std::string& name, const RenderInput& in, const RenderParams& p,
                            RaycastOptions opt = {}) {
     RaycastRenderer rc(*context_, opt);
-    const Image a = rc.render(in, p).image, b = ReferenceRenderer().render(in, p).image;
-    if (const char* dir = std::getenv("IVIE_TEST_OUT")) {
-      std::filesystem::create_directories(dir);
-      imageio::write_image(std::string(dir) + "/" + name + "_raycast.png", a);
-      imageio::write_image(std::string(dir) + "/" + name + "_reference.png", b);
-    }
-    const double db = metrics::psnr(a, b);
-    std::printf("%s: PSNR %.2f dB, max error %d\n", name.c_str(), db, metrics::max_abs_error(a, b));
-    return db;
+    return test::psnr_vs_reference(rc, name, in, p);
   }
   std::optional<gl::Context> context_;
 };
 
 TEST_F(Raycast, ConstantSlabMatchesAnalyticOpacity) {
-  // A constant field along z: the optical depth is L / unit whatever the step, so
-  // A = 1 - (1 - a)^(L / unit) up to float rounding of the per-step correction.
-  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
-  for (auto& v : f.samples_mut<std::uint8_t>()) v = 100;
-  finish_field(f);
-  auto field = std::make_shared<const Field>(std::move(f));
-  RenderParams p;
-  p.width = p.height = 32;
-  p.camera.projection = Projection::orthographic;
-  p.camera.center = field->box().center();
-  p.camera.eye = p.camera.center + glm::dvec3(0, 0, 50);
-  p.camera.parallel_scale = 4;
-  const double a = 0.1;
-  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
+  // The optical depth is L / unit whatever the step, so A = 1 - (1 - a)^(L / unit) up to float
+  // rounding of the per-step correction.
+  const test::ConstantSlab slab = test::constant_slab(32);
   RaycastRenderer rc(*context_);
-  const Image img = rc.render({field, nullptr}, p).image;
-  const double expect = 255.0 * (1.0 - std::pow(1.0 - a, 10.0));  // L = 5 world = 10 units
+  const Image img = rc.render({slab.field, nullptr}, slab.params).image;
   for (int y = 0; y < 32; y += 5)
-    for (int x = 0; x < 32; x += 5) EXPECT_NEAR(img.pixel(x, y)[0], expect, 0.51) << x << "," << y;
+    for (int x = 0; x < 32; x += 5)
+      EXPECT_NEAR(img.pixel(x, y)[0], slab.expected, 0.51) << x << "," << y;
 }
 
 TEST_F(Raycast, MatchesReferenceOverViews) {

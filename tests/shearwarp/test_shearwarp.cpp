@@ -14,6 +14,7 @@
 #include "renderer/reference/reference.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/shearwarp.h"
+#include "tests/common/method_test.h"
 
 namespace ivie {
 namespace {
@@ -54,49 +55,21 @@ RenderParams params_for(const Field& f, double az, double el, Projection proj, i
   return p;
 }
 
-// Writes the pair when IVIE_TEST_OUT names a folder, to look at a failure.
-void maybe_write(const std::string& name, const Image& a, const Image& b) {
-  const char* dir = std::getenv("IVIE_TEST_OUT");
-  if (!dir) return;
-  std::filesystem::create_directories(dir);
-  imageio::write_image(std::string(dir) + "/" + name + "_shearwarp.png", a);
-  imageio::write_image(std::string(dir) + "/" + name + "_reference.png", b);
-  imageio::write_image(std::string(dir) + "/" + name + "_diff.png", metrics::difference_image(a, b, 4.0));
-}
-
 double psnr_vs_reference(const std::string& name, const RenderInput& in, const RenderParams& p,
                          ShearWarpOptions opt = {}) {
   ShearWarpRenderer sw(opt);
-  ReferenceRenderer ref;
-  const Image a = sw.render(in, p).image, b = ref.render(in, p).image;
-  maybe_write(name, a, b);
-  const double db = metrics::psnr(a, b);
-  std::printf("%s: PSNR %.2f dB, max error %d\n", name.c_str(), db, metrics::max_abs_error(a, b));
-  return db;
+  return test::psnr_vs_reference(sw, name, in, p);
 }
 
 TEST(ShearWarp, ConstantSlabMatchesAnalyticOpacity) {
-  // A constant field seen along z: every ray through the slab has optical depth L / unit, so
-  // A = 1 - (1 - a)^(L / unit) exactly (the trapezoid rule is exact on a constant).
-  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
-  for (auto& s : f.samples_mut<std::uint8_t>()) s = 100;
-  finish_field(f);
-  auto field = std::make_shared<const Field>(std::move(f));
-  RenderParams p;
-  p.width = p.height = 64;
-  p.camera.projection = Projection::orthographic;
-  p.camera.center = field->box().center();
-  p.camera.eye = p.camera.center + glm::dvec3(0, 0, 50);
-  p.camera.parallel_scale = 4;  // the image sees only the slab's interior
-  const double a = 0.1;
-  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
+  // Every ray through the slab has optical depth L / unit, so A = 1 - (1 - a)^(L / unit)
+  // exactly (the trapezoid rule is exact on a constant).
+  const test::ConstantSlab slab = test::constant_slab(64);
   ShearWarpRenderer sw;
-  const Image img = sw.render({field, nullptr}, p).image;
-  const double length = (11 - 1) * 0.5 / 0.5;  // in units (the smallest spacing, 0.5)
-  const double expect = 255.0 * (1.0 - std::pow(1.0 - a, length));
+  const Image img = sw.render({slab.field, nullptr}, slab.params).image;
   for (int y = 0; y < 64; y += 7)
     for (int x = 0; x < 64; x += 7)
-      EXPECT_NEAR(img.pixel(x, y)[0], expect, 0.51) << x << "," << y;  // 8-bit rounding only
+      EXPECT_NEAR(img.pixel(x, y)[0], slab.expected, 0.51) << x << "," << y;  // 8-bit rounding only
 }
 
 TEST(ShearWarp, MatchesReferenceOrthographic) {
@@ -287,7 +260,7 @@ TEST(ShearWarp, ExtremeOpacitiesStayFinite) {
   ShearWarpRenderer sw;
   ReferenceRenderer ref;
   const Image a = sw.render({field, nullptr}, p).image, b = ref.render({field, nullptr}, p).image;
-  maybe_write("solid", a, b);
+  test::maybe_write("solid", "shearwarp", a, b);
   EXPECT_LT(fraction_off(a, b, 2), 0.04);
   EXPECT_GT(metrics::psnr(a, b), 27.0);  // the silhouette pixels alone stay above this
 }

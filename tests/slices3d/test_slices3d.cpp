@@ -15,6 +15,7 @@
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
 #include "renderer/slices3d/slices3d.h"
+#include "tests/common/method_test.h"
 #include "tests/gl/gl_test.h"
 
 namespace ivie {
@@ -43,15 +44,7 @@ class Slices3d : public ::testing::Test {
   // folder).
   double psnr_vs_reference(const std::string& name, const RenderInput& in, const RenderParams& p) {
     Slices3dRenderer r(*context_);
-    const Image a = r.render(in, p).image, b = ReferenceRenderer().render(in, p).image;
-    if (const char* dir = std::getenv("IVIE_TEST_OUT")) {
-      std::filesystem::create_directories(dir);
-      imageio::write_image(std::string(dir) + "/" + name + "_slices3d.png", a);
-      imageio::write_image(std::string(dir) + "/" + name + "_reference.png", b);
-    }
-    const double db = metrics::psnr(a, b);
-    std::printf("%s: PSNR %.2f dB, max error %d\n", name.c_str(), db, metrics::max_abs_error(a, b));
-    return db;
+    return test::psnr_vs_reference(r, name, in, p);
   }
   std::optional<gl::Context> context_;
 };
@@ -59,19 +52,10 @@ class Slices3d : public ::testing::Test {
 TEST_F(Slices3d, ConstantSlabMatchesAnalyticOpacity) {
   // A constant field seen along z: the planes' corrected opacities multiply to
   // A = 1 - (1 - a)^(L / unit) = 1 - exp(-tau L) with tau = -ln(1 - a) / unit, whatever the count.
-  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
-  for (auto& v : f.samples_mut<std::uint8_t>()) v = 100;
-  finish_field(f);
-  auto field = std::make_shared<const Field>(std::move(f));
-  RenderParams p;
-  p.width = p.height = 32;
-  p.camera.projection = Projection::orthographic;
-  p.camera.center = field->box().center();
-  p.camera.eye = p.camera.center + glm::dvec3(0, 0, 50);
-  p.camera.parallel_scale = 4;
-  const double a = 0.1;
-  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
-  const double expect = 255.0 * (1.0 - std::pow(1.0 - a, 10.0));  // L = 5 world = 10 units
+  test::ConstantSlab slab = test::constant_slab(32);
+  const auto& field = slab.field;
+  RenderParams& p = slab.params;
+  const double expect = slab.expected;
   Slices3dRenderer r(*context_);
   for (int slices : {0, 7, 40}) {
     p.slices = slices;
@@ -88,17 +72,14 @@ TEST_F(Slices3d, PerspectiveSlabLengthPerPixel) {
   // at angle theta to forward that enters the top face and leaves the bottom one crosses
   // 5 / cos(theta) world units, so A = 1 - (1 - a)^(10 / cos(theta)) (up to 20 levels more than
   // on the axis: the per-pixel correction, not the plane spacing alone, must be applied).
-  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
-  for (auto& v : f.samples_mut<std::uint8_t>()) v = 100;
-  finish_field(f);
-  auto field = std::make_shared<const Field>(std::move(f));
-  RenderParams p;
-  p.width = p.height = 32;
+  const test::ConstantSlab slab = test::constant_slab(32);
+  const auto& field = slab.field;
+  RenderParams p = slab.params;
+  p.camera = Camera{};  // perspective
   p.camera.center = {7.5, 7.5, 0};
   p.camera.eye = {7.5, 7.5, 10.5};
   p.camera.fov_y_deg = 60;
-  const double a = 0.1;
-  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
+  const double a = 0.1;  // constant_slab()'s opacity
   const Image img = Slices3dRenderer(*context_).render({field, nullptr}, p).image;
   const CameraRays rays(p.camera, p.width, p.height);
   int checked = 0;

@@ -1,0 +1,67 @@
+// What the rendering-method tests share: the analytic constant slab and the comparison of a
+// method's image with the reference renderer's. Depends on: renderer/{reference,metrics,imageio}.
+#pragma once
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "renderer/imageio/imageio.h"
+#include "renderer/metrics/metrics.h"
+#include "renderer/reference/reference.h"
+
+namespace ivie::test {
+
+// A constant uint8 slab (16x16x11 voxels of 100, spacing 1x1x0.5: 10 unit distances thick) seen
+// down -z orthographically, the image showing only its interior, opacity `a` per unit: every
+// ray's optical depth is exact, so its 8-bit red channel is `expected` = 255·(1 − (1 − a)^10).
+struct ConstantSlab {
+  std::shared_ptr<const Field> field;
+  RenderParams params;
+  double expected = 0;
+};
+
+inline ConstantSlab constant_slab(int image_size, double a = 0.1) {
+  Field f = make_field({16, 16, 11}, {1, 1, 0.5}, SampleType::uint8);
+  for (auto& v : f.samples_mut<std::uint8_t>()) v = 100;
+  finish_field(f);
+  ConstantSlab s;
+  s.field = std::make_shared<const Field>(std::move(f));
+  RenderParams& p = s.params;
+  p.width = p.height = image_size;
+  p.camera.projection = Projection::orthographic;
+  p.camera.center = s.field->box().center();
+  p.camera.eye = p.camera.center + glm::dvec3(0, 0, 50);
+  p.camera.parallel_scale = 4;  // inside the 15x15 face
+  p.colormap.points = {{0, 1, 1, 1, a}, {255, 1, 1, 1, a}};
+  s.expected = 255.0 * (1.0 - std::pow(1.0 - a, 10.0));
+  return s;
+}
+
+// Writes a method's image, the reference's and their difference when IVIE_TEST_OUT names a
+// folder, to look at a failure.
+inline void maybe_write(const std::string& name, const std::string& method, const Image& a,
+                        const Image& reference) {
+  const char* dir = std::getenv("IVIE_TEST_OUT");
+  if (!dir) return;
+  std::filesystem::create_directories(dir);
+  const std::string base = std::string(dir) + "/" + name;
+  imageio::write_image(base + "_" + method + ".png", a);
+  imageio::write_image(base + "_reference.png", reference);
+  imageio::write_image(base + "_diff.png", metrics::difference_image(a, reference, 4.0));
+}
+
+// Renders `method` and the reference on the same input and returns the PSNR of the pair, printed
+// with the max error (maybe_write()s the pair).
+inline double psnr_vs_reference(Renderer& method, const std::string& name, const RenderInput& in,
+                                const RenderParams& p) {
+  const Image a = method.render(in, p).image, b = ReferenceRenderer().render(in, p).image;
+  maybe_write(name, method.method(), a, b);
+  const double db = metrics::psnr(a, b);
+  std::printf("%s: PSNR %.2f dB, max error %d\n", name.c_str(), db, metrics::max_abs_error(a, b));
+  return db;
+}
+
+}  // namespace ivie::test
