@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "renderer/autoselect/autoselect.h"
+#include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
@@ -39,10 +40,6 @@ using namespace ivie;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

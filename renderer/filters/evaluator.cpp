@@ -12,6 +12,7 @@
 #include <mutex>
 #include <unordered_map>
 
+#include "renderer/core/clock.h"
 #include "renderer/filters/ops.h"
 #include "renderer/filters/parallel.h"
 #include "renderer/filters/scratch.h"
@@ -21,10 +22,6 @@ namespace ivie::filters {
 using I = std::int64_t;
 
 namespace {
-
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // Which enabled stages run on voxels (up to the last non-point stage) and which fold.
 struct Plan {

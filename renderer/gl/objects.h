@@ -100,6 +100,16 @@ using VertexArray = Object<detail::GenKind<&Api::GenVertexArrays, &Api::DeleteVe
 using Shader = Object<detail::ShaderKind>;
 using Program = Object<detail::ProgramKind>;
 
+// A vertex shader drawing one triangle that covers the viewport (glDrawArrays of 3 vertices, no
+// attributes): the full-screen passes' vertex stage.
+inline constexpr const char* kFullscreenVertex = R"(#version 330 core
+// One triangle that covers the viewport.
+void main() {
+  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
+  gl_Position = vec4(p, 0.0, 1.0);
+}
+)";
+
 // Compiles one stage; ShaderError with `name` and the driver's log when it fails.
 Shader compile_shader(const Api& gl, GLenum type, std::string_view source, std::string_view name);
 // Links a vertex and a fragment stage (fragment output 0 is "out_color"); ShaderError with the

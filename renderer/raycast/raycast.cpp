@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
 #include "renderer/gl/volume_texture.h"
@@ -22,18 +23,6 @@ namespace ivie {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-constexpr const char* kVertex = R"(#version 330 core
-// One triangle that covers the viewport.
-void main() {
-  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
-  gl_Position = vec4(p, 0.0, 1.0);
-}
-)";
 
 constexpr const char* kFragment = R"(#version 330 core
 uniform sampler3D u_volume, u_gradient, u_bricks;
@@ -263,7 +252,7 @@ void RaycastRenderer::State::ensure_bricks(const Field& f, const shearwarp::Quan
 
 RaycastRenderer::RaycastRenderer(gl::Context& context, RaycastOptions options)
     : s_(std::make_unique<State>(context, options)) {
-  s_->program = gl::make_program(s_->gl, kVertex, kFragment, "raycast");
+  s_->program = gl::make_program(s_->gl, gl::kFullscreenVertex, kFragment, "raycast");
   s_->vao = gl::VertexArray::create(s_->gl);
 }
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <thread>
 
+#include "renderer/core/clock.h"
 #include "renderer/shearwarp/classify.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/skip.h"
@@ -22,10 +23,6 @@ using shearwarp::Plane;
 using shearwarp::Table;
 using shearwarp::View;
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
 
 // Runs f(thread index) on `threads` threads (the caller's included).
 template <class F>

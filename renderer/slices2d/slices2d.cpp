@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
 #include "renderer/slices2d/plan.h"
@@ -25,10 +26,6 @@ using namespace slices2d;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
 
 // ln(1 - a) stands for a = 1 as this (finite, so linear filtering between LUT entries never
 // makes inf - inf): times any slice weight it still gives a' = 1 to float precision.

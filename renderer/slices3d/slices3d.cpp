@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
 #include "renderer/gl/volume_texture.h"
@@ -23,18 +24,6 @@ namespace ivie {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-constexpr const char* kFullscreen = R"(#version 330 core
-// One triangle that covers the viewport.
-void main() {
-  vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
-  gl_Position = vec4(p, 0.0, 1.0);
-}
-)";
 
 // A plane's cross-section of the box, in world coordinates, projected with the camera's matrices
 // (clip y flipped so target row 0 is the image's top row).
@@ -209,7 +198,7 @@ Slices3dRenderer::Slices3dRenderer(gl::Context& context, Slices3dOptions options
     : s_(std::make_unique<State>(context, options)) {
   const gl::Api& gl = s_->gl;
   s_->slice = gl::make_program(gl, kPlane, kSlice, "slices3d slice");
-  s_->finish = gl::make_program(gl, kFullscreen, kFinish, "slices3d finish");
+  s_->finish = gl::make_program(gl, gl::kFullscreenVertex, kFinish, "slices3d finish");
   s_->fullscreen_vao = gl::VertexArray::create(gl);
   s_->plane_vao = gl::VertexArray::create(gl);
   s_->plane_vbo = gl::Buffer::create(gl);

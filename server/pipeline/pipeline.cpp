@@ -9,6 +9,7 @@
 #include <deque>
 #include <mutex>
 
+#include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/filters/ops.h"
 #include "renderer/imageio/imageio.h"
@@ -18,10 +19,6 @@ namespace ivie::pipeline {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // The axis the view looks down most: the one slices2d draws its stack along.
 int view_axis(const Camera& c) {
