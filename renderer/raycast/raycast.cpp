@@ -169,12 +169,12 @@ struct RaycastRenderer::State {
   gl::Texture target;
   gl::Framebuffer fb;
   std::uint64_t volume_id = 0, gradient_id = 0, bricks_for = 0;
-  gl::Texture volume, gradient, bricks, lut, mapped, mip_lut;
+  gl::Texture volume, gradient, bricks;
+  gl::ClassTables tables;
   glm::ivec3 nbricks{1};
   std::vector<int> brick_lo, brick_hi;  // table entries per brick, for the field bricks_for
   int brick_size = 0, brick_table_n = 0;
-  std::vector<std::uint8_t> bricks_visible;          // the classification the brick texture holds
-  std::vector<float> lut_rgba, lut_mapped, lut_mip;  // what the LUT textures hold
+  std::vector<std::uint8_t> bricks_visible;  // the classification the brick texture holds
 
   State(gl::Context& c, RaycastOptions o) : context(c), gl(c.gl()), options(o) {}
 
@@ -284,18 +284,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   shearwarp::Table table = shearwarp::make_table(f, p, q);
   const bool skip = o.skip_empty && !mip;
   if (skip) s.ensure_bricks(f, q, table.visible);
-  double mip_lo = 0, mip_hi = 1;
-  if (mip) {
-    const auto [a, b] = std::minmax_element(table.mapped.begin(), table.mapped.end());
-    mip_lo = *a, mip_hi = *b > *a ? *b : *a + 1.0;
-    gl::upload_table(gl, s.mapped, s.lut_mapped, table.mapped, false);
-    std::vector<float> mip_lut = sample_colormap(p.colormap, mip_lo, mip_hi, q.n);
-    for (std::size_t i = 3; i < mip_lut.size(); i += 4)
-      mip_lut[i] = std::clamp(mip_lut[i], 0.0f, 1.0f);
-    gl::upload_table(gl, s.mip_lut, s.lut_mip, std::move(mip_lut), true);
-  } else {
-    gl::upload_table(gl, s.lut, s.lut_rgba, std::move(table.rgba), true);
-  }
+  s.tables.upload(gl, std::move(table.rgba), table.mapped, p.colormap, q.n, mip);
+  const double mip_lo = s.tables.mip_lo, mip_hi = s.tables.mip_hi;
 
   const GLuint prog = s.program.id();
   gl.UseProgram(prog);
@@ -352,9 +342,10 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
     const char* name;
     GLenum target;
     const gl::Texture& tex;
-  } units[] = {{"u_volume", GL_TEXTURE_3D, s.volume}, {"u_gradient", GL_TEXTURE_3D, s.gradient},
-               {"u_bricks", GL_TEXTURE_3D, s.bricks}, {"u_lut", GL_TEXTURE_1D, s.lut},
-               {"u_mapped", GL_TEXTURE_1D, s.mapped}, {"u_mip_lut", GL_TEXTURE_1D, s.mip_lut}};
+  } units[] = {
+      {"u_volume", GL_TEXTURE_3D, s.volume},        {"u_gradient", GL_TEXTURE_3D, s.gradient},
+      {"u_bricks", GL_TEXTURE_3D, s.bricks},        {"u_lut", GL_TEXTURE_1D, s.tables.lut},
+      {"u_mapped", GL_TEXTURE_1D, s.tables.mapped}, {"u_mip_lut", GL_TEXTURE_1D, s.tables.mip_lut}};
   for (int i = 0; i < 6; ++i) {
     gl.Uniform1i(loc(units[i].name), i);
     gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + i));

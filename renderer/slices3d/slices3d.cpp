@@ -170,8 +170,8 @@ struct Slices3dRenderer::State {
   int width = 0, height = 0;
   Target accum, out;
   std::uint64_t volume_id = 0;
-  gl::Texture volume, lut, mapped, mip_lut;
-  std::vector<float> lut_rgba, lut_mapped, lut_mip;  // what the LUT textures hold
+  gl::Texture volume;
+  gl::ClassTables tables;
 
   State(gl::Context& c, Slices3dOptions o) : context(c), gl(c.gl()), options(o) {}
 
@@ -233,18 +233,8 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
 
   const shearwarp::Quantizer q = shearwarp::make_quantizer(f, s.options.table_size);
   shearwarp::Table table = shearwarp::make_table(f, p, q);
-  double mip_lo = 0, mip_hi = 1;
-  if (mip) {
-    const auto [a, b] = std::minmax_element(table.mapped.begin(), table.mapped.end());
-    mip_lo = *a, mip_hi = *b > *a ? *b : *a + 1.0;
-    gl::upload_table(gl, s.mapped, s.lut_mapped, table.mapped, false);
-    std::vector<float> mip_lut = sample_colormap(p.colormap, mip_lo, mip_hi, q.n);
-    for (std::size_t i = 3; i < mip_lut.size(); i += 4)
-      mip_lut[i] = std::clamp(mip_lut[i], 0.0f, 1.0f);
-    gl::upload_table(gl, s.mip_lut, s.lut_mip, std::move(mip_lut), true);
-  } else {
-    gl::upload_table(gl, s.lut, s.lut_rgba, std::move(table.rgba), true);
-  }
+  s.tables.upload(gl, std::move(table.rgba), table.mapped, p.colormap, q.n, mip);
+  const double mip_lo = s.tables.mip_lo, mip_hi = s.tables.mip_hi;
 
   // The planes: evenly spaced over the box's depth range along forward, clipped at depth 0 (the
   // eye, or the image plane through it, where orthographic rays start), each at the middle of its
@@ -302,8 +292,8 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
     GLenum target;
     const gl::Texture& tex;
   } units[] = {{"u_volume", GL_TEXTURE_3D, s.volume},
-               {"u_lut", GL_TEXTURE_1D, s.lut},
-               {"u_mapped", GL_TEXTURE_1D, s.mapped}};
+               {"u_lut", GL_TEXTURE_1D, s.tables.lut},
+               {"u_mapped", GL_TEXTURE_1D, s.tables.mapped}};
   for (int i = 0; i < 3; ++i) {
     gl.Uniform1i(loc(prog, units[i].name), i);
     gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + i));
@@ -345,7 +335,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   gl.ActiveTexture(GL_TEXTURE0);
   gl.BindTexture(GL_TEXTURE_2D, s.accum.tex.id());
   gl.ActiveTexture(GL_TEXTURE1);
-  gl.BindTexture(GL_TEXTURE_1D, s.mip_lut.id());
+  gl.BindTexture(GL_TEXTURE_1D, s.tables.mip_lut.id());
   gl.ActiveTexture(GL_TEXTURE0);
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.out.fb.id());
   gl.BindVertexArray(s.fullscreen_vao.id());
