@@ -11,6 +11,7 @@ struct Box {
   glm::dvec3 hi{0.0};
   glm::dvec3 center() const { return 0.5 * (lo + hi); }
   double radius() const { return 0.5 * glm::length(hi - lo); }  // half the diagonal
+  bool operator==(const Box&) const = default;
 };
 
 enum class Projection { perspective, orthographic };

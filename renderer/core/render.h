@@ -3,6 +3,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <glm/glm.hpp>
 #include <memory>
 #include <string>
@@ -15,7 +16,9 @@
 
 namespace ivie {
 
-enum class Mode { composite, mip, iso, boundary };
+// composite/mip/iso/boundary: the original modes; minip, average and isosurface: CONTRACT.md
+// "Microscopy scene fields".
+enum class Mode { composite, mip, iso, boundary, minip, average, isosurface };
 const char* to_string(Mode m);
 
 // The chain's folded point operations (intensity tables), applied after interpolation and before
@@ -46,6 +49,43 @@ struct BoundaryParams {
   bool operator==(const BoundaryParams&) const = default;
 };
 
+// render.shading: a Blinn–Phong headlight on the normalised gradient of each channel's chain
+// output (central differences, physical units); colour = c (ambient + diffuse |n.l|) +
+// specular |n.h|^shininess; a sample whose gradient magnitude is below 1e-6 of the field's range
+// per unit distance is unshaded.
+struct Shading {
+  bool enabled = false;
+  double ambient = 0.3, diffuse = 0.7, specular = 0.2, shininess = 16;
+  bool operator==(const Shading&) const = default;
+};
+
+// One surface of isosurface mode: where the (chain output) field crosses `value`, coloured
+// `color`, shaded, composited front to back with `opacity`.
+struct IsoSurface {
+  double value = 0;
+  glm::dvec3 color{1.0};
+  double opacity = 1;
+  bool operator==(const IsoSurface&) const = default;
+};
+
+// clip: only points inside `box` (when set, world units) and with a x + b y + c z + d >= 0 for
+// every plane (a, b, c, d) are rendered.
+struct Clip {
+  std::optional<Box> box;
+  std::vector<glm::dvec4> planes;
+  bool active() const { return box.has_value() || !planes.empty(); }
+  bool keeps(const glm::dvec3& x) const;
+  bool operator==(const Clip&) const = default;
+};
+
+// One channel's classification (CONTRACT "channels"): its colour map and its chain's folded
+// point map.
+struct ChannelParams {
+  ColorMap colormap;
+  PointMap point_map;
+  bool operator==(const ChannelParams&) const = default;
+};
+
 struct RenderParams {
   Camera camera;
   ColorMap colormap;
@@ -58,6 +98,12 @@ struct RenderParams {
   int height = 512;
   IsoParams iso;
   BoundaryParams boundary;
+  // Several channels mixed per sample (CONTRACT "channels"), parallel to RenderInput::channels.
+  // Empty: one channel, `colormap` and `point_map` above on RenderInput::field.
+  std::vector<ChannelParams> channels;
+  Shading shading;
+  std::vector<IsoSurface> surfaces;  // isosurface mode, on the first channel
+  Clip clip;
 };
 
 // The data to render: the (filtered) scalar field and, for boundary mode, its gradient magnitude.
@@ -73,7 +119,19 @@ struct RenderInput {
   // (reference): when set, voxel (i, j, k)'s value is read through this, computed on demand,
   // and `field` only gives the grid (dims, spacing) and the range.
   std::function<float(std::int64_t, std::int64_t, std::int64_t)> voxels;
+  // Several channels (same grid), parallel to RenderParams::channels; `field` is channels[0].
+  std::vector<std::shared_ptr<const Field>> channels;
 };
+
+// One channel as a renderer sees it: the field and its classification.
+struct ChannelView {
+  const Field* field;
+  const ColorMap* colormap;
+  const PointMap* point_map;
+};
+// The channels a render mixes: RenderInput::channels with RenderParams::channels, or the one
+// channel (input.field, params.colormap, params.point_map) when params.channels is empty.
+std::vector<ChannelView> channel_views(const RenderInput& input, const RenderParams& params);
 
 struct RenderResult {
   Image image;
