@@ -1,6 +1,7 @@
 # The rendering library: one target per module folder.
 add_subdirectory(core)
 add_subdirectory(volume)
+add_subdirectory(sample)
 add_subdirectory(gl)
 add_subdirectory(filters)
 add_subdirectory(reference)

@@ -1,0 +1,208 @@
+// What a sample is, defined once for every renderer (CONTRACT.md "Transfer function and
+// compositing" and "Microscopy scene fields"): per-channel classification, opacity correction,
+// channel mixing, the Blinn–Phong headlight, clipping, and the classification tables the fast
+// methods look samples up in (the CPU form here; the GLSL form in renderer/sample/glsl.h).
+// Depends on: renderer/core (render parameters, colour map, camera, errors), renderer/volume.
+#pragma once
+#include <array>
+#include <glm/glm.hpp>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "renderer/core/camera.h"
+#include "renderer/core/colormap.h"
+#include "renderer/core/render.h"
+#include "renderer/volume/volume.h"
+
+namespace ivie::sample {
+
+// ---------------------------------------------------------------------------------------------
+// Classification of one channel (exact: what the reference does at every sample)
+// ---------------------------------------------------------------------------------------------
+
+// Colour and opacity per unit distance (a clamped to [0, 1], not yet corrected for the step) of
+// a raw field value `v`: the point map, then the colour map. NaN is transparent (all zero);
+// ±Inf is clamped by the maps like any value beyond their ends.
+glm::dvec4 classify(const ColorMap& map, const PointMap& point_map, double v);
+
+// The contract's opacity correction a' = 1 − (1 − a)^(d / unit) (core's, named here so every
+// renderer finds the whole sample in one header).
+using ivie::corrected_opacity;
+
+// The lowest and highest finite sample of a field (Field::range when both ends are finite and
+// the type is an integer; float fields with NaN or ±Inf are scanned once and cached by id).
+// {0, 0} when no sample is finite.
+std::array<double, 2> finite_range(const Field& f);
+
+// The range of a channel's chain output point_map(field) over the field's finite values.
+std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map);
+
+// ---------------------------------------------------------------------------------------------
+// Mixing channels (CONTRACT "channels")
+// ---------------------------------------------------------------------------------------------
+
+// Composite mode: the channels' classified samples at one point, each with its colour c_c and its
+// step-corrected opacity a'_c, mix into one sample with a' = 1 − Π(1 − a'_c) and colour
+// Σ a'_c c_c / Σ a'_c (black where every a'_c is 0). Add the channels, then read result().
+struct Mixer {
+  glm::dvec3 weighted{0.0};  // Σ a'_c c_c
+  double weight = 0;         // Σ a'_c
+  double transmit = 1;       // Π (1 − a'_c)
+  void add(const glm::dvec3& color, double corrected_alpha) {
+    weighted += corrected_alpha * color;
+    weight += corrected_alpha;
+    transmit *= 1.0 - corrected_alpha;
+  }
+  // (colour, a') of the mixed sample.
+  glm::dvec4 result() const {
+    return weight > 0 ? glm::dvec4(weighted / weight, 1.0 - transmit) : glm::dvec4(0.0);
+  }
+};
+
+// Whether a mode projects one value per channel along the ray (mip, minip, average) instead of
+// compositing samples.
+bool is_projection(Mode m);
+
+// One channel's value along one ray in a projection mode: the maximum (mip), minimum (minip) or
+// step-length-weighted mean (average) of its point-mapped samples inside the (clipped) box.
+// NaN samples are left out.
+struct RayValue {
+  Mode mode = Mode::mip;
+  double value = 0;   // max or min so far; average: Σ v·d
+  double length = 0;  // Σ d over the samples taken (0: none yet)
+  // Adds the point-mapped sample `v` taken over a step of length `d` (> 0).
+  void add(double v, double d);
+  bool empty() const { return !(length > 0); }
+  double result() const { return mode == Mode::average ? value / length : value; }
+};
+
+// A projection mode's pixel: each channel's colour map at its ray value gives (c_c, a_c), a_c
+// clamped to [0, 1] and not step-corrected; the pixel is Σ a_c c_c + Π(1 − a_c)·background, each
+// component clamped to 1 ("colours added, clamped", CONTRACT). `rgba_per_channel` holds
+// (c_c, a_c) per channel; channels whose ray saw nothing are simply absent from it.
+glm::dvec3 combine_projection(std::span<const glm::dvec4> rgba_per_channel,
+                              const glm::dvec3& background);
+
+// ---------------------------------------------------------------------------------------------
+// Shading (CONTRACT render.shading): Blinn–Phong with a headlight
+// ---------------------------------------------------------------------------------------------
+
+// The light is at the eye, so the light and view directions coincide: l = v = h = unit vector
+// from the sample to the eye (perspective) or −forward (orthographic).
+glm::dvec3 to_eye(const Camera& camera, const glm::dvec3& x);
+
+// The gradient of a channel's chain output at world point x by central differences in physical
+// units: g_a = (F(x + s_a e_a) − F(x − s_a e_a)) / (2 s_a), s = the field's voxel spacing and
+// F(x) = point_map(trilinear field at x) (positions outside the grid clamp to its faces, as
+// every sampler here does). With s = one voxel this equals the trilinear interpolation of the
+// per-voxel central differences (interpolation commutes with whole-voxel shifts, clamping
+// included), so a method may precompute voxel gradients (exact for an identity point map).
+template <class F>
+glm::dvec3 central_gradient(F&& value_at, const glm::dvec3& x, const Spacing& s) {
+  glm::dvec3 g;
+  for (int a = 0; a < 3; ++a) {
+    glm::dvec3 d(0.0);
+    d[a] = s[static_cast<std::size_t>(a)];
+    g[a] = (value_at(x + d) - value_at(x - d)) / (2.0 * d[a]);
+  }
+  return g;
+}
+
+// The gradient magnitude below which a channel's samples are unshaded: 1e-6 of its chain
+// output's range (mapped_range) per unit distance (Field::unit()); > 0 (a constant field: any
+// non-zero gradient counts).
+double gradient_floor(const Field& f, const PointMap& point_map);
+
+// The shaded colour of a sample of colour c with gradient g, `l` = to_eye():
+// c·(ambient + diffuse·|n·l|) + specular·|n·l|^shininess with n = g / |g|, each component
+// clamped to [0, 1] (IVIE's choice: a sample's colour stays a colour before compositing);
+// c itself when !shading.enabled or |g| < floor.
+glm::dvec3 shade(const glm::dvec3& c, const glm::dvec3& g, const glm::dvec3& l,
+                 const Shading& shading, double floor);
+
+// The shading of isosurface mode: render.shading when given, else the contract's defaults
+// (ambient 0.3, diffuse 0.7, specular 0.2, shininess 16), enabled either way.
+Shading surface_shading(const Shading& s);
+
+// ---------------------------------------------------------------------------------------------
+// Clipping (CONTRACT clip.box, clip.planes)
+// ---------------------------------------------------------------------------------------------
+
+// Narrows [t0, t1] to where the ray origin + t·dir lies inside the box (false when it misses:
+// the interval is then empty).
+bool clip_to_box(const Box& b, const Ray& r, double& t0, double& t1);
+// Narrows [t0, t1] to where the ray is kept by the clip (inside clip.box and on the kept side,
+// a·x + b·y + c·z + d ≥ 0, of every plane): exact, the clipped set along a line is one
+// interval. False when nothing is left.
+bool clip_ray(const Clip& clip, const Ray& r, double& t0, double& t1);
+
+// ---------------------------------------------------------------------------------------------
+// Classification tables (the fast methods: shear-warp on the CPU, GLSL for the GL methods)
+// ---------------------------------------------------------------------------------------------
+
+// Entries of a table (the GLSL form uploads each table as a 1-D float texture of this width).
+constexpr int kTableSize = 4096;
+
+// A look-up table of `components` floats per entry over an interval [lo, hi] of its input (raw
+// field values or point-mapped values, see ChannelTables): entry i is the tabulated function at
+// lo + i·(hi − lo)/(n − 1). Read it with linear interpolation between entries and clamp outside
+// [lo, hi]: each table is built so that what it tabulates is constant outside its interval, so
+// clamping is exact and only the interpolation between entries approximates. n = 1 (or
+// lo == hi): every input reads entry 0. n = 0: the table is absent (see ChannelTables::mapped).
+// NaN inputs read nothing: the caller leaves the sample out (transparent).
+struct Table {
+  int n = 0;
+  int components = 4;
+  double lo = 0, hi = 0;
+  std::vector<float> values;  // n × components, entry-major
+
+  // The input's fractional entry index in [0, n − 1] (clamped; ±Inf clamp too); NaN for NaN.
+  double position(double v) const;
+  // Component k at input v, linear between entries (0 for NaN).
+  float at(double v, int k = 0) const;
+  // The four components at input v (0 for NaN); components must be 4.
+  glm::vec4 rgba(double v) const;
+  // A GL texture coordinate on a linearly filtered, edge-clamped texture of n texels:
+  // s = (position(v) + 0.5) / n = (clamp(v, lo, hi) − lo)·tex_scale() + tex_offset(). Clamp v in
+  // the shader before subtracting lo, so ±Inf and huge values stay finite.
+  double tex_scale() const;
+  double tex_offset() const;
+  bool operator==(const Table&) const = default;
+};
+
+// One channel's tables for one frame.
+struct ChannelTables {
+  // Raw field value -> (r, g, b, a): the point map, then the colour map, and in Mode::iso the
+  // band factor; a is opacity per unit distance clamped to [0, 1], not step-corrected.
+  // Composite, iso and boundary modes (boundary's gradient factor is applied per sample).
+  // Its interval is where the classification can change: the colour map's first to last
+  // control point (widened to the iso bands in iso mode) for an identity point map, the point
+  // map's [lo, hi] otherwise, intersected with the field's finite range; so a map over
+  // [1e-30, 1e-10] on data over [1e-30, 1e30] has all its entries inside [1e-30, 1e-10].
+  Table classified;
+  // Raw field value -> point-mapped value (1 component): projection modes take the max, min or
+  // mean of these along the ray. Absent (n = 0) when the point map is the identity (the mapped
+  // value is the raw value); otherwise over the point map's [lo, hi] ∩ the finite range.
+  Table mapped;
+  // Point-mapped value -> (r, g, b, a) of the colour map alone: the colour of a projection
+  // mode's ray value. Over the colour map's first to last control point ∩ mapped_range().
+  Table colors;
+  // shade()'s floor for this channel.
+  double gradient_floor = 0;
+};
+
+// The tables of one channel for the mode (and iso band) of `p`; n entries each.
+ChannelTables make_tables(const ChannelView& channel, const RenderParams& p, int n = kTableSize);
+
+// ---------------------------------------------------------------------------------------------
+// What each method can render
+// ---------------------------------------------------------------------------------------------
+
+// Throws UserError("unsupported", field, message) when `method` ("slices2d", "raycast", ...,
+// after "auto" is resolved) cannot yet render something `p` asks for (the field names it:
+// "channels", "render.shading", "render.mode", "clip"); the one place that knows each method's
+// features, relaxed as methods gain them.
+void require_supported(std::string_view method, const RenderParams& p);
+
+}  // namespace ivie::sample
