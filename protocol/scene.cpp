@@ -52,6 +52,12 @@ class ObjectReader {
     out = static_cast<int>(x);
   }
 
+  void boolean(const std::string& key, bool& out) const {
+    if (!has(key)) return;
+    if (!j_.at(key).is_boolean()) throw field_error(field(key), "must be true or false");
+    out = j_.at(key).get<bool>();
+  }
+
   void string(const std::string& key, std::string& out) const {
     if (!has(key)) return;
     if (!j_.at(key).is_string()) throw field_error(field(key), "must be a string");
@@ -103,12 +109,28 @@ class ObjectReader {
 constexpr double kInf = HUGE_VAL;
 constexpr double kBig = 1e30;
 
+// An array of exactly n finite numbers in [-kBig, kBig] at `field`.
+std::vector<double> read_numbers(const json& j, const std::string& field, std::size_t n) {
+  if (!j.is_array() || j.size() != n)
+    throw field_error(field, "must be an array of " + std::to_string(n) + " numbers");
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string fi = field + "[" + std::to_string(i) + "]";
+    if (!j[i].is_number()) throw field_error(fi, "must be a number");
+    const double x = j[i].get<double>();
+    if (!std::isfinite(x) || std::abs(x) > kBig) throw field_error(fi, "must be a finite number");
+    out.push_back(x);
+  }
+  return out;
+}
+
 void read_volume(const json& j, VolumeSpec& v) {
   ObjectReader r(j, "volume");
-  r.allow({"path", "channel"});
+  r.allow({"path", "channel", "time"});
   r.string("path", v.path);
   if (v.path.empty()) throw field_error("volume.path", "must not be empty");
   r.integer("channel", v.channel, 0, 1023);
+  r.integer("time", v.time, 0, 1000000);
 }
 
 void read_camera(const json& j, CameraSpec& c) {
@@ -146,8 +168,7 @@ void read_camera(const json& j, CameraSpec& c) {
     throw field_error("camera.parallel_scale", "an explicit orthographic camera needs it (> 0)");
 }
 
-void read_colormap(const json& j, ColorMap& m) {
-  const std::string f = "transfer.colormap";
+void read_colormap(const json& j, ColorMap& m, const std::string& f = "transfer.colormap") {
   if (!j.is_array() || j.empty()) throw field_error(f, "must be a non-empty array of [value, r, g, b, a]");
   ColorMap out;
   for (std::size_t i = 0; i < j.size(); ++i) {
@@ -177,7 +198,7 @@ void read_transfer(const json& j, Scene& s) {
 
 void read_render(const json& j, RenderSpec& rs) {
   ObjectReader r(j, "render");
-  r.allow({"method", "slices", "step", "mode", "background", "iso", "boundary"});
+  r.allow({"method", "slices", "step", "mode", "background", "iso", "boundary", "shading"});
   if (r.has("method")) {
     std::string m;
     r.string("method", m);
@@ -192,9 +213,29 @@ void read_render(const json& j, RenderSpec& rs) {
   r.integer("slices", rs.slices, 0, 16384);
   r.number("step", rs.step, 0, 64);
   r.choice("mode", rs.mode,
-           {{"composite", Mode::composite}, {"mip", Mode::mip}, {"iso", Mode::iso}, {"boundary", Mode::boundary}});
+           {{"composite", Mode::composite}, {"mip", Mode::mip}, {"iso", Mode::iso}, {"boundary", Mode::boundary},
+            {"minip", Mode::minip}, {"average", Mode::average}, {"isosurface", Mode::isosurface}});
   r.vec3("background", rs.background, 0, 1);
-  if (r.has("iso")) {
+  if (r.has("iso") && r.at("iso").is_array()) {
+    // The surfaces of isosurface mode; this form replaces the band's.
+    const json& a = r.at("iso");
+    if (a.size() > 16) throw field_error("render.iso", "must have at most 16 surfaces");
+    std::vector<IsoSurface> surfaces;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const std::string fi = "render.iso[" + std::to_string(i) + "]";
+      ObjectReader rs_i(a[i], fi);
+      rs_i.allow({"value", "color", "opacity"});
+      if (!rs_i.has("value")) throw field_error(fi + ".value", "is required");
+      IsoSurface surface;
+      rs_i.number("value", surface.value, -kBig, kBig);
+      rs_i.vec3("color", surface.color, 0, 1);
+      rs_i.number("opacity", surface.opacity, 0, 1);
+      surfaces.push_back(surface);
+    }
+    rs.surfaces = std::move(surfaces);
+    rs.iso = {};
+  } else if (r.has("iso")) {
+    rs.surfaces.clear();
     ObjectReader ri(r.at("iso"), "render.iso");
     ri.allow({"values", "width"});
     if (ri.has("values")) {
@@ -215,11 +256,102 @@ void read_render(const json& j, RenderSpec& rs) {
     rb.number("threshold", rs.boundary.threshold, 0, kBig);
     rb.number("scale", rs.boundary.scale, 0, kBig);
   }
+  if (r.has("shading")) {
+    // null switches shading off; an object switches it on (keys not given keep their values).
+    if (r.at("shading").is_null()) {
+      rs.shading = {};
+    } else {
+      ObjectReader rsh(r.at("shading"), "render.shading");
+      rsh.allow({"ambient", "diffuse", "specular", "shininess"});
+      Shading sh = rs.shading;
+      sh.enabled = true;
+      rsh.number("ambient", sh.ambient, 0, 1);
+      rsh.number("diffuse", sh.diffuse, 0, 1);
+      rsh.number("specular", sh.specular, 0, 1);
+      rsh.number("shininess", sh.shininess, 0, 1000);
+      rs.shading = sh;
+    }
+  }
+}
+
+// The colour of the n-th channel by default: green, magenta, cyan, yellow, red, blue, grey.
+glm::dvec3 default_channel_color(std::size_t n) {
+  static const glm::dvec3 colors[] = {{0, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 0},
+                                      {1, 0, 0}, {0, 0, 1}, {1, 1, 1}};
+  return colors[std::min(n, std::size(colors) - 1)];
+}
+
+// `channels`: an array of the same length as the current one merges entry by entry (a PATCH may
+// change one channel's colour map with [{}, {"colormap": ...}]); any other length replaces it,
+// new entries starting from channel = their index and a ramp in their default colour.
+void read_channels(const json& j, std::vector<ChannelSpec>& channels) {
+  if (!j.is_array() || j.size() > 16)
+    throw field_error("channels", "must be an array of at most 16 channel objects");
+  std::vector<ChannelSpec> out = channels;
+  if (out.size() != j.size()) {
+    out.clear();
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      ChannelSpec c;
+      c.channel = static_cast<int>(i);
+      const glm::dvec3 col = default_channel_color(i);
+      c.colormap.points = {{0, col.r, col.g, col.b, 0}, {255, col.r, col.g, col.b, 0.2}};
+      out.push_back(c);
+    }
+  }
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string f = "channels[" + std::to_string(i) + "]";
+    ObjectReader r(j[i], f);
+    r.allow({"channel", "colormap", "chain", "visible"});
+    r.integer("channel", out[i].channel, 0, 1023);
+    if (r.has("colormap")) read_colormap(r.at("colormap"), out[i].colormap, f + ".colormap");
+    if (r.has("chain")) out[i].chain = filters::parse_chain(r.at("chain"), f + ".chain");
+    r.boolean("visible", out[i].visible);
+  }
+  channels = std::move(out);
+}
+
+void read_clip(const json& j, Clip& clip) {
+  ObjectReader r(j, "clip");
+  r.allow({"box", "planes"});
+  if (r.has("box")) {
+    // null removes the box.
+    const json& b = r.at("box");
+    if (b.is_null()) {
+      clip.box.reset();
+    } else {
+      if (!b.is_array() || b.size() != 2)
+        throw field_error("clip.box", "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]");
+      const auto lo = read_numbers(b[0], "clip.box[0]", 3), hi = read_numbers(b[1], "clip.box[1]", 3);
+      Box box;
+      for (int a = 0; a < 3; ++a) {
+        const auto ua = static_cast<std::size_t>(a);
+        if (hi[ua] < lo[ua])
+          throw field_error("clip.box[1][" + std::to_string(a) + "]", "must not be below the min corner");
+        box.lo[a] = lo[ua], box.hi[a] = hi[ua];
+      }
+      clip.box = box;
+    }
+  }
+  if (r.has("planes")) {
+    const json& p = r.at("planes");
+    if (!p.is_array() || p.size() > 32)
+      throw field_error("clip.planes", "must be an array of at most 32 [a, b, c, d]");
+    std::vector<glm::dvec4> planes;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const std::string fi = "clip.planes[" + std::to_string(i) + "]";
+      const auto v = read_numbers(p[i], fi, 4);
+      if (v[0] == 0 && v[1] == 0 && v[2] == 0) throw field_error(fi, "the normal (a, b, c) must not be zero");
+      planes.emplace_back(v[0], v[1], v[2], v[3]);
+    }
+    clip.planes = std::move(planes);
+  }
 }
 
 void read_image(const json& j, ImageSpec& im) {
   ObjectReader r(j, "image");
-  r.allow({"width", "height", "format", "quality", "subsampling"});
+  r.allow({"width", "height", "format", "quality", "subsampling", "scale_bar", "axes"});
+  r.boolean("scale_bar", im.scale_bar);
+  r.boolean("axes", im.axes);
   r.integer("width", im.width, 1, 4096);
   r.integer("height", im.height, 1, 4096);
   r.choice("format", im.format, {{"jpeg", ImageFormat::jpeg}, {"png", ImageFormat::png}});
@@ -235,12 +367,20 @@ void read_image(const json& j, ImageSpec& im) {
 
 void apply(const json& j, Scene& s) {
   ObjectReader r(j, "");
-  r.allow({"volume", "camera", "transfer", "render", "image"});
+  r.allow({"volume", "camera", "transfer", "render", "image", "channels", "clip"});
   if (r.has("volume")) read_volume(r.at("volume"), s.volume);
   if (r.has("camera")) read_camera(r.at("camera"), s.camera);
   if (r.has("transfer")) read_transfer(r.at("transfer"), s);
   if (r.has("render")) read_render(r.at("render"), s.render);
   if (r.has("image")) read_image(r.at("image"), s.image);
+  if (r.has("channels")) read_channels(r.at("channels"), s.channels);
+  if (r.has("clip")) read_clip(r.at("clip"), s.clip);
+}
+
+json colormap_json(const ColorMap& m) {
+  json cmap = json::array();
+  for (const auto& p : m.points) cmap.push_back(p);
+  return cmap;
 }
 
 const char* projection_name(Projection p) {
@@ -298,7 +438,7 @@ Scene merge_scene(const Scene& base, const json& patch) {
 
 json to_json(const Scene& s) {
   json j;
-  j["volume"] = {{"path", s.volume.path}, {"channel", s.volume.channel}};
+  j["volume"] = {{"path", s.volume.path}, {"channel", s.volume.channel}, {"time", s.volume.time}};
   json cam;
   cam["projection"] = projection_name(s.camera.projection);
   if (s.camera.orbit) {
@@ -315,9 +455,7 @@ json to_json(const Scene& s) {
       cam["parallel_scale"] = s.camera.parallel_scale;
   }
   j["camera"] = cam;
-  json cmap = json::array();
-  for (const auto& p : s.colormap.points) cmap.push_back(p);
-  j["transfer"] = {{"chain", filters::to_json(s.chain)}, {"colormap", cmap}};
+  j["transfer"] = {{"chain", filters::to_json(s.chain)}, {"colormap", colormap_json(s.colormap)}};
   const auto& r = s.render;
   j["render"] = {{"method", r.method},
                  {"slices", r.slices},
@@ -326,11 +464,37 @@ json to_json(const Scene& s) {
                  {"background", {r.background.x, r.background.y, r.background.z}},
                  {"iso", {{"values", r.iso.values}, {"width", r.iso.width}}},
                  {"boundary", {{"threshold", r.boundary.threshold}, {"scale", r.boundary.scale}}}};
+  if (!r.surfaces.empty()) {
+    json surfaces = json::array();
+    for (const IsoSurface& i : r.surfaces)
+      surfaces.push_back({{"value", i.value}, {"color", {i.color.r, i.color.g, i.color.b}}, {"opacity", i.opacity}});
+    j["render"]["iso"] = surfaces;
+  }
+  if (r.shading.enabled)
+    j["render"]["shading"] = {{"ambient", r.shading.ambient},
+                              {"diffuse", r.shading.diffuse},
+                              {"specular", r.shading.specular},
+                              {"shininess", r.shading.shininess}};
+  json channels = json::array();
+  for (const ChannelSpec& c : s.channels)
+    channels.push_back({{"channel", c.channel},
+                        {"colormap", colormap_json(c.colormap)},
+                        {"chain", filters::to_json(c.chain)},
+                        {"visible", c.visible}});
+  j["channels"] = channels;
+  json clip = {{"box", nullptr}, {"planes", json::array()}};
+  if (s.clip.box)
+    clip["box"] = {{s.clip.box->lo.x, s.clip.box->lo.y, s.clip.box->lo.z},
+                   {s.clip.box->hi.x, s.clip.box->hi.y, s.clip.box->hi.z}};
+  for (const glm::dvec4& p : s.clip.planes) clip["planes"].push_back({p.x, p.y, p.z, p.w});
+  j["clip"] = clip;
   j["image"] = {{"width", s.image.width},
                 {"height", s.image.height},
                 {"format", s.image.format == ImageFormat::jpeg ? "jpeg" : "png"},
                 {"quality", s.image.quality},
-                {"subsampling", s.image.subsampling}};
+                {"subsampling", s.image.subsampling},
+                {"scale_bar", s.image.scale_bar},
+                {"axes", s.image.axes}};
   return j;
 }
 
@@ -346,7 +510,24 @@ RenderParams render_params(const Scene& s, const Box& box) {
   p.height = s.image.height;
   p.iso = s.render.iso;
   p.boundary = s.render.boundary;
+  p.shading = s.render.shading;
+  p.surfaces = s.render.surfaces;
+  p.clip = s.clip;
+  if (!s.channels.empty())
+    for (const ChannelSpec& c : shown_channels(s)) p.channels.push_back({c.colormap, {}});
   return p;
+}
+
+std::vector<ChannelSpec> shown_channels(const Scene& s) {
+  if (s.channels.empty()) return {{s.volume.channel, s.colormap, s.chain, true}};
+  std::vector<ChannelSpec> out;
+  for (const ChannelSpec& c : s.channels)
+    if (c.visible) out.push_back(c);
+  if (out.empty()) {
+    out.push_back(s.channels.front());
+    out.back().colormap.points = {{0, 0, 0, 0, 0}};
+  }
+  return out;
 }
 
 }  // namespace ivie::protocol

@@ -16,6 +16,7 @@ namespace ivie::protocol {
 struct VolumeSpec {
   std::string path = "demo";  // name in the data root; "demo" is the embedded demo volume
   int channel = 0;
+  int time = 0;  // the time point of a 4-D/5-D stack
   bool operator==(const VolumeSpec&) const = default;
 };
 
@@ -39,6 +40,8 @@ struct ImageSpec {
   ImageFormat format = ImageFormat::jpeg;
   int quality = 90;               // JPEG quality 1..100
   std::string subsampling = "420";  // JPEG chroma subsampling: "444", "422", "420", "gray"
+  bool scale_bar = false;  // burn a scale bar into the frame's lower corner
+  bool axes = false;       // burn an x/y/z axes triad into the frame's lower corner
   bool operator==(const ImageSpec&) const = default;
 };
 
@@ -48,9 +51,20 @@ struct RenderSpec {
   double step = 0;
   Mode mode = Mode::composite;
   glm::dvec3 background{0.0};
-  IsoParams iso;
+  IsoParams iso;                    // render.iso as an object: the band of Mode::iso
+  std::vector<IsoSurface> surfaces;  // render.iso as an array: Mode::isosurface's surfaces
   BoundaryParams boundary;
+  Shading shading;                   // render.shading; absent: enabled = false
   bool operator==(const RenderSpec&) const = default;
+};
+
+// One entry of `channels`: a volume channel with its own chain and colour map.
+struct ChannelSpec {
+  int channel = 0;
+  ColorMap colormap;
+  filters::Chain chain;
+  bool visible = true;
+  bool operator==(const ChannelSpec&) const = default;
 };
 
 struct Scene {
@@ -60,8 +74,16 @@ struct Scene {
   ColorMap colormap;
   RenderSpec render;
   ImageSpec image;
+  // When not empty, replaces volume.channel, chain and colormap (CONTRACT "channels").
+  std::vector<ChannelSpec> channels;
+  Clip clip;
   bool operator==(const Scene&) const = default;
 };
+
+// The channels a render of `s` mixes, in order: the visible entries of `channels`, or (when
+// `channels` is empty) the one channel volume.channel with the transfer chain and colour map.
+// Every entry hidden: the first one with a fully transparent colour map (the background shows).
+std::vector<ChannelSpec> shown_channels(const Scene& s);
 
 // The method names a scene may ask for.
 const std::vector<std::string>& known_methods();
@@ -76,7 +98,9 @@ Scene merge_scene(const Scene& base, const nlohmann::json& patch);
 nlohmann::json to_json(const Scene& s);
 
 // The renderer's parameters for a scene on a field with the given box (camera resolved,
-// colour map copied, image size). The chain's point map is filled in by the filters module.
+// colour map copied, image size, mode, shading, surfaces, clip; RenderParams::channels parallel
+// to shown_channels() when `channels` is given). The chains' point maps are filled in by the
+// caller from the filters module.
 RenderParams render_params(const Scene& s, const Box& box);
 
 }  // namespace ivie::protocol
