@@ -6,6 +6,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "renderer/volume/load.h"
@@ -15,6 +16,13 @@ namespace ivie::volume {
 // Sample types as stored in files. Signed types are read into unsigned fields of the same width
 // and converted by finish_volume().
 enum class FileType { uint8, int8, uint16, int16, float32 };
+
+// Refuses a path with an embedded NUL byte (the operating system would open what comes before
+// it): a UserError "invalid_field" naming `field` (the scene's "volume.path" for a volume).
+void check_path(const std::string& path, const std::string& field);
+// Text read from a file, fit to quote in a message: printable ASCII kept, every other byte as
+// \xNN (so the message is valid UTF-8 whatever the file holds), cut after `max` bytes.
+std::string printable(std::string_view text, std::size_t max = 80);
 
 // Bytes per sample of a file type.
 std::size_t file_type_size(FileType t);
@@ -50,7 +58,8 @@ void swap_bytes(std::span<std::byte> bytes, std::size_t width);
 Volume finish_volume(const std::string& path, std::vector<Field> fields, FileType type,
                      VolumeInfo info, const LoadOptions& options);
 
-// A unit as the contract spells it: "micron", "um", "\u00B5m", "μm" all become "µm", and so on.
+// A unit as the contract spells it: "micron", "um", "\u00B5m", "μm" all become "µm", and so on;
+// an unknown unit is kept as printable() shows it.
 std::string normalize_unit(const std::string& unit);
 // Metres per `unit` (normalised) or 0 when unknown.
 double unit_in_metres(const std::string& unit);
@@ -68,9 +77,12 @@ class ByteSource {
   virtual ~ByteSource() = default;
   // Fills `out` completely or throws.
   virtual void read(std::span<std::byte> out) = 0;
+  // Throws a file_error when the stream holds more samples than were read: a compressed stream
+  // that inflates past its header's size is a lie, found by inflating one byte more, not all.
+  virtual void finish() {}
 };
 
-// Bytes of a file from `offset` on.
+// Bytes of a regular file from `offset` on (a FIFO or a device is refused: it could block).
 std::unique_ptr<ByteSource> open_plain(const std::string& path, std::size_t offset);
 // The gzip- (or zlib-) decompressed bytes of a file from `offset` on.
 std::unique_ptr<ByteSource> open_gzip(const std::string& path, std::size_t offset);

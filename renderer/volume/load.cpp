@@ -26,6 +26,28 @@ std::size_t VolumeInfo::bytes() const {
 
 namespace volume {
 
+void check_path(const std::string& path, const std::string& field) {
+  if (path.find('\0') != std::string::npos)
+    throw UserError(
+        "invalid_field", field,
+        field + ": '" + printable(path) + "' contains a NUL byte, which no file name can");
+}
+
+std::string printable(std::string_view text, std::size_t max) {
+  std::string out;
+  for (std::size_t i = 0; i < std::min(text.size(), max); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7F) {
+      out += static_cast<char>(c);
+    } else {
+      static const char* hex = "0123456789ABCDEF";
+      out += {'\\', 'x', hex[c >> 4], hex[c & 15]};
+    }
+  }
+  if (text.size() > max) out += "...";
+  return out;
+}
+
 std::size_t file_type_size(FileType t) {
   switch (t) {
     case FileType::uint8:
@@ -191,6 +213,7 @@ Volume finish_volume(const std::string& path, std::vector<Field> fields, FileTyp
   v.name = info.name;
   v.unit = info.unit;
   v.notes = info.notes;
+  v.channel_colors = info.channel_colors;
   for (auto& f : fields) {
     finish_field(f);
     v.channels.push_back(std::make_shared<const Field>(std::move(f)));
@@ -212,7 +235,7 @@ std::string normalize_unit(const std::string& unit) {
   };
   for (const auto& [aliases, name] : names)
     if (std::find(aliases.begin(), aliases.end(), unit) != aliases.end()) return name;
-  return unit;
+  return printable(unit);  // the file's word, safe to show and to put into JSON
 }
 
 double unit_in_metres(const std::string& unit) {
@@ -227,7 +250,7 @@ double unit_in_metres(const std::string& unit) {
 
 double parse_number(const std::string& path, const std::string& what, const std::string& text) {
   const auto v = ivie::parse_number(text);
-  if (!v) throw file_error(path, what + ": '" + text + "' is not a number");
+  if (!v) throw file_error(path, what + ": '" + printable(text) + "' is not a number");
   return *v;
 }
 
@@ -241,7 +264,7 @@ std::int64_t parse_integer(const std::string& path, const std::string& what,
     used = 0;
   }
   if (used == 0 || text.find_first_not_of(" \t\r", used) != std::string::npos)
-    throw file_error(path, what + ": '" + text + "' is not an integer");
+    throw file_error(path, what + ": '" + printable(text) + "' is not an integer");
   return v;
 }
 
@@ -255,6 +278,9 @@ std::size_t file_size_of(const std::string& path) {
 namespace {
 
 std::ifstream open_at(const std::string& path, std::size_t offset) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw file_error(path, "not a regular file (a folder, device or pipe cannot hold a volume)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw file_error(path, "cannot open the file");
   in.seekg(static_cast<std::streamoff>(offset));
@@ -308,13 +334,38 @@ class GzipSource final : public ByteSource {
         // Concatenated gzip members (as `cat a.gz b.gz` makes) are one stream.
         if (left > 0 && inflateReset(&z_) != Z_OK) throw file_error(path_, "zlib reset failed");
       } else if (rc != Z_OK && rc != Z_BUF_ERROR) {
-        throw file_error(path_,
-                         std::string("corrupt gzip data: ") + (z_.msg ? z_.msg : "zlib error"));
+        corrupt();
+      }
+    }
+    declared_ += out.size();
+  }
+
+  void finish() override {
+    // One byte more than declared is enough to know the header lied; the rest is never inflated.
+    // Bytes after the last member that are not gzip (padding some writers add) are ignored.
+    Bytef extra = 0;
+    for (;;) {
+      if (z_.avail_in == 0 && !refill()) return;
+      z_.next_out = &extra;
+      z_.avail_out = 1;
+      const int rc = inflate(&z_, Z_NO_FLUSH);
+      if (z_.avail_out == 0)
+        throw file_error(path_, "the gzip data holds more than the " + std::to_string(declared_) +
+                                    " bytes the header declares");
+      if (rc == Z_STREAM_END) {
+        if (inflateReset(&z_) != Z_OK) throw file_error(path_, "zlib reset failed");
+      } else if (rc == Z_DATA_ERROR) {
+        return;  // not another gzip member: trailing bytes
+      } else if (rc != Z_OK && rc != Z_BUF_ERROR) {
+        corrupt();
       }
     }
   }
 
  private:
+  [[noreturn]] void corrupt() const {
+    throw file_error(path_, std::string("corrupt gzip data: ") + (z_.msg ? z_.msg : "zlib error"));
+  }
   bool refill() {
     in_.read(reinterpret_cast<char*>(buffer_.data()), static_cast<std::streamsize>(buffer_.size()));
     z_.next_in = buffer_.data();
@@ -326,6 +377,7 @@ class GzipSource final : public ByteSource {
   std::ifstream in_;
   std::vector<Bytef> buffer_;
   z_stream z_{};
+  std::size_t declared_ = 0;  // bytes read so far: what the header promised
 };
 
 }  // namespace
@@ -372,12 +424,14 @@ namespace {
 enum class Format { tiff, nrrd, unknown };
 
 Format sniff(const std::string& path) {
+  volume::check_path(path, "volume.path");
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw UserError("not_found", path, path + ": no such file");
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw file_error(path, "not a regular file (a folder, device or pipe cannot hold a volume)");
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    std::error_code ec;
-    throw std::filesystem::exists(path, ec) ? file_error(path, "cannot open the file")
-                                            : UserError("not_found", path, path + ": no such file");
-  }
+  if (!in) throw file_error(path, "cannot open the file");
   char magic[8] = {};
   in.read(magic, sizeof magic);
   const auto got = static_cast<std::size_t>(in.gcount());
@@ -416,6 +470,7 @@ VolumeInfo probe_volume(const std::string& path) {
 }
 
 Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options) {
+  volume::check_path(path, "volume.path");
   const auto type = volume::file_type_of(spec.type);
   auto info = volume::make_info(path, "raw", spec.dims, spec.channels, type, spec.spacing, "");
   const std::size_t need =
@@ -444,6 +499,7 @@ VolumeInfo describe_volume(const Volume& v, const std::string& format) {
   info.file_type = to_string(v.type());
   info.channels = v.channel_count();
   info.notes = v.notes;
+  info.channel_colors = v.channel_colors;
   return info;
 }
 

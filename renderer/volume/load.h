@@ -28,6 +28,7 @@ struct VolumeInfo {
   std::string file_type;  // the type stored in the file: "uint8", "int16", "float32", ...
   int channels = 1;
   std::vector<std::string> notes;  // what was assumed, e.g. "spacing not stored: 1 1 1 assumed"
+  std::vector<std::array<double, 3>> channel_colors;  // as Volume::channel_colors
   // Other files the samples are read from (a detached NRRD header's "data file"), as the
   // header resolves them: a server checks they stay inside its data root.
   std::vector<std::string> data_files;

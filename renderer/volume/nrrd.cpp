@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -53,8 +54,8 @@ FileType parse_type(const std::string& path, const std::string& t) {
   };
   const auto it = types.find(t);
   if (it == types.end())
-    throw file_error(
-        path, "type: '" + t + "' is not supported (uint8, int8, uint16, int16 and float are)");
+    throw file_error(path, "type: '" + printable(t) +
+                               "' is not supported (uint8, int8, uint16, int16 and float are)");
   return it->second;
 }
 
@@ -62,7 +63,7 @@ FileType parse_type(const std::string& path, const std::string& t) {
 double direction_length(const std::string& path, const std::string& v) {
   if (v == "none") return 0.0;
   if (v.size() < 2 || v.front() != '(' || v.back() != ')')
-    throw file_error(path, "space directions: '" + v + "' is not a vector like (1,0,0)");
+    throw file_error(path, "space directions: '" + printable(v) + "' is not a vector like (1,0,0)");
   std::string inner = v.substr(1, v.size() - 2);
   std::replace(inner.begin(), inner.end(), ',', ' ');
   double sum = 0;
@@ -77,18 +78,43 @@ double direction_length(const std::string& path, const std::string& v) {
 }
 
 NrrdHeader read_header(const std::string& path) {
+  // A header is small: it is read from the first 1 MiB at most, so a file without line breaks
+  // costs no more than that.
+  constexpr std::size_t kMaxHeader = 1u << 20;
   std::ifstream in(path, std::ios::binary);
   if (!in) throw file_error(path, "cannot open the file");
+  std::string text;
+  // In 64 KiB pieces until the blank line that ends an attached header, so a small file costs
+  // a small buffer.
+  while (text.size() < kMaxHeader && in && text.find("\n\n") == std::string::npos &&
+         text.find("\n\r\n") == std::string::npos) {
+    const std::size_t old = text.size();
+    text.resize(old + (64u << 10));
+    in.read(text.data() + old, static_cast<std::streamsize>(text.size() - old));
+    text.resize(old + static_cast<std::size_t>(in.gcount()));
+  }
+  const bool whole_file = !in;  // the reads above stopped at the end of the file
+  std::size_t at = 0;           // where the next line starts
+  auto next_line = [&](std::string& line) {
+    if (at >= text.size()) return false;
+    auto end = text.find('\n', at);
+    if (end == std::string::npos) {
+      if (!whole_file)
+        throw file_error(path, "the header does not end within its first 1 MiB: not a NRRD file");
+      end = text.size();  // a detached header's last line may lack its line break
+    }
+    line = text.substr(at, end - at);
+    at = std::min(end + 1, text.size());
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    return true;
+  };
   std::string line;
-  std::getline(in, line);
-  if (!line.starts_with("NRRD000"))
+  if (!next_line(line) || !line.starts_with("NRRD000"))
     throw file_error(path, "wrong magic bytes for a NRRD file (expected NRRD000x)");
 
   std::map<std::string, std::string> fields;
   bool ended_by_blank = false;
-  // A header is small; 1 MiB of it without its blank line means this is not one.
-  while (static_cast<std::size_t>(in.tellg()) < (1u << 20) && std::getline(in, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+  while (next_line(line)) {
     if (line.empty()) {
       ended_by_blank = true;
       break;
@@ -97,7 +123,7 @@ NrrdHeader read_header(const std::string& path) {
     const auto colon = line.find(": ");
     if (colon == std::string::npos) {
       if (line.find(":=") != std::string::npos) continue;  // key/value pairs: not needed
-      throw file_error(path, "header line '" + line + "' is not 'field: value'");
+      throw file_error(path, "header line '" + printable(line) + "' is not 'field: value'");
     }
     fields[line.substr(0, colon)] = trim(line.substr(colon + 2));
   }
@@ -171,12 +197,13 @@ NrrdHeader read_header(const std::string& path) {
   if (encoding == "gzip" || encoding == "gz") {
     h.gzip = true;
   } else if (encoding != "raw") {
-    throw file_error(path, "encoding: '" + encoding + "' is not supported (raw and gzip are)");
+    throw file_error(path,
+                     "encoding: '" + printable(encoding) + "' is not supported (raw and gzip are)");
   }
   if (file_type_size(h.type) > 1) {
     const std::string& endian = need("endian");
     if (endian != "little" && endian != "big")
-      throw file_error(path, "endian: '" + endian + "' is neither little nor big");
+      throw file_error(path, "endian: '" + printable(endian) + "' is neither little nor big");
     h.big_endian = endian == "big";
   }
   if (const auto* s = get("byte skip")) h.byte_skip = parse_integer(path, "byte skip", *s);
@@ -191,6 +218,8 @@ NrrdHeader read_header(const std::string& path) {
   if (data) {
     if (data->starts_with("LIST") || words(*data).size() > 1)
       throw file_error(path, "data file: lists of data files are not supported");
+    if (data->find('\0') != std::string::npos)
+      throw file_error(path, "data file: '" + printable(*data) + "' contains a NUL byte");
     const std::filesystem::path p(*data);
     h.data_path =
         p.is_absolute() ? p.string() : (std::filesystem::path(path).parent_path() / p).string();
@@ -200,7 +229,7 @@ NrrdHeader read_header(const std::string& path) {
       throw file_error(path,
                        "the header has neither a blank line before the data nor a 'data file'");
     h.data_path = path;
-    h.data_offset = static_cast<std::size_t>(in.tellg());
+    h.data_offset = at;
   }
   return h;
 }
@@ -209,11 +238,12 @@ NrrdHeader read_header(const std::string& path) {
 std::size_t data_start(const NrrdHeader& h, std::size_t sample_bytes) {
   std::size_t start = h.data_offset;
   if (h.line_skip > 0) {
+    file_size_of(h.data_path);  // refuses what is not a regular file before reading it
     std::ifstream in(h.data_path, std::ios::binary);
     in.seekg(static_cast<std::streamoff>(start));
-    std::string line;
+    // ignore(), not getline(): a "line" of a binary file may be the whole file.
     for (std::int64_t i = 0; i < h.line_skip; ++i)
-      if (!std::getline(in, line))
+      if (!in.ignore(std::numeric_limits<std::streamsize>::max(), '\n') || in.eof())
         throw file_error(h.data_path, "line skip: the file has fewer than " +
                                           std::to_string(h.line_skip) + " lines");
     start = static_cast<std::size_t>(in.tellg());
@@ -239,19 +269,26 @@ Volume load_nrrd(const std::string& path, const LoadOptions& options) {
       checked_bytes(path, h.info.dims, h.info.channels, file_type_size(h.type));
   check_budget(path, bytes, options);
   const std::size_t start = data_start(h, bytes);
-  if (!h.gzip) {
-    // Checked before allocating: a short file must not cost a full-size buffer.
-    const std::size_t size = file_size_of(h.data_path);
-    if (size < start || size - start < bytes)
-      throw file_error(h.data_path, "truncated: " + std::to_string(bytes) +
-                                        " sample bytes expected after byte " +
-                                        std::to_string(start) + ", the file has " +
-                                        std::to_string(size > start ? size - start : 0));
-  }
+  // Checked before allocating: a short file must not cost a full-size buffer. Deflate inflates
+  // at most 1032:1 (zlib's documented limit, headers not counted), so a gzip stream too short
+  // for the declared size is refused here too, before anything is inflated.
+  constexpr std::size_t kMaxDeflateRatio = 1032;
+  const std::size_t size = file_size_of(h.data_path);
+  const std::size_t have = size > start ? size - start : 0;
+  if (!h.gzip && have < bytes)
+    throw file_error(h.data_path, "truncated: " + std::to_string(bytes) +
+                                      " sample bytes expected after byte " + std::to_string(start) +
+                                      ", the file has " + std::to_string(have));
+  if (h.gzip && have < bytes / kMaxDeflateRatio)
+    throw file_error(h.data_path, "truncated: the header declares " + std::to_string(bytes) +
+                                      " sample bytes, more than the " + std::to_string(have) +
+                                      " gzip bytes after byte " + std::to_string(start) +
+                                      " can inflate to");
   auto fields = allocate_channels(path, h.info, h.type, options);
   auto source = h.gzip ? open_gzip(h.data_path, start) : open_plain(h.data_path, start);
   const bool swap = h.big_endian != (std::endian::native == std::endian::big);
   read_channels(*source, fields, true, swap);
+  source->finish();
   return finish_volume(path, std::move(fields), h.type, std::move(h.info), options);
 }
 

@@ -1,5 +1,6 @@
 // TIFF loader through libtiff: multi-page stacks, ImageJ hyperstack metadata and OME-XML, stripped
-// or tiled, either byte order. Depends on: detail.h, libtiff (4.5: per-handle error handlers).
+// or tiled, either byte order. Depends on: detail.h, libtiff (4.5: per-handle error handlers),
+// pugixml (OME-XML).
 #include <tiffio.h>
 
 #include <algorithm>
@@ -10,9 +11,11 @@
 #include <cstring>
 #include <map>
 #include <optional>
+#include <pugixml.hpp>
 #include <sstream>
 
 #include "renderer/core/errors.h"
+#include "renderer/volume/channel_colors.h"
 #include "renderer/volume/detail.h"
 
 namespace ivie::volume {
@@ -27,7 +30,7 @@ int on_error(TIFF*, void* user, const char* module, const char* fmt, va_list ap)
   char text[512];
   std::vsnprintf(text, sizeof text, fmt, ap);
   auto& m = *static_cast<Messages*>(user);
-  m.last_error = std::string(module ? module : "libtiff") + ": " + text;
+  m.last_error = printable(std::string(module ? module : "libtiff") + ": " + text, sizeof text);
   return 1;  // handled: libtiff's default handler would print to stderr
 }
 
@@ -138,42 +141,39 @@ std::map<std::string, std::string> imagej_fields(const std::string& description)
   return out;
 }
 
-// The value of attribute `name` in an XML start tag, or nothing. A small targeted parser: the
-// OME-XML we read is machine-written, and the attributes we need are plain.
-std::optional<std::string> xml_attribute(const std::string& tag, const std::string& name) {
-  for (std::size_t at = tag.find(name); at != std::string::npos; at = tag.find(name, at + 1)) {
-    const bool starts = at > 0 && std::isspace(static_cast<unsigned char>(tag[at - 1]));
-    std::size_t p = at + name.size();
-    while (p < tag.size() && std::isspace(static_cast<unsigned char>(tag[p]))) ++p;
-    if (!starts || p >= tag.size() || tag[p] != '=') continue;
-    ++p;
-    while (p < tag.size() && std::isspace(static_cast<unsigned char>(tag[p]))) ++p;
-    if (p >= tag.size() || (tag[p] != '"' && tag[p] != '\'')) continue;
-    const auto end = tag.find(tag[p], p + 1);
-    if (end == std::string::npos) return std::nullopt;
-    std::string v = tag.substr(p + 1, end - p - 1);
-    // Units may come as character references: &#181;m, &#xB5;m.
-    for (const char* ref : {"&#181;", "&#xB5;", "&#xb5;", "&#956;", "&#x3BC;", "&#x3bc;"})
-      for (auto r = v.find(ref); r != std::string::npos; r = v.find(ref))
-        v.replace(r, std::strlen(ref), "µ");
-    return v;
-  }
-  return std::nullopt;
+// The name of an XML element without its namespace prefix ("ome:Pixels" -> "Pixels").
+std::string_view local_name(const pugi::xml_node& node) {
+  const std::string_view name = node.name();
+  const auto colon = name.rfind(':');
+  return colon == std::string_view::npos ? name : name.substr(colon + 1);
 }
 
-// The first <Pixels ...> start tag (any namespace prefix), or "".
-std::string ome_pixels_tag(const std::string& xml) {
-  for (auto at = xml.find("Pixels"); at != std::string::npos; at = xml.find("Pixels", at + 1)) {
-    const auto after = at + 6;
-    if (after >= xml.size() || !std::isspace(static_cast<unsigned char>(xml[after]))) continue;
-    auto b = at;
-    while (b > 0 && (std::isalnum(static_cast<unsigned char>(xml[b - 1])) || xml[b - 1] == ':'))
-      --b;
-    if (b == 0 || xml[b - 1] != '<') continue;
-    const auto end = xml.find('>', after);
-    return xml.substr(at, end == std::string::npos ? std::string::npos : end - at);
+// The first element named `name` (any namespace prefix) at or below `node`, depth first.
+pugi::xml_node find_element(const pugi::xml_node& node, std::string_view name) {
+  for (auto child : node.children()) {
+    if (child.type() != pugi::node_element) continue;
+    if (local_name(child) == name) return child;
+    if (auto found = find_element(child, name)) return found;
   }
-  return "";
+  return {};
+}
+
+// An attribute's value, or nothing when the element does not have it.
+std::optional<std::string> xml_attribute(const pugi::xml_node& element, const std::string& name) {
+  const auto a = element.attribute(name.c_str());
+  if (!a) return std::nullopt;
+  return std::string(a.value());
+}
+
+// Pixel counts along an axis, multiplied without overflow: ImageJ's and OME's counts are the
+// file's word, and a product past 2^62 planes is a corrupt file, not a stack.
+std::int64_t checked_product(const std::string& path, const char* what,
+                             std::initializer_list<std::int64_t> counts) {
+  std::int64_t n = 1;
+  for (auto c : counts)
+    if (__builtin_mul_overflow(n, c, &n) || n > (std::int64_t{1} << 62))
+      throw file_error(path, std::string(what) + ": the plane count overflows");
+  return n;
 }
 
 // x/y spacing from XResolution/YResolution (pixels per unit). `unit` is ImageJ's when it gave
@@ -210,14 +210,15 @@ void layout_imagej(const std::string& path, const std::string& description, std:
   const auto images = count("images", pages);
   const auto channels = count("channels", 1);
   const auto frames = count("frames", 1);
-  if (!f.count("slices") && images % (channels * frames) != 0)
+  const auto per_slice = checked_product(path, "ImageJ metadata", {channels, frames});
+  if (!f.count("slices") && images % per_slice != 0)
     throw file_error(path, "inconsistent channel count: ImageJ images=" + std::to_string(images) +
                                " is not divisible by channels=" + std::to_string(channels) +
                                " x frames=" + std::to_string(frames));
-  const auto slices = count("slices", images / (channels * frames));
+  const auto slices = count("slices", images / per_slice);
   l.order.axes = "CZT";  // ImageJ hyperstacks: channel fastest, then slice, then frame
   l.order.size = {{'C', channels}, {'Z', slices}, {'T', frames}};
-  if (l.order.planes() != images)
+  if (checked_product(path, "ImageJ metadata", {channels, slices, frames}) != images)
     throw file_error(
         path, "inconsistent channel count: ImageJ channels=" + std::to_string(channels) +
                   " x slices=" + std::to_string(slices) + " x frames=" + std::to_string(frames) +
@@ -235,14 +236,32 @@ void layout_imagej(const std::string& path, const std::string& description, std:
 void layout_ome(const std::string& path, const std::string& xml, std::int64_t pages, TiffLayout& l,
                 Spacing& spacing, std::string& unit, bool& have_xy,
                 std::optional<double>& z_spacing) {
-  const std::string tag = ome_pixels_tag(xml);
-  if (tag.empty()) throw file_error(path, "OME-XML without a Pixels element");
+  pugi::xml_document doc;
+  // Entities (&#181;m) are decoded; the description is OME's, so a malformed one is a bad file.
+  const auto parsed = doc.load_buffer(xml.data(), xml.size(), pugi::parse_default);
+  if (!parsed)
+    throw file_error(path, std::string("OME-XML is not well-formed: ") + parsed.description() +
+                               " at byte " + std::to_string(parsed.offset));
+  const auto root = doc.document_element();
+  if (local_name(root) != "OME")
+    throw file_error(path,
+                     "OME-XML: the root element is '" + printable(root.name()) + "', not OME");
+  const auto tag = find_element(find_element(root, "Image"), "Pixels");
+  if (!tag) throw file_error(path, "OME-XML without an Image with a Pixels element");
+  // The channels' display colours, in order, up to the first channel without one.
+  for (auto c : tag.children()) {
+    if (local_name(c) != "Channel") continue;
+    const auto rgb = ome_color(c.attribute("Color").value());
+    if (!rgb) break;
+    l.info.channel_colors.push_back(*rgb);
+  }
   auto count = [&](const char* key) -> std::int64_t {
     const auto v = xml_attribute(tag, key);
     if (!v) return 1;
     const auto n = parse_integer(path, std::string("OME-XML ") + key, *v);
     if (n < 1)
-      throw file_error(path, std::string("OME-XML ") + key + "=" + *v + ": zero or negative");
+      throw file_error(path,
+                       std::string("OME-XML ") + key + "=" + printable(*v) + ": zero or negative");
     return n;
   };
   if (count("SizeX") != l.format.width || count("SizeY") != l.format.height)
@@ -254,10 +273,12 @@ void layout_ome(const std::string& path, const std::string& xml, std::int64_t pa
   std::string sorted = zct;
   std::sort(sorted.begin(), sorted.end());
   if (sorted != "CTZ")
-    throw file_error(path, "OME-XML DimensionOrder '" + order + "' is not XY followed by Z, C, T");
+    throw file_error(
+        path, "OME-XML DimensionOrder '" + printable(order) + "' is not XY followed by Z, C, T");
   l.order.axes = zct;
   l.order.size = {{'C', count("SizeC")}, {'Z', count("SizeZ")}, {'T', count("SizeT")}};
-  if (pages < l.order.planes())
+  if (pages < checked_product(path, "OME-XML SizeZ x SizeC x SizeT",
+                              {l.order.size['C'], l.order.size['Z'], l.order.size['T']}))
     throw file_error(path, "inconsistent channel count: OME-XML SizeZ x SizeC x SizeT = " +
                                std::to_string(l.order.planes()) + " planes but the file has " +
                                std::to_string(pages) +
@@ -308,9 +329,12 @@ void check_contiguous(const std::string& path, TIFF* t, TiffLayout& l) {
       throw file_error(path,
                        "ImageJ contiguous stack: the first page's strips are not back to back");
   const std::uint64_t plane = std::uint64_t{l.format.width} * l.format.height * (l.format.bits / 8);
-  const std::uint64_t end = offsets[0] + plane * static_cast<std::uint64_t>(l.order.planes());
+  std::uint64_t end = 0;
+  const bool overflows =
+      __builtin_mul_overflow(plane, static_cast<std::uint64_t>(l.order.planes()), &end) ||
+      __builtin_add_overflow(end, offsets[0], &end);
   const std::size_t size = file_size_of(path);
-  if (size < end)
+  if (overflows || size < end)
     throw file_error(path, "truncated: ImageJ says " + std::to_string(l.order.planes()) +
                                " contiguous planes, which end at byte " + std::to_string(end) +
                                ", but the file has " + std::to_string(size) + " bytes");
@@ -346,6 +370,12 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
     layout_ome(path, description, pages, l, spacing, unit, have_xy, z_spacing);
   } else if (description.starts_with("ImageJ=")) {
     layout_imagej(path, description, pages, l, unit, z_spacing);
+    // The channels' LUTs (IJMetadata tags 50838/50839, which libtiff keeps as unknown tags).
+    std::uint32_t n_counts = 0, n_bytes = 0;
+    std::uint32_t* counts = nullptr;
+    std::uint8_t* blob = nullptr;
+    if (TIFFGetField(t, 50838, &n_counts, &counts) && TIFFGetField(t, 50839, &n_bytes, &blob))
+      l.info.channel_colors = imagej_lut_colors({blob, n_bytes}, {counts, n_counts});
   }
   if (l.contiguous) check_contiguous(path, t, l);
   if (!have_xy) have_xy = resolution_spacing(t, unit, spacing, unit);
@@ -365,11 +395,13 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
                            " time points: only the first is loaded");
 
   auto notes = std::move(l.info.notes);
+  auto colors = std::move(l.info.channel_colors);
   const auto format = l.info.format;
   const Dims dims{l.format.width, l.format.height, l.order.size['Z']};
   l.info =
       make_info(path, format, dims, static_cast<int>(l.order.size['C']), l.type, spacing, unit);
   l.info.notes.insert(l.info.notes.end(), notes.begin(), notes.end());
+  l.info.channel_colors = std::move(colors);
   return l;
 }
 

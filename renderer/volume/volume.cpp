@@ -2,6 +2,7 @@
 #include "renderer/volume/volume.h"
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <cassert>
 #include <limits>
@@ -79,13 +80,34 @@ std::array<double, 2> minmax_of(std::span<const T> s) {
   auto [lo, hi] = std::minmax_element(s.begin(), s.end());
   return {static_cast<double>(*lo), static_cast<double>(*hi)};
 }
+
+// Float samples: the range of the finite ones (NaN compares false and would make min/max
+// depend on where it lies; +-Inf would make every range-based table useless) and the counts of
+// the others.
+std::array<double, 2> finite_minmax(std::span<const float> s, Field::NonFinite& counts) {
+  counts = {};
+  float lo = HUGE_VALF, hi = -HUGE_VALF;
+  for (const float v : s) {
+    if (std::isfinite(v)) {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    } else if (std::isnan(v)) {
+      ++counts.nan;
+    } else {
+      ++(v > 0 ? counts.pos_inf : counts.neg_inf);
+    }
+  }
+  if (lo > hi) return {0, 0};  // nothing finite
+  return {lo, hi};
+}
 }  // namespace
 
 void finish_field(Field& f) {
+  f.nonfinite = {};
   switch (f.type) {
     case SampleType::uint8: f.range = minmax_of(f.samples<std::uint8_t>()); break;
     case SampleType::uint16: f.range = minmax_of(f.samples<std::uint16_t>()); break;
-    case SampleType::float32: f.range = minmax_of(f.samples<float>()); break;
+    case SampleType::float32: f.range = finite_minmax(f.samples<float>(), f.nonfinite); break;
   }
   f.id = next_field_id();
 }

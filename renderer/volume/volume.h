@@ -28,7 +28,12 @@ struct Field {
   Spacing spacing{1, 1, 1};
   SampleType type = SampleType::uint8;
   std::vector<std::byte> bytes;      // voxel_count() * sample_size(type)
-  std::array<double, 2> range{0, 0};  // min and max of the samples
+  std::array<double, 2> range{0, 0};  // min and max of the finite samples
+  struct NonFinite {
+    std::uint64_t nan = 0, pos_inf = 0, neg_inf = 0;
+    std::uint64_t total() const { return nan + pos_inf + neg_inf; }
+  };
+  NonFinite nonfinite;  // float samples that are not finite (counted, not in `range`)
   std::uint64_t id = 0;              // unique per content made in this process: a cache key
 
   std::int64_t voxel_count() const { return dims[0] * dims[1] * dims[2]; }
@@ -65,6 +70,9 @@ struct Volume {
   std::string unit;  // "µm", "mm", "" when the file does not say
   std::vector<std::shared_ptr<const Field>> channels;  // same dims, spacing and type
   std::vector<std::string> notes;  // what the loader assumed, e.g. "z spacing not stored: ..."
+  // Display colours (r, g, b in 0..1) the file gives its channels (ImageJ LUTs, OME Channel
+  // Color), in channel order; empty (or shorter than the channels) where it gives none.
+  std::vector<std::array<double, 3>> channel_colors;
 
   const Field& channel(int c) const { return *channels.at(static_cast<std::size_t>(c)); }
   int channel_count() const { return static_cast<int>(channels.size()); }

@@ -1,11 +1,14 @@
 // Bad files: truncated, wrong magic, over the memory budget, zero dims, inconsistent channels,
-// unsupported formats. Each must be a UserError naming the file and the problem, with no large
-// allocation. Depends on: renderer/volume (load.h), tests/volume/files.h, GoogleTest.
+// unsupported formats, hostile files (random bytes, size lies, pipes, NUL bytes in paths). Each
+// must be a UserError naming the file and the problem, with no large allocation. Depends on:
+// renderer/volume (load.h), tests/volume/files.h, GoogleTest.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <random>
 
 #include "renderer/volume/load.h"
 #include "tests/volume/files.h"
@@ -309,6 +312,152 @@ TEST_F(BadFiles, ProbeReportsHeaderErrors) {
   test::write_tiff(path("rgb.tif"), rgb);
   const std::string r = path("rgb.tif");
   expect_error([&] { probe_volume(r); }, r, "samples per pixel");
+}
+
+// True when every byte of `s` is printable ASCII: such a message is valid UTF-8 and safe in JSON.
+bool printable_ascii(const std::string& s) {
+  return std::all_of(s.begin(), s.end(), [](char c) { return c >= 0x20 && c < 0x7F; });
+}
+
+TEST_F(BadFiles, RandomBytesAfterNrrdMagicAreABadFileWithAPrintableMessage) {
+  // Issue 9 item 2: "NRRD0004" and random bytes killed the server, because the message quoted
+  // the header line's bytes and the server's JSON writer throws on invalid UTF-8. Every such file
+  // must be a UserError whose message is printable ASCII and short.
+  for (unsigned seed = 0; seed < 300; ++seed) {
+    std::mt19937 rng(seed);
+    std::string bytes = "NRRD0004\n";
+    const std::size_t n = rng() % 4096;
+    for (std::size_t i = 0; i < n; ++i) bytes += static_cast<char>(rng());
+    write_bytes(path("r.nrrd"), bytes);
+    const auto c = test::caught([&] { load_volume(path("r.nrrd")); });
+    EXPECT_EQ(c.code, "bad_file") << "seed " << seed;
+    EXPECT_TRUE(printable_ascii(c.message)) << "seed " << seed << ": " << c.message;
+    // The path, a header line cut at 80 bytes (4 characters each as \xNN) and the explanation.
+    EXPECT_LT(c.message.size(), path("r.nrrd").size() + 80 * 4 + 120) << c.message;
+  }
+}
+
+TEST_F(BadFiles, FileTextInMessagesAndUnitsIsEscaped) {
+  write_bytes(path("t.nrrd"), nrrd("\xff\xfe", "2 2 2") + std::string(8, '\0'));
+  expect_load_error("t.nrrd", "type: '\\xFF\\xFE' is not supported");
+  // A unit is shown in listings: an unknown one comes back escaped, a known one normalised.
+  write_bytes(path("u.nrrd"), nrrd("uchar", "2 2 2", "space units: \"\xC3\x28\" \"um\" \"um\"\n") +
+                                  std::string(8, '\0'));
+  EXPECT_EQ(load_volume(path("u.nrrd")).unit, "\\xC3(");
+  test::TiffSpec s;
+  s.description = "ImageJ=1.54f\nimages=4\nslices=4\nunit=\xB5m\xff\n";
+  test::write_tiff(path("u.tif"), s);
+  EXPECT_TRUE(printable_ascii(load_volume(path("u.tif")).unit));
+}
+
+TEST_F(BadFiles, NulInAPathIsRefusedNamingVolumePath) {
+  // Issue 9 item 9: the operating system opens what comes before a NUL, so "a.nrrd\0junk" would
+  // load a.nrrd under another name. Every entry point refuses it as the scene's volume.path.
+  write_bytes(path("a.nrrd"), nrrd("uchar", "2 2 2") + std::string(8, '\0'));
+  const std::string p = path("a.nrrd") + std::string(1, '\0') + "junk";
+  for (const auto& f : std::vector<std::function<void()>>{
+           [&] { load_volume(p); }, [&] { probe_volume(p); },
+           [&] {
+             load_raw(p, {{2, 2, 2}, SampleType::uint8, {1, 1, 1}, false, 1, 0});
+           }}) {
+    try {
+      f();
+      ADD_FAILURE() << "a path with a NUL was opened";
+    } catch (const UserError& e) {
+      EXPECT_EQ(e.code(), "invalid_field");
+      EXPECT_EQ(e.field(), "volume.path");
+      EXPECT_NE(std::string(e.what()).find("NUL"), std::string::npos) << e.what();
+      EXPECT_TRUE(printable_ascii(e.what())) << e.what();
+    }
+  }
+  // A detached header naming a data file with a NUL in it.
+  write_bytes(path("d.nhdr"),
+              nrrd("uchar", "2 2 2", "data file: a.nrrd" + std::string(1, '\0') + "x\n"));
+  expect_load_error("d.nhdr", "contains a NUL byte");
+}
+
+TEST_F(BadFiles, GzipThatInflatesPastItsHeaderIsALie) {
+  // The header says 64 x 64 x 4 samples, the stream holds 64 x 64 x 5: refused, after inflating
+  // one byte more than declared (not the rest).
+  const std::vector<std::uint16_t> values(64 * 64 * 5, 3);
+  write_bytes(path("m.nrrd"),
+              "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 4\n"
+              "endian: little\nencoding: gzip\n\n" +
+                  test::gzip(as_bytes(values)));
+  expect_load_error("m.nrrd", "holds more than the 32768 bytes the header declares");
+  // The same samples in two gzip members, the surplus in the second.
+  const std::vector<std::uint16_t> four(64 * 64 * 4, 3), one(16, 3);
+  write_bytes(path("n.nrrd"),
+              "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 4\n"
+              "endian: little\nencoding: gzip\n\n" +
+                  test::gzip(as_bytes(four)) + test::gzip(as_bytes(one)));
+  expect_load_error("n.nrrd", "holds more than");
+  // Padding after the last member is not gzip data: still a good file.
+  write_bytes(path("p.nrrd"),
+              "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 64 64 4\n"
+              "endian: little\nencoding: gzip\n\n" +
+                  test::gzip(as_bytes(four)) + std::string(16, '\0'));
+  EXPECT_EQ(load_volume(path("p.nrrd")).channel(0).at(63, 63, 3), 3.0);
+}
+
+TEST_F(BadFiles, GzipTooShortForItsHeaderIsRefusedBeforeAllocating) {
+  // 1 GiB declared, 300 gzip bytes: deflate cannot inflate 300 bytes past ~310 KB (1032:1), so
+  // this is refused before the 1 GiB buffer, within the default 8 GiB budget.
+  write_bytes(path("b.nrrd"),
+              "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 1024 1024 1024\n"
+              "encoding: gzip\n\n" +
+                  test::gzip(std::string(200000, 'a')));
+  expect_load_error("b.nrrd", "can inflate to");
+}
+
+TEST_F(BadFiles, HeaderWithoutLineBreaksCostsNoMoreThanOneMegabyte) {
+  // 8 MiB after the magic with no line break: the header reader stops at 1 MiB.
+  write_bytes(path("h.nrrd"), "NRRD0004\n" + std::string(8 << 20, 'x'));
+  const std::string p = path("h.nrrd");
+  // 1 MiB of header text plus the string's growth slack.
+  expect_error([&] { load_volume(p); }, p, "does not end within its first 1 MiB", 4 << 20);
+  // "line skip" over a data file with no line breaks: skipped, not read into a string.
+  write_bytes(path("data.bin"), std::string(8 << 20, 'y'));
+  write_bytes(path("l.nhdr"), nrrd("uchar", "2 2 2", "data file: data.bin\nline skip: 1\n"));
+  const std::string l = path("l.nhdr");
+  expect_error([&] { load_volume(l); }, path("data.bin"), "line skip", 1 << 20);
+}
+
+TEST_F(BadFiles, PipesAndFoldersAreNotOpened) {
+  // A FIFO would block a load (and its thread) forever; a folder is not a volume.
+  ASSERT_EQ(::mkfifo(path("f.nrrd").c_str(), 0600), 0);
+  expect_load_error("f.nrrd", "not a regular file");
+  std::filesystem::create_directories(path("dir.tif"));
+  expect_load_error("dir.tif", "not a regular file");
+  for (const char* encoding : {"raw", "gzip"}) {
+    write_bytes(path("g.nhdr"), "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: " +
+                                    std::string(encoding) + "\ndata file: f.nrrd\n\n");
+    const std::string g = path("g.nhdr");
+    expect_error([&] { load_volume(g); }, path("f.nrrd"), "");
+  }
+}
+
+TEST_F(BadFiles, OmeXmlIsParsedAsXml) {
+  test::TiffSpec s;
+  s.pages = 2;
+  s.description = "<OME><Image><Pixels SizeX=\"8\" SizeY=\"6\" SizeZ=\"2\"></Image></OME>";
+  test::write_tiff(path("m.ome.tif"), s);
+  expect_load_error("m.ome.tif", "OME-XML is not well-formed");
+  // A Pixels element outside an Image (or a "Pixels" word in a comment) is not the image's.
+  s.description =
+      "<OME><!-- <Pixels SizeX=\"8\" SizeY=\"6\" SizeZ=\"9\"/> --><Image>"
+      "<Pixels SizeX=\"8\" SizeY=\"6\" SizeZ=\"2\" DimensionOrder=\"XYZCT\"/></Image></OME>";
+  test::write_tiff(path("c.ome.tif"), s);
+  EXPECT_EQ(load_volume(path("c.ome.tif")).dims()[2], 2);
+  // Counts whose product overflows 64 bits are a corrupt file, not undefined behaviour.
+  s.description =
+      "<OME><Image><Pixels SizeX=\"8\" SizeY=\"6\" SizeZ=\"4294967296\" SizeC=\"4294967296\" "
+      "SizeT=\"4\"/></Image></OME>";
+  test::write_tiff(path("o.ome.tif"), s);
+  expect_load_error("o.ome.tif", "overflows");
+  s.description = "ImageJ=1.54f\nimages=2\nchannels=4294967296\nframes=4294967296\nslices=1\n";
+  test::write_tiff(path("o.tif"), s);
+  expect_load_error("o.tif", "overflows");
 }
 
 }  // namespace
