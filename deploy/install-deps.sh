@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config git
   libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev libgles-dev libosmesa6-dev
   libglm-dev libcpp-httplib-dev nlohmann-json3-dev libturbojpeg0-dev
-  libtiff-dev zlib1g-dev libpng-dev libssl-dev
+  libtiff-dev zlib1g-dev libpng-dev libssl-dev libpugixml-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-scipy
   python3-matplotlib
