@@ -1,11 +1,15 @@
 // 3-D volume textures, float tables and size checks for the 3-D texture methods.
-// Depends on: renderer/gl (objects), renderer/volume, renderer/core (errors).
+// Depends on: renderer/gl (objects), renderer/volume, renderer/core (errors), renderer/sample
+// (finite range).
 #include "renderer/gl/volume_texture.h"
 
 #include <algorithm>
+#include <cmath>
+#include <span>
 #include <string>
 
 #include "renderer/core/errors.h"
+#include "renderer/sample/sample.h"
 
 namespace ivie::gl {
 
@@ -20,6 +24,18 @@ Texture nearest_texture(const Api& gl, GLenum target) {
   gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
   return tex;
+}
+
+std::vector<float> finite_samples(const Field& f) {
+  if (f.type != SampleType::float32) return {};
+  // Scanned every upload (once per field): with a NaN present Field::range need not show an Inf.
+  const std::span<const float> s = f.samples<float>();
+  if (std::none_of(s.begin(), s.end(), [](float v) { return std::isinf(v); })) return {};
+  const auto [lo, hi] = sample::finite_range(f);
+  std::vector<float> out(s.begin(), s.end());
+  for (float& v : out)
+    if (std::isinf(v)) v = static_cast<float>(v > 0 ? hi : lo);
+  return out;
 }
 
 Texture upload_volume(const Api& gl, const Field& f, const char* field_name) {
@@ -54,9 +70,12 @@ Texture upload_volume(const Api& gl, const Field& f, const char* field_name) {
       gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
                     f.bytes.data());
       break;
-    case SampleType::float32:
-      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT, f.bytes.data());
+    case SampleType::float32: {
+      const std::vector<float> finite = finite_samples(f);
+      gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, nx, ny, nz, 0, GL_RED, GL_FLOAT,
+                    finite.empty() ? f.bytes.data() : static_cast<const void*>(finite.data()));
       break;
+    }
   }
   check_error(gl, "gl::upload_volume()");
   return tex;

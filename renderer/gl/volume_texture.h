@@ -20,8 +20,14 @@ double texel_scale(SampleType t);
 // A new texture of `target` without mipmaps, sampled nearest (targets, tables, masks).
 Texture nearest_texture(const Api& gl, GLenum target);
 
+// A float field's samples with ±Inf clamped to its finite range (sample::finite_range), so linear
+// filtering never makes Inf·0 = NaN or Inf − Inf; NaN stays (transparent in the sample model).
+// Empty when the field has no ±Inf (upload its bytes as they are).
+std::vector<float> finite_samples(const Field& f);
+
 // `f` as a linearly filtered 3-D texture, clamped at its faces like the reference (a dimension of
-// 1 is a slab); UserError "too_large" naming `field_name` beyond GL_MAX_3D_TEXTURE_SIZE.
+// 1 is a slab), ±Inf clamped (finite_samples()); UserError "too_large" naming `field_name` beyond
+// GL_MAX_3D_TEXTURE_SIZE.
 Texture upload_volume(const Api& gl, const Field& f, const char* field_name);
 
 // (Re)uploads a 1-D float table (RGBA when `rgba`, else R) unless `held` already equals `data`.

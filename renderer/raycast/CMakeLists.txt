@@ -1,4 +1,5 @@
-# GL fragment-shader ray caster on a 3-D texture (early termination, empty-space skipping).
+# GL fragment-shader ray caster on 3-D textures (channels, shading, clipping, iso-surfaces,
+# early termination, empty-space skipping).
 add_library(ivie_raycast raycast.cpp)
 target_include_directories(ivie_raycast PUBLIC ${IVIE_SOURCE_ROOT})
-target_link_libraries(ivie_raycast PUBLIC ivie_gl ivie_core ivie_volume PRIVATE ivie_shearwarp)
+target_link_libraries(ivie_raycast PUBLIC ivie_gl ivie_core ivie_volume PRIVATE ivie_sample)

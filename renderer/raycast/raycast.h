@@ -1,5 +1,6 @@
-// raycast: GPU ray casting in a fragment shader on a 3-D texture of the field, with the
-// reference's midpoint sampling, early ray termination and empty-space skipping over bricks.
+// raycast: GPU ray casting in a fragment shader on one 3-D texture per channel, with the
+// reference's midpoint sampling, the shared sample model (channels, shading, clipping), exact
+// iso-surfaces, early ray termination and empty-space skipping over bricks.
 // Depends on: renderer/gl (context, RAII objects), renderer/core, renderer/volume.
 #pragma once
 #include <memory>
@@ -17,12 +18,12 @@ struct RaycastOptions {
   // What termination leaves out changes a channel by at most 1 - threshold (a quarter step).
   double opacity_threshold = 0.999;
   int brick = 8;          // voxels a side of a skipping brick
-  int table_size = 4096;  // classification entries over the field's range (nearest)
+  int table_size = 4096;  // entries of each classification table (sample::make_tables), linear
 };
 
 // What the last frame did.
 struct RaycastStats {
-  int texture_uploads = 0;             // 3-D textures uploaded since construction (field, gradient)
+  int texture_uploads = 0;  // 3-D textures uploaded since construction (channels, gradient)
   int bricks_visible = 0, bricks = 0;  // under the last classification
 };
 
@@ -34,8 +35,9 @@ class RaycastRenderer : public Renderer {
   RaycastRenderer(const RaycastRenderer&) = delete;
   RaycastRenderer& operator=(const RaycastRenderer&) = delete;
 
-  // Renders every mode (boundary needs RenderInput::gradient). UserError "too_large" when the
-  // field or image exceeds the GL's limits.
+  // Renders every mode and option (boundary needs RenderInput::gradient). UserError "too_large"
+  // when a field or the image exceeds the GL's limits, "unsupported" beyond
+  // sample::glsl::kMaxChannels channels, kMaxPlanes planes or 8 iso-surfaces.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   std::string method() const override { return "raycast"; }
   // The GL renderer string of the context.

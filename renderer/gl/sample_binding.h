@@ -1,0 +1,60 @@
+// The GL side of the shared sample model (renderer/sample/glsl.h): per-field textures uploaded
+// once per Field::id, the classification tables as one texture re-sent only when they change,
+// and the binding of a frame's uniforms and samplers to a program.
+// Depends on: renderer/gl (objects, volume textures), renderer/sample (glsl).
+#pragma once
+#include <cstdint>
+#include <list>
+#include <span>
+#include <vector>
+
+#include "renderer/gl/objects.h"
+#include "renderer/sample/glsl.h"
+#include "renderer/volume/volume.h"
+
+namespace ivie::gl {
+
+// 3-D textures of the fields a method draws (channels, gradients), keyed by Field::id and kept
+// while they are among the `capacity` most recently used: a frame that changes only a colour
+// map uploads nothing.
+class FieldTextures {
+ public:
+  explicit FieldTextures(int capacity) : capacity_(capacity) {}
+  // The texture of `f` (upload_volume() on first use; UserError "too_large" names `field_name`).
+  const Texture& get(const Api& gl, const Field& f, const char* field_name);
+  // Raises the capacity (a frame must keep every field it draws resident).
+  void reserve(int capacity) { capacity_ = std::max(capacity_, capacity); }
+  // 3-D textures uploaded since construction.
+  int uploads() const { return uploads_; }
+
+ private:
+  struct Entry {
+    std::uint64_t id;
+    Texture texture;
+  };
+  int capacity_;
+  std::list<Entry> entries_;  // most recently used first
+  int uploads_ = 0;
+};
+
+// The frame's sample model on a program: the tables texture (re-sent only when its texels
+// change), the uniforms, and the samplers bound to texture units from `first_unit` on.
+class SampleBinding {
+ public:
+  // `volumes[c]` is channel c's texture (3-D, or a 2-D array for stack2d), `boundary` the
+  // boundary-mode gradient's (0 when unused). Leaves GL_TEXTURE0 active. Returns the first
+  // texture unit after the sample model's.
+  int bind(const Api& gl, GLuint program, const sample::glsl::Variant& variant,
+           const std::vector<sample::glsl::Uniform>& uniforms,
+           const sample::glsl::TableImage& tables, std::span<const GLuint> volumes, GLuint boundary,
+           int first_unit);
+  // Table texture uploads since construction.
+  int table_uploads() const { return table_uploads_; }
+
+ private:
+  Texture tables_;
+  sample::glsl::TableImage held_;
+  int table_uploads_ = 0;
+};
+
+}  // namespace ivie::gl

@@ -1,0 +1,372 @@
+// GLSL generation of the sample model and its per-frame uniforms. Depends on:
+// renderer/sample (tables, shading, clipping), renderer/core (errors), renderer/volume.
+#include "renderer/sample/glsl.h"
+
+#include <algorithm>
+#include <string>
+
+#include "renderer/core/errors.h"
+
+namespace ivie::sample::glsl {
+
+namespace {
+
+// Replaces every "$c" in `text` by the channel number.
+std::string per_channel(std::string text, int c) {
+  const std::string n = std::to_string(c);
+  for (std::size_t at = text.find("$c"); at != std::string::npos; at = text.find("$c", at))
+    text.replace(at, 2, n);
+  return text;
+}
+
+// The fetch of sampler `name` at world point x, in data units times `scale`.
+std::string fetch_function(Fetch f, const std::string& fn, const std::string& name,
+                           const std::string& scale) {
+  if (f == Fetch::texture3d)
+    return "uniform sampler3D " + name + ";\nfloat " + fn + "(vec3 x) { return texture(" + name +
+           ", x * s_tc_scale + s_tc_offset).r * " + scale + "; }\n";
+  // Two bilinear layers mixed: trilinear, like the reference (the second fetch only between
+  // layers, so a NaN in the next layer does not leak onto an exact layer).
+  return "uniform sampler2DArray " + name + ";\nfloat " + fn + R"((vec3 x) {
+  vec2 tc = vec2(dot(x, s_axis_u), dot(x, s_axis_v)) * s_tc_scale2 + s_tc_offset2;
+  float layer = clamp(dot(x, s_axis_w) * s_layer_scale, 0.0, s_last_layer);
+  float l0 = min(floor(layer), max(s_last_layer - 1.0, 0.0)), f = layer - l0;
+  float a = texture()" +
+         name + R"(, vec3(tc, l0)).r;
+  if (f > 0.0) a = mix(a, texture()" +
+         name + R"(, vec3(tc, l0 + 1.0)).r, f);
+  return a * )" +
+         scale + R"(;
+}
+)";
+}
+
+constexpr const char* kCommon = R"(
+uniform sampler2D s_tables;  // three rows per channel: classified, mapped, colours
+uniform vec4 s_class[CHANNELS], s_mapped[CHANNELS], s_colors[CHANNELS];  // lo, hi, n - 1, scale
+uniform float s_texel[CHANNELS];  // texel -> data units
+uniform float s_floor[CHANNELS];  // gradient magnitude below which a sample is unshaded
+uniform vec3 s_spacing;
+uniform vec4 s_shading;  // ambient, diffuse, specular, shininess
+uniform bool s_perspective;
+uniform vec3 s_eye, s_to_eye;  // the headlight: at the eye, or along s_to_eye (orthographic)
+uniform bool s_clip_box;
+uniform vec3 s_clip_lo, s_clip_hi;
+uniform int s_plane_count;
+uniform vec4 s_planes[MAX_PLANES];
+
+// sample::Table::at: linear between entries, clamped outside [lo, hi] (clamping first keeps
+// +-Inf finite); t.z < 0: no table.
+vec4 table_at(int row, vec4 t, float v) {
+  float x = clamp((clamp(v, t.x, t.y) - t.x) * t.w, 0.0, t.z);
+  int i = min(int(x), max(int(t.z) - 1, 0));
+  vec4 a = texelFetch(s_tables, ivec2(i, row), 0);
+  vec4 b = texelFetch(s_tables, ivec2(min(i + 1, int(t.z)), row), 0);
+  return mix(a, b, x - float(i));
+}
+
+// 1 - (1 - a)^len = -expm1(len log1p(-a)), with series where float would cancel.
+float corrected(float a, float len) {
+  if (a >= 1.0) return 1.0;
+  float l = a < 0.01 ? -a * (1.0 + a * (0.5 + a * (1.0 / 3.0))) : log(1.0 - a);
+  float e = len * l;
+  return e > -0.01 ? -e * (1.0 + e * (0.5 + e * (1.0 / 6.0))) : 1.0 - exp(e);
+}
+
+vec3 to_eye(vec3 x) {
+  vec3 d = s_eye - x;
+  return s_perspective && dot(d, d) > 0.0 ? normalize(d) : s_to_eye;
+}
+
+// sample::shade: c (ambient + diffuse |n.l|) + specular |n.l|^shininess, clamped.
+vec3 shade_with(vec3 c, vec3 g, vec3 l, float floor_, vec4 k) {
+  float len = length(g);
+  if (!(len >= floor_) || isinf(len) || isnan(len)) return c;
+  float nl = min(abs(dot(g, l)) / len, 1.0);
+  return clamp(c * (k.x + k.y * nl) + k.z * pow(nl, k.w), 0.0, 1.0);
+}
+vec3 shade(vec3 c, vec3 g, vec3 l, float floor_) { return shade_with(c, g, l, floor_, s_shading); }
+
+bool clip_keeps(vec3 x) {
+  if (s_clip_box && (any(lessThan(x, s_clip_lo)) || any(greaterThan(x, s_clip_hi)))) return false;
+  for (int i = 0; i < s_plane_count; ++i)
+    if (dot(s_planes[i].xyz, x) + s_planes[i].w < 0.0) return false;
+  return true;
+}
+
+// sample::clip_ray: the kept part of the ray is one interval.
+bool clip_interval(vec3 o, vec3 d, inout float t0, inout float t1) {
+  if (s_clip_box)
+    for (int a = 0; a < 3; ++a) {
+      if (d[a] == 0.0) {
+        if (o[a] < s_clip_lo[a] || o[a] > s_clip_hi[a]) return false;
+        continue;
+      }
+      float ta = (s_clip_lo[a] - o[a]) / d[a], tb = (s_clip_hi[a] - o[a]) / d[a];
+      t0 = max(t0, min(ta, tb));
+      t1 = min(t1, max(ta, tb));
+    }
+  for (int i = 0; i < s_plane_count; ++i) {
+    float at0 = dot(s_planes[i].xyz, o) + s_planes[i].w, slope = dot(s_planes[i].xyz, d);
+    if (slope == 0.0) {
+      if (at0 < 0.0) return false;
+    } else if (slope > 0.0) {
+      t0 = max(t0, -at0 / slope);
+    } else {
+      t1 = min(t1, -at0 / slope);
+    }
+  }
+  return t1 > t0;
+}
+)";
+
+constexpr const char* kChannel = R"(
+float mapped_$c(float v) { return s_mapped[$c].z < 0.0 ? v : table_at(3 * $c + 1, s_mapped[$c], v).r; }
+vec4 classify_$c(float v) { return isnan(v) ? vec4(0.0) : table_at(3 * $c, s_class[$c], v); }
+vec4 color_$c(float m) { return table_at(3 * $c + 2, s_colors[$c], m); }
+float field_$c(vec3 x) { return mapped_$c(raw_$c(x)); }
+vec3 gradient_$c(vec3 x) {
+  vec3 dx = vec3(s_spacing.x, 0.0, 0.0), dy = vec3(0.0, s_spacing.y, 0.0),
+       dz = vec3(0.0, 0.0, s_spacing.z);
+  return vec3(field_$c(x + dx) - field_$c(x - dx), field_$c(x + dy) - field_$c(x - dy),
+              field_$c(x + dz) - field_$c(x - dz)) / (2.0 * s_spacing);
+}
+)";
+
+// One channel's term of sample_composite().
+constexpr const char* kMixTerm = R"(
+  {
+    vec4 k = classify_$c(raw_$c(x));
+    BOUNDARY_FACTOR
+    if (k.a > 0.0) {
+      float a = corrected(k.a, len);
+      vec3 c = k.rgb;
+#ifdef SHADING
+      c = shade(c, gradient_$c(x), to_eye(x), s_floor[$c]);
+#endif
+      weighted += a * c;
+      weight += a;
+      transmit *= 1.0 - a;
+    }
+  }
+)";
+
+// One channel's terms of the projection functions.
+constexpr const char* kProjectAdd = R"(
+  {
+    float v = field_$c(x);
+    if (!isnan(v)) {
+#if defined(MODE_AVERAGE)
+      ray[$c].x += v * len;
+#elif defined(MODE_MINIP)
+      ray[$c].x = ray[$c].y > 0.0 ? min(ray[$c].x, v) : v;
+#else
+      ray[$c].x = ray[$c].y > 0.0 ? max(ray[$c].x, v) : v;
+#endif
+      ray[$c].y += len;
+    }
+  }
+)";
+
+constexpr const char* kProjectColor = R"(
+  if (ray[$c].y > 0.0) {
+#ifdef MODE_AVERAGE
+    vec4 k = color_$c(ray[$c].x / ray[$c].y);
+#else
+    vec4 k = color_$c(ray[$c].x);
+#endif
+    float a = clamp(k.a, 0.0, 1.0);
+    sum += a * k.rgb;
+    transmit *= 1.0 - a;
+  }
+)";
+
+}  // namespace
+
+int Variant::key() const {
+  return ((channels * 8 + static_cast<int>(mode)) * 2 + (shading ? 1 : 0)) * 2 +
+         (fetch == Fetch::stack2d ? 1 : 0);
+}
+
+std::string source(const Variant& v) {
+  const int n = v.channels;
+  std::string s = "#define CHANNELS " + std::to_string(n) + "\n#define MAX_PLANES " +
+                  std::to_string(kMaxPlanes) + "\n";
+  if (v.shading) s += "#define SHADING\n";
+  std::string mode = to_string(v.mode);
+  for (char& ch : mode) ch = static_cast<char>(ch - 'a' + 'A');
+  s += "#define MODE_" + mode + "\n";
+  if (is_projection(v.mode)) s += "#define PROJECTION\n";
+  if (v.fetch == Fetch::texture3d)
+    s += "uniform vec3 s_tc_scale, s_tc_offset;  // texel centres on the voxels\n";
+  else
+    s += "uniform vec3 s_axis_u, s_axis_v, s_axis_w;  // in-layer axes, slicing axis\n"
+         "uniform vec2 s_tc_scale2, s_tc_offset2;\n"
+         "uniform float s_layer_scale, s_last_layer;\n";
+  s += kCommon;
+  const bool boundary = v.mode == Mode::boundary;
+  for (int c = 0; c < n; ++c) {
+    const std::string name =
+        (v.fetch == Fetch::texture3d ? "s_volume" : "s_stack") + std::to_string(c);
+    s += fetch_function(v.fetch, "raw_" + std::to_string(c), name,
+                        "s_texel[" + std::to_string(c) + "]");
+    s += per_channel(kChannel, c);
+  }
+  if (boundary) {
+    s += "uniform float s_boundary_texel, s_threshold, s_inv_scale;\n";
+    s += fetch_function(v.fetch, "raw_boundary", "s_boundary", "s_boundary_texel");
+  }
+  s += "\nvec4 sample_composite(vec3 x, float len) {\n"
+       "  vec3 weighted = vec3(0.0);\n  float weight = 0.0, transmit = 1.0;\n";
+  std::string term = kMixTerm;
+  const std::string factor =
+      boundary ? "k.a *= clamp((raw_boundary(x) - s_threshold) * s_inv_scale, 0.0, 1.0);" : "";
+  term.replace(term.find("BOUNDARY_FACTOR"), 15, factor);
+  for (int c = 0; c < n; ++c) s += per_channel(term, c);
+  s += "  return weight > 0.0 ? vec4(weighted / weight, 1.0 - transmit) : vec4(0.0);\n}\n";
+
+  s += "\nvoid project_init(out vec2 ray[CHANNELS]) {\n"
+       "  for (int c = 0; c < CHANNELS; ++c) ray[c] = vec2(0.0);\n}\n";
+  s += "void project_add(inout vec2 ray[CHANNELS], vec3 x, float len) {\n";
+  for (int c = 0; c < n; ++c) s += per_channel(kProjectAdd, c);
+  s += "}\nvec3 project_color(vec2 ray[CHANNELS], vec3 background) {\n"
+       "  vec3 sum = vec3(0.0);\n  float transmit = 1.0;\n";
+  for (int c = 0; c < n; ++c) s += per_channel(kProjectColor, c);
+  s += "  return min(sum + transmit * background, vec3(1.0));\n}\n";
+
+  s += R"(
+uniform vec4 s_surface_shading;  // isosurface mode: render.shading or the contract's defaults
+float iso_field(vec3 x) { return field_0(x); }
+vec3 iso_shade(vec3 color, vec3 x) {
+  return shade_with(color, gradient_0(x), to_eye(x), s_floor[0], s_surface_shading);
+}
+)";
+  return s;
+}
+
+std::vector<Sampler> samplers(const Variant& v) {
+  std::vector<Sampler> out;
+  const bool is3d = v.fetch == Fetch::texture3d;
+  for (int c = 0; c < v.channels; ++c)
+    out.push_back(
+        {Sampler::Role::volume, c, (is3d ? "s_volume" : "s_stack") + std::to_string(c), is3d});
+  if (v.mode == Mode::boundary)
+    out.push_back({Sampler::Role::boundary_gradient, 0, "s_boundary", is3d});
+  out.push_back({Sampler::Role::tables, 0, "s_tables", false});
+  return out;
+}
+
+TableImage table_image(const std::vector<ChannelTables>& tables) {
+  TableImage img;
+  for (const ChannelTables& t : tables)
+    img.width = std::max({img.width, t.classified.n, t.mapped.n, t.colors.n});
+  img.width = std::max(img.width, 1);
+  img.rows = 3 * static_cast<int>(tables.size());
+  img.texels.assign(static_cast<std::size_t>(img.width) * static_cast<std::size_t>(img.rows) * 4,
+                    0.0f);
+  int row = 0;
+  for (const ChannelTables& t : tables)
+    for (const Table* tab : {&t.classified, &t.mapped, &t.colors}) {
+      float* out = img.texels.data() +
+                   static_cast<std::size_t>(row++) * static_cast<std::size_t>(img.width) * 4;
+      for (int i = 0; i < tab->n; ++i)
+        for (int k = 0; k < tab->components; ++k)
+          out[i * 4 + k] = tab->values[static_cast<std::size_t>(i * tab->components + k)];
+    }
+  return img;
+}
+
+void check_channels(std::size_t channels) {
+  if (channels > static_cast<std::size_t>(kMaxChannels))
+    throw UserError("unsupported", "channels",
+                    "channels: the GL methods mix at most " + std::to_string(kMaxChannels) +
+                        " channels, not " + std::to_string(channels) +
+                        "; use render.method shearwarp or reference");
+}
+
+std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& channels,
+                              const std::vector<ChannelTables>& tables,
+                              const std::vector<double>& texel_scales, const RenderParams& p,
+                              const Field* boundary_gradient, double gradient_texel_scale,
+                              int stack_axis) {
+  std::vector<Uniform> u;
+  auto put = [&](std::string name, std::vector<float> values, int components = 1) {
+    u.push_back({std::move(name), components, false, std::move(values)});
+  };
+  auto put_int = [&](std::string name, int value) {
+    u.push_back({std::move(name), 1, true, {static_cast<float>(value)}});
+  };
+  auto f = [](double x) { return static_cast<float>(x); };
+  auto vec3 = [&](const glm::dvec3& x) { return std::vector<float>{f(x.x), f(x.y), f(x.z)}; };
+  auto table = [&](const Table& t) {
+    return std::vector<float>{f(t.lo), f(t.hi), f(t.n - 1.0),
+                              f(t.n > 1 && t.hi > t.lo ? (t.n - 1) / (t.hi - t.lo) : 0.0)};
+  };
+  std::vector<float> cls, mapped, colors, texel, floor;
+  for (std::size_t c = 0; c < tables.size(); ++c) {
+    for (float x : table(tables[c].classified)) cls.push_back(x);
+    for (float x : table(tables[c].mapped)) mapped.push_back(x);
+    for (float x : table(tables[c].colors)) colors.push_back(x);
+    texel.push_back(f(texel_scales[c]));
+    floor.push_back(f(tables[c].gradient_floor));
+  }
+  put("s_class", cls, 4), put("s_mapped", mapped, 4), put("s_colors", colors, 4);
+  put("s_texel", texel), put("s_floor", floor);
+
+  const Field& field = *channels.front().field;
+  glm::dvec3 spacing, tc_scale, tc_offset;
+  for (int a = 0; a < 3; ++a) {
+    const auto n = static_cast<double>(field.dims[a]);
+    spacing[a] = field.spacing[a];
+    tc_scale[a] = 1.0 / (field.spacing[a] * n);
+    tc_offset[a] = 0.5 / n;
+  }
+  put("s_spacing", vec3(spacing), 3);
+  if (v.fetch == Fetch::texture3d) {
+    put("s_tc_scale", vec3(tc_scale), 3), put("s_tc_offset", vec3(tc_offset), 3);
+  } else {
+    // The in-layer axes in texture order (slices2d::plane_axes).
+    const int a = stack_axis, uax = a == 0 ? 1 : 0, vax = a == 2 ? 1 : 2;
+    glm::dvec3 eu(0.0), ev(0.0), ew(0.0);
+    eu[uax] = 1, ev[vax] = 1, ew[a] = 1;
+    put("s_axis_u", vec3(eu), 3), put("s_axis_v", vec3(ev), 3), put("s_axis_w", vec3(ew), 3);
+    put("s_tc_scale2", {f(tc_scale[uax]), f(tc_scale[vax])}, 2);
+    put("s_tc_offset2", {f(tc_offset[uax]), f(tc_offset[vax])}, 2);
+    put("s_layer_scale", {f(1.0 / field.spacing[a])});
+    put("s_last_layer", {f(static_cast<double>(field.dims[a] - 1))});
+  }
+  const Shading& sh = p.shading;
+  put("s_shading", {f(sh.ambient), f(sh.diffuse), f(sh.specular), f(sh.shininess)}, 4);
+  const Shading surf = surface_shading(p.shading);
+  put("s_surface_shading", {f(surf.ambient), f(surf.diffuse), f(surf.specular), f(surf.shininess)},
+      4);
+  put_int("s_perspective", p.camera.projection == Projection::perspective ? 1 : 0);
+  put("s_eye", vec3(p.camera.eye), 3);
+  put("s_to_eye", vec3(glm::normalize(p.camera.eye - p.camera.center)), 3);  // sample::to_eye
+
+  if (p.clip.planes.size() > static_cast<std::size_t>(kMaxPlanes))
+    throw UserError("unsupported", "clip.planes",
+                    "clip.planes: the GL methods clip by at most " + std::to_string(kMaxPlanes) +
+                        " planes, not " + std::to_string(p.clip.planes.size()));
+  put_int("s_clip_box", p.clip.box ? 1 : 0);
+  put("s_clip_lo", vec3(p.clip.box ? p.clip.box->lo : glm::dvec3(0.0)), 3);
+  put("s_clip_hi", vec3(p.clip.box ? p.clip.box->hi : glm::dvec3(0.0)), 3);
+  put_int("s_plane_count", static_cast<int>(p.clip.planes.size()));
+  std::vector<float> planes;
+  for (const glm::dvec4& q : p.clip.planes)
+    for (int k = 0; k < 4; ++k) planes.push_back(f(q[k]));
+  if (!planes.empty()) put("s_planes", planes, 4);
+
+  if (v.mode == Mode::boundary && boundary_gradient) {
+    const double threshold = p.boundary.threshold;
+    const double scale =
+        p.boundary.scale > 0 ? p.boundary.scale : boundary_gradient->range[1] - threshold;
+    put("s_boundary_texel", {f(gradient_texel_scale)});
+    put("s_threshold", {f(threshold)});
+    // scale <= 0 (no gradient above the threshold): the factor is the step g > threshold.
+    put("s_inv_scale", {f(scale > 0 ? 1.0 / scale : 1e30)});
+  }
+  return u;
+}
+
+}  // namespace ivie::sample::glsl

@@ -1,0 +1,97 @@
+// The GLSL form of the sample (sample.h): GLSL 3.30 declarations and functions generated for a
+// variant (channel count, mode, shading, how voxels are fetched), and the uniform values and
+// table texels of one frame, so the GL methods share one sample model and only choose where
+// samples are taken. Depends on: renderer/sample (tables, shading), renderer/core, volume.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "renderer/core/render.h"
+#include "renderer/sample/sample.h"
+
+namespace ivie::sample::glsl {
+
+// The most channels and clip planes a GL program takes (each channel is a texture unit; GL 3.3
+// guarantees 16 per fragment stage).
+constexpr int kMaxChannels = 8;
+constexpr int kMaxPlanes = 8;
+
+// How a program reads channel c's raw value at world point x.
+enum class Fetch {
+  texture3d,  // sampler3D u_volume<c>: trilinear by the texture unit
+  stack2d,    // sampler2DArray u_stack<c>: bilinear in a layer, linear between two layers
+};
+
+// What a program's sample model is compiled for; every other setting is a uniform.
+struct Variant {
+  int channels = 1;
+  Mode mode = Mode::composite;
+  bool shading = false;  // composite: Blinn–Phong on every channel (isosurface mode always shades)
+  Fetch fetch = Fetch::texture3d;
+  bool operator==(const Variant&) const = default;
+  // A small integer unique per variant (program caches).
+  int key() const;
+};
+
+// The GLSL (no #version line) that declares the sample's uniforms and samplers and defines:
+//   float raw_<c>(vec3 x)      channel c's field value at world point x (NaN passes through)
+//   float mapped_<c>(float v)  its point map (the identity when the channel has none)
+//   vec4  classify_<c>(float v) colour and opacity per unit distance (zero for NaN); boundary
+//                              mode's factor is applied by sample_composite()
+//   vec3  gradient_<c>(vec3 x)  central differences of mapped_<c>(raw_<c>(x)), one voxel apart
+//   vec3  to_eye(vec3 x), vec3 shade(vec3 c, vec3 g, vec3 l, float floor)  (sample::shade)
+//   float corrected(float a, float len)  1 - (1 - a)^len, accurate for tiny a and len
+//   vec4  sample_composite(vec3 x, float len)  every channel classified, corrected for a step of
+//                              `len` unit distances, shaded, mixed: (colour, a')
+//   bool  clip_keeps(vec3 x); bool clip_interval(vec3 o, vec3 d, inout float t0, inout float t1)
+//   projection modes: CHANNELS-long `vec2 ray[]` states with project_init(ray),
+//   project_add(ray, x, len) and vec3 project_color(ray, vec3 background)
+//   isosurface mode: float iso_field(vec3 x) and vec3 iso_shade(vec3 color, vec3 x)
+// It #defines CHANNELS, MAX_PLANES, MODE_<MODE> (MODE_COMPOSITE, MODE_MIP, ...), PROJECTION for
+// mip/minip/average and SHADING; every name it declares starts with s_ or is one of the above.
+std::string source(const Variant& v);
+
+// One uniform's values: `components` floats (or ints) per element, values.size() / components
+// elements (an array when more than one: set element by element, "name[i]").
+struct Uniform {
+  std::string name;
+  int components = 1;
+  bool integer = false;
+  std::vector<float> values;
+};
+
+// A sampler of the variant and what the method binds to it.
+struct Sampler {
+  enum class Role { volume, boundary_gradient, tables } role;
+  int channel = 0;  // Role::volume: the channel
+  std::string name;
+  bool is_3d;  // sampler3D, else (stack2d volumes) sampler2DArray; tables: sampler2D
+};
+
+// The samplers of `v` in the order a method assigns texture units to them.
+std::vector<Sampler> samplers(const Variant& v);
+
+// The classification tables of every channel as one RGBA32F 2-D texture, width x rows texels
+// (three rows per channel: classified, mapped, colours; shorter tables padded).
+struct TableImage {
+  int width = 0, rows = 0;
+  std::vector<float> texels;
+  bool operator==(const TableImage&) const = default;
+};
+TableImage table_image(const std::vector<ChannelTables>& tables);
+
+// The uniform values of one frame: per channel its tables' intervals, texel scale and gradient
+// floor; grid (texture coordinates, spacing), shading, headlight, clip, background, boundary.
+// `texel_scales[c]` turns channel c's texel into data units; `stack_axis` (stack2d only) is the
+// slicing axis. UserError("unsupported", "clip", ...) beyond kMaxPlanes planes.
+std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& channels,
+                              const std::vector<ChannelTables>& tables,
+                              const std::vector<double>& texel_scales, const RenderParams& p,
+                              const Field* boundary_gradient, double gradient_texel_scale,
+                              int stack_axis = 2);
+
+// UserError("unsupported", "channels", ...) when `channels` exceeds what a GL program takes
+// (kMaxChannels); the GL methods call it before compiling.
+void check_channels(std::size_t channels);
+
+}  // namespace ivie::sample::glsl
