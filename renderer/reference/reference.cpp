@@ -1,5 +1,6 @@
 // The reference ray caster: per-pixel rays, midpoint sampling with exact step lengths, trilinear
-// interpolation, post-classification, opacity correction, threads over rows. Depends on: core, volume.
+// interpolation, post-classification, opacity correction, channels, shading, projections,
+// iso-surfaces and clipping (renderer/sample), threads over rows. Depends on: core, volume, sample.
 #include "renderer/reference/reference.h"
 
 #include <algorithm>
@@ -11,6 +12,8 @@
 #include <span>
 #include <thread>
 #include <vector>
+
+#include "renderer/sample/sample.h"
 
 namespace ivie {
 
@@ -35,9 +38,11 @@ class Grid {
     } else {
       copy_.resize(static_cast<std::size_t>(f.voxel_count()));
       if (f.type == SampleType::uint8)
-        std::copy(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(), copy_.begin());
+        std::copy(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(),
+                  copy_.begin());
       else
-        std::copy(f.samples<std::uint16_t>().begin(), f.samples<std::uint16_t>().end(), copy_.begin());
+        std::copy(f.samples<std::uint16_t>().begin(), f.samples<std::uint16_t>().end(),
+                  copy_.begin());
       data_ = copy_;
     }
   }
@@ -82,39 +87,37 @@ class Grid {
   const std::function<float(std::int64_t, std::int64_t, std::int64_t)>* voxels_ = nullptr;
 };
 
-// Clips a ray to a box: the parameter interval [t0, t1] inside it, false when it misses.
-bool clip_to_box(const Box& b, const Ray& r, double& t0, double& t1) {
-  t0 = -HUGE_VAL;
-  t1 = HUGE_VAL;
-  for (int a = 0; a < 3; ++a) {
-    if (r.dir[a] == 0.0) {
-      // Parallel to the slab: inside it everywhere or nowhere (avoids 0 * inf).
-      if (r.origin[a] < b.lo[a] || r.origin[a] > b.hi[a]) return false;
-      continue;
-    }
-    double ta = (b.lo[a] - r.origin[a]) / r.dir[a], tb = (b.hi[a] - r.origin[a]) / r.dir[a];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
+// One channel as the rays see it: its samples, its classification and its shading floor.
+struct Channel {
+  std::unique_ptr<Grid> grid;
+  const ColorMap* colormap;
+  const PointMap* point_map;
+  Spacing spacing;
+  double floor;  // sample::gradient_floor
+  // The chain output point_map(trilinear field) at x.
+  double value(const glm::dvec3& x) const { return (*point_map)((*grid)(x)); }
+  glm::dvec3 gradient(const glm::dvec3& x) const {
+    return sample::central_gradient([&](const glm::dvec3& y) { return value(y); }, x, spacing);
   }
-  return t1 > t0;
-}
+};
 
 // Everything one ray needs, shared read-only by the render threads.
 struct RayCaster {
   const RenderParams& p;
-  const Grid& field;
+  const std::vector<Channel>& channels;
   const Grid* gradient;  // boundary mode only
   Box box;
   double unit;
-  double dt;             // world step
-  double iso_width;      // iso mode
-  double boundary_scale; // boundary mode
+  double dt;                // world step
+  double iso_width;         // iso mode
+  double boundary_scale;    // boundary mode
+  Shading surface_shading;  // isosurface mode
 
   // Opacity per unit distance of a sample with point-mapped value v at position x, and its colour.
-  glm::dvec4 classify(double v, const glm::dvec3& x) const {
-    glm::dvec4 c = p.colormap.at(v);
+  glm::dvec4 classify(const Channel& ch, double raw, const glm::dvec3& x) const {
+    glm::dvec4 c = sample::classify(*ch.colormap, *ch.point_map, raw);
     if (p.mode == Mode::iso) {
+      const double v = (*ch.point_map)(raw);
       double band = 0.0;
       for (double iso : p.iso.values) band = std::max(band, 1.0 - std::abs(v - iso) / iso_width);
       c.a *= band;
@@ -126,25 +129,73 @@ struct RayCaster {
     return c;
   }
 
+  // mip, minip, average: one value per channel along [t0, t1], then the channels added.
+  glm::dvec3 project(const Ray& r, double t0, double t1, std::int64_t n) const {
+    std::vector<sample::RayValue> values(channels.size(), sample::RayValue{p.mode});
+    for (std::int64_t i = 0; i < n; ++i) {
+      const double a = t0 + static_cast<double>(i) * dt, b = std::min(a + dt, t1);
+      const glm::dvec3 x = r.origin + 0.5 * (a + b) * r.dir;
+      for (std::size_t c = 0; c < channels.size(); ++c) values[c].add(channels[c].value(x), b - a);
+    }
+    std::vector<glm::dvec4> rgba;
+    for (std::size_t c = 0; c < channels.size(); ++c)
+      if (!values[c].empty()) rgba.push_back(channels[c].colormap->at(values[c].result()));
+    return sample::combine_projection(rgba, p.background);
+  }
+
+  // isosurface mode: the first crossing of each surface along [t0, t1] (sampled every dt, then
+  // bisected on the trilinear field to the exact crossing), shaded there, composited in ray order.
+  glm::dvec3 surfaces(const Ray& r, double t0, double t1, std::int64_t n) const {
+    const Channel& ch = channels.front();
+    auto f = [&](double t) { return ch.value(r.origin + t * r.dir); };
+    std::vector<std::uint8_t> hit(p.surfaces.size(), 0);
+    glm::dvec3 color(0.0);
+    double transmit = 1.0;
+    double ta = t0, fa = f(t0);
+    std::vector<std::pair<double, std::size_t>> found;
+    for (std::int64_t i = 1; i <= n && transmit >= kReferenceTermination; ++i) {
+      const double tb = std::min(t0 + static_cast<double>(i) * dt, t1), fb = f(tb);
+      found.clear();
+      for (std::size_t k = 0; k < p.surfaces.size(); ++k) {
+        const double v = p.surfaces[k].value;
+        if (hit[k] || std::isnan(fa) || std::isnan(fb) || ((fa < v) == (fb < v))) continue;
+        // Bisection keeps f(lo) and f(hi) on either side of v: 50 halvings take the interval
+        // far below double precision of any step.
+        double lo = ta, hi = tb;
+        const bool below = fa < v;
+        for (int it = 0; it < 50; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          ((f(mid) < v) == below ? lo : hi) = mid;
+        }
+        found.emplace_back(0.5 * (lo + hi), k);
+        hit[k] = 1;
+      }
+      std::sort(found.begin(), found.end());
+      for (const auto& [t, k] : found) {
+        const IsoSurface& s = p.surfaces[k];
+        const glm::dvec3 x = r.origin + t * r.dir;
+        const glm::dvec3 c = sample::shade(s.color, ch.gradient(x), sample::to_eye(p.camera, x),
+                                           surface_shading, ch.floor);
+        color += transmit * s.opacity * c;
+        transmit *= 1.0 - s.opacity;
+      }
+      ta = tb, fa = fb;
+    }
+    return color + transmit * p.background;
+  }
+
   // The pixel's linear RGB; `samples` gets the number of samples taken.
   glm::dvec3 shade(const Ray& r, int& samples) const {
-    double t0, t1;
+    double t0 = -HUGE_VAL, t1 = HUGE_VAL;
     samples = 0;
-    if (!clip_to_box(box, r, t0, t1)) return p.background;
+    if (!sample::clip_to_box(box, r, t0, t1)) return p.background;
     t0 = std::max(t0, 0.0);  // the camera clips what lies behind it (camera inside the volume)
-    if (t1 <= t0) return p.background;
+    // Clipping narrows the interval analytically: exact at the clip boundary.
+    if (t1 <= t0 || !sample::clip_ray(p.clip, r, t0, t1)) return p.background;
     const auto n = static_cast<std::int64_t>(std::ceil((t1 - t0) / dt));
     samples = static_cast<int>(n);
-    if (p.mode == Mode::mip) {
-      double vmax = -HUGE_VAL;
-      for (std::int64_t i = 0; i < n; ++i) {
-        const double a = t0 + static_cast<double>(i) * dt, b = std::min(a + dt, t1);
-        vmax = std::max(vmax, p.point_map(field(r.origin + 0.5 * (a + b) * r.dir)));
-      }
-      const glm::dvec4 c = p.colormap.at(vmax);
-      const double alpha = std::clamp(c.a, 0.0, 1.0);
-      return alpha * glm::dvec3(c) + (1.0 - alpha) * p.background;
-    }
+    if (sample::is_projection(p.mode)) return project(r, t0, t1, n);
+    if (p.mode == Mode::isosurface) return surfaces(r, t0, t1, n);
     glm::dvec3 color(0.0);
     double transmit = 1.0;  // 1 - A
     for (std::int64_t i = 0; i < n && transmit >= kReferenceTermination; ++i) {
@@ -152,56 +203,66 @@ struct RayCaster {
       // enters, and the opacity corrected for the step's true length.
       const double a = t0 + static_cast<double>(i) * dt, b = std::min(a + dt, t1);
       const glm::dvec3 x = r.origin + 0.5 * (a + b) * r.dir;
-      const glm::dvec4 c = classify(p.point_map(field(x)), x);
-      if (c.a <= 0.0) continue;
-      const double alpha = corrected_opacity(c.a, (b - a) / unit);
-      color += transmit * alpha * glm::dvec3(c);
-      transmit *= 1.0 - alpha;
+      sample::Mixer mix;
+      for (const Channel& ch : channels) {
+        const glm::dvec4 c = classify(ch, (*ch.grid)(x), x);
+        if (!(c.a > 0.0)) continue;
+        const glm::dvec3 rgb = p.shading.enabled
+                                   ? sample::shade(glm::dvec3(c), ch.gradient(x),
+                                                   sample::to_eye(p.camera, x), p.shading, ch.floor)
+                                   : glm::dvec3(c);
+        mix.add(rgb, corrected_opacity(c.a, (b - a) / unit));
+      }
+      const glm::dvec4 m = mix.result();
+      if (!(m.a > 0.0)) continue;
+      color += transmit * m.a * glm::dvec3(m);
+      transmit *= 1.0 - m.a;
     }
     return color + transmit * p.background;
   }
 };
 
-// The range of the point-mapped field: where the iso band's default width comes from.
-std::array<double, 2> mapped_range(const Field& f, const PointMap& m) {
-  if (m.identity()) return f.range;
-  const auto [lo, hi] = std::minmax_element(m.table.begin(), m.table.end());
-  return {*lo, *hi};
-}
-
 }  // namespace
 
 ReferenceRenderer::ReferenceRenderer(int threads)
-    : threads_(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))) {}
+    : threads_(threads > 0 ? threads
+                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))) {}
 
 std::string ReferenceRenderer::device() const {
   return "CPU (" + std::to_string(threads_) + " threads)";
 }
 
-ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input, const RenderParams& p) const {
-  assert(input.field && input.field->voxel_count() > 0 && "ReferenceRenderer::render_linear(): no field");
+ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input,
+                                                const RenderParams& p) const {
+  assert(input.field && input.field->voxel_count() > 0 &&
+         "ReferenceRenderer::render_linear(): no field");
   assert(p.width > 0 && p.height > 0 && "ReferenceRenderer::render_linear(): empty image");
-  assert((p.mode != Mode::boundary ||
-          (input.gradient && input.gradient->dims == input.field->dims)) &&
-         "ReferenceRenderer::render_linear(): boundary mode needs a gradient of the field's dims");
+  assert(
+      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
+      "ReferenceRenderer::render_linear(): boundary mode needs a gradient of the field's dims");
   const Field& f = *input.field;
-  const Grid field(f, &input);
+  std::vector<Channel> channels;
+  for (const ChannelView& v : channel_views(input, p)) {
+    assert(v.field->dims == f.dims &&
+           "ReferenceRenderer::render_linear(): channels differ in dims");
+    // Point-based evaluation (RenderInput::voxels) reads the first channel's samples.
+    channels.push_back({std::make_unique<Grid>(*v.field, channels.empty() ? &input : nullptr),
+                        v.colormap, v.point_map, v.field->spacing,
+                        sample::gradient_floor(*v.field, *v.point_map)});
+  }
   std::unique_ptr<Grid> gradient;
   if (p.mode == Mode::boundary) gradient = std::make_unique<Grid>(*input.gradient);
 
-  const auto range = mapped_range(f, p.point_map);
+  const auto range = sample::mapped_range(f, p.point_map);
   const double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (range[1] - range[0]);
   const double step = p.step > 0 ? p.step : kReferenceDefaultStep;
-  const RayCaster caster{p,
-                         field,
-                         gradient.get(),
-                         render_box(f),
-                         f.unit(),
-                         step * f.unit(),
+  const RayCaster caster{p, channels, gradient.get(), render_box(f), f.unit(), step * f.unit(),
                          // A constant field has no range: any positive width shows exact matches.
                          iso_width > 0 ? iso_width : 1.0,
-                         p.boundary.scale > 0 || !gradient ? p.boundary.scale
-                                                           : input.gradient->range[1] - p.boundary.threshold};
+                         p.boundary.scale > 0 || !gradient
+                             ? p.boundary.scale
+                             : input.gradient->range[1] - p.boundary.threshold,
+                         sample::surface_shading(p.shading)};
   const CameraRays rays(p.camera, p.width, p.height);
 
   ReferenceImage out{ImageF(p.width, p.height), 0};
@@ -209,10 +270,12 @@ ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input, const 
   std::vector<int> longest(static_cast<std::size_t>(threads_), 0);
   auto work = [&](int t) {
     for (int y = next_row++; y < p.height; y = next_row++) {
+      if (p.cancelled && p.cancelled()) return;
       for (int x = 0; x < p.width; ++x) {
         int samples = 0;
         const glm::dvec3 c = caster.shade(rays.ray(x, y), samples);
-        longest[static_cast<std::size_t>(t)] = std::max(longest[static_cast<std::size_t>(t)], samples);
+        longest[static_cast<std::size_t>(t)] =
+            std::max(longest[static_cast<std::size_t>(t)], samples);
         float* px = out.linear.pixel(x, y);
         for (int k = 0; k < 3; ++k) px[k] = static_cast<float>(c[k]);
         px[3] = 1.0f;

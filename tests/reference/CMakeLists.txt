@@ -1,2 +1,3 @@
 ivie_add_test(test_reference SOURCES test_reference.cpp LIBS ivie_reference)
 ivie_add_test(test_point_based SOURCES test_point_based.cpp LIBS ivie_reference ivie_filters)
+ivie_add_test(test_reference_microscopy SOURCES test_microscopy.cpp LIBS ivie_reference ivie_sample)
