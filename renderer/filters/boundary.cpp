@@ -111,40 +111,69 @@ BoundaryHistogram boundary_histogram(const Field& field, const BoundaryOptions& 
   const auto grad = gradient_magnitude(*smooth);
   const auto g = grad->samples<float>();
   const auto v = smooth->samples<float>();
-  if (o.percentile) {
-    std::vector<float> sorted(g.begin(), g.end());
-    const auto k = static_cast<std::size_t>(std::floor(o.threshold / 100.0 * static_cast<double>(sorted.size() - 1)));
+  std::vector<float> sorted;
+  auto percentile = [&](double p) {
+    if (sorted.empty()) sorted.assign(g.begin(), g.end());
+    const auto k = static_cast<std::size_t>(std::floor(p / 100.0 * static_cast<double>(sorted.size() - 1)));
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(k), sorted.end());
-    h.threshold = sorted[k];
-  } else {
-    h.threshold = o.threshold;
-  }
+    return static_cast<double>(sorted[k]);
+  };
+  h.threshold = o.percentile ? percentile(o.threshold) : o.threshold;
+  // The 99.9th percentile rather than the maximum: one hot pixel does not set the scale.
+  if (o.relative > 0) h.threshold = std::max(h.threshold, o.relative * percentile(99.9));
   const double scale = h.hi > h.lo ? o.bins / (h.hi - h.lo) : 0.0;
+  std::vector<double> gradient_sums(h.counts.size(), 0.0);
   const Dims& d = field.dims;
   for (std::size_t i = 0; i < g.size(); ++i) {
     if (!(g[i] > h.threshold)) continue;
     if (o.thin && !ridge(*smooth, *grad, static_cast<I>(i) % d[0], (static_cast<I>(i) / d[0]) % d[1],
                          static_cast<I>(i) / (d[0] * d[1])))
       continue;
-    const auto b = std::clamp<I>(static_cast<I>((v[i] - h.lo) * scale), 0, o.bins - 1);
-    h.counts[static_cast<std::size_t>(b)] += 1;
+    const auto b = static_cast<std::size_t>(std::clamp<I>(static_cast<I>((v[i] - h.lo) * scale), 0, o.bins - 1));
+    h.counts[b] += 1;
+    gradient_sums[b] += g[i];
     ++h.boundary_voxels;
   }
   // Smooth with replicate ends, like the volume Gaussian.
   const auto k = gaussian_kernel(o.smoothing);
   const auto r = static_cast<I>(k.size() / 2);
-  h.smoothed.assign(h.counts.size(), 0.0);
-  for (I b = 0; b < o.bins; ++b)
-    for (I d = -r; d <= r; ++d)
-      h.smoothed[static_cast<std::size_t>(b)] +=
-          k[static_cast<std::size_t>(d + r)] * h.counts[static_cast<std::size_t>(std::clamp<I>(b + d, 0, o.bins - 1))];
-  const auto maxima = prominent_maxima(h.smoothed);
+  auto smooth_curve = [&](const std::vector<double>& c) {
+    std::vector<double> out(c.size(), 0.0);
+    for (I b = 0; b < o.bins; ++b)
+      for (I d = -r; d <= r; ++d)
+        out[static_cast<std::size_t>(b)] +=
+            k[static_cast<std::size_t>(d + r)] * c[static_cast<std::size_t>(std::clamp<I>(b + d, 0, o.bins - 1))];
+    return out;
+  };
+  h.smoothed = smooth_curve(h.counts);
+  const std::vector<double> sums = smooth_curve(gradient_sums);
+  const double top = *std::max_element(h.smoothed.begin(), h.smoothed.end());
+  h.mean_gradient.assign(h.counts.size(), 0.0);
+  for (std::size_t b = 0; b < h.counts.size(); ++b)
+    if (top > 0 && h.smoothed[b] >= 0.01 * top) h.mean_gradient[b] = sums[b] / h.smoothed[b];
+  const double steepest = *std::max_element(h.mean_gradient.begin(), h.mean_gradient.end());
+
+  // Candidates: the maxima of the counts (large boundaries) and of the mean gradient (steep
+  // ones, which a large soft boundary nearby would hide in the counts).
   const double w = (h.hi - h.lo) / o.bins;
-  for (const auto& [pos, prom] : maxima) {
-    if (prom <= 0 || prom < o.min_prominence * maxima.front().second) continue;
-    h.iso_values.push_back(
-        IsoValue{h.lo + (pos + 0.5) * w, prom, h.smoothed[static_cast<std::size_t>(std::lround(pos))]});
+  std::vector<IsoValue> candidates;
+  for (const auto* curve : {&h.smoothed, &h.mean_gradient}) {
+    const auto maxima = prominent_maxima(*curve);
+    for (const auto& [pos, prom] : maxima) {
+      if (prom <= 0 || prom < o.min_prominence * maxima.front().second) continue;
+      const auto b = static_cast<std::size_t>(std::lround(pos));
+      IsoValue c{h.lo + (pos + 0.5) * w, prom, h.smoothed[b], h.mean_gradient[b], 0};
+      c.score = top > 0 && steepest > 0 ? c.height / top * c.mean_gradient / steepest : 0;
+      candidates.push_back(c);
+    }
   }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const IsoValue& a, const IsoValue& b) { return a.score > b.score; });
+  const double apart = std::max(1.0, 2 * o.smoothing) * w;
+  for (const IsoValue& c : candidates)
+    if (std::none_of(h.iso_values.begin(), h.iso_values.end(),
+                     [&](const IsoValue& kept) { return std::abs(kept.value - c.value) <= apart; }))
+      h.iso_values.push_back(c);
   return h;
 }
 
@@ -170,8 +199,8 @@ BoundaryOptions parse_boundary_options(const json& j, const std::string& field) 
     out = v.get<double>();
   };
   for (auto it = j.begin(); it != j.end(); ++it) {
-    static const std::vector<std::string> keys = {"threshold", "percentile", "bins",          "smoothing",
-                                                  "presmooth", "min_prominence", "thin"};
+    static const std::vector<std::string> keys = {"threshold", "percentile",     "bins",     "smoothing",
+                                                  "presmooth", "min_prominence", "relative", "thin"};
     if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) throw field_error(field + "." + it.key(), "unknown key");
   }
   if (j.contains("percentile")) {
@@ -190,18 +219,24 @@ BoundaryOptions parse_boundary_options(const json& j, const std::string& field) 
   num("smoothing", o.smoothing, 0, 64);
   num("presmooth", o.presmooth, 0, 32);
   num("min_prominence", o.min_prominence, 0, 1);
+  num("relative", o.relative, 0, 1);
   return o;
 }
 
 json to_json(const BoundaryOptions& o) {
   return {{"threshold", o.threshold}, {"percentile", o.percentile},   {"bins", o.bins},
           {"smoothing", o.smoothing}, {"presmooth", o.presmooth}, {"min_prominence", o.min_prominence},
-          {"thin", o.thin}};
+          {"relative", o.relative},   {"thin", o.thin}};
 }
 
 json to_json(const BoundaryHistogram& h) {
   json iso = json::array();
-  for (const auto& v : h.iso_values) iso.push_back({{"value", v.value}, {"prominence", v.prominence}, {"height", v.height}});
+  for (const auto& v : h.iso_values)
+    iso.push_back({{"value", v.value},
+                   {"prominence", v.prominence},
+                   {"height", v.height},
+                   {"mean_gradient", v.mean_gradient},
+                   {"score", v.score}});
   return {{"lo", h.lo},
           {"hi", h.hi},
           {"bins", h.bins},
@@ -210,6 +245,7 @@ json to_json(const BoundaryHistogram& h) {
           {"boundary_voxels", h.boundary_voxels},
           {"counts", h.counts},
           {"smoothed", h.smoothed},
+          {"mean_gradient", h.mean_gradient},
           {"iso_values", iso}};
 }
 

@@ -529,7 +529,7 @@ void App::routes() {
   });
   add("GET", std::string(kSessionPath) + "/boundary-histogram", [this](Req req, Res res) {
     const Query q = query(req, {"threshold", "percentile", "bins", "smoothing", "sigma",
-                                "presmooth", "min_prominence", "thin", "scales"});
+                                "presmooth", "min_prominence", "relative", "thin", "scales"});
     const auto [options, sigmas] = boundary_query(q);
     const auto snap = sessions_.get(req.matches[1]);
     const auto f = frames_.filtered(snap);
