@@ -23,8 +23,9 @@ std::string per_channel(std::string text, int c) {
 std::string fetch_function(Fetch f, const std::string& fn, const std::string& name,
                            const std::string& scale) {
   if (f == Fetch::texture3d)
-    return "uniform sampler3D " + name + ";\nfloat " + fn + "(vec3 x) { return texture(" + name +
-           ", x * s_tc_scale + s_tc_offset).r * " + scale + "; }\n";
+    return "uniform sampler3D " + name + ";\nfloat " + fn +
+           "(vec3 x) {\n  return (s_exact ? exact(" + name + ", x) : texture(" + name +
+           ", x * s_tc_scale + s_tc_offset).r) * " + scale + ";\n}\n";
   // Two bilinear layers mixed: trilinear, like the reference (the second fetch only between
   // layers, so a NaN in the next layer does not leak onto an exact layer).
   return "uniform sampler2DArray " + name + ";\nfloat " + fn + R"((vec3 x) {
@@ -40,6 +41,27 @@ std::string fetch_function(Fetch f, const std::string& fn, const std::string& na
 }
 )";
 }
+
+// Trilinear interpolation in the shader, in float, like the reference's: texture units weigh
+// texels with 8 fractional bits (llvmpipe, and GPUs), which is 1/512 of a cell's value spread:
+// invisible on ordinary data, but a map over a sub-range far narrower than the data's (values
+// 1e-30 .. 1e30, a map over [1e-30, 1e-10]) then reads values off by more than its width.
+constexpr const char* kExact = R"(
+uniform vec3 s_tc_scale, s_tc_offset;  // texel centres on the voxels
+uniform bool s_exact;                  // filter in the shader (see sample::glsl::uniforms)
+uniform vec3 s_voxel_inv, s_vmax;
+float exact(sampler3D s, vec3 x) {
+  vec3 g = clamp(x * s_voxel_inv, vec3(0.0), s_vmax);
+  ivec3 i0 = ivec3(min(floor(g), max(s_vmax - 1.0, vec3(0.0))));
+  vec3 f = g - vec3(i0);
+  ivec3 i1 = min(i0 + 1, ivec3(s_vmax));
+  float c00 = mix(texelFetch(s, i0, 0).r, texelFetch(s, ivec3(i1.x, i0.y, i0.z), 0).r, f.x);
+  float c10 = mix(texelFetch(s, ivec3(i0.x, i1.y, i0.z), 0).r, texelFetch(s, ivec3(i1.x, i1.y, i0.z), 0).r, f.x);
+  float c01 = mix(texelFetch(s, ivec3(i0.x, i0.y, i1.z), 0).r, texelFetch(s, ivec3(i1.x, i0.y, i1.z), 0).r, f.x);
+  float c11 = mix(texelFetch(s, ivec3(i0.x, i1.y, i1.z), 0).r, texelFetch(s, i1, 0).r, f.x);
+  return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
+}
+)";
 
 constexpr const char* kCommon = R"(
 uniform sampler2D s_tables;  // three rows per channel: classified, mapped, colours
@@ -183,6 +205,20 @@ constexpr const char* kProjectColor = R"(
 
 }  // namespace
 
+bool exact_filtering(const std::vector<ChannelView>& channels,
+                     const std::vector<ChannelTables>& tables) {
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    const auto r = finite_range(*channels[c].field);
+    const Table& t = tables[c].classified;
+    // 8-bit weights err by up to 1/512 of a cell's spread (at most the range); the table
+    // resolves (hi - lo) / (n - 1). Exact where the former can exceed the latter.
+    if (channels[c].field->type == SampleType::float32 && t.n > 1 &&
+        (r[1] - r[0]) / 512.0 > (t.hi - t.lo) / (t.n - 1))
+      return true;
+  }
+  return false;
+}
+
 int Variant::key() const {
   return ((channels * 8 + static_cast<int>(mode)) * 2 + (shading ? 1 : 0)) * 2 +
          (fetch == Fetch::stack2d ? 1 : 0);
@@ -198,7 +234,7 @@ std::string source(const Variant& v) {
   s += "#define MODE_" + mode + "\n";
   if (is_projection(v.mode)) s += "#define PROJECTION\n";
   if (v.fetch == Fetch::texture3d)
-    s += "uniform vec3 s_tc_scale, s_tc_offset;  // texel centres on the voxels\n";
+    s += kExact;
   else
     s += "uniform vec3 s_axis_u, s_axis_v, s_axis_w;  // in-layer axes, slicing axis\n"
          "uniform vec2 s_tc_scale2, s_tc_offset2;\n"
@@ -324,6 +360,11 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
   put("s_spacing", vec3(spacing), 3);
   if (v.fetch == Fetch::texture3d) {
     put("s_tc_scale", vec3(tc_scale), 3), put("s_tc_offset", vec3(tc_offset), 3);
+    glm::dvec3 voxel_inv, vmax;
+    for (int a = 0; a < 3; ++a)
+      voxel_inv[a] = 1.0 / field.spacing[a], vmax[a] = static_cast<double>(field.dims[a] - 1);
+    put("s_voxel_inv", vec3(voxel_inv), 3), put("s_vmax", vec3(vmax), 3);
+    put_int("s_exact", exact_filtering(channels, tables) ? 1 : 0);
   } else {
     // The in-layer axes in texture order (slices2d::plane_axes).
     const int a = stack_axis, uax = a == 0 ? 1 : 0, vax = a == 2 ? 1 : 2;

@@ -90,6 +90,12 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
                               const Field* boundary_gradient, double gradient_texel_scale,
                               int stack_axis = 2);
 
+// Whether texture3d fetches filter in the shader (8 fetches) instead of the texture unit: where a
+// float channel's data range is so much wider than its table's span that the unit's 8-bit
+// filtering weights would misplace values by more than a table entry.
+bool exact_filtering(const std::vector<ChannelView>& channels,
+                     const std::vector<ChannelTables>& tables);
+
 // UserError("unsupported", "channels", ...) when `channels` exceeds what a GL program takes
 // (kMaxChannels); the GL methods call it before compiling.
 void check_channels(std::size_t channels);

@@ -251,13 +251,15 @@ ChannelTables make_tables(const ChannelView& ch, const RenderParams& p, int n) {
 }
 
 void require_supported(std::string_view method, const RenderParams& p) {
-  const bool cpu = method == "reference" || method == "shearwarp";
-  if (cpu) return;
+  // raycast: the whole model through renderer/sample/glsl (its own limits: glsl::check_channels,
+  // kMaxPlanes, 8 surfaces).
+  const bool all = method == "reference" || method == "shearwarp" || method == "raycast";
+  if (all) return;
   const std::string m(method);
   auto fail = [&](const std::string& field, const std::string& what) {
     throw UserError("unsupported", field,
                     field + ": method " + m + " does not render " + what +
-                        " yet; use render.method reference or shearwarp");
+                        " yet; use render.method raycast, shearwarp or reference");
   };
   if (p.channels.size() > 1) fail("channels", "several channels");
   if (p.shading.enabled) fail("render.shading", "shading");

@@ -13,9 +13,10 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
-#include "tests/common/method_test.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
+#include "tests/common/method_test.h"
+#include "tests/common/sample_scenes.h"
 #include "tests/gl/gl_test.h"
 
 namespace ivie {
@@ -203,6 +204,123 @@ TEST_F(Raycast, SkippingChangesNothing) {
   EXPECT_EQ(fast.stats().texture_uploads, 1);
   fast.render({field, nullptr}, p);
   EXPECT_EQ(fast.stats().texture_uploads, 1);  // an unchanged field is not uploaded again
+}
+
+// The microscopy sample model (CONTRACT "Microscopy scene fields") against the reference. Where
+// the method's step (0.5 units) and the reference's (0.25) give the same integral up to sampling
+// error the bound is 45 dB; the measured figure is beside each.
+TEST_F(Raycast, ChannelsCompositeAndAdditive) {
+  test::TwoChannels t = test::two_channels();
+  // Per-sample mixing (a' = 1 - prod(1 - a'_c), colours weighted by a'_c): measured 63 dB. The
+  // weights a'_c depend on the step (0.5 here, 0.25 in the reference), so the colour of an
+  // overlap moves by ~1%: 45 dB still catches a channel mixed after compositing (~25 dB).
+  EXPECT_GT(psnr_vs_reference("channels_composite", t.input, t.params), 45.0);
+  for (Mode m : {Mode::mip, Mode::minip, Mode::average}) {
+    t.params.mode = m;
+    // minip: the minimum is the background level nearly everywhere; maps from 0 show it.
+    if (m == Mode::minip)
+      for (ChannelParams& c : t.params.channels) c.colormap.points.front()[0] = 0;
+    // One value per channel along the ray, colours added: the max/min/mean of smooth samples
+    // 0.5 units apart (measured 67 / 74 / 86 dB for mip / minip / average).
+    EXPECT_GT(psnr_vs_reference(std::string("channels_") + to_string(m), t.input, t.params), 45.0)
+        << to_string(m);
+  }
+}
+
+TEST_F(Raycast, ChannelsShareUploads) {
+  test::TwoChannels t = test::two_channels(32);
+  RaycastRenderer rc(*context_);
+  rc.render(t.input, t.params);
+  EXPECT_EQ(rc.stats().texture_uploads, 2);              // one 3-D texture per channel
+  t.params.channels[1].colormap.points.back()[4] = 0.9;  // only one channel's map changes
+  t.params.mode = Mode::mip;
+  rc.render(t.input, t.params);
+  t.params.channels[0].colormap.points.front()[0] += 5;
+  rc.render(t.input, t.params);
+  EXPECT_EQ(rc.stats().texture_uploads, 2);  // the tables change, the textures stay
+}
+
+TEST_F(Raycast, Shading) {
+  test::TwoChannels t = test::two_channels();
+  t.params.shading.enabled = true;
+  // On-the-fly central differences one voxel apart, as the reference: the same normals up to
+  // float rounding, the remaining error is the step (measured 65 dB two channels, 72 one, 69
+  // orthographic).
+  EXPECT_GT(psnr_vs_reference("shading_channels", t.input, t.params), 45.0);
+  RenderParams one = t.params;
+  one.channels.clear();
+  one.shading.specular = 0.6, one.shading.shininess = 40;  // a sharp highlight
+  EXPECT_GT(psnr_vs_reference("shading_one", RenderInput(t.a), one), 45.0);
+  one.camera.projection = Projection::orthographic;  // the headlight along -forward
+  EXPECT_GT(psnr_vs_reference("shading_ortho", RenderInput(t.a), one), 45.0);
+}
+
+TEST_F(Raycast, Clipping) {
+  test::TwoChannels t = test::two_channels();
+  const Box b = render_box(*t.a);
+  t.params.clip.box = Box{b.lo + glm::dvec3(6, 3, 4), b.hi - glm::dvec3(10, 2, 5)};
+  t.params.clip.planes = {{1, 1, 0, -30}, {0, -0.3, 1, -4}};
+  // The kept part of each ray is one interval, sampled from its start like the reference
+  // (measured 64-66 dB): a clip tested per sample instead would put the cut faces off by up to a
+  // step, ~35 dB.
+  EXPECT_GT(psnr_vs_reference("clip", t.input, t.params), 45.0);
+  t.params.mode = Mode::mip;
+  EXPECT_GT(psnr_vs_reference("clip_mip", t.input, t.params), 45.0);
+  t.params.mode = Mode::composite;
+  t.params.shading.enabled = true;
+  EXPECT_GT(psnr_vs_reference("clip_shaded", t.input, t.params), 45.0);
+}
+
+TEST_F(Raycast, IsoSurfaces) {
+  test::TwoChannels t = test::two_channels();
+  RenderParams p = t.params;
+  p.channels.clear();
+  p.mode = Mode::isosurface;
+  const double top = t.a->range[1];
+  p.surfaces = {{0.3 * top, {0.9, 0.8, 0.3}, 0.4}, {0.7 * top, {0.3, 0.6, 1.0}, 1.0}};
+  // First crossing per surface, bisected to 1/256 of the step then the linear root (the
+  // reference bisects to double precision): the hit moves by ~1e-3 voxel, the shading with it;
+  // silhouettes where the step (twice the reference's) misses a grazing crossing cost most
+  // (measured: identical 8-bit images, both views). The target is 35 dB on real data;
+  // 40 here leaves room for GPUs' texture filtering.
+  EXPECT_GT(psnr_vs_reference("isosurface", RenderInput(t.a), p), 40.0);
+  p.shading.enabled = true, p.shading.specular = 0.5;
+  p.clip.planes = {{0, 0, -1, 16}};  // cut open: the inner surface shows through the outer
+  EXPECT_GT(psnr_vs_reference("isosurface_clip", RenderInput(t.a), p), 40.0);
+}
+
+TEST_F(Raycast, NonFiniteAndWideRange) {
+  auto f = test::nonfinite_spots({40, 36, 28});
+  RenderParams p = params_for(*f, 30, 20, Projection::perspective, 64);
+  const double top = 60000.0;
+  p.colormap.points = {
+      {0.1 * top, 0, 0, 0, 0}, {0.5 * top, 1, 0.6, 0.2, 0.15}, {top, 0.3, 0.8, 1, 0.5}};
+  // IVIE's rule: a ±Inf voxel is clamped to the field's finite range before interpolation (a
+  // saturated voxel), a NaN voxel makes the samples it touches transparent. The reference
+  // renders the clamped field (NaN kept); the speckle left is where float and double
+  // filtering disagree on which samples a NaN reaches; measured 65 dB, mip 58).
+  RenderInput clamped(test::clamp_infinities(*f));
+  RaycastRenderer rc(*context_);
+  auto vs_clamped = [&](const std::string& name) {
+    const Image a = rc.render({f, nullptr}, p).image;
+    const Image b = ReferenceRenderer().render(clamped, p).image;
+    test::maybe_write(name, "raycast", a, b);
+    std::printf("%s: PSNR %.2f dB\n", name.c_str(), metrics::psnr(a, b));
+    return metrics::psnr(a, b);
+  };
+  EXPECT_GT(vs_clamped("nonfinite"), 40.0);
+  p.mode = Mode::mip;
+  EXPECT_GT(vs_clamped("nonfinite_mip"), 40.0);
+  auto w = test::wide_range_spots({40, 36, 28});
+  p = params_for(*w, 30, 20, Projection::perspective, 64);
+  // A map over [1e-12, 1e-10] of data over [1e-30, 1e30]: the tables span the map's points, so
+  // its 4096 entries resolve it (a table over the data range had one entry per 2e26), and the
+  // shader filters the float texture itself (exact_filtering: the texture unit's 8-bit weights
+  // misplace values by 1/512 of a cell's spread, here up to 1e26; llvmpipe filters float
+  // textures in float, so only a GPU shows that). Measured 45 dB: the map's ramp is one voxel
+  // thick in this data, so float and double trilinear values differ visibly at its edge; 40.
+  p.colormap.points = {{1e-12, 0, 0, 0, 0}, {5e-11, 0.2, 0.5, 1, 0.1}, {1e-10, 1, 0.9, 0.5, 0.3}};
+  EXPECT_GT(psnr_vs_reference("wide_range", {w, nullptr}, p), 40.0);
 }
 
 }  // namespace
