@@ -105,4 +105,11 @@ nlohmann::json default_channels(const Volume& volume) {
   return out;
 }
 
+bool wants_default_channels(const nlohmann::json& scene, const Volume& volume) {
+  if (volume.channel_count() < 2 || !scene.is_object()) return false;
+  const auto v = scene.find("volume");
+  const bool channel = v != scene.end() && v->is_object() && v->contains("channel");
+  return !scene.contains("channels") && !scene.contains("transfer") && !channel;
+}
+
 }  // namespace ivie::display

@@ -34,4 +34,9 @@ constexpr double kDefaultOpacity = 0.15;
 // chain, visible.
 nlohmann::json default_channels(const Volume& volume);
 
+// True when a scene document (the JSON a render or session starts from) leaves the channels to
+// IVIE on this volume: it has several channels and the document names no `channels`, `transfer`
+// or `volume.channel`. Then default_channels() is what it shows.
+bool wants_default_channels(const nlohmann::json& scene, const Volume& volume);
+
 }  // namespace ivie::display

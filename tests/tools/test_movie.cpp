@@ -1,0 +1,121 @@
+// Movie frames: the numbered series' names, the --out targets, the orbit's cameras (against
+// the contract's orbit formula, and an explicit camera's distance and up kept); ivie-render
+// --frames against single renders of the same views, with the scale bar burned in (and a
+// video through ffmpeg where it is installed). Depends on: tools/movie, ivie-render, GoogleTest.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <unistd.h>
+
+#include "renderer/core/errors.h"
+#include "renderer/imageio/imageio.h"
+#include "tools/movie/movie.h"
+
+using namespace ivie;
+
+TEST(Movie, SeriesNamesAndTargets) {
+  EXPECT_EQ(movie::frame_path("frames_%04d.png", 7), "frames_0007.png");
+  EXPECT_EQ(movie::frame_path("a/%d.jpg", 12), "a/12.jpg");
+  EXPECT_EQ(movie::frame_path("f%3d.png", 5), "f  5.png");
+  EXPECT_TRUE(movie::parse_target("orbit.mp4").video);
+  EXPECT_TRUE(movie::parse_target("orbit.webm").video);
+  EXPECT_FALSE(movie::parse_target("f_%04d.png").video);
+  for (const char* bad : {"frames.png", "f_%d_%d.png", "f_%s.png", "f_%04d.gif", "f%%d.png"}) {
+    try {
+      movie::parse_target(bad);
+      ADD_FAILURE() << bad;
+    } catch (const UserError& e) {
+      EXPECT_EQ(e.field(), "--out") << bad;
+    }
+  }
+}
+
+TEST(Movie, OrbitFramesTurnTheAzimuth) {
+  const Box box{{0, 0, 0}, {40, 30, 20}};
+  protocol::CameraSpec spec;  // orbit: azimuth 30, elevation 20
+  for (int k = 0; k < 4; ++k) {
+    const Camera c = movie::frame_camera(spec, box, k, 4, 360);
+    // The contract's orbit: eye = centre + d (cos e sin a, sin e, cos e cos a).
+    const double a = (30 + 90.0 * k) * std::numbers::pi / 180, e = 20 * std::numbers::pi / 180;
+    const double d = box.radius() / std::sin(15 * std::numbers::pi / 180);
+    const glm::dvec3 expect = box.center() + d * glm::dvec3(std::cos(e) * std::sin(a), std::sin(e),
+                                                            std::cos(e) * std::cos(a));
+    EXPECT_NEAR(glm::length(c.eye - expect), 0, 1e-9 * d) << k;
+  }
+  // An explicit camera turns about its up vector through its centre: same distance, same up,
+  // a quarter turn moves the eye by d sqrt(2).
+  protocol::CameraSpec exp;
+  exp.orbit = false;
+  exp.eye = {20, 15, 100}, exp.center = {20, 15, 10}, exp.up = {0, 1, 0};
+  const Camera c0 = movie::frame_camera(exp, box, 0, 4, 360),
+               c1 = movie::frame_camera(exp, box, 1, 4, 360);
+  EXPECT_NEAR(glm::length(c1.eye - c1.center), 90, 1e-9);
+  EXPECT_NEAR(glm::length(c1.eye - c0.eye), 90 * std::sqrt(2.0), 1e-9);
+  EXPECT_NEAR(c1.eye.y, 15, 1e-9);
+  EXPECT_EQ(c1.up, c0.up);
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// A folder for one test's files, removed afterwards.
+struct Folder {
+  fs::path dir = fs::temp_directory_path() / ("ivie_movie_" + std::to_string(::getpid()));
+  Folder() { fs::create_directories(dir); }
+  ~Folder() { fs::remove_all(dir); }
+  std::string at(const std::string& name) const { return (dir / name).string(); }
+  std::string scene(const nlohmann::json& j, const std::string& name) const {
+    std::ofstream(at(name)) << j.dump();
+    return at(name);
+  }
+};
+
+int render(const std::string& args, const Folder& f) {
+  const std::string cmd = std::string(IVIE_RENDER_EXE) + " " + args + " >" + f.at("stdout") +
+                          " 2>" + f.at("stderr");
+  return std::system(cmd.c_str());
+}
+
+nlohmann::json small_scene(double azimuth) {
+  return {{"volume", {{"path", "demo"}}},
+          {"camera", {{"azimuth_deg", azimuth}, {"elevation_deg", 20}}},
+          {"transfer", {{"colormap", {{160, 0, 0, 0, 0}, {900, 1, 1, 1, 0.5}}}}},
+          {"render", {{"method", "shearwarp"}}},
+          {"image", {{"width", 64}, {"height", 48}, {"scale_bar", true}}}};
+}
+
+}  // namespace
+
+TEST(Movie, IvieRenderFramesAreTheOrbitsViews) {
+  const Folder f;
+  ASSERT_EQ(render("--scene " + f.scene(small_scene(10), "s.json") + " --frames 4 --orbit-deg 120 --out " +
+                       f.at("f_%02d.png"),
+                   f),
+            0);
+  std::ifstream err(f.at("stderr"));
+  const std::string progress((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_NE(progress.find("frame 4/4"), std::string::npos) << progress;
+  // Frame k shows azimuth 10 + 30 k: the same image as one render of that view.
+  for (int k = 0; k < 4; ++k) {
+    ASSERT_EQ(render("--scene " + f.scene(small_scene(10 + 30 * k), "one.json") + " --out " + f.at("one.png"), f), 0);
+    const Image frame = imageio::read_image(movie::frame_path(f.at("f_%02d.png"), k));
+    EXPECT_EQ(frame, imageio::read_image(f.at("one.png"))) << k;
+    // The scale bar is burned in: pure white pixels (the demo renders no pure white).
+    int white = 0;
+    for (std::size_t i = 0; i + 3 < frame.rgba.size(); i += 4)
+      white += frame.rgba[i] == 255 && frame.rgba[i + 1] == 255 && frame.rgba[i + 2] == 255;
+    EXPECT_GT(white, 8) << k;
+  }
+  EXPECT_FALSE(fs::exists(movie::frame_path(f.at("f_%02d.png"), 4)));
+}
+
+TEST(Movie, IvieRenderVideoThroughFfmpeg) {
+  if (!movie::ffmpeg_available()) GTEST_SKIP() << "ffmpeg is not installed";
+  const Folder f;
+  ASSERT_EQ(render("--scene " + f.scene(small_scene(0), "s.json") + " --frames 6 --out " + f.at("o.mp4"), f), 0);
+  EXPECT_GT(fs::file_size(f.at("o.mp4")), 100u);
+}
