@@ -349,9 +349,10 @@ void read_clip(const json& j, Clip& clip) {
 
 void read_image(const json& j, ImageSpec& im) {
   ObjectReader r(j, "image");
-  r.allow({"width", "height", "format", "quality", "subsampling", "scale_bar", "axes"});
+  r.allow({"width", "height", "format", "quality", "subsampling", "scale_bar", "axes", "box"});
   r.boolean("scale_bar", im.scale_bar);
   r.boolean("axes", im.axes);
+  r.boolean("box", im.box);
   r.integer("width", im.width, 1, 4096);
   r.integer("height", im.height, 1, 4096);
   r.choice("format", im.format, {{"jpeg", ImageFormat::jpeg}, {"png", ImageFormat::png}});
@@ -494,7 +495,8 @@ json to_json(const Scene& s) {
                 {"quality", s.image.quality},
                 {"subsampling", s.image.subsampling},
                 {"scale_bar", s.image.scale_bar},
-                {"axes", s.image.axes}};
+                {"axes", s.image.axes},
+                {"box", s.image.box}};
   return j;
 }
 

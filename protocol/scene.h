@@ -42,6 +42,7 @@ struct ImageSpec {
   std::string subsampling = "420";  // JPEG chroma subsampling: "444", "422", "420", "gray"
   bool scale_bar = false;  // burn a scale bar into the frame's lower corner
   bool axes = false;       // burn an x/y/z axes triad into the frame's lower corner
+  bool box = false;        // IVIE extension: burn the volume box's outline (docs/api.md)
   bool operator==(const ImageSpec&) const = default;
 };
 
