@@ -261,6 +261,13 @@ void require_supported(std::string_view method, const RenderParams& p) {
                     field + ": method " + m + " does not render " + what +
                         " yet; use render.method raycast, shearwarp or reference");
   };
+  if (method == "slices3d") {
+    // Planes at fixed depths find no crossings; projections keep two channels per target.
+    if (p.mode == Mode::isosurface) fail("render.mode", "mode isosurface");
+    if (is_projection(p.mode) && p.channels.size() > 2)
+      fail("channels", std::string("more than 2 channels in mode ") + to_string(p.mode));
+    return;
+  }
   if (p.channels.size() > 1) fail("channels", "several channels");
   if (p.shading.enabled) fail("render.shading", "shading");
   if (p.mode == Mode::minip || p.mode == Mode::average || p.mode == Mode::isosurface)

@@ -1,7 +1,8 @@
 // slices3d: per frame, planes perpendicular to the camera's forward direction, evenly spaced in
 // depth, each clipped to the render box on the CPU and drawn front to back into an RGBA32F
-// target; a last pass blends the background under and writes RGBA8.
-// Depends on: renderer/gl, renderer/core, renderer/volume, renderer/shearwarp (classification).
+// target through the shared GLSL sample model; a last pass blends the background under (or
+// combines the projected channels) and writes RGBA8.
+// Depends on: renderer/gl (objects, sample binding), renderer/sample (tables, GLSL), core, volume.
 #include "renderer/slices3d/slices3d.h"
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,8 +18,9 @@
 #include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
+#include "renderer/gl/sample_binding.h"
 #include "renderer/gl/volume_texture.h"
-#include "renderer/shearwarp/classify.h"
+#include "renderer/sample/glsl.h"
 
 namespace ivie {
 
@@ -37,62 +40,75 @@ void main() {
 }
 )";
 
-// Planes lie a depth dz apart along forward; the pixel's ray crosses a slab of thickness dz over
-// a length dz / cos(ray, forward) (orthographic: dz).
-constexpr const char* kSlice = R"(#version 330 core
-uniform sampler3D u_volume;
-uniform sampler1D u_lut;     // composite: colour and opacity per unit distance
-uniform sampler1D u_mapped;  // mip: point-mapped value per entry
-uniform bool u_mip, u_perspective;
+// What slices3d adds to the shared sample model (renderer/sample/glsl.h): the samples lie on
+// planes a depth dz apart along forward; the pixel's ray crosses a slab of thickness dz over a
+// length dz / cos(ray, forward) (orthographic: dz). Composite writes the mixed sample
+// premultiplied (blended front to back); the projection modes write (value, flag) pairs of
+// channels 0 and 1, blended by max (mip), min (minip: the flag negated) or sum (average: value
+// times length, length).
+constexpr const char* kSlice = R"(
 uniform vec3 u_eye, u_forward;
-uniform float u_dz;
-uniform vec3 u_tc_scale, u_tc_offset;  // texel centres on the voxels
-uniform float u_value_scale;           // texel -> data units
-uniform float u_q_lo, u_q_scale;       // table entry of value v: round((v - lo) * scale)
-uniform int u_lut_n;
-uniform float u_inv_unit;
+uniform float u_dz, u_inv_unit;
 in vec3 v_x;
 out vec4 out_color;
 
+#ifdef PROJECTION
+vec2 pair(float v, float len) {
+#if defined(MODE_AVERAGE)
+  return isnan(v) ? vec2(0.0) : vec2(v * len, len);
+#elif defined(MODE_MINIP)
+  return isnan(v) ? vec2(3e38, 0.0) : vec2(v, -1.0);
+#else
+  return isnan(v) ? vec2(-3e38, 0.0) : vec2(v, 1.0);
+#endif
+}
+#endif
+
 void main() {
-  float v = texture(u_volume, v_x * u_tc_scale + u_tc_offset).r * u_value_scale;
-  int e = clamp(int(floor((v - u_q_lo) * u_q_scale + 0.5)), 0, u_lut_n - 1);
-  if (u_mip) {
-    out_color = vec4(texelFetch(u_mapped, e, 0).r, 0.0, 0.0, 0.0);
-    return;
-  }
-  vec4 c = texelFetch(u_lut, e, 0);
-  if (c.a <= 0.0) discard;
+  if (!clip_keeps(v_x)) discard;
   vec3 r = v_x - u_eye;
-  float len = u_perspective ? u_dz * length(r) / dot(r, u_forward) : u_dz;
-  // The contract's correction for the length of this slab along the pixel's ray.
-  float a = c.a >= 1.0 ? 1.0 : 1.0 - exp2(len * u_inv_unit * log2(1.0 - c.a));
-  out_color = vec4(a * c.rgb, a);  // blended under what is in front: (1 - A_dst)
+  float len = (s_perspective ? u_dz * length(r) / dot(r, u_forward) : u_dz) * u_inv_unit;
+#ifdef PROJECTION
+#if CHANNELS > 1
+  out_color = vec4(pair(field_0(v_x), len), pair(field_1(v_x), len));
+#else
+  out_color = vec4(pair(field_0(v_x), len), pair(uintBitsToFloat(0x7fc00000u), len));  // NaN
+#endif
+#else
+  vec4 c = sample_composite(v_x, len);
+  if (c.a <= 0.0) discard;
+  out_color = vec4(c.a * c.rgb, c.a);  // blended under what is in front: (1 - A_dst)
+#endif
 }
 )";
 
-// The accumulated colour (composite) or maximum (mip) to RGBA8 with the background under it.
-constexpr const char* kFinish = R"(#version 330 core
+// The accumulation to RGBA8 with the background under it: composite as blended, projections
+// through project_color() (the channels' colours added).
+constexpr const char* kFinish = R"(
 uniform sampler2D u_accum;
-uniform sampler1D u_mip_lut;  // mip: the colour map over the mapped range
-uniform bool u_mip;
-uniform float u_mip_lo, u_mip_scale;
-uniform int u_lut_n;
 uniform vec3 u_background;
 out vec4 out_color;
+#ifdef PROJECTION
+vec2 unpack(vec2 p) {
+#if defined(MODE_MINIP)
+  return vec2(p.x, -p.y);
+#else
+  return p;
+#endif
+}
+#endif
 void main() {
   vec4 acc = texelFetch(u_accum, ivec2(gl_FragCoord.xy), 0);
-  if (u_mip) {
-    if (acc.r < -1e29) {  // no plane reached this pixel
-      out_color = vec4(u_background, 1.0);
-      return;
-    }
-    int k = clamp(int(floor((acc.r - u_mip_lo) * u_mip_scale + 0.5)), 0, u_lut_n - 1);
-    vec4 c = texelFetch(u_mip_lut, k, 0);
-    out_color = vec4(c.a * c.rgb + (1.0 - c.a) * u_background, 1.0);
-    return;
-  }
+#ifdef PROJECTION
+  vec2 ray[CHANNELS];
+  ray[0] = unpack(acc.xy);
+#if CHANNELS > 1
+  ray[1] = unpack(acc.zw);
+#endif
+  out_color = vec4(project_color(ray, u_background), 1.0);
+#else
   out_color = vec4(acc.rgb + (1.0 - acc.a) * u_background, 1.0);
+#endif
 }
 )";
 
@@ -164,19 +180,19 @@ struct Slices3dRenderer::State {
   const gl::Api& gl;
   Slices3dOptions options;
   Slices3dStats stats;
-  gl::Program slice, finish;
+  // By sample::glsl::Variant::key(): the slice pass and the finish pass of that variant.
+  std::map<int, std::pair<gl::Program, gl::Program>> programs;
   gl::VertexArray fullscreen_vao, plane_vao;
   gl::Buffer plane_vbo;
   int width = 0, height = 0;
   Target accum, out;
-  std::uint64_t volume_id = 0;
-  gl::Texture volume;
-  gl::ClassTables tables;
+  gl::FieldTextures fields{4};
+  gl::SampleBinding binding;
 
   State(gl::Context& c, Slices3dOptions o) : context(c), gl(c.gl()), options(o) {}
 
   void ensure_targets(int w, int h);
-  void upload_field(const Field& f);
+  const std::pair<gl::Program, gl::Program>& program(const sample::glsl::Variant& v);
 };
 
 void Slices3dRenderer::State::ensure_targets(int w, int h) {
@@ -187,18 +203,25 @@ void Slices3dRenderer::State::ensure_targets(int w, int h) {
   width = w, height = h;
 }
 
-void Slices3dRenderer::State::upload_field(const Field& f) {
-  if (volume && volume_id == f.id) return;
-  volume = gl::upload_volume(gl, f, "volume");
-  volume_id = f.id;
-  ++stats.texture_uploads;
+const std::pair<gl::Program, gl::Program>& Slices3dRenderer::State::program(
+    const sample::glsl::Variant& v) {
+  auto it = programs.find(v.key());
+  if (it == programs.end()) {
+    const std::string model = std::string("#version 330 core\n") + sample::glsl::source(v);
+    it = programs
+             .emplace(v.key(),
+                      std::pair{gl::make_program(gl, kPlane, model + kSlice, "slices3d slice"),
+                                gl::make_program(gl, gl::kFullscreenVertex, model + kFinish,
+                                                 "slices3d finish")})
+             .first;
+  }
+  return it->second;
 }
 
 Slices3dRenderer::Slices3dRenderer(gl::Context& context, Slices3dOptions options)
     : s_(std::make_unique<State>(context, options)) {
   const gl::Api& gl = s_->gl;
-  s_->slice = gl::make_program(gl, kPlane, kSlice, "slices3d slice");
-  s_->finish = gl::make_program(gl, gl::kFullscreenVertex, kFinish, "slices3d finish");
+  s_->program({});  // compiles the default variant now: a broken shader fails at construction
   s_->fullscreen_vao = gl::VertexArray::create(gl);
   s_->plane_vao = gl::VertexArray::create(gl);
   s_->plane_vbo = gl::Buffer::create(gl);
@@ -219,29 +242,56 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   assert(input.field && input.field->voxel_count() > 0 && "Slices3dRenderer::render(): no field");
   assert(p.width > 0 && p.height > 0 && "Slices3dRenderer::render(): empty image");
   assert(s_->options.table_size >= 2 && "Slices3dRenderer::render(): options");
-  if (p.mode != Mode::composite && p.mode != Mode::mip)
-    throw UserError(
-        "unsupported", "render.mode",
-        std::string("render.mode: slices3d renders composite and mip, not ") + to_string(p.mode));
+  assert(
+      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
+      "Slices3dRenderer::render(): boundary mode needs a gradient of the field's dims");
+  if (p.mode == Mode::isosurface)
+    throw UserError("unsupported", "render.mode",
+                    "render.mode: slices3d does not render isosurface (planes sample the field "
+                    "at fixed depths, not at its crossings); use render.method raycast");
+  const std::vector<ChannelView> channels = channel_views(input, p);
+  const bool projection = sample::is_projection(p.mode);
+  // The projection modes keep (value, flag) of two channels in one RGBA32F target.
+  if (projection && channels.size() > 2)
+    throw UserError("unsupported", "channels",
+                    std::string("channels: slices3d projects at most 2 channels in ") +
+                        to_string(p.mode) + " mode; use render.method raycast");
+  sample::glsl::check_channels(channels.size());
   State& s = *s_;
   const gl::Api& gl = s.gl;
   s.context.make_current();
-  const Field& f = *input.field;
+  const Field& f = *channels.front().field;
   s.ensure_targets(p.width, p.height);
-  s.upload_field(f);
-  const bool mip = p.mode == Mode::mip;
+  s.fields.reserve(static_cast<int>(channels.size()) + 2);
+  std::vector<GLuint> volumes;
+  std::vector<sample::ChannelTables> tables;
+  std::vector<double> texel_scales;
+  for (const ChannelView& ch : channels) {
+    volumes.push_back(
+        s.fields.get(gl, *ch.field, channels.size() > 1 ? "channels" : "volume").id());
+    tables.push_back(sample::make_tables(ch, p, s.options.table_size));
+    texel_scales.push_back(gl::texel_scale(ch.field->type));
+  }
+  const bool boundary = p.mode == Mode::boundary;
+  const GLuint gradient = boundary ? s.fields.get(gl, *input.gradient, "gradient").id() : 0;
+  s.stats.texture_uploads = s.fields.uploads();
+  const sample::glsl::Variant variant{static_cast<int>(channels.size()), p.mode, p.shading.enabled,
+                                      sample::glsl::Fetch::texture3d};
+  const auto& [slice_prog, finish_prog] = s.program(variant);
+  const std::vector<sample::glsl::Uniform> uniforms =
+      sample::glsl::uniforms(variant, channels, tables, texel_scales, p, input.gradient.get(),
+                             input.gradient ? gl::texel_scale(input.gradient->type) : 1.0);
+  const sample::glsl::TableImage table_image = sample::glsl::table_image(tables);
 
-  const shearwarp::Quantizer q = shearwarp::make_quantizer(f, s.options.table_size);
-  shearwarp::Table table = shearwarp::make_table(f, p, q);
-  s.tables.upload(gl, std::move(table.rgba), table.mapped, p.colormap, q.n, mip);
-  const double mip_lo = s.tables.mip_lo, mip_hi = s.tables.mip_hi;
-
-  // The planes: evenly spaced over the box's depth range along forward, clipped at depth 0 (the
-  // eye, or the image plane through it, where orthographic rays start), each at the middle of its
-  // slab like the reference's midpoint samples.
+  // The planes: evenly spaced over the depth range along forward of the render box (narrowed to
+  // the clip box: what is clipped away is not drawn), clipped at depth 0 (the eye, or the image
+  // plane through it, where orthographic rays start), each at the middle of its slab like the
+  // reference's midpoint samples.
   const CameraRays rays(p.camera, p.width, p.height);
   const glm::dvec3 fwd = rays.forward();
-  const Box box = render_box(f);
+  Box box = render_box(f);
+  if (p.clip.box) box = {glm::max(box.lo, p.clip.box->lo), glm::min(box.hi, p.clip.box->hi)};
+  const bool empty = glm::any(glm::greaterThan(box.lo, box.hi));
   const glm::dvec3 eye = p.camera.eye;
   double zmin = 1e300, zmax = -1e300;
   for (int c = 0; c < 8; ++c) {
@@ -252,61 +302,40 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   const double spacing = p.slices > 0 ? extent / p.slices : f.unit();
   const double z_first = std::max(zmin, 0.0);
   const int planes =
-      zmax > z_first ? std::max(1, static_cast<int>(std::ceil((zmax - z_first) / spacing - 1e-9)))
-                     : 0;
+      !empty && zmax > z_first
+          ? std::max(1, static_cast<int>(std::ceil((zmax - z_first) / spacing - 1e-9)))
+          : 0;
   const double dz = planes > 0 ? (zmax - z_first) / planes : spacing;
   const std::vector<float> triangles =
       plane_triangles(box, eye, fwd, z_first + 0.5 * dz, dz, planes);
 
-  const GLuint prog = s.slice.id();
-  gl.UseProgram(prog);
+  const GLuint prog = slice_prog.id();
+  s.binding.bind(gl, prog, variant, uniforms, table_image, volumes, gradient, 0);
   auto loc = [&](GLuint pr, const char* name) { return gl.GetUniformLocation(pr, name); };
-  auto real = [&](const char* name, double v) {
-    gl.Uniform1f(loc(prog, name), static_cast<float>(v));
-  };
-  auto vec3 = [&](const char* name, const glm::dvec3& v) {
-    gl.Uniform3f(loc(prog, name), static_cast<float>(v.x), static_cast<float>(v.y),
+  auto vec3 = [&](GLuint pr, const char* name, const glm::dvec3& v) {
+    gl.Uniform3f(loc(pr, name), static_cast<float>(v.x), static_cast<float>(v.y),
                  static_cast<float>(v.z));
   };
   // Near and far enclose every plane (the nearest lies half a spacing beyond depth 0).
   const glm::dmat4 flip = glm::scale(glm::dmat4(1.0), glm::dvec3(1, -1, 1));
   const glm::mat4 mvp(flip * rays.projection_matrix(0.25 * dz, zmax + dz) * rays.view_matrix());
   gl.UniformMatrix4fv(loc(prog, "u_mvp"), 1, GL_FALSE, &mvp[0][0]);
-  gl.Uniform1i(loc(prog, "u_perspective"), p.camera.projection == Projection::perspective);
-  gl.Uniform1i(loc(prog, "u_mip"), mip ? 1 : 0);
-  vec3("u_eye", eye), vec3("u_forward", fwd);
-  real("u_dz", dz);
-  glm::dvec3 tc_scale, tc_offset;
-  for (int a = 0; a < 3; ++a) {
-    const auto n = static_cast<double>(f.dims[a]);
-    tc_scale[a] = 1.0 / (f.spacing[a] * n);
-    tc_offset[a] = 0.5 / n;
-  }
-  vec3("u_tc_scale", tc_scale), vec3("u_tc_offset", tc_offset);
-  real("u_value_scale", gl::texel_scale(f.type));
-  real("u_q_lo", q.lo), real("u_q_scale", q.scale);
-  gl.Uniform1i(loc(prog, "u_lut_n"), q.n);
-  real("u_inv_unit", 1.0 / f.unit());
-  const struct {
-    const char* name;
-    GLenum target;
-    const gl::Texture& tex;
-  } units[] = {{"u_volume", GL_TEXTURE_3D, s.volume},
-               {"u_lut", GL_TEXTURE_1D, s.tables.lut},
-               {"u_mapped", GL_TEXTURE_1D, s.tables.mapped}};
-  for (int i = 0; i < 3; ++i) {
-    gl.Uniform1i(loc(prog, units[i].name), i);
-    gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + i));
-    gl.BindTexture(units[i].target, units[i].tex.id());
-  }
+  vec3(prog, "u_eye", eye), vec3(prog, "u_forward", fwd);
+  gl.Uniform1f(loc(prog, "u_dz"), static_cast<float>(dz));
+  gl.Uniform1f(loc(prog, "u_inv_unit"), static_cast<float>(1.0 / f.unit()));
 
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.accum.fb.id());
   gl.Viewport(0, 0, p.width, p.height);
-  const float clear[4] = {mip ? -1e30f : 0.0f, 0.0f, 0.0f, 0.0f};
+  // The blending's neutral element: nothing seen (see kSlice).
+  const float none = p.mode == Mode::mip ? -3e38f : p.mode == Mode::minip ? 3e38f : 0.0f;
+  const float clear[4] = {projection ? none : 0.0f, 0.0f, projection ? none : 0.0f, 0.0f};
   gl.ClearBufferfv(GL_COLOR, 0, clear);
   gl.Enable(GL_BLEND);
-  if (mip) {
-    gl.BlendEquation(GL_MAX);
+  if (p.mode == Mode::mip || p.mode == Mode::minip) {
+    gl.BlendEquation(p.mode == Mode::mip ? GL_MAX : GL_MIN);
+  } else if (p.mode == Mode::average) {
+    gl.BlendEquation(GL_FUNC_ADD);
+    gl.BlendFunc(GL_ONE, GL_ONE);
   } else {
     // Front to back: what is already there (A_dst) hides (1 - A_dst) of the new plane.
     gl.BlendEquation(GL_FUNC_ADD);
@@ -322,20 +351,12 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   gl.Disable(GL_BLEND);
   gl.BlendEquation(GL_FUNC_ADD);
 
-  const GLuint fin = s.finish.id();
-  gl.UseProgram(fin);
-  gl.Uniform1i(loc(fin, "u_accum"), 0);
-  gl.Uniform1i(loc(fin, "u_mip_lut"), 1);
-  gl.Uniform1i(loc(fin, "u_mip"), mip ? 1 : 0);
-  gl.Uniform1f(loc(fin, "u_mip_lo"), static_cast<float>(mip_lo));
-  gl.Uniform1f(loc(fin, "u_mip_scale"), static_cast<float>((q.n - 1) / (mip_hi - mip_lo)));
-  gl.Uniform1i(loc(fin, "u_lut_n"), q.n);
-  gl.Uniform3f(loc(fin, "u_background"), static_cast<float>(p.background.x),
-               static_cast<float>(p.background.y), static_cast<float>(p.background.z));
-  gl.ActiveTexture(GL_TEXTURE0);
+  const GLuint fin = finish_prog.id();
+  const int unit = s.binding.bind(gl, fin, variant, uniforms, table_image, volumes, gradient, 0);
+  gl.Uniform1i(loc(fin, "u_accum"), unit);
+  vec3(fin, "u_background", p.background);
+  gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + unit));
   gl.BindTexture(GL_TEXTURE_2D, s.accum.tex.id());
-  gl.ActiveTexture(GL_TEXTURE1);
-  gl.BindTexture(GL_TEXTURE_1D, s.tables.mip_lut.id());
   gl.ActiveTexture(GL_TEXTURE0);
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.out.fb.id());
   gl.BindVertexArray(s.fullscreen_vao.id());

@@ -11,12 +11,12 @@
 namespace ivie {
 
 struct Slices3dOptions {
-  int table_size = 4096;  // classification entries over the field's range (nearest)
+  int table_size = 4096;  // entries of each classification table (sample::make_tables), linear
 };
 
 // What the renderer has done.
 struct Slices3dStats {
-  int texture_uploads = 0;  // 3-D textures uploaded since construction
+  int texture_uploads = 0;  // 3-D textures uploaded since construction (channels, gradient)
 };
 
 class Slices3dRenderer : public Renderer {
@@ -27,9 +27,10 @@ class Slices3dRenderer : public Renderer {
   Slices3dRenderer(const Slices3dRenderer&) = delete;
   Slices3dRenderer& operator=(const Slices3dRenderer&) = delete;
 
-  // Renders composite and mip (UserError "unsupported" for other modes); RenderParams::slices > 0
-  // sets the plane count across the box's depth, 0 spaces planes one unit distance apart.
-  // UserError "too_large" when the field or image exceeds the GL's limits.
+  // Renders every mode but isosurface (UserError "unsupported"), with channels, shading and
+  // clipping (mip, minip and average: at most 2 channels); RenderParams::slices > 0 sets the plane
+  // count across the (clipped) box's depth, 0 spaces planes one unit distance apart. UserError
+  // "too_large" when a field or the image exceeds the GL's limits.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   std::string method() const override { return "slices3d"; }
   // The GL renderer string of the context.

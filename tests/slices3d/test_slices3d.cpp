@@ -16,6 +16,7 @@
 #include "renderer/reference/synthetic.h"
 #include "renderer/slices3d/slices3d.h"
 #include "tests/common/method_test.h"
+#include "tests/common/sample_scenes.h"
 #include "tests/gl/gl_test.h"
 
 namespace ivie {
@@ -136,9 +137,64 @@ TEST_F(Slices3d, MipAndCameraInside) {
   // Planes start at depth 0 as the reference's rays start at the eye (measured 58.0 dB): 50.
   // With a 60 degree view, dropping the per-pixel 1 / cos slab length measured 36.6 dB here.
   EXPECT_GT(psnr_vs_reference("inside", {field, nullptr}, p), 50.0);
-  p.mode = Mode::iso;
+  p.mode = Mode::isosurface;  // planes at fixed depths cannot find crossings: a clear refusal
+  p.surfaces = {{1000, {1, 1, 1}, 1}};
   Slices3dRenderer r(*context_);
-  EXPECT_THROW(r.render({field, nullptr}, p), UserError);
+  try {
+    r.render({field, nullptr}, p);
+    ADD_FAILURE() << "isosurface rendered";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.code(), "unsupported");
+    EXPECT_EQ(e.field(), "render.mode");
+  }
+}
+
+// The microscopy sample model against the reference. Planes one unit apart against the
+// reference's 0.25-unit steps on smooth spots measured 67-70 dB single-channel (above); the
+// bounds below are 45 dB where the same holds, lower where noted.
+TEST_F(Slices3d, ChannelsShadingClipping) {
+  test::TwoChannels t = test::two_channels();
+  // Per-sample mixing with a'_c for a one-unit slab (0.25 in the reference): the overlap's
+  // colour weights move by ~2% (measured 57 dB); mixing after compositing costs ~25 dB.
+  EXPECT_GT(psnr_vs_reference("channels_composite", t.input, t.params), 45.0);
+  for (Mode m : {Mode::mip, Mode::minip, Mode::average}) {
+    t.params.mode = m;
+    if (m == Mode::minip)
+      for (ChannelParams& c : t.params.channels) c.colormap.points.front()[0] = 0;
+    // Blended (value, flag) pairs per channel, colours added in the last pass (measured
+    // 63 / 58 / 57 dB for mip / minip / average).
+    EXPECT_GT(psnr_vs_reference(std::string("channels_") + to_string(m), t.input, t.params), 45.0)
+        << to_string(m);
+  }
+  t = test::two_channels();
+  t.params.shading.enabled = true;
+  // On-the-fly central differences as the reference's (measured 59 dB): 45.
+  EXPECT_GT(psnr_vs_reference("shading_channels", t.input, t.params), 45.0);
+  const Box b = render_box(*t.a);
+  t.params.clip.box = Box{b.lo + glm::dvec3(6, 3, 4), b.hi - glm::dvec3(10, 2, 5)};
+  t.params.clip.planes = {{1, 1, 0, -30}, {0, -0.3, 1, -4}};
+  // The planes cover only the clip box; the planes' cut is per pixel while the reference's rays
+  // start exactly on it, so a slab at the cut is up to a unit off (measured 50 dB): 40.
+  EXPECT_GT(psnr_vs_reference("clip_shaded", t.input, t.params), 40.0);
+}
+
+TEST_F(Slices3d, ChannelsShareUploadsAndNonFinite) {
+  test::TwoChannels t = test::two_channels(32);
+  Slices3dRenderer r(*context_);
+  r.render(t.input, t.params);
+  t.params.channels[1].colormap.points.back()[4] = 0.9;
+  r.render(t.input, t.params);
+  EXPECT_EQ(r.stats().texture_uploads, 2);  // one texture per channel, kept across maps
+  auto f = test::nonfinite_spots({40, 36, 28});
+  RenderParams p = params_for(*f, 30, 20, Projection::perspective);
+  p.colormap.points = {{6000, 0, 0, 0, 0}, {30000, 1, 0.6, 0.2, 0.15}, {60000, 0.3, 0.8, 1, 0.5}};
+  // ±Inf voxels clamped to the finite range, NaN transparent where it reaches (raycast's rule);
+  // the reference renders the clamped field (measured 53 dB).
+  const Image a = r.render({f, nullptr}, p).image;
+  const Image ref = ReferenceRenderer().render(RenderInput(test::clamp_infinities(*f)), p).image;
+  test::maybe_write("nonfinite", "slices3d", a, ref);
+  std::printf("nonfinite: PSNR %.2f dB\n", metrics::psnr(a, ref));
+  EXPECT_GT(metrics::psnr(a, ref), 40.0);
 }
 
 TEST_F(Slices3d, OneUploadAcrossColourMaps) {
