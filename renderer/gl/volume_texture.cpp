@@ -81,33 +81,6 @@ Texture upload_volume(const Api& gl, const Field& f, const char* field_name) {
   return tex;
 }
 
-void upload_table(const Api& gl, Texture& tex, std::vector<float>& held, std::vector<float> data,
-                  bool rgba) {
-  if (tex && held == data) return;
-  if (!tex) tex = nearest_texture(gl, GL_TEXTURE_1D);
-  gl.BindTexture(GL_TEXTURE_1D, tex.id());
-  const auto n = static_cast<GLsizei>(data.size() / (rgba ? 4 : 1));
-  gl.TexImage1D(GL_TEXTURE_1D, 0, rgba ? GL_RGBA32F : GL_R32F, n, 0, rgba ? GL_RGBA : GL_RED,
-                GL_FLOAT, data.data());
-  held = std::move(data);
-}
-
-void ClassTables::upload(const Api& gl, std::vector<float> rgba,
-                         const std::vector<float>& mapped_values, const ColorMap& map, int n,
-                         bool mip) {
-  if (!mip) {
-    upload_table(gl, lut, held_rgba, std::move(rgba), true);
-    return;
-  }
-  const auto [a, b] = std::minmax_element(mapped_values.begin(), mapped_values.end());
-  mip_lo = *a, mip_hi = *b > *a ? *b : *a + 1.0;
-  upload_table(gl, mapped, held_mapped, mapped_values, false);
-  std::vector<float> colours = sample_colormap(map, mip_lo, mip_hi, n);
-  for (std::size_t i = 3; i < colours.size(); i += 4)
-    colours[i] = std::clamp(colours[i], 0.0f, 1.0f);
-  upload_table(gl, mip_lut, held_mip, std::move(colours), true);
-}
-
 void check_image_size(const Api& gl, int w, int h) {
   GLint max_tex = 0, max_vp[2] = {0, 0};
   gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);

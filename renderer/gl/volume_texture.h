@@ -1,11 +1,10 @@
-// What the 3-D texture methods (raycast, slices3d) share: a Field as a GL 3-D texture, float
-// look-up tables, nearest-sampled textures and the image-size check. Depends on: renderer/gl
+// What the 3-D texture methods (raycast, slices3d) share: a Field as a GL 3-D texture,
+// nearest-sampled textures and the image-size check. Depends on: renderer/gl
 // (objects), renderer/volume (Field).
 #pragma once
 #include <cstdint>
 #include <vector>
 
-#include "renderer/core/colormap.h"
 #include "renderer/gl/objects.h"
 #include "renderer/volume/volume.h"
 
@@ -29,25 +28,6 @@ std::vector<float> finite_samples(const Field& f);
 // 1 is a slab), ±Inf clamped (finite_samples()); UserError "too_large" naming `field_name` beyond
 // GL_MAX_3D_TEXTURE_SIZE.
 Texture upload_volume(const Api& gl, const Field& f, const char* field_name);
-
-// (Re)uploads a 1-D float table (RGBA when `rgba`, else R) unless `held` already equals `data`.
-void upload_table(const Api& gl, Texture& tex, std::vector<float>& held, std::vector<float> data,
-                  bool rgba);
-
-// The classification look-up textures of the 3-D texture methods and what they hold: composite
-// reads `lut` (colour and opacity per unit distance per entry), mip reads `mapped` (the
-// point-mapped value per entry) and `mip_lut` (the colour map over the mapped range
-// [mip_lo, mip_hi], opacity clamped to [0, 1]).
-struct ClassTables {
-  Texture lut, mapped, mip_lut;
-  std::vector<float> held_rgba, held_mapped, held_mip;
-  double mip_lo = 0, mip_hi = 1;
-
-  // Uploads the tables a frame needs (unchanged ones are not re-sent): the mip pair for `mip`,
-  // else `rgba`; `n` entries of the classification table.
-  void upload(const Api& gl, std::vector<float> rgba, const std::vector<float>& mapped_values,
-              const ColorMap& map, int n, bool mip);
-};
 
 // UserError "too_large" naming image.width or image.height when w x h exceeds the GL's texture
 // or viewport limit.
