@@ -2,3 +2,13 @@ ivie_add_test(test_server_units SOURCES test_units.cpp LIBS ivie_server_http ivi
 ivie_add_test(test_server_http SOURCES test_http.cpp LIBS ivie_server_http ivie_imageio ivie_filters PkgConfig::HTTPLIB)
 ivie_add_test(test_server_render SOURCES test_render.cpp
               LIBS ivie_server_http ivie_server_methods ivie_slices2d ivie_reference ivie_metrics ivie_imageio ivie_filters PkgConfig::HTTPLIB)
+# The bad-input corpus (issue 9) is one ctest: its ~1000 cases share one server per kind in one
+# process (~20 ms a case; a process per case would spend ~250 ms each starting a server). The
+# raw-socket and slow-client tests are registered one by one.
+add_executable(test_server_bad_input test_bad_input.cpp)
+target_link_libraries(test_server_bad_input PRIVATE ivie_server_http ivie_filters PkgConfig::HTTPLIB
+                      GTest::gtest GTest::gtest_main)
+add_test(NAME BadInputCorpus COMMAND test_server_bad_input --gtest_filter=Corpus/*)
+set_tests_properties(BadInputCorpus PROPERTIES TIMEOUT 600)
+gtest_discover_tests(test_server_bad_input TEST_FILTER "-Corpus/*" DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 120)
