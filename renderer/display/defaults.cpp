@@ -95,12 +95,13 @@ nlohmann::json default_channels(const Volume& volume) {
     const Rgb rgb = channel_color(volume.channel_colors, c);
     auto [lo, hi] = cached_percentile_range(volume.channel(c));
     if (!(hi > lo)) hi = lo + 1;  // a constant channel: any ramp shows it
-    out.push_back(
-        {{"channel", c},
-         {"colormap",
-          {{lo, rgb[0], rgb[1], rgb[2], 0.0}, {hi, rgb[0], rgb[1], rgb[2], kDefaultOpacity}}},
-         {"chain", nlohmann::json::array()},
-         {"visible", true}});
+    nlohmann::json map = nlohmann::json::array();
+    for (const double t : {0.0, 0.5, 0.75, 1.0})
+      map.push_back({lo + t * (hi - lo), rgb[0], rgb[1], rgb[2], t * t * t * kDefaultOpacity});
+    out.push_back({{"channel", c},
+                   {"colormap", map},
+                   {"chain", nlohmann::json::array()},
+                   {"visible", true}});
   }
   return out;
 }

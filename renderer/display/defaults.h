@@ -27,11 +27,14 @@ std::vector<Rgb> channel_colors(const std::vector<Rgb>& file_colors, int channel
 std::array<double, 2> percentile_range(const Field& field, double lo = 0.1, double hi = 99.9);
 
 // The opacity per unit distance at a channel's 99.9th percentile in the default colour map.
-constexpr double kDefaultOpacity = 0.15;
+constexpr double kDefaultOpacity = 0.3;
 
 // The scene's `channels` (CONTRACT "Microscopy scene fields") for a volume: per channel its
-// colour ramped from opacity 0 at the 0.1th percentile to kDefaultOpacity at the 99.9th, no
-// chain, visible.
+// colour, opacity rising from 0 at the 0.1th percentile to kDefaultOpacity at the 99.9th as
+// t^3 (t the position in that window; control points at t = 0, 1/2, 3/4, 1), no chain, visible.
+// A linear ramp gave the dim background (a widefield channel's haze, most of the voxels) enough
+// opacity to hide what lies behind it: on the dna stack the widefield channel's shell hid the
+// confocal nucleus inside; the cube keeps a voxel at 10% of the window at 0.1% of the top.
 nlohmann::json default_channels(const Volume& volume);
 
 // True when a scene document (the JSON a render or session starts from) leaves the channels to

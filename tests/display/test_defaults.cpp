@@ -118,11 +118,15 @@ TEST(Display, SharedTwoChannelStacksOpenInTheirFilesColours) {
   for (int c = 0; c < 2; ++c) {
     const auto& map = channels[static_cast<std::size_t>(c)]["colormap"];
     const auto [lo, hi] = display::percentile_range(v.channel(c));
+    ASSERT_EQ(map.size(), 4u);
     EXPECT_EQ(map[0][0], lo);
-    EXPECT_EQ(map[1][0], hi);
+    EXPECT_EQ(map[3][0], hi);
     EXPECT_EQ(map[0][4], 0.0);
-    EXPECT_EQ(map[1][4], display::kDefaultOpacity);
-    EXPECT_EQ(map[1][1], v.channel_colors[static_cast<std::size_t>(c)][0]);
+    EXPECT_EQ(map[3][4], display::kDefaultOpacity);
+    // Opacity as the cube of the position in the window: half way, an eighth of the top.
+    EXPECT_EQ(map[1][0], 0.5 * (lo + hi));
+    EXPECT_DOUBLE_EQ(map[1][4].get<double>(), display::kDefaultOpacity / 8);
+    EXPECT_EQ(map[3][1], v.channel_colors[static_cast<std::size_t>(c)][0]);
     // Contrast inside the channel's range and not the whole of it (README: ch1 0..61711,
     // ch2 608..7480): the percentiles clip the few extreme voxels.
     EXPECT_GE(lo, v.channel(c).range[0]);
