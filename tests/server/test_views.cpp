@@ -159,14 +159,14 @@ TEST_F(Views, TwoChannelVolumeOpensAsAComposite) {
   const json& g = scene["channels"][0];
   const json& m = scene["channels"][1];
   auto rgb = [](const json& c) {
-    return json{c["colormap"][1][1], c["colormap"][1][2], c["colormap"][1][3]};
+    return json{c["colormap"][3][1], c["colormap"][3][2], c["colormap"][3][3]};
   };
   EXPECT_EQ(rgb(g), json({0, 1, 0}));
   EXPECT_EQ(rgb(m), json({1, 0, 1}));
   EXPECT_EQ(g["colormap"][0][0], 0);
-  EXPECT_EQ(g["colormap"][1][0], 12);
+  EXPECT_EQ(g["colormap"][3][0], 12);
   EXPECT_EQ(m["colormap"][0][0], 88);
-  EXPECT_EQ(m["colormap"][1][0], 100);
+  EXPECT_EQ(m["colormap"][3][0], 100);
   EXPECT_EQ(m["channel"], 1);
   // A scene that chose its transfer function or channel keeps it.
   const json chosen = body(
