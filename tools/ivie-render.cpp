@@ -17,6 +17,7 @@
 #include "renderer/filters/point_evaluator.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/sample/sample.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 #include "tools/cli.h"
@@ -80,17 +81,24 @@ Options parse_args(int argc, char** argv) {
   return o;
 }
 
-// The scene's volume channel: the embedded demo or a file under the data root.
-std::shared_ptr<const Field> load_channel(const protocol::VolumeSpec& spec,
-                                          const std::string& data_root) {
-  const std::filesystem::path p(spec.path);
-  const Volume v = spec.path == "demo"
+// The volume channels the scene shows (protocol::shown_channels), from one load: the embedded
+// demo or a file under the data root.
+std::vector<std::shared_ptr<const Field>> load_channels(const protocol::Scene& scene,
+                                                        const std::string& data_root) {
+  const std::filesystem::path p(scene.volume.path);
+  const Volume v = scene.volume.path == "demo"
                        ? make_demo_volume()
                        : load_volume(p.is_absolute() ? p.string() : (data_root / p).string());
-  if (spec.channel >= v.channel_count())
-    throw field_error("volume.channel", "must be below the volume's channel count (" +
-                                            std::to_string(v.channel_count()) + ")");
-  return v.channels[static_cast<std::size_t>(spec.channel)];
+  std::vector<std::shared_ptr<const Field>> out;
+  for (const protocol::ChannelSpec& c : protocol::shown_channels(scene)) {
+    if (c.channel >= v.channel_count())
+      throw field_error(scene.channels.empty() ? "volume.channel" : "channels",
+                        "channel " + std::to_string(c.channel) +
+                            " must be below the volume's channel count (" +
+                            std::to_string(v.channel_count()) + ")");
+    out.push_back(v.channels[static_cast<std::size_t>(c.channel)]);
+  }
+  return out;
 }
 
 // --gl: "auto", "egl" (a GPU through the EGL device platform, else EGL surfaceless), "osmesa",
@@ -145,7 +153,8 @@ int run(const Options& o) {
   if (o.method) scene = protocol::merge_scene(scene, json{{"render", {{"method", *o.method}}}});
 
   filters::ChainEvaluator evaluator(std::size_t{1} << 30);
-  const auto volume = load_channel(scene.volume, o.data_root);
+  const auto fields = load_channels(scene, o.data_root);
+  const auto& volume = fields.front();
   RenderInput input;
   RenderParams params = protocol::render_params(scene, volume->box());
   std::unique_ptr<filters::PointEvaluator> points;
@@ -161,14 +170,31 @@ int run(const Options& o) {
     };
     params.point_map = points->point_map();
   } else {
-    const filters::ChainOutput chain = evaluator.evaluate(scene.chain, volume);
-    input.field = chain.field;
-    if (scene.render.mode == Mode::boundary)
-      input.gradient = filters::gradient_magnitude(*chain.field);
-    params.point_map = chain.point_map;
+    // Each channel shown through its own chain, as the server does (pipeline::FrameService).
+    const auto shown = protocol::shown_channels(scene);
+    for (std::size_t c = 0; c < shown.size(); ++c) {
+      const filters::ChainOutput chain = evaluator.evaluate(shown[c].chain, fields[c]);
+      if (c == 0) {
+        input.field = chain.field;
+        if (scene.render.mode == Mode::boundary)
+          input.gradient = filters::gradient_magnitude(*chain.field);
+        params.point_map = chain.point_map;
+      }
+      if (params.channels.empty()) continue;
+      input.channels.push_back(chain.field);
+      params.channels[c].point_map = chain.point_map;
+    }
   }
+  if (o.point_based && !params.channels.empty())
+    throw usage_error("--chain-integration", "--chain-integration point renders one channel");
 
-  const Method method = make_method(scene.render.method, o.gl);
+  Method method = make_method(scene.render.method, o.gl);
+  // auto picks a method that renders what the scene asks for; others say what they cannot.
+  if (method.setting && !sample::supported(method.setting->method, params)) {
+    method.setting = autoselect::Setting{"shearwarp", 1.0};
+    method.renderer = autoselect::make_renderer("shearwarp", nullptr);
+  }
+  sample::require_supported(method.setting ? method.setting->method : scene.render.method, params);
   Renderer* renderer = method.renderer.get();
   if (method.setting && method.setting->slice_factor != 1.0)
     autoselect::apply_setting(*method.setting, renderer->render(input, params).slices, params);

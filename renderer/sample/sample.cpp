@@ -275,4 +275,13 @@ void require_supported(std::string_view method, const RenderParams& p) {
   if (p.clip.active()) fail("clip", "clipping");
 }
 
+bool supported(std::string_view method, const RenderParams& p) {
+  try {
+    require_supported(method, p);
+    return true;
+  } catch (const UserError&) {
+    return false;
+  }
+}
+
 }  // namespace ivie::sample

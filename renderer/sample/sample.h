@@ -204,5 +204,7 @@ ChannelTables make_tables(const ChannelView& channel, const RenderParams& p, int
 // "channels", "render.shading", "render.mode", "clip"); the one place that knows each method's
 // features, relaxed as methods gain them.
 void require_supported(std::string_view method, const RenderParams& p);
+// Whether require_supported() would accept (for "auto", which then picks a method that can).
+bool supported(std::string_view method, const RenderParams& p);
 
 }  // namespace ivie::sample

@@ -122,7 +122,7 @@ double number_param(const std::string& name, const std::string& v) {
 std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Query& q) {
   json j = json::object();
   for (const auto& [key, v] : q) {
-    if (key == "scales") continue;
+    if (key == "scales" || key == "channel") continue;
     const std::string name = key == "sigma" ? "presmooth" : key;
     if (name == "percentile" || name == "thin") {
       if (v != "true" && v != "false" && v != "1" && v != "0")
@@ -512,9 +512,11 @@ void App::routes() {
     send_frame(res, future.get(), "render");
   });
   add("GET", std::string(kSessionPath) + "/histogram", [this](Req req, Res res) {
-    const int bins = int_param(query(req, {"bins"}), "bins", 256, 1, 65536);
+    const Query q = query(req, {"bins", "channel"});
+    const int bins = int_param(q, "bins", 256, 1, 65536);
     const auto snap = sessions_.get(req.matches[1]);
-    const auto f = frames_.filtered(snap);
+    // ?channel=N: entry N of the scene's `channels` (its own chain's output).
+    const auto f = frames_.filtered(snap, int_param(q, "channel", 0, 0, 1023));
     const double lo = f.field->range[0], hi = f.field->range[1];
     json stage_ms = json::array();
     for (const auto& t : f.stage_ms) stage_ms.push_back(t ? json(*t) : json(nullptr));
@@ -529,10 +531,11 @@ void App::routes() {
   });
   add("GET", std::string(kSessionPath) + "/boundary-histogram", [this](Req req, Res res) {
     const Query q = query(req, {"threshold", "percentile", "bins", "smoothing", "sigma",
-                                "presmooth", "min_prominence", "relative", "thin", "scales"});
+                                "presmooth", "min_prominence", "relative", "thin", "scales",
+                                "channel"});
     const auto [options, sigmas] = boundary_query(q);
     const auto snap = sessions_.get(req.matches[1]);
-    const auto f = frames_.filtered(snap);
+    const auto f = frames_.filtered(snap, int_param(q, "channel", 0, 0, 1023));
     json j = frames_.boundary_histogram(*f.field, options, sigmas);
     j["version"] = snap.version;
     send_json(res, j);

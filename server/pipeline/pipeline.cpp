@@ -14,6 +14,7 @@
 #include "renderer/filters/ops.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/reference/reference.h"
+#include "renderer/sample/sample.h"
 
 namespace ivie::pipeline {
 
@@ -273,10 +274,37 @@ std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o)
 
 pool::FramePtr FrameService::cached(const std::string& key) { return cache_.find(key); }
 
-Filtered FrameService::filtered(const session::Snapshot& s) const {
+Filtered FrameService::filtered(const session::Snapshot& s, int channel) const {
   scene_channel(s);
-  return chain_.full(*s.volume, s.scene.volume.channel, s.scene.chain,
-                     s.scene.render.mode == Mode::boundary);
+  const auto& entries = s.scene.channels;
+  const int n = entries.empty() ? 1 : static_cast<int>(entries.size());
+  if (channel < 0 || channel >= n)
+    throw field_error("channel", "the scene has " + std::to_string(n) + " channel entr" +
+                                     (n == 1 ? "y" : "ies") + "; entry " + std::to_string(channel) +
+                                     " does not exist");
+  if (entries.empty())
+    return chain_.full(*s.volume, s.scene.volume.channel, s.scene.chain,
+                       s.scene.render.mode == Mode::boundary);
+  const protocol::ChannelSpec& c = entries[static_cast<std::size_t>(channel)];
+  if (c.channel >= s.volume->channel_count())
+    throw field_error("channels[" + std::to_string(channel) + "].channel",
+                      "the volume has " + std::to_string(s.volume->channel_count()) +
+                          " channel(s); channel " + std::to_string(c.channel) + " does not exist");
+  return chain_.full(*s.volume, c.channel, c.chain, false);
+}
+
+std::vector<Filtered> FrameService::shown(const session::Snapshot& s) const {
+  scene_channel(s);
+  std::vector<Filtered> out;
+  for (const protocol::ChannelSpec& c : protocol::shown_channels(s.scene)) {
+    if (c.channel >= s.volume->channel_count())
+      throw field_error("channels", "the volume has " + std::to_string(s.volume->channel_count()) +
+                                        " channel(s); channel " + std::to_string(c.channel) +
+                                        " does not exist");
+    out.push_back(chain_.full(*s.volume, c.channel, c.chain,
+                              out.empty() && s.scene.render.mode == Mode::boundary));
+  }
+  return out;
 }
 
 pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot& s,
@@ -285,21 +313,39 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   double slice_factor = 1.0;
   if (method == "auto") std::tie(method, slice_factor) = ws.resolve_auto(o.motion);
   Plan p = plan(s, o, method, slice_factor);
+  if (s.scene.render.method == "auto" && !sample::supported(method, p.params)) {
+    // auto picks a method that renders what the scene asks for.
+    method = "shearwarp", slice_factor = 1.0;
+    p = plan(s, o, method, slice_factor);
+  }
+  sample::require_supported(method, p.params);
   if (auto hit = cache_.find(p.key)) return hit;
   Renderer& renderer = ws.renderer(method);  // first: a method this thread cannot run fails fast
 
   // A motion frame right after a chain edit: only the slices it draws (slice-based methods).
   std::optional<Filtered> partial;
   if (o.motion && chain_.partial && method != "reference" &&
-      s.scene.render.mode != Mode::boundary) {
+      s.scene.render.mode != Mode::boundary && s.scene.channels.empty()) {
     // The frame is a stand-in shown while the whole output computes: at most the model's
     // slice floor (the runner may draw fewer, see ChainRunner::partial).
     const int n =
         std::min(p.quality.slices > 0 ? p.quality.slices : p.full, adaptive::min_slices(p.full));
     partial = chain_.partial(*s.volume, s.scene.volume.channel, s.scene.chain, p.axis, n);
   }
-  const Filtered in = partial ? std::move(*partial) : filtered(s);
+  std::vector<Filtered> channels;
+  if (partial) channels.push_back(std::move(*partial));
+  else channels = shown(s);
+  const Filtered& in = channels.front();
   p.params.point_map = in.point_map;
+  RenderInput input{in.field, in.gradient};
+  double chain_ms = 0;
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    chain_ms += channels[c].ms;
+    // `channels` given: every channel shown, each with its chain's point map.
+    if (p.params.channels.empty()) continue;
+    input.channels.push_back(channels[c].field);
+    p.params.channels[c].point_map = channels[c].point_map;
+  }
   // One slice on each layer of the partial field (the slices computed): its layers span the box
   // as the renderer spreads its slices over it.
   if (in.partial)
@@ -307,7 +353,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   const int w = o.image.width, h = o.image.height;
   p.params.width = std::max(1, static_cast<int>(std::lround(w * p.quality.scale)));
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));
-  RenderResult r = renderer.render(RenderInput{in.field, in.gradient}, p.params);
+  RenderResult r = renderer.render(input, p.params);
 
   auto frame = std::make_shared<frames::Frame>();
   const auto t0 = Clock::now();
@@ -326,7 +372,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->scale = p.quality.scale;
   frame->render_ms = r.render_ms;
   frame->readback_ms = r.readback_ms;
-  frame->chain_ms = in.ms;
+  frame->chain_ms = chain_ms;
   frame->partial = in.partial;
 
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
@@ -343,7 +389,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   metrics_.observe("ivie_frame_render_seconds", labels, r.render_ms * 1e-3);
   metrics_.observe("ivie_frame_encode_seconds", {{"format", format_name(o.image.format)}},
                    frame->encode_ms * 1e-3);
-  metrics_.observe("ivie_frame_chain_seconds", {}, in.ms * 1e-3);
+  metrics_.observe("ivie_frame_chain_seconds", {}, chain_ms * 1e-3);
   // A partial frame is not what this key shows once the whole chain output is ready.
   if (!in.partial) cache_.insert(p.key, frame);
   return frame;

@@ -78,8 +78,12 @@ class FrameService {
   pool::FramePtr cached(const std::string& key);
   // Renders the frame (or takes it from the cache) on the calling render thread.
   pool::FramePtr render(pool::Workspace& ws, const session::Snapshot& s, const FrameOptions& o);
-  // The chain's output for the session's scene (for histograms).
-  Filtered filtered(const session::Snapshot& s) const;
+  // The chain's output of entry `channel` of the scene's `channels` (without `channels`: 0, the
+  // volume.channel with the transfer chain), for histograms; UserError "channel" when out of range.
+  Filtered filtered(const session::Snapshot& s, int channel = 0) const;
+  // The chain outputs of the channels the frame mixes (protocol::shown_channels), in order; the
+  // first carries boundary mode's gradient.
+  std::vector<Filtered> shown(const session::Snapshot& s) const;
   // Counts of the chain output's values in `bins` bins over its range, cached per (field, bins).
   std::vector<std::uint64_t> histogram(const Field& f, int bins);
   // The boundary histograms (one per pre-smoothing sigma; `sigmas` empty: options.presmooth

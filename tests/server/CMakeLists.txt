@@ -12,3 +12,7 @@ add_test(NAME BadInputCorpus COMMAND test_server_bad_input --gtest_filter=Corpus
 set_tests_properties(BadInputCorpus PROPERTIES TIMEOUT 600)
 gtest_discover_tests(test_server_bad_input TEST_FILTER "-Corpus/*" DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 120)
+ivie_add_test(test_server_channels SOURCES test_channels.cpp
+              LIBS ivie_server_http ivie_server_methods ivie_imageio ivie_filters PkgConfig::HTTPLIB)
+target_compile_definitions(test_server_channels PRIVATE IVIE_RENDER_EXE="$<TARGET_FILE:ivie-render>")
+add_dependencies(test_server_channels ivie-render)
