@@ -112,6 +112,10 @@ VolumeInfo make_info(const std::string& path, std::string format, Dims dims, int
                      FileType type, Spacing spacing, std::string unit) {
   // Refuses zero dims and sizes that overflow: a listing must not show an impossible volume.
   checked_bytes(path, dims, channels, file_type_size(type));
+  for (int a = 0; a < 3; ++a)
+    if (!(spacing[a] > 0) || !std::isfinite(spacing[a]))
+      throw file_error(path, std::string("spacing of axis ") + "xyz"[a] + " is " +
+                                 std::to_string(spacing[a]) + ": must be positive and finite");
   VolumeInfo info;
   info.name = std::filesystem::path(path).filename().string();
   info.format = std::move(format);

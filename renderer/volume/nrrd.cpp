@@ -84,12 +84,12 @@ NrrdHeader read_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw file_error(path, "cannot open the file");
   std::string text;
-  // In 64 KiB pieces until the blank line that ends an attached header, so a small file costs
-  // a small buffer.
+  // In pieces that double from 4 KiB until the blank line that ends an attached header, so a
+  // small file costs a small buffer.
   while (text.size() < kMaxHeader && in && text.find("\n\n") == std::string::npos &&
          text.find("\n\r\n") == std::string::npos) {
     const std::size_t old = text.size();
-    text.resize(old + (64u << 10));
+    text.resize(std::min(kMaxHeader, old + std::max<std::size_t>(old, 4096)));
     in.read(text.data() + old, static_cast<std::streamsize>(text.size() - old));
     text.resize(old + static_cast<std::size_t>(in.gcount()));
   }

@@ -220,6 +220,12 @@ TEST_F(BadFiles, ZeroDims) {
         load_raw(p, {{1, 1, 1}, SampleType::uint8, {1, 1, 1}, false, 0, 0});
       },
       p, "channel count is 0");
+  // Found by fuzz_raw: a raw layout with a non-positive spacing loaded.
+  expect_error(
+      [&] {
+        load_raw(p, {{1, 1, 1}, SampleType::uint8, {-1, 1, 1}, false, 1, 0});
+      },
+      p, "spacing of axis x");
   // A TIFF whose ImageWidth is 0: a hand-made file, as libtiff will not write one.
   write_bytes(path("z.tif"), test::tiny_tiff(0, 4, 0));
   expect_load_error("z.tif", "TIFF");
