@@ -3,12 +3,12 @@
 // --frames against single renders of the same views, with the scale bar burned in (and a
 // video through ffmpeg where it is installed). Depends on: tools/movie, ivie-render, GoogleTest.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
-#include <unistd.h>
 
 #include "renderer/core/errors.h"
 #include "renderer/imageio/imageio.h"
@@ -75,8 +75,8 @@ struct Folder {
 };
 
 int render(const std::string& args, const Folder& f) {
-  const std::string cmd = std::string(IVIE_RENDER_EXE) + " " + args + " >" + f.at("stdout") +
-                          " 2>" + f.at("stderr");
+  const std::string cmd =
+      std::string(IVIE_RENDER_EXE) + " " + args + " >" + f.at("stdout") + " 2>" + f.at("stderr");
   return std::system(cmd.c_str());
 }
 
@@ -92,8 +92,8 @@ nlohmann::json small_scene(double azimuth) {
 
 TEST(Movie, IvieRenderFramesAreTheOrbitsViews) {
   const Folder f;
-  ASSERT_EQ(render("--scene " + f.scene(small_scene(10), "s.json") + " --frames 4 --orbit-deg 120 --out " +
-                       f.at("f_%02d.png"),
+  ASSERT_EQ(render("--scene " + f.scene(small_scene(10), "s.json") +
+                       " --frames 4 --orbit-deg 120 --out " + f.at("f_%02d.png"),
                    f),
             0);
   std::ifstream err(f.at("stderr"));
@@ -101,7 +101,10 @@ TEST(Movie, IvieRenderFramesAreTheOrbitsViews) {
   EXPECT_NE(progress.find("frame 4/4"), std::string::npos) << progress;
   // Frame k shows azimuth 10 + 30 k: the same image as one render of that view.
   for (int k = 0; k < 4; ++k) {
-    ASSERT_EQ(render("--scene " + f.scene(small_scene(10 + 30 * k), "one.json") + " --out " + f.at("one.png"), f), 0);
+    ASSERT_EQ(render("--scene " + f.scene(small_scene(10 + 30 * k), "one.json") + " --out " +
+                         f.at("one.png"),
+                     f),
+              0);
     const Image frame = imageio::read_image(movie::frame_path(f.at("f_%02d.png"), k));
     EXPECT_EQ(frame, imageio::read_image(f.at("one.png"))) << k;
     // The scale bar is burned in: pure white pixels (the demo renders no pure white).
@@ -116,6 +119,28 @@ TEST(Movie, IvieRenderFramesAreTheOrbitsViews) {
 TEST(Movie, IvieRenderVideoThroughFfmpeg) {
   if (!movie::ffmpeg_available()) GTEST_SKIP() << "ffmpeg is not installed";
   const Folder f;
-  ASSERT_EQ(render("--scene " + f.scene(small_scene(0), "s.json") + " --frames 6 --out " + f.at("o.mp4"), f), 0);
+  ASSERT_EQ(
+      render("--scene " + f.scene(small_scene(0), "s.json") + " --frames 6 --out " + f.at("o.mp4"),
+             f),
+      0);
   EXPECT_GT(fs::file_size(f.at("o.mp4")), 100u);
+}
+
+TEST(Movie, IvieRenderOpensATwoChannelStackInItsColours) {
+  const std::string spots = std::string(IVIE_SHARED_DATA) + "/xyzc_16bit__spots.tif";
+  if (!fs::exists(spots)) GTEST_SKIP() << spots << " absent";
+  const Folder f;
+  // No transfer function: the file's LUTs (green, blue) with percentile contrast, as the server.
+  const nlohmann::json scene = {{"volume", {{"path", spots}}},
+                                {"render", {{"method", "reference"}}},
+                                {"image", {{"width", 40}, {"height", 40}}}};
+  ASSERT_EQ(render("--scene " + f.scene(scene, "s.json") + " --out " + f.at("s.png"), f), 0);
+  const Image im = imageio::read_image(f.at("s.png"));
+  double r = 0, g = 0, b = 0;
+  for (std::size_t i = 0; i + 3 < im.rgba.size(); i += 4)
+    r += im.rgba[i], g += im.rgba[i + 1], b += im.rgba[i + 2];
+  // Both channels show (green and blue well above zero) and nothing is red.
+  EXPECT_GT(g, 40.0 * 40 * 5) << r << " " << g << " " << b;
+  EXPECT_GT(b, 40.0 * 40 * 5) << r << " " << g << " " << b;
+  EXPECT_EQ(r, 0);
 }
