@@ -172,6 +172,12 @@ TEST_F(Views, TwoChannelVolumeOpensAsAComposite) {
   const json chosen = body(
       c.Get("/api/v1/sessions/" + create(c, {{"volume", {{"path", "two.vol"}, {"channel", 1}}}})));
   EXPECT_TRUE(chosen["channels"].empty());
+  // A session switching to the two-channel volume opens it the same way.
+  const std::string later = create(c, {{"volume", {{"path", "a.vol"}}}});
+  auto p = c.Patch("/api/v1/sessions/" + later, json{{"volume", {{"path", "two.vol"}}}}.dump(),
+                   "application/json");
+  ASSERT_EQ(p->status, 200) << p->body;
+  EXPECT_EQ(body(c.Get("/api/v1/sessions/" + later))["channels"], scene["channels"]);
   // The single-channel volume is unchanged, and the listing names every channel's colour.
   EXPECT_TRUE(
       body(c.Get("/api/v1/sessions/" + create(c, {{"volume", {{"path", "a.vol"}}}})))["channels"]
