@@ -23,3 +23,12 @@ target_link_libraries(bench_methods PRIVATE ivie_autoselect)
 target_link_libraries(bench_methods PRIVATE ivie_raycast ivie_slices3d)
 add_executable(bench_slices3d bench_slices3d.cpp)
 target_link_libraries(bench_slices3d PRIVATE ivie_slices3d ivie_slices2d ivie_reference ivie_metrics ivie_gl ivie_volume)
+# The soak of issue 9: a real ivie-server process under the create -> 20 frames -> delete cycle.
+# `ctest -L soak` runs 60 s of it and fails when resident memory breaks the issue's bounds.
+add_executable(bench_soak bench_soak.cpp)
+target_link_libraries(bench_soak PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(bench_soak PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}"
+                                              IVIE_SERVER_EXE="$<TARGET_FILE:ivie-server>")
+add_dependencies(bench_soak ivie-server)
+add_test(NAME soak_60s COMMAND bench_soak --seconds 60 --memory-budget 1G --check)
+set_tests_properties(soak_60s PROPERTIES LABELS soak TIMEOUT 300)
