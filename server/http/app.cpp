@@ -517,14 +517,16 @@ void App::routes() {
     const auto snap = sessions_.get(req.matches[1]);
     // ?channel=N: entry N of the scene's `channels` (its own chain's output).
     const auto f = frames_.filtered(snap, int_param(q, "channel", 0, 0, 1023));
-    const double lo = f.field->range[0], hi = f.field->range[1];
+    // The range and counts of what the colour map sees: point stages (window / level, ...)
+    // are folded into the classification, not applied to the field.
+    const auto [lo, hi] = pipeline::mapped_range(*f.field, f.point_map);
     json stage_ms = json::array();
     for (const auto& t : f.stage_ms) stage_ms.push_back(t ? json(*t) : json(nullptr));
     send_json(res, {{"bins", bins},
                     {"lo", lo},
                     {"hi", hi},
                     {"range", {lo, hi}},
-                    {"counts", frames_.histogram(*f.field, bins)},
+                    {"counts", frames_.histogram(*f.field, bins, f.point_map)},
                     {"stage_ms", stage_ms},
                     {"chain_ms", f.ms},
                     {"version", snap.version}});

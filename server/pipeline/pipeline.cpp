@@ -411,9 +411,13 @@ std::shared_ptr<const T> FrameService::Recent<T>::get(const std::string& key,
   return v;
 }
 
-std::vector<std::uint64_t> FrameService::histogram(const Field& f, int bins) {
-  return *histograms_.get(std::to_string(f.id) + "|" + std::to_string(bins),
-                          [&] { return pipeline::histogram(f, bins, f.range[0], f.range[1]); });
+std::vector<std::uint64_t> FrameService::histogram(const Field& f, int bins, const PointMap& map) {
+  std::string key = std::to_string(f.id) + "|" + std::to_string(bins);
+  if (!map.identity()) key += "|" + nlohmann::json({map.lo, map.hi, map.table}).dump();
+  return *histograms_.get(key, [&] {
+    const auto [lo, hi] = mapped_range(f, map);
+    return pipeline::histogram(f, bins, lo, hi, map);
+  });
 }
 
 nlohmann::json FrameService::boundary_histogram(const Field& f,
@@ -475,28 +479,35 @@ Image resize_bilinear(const Image& src, int w, int h) {
 namespace {
 template <class T>
 void count_into(std::span<const T> samples, std::vector<std::uint64_t>& counts, double lo,
-                double hi) {
+                double hi, const PointMap& map) {
   const double n = static_cast<double>(counts.size());
   const double scale = hi > lo ? n / (hi - lo) : 0.0;
   const auto last = static_cast<std::int64_t>(counts.size()) - 1;
   for (const T v : samples) {
-    const auto b = static_cast<std::int64_t>((static_cast<double>(v) - lo) * scale);
+    const auto b = static_cast<std::int64_t>((map(static_cast<double>(v)) - lo) * scale);
     ++counts[static_cast<std::size_t>(std::clamp<std::int64_t>(b, 0, last))];
   }
 }
 }  // namespace
 
-std::vector<std::uint64_t> histogram(const Field& f, int bins, double lo, double hi) {
+std::array<double, 2> mapped_range(const Field& f, const PointMap& map) {
+  if (map.identity()) return f.range;
+  const auto [lo, hi] = std::minmax_element(map.table.begin(), map.table.end());
+  return {*lo, *hi};
+}
+
+std::vector<std::uint64_t> histogram(const Field& f, int bins, double lo, double hi,
+                                     const PointMap& map) {
   std::vector<std::uint64_t> counts(static_cast<std::size_t>(std::max(bins, 1)), 0);
   switch (f.type) {
     case SampleType::uint8:
-      count_into(f.samples<std::uint8_t>(), counts, lo, hi);
+      count_into(f.samples<std::uint8_t>(), counts, lo, hi, map);
       break;
     case SampleType::uint16:
-      count_into(f.samples<std::uint16_t>(), counts, lo, hi);
+      count_into(f.samples<std::uint16_t>(), counts, lo, hi, map);
       break;
     case SampleType::float32:
-      count_into(f.samples<float>(), counts, lo, hi);
+      count_into(f.samples<float>(), counts, lo, hi, map);
       break;
   }
   return counts;

@@ -84,8 +84,10 @@ class FrameService {
   // The chain outputs of the channels the frame mixes (protocol::shown_channels), in order; the
   // first carries boundary mode's gradient.
   std::vector<Filtered> shown(const session::Snapshot& s) const;
-  // Counts of the chain output's values in `bins` bins over its range, cached per (field, bins).
-  std::vector<std::uint64_t> histogram(const Field& f, int bins);
+  // Counts of the chain output's values in `bins` bins over mapped_range(f, map): the field's
+  // samples through the folded point stages `map`, as the renderers classify them; cached per
+  // (field, bins, map).
+  std::vector<std::uint64_t> histogram(const Field& f, int bins, const PointMap& map = {});
   // The boundary histograms (one per pre-smoothing sigma; `sigmas` empty: options.presmooth
   // alone) of the chain's output, cached per (field, options, sigmas).
   nlohmann::json boundary_histogram(const Field& f, const filters::BoundaryOptions& options,
@@ -128,6 +130,10 @@ Image resize_bilinear(const Image& src, int w, int h);
 
 // Counts of the field's samples in `bins` equal bins over [lo, hi] (values outside are clamped
 // into the end bins).
-std::vector<std::uint64_t> histogram(const Field& f, int bins, double lo, double hi);
+std::vector<std::uint64_t> histogram(const Field& f, int bins, double lo, double hi,
+                                     const PointMap& map = {});
+// The range of the field's values through `map` (the table's range; the field's own when `map`
+// is the identity): a chain ending in window / level gives [0, 1].
+std::array<double, 2> mapped_range(const Field& f, const PointMap& map);
 
 }  // namespace ivie::pipeline
