@@ -26,9 +26,14 @@ target_link_libraries(ivie_server_pipeline PUBLIC ivie_server_session ivie_serve
 add_library(ivie_server_methods methods/methods.cpp)
 target_link_libraries(ivie_server_methods PUBLIC ivie_server_pool ivie_gl PRIVATE ivie_autoselect)
 
+add_library(ivie_server_upload upload/upload.cpp)
+target_include_directories(ivie_server_upload PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_server_upload PUBLIC ivie_core PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
+                      Threads::Threads)
+
 add_library(ivie_server_http http/errors.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
-                      ivie_server_pool PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+                      ivie_server_pool ivie_server_upload PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(ivie-server main.cpp)
 target_link_libraries(ivie-server PRIVATE ivie_server_http ivie_server_methods ivie_filters)

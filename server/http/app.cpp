@@ -16,6 +16,7 @@
 
 #include "renderer/core/text.h"
 #include "server/http/errors.h"
+#include "server/upload/upload.h"
 
 namespace ivie::http {
 
@@ -339,7 +340,9 @@ void App::routes() {
   // Frame requests wait for a render thread: enough request threads that waiting sessions do
   // not block quick calls (healthz, PATCH) of others.
   svr.new_task_queue = [] { return new httplib::ThreadPool(32); };
-  svr.set_payload_max_length(options_.max_body_bytes);
+  // Uploads may be as large as their quota; the pre-routing handler keeps other bodies within
+  // --max-body.
+  svr.set_payload_max_length(std::max(options_.max_body_bytes, options_.upload_quota));
   svr.set_tcp_nodelay(true);
   svr.set_keep_alive_max_count(1000);
 
@@ -372,6 +375,12 @@ void App::routes() {
         !same_secret(req.get_header_value("Authorization"), "Bearer " + options_.token)) {
       send_error(res, {401, "unauthorized", "this server needs Authorization: Bearer <token>",
                        "Authorization"});
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (req.get_header_value<std::uint64_t>("Content-Length") > options_.max_body_bytes &&
+        !(req.method == "POST" && req.path == "/api/v1/volumes")) {
+      send_error(res, library_error(413, req.path));
+      res.set_header("Connection", "close");  // the body is left unread
       return httplib::Server::HandlerResponse::Handled;
     }
     return httplib::Server::HandlerResponse::Unhandled;
@@ -552,6 +561,19 @@ void App::routes() {
     if (r.method == "PATCH") svr.Patch(r.pattern, r.handler);
     if (r.method == "DELETE") svr.Delete(r.pattern, r.handler);
   }
+  // Uploads stream to disk (a content-reader route, dispatched before the table's) and are
+  // checked by loading them like any other volume.
+  auto uploads = std::make_shared<upload::Uploads>(
+      options_.data_root, options_.upload_quota, [this](const std::string& name) {
+        store_.acquire(name);
+        VolumeInfo info = services_.volumes.probe(store_.resolve(name));
+        info.name = name;
+        return volume_json(info);
+      });
+  svr.Post("/api/v1/volumes", [uploads](Req req, Res res, const httplib::ContentReader& body) {
+    uploads->handle(req, res, body);
+  });
+  methods_of["/api/v1/volumes"].insert("POST");
   for (const auto& [pattern, methods] : methods_of) {
     std::string allow;
     for (const auto& m : methods) allow += (allow.empty() ? "" : ", ") + m;

@@ -36,6 +36,7 @@ struct Options {
   std::chrono::milliseconds session_ttl{30 * 60 * 1000};
   std::size_t max_sessions = 64;
   std::size_t max_body_bytes = std::size_t{1} << 20;
+  std::size_t upload_quota = std::size_t{1} << 30;  // bytes of uploads/ in all (0: uploads off)
   std::size_t frame_cache_bytes = std::size_t{64} << 20;
   bool log_requests = true;  // one line per request on stderr
 };

@@ -43,7 +43,8 @@ std::string usage() {
   --memory-budget SIZE   bytes of resident volumes, e.g. 512M, 2G (2G)
   --session-ttl SECONDS  idle time after which a session ends (1800)
   --max-sessions N       open sessions at most; beyond: 503 (64)
-  --max-body SIZE        largest request body (1M)
+  --max-body SIZE        largest request body (1M); uploads are bounded by the quota instead
+  --upload-quota SIZE    bytes that uploaded volumes (DATA-ROOT/uploads) may take in all (1G; 0 = no uploads)
   --frame-cache SIZE     bytes of encoded frames kept (64M)
   --token T              every /api/ call needs "Authorization: Bearer T"
   --cors-origin ORIGIN   answer CORS requests from ORIGIN (off)
@@ -72,6 +73,7 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
          o.max_sessions = static_cast<std::size_t>(number_flag(f, v, 1, 1e6));
        }},
       {"--max-body", [&](auto& f, auto& v) { o.max_body_bytes = bytes_flag(f, v); }},
+      {"--upload-quota", [&](auto& f, auto& v) { o.upload_quota = bytes_flag(f, v); }},
       {"--frame-cache", [&](auto& f, auto& v) { o.frame_cache_bytes = bytes_flag(f, v); }},
       {"--token", [&](auto&, auto& v) { o.token = v; }},
       {"--cors-origin", [&](auto&, auto& v) { o.cors_origin = v; }},

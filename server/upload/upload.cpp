@@ -1,0 +1,278 @@
+// Volume uploads: name hygiene, the quota, streaming to a temporary file, validation by loading.
+// Depends on: cpp-httplib, nlohmann-json, renderer/core (errors).
+#include "server/upload/upload.h"
+
+#include <httplib.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+
+#include "renderer/core/errors.h"
+
+namespace ivie::upload {
+
+namespace fs = std::filesystem;
+
+namespace {
+constexpr const char* kPartial = ".incoming-";  // temporary files; never a cleaned name
+constexpr std::size_t kMaxNameBytes = 200;      // well below NAME_MAX (255) with "-NN" added
+
+std::string mib(std::size_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f MiB", static_cast<double>(bytes) / 1048576.0);
+  return buf;
+}
+
+// True when `s` is well-formed UTF-8 (no overlong forms, surrogates or code points > U+10FFFF)
+// without control characters.
+bool plain_utf8(const std::string& s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c == 0x7f) return false;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    const int n = c >= 0xf0 ? 3 : c >= 0xe0 ? 2 : c >= 0xc2 ? 1 : -1;
+    if (n < 0 || c > 0xf4 || i + static_cast<std::size_t>(n) >= s.size()) return false;
+    std::uint32_t cp = c & (0x3fu >> n);
+    for (int k = 1; k <= n; ++k) {
+      const auto d = static_cast<unsigned char>(s[i + static_cast<std::size_t>(k)]);
+      if ((d & 0xc0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3fu);
+    }
+    const std::uint32_t min = n == 1 ? 0x80 : n == 2 ? 0x800 : 0x10000;
+    if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff) || (cp >= 0x80 && cp < 0xa0))
+      return false;
+    i += static_cast<std::size_t>(n) + 1;
+  }
+  return true;
+}
+
+bool partial(const fs::path& p) { return p.filename().string().rfind(kPartial, 0) == 0; }
+
+// Bytes of the finished files below `dir` (temporary files are counted by reservations).
+std::size_t finished_bytes(const fs::path& dir) {
+  std::size_t n = 0;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    std::error_code e2;
+    if (it->is_regular_file(e2) && !partial(it->path())) n += it->file_size(e2);
+  }
+  return n;
+}
+
+// The loader's message without the store's "volume.path: " prefix: the upload names "file".
+std::string without_field(std::string message) {
+  const std::string prefix = "volume.path: ";
+  if (message.rfind(prefix, 0) == 0) message.erase(0, prefix.size());
+  return message;
+}
+}  // namespace
+
+std::string clean_name(const std::string& raw, const std::string& field) {
+  const auto slash = raw.find_last_of("/\\");
+  const std::string name = slash == std::string::npos ? raw : raw.substr(slash + 1);
+  if (name.empty()) throw field_error(field, "the file needs a name, e.g. cell.tif");
+  if (name.find('\0') != std::string::npos || !plain_utf8(name))
+    throw field_error(field, "a file name must be UTF-8 text without control characters");
+  if (name.front() == '.') throw field_error(field, "a file name must not start with '.'");
+  if (name.size() > kMaxNameBytes)
+    throw field_error(
+        field, "a file name must be at most " + std::to_string(kMaxNameBytes) + " bytes long");
+  return name;
+}
+
+std::string free_name(const std::string& name,
+                      const std::function<bool(const std::string&)>& taken) {
+  const auto dot = name.find('.', 1);
+  const std::string stem = name.substr(0, dot);
+  const std::string ext = dot == std::string::npos ? "" : name.substr(dot);
+  std::string candidate = name;
+  for (int k = 2; taken(candidate); ++k) candidate = stem + "-" + std::to_string(k) + ext;
+  return candidate;
+}
+
+Uploads::Uploads(fs::path data_root, std::size_t quota, Validate validate)
+    : quota_(quota), validate_(std::move(validate)) {
+  if (!data_root.empty()) {
+    std::error_code ec;
+    root_ = fs::weakly_canonical(fs::absolute(data_root), ec);
+  }
+}
+
+fs::path Uploads::folder() const {
+  const fs::path dir = root_ / kFolder;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec)
+    throw std::runtime_error("cannot create the upload folder " + dir.string() + ": " +
+                             ec.message());
+  // A symlinked "uploads" that leads out of the data root would write outside it.
+  const fs::path real = fs::weakly_canonical(dir, ec);
+  if (ec || real.parent_path() != root_)
+    throw UserError("forbidden", "--data-root",
+                    "the server's upload folder leads outside its data root");
+  return real;
+}
+
+std::size_t Uploads::used_locked() const {
+  std::size_t n = root_.empty() ? 0 : finished_bytes(root_ / kFolder);
+  for (const auto& [id, bytes] : reserved_) n += bytes;
+  return n;
+}
+
+std::size_t Uploads::used() const {
+  const std::lock_guard lock(mutex_);
+  return used_locked();
+}
+
+void Uploads::handle(const httplib::Request& req, httplib::Response& res,
+                     const httplib::ContentReader& reader) {
+  // Every refusal still reads the body (as httplib does for bodies over its limit), so the
+  // connection stays usable for the client's next request.
+  std::optional<UserError> error;
+  const auto refuse = [&](UserError e) {
+    if (!error) error = std::move(e);
+  };
+  const bool multipart = req.is_multipart_form_data();
+  auto drain_and_throw = [&]() {
+    // httplib parses a multipart body with the two-callback form only.
+    const auto skip = [](const char*, std::size_t) { return true; };
+    if (multipart)
+      reader([](const httplib::MultipartFormData&) { return true; }, skip);
+    else
+      reader(skip);
+    throw *error;
+  };
+  for (const auto& [key, value] : req.params)
+    if (key != "name")
+      refuse(UserError("bad_query", key, key + ": unknown query parameter (only name)"));
+    else if (req.get_param_value_count("name") > 1)
+      refuse(UserError("bad_query", "name", "name: given more than once"));
+  if (root_.empty())
+    refuse(UserError("forbidden", "--data-root",
+                     "this server has no data folder to store uploads in (start it with "
+                     "--data-root)"));
+  if (quota_ == 0)
+    refuse(UserError("forbidden", "--upload-quota", "uploads are turned off on this server"));
+  std::string name = req.get_param_value("name");
+  if (!multipart && name.empty())
+    refuse(field_error("name", "give the file's name: POST /api/v1/volumes?name=cell.tif"));
+  if (!name.empty() && !error) {
+    try {
+      name = clean_name(name, "name");
+    } catch (const UserError& e) {
+      refuse(e);
+    }
+  }
+  const auto length = req.get_header_value<std::uint64_t>("Content-Length");
+  if (error) drain_and_throw();
+
+  const fs::path dir = folder();
+  std::uint64_t id = 0;
+  std::size_t base = 0;
+  {
+    const std::lock_guard lock(mutex_);
+    base = used_locked();
+    if (length > quota_ - std::min(quota_, base))
+      refuse(UserError("too_large", "file",
+                       "this file (" + mib(length) + ") does not fit in the upload space left (" +
+                           mib(quota_ - std::min(quota_, base)) + " of " + mib(quota_) + ")"));
+    id = next_id_++;
+    reserved_[id] = 0;
+  }
+  // Releases the reservation and removes the temporary file, whatever happens.
+  const fs::path temp = dir / (kPartial + std::to_string(::getpid()) + "-" + std::to_string(id));
+  struct Cleanup {
+    Uploads& u;
+    std::uint64_t id;
+    const fs::path& temp;
+    ~Cleanup() {
+      const std::lock_guard lock(u.mutex_);
+      u.reserved_.erase(id);
+      std::error_code ec;
+      fs::remove(temp, ec);
+    }
+  } cleanup{*this, id, temp};
+  if (error) drain_and_throw();
+
+  std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+  if (!out) throw std::runtime_error("cannot write " + temp.string());
+  std::size_t written = 0;
+  bool in_file = !multipart, file_seen = !multipart;
+  const auto sink = [&](const char* data, std::size_t n) {
+    if (!in_file || error) return true;
+    written += n;
+    {
+      const std::lock_guard lock(mutex_);
+      reserved_[id] = written;
+      if (base + written > quota_)
+        refuse(UserError("too_large", "file",
+                         "this file does not fit in the upload space left (" +
+                             mib(quota_ - std::min(quota_, base)) + " of " + mib(quota_) + ")"));
+    }
+    out.write(data, static_cast<std::streamsize>(n));
+    return true;
+  };
+  bool read = false;
+  if (multipart) {
+    read = reader(
+        [&](const httplib::MultipartFormData& part) {
+          in_file = !part.filename.empty() && !file_seen;
+          if (!part.filename.empty() && file_seen)
+            refuse(field_error("file", "send one file per upload"));
+          if (in_file) {
+            file_seen = true;
+            if (name.empty()) {
+              try {
+                name = clean_name(part.filename, "file");
+              } catch (const UserError& e) {
+                refuse(e);
+              }
+            }
+          }
+          return true;
+        },
+        sink);
+  } else {
+    read = reader(sink);
+  }
+  if (error) throw *error;
+  if (!read) {
+    if (res.status == 413)
+      throw UserError("too_large", "file",
+                      "this file is larger than the server's upload quota (" + mib(quota_) + ")");
+    throw UserError("bad_request", "body", "the upload was cut off or is not valid multipart");
+  }
+  if (!file_seen) throw field_error("file", "the form has no file part");
+  out.close();
+  if (!out) throw std::runtime_error("cannot write " + temp.string() + " (disk full?)");
+  if (written == 0) throw field_error("file", "the file is empty");
+
+  std::string stored;
+  {
+    const std::lock_guard lock(mutex_);
+    if (finished_bytes(dir) + written > quota_)
+      throw UserError("too_large", "file", "this file does not fit in the upload space left");
+    stored = free_name(name, [&](const std::string& n) { return fs::exists(dir / n); });
+    fs::rename(temp, dir / stored);
+  }
+  const std::string volume = std::string(kFolder) + "/" + stored;
+  nlohmann::json entry;
+  try {
+    entry = validate_(volume);
+  } catch (const UserError& e) {
+    std::error_code ec;
+    fs::remove(dir / stored, ec);
+    throw UserError(e.code(), "file", without_field(e.what()));
+  }
+  res.status = 201;
+  res.set_content(entry.dump(), "application/json");
+}
+
+}  // namespace ivie::upload

@@ -1,0 +1,64 @@
+// Volume uploads (POST /api/v1/volumes): a raw body named by ?name= or one multipart file part,
+// streamed into <data root>/uploads/ within a per-server quota, then loaded once to validate.
+// Depends on: cpp-httplib, nlohmann-json, renderer/core (errors).
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace httplib {
+struct Request;
+struct Response;
+class ContentReader;
+}  // namespace httplib
+
+namespace ivie::upload {
+
+// The folder (below the data root) that uploads go to; listed like every other folder.
+inline constexpr const char* kFolder = "uploads";
+
+// Checks a just stored volume ("uploads/NAME") the way every volume is checked, by loading it;
+// returns its listing entry or throws the loader's UserError.
+using Validate = std::function<nlohmann::json(const std::string& name)>;
+
+// The name an upload is stored under: the last component of `raw` (browsers may send a full
+// path), which must be valid UTF-8 without control characters, not start with '.' and be at
+// most 200 bytes. UserError "invalid_field" naming `field` otherwise.
+std::string clean_name(const std::string& raw, const std::string& field);
+
+// `name`, or "stem-2.ext", "stem-3.ext", ... (the extension is everything from the first '.',
+// so "a.ome.tif" becomes "a-2.ome.tif"): the first that `taken` says is free.
+std::string free_name(const std::string& name,
+                      const std::function<bool(const std::string&)>& taken);
+
+class Uploads {
+ public:
+  // `data_root` empty or `quota` 0: every upload is refused (403) with the reason.
+  Uploads(std::filesystem::path data_root, std::size_t quota, Validate validate);
+
+  // The POST handler: 201 with the volume's listing entry; UserError for the client's mistakes
+  // (bad name 400, over the quota 413, unreadable file 400 with the loader's message).
+  void handle(const httplib::Request& req, httplib::Response& res,
+              const httplib::ContentReader& reader);
+  // Bytes the upload folder holds now plus those reserved by uploads in progress.
+  std::size_t used() const;
+  std::size_t quota() const { return quota_; }
+
+ private:
+  std::filesystem::path folder() const;  // creates it; refuses one that leads out of the root
+  std::size_t used_locked() const;
+
+  std::filesystem::path root_;
+  std::size_t quota_;
+  Validate validate_;
+  mutable std::mutex mutex_;                       // guards reserved_ and the choice of final names
+  std::map<std::uint64_t, std::size_t> reserved_;  // bytes written so far per upload in progress
+  std::uint64_t next_id_ = 0;
+};
+
+}  // namespace ivie::upload

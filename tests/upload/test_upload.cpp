@@ -1,0 +1,198 @@
+// Uploads (POST /api/v1/volumes) through a real ivie::http::App on a loopback port with the
+// stand-in volume source of tests/server: names, the quota, validation by loading, listing.
+// Depends on: server/http, server/upload, cpp-httplib, GoogleTest.
+#include <nlohmann/json.hpp>
+
+#include "../server/harness.h"
+#include "server/session/session.h"
+#include "server/upload/upload.h"
+
+using namespace ivie;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kVolume = "FAKE 4 4 4\n";  // a volume to the stand-in source (tests/server)
+
+struct Uploads : ::testing::Test {
+  test::FakeStats stats;
+  fs::path root = fs::temp_directory_path() / ("ivie-upload-test-" + session::random_id());
+  std::unique_ptr<test::Running> server;
+
+  void SetUp() override { fs::create_directories(root); }
+  void TearDown() override {
+    server.reset();
+    fs::remove_all(root);
+  }
+  void start(std::size_t quota = 1 << 20, std::size_t max_body = 1 << 20) {
+    http::Options o;
+    o.data_root = root;
+    o.upload_quota = quota;
+    o.max_body_bytes = max_body;
+    server = std::make_unique<test::Running>(o, test::fake_services(stats));
+  }
+  // The files in uploads/ (temporary ones included: none may be left behind).
+  std::vector<std::string> stored() const {
+    std::vector<std::string> out;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(root / "uploads", ec))
+      out.push_back(e.path().filename().string());
+    std::sort(out.begin(), out.end());
+    return out;
+  }
+  httplib::Result raw(const std::string& query, const std::string& bytes) {
+    auto c = server->client();
+    return c.Post(("/api/v1/volumes" + query).c_str(), bytes, "application/octet-stream");
+  }
+};
+
+json error_of(const httplib::Result& r, int status) {
+  EXPECT_TRUE(r);
+  if (!r) return json::object();
+  EXPECT_EQ(r->status, status) << r->body;
+  return json::parse(r->body)["error"];
+}
+
+TEST(UploadNames, KeepTheLastComponentAndRefuseWhatIsNotPlainText) {
+  EXPECT_EQ(upload::clean_name("cell.tif", "name"), "cell.tif");
+  EXPECT_EQ(upload::clean_name("Zelle_\xc3\xa4 1.ome.tif", "name"), "Zelle_\xc3\xa4 1.ome.tif");
+  EXPECT_EQ(upload::clean_name("C:\\Users\\me\\cell.tif", "name"), "cell.tif");
+  EXPECT_EQ(upload::clean_name("../../etc/passwd", "name"), "passwd");
+  for (const std::string bad :
+       {std::string(""), std::string("a/"), std::string(".."), std::string(".hidden.tif"),
+        std::string("a\0b.tif", 7), std::string("a\x01.tif"), std::string("\xff.tif"),
+        std::string("\xc0\xaf.tif"),      // overlong '/'
+        std::string("\xed\xa0\x80.tif"),  // a UTF-16 surrogate
+        std::string("\xe2\x82.tif"),      // cut off
+        std::string(201, 'a')}) {
+    try {
+      upload::clean_name(bad, "name");
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const UserError& e) {
+      EXPECT_EQ(e.field(), "name");
+    }
+  }
+}
+
+TEST(UploadNames, FreeNameCountsBeforeTheFullExtension) {
+  const std::set<std::string> taken = {"a.ome.tif", "a-2.ome.tif", "raw"};
+  const auto is_taken = [&](const std::string& n) { return taken.count(n) > 0; };
+  EXPECT_EQ(upload::free_name("a.ome.tif", is_taken), "a-3.ome.tif");
+  EXPECT_EQ(upload::free_name("raw", is_taken), "raw-2");
+  EXPECT_EQ(upload::free_name("new.tif", is_taken), "new.tif");
+}
+
+TEST_F(Uploads, RawBodyIsStoredListedAndRenderable) {
+  start();
+  auto r = raw("?name=cell.fake", kVolume);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const json entry = json::parse(r->body);
+  EXPECT_EQ(entry["name"], "uploads/cell.fake");
+  EXPECT_EQ(entry["dims"], json({4, 4, 4}));
+  EXPECT_EQ(stored(), std::vector<std::string>{"cell.fake"});
+  auto c = server->client();
+  auto list = json::parse(c.Get("/api/v1/volumes")->body)["volumes"];
+  EXPECT_TRUE(std::any_of(list.begin(), list.end(),
+                          [](const json& v) { return v["name"] == "uploads/cell.fake"; }));
+  const json scene = {{"volume", {{"path", "uploads/cell.fake"}}},
+                      {"image", {{"width", 32}, {"height", 32}}}};
+  auto s = c.Post("/api/v1/sessions", scene.dump(), "application/json");
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->status, 201) << s->body;
+  // The same name again is stored beside it, not over it (a session may be showing the first).
+  r = raw("?name=cell.fake", kVolume);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(json::parse(r->body)["name"], "uploads/cell-2.fake");
+}
+
+TEST_F(Uploads, MultipartFilePartIsStoredUnderItsFileName) {
+  start();
+  auto c = server->client();
+  httplib::MultipartFormDataItems items = {{"note", "ignored", "", ""},
+                                           {"file", kVolume, "C:\\data\\stack.fake", ""}};
+  auto r = c.Post("/api/v1/volumes", items);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  EXPECT_EQ(json::parse(r->body)["name"], "uploads/stack.fake");
+  EXPECT_EQ(stored(), std::vector<std::string>{"stack.fake"});
+  httplib::MultipartFormDataItems two = {{"file", kVolume, "a.fake", ""},
+                                         {"file", kVolume, "b.fake", ""}};
+  EXPECT_EQ(error_of(c.Post("/api/v1/volumes", two), 400)["field"], "file");
+  httplib::MultipartFormDataItems none = {{"note", "x", "", ""}};
+  EXPECT_EQ(error_of(c.Post("/api/v1/volumes", none), 400)["field"], "file");
+  EXPECT_EQ(stored(), std::vector<std::string>{"stack.fake"});
+}
+
+TEST_F(Uploads, UnreadableFileIsRefusedWithTheLoadersMessageAndDeleted) {
+  start();
+  const json e = error_of(raw("?name=notes.tif", "just some text, not a volume"), 400);
+  EXPECT_EQ(e["code"], "bad_file");
+  EXPECT_EQ(e["field"], "file");
+  const std::string message = e["message"];
+  EXPECT_NE(message.find("'uploads/notes.tif'"), std::string::npos) << message;
+  EXPECT_NE(message.find("not a fake volume"), std::string::npos) << message;
+  EXPECT_EQ(message.find(root.string()), std::string::npos) << "names the server's folders";
+  EXPECT_EQ(stored(), std::vector<std::string>{});
+  EXPECT_EQ(error_of(raw("?name=empty.fake", ""), 400)["field"], "file");
+}
+
+TEST_F(Uploads, NamesNeverLeaveTheFolder) {
+  start();
+  auto r = raw("?name=..%2F..%2Fescape.fake", kVolume);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  EXPECT_EQ(json::parse(r->body)["name"], "uploads/escape.fake");
+  EXPECT_FALSE(fs::exists(root / "escape.fake"));
+  EXPECT_FALSE(fs::exists(root.parent_path() / "escape.fake"));
+  EXPECT_EQ(error_of(raw("?name=a%00b.fake", kVolume), 400)["field"], "name");
+  EXPECT_EQ(error_of(raw("?name=%FF.fake", kVolume), 400)["field"], "name");
+  EXPECT_EQ(error_of(raw("?name=.profile", kVolume), 400)["field"], "name");
+  EXPECT_EQ(error_of(raw("", kVolume), 400)["field"], "name");
+  EXPECT_EQ(error_of(raw("?name=a.fake&x=1", kVolume), 400)["field"], "x");
+  EXPECT_EQ(stored(), std::vector<std::string>{"escape.fake"});
+}
+
+TEST_F(Uploads, QuotaCountsStoredFilesAndRefusesWhatDoesNotFit) {
+  start(/*quota=*/2 * kVolume.size() + 4);
+  ASSERT_EQ(raw("?name=a.fake", kVolume)->status, 201);
+  ASSERT_EQ(raw("?name=b.fake", kVolume)->status, 201);
+  // The third does not fit the space left (4 bytes); the connection stays usable after it.
+  auto c = server->client();
+  c.set_keep_alive(true);
+  const json e = error_of(c.Post("/api/v1/volumes?name=c.fake", kVolume, "text/plain"), 413);
+  EXPECT_EQ(e["code"], "too_large");
+  EXPECT_EQ(e["field"], "file");
+  auto again = c.Get("/healthz");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 200);
+  // Larger than the whole quota: httplib's own body limit answers, in the same words.
+  EXPECT_EQ(error_of(raw("?name=big.fake", std::string(1000, 'x')), 413)["field"], "file");
+  EXPECT_EQ(stored(), (std::vector<std::string>{"a.fake", "b.fake"}));
+}
+
+TEST_F(Uploads, OtherBodiesKeepTheirSmallerLimit) {
+  start(/*quota=*/1 << 20, /*max_body=*/1024);
+  // A scene body of 2 KiB is over --max-body, an upload of 2 KiB is not.
+  const json scene = {{"image", {{"width", 32}, {"height", 32}}},
+                      {"volume", {{"path", "demo"}}},
+                      {"padding", std::string(2048, ' ')}};
+  auto c = server->client();
+  EXPECT_EQ(error_of(c.Post("/api/v1/sessions", scene.dump(), "application/json"), 413)["code"],
+            "too_large");
+  auto r = raw("?name=padded.fake", kVolume + std::string(2048, ' '));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 201) << r->body;
+}
+
+TEST_F(Uploads, TurnedOffWithoutQuotaOrDataRoot) {
+  start(/*quota=*/0);
+  EXPECT_EQ(error_of(raw("?name=a.fake", kVolume), 403)["field"], "--upload-quota");
+  server.reset();
+  http::Options o;
+  server = std::make_unique<test::Running>(o, test::fake_services(stats));
+  EXPECT_EQ(error_of(raw("?name=a.fake", kVolume), 403)["field"], "--data-root");
+}
+
+}  // namespace
