@@ -253,14 +253,19 @@ ChannelTables make_tables(const ChannelView& ch, const RenderParams& p, int n) {
 void require_supported(std::string_view method, const RenderParams& p) {
   // raycast: the whole model through renderer/sample/glsl (its own limits: glsl::check_channels,
   // kMaxPlanes, 8 surfaces).
-  const bool all = method == "reference" || method == "shearwarp" || method == "raycast";
+  const bool all = method == "reference" || method == "raycast";
   if (all) return;
   const std::string m(method);
   auto fail = [&](const std::string& field, const std::string& what) {
     throw UserError("unsupported", field,
                     field + ": method " + m + " does not render " + what +
-                        " yet; use render.method raycast, shearwarp or reference");
+                        " yet (docs/sample.md lists what each method renders)");
   };
+  if (method == "shearwarp") {
+    // Everything but isosurface mode (its planes would need each pixel's previous sample).
+    if (p.mode == Mode::isosurface) fail("render.mode", "mode isosurface");
+    return;
+  }
   if (method == "slices3d") {
     // Planes at fixed depths find no crossings; projections keep two channels per target.
     if (p.mode == Mode::isosurface) fail("render.mode", "mode isosurface");

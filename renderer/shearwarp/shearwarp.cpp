@@ -8,9 +8,11 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <thread>
 
 #include "renderer/core/clock.h"
+#include "renderer/sample/sample.h"
 #include "renderer/shearwarp/classify.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/skip.h"
@@ -73,8 +75,8 @@ struct Frame {
   const float* gradient = nullptr;
   const float* rgba = nullptr;
   float g_threshold = 0, g_inv_scale = 0;
-  float threshold = 1.0f;                 // early termination (> 1: never)
-  std::vector<float>* image = nullptr;    // intermediate RGBA (mip: max value, -, -, hit)
+  float threshold = 1.0f;               // early termination (> 1: never)
+  std::vector<float>* image = nullptr;  // intermediate RGBA (mip: max value, -, -, hit)
 };
 
 // Bilinear (tw = 0) or trilinear sample values of slice rows along one intermediate row.
@@ -84,8 +86,8 @@ struct Rows {
   const T* r01;  // slice k, row j + 1 (or j at the last row)
   const T* r10;  // slice k + 1, row j (trilinear only)
   const T* r11;
-  int di;        // 1, or 0 when the slice has one column
-  int imax;      // last valid cell index
+  int di;    // 1, or 0 when the slice has one column
+  int imax;  // last valid cell index
   float tv, tw;
 };
 
@@ -96,7 +98,9 @@ void sample_row(const Rows<T>& r, float au, float bu, int x0, int x1, float* out
     const int i = std::clamp(static_cast<int>(is), 0, r.imax);
     const float t = std::clamp(is - static_cast<float>(i), 0.0f, 1.0f);
     auto lerp = [](float a, float b, float f) { return a + f * (b - a); };
-    auto row = [&](const T* p) { return lerp(static_cast<float>(p[i]), static_cast<float>(p[i + r.di]), t); };
+    auto row = [&](const T* p) {
+      return lerp(static_cast<float>(p[i]), static_cast<float>(p[i + r.di]), t);
+    };
     float v = lerp(row(r.r00), row(r.r01), r.tv);
     if constexpr (Trilinear) v = lerp(v, lerp(row(r.r10), row(r.r11), r.tv), r.tw);
     out[x - x0] = v;
@@ -122,8 +126,10 @@ void sample_row_unit(const Rows<T>& r, float au, int x0, int x1, float* out) {
     float v = lerp(lerp(static_cast<float>(a[x]), static_cast<float>(a[x + 1]), t),
                    lerp(static_cast<float>(b[x]), static_cast<float>(b[x + 1]), t), tv);
     if constexpr (Trilinear)
-      v = lerp(v, lerp(lerp(static_cast<float>(c[x]), static_cast<float>(c[x + 1]), t),
-                       lerp(static_cast<float>(d[x]), static_cast<float>(d[x + 1]), t), tv), tw);
+      v = lerp(v,
+               lerp(lerp(static_cast<float>(c[x]), static_cast<float>(c[x + 1]), t),
+                    lerp(static_cast<float>(d[x]), static_cast<float>(d[x + 1]), t), tv),
+               tw);
     o[x] = v;
   }
   sample_row<T, Trilinear>(r, au, 1.0f, xe, x1, out + (xe - x0));
@@ -131,7 +137,8 @@ void sample_row_unit(const Rows<T>& r, float au, int x0, int x1, float* out) {
 
 // The sample rows of slice k, row j of a permuted volume (nu x nv per slice).
 template <class T>
-Rows<T> rows_at(const T* data, const Plane& pl, std::int64_t j, std::int64_t nu, std::int64_t nv, float tv) {
+Rows<T> rows_at(const T* data, const Plane& pl, std::int64_t j, std::int64_t nu, std::int64_t nv,
+                float tv) {
   Rows<T> rows;
   rows.r00 = data + (pl.k * nv + j) * nu;
   rows.r01 = rows.r00 + (nv > 1 ? nu : 0);
@@ -149,8 +156,10 @@ template <class T>
 void sample_span(const Rows<T>& rows, const Plane& pl, bool unit_step, int x0, int x1, float* out) {
   const auto au = static_cast<float>(pl.au), bu = static_cast<float>(pl.bu);
   if (unit_step) {
-    if (pl.tw > 0) sample_row_unit<T, true>(rows, au, x0, x1, out);
-    else sample_row_unit<T, false>(rows, au, x0, x1, out);
+    if (pl.tw > 0)
+      sample_row_unit<T, true>(rows, au, x0, x1, out);
+    else
+      sample_row_unit<T, false>(rows, au, x0, x1, out);
   } else if (pl.tw > 0) {
     sample_row<T, true>(rows, au, bu, x0, x1, out);
   } else {
@@ -170,7 +179,8 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
   const std::int64_t nu = v.n[0], nv = v.n[1];
   const int w = v.width;
   std::vector<float>& img = *f.image;
-  std::vector<std::vector<Span>> active(static_cast<std::size_t>(y1 - y0), std::vector<Span>{{0, w}});
+  std::vector<std::vector<Span>> active(static_cast<std::size_t>(y1 - y0),
+                                        std::vector<Span>{{0, w}});
   // Per row, the pixels composited since the spans were last refreshed: only they can have
   // turned opaque, so only they are rescanned.
   std::vector<Span> dirty(static_cast<std::size_t>(y1 - y0), Span{w, 0});
@@ -182,11 +192,13 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
     kappa.resize(static_cast<std::size_t>((y1 - y0) * w));
     for (int y = y0; y < y1; ++y)
       for (int x = 0; x < w; ++x)
-        kappa[static_cast<std::size_t>((y - y0) * w + x)] = static_cast<float>(v.length_per_w(x, y));
+        kappa[static_cast<std::size_t>((y - y0) * w + x)] =
+            static_cast<float>(v.length_per_w(x, y));
   }
   const float qs = static_cast<float>(f.q.scale), qo = static_cast<float>(0.5 - f.q.lo * f.q.scale);
   const int nmax = f.q.n - 1;
-  const std::int64_t nb = std::max<std::int64_t>(1, (nu - 1 + shearwarp::kBlock - 1) / shearwarp::kBlock);
+  const std::int64_t nb =
+      std::max<std::int64_t>(1, (nu - 1 + shearwarp::kBlock - 1) / shearwarp::kBlock);
   std::int64_t samples = 0;
   std::vector<Span> segs;
 
@@ -201,7 +213,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
       const double js = pl.av + y * pl.bv;
       if (js < v.lo[1] - kPixelSlack || js > v.hi[1] + kPixelSlack) continue;
       const auto j = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(js)), 0,
-                                               std::max<std::int64_t>(nv - 2, 0));
+                                              std::max<std::int64_t>(nv - 2, 0));
       const auto tv = static_cast<float>(std::clamp(js - static_cast<double>(j), 0.0, 1.0));
       const Rows<T> rows = rows_at(data, pl, j, nu, nv, tv);
 
@@ -210,9 +222,12 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
       if (v.cut_active) {
         const double alpha = v.cut.x * pl.au + v.cut.y * js + v.cut.z * pl.w + v.cut0;
         const double beta = v.cut.x * pl.bu;
-        if (beta > 0) cx0 = std::max(cx0, std::ceil(-alpha / beta));
-        else if (beta < 0) cx1 = std::min(cx1, std::floor(-alpha / beta) + 1);
-        else if (alpha < 0) continue;
+        if (beta > 0)
+          cx0 = std::max(cx0, std::ceil(-alpha / beta));
+        else if (beta < 0)
+          cx1 = std::min(cx1, std::floor(-alpha / beta) + 1);
+        else if (alpha < 0)
+          continue;
       }
       // ...and the runs of blocks that can be visible.
       segs.clear();
@@ -252,17 +267,20 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
             px[3] = 1.0f;
           }
         } else if (f.gradient) {
-          sample_span(rows_at(f.gradient, pl, j, nu, nv, tv), pl, unit_step, s.x0, s.x1, gvals.data());
+          sample_span(rows_at(f.gradient, pl, j, nu, nv, tv), pl, unit_step, s.x0, s.x1,
+                      gvals.data());
           const float* kap = kappa.data() + static_cast<std::size_t>((y - y0) * w);
           const auto thick = static_cast<float>(pl.thickness);
           for (int x = s.x0; x < s.x1; ++x) {
             const auto i = static_cast<std::size_t>(x - s.x0);
             const float* e = f.rgba + 4 * table_index(vals[i], qs, qo, nmax);
             const float g = gvals[i] - f.g_threshold;
-            const float b = f.g_inv_scale > 0 ? std::clamp(g * f.g_inv_scale, 0.0f, 1.0f) : (g > 0 ? 1.0f : 0.0f);
+            const float b = f.g_inv_scale > 0 ? std::clamp(g * f.g_inv_scale, 0.0f, 1.0f)
+                                              : (g > 0 ? 1.0f : 0.0f);
             const float a0 = e[3] * b;
             if (!(a0 > 0.0f)) continue;
-            const float a = a0 >= 1.0f ? 1.0f : 1.0f - std::exp2(kap[x] * thick * std::log2(1.0f - a0));
+            const float a =
+                a0 >= 1.0f ? 1.0f : 1.0f - std::exp2(kap[x] * thick * std::log2(1.0f - a0));
             float* px = irow + 4 * x;
             const float wgt = (1.0f - px[3]) * a;
             px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
@@ -271,7 +289,8 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
           const float* kap = kappa.data() + static_cast<std::size_t>((y - y0) * w);
           const auto thick = static_cast<float>(pl.thickness);
           for (int x = s.x0; x < s.x1; ++x) {
-            const float* e = f.log_rgba + 4 * table_index(vals[static_cast<std::size_t>(x - s.x0)], qs, qo, nmax);
+            const float* e = f.log_rgba + 4 * table_index(vals[static_cast<std::size_t>(x - s.x0)],
+                                                          qs, qo, nmax);
             if (e[3] == 0.0f) continue;
             const float a = 1.0f - std::exp2(kap[x] * thick * e[3]);
             float* px = irow + 4 * x;
@@ -281,7 +300,8 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
         } else {
           const float* table = f.plane_table[m];
           for (int x = s.x0; x < s.x1; ++x) {
-            const float* e = table + 4 * table_index(vals[static_cast<std::size_t>(x - s.x0)], qs, qo, nmax);
+            const float* e =
+                table + 4 * table_index(vals[static_cast<std::size_t>(x - s.x0)], qs, qo, nmax);
             float* px = irow + 4 * x;
             const float wgt = (1.0f - px[3]) * e[3];
             px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
@@ -296,11 +316,14 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
         Span& d = dirty[static_cast<std::size_t>(y - y0)];
         if (d.x1 <= d.x0) continue;
         std::vector<Span>& act = active[static_cast<std::size_t>(y - y0)];
-        const float* irow = img.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 4;
+        const float* irow =
+            img.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 4;
         std::vector<Span> next;
         auto keep = [&](int x0, int x1) {
-          if (!next.empty() && next.back().x1 == x0) next.back().x1 = x1;
-          else next.push_back({x0, x1});
+          if (!next.empty() && next.back().x1 == x0)
+            next.back().x1 = x1;
+          else
+            next.push_back({x0, x1});
         };
         for (const Span& s : act) {
           if (s.x1 <= d.x0 || s.x0 >= d.x1) {
@@ -320,6 +343,124 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
         }
         act = std::move(next);
         d = {w, 0};
+      }
+    }
+  }
+  return samples;
+}
+
+// The general path (several channels, shading, clipping, minip, average): every sample through
+// renderer/sample, on float copies of the channels in the axis' order. Slower than the tabled
+// single-channel loops above, which stay the path of plain scenes.
+struct General {
+  const View* view = nullptr;
+  const RenderParams* p = nullptr;
+  std::vector<const float*> data;  // per channel, permuted float samples
+  std::vector<const sample::ChannelTables*> tables;
+  std::vector<const PointMap*> point_maps;
+  const float* gradient = nullptr;  // boundary mode
+  double boundary_scale = 0;
+  float threshold = 1.0f;  // early termination (> 1: never)
+  // Composite: one RGBA image; projections: per channel (value, length, -, hit).
+  std::vector<std::vector<float>>* images = nullptr;
+};
+
+// Trilinear sample of permuted float data at permuted voxel coordinates q, clamped to the grid.
+float trilinear(const float* d, const std::array<std::int64_t, 3>& n, const glm::dvec3& q) {
+  std::int64_t i0[3], step[3];
+  float t[3];
+  const std::int64_t stride[3] = {1, n[0], n[0] * n[1]};
+  for (int a = 0; a < 3; ++a) {
+    const double x = std::clamp(q[a], 0.0, static_cast<double>(n[static_cast<std::size_t>(a)] - 1));
+    i0[a] = std::min(static_cast<std::int64_t>(x),
+                     std::max<std::int64_t>(n[static_cast<std::size_t>(a)] - 2, 0));
+    t[a] = static_cast<float>(x - static_cast<double>(i0[a]));
+    step[a] = n[static_cast<std::size_t>(a)] > 1 ? stride[a] : 0;
+  }
+  const float* c = d + i0[0] + i0[1] * stride[1] + i0[2] * stride[2];
+  auto lerp = [](float a, float b, float f) { return a + f * (b - a); };
+  auto row = [&](const float* r) { return lerp(r[0], r[step[0]], t[0]); };
+  auto plane = [&](const float* r) { return lerp(row(r), row(r + step[1]), t[1]); };
+  return lerp(plane(c), plane(c + step[2]), t[2]);
+}
+
+// Composites (or projects) one band of intermediate rows through every plane, front to back.
+std::int64_t general_band(const General& g, int y0, int y1) {
+  const View& v = *g.view;
+  const RenderParams& p = *g.p;
+  const int w = v.width;
+  const std::size_t nc = g.data.size();
+  const bool project = sample::is_projection(p.mode);
+  std::int64_t samples = 0;
+  for (const Plane& pl : v.planes) {
+    for (int y = y0; y < y1; ++y) {
+      const double js = pl.av + y * pl.bv;
+      if (js < v.lo[1] - kPixelSlack || js > v.hi[1] + kPixelSlack) continue;
+      const int xa =
+          static_cast<int>(std::max(0.0, std::ceil((v.lo[0] - pl.au) / pl.bu - kPixelSlack)));
+      const int xb = static_cast<int>(
+          std::min<double>(w, std::floor((v.hi[0] - pl.au) / pl.bu + kPixelSlack) + 1));
+      for (int x = xa; x < xb; ++x) {
+        const std::size_t px =
+            static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+        float* out = (*g.images)[0].data() + 4 * px;
+        if (!project && out[3] >= g.threshold) continue;
+        const glm::dvec3 q(pl.au + x * pl.bu, js, pl.w);
+        if (v.cut_active && glm::dot(q, v.cut) + v.cut0 < 0) continue;
+        glm::dvec3 world;
+        for (int a = 0; a < 3; ++a)
+          world[v.perm[static_cast<std::size_t>(a)]] = q[a] * v.s[static_cast<std::size_t>(a)];
+        if (!p.clip.keeps(world)) continue;
+        ++samples;
+        const double d = v.length_per_w(x, y) * pl.thickness;  // unit distances
+        if (project) {
+          for (std::size_t c = 0; c < nc; ++c) {
+            const double m = (*g.point_maps[c])(trilinear(g.data[c], v.n, q));
+            if (std::isnan(m)) continue;
+            float* acc = (*g.images)[c].data() + 4 * px;
+            if (p.mode == Mode::average)
+              acc[0] += static_cast<float>(m * d), acc[1] += static_cast<float>(d);
+            else if (acc[3] == 0)
+              acc[0] = static_cast<float>(m);
+            else
+              acc[0] = p.mode == Mode::minip ? std::min(acc[0], static_cast<float>(m))
+                                             : std::max(acc[0], static_cast<float>(m));
+            acc[3] = 1.0f;
+          }
+          continue;
+        }
+        sample::Mixer mix;
+        for (std::size_t c = 0; c < nc; ++c) {
+          glm::dvec4 e(g.tables[c]->classified.rgba(trilinear(g.data[c], v.n, q)));
+          if (g.gradient) {
+            const double gm = trilinear(g.gradient, v.n, q) - p.boundary.threshold;
+            e.a *= g.boundary_scale > 0 ? std::clamp(gm / g.boundary_scale, 0.0, 1.0)
+                                        : (gm > 0 ? 1.0 : 0.0);
+          }
+          if (!(e.a > 0)) continue;
+          glm::dvec3 rgb(e);
+          if (p.shading.enabled) {
+            // The reference's gradient: central differences of point_map(trilinear) one voxel
+            // either side along each axis, physical units.
+            glm::dvec3 grad;
+            for (int a = 0; a < 3; ++a) {
+              glm::dvec3 dq(0.0);
+              dq[a] = 1.0;
+              const double f1 = (*g.point_maps[c])(trilinear(g.data[c], v.n, q + dq));
+              const double f0 = (*g.point_maps[c])(trilinear(g.data[c], v.n, q - dq));
+              grad[v.perm[static_cast<std::size_t>(a)]] =
+                  (f1 - f0) / (2.0 * v.s[static_cast<std::size_t>(a)]);
+            }
+            rgb = sample::shade(rgb, grad, sample::to_eye(p.camera, world), p.shading,
+                                g.tables[c]->gradient_floor);
+          }
+          mix.add(rgb, corrected_opacity(e.a, d));
+        }
+        const glm::dvec4 m = mix.result();
+        if (!(m.a > 0)) continue;
+        const auto wgt = static_cast<float>((1.0 - out[3]) * m.a);
+        out[0] += wgt * static_cast<float>(m.r), out[1] += wgt * static_cast<float>(m.g);
+        out[2] += wgt * static_cast<float>(m.b), out[3] += wgt;
       }
     }
   }
@@ -359,7 +500,8 @@ Homography warp_homography(const View& v) {
 // The bilinear sample of the intermediate image for output pixel (x, y); false outside it (the
 // background exactly, as the reference's rays that miss the box: blending with zero there would
 // smear face-on edges).
-bool warp_fetch(const std::vector<float>& img, int w, int h, const Homography& m, int x, int y, float out[4]) {
+bool warp_fetch(const std::vector<float>& img, int w, int h, const Homography& m, int x, int y,
+                float out[4]) {
   const glm::dvec3 q(x, y, 1.0);
   const double den = glm::dot(m.d, q);
   if (!(den > 0)) return false;
@@ -370,7 +512,9 @@ bool warp_fetch(const std::vector<float>& img, int w, int h, const Homography& m
   const int dx = w > 1 ? 4 : 0;
   const std::size_t dy = h > 1 ? static_cast<std::size_t>(w) * 4 : 0;
   const auto tx = static_cast<float>(xi - x0), ty = static_cast<float>(yi - y0);
-  const float* p = img.data() + (static_cast<std::size_t>(y0) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x0)) * 4;
+  const float* p = img.data() + (static_cast<std::size_t>(y0) * static_cast<std::size_t>(w) +
+                                 static_cast<std::size_t>(x0)) *
+                                    4;
   for (int k = 0; k < 4; ++k) {
     const float top = p[k] + tx * (p[k + dx] - p[k]);
     const float bot = p[k + dy] + tx * (p[k + dy + dx] - p[k + dy]);
@@ -379,10 +523,31 @@ bool warp_fetch(const std::vector<float>& img, int w, int h, const Homography& m
   return true;
 }
 
+// Fills `out` with pixel(h, x, y) (linear RGB, then to bytes) on `threads` threads: the warp
+// shared by both paths.
+template <class F>
+void warp_image(const View& view, int threads, Image& out, F&& pixel);
+
 // round(clamp(v, 0, 1) * 255) (to_byte() without its double and lround).
 std::uint8_t fast_byte(float v) {
   if (!(v > 0.0f)) return 0;
   return static_cast<std::uint8_t>(std::min(v, 1.0f) * 255.0f + 0.5f);
+}
+
+template <class F>
+void warp_image(const View& view, int threads, Image& out, F&& pixel) {
+  const Homography h = warp_homography(view);
+  std::atomic<int> next_row{0};
+  on_threads(threads, [&](int) {
+    for (int y = next_row++; y < out.height; y = next_row++) {
+      std::uint8_t* o = out.pixel(0, y);
+      for (int x = 0; x < out.width; ++x, o += 4) {
+        const glm::vec3 rgb = pixel(h, x, y);
+        for (int k = 0; k < 3; ++k) o[k] = fast_byte(rgb[k]);
+        o[3] = 255;
+      }
+    }
+  });
 }
 
 }  // namespace
@@ -409,7 +574,10 @@ struct ShearWarpRenderer::Cache {
   IsoParams iso;
   Table table;
   std::vector<std::pair<double, std::vector<float>>> corrected;  // by ray length per sample
-  std::vector<float> image;  // the intermediate image
+  std::vector<float> image;                                      // the intermediate image
+  // The general path: float copies of channels in each axis' order, by field id; its images.
+  std::map<std::pair<std::uint64_t, int>, std::vector<float>> floats;
+  std::vector<std::vector<float>> general_images;
 };
 
 ShearWarpRenderer::ShearWarpRenderer(ShearWarpOptions options)
@@ -419,26 +587,50 @@ ShearWarpRenderer::ShearWarpRenderer(ShearWarpRenderer&&) noexcept = default;
 ShearWarpRenderer& ShearWarpRenderer::operator=(ShearWarpRenderer&&) noexcept = default;
 
 std::string ShearWarpRenderer::device() const {
-  const int t = options_.threads > 0 ? options_.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int t = options_.threads > 0
+                    ? options_.threads
+                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   return "CPU (" + std::to_string(t) + " threads)";
 }
 
+bool ShearWarpRenderer::needs_general(const RenderParams& p) {
+  return p.channels.size() > 1 || p.shading.enabled || p.clip.active() || p.mode == Mode::minip ||
+         p.mode == Mode::average;
+}
+
 RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderParams& p) {
+  if (p.channels.size() == 1 && !needs_general(p)) {
+    // One channel given through `channels`: the plain loops with its map and point map.
+    RenderParams one = p;
+    one.colormap = p.channels[0].colormap;
+    one.point_map = p.channels[0].point_map;
+    one.channels.clear();
+    RenderInput in = input;
+    in.field = input.channels.at(0);
+    in.channels.clear();
+    return render(in, one);
+  }
   const auto start = Clock::now();
   assert(input.field && input.field->voxel_count() > 0 && "ShearWarpRenderer::render(): no field");
   assert(p.width > 0 && p.height > 0 && "ShearWarpRenderer::render(): empty image");
-  assert(options_.table_size >= 2 && options_.table_size <= 65536 && "ShearWarpRenderer::render(): table size");
-  assert((p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
-         "ShearWarpRenderer::render(): boundary mode needs a gradient of the field's dims");
+  assert(options_.table_size >= 2 && options_.table_size <= 65536 &&
+         "ShearWarpRenderer::render(): table size");
+  assert(
+      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
+      "ShearWarpRenderer::render(): boundary mode needs a gradient of the field's dims");
   const Field& field = *input.field;
-  const int threads = options_.threads > 0 ? options_.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = options_.threads > 0
+                          ? options_.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   stats_ = {};
 
-  const View view = shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices, options_.oversample, options_.plane_factor);
+  const View view = shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices,
+                                           options_.oversample, options_.plane_factor);
   stats_.axis = view.axis;
   stats_.planes = static_cast<int>(view.planes.size());
   stats_.intermediate_width = view.width;
   stats_.intermediate_height = view.height;
+  if (needs_general(p)) return render_general(input, p, view, threads, start);
 
   // Classification table: rebuilt only when what it depends on changes.
   const auto prep = Clock::now();
@@ -454,7 +646,8 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
 
   // The intermediate image lives in the cache: a fresh allocation each frame costs page faults.
   std::vector<float>& img = c.image;
-  img.assign(static_cast<std::size_t>(view.width) * static_cast<std::size_t>(view.height) * 4, 0.0f);
+  img.assign(static_cast<std::size_t>(view.width) * static_cast<std::size_t>(view.height) * 4,
+             0.0f);
   if (!view.planes.empty()) {
     // Samples in the axis' order, and the runs under this classification (cached).
     Cache::Axis& ax = c.axes[view.axis];
@@ -463,8 +656,9 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       ax.field_id = field.id;
       if (view.axis != 2) ax.permuted = shearwarp::permute_samples(field, view.perm);
     }
-    const std::span<const std::byte> samples = view.axis == 2 ? std::span<const std::byte>(field.bytes)
-                                                              : std::span<const std::byte>(ax.permuted);
+    const std::span<const std::byte> samples = view.axis == 2
+                                                   ? std::span<const std::byte>(field.bytes)
+                                                   : std::span<const std::byte>(ax.permuted);
     const bool skip = options_.skip_empty && p.mode != Mode::mip;
     if (skip) {
       if (ax.ranges_n != q.n) {
@@ -484,7 +678,9 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     f.runs = skip ? &ax.runs : nullptr;
     f.q = q;
     f.mode = p.mode;
-    f.threshold = options_.early_termination && p.mode != Mode::mip ? static_cast<float>(options_.opacity_threshold) : 2.0f;
+    f.threshold = options_.early_termination && p.mode != Mode::mip
+                      ? static_cast<float>(options_.opacity_threshold)
+                      : 2.0f;
     f.image = &img;
     std::vector<float> logs;
     if (p.mode == Mode::mip) {
@@ -496,7 +692,8 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
         ax.gradient_id = g.id;
       }
       // The reference's factor: scale 0 means (max gradient - threshold); <= 0 there: a step.
-      const double scale = p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
+      const double scale =
+          p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
       f.gradient = ax.gradient.data();
       f.rgba = c.table.rgba.data();
       f.g_threshold = static_cast<float>(p.boundary.threshold);
@@ -511,14 +708,18 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       if (c.corrected.size() > 16) c.corrected.clear();
       for (const Plane& pl : view.planes) {
         const double k = pl.thickness * kappa;
-        auto it = std::find_if(c.corrected.begin(), c.corrected.end(), [&](const auto& e) { return e.first == k; });
-        if (it == c.corrected.end()) it = c.corrected.insert(c.corrected.end(), {k, corrected_table(c.table, k)});
+        auto it = std::find_if(c.corrected.begin(), c.corrected.end(),
+                               [&](const auto& e) { return e.first == k; });
+        if (it == c.corrected.end())
+          it = c.corrected.insert(c.corrected.end(), {k, corrected_table(c.table, k)});
         f.plane_table.push_back(nullptr);
       }
       // Pointers only once the cache stops growing.
       for (std::size_t m = 0; m < view.planes.size(); ++m) {
         const double k = view.planes[m].thickness * kappa;
-        f.plane_table[m] = std::find_if(c.corrected.begin(), c.corrected.end(), [&](const auto& e) { return e.first == k; })->second.data();
+        f.plane_table[m] = std::find_if(c.corrected.begin(), c.corrected.end(), [&](const auto& e) {
+                             return e.first == k;
+                           })->second.data();
       }
     }
 
@@ -530,9 +731,15 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
         const int y0 = band * kBandRows, y1 = std::min(view.height, y0 + kBandRows);
         std::int64_t n = 0;
         switch (field.type) {
-          case SampleType::uint8: n = composite_band(f, reinterpret_cast<const std::uint8_t*>(samples.data()), y0, y1); break;
-          case SampleType::uint16: n = composite_band(f, reinterpret_cast<const std::uint16_t*>(samples.data()), y0, y1); break;
-          case SampleType::float32: n = composite_band(f, reinterpret_cast<const float*>(samples.data()), y0, y1); break;
+          case SampleType::uint8:
+            n = composite_band(f, reinterpret_cast<const std::uint8_t*>(samples.data()), y0, y1);
+            break;
+          case SampleType::uint16:
+            n = composite_band(f, reinterpret_cast<const std::uint16_t*>(samples.data()), y0, y1);
+            break;
+          case SampleType::float32:
+            n = composite_band(f, reinterpret_cast<const float*>(samples.data()), y0, y1);
+            break;
         }
         counts[static_cast<std::size_t>(t)] += n;
       }
@@ -549,30 +756,100 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   RenderResult result;
   result.image = Image(p.width, p.height);
   result.slices = stats_.planes;
-  const Homography h = warp_homography(view);
-  std::atomic<int> next_row{0};
   const auto bg = glm::vec3(p.background);
-  on_threads(threads, [&](int) {
-    for (int y = next_row++; y < p.height; y = next_row++) {
-      std::uint8_t* out = result.image.pixel(0, y);
-      for (int x = 0; x < p.width; ++x, out += 4) {
-        glm::vec3 rgb = bg;
-        float s[4];
-        if (view.width > 0 && warp_fetch(img, view.width, view.height, h, x, y, s)) {
-          if (p.mode == Mode::mip) {
-            if (s[3] > 0) {
-              const glm::dvec4 col = p.colormap.at(s[0] / s[3]);
-              const auto a = static_cast<float>(std::clamp(col.a, 0.0, 1.0)) * s[3];
-              rgb = a * glm::vec3(col) + (1.0f - a) * bg;
-            }
-          } else {
-            rgb = glm::vec3(s[0], s[1], s[2]) + (1.0f - s[3]) * bg;
-          }
-        }
-        for (int k = 0; k < 3; ++k) out[k] = fast_byte(rgb[k]);
-        out[3] = 255;
-      }
+  warp_image(view, threads, result.image, [&](const Homography& h, int x, int y) {
+    float s[4];
+    if (!(view.width > 0 && warp_fetch(img, view.width, view.height, h, x, y, s))) return bg;
+    if (p.mode != Mode::mip) return glm::vec3(s[0], s[1], s[2]) + (1.0f - s[3]) * bg;
+    if (!(s[3] > 0)) return bg;
+    const glm::dvec4 col = p.colormap.at(s[0] / s[3]);
+    const auto a = static_cast<float>(std::clamp(col.a, 0.0, 1.0)) * s[3];
+    return a * glm::vec3(col) + (1.0f - a) * bg;
+  });
+  stats_.warp_ms = ms_since(warp);
+  result.render_ms = ms_since(start);
+  return result;
+}
+
+RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const RenderParams& p,
+                                               const View& view, int threads,
+                                               Clock::time_point start) {
+  Cache& c = *cache_;
+  const std::vector<ChannelView> views = channel_views(input, p);
+  const auto prep = Clock::now();
+  // Float copies in the axis' order, kept for the last few fields.
+  auto floats = [&](const Field& f) -> const float* {
+    const auto key = std::make_pair(f.id, view.axis);
+    auto it = c.floats.find(key);
+    if (it == c.floats.end()) {
+      if (c.floats.size() >= 8) c.floats.clear();
+      it = c.floats.emplace(key, shearwarp::permute_as_float(f, view.perm)).first;
     }
+    return it->second.data();
+  };
+  General g;
+  g.view = &view;
+  g.p = &p;
+  std::vector<sample::ChannelTables> tables;
+  for (const ChannelView& v : views)
+    tables.push_back(sample::make_tables(v, p, options_.table_size));
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    g.data.push_back(floats(*views[i].field));
+    g.tables.push_back(&tables[i]);
+    g.point_maps.push_back(views[i].point_map);
+  }
+  if (p.mode == Mode::boundary) {
+    g.gradient = floats(*input.gradient);
+    g.boundary_scale =
+        p.boundary.scale > 0 ? p.boundary.scale : input.gradient->range[1] - p.boundary.threshold;
+  }
+  const bool project = sample::is_projection(p.mode);
+  g.threshold = options_.early_termination && !project
+                    ? static_cast<float>(options_.opacity_threshold)
+                    : 2.0f;
+  c.general_images.resize(project ? views.size() : 1);
+  for (auto& im : c.general_images)
+    im.assign(static_cast<std::size_t>(view.width) * static_cast<std::size_t>(view.height) * 4,
+              0.0f);
+  g.images = &c.general_images;
+  stats_.prepare_ms = ms_since(prep);
+
+  const auto comp = Clock::now();
+  std::atomic<int> next{0};
+  std::vector<std::int64_t> counts(static_cast<std::size_t>(threads), 0);
+  if (!view.planes.empty())
+    on_threads(threads, [&](int t) {
+      for (int band = next++; band * kBandRows < view.height; band = next++)
+        counts[static_cast<std::size_t>(t)] +=
+            general_band(g, band * kBandRows, std::min(view.height, (band + 1) * kBandRows));
+    });
+  for (auto n : counts) stats_.samples += n;
+  stats_.composite_ms = ms_since(comp);
+
+  const auto warp = Clock::now();
+  RenderResult result;
+  result.image = Image(p.width, p.height);
+  result.slices = stats_.planes;
+  const auto bg = glm::vec3(p.background);
+  warp_image(view, threads, result.image, [&](const Homography& h, int x, int y) {
+    float s[4];
+    if (view.width <= 0) return bg;
+    if (!project) {
+      if (!warp_fetch(c.general_images[0], view.width, view.height, h, x, y, s)) return bg;
+      return glm::vec3(s[0], s[1], s[2]) + (1.0f - s[3]) * bg;
+    }
+    // Each channel's ray value (weighted by how much of the pixel saw the volume), then added.
+    std::array<glm::dvec4, 16> rgba;
+    std::size_t n = 0;
+    for (std::size_t ch = 0; ch < views.size() && ch < rgba.size(); ++ch) {
+      if (!warp_fetch(c.general_images[ch], view.width, view.height, h, x, y, s) || !(s[3] > 0))
+        continue;
+      const double value = p.mode == Mode::average ? s[0] / s[1] : s[0] / s[3];
+      glm::dvec4 col(tables[ch].colors.rgba(value));
+      col.a *= s[3];
+      rgba[n++] = col;
+    }
+    return glm::vec3(sample::combine_projection({rgba.data(), n}, p.background));
   });
   stats_.warp_ms = ms_since(warp);
   result.render_ms = ms_since(start);

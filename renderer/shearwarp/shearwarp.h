@@ -3,11 +3,13 @@
 // transparent voxels and opaque pixels, then warped to the output. Depends on: renderer/core,
 // renderer/volume (docs/methods.md).
 #pragma once
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
 
 #include "renderer/core/render.h"
+#include "renderer/shearwarp/factor.h"
 
 namespace ivie {
 
@@ -19,8 +21,8 @@ struct ShearWarpOptions {
   // Planes per default plane (one per unit distance along the principal axis) when
   // RenderParams::slices is 0: below 1 for motion frames.
   double plane_factor = 1.0;
-  bool skip_empty = true;          // skip runs of blocks that are transparent under the colour map
-  bool early_termination = true;   // stop compositing pixels once their opacity reaches threshold
+  bool skip_empty = true;         // skip runs of blocks that are transparent under the colour map
+  bool early_termination = true;  // stop compositing pixels once their opacity reaches threshold
   // Early termination error bound: what is skipped changes a channel by at most 1 - threshold
   // (0.001 = a quarter of an 8-bit step).
   double opacity_threshold = 0.999;
@@ -30,11 +32,11 @@ struct ShearWarpOptions {
 
 // What the last render did, for benchmarks and the cost model.
 struct ShearWarpStats {
-  int axis = 2;                      // principal axis
-  int planes = 0;                    // planes composited
+  int axis = 2;    // principal axis
+  int planes = 0;  // planes composited
   int intermediate_width = 0, intermediate_height = 0;
-  std::int64_t samples = 0;          // samples classified and composited
-  double prepare_ms = 0;             // permutation, min-max and runs rebuilt (0 when cached)
+  std::int64_t samples = 0;  // samples classified and composited
+  double prepare_ms = 0;     // permutation, min-max and runs rebuilt (0 when cached)
   double composite_ms = 0, warp_ms = 0;
 };
 
@@ -56,6 +58,11 @@ class ShearWarpRenderer : public Renderer {
   const ShearWarpStats& last_stats() const { return stats_; }
 
  private:
+  // Several channels, shading, clipping, minip or average: every sample through renderer/sample.
+  static bool needs_general(const RenderParams& p);
+  RenderResult render_general(const RenderInput& input, const RenderParams& p,
+                              const shearwarp::View& view, int threads,
+                              std::chrono::steady_clock::time_point start);
   struct Cache;
   ShearWarpOptions options_;
   ShearWarpStats stats_;

@@ -1,0 +1,126 @@
+// Shear-warp's microscopy features against the reference: two channels (composite and additive
+// projections), headlight shading, minip and average, clip planes and boxes.
+// Depends on: renderer/{shearwarp,reference,sample,metrics}, tests/common.
+#include <gtest/gtest.h>
+
+#include "../common/method_test.h"
+#include "renderer/core/errors.h"
+#include "renderer/reference/synthetic.h"
+#include "renderer/sample/sample.h"
+#include "renderer/shearwarp/shearwarp.h"
+
+using namespace ivie;
+
+namespace {
+
+// Two fluorescence-like channels on one grid (different seeds: different structures), each
+// with its own colour ramp, seen from an oblique orbit view.
+struct TwoChannels {
+  std::shared_ptr<const Field> a, b;
+  RenderInput input;
+  RenderParams params;
+};
+
+TwoChannels two_channels(int size = 96) {
+  TwoChannels t;
+  t.a = synthetic_fluorescence({48, 48, 24}, {1, 1, 2}, 1000, 1);
+  t.b = synthetic_fluorescence({48, 48, 24}, {1, 1, 2}, 1000, 7);
+  t.input = RenderInput(t.a);
+  t.input.channels = {t.a, t.b};
+  RenderParams& p = t.params;
+  p.camera = orbit_camera(t.a->box(), 30, 20, 1.2);
+  p.width = p.height = size;
+  p.channels = {{ColorMap{{{100, 0, 1, 0, 0}, {900, 0, 1, 0, 0.3}}}, {}},
+                {ColorMap{{{100, 1, 0, 1, 0}, {900, 1, 0, 1, 0.3}}}, {}}};
+  return t;
+}
+
+}  // namespace
+
+// Thresholds: shear-warp samples on its planes with float trilinear weights and table look-ups,
+// the reference at quarter steps in double precision; on these scenes its plain single-channel
+// render is 41-45 dB against the reference (ShearWarp.MatchesReference...), and the general path
+// adds only the mixing (exact formula), so the 40 dB still stills hold for composite.
+TEST(ShearWarpMicroscopy, TwoChannelCompositeMatchesTheReference) {
+  TwoChannels t = two_channels();
+  ShearWarpRenderer sw;
+  EXPECT_GE(test::psnr_vs_reference(sw, "sw_two_channels", t.input, t.params), 40.0);
+}
+
+TEST(ShearWarpMicroscopy, ShadingMatchesTheReference) {
+  // The target for shading: 40 dB. Normals come from the same central differences on the
+  // same trilinear field; what differs is where the samples lie (planes vs quarter steps).
+  TwoChannels t = two_channels();
+  t.params.shading.enabled = true;
+  ShearWarpRenderer sw;
+  EXPECT_GE(test::psnr_vs_reference(sw, "sw_shading", t.input, t.params), 40.0);
+  // A smooth blob, lit: the specular highlight and the terminator are where they should be.
+  const auto blob = gaussian_blob({40, 40, 40}, {1, 1, 1}, SampleType::float32, 8, 1000);
+  RenderParams p;
+  p.camera = orbit_camera(blob->box(), 20, 30, 1.3);
+  p.width = p.height = 96;
+  p.colormap = ColorMap{{{300, 0.9, 0.7, 0.5, 0}, {500, 0.9, 0.7, 0.5, 1}}};
+  p.shading.enabled = true;
+  EXPECT_GE(test::psnr_vs_reference(sw, "sw_shaded_blob", RenderInput(blob), p), 40.0);
+}
+
+TEST(ShearWarpMicroscopy, ProjectionsAddTheChannels) {
+  // mip, minip and average per channel, then added: the per-channel value is a max, min or
+  // mean over plane samples instead of quarter steps, so the same 40 dB as composite applies
+  // (mip's plain single-channel render is 44 dB on this data).
+  TwoChannels t = two_channels();
+  ShearWarpRenderer sw;
+  for (Mode m : {Mode::mip, Mode::minip, Mode::average}) {
+    t.params.mode = m;
+    // minip and average show every ray through the box (the whole box's silhouette), where
+    // shear-warp's warp blends edge pixels by coverage and the reference's rays are in or out:
+    // zoomed in, the image lies inside the silhouette and only the values are compared.
+    if (m != Mode::mip) t.params.camera = orbit_camera(t.a->box(), 30, 20, 3.0);
+    // minip: rays that only cross background read low values; inverted ramps make them show.
+    if (m == Mode::minip)
+      t.params.channels = {{ColorMap{{{0, 0, 1, 0, 0.8}, {300, 0, 1, 0, 0}}}, {}},
+                           {ColorMap{{{0, 1, 0, 1, 0.8}, {300, 1, 0, 1, 0}}}, {}}};
+    EXPECT_GE(test::psnr_vs_reference(sw, std::string("sw_") + to_string(m), t.input, t.params),
+              40.0)
+        << to_string(m);
+  }
+}
+
+TEST(ShearWarpMicroscopy, ClippingMatchesTheReference) {
+  // Shear-warp tests each sample against the clip; the reference cuts rays analytically, so the
+  // cut surface differs by at most one plane spacing, on the few pixels along the cut: 35 dB.
+  TwoChannels t = two_channels();
+  t.params.clip.planes = {{1, 0, 0.5, -30}};
+  t.params.clip.box = Box{{5, 5, 0}, {40, 44, 46}};
+  ShearWarpRenderer sw;
+  const double db = test::psnr_vs_reference(sw, "sw_clip", t.input, t.params);
+  EXPECT_GE(db, 35.0);
+  // The clip does remove something: the unclipped image is far from the clipped reference.
+  RenderParams open = t.params;
+  open.clip = {};
+  const Image clipped = ReferenceRenderer().render(t.input, t.params).image;
+  EXPECT_LT(metrics::psnr(sw.render(t.input, open).image, clipped), db - 10);
+}
+
+TEST(ShearWarpMicroscopy, OneChannelThroughChannelsIsThePlainRender) {
+  TwoChannels t = two_channels();
+  t.input.channels = {t.b};
+  t.params.channels = {t.params.channels[1]};
+  RenderParams plain = t.params;
+  plain.colormap = t.params.channels[0].colormap;
+  plain.channels.clear();
+  ShearWarpRenderer sw;
+  EXPECT_EQ(sw.render(t.input, t.params).image.rgba, sw.render(RenderInput(t.b), plain).image.rgba);
+}
+
+TEST(ShearWarpMicroscopy, IsosurfaceIsRefusedWithAClearError) {
+  RenderParams p;
+  p.mode = Mode::isosurface;
+  try {
+    sample::require_supported("shearwarp", p);
+    FAIL() << "accepted";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.code(), "unsupported");
+    EXPECT_EQ(e.field(), "render.mode");
+  }
+}
