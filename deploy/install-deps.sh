@@ -7,10 +7,11 @@ packages=(
   build-essential cmake pkg-config git
   libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev libgles-dev libosmesa6-dev
   libglm-dev libcpp-httplib-dev nlohmann-json3-dev libturbojpeg0-dev
-  libtiff-dev zlib1g-dev libpng-dev libssl-dev libpugixml-dev
+  libtiff-dev zlib1g-dev libpng-dev libssl-dev prometheus-cpp-dev libpugixml-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-scipy
-  python3-matplotlib
+  python3-matplotlib python3-yaml python3-jsonschema
+  nginx
 )
 missing=()
 for p in "${packages[@]}"; do
@@ -20,6 +21,9 @@ if ((${#missing[@]})); then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+
+# IVIE_DEPS=build (deploy/Dockerfile): the build's packages only, not the web tests' below.
+[ "${IVIE_DEPS:-all}" = build ] && exit 0
 
 # Browser tests of the web client (tests/web_client): Debian's chromium, Node.js and npm where the
 # machine has none, then playwright-core from the npm registry at the locked version (it drives

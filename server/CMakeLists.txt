@@ -14,14 +14,15 @@ target_include_directories(ivie_server_adaptive PUBLIC ${IVIE_SOURCE_ROOT})
 
 add_library(ivie_server_metrics metrics/metrics.cpp)
 target_include_directories(ivie_server_metrics PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_server_metrics PRIVATE prometheus-cpp::core)
 
 add_library(ivie_server_pool pool/pool.cpp)
 target_link_libraries(ivie_server_pool PUBLIC ivie_server_frames ivie_core Threads::Threads)
 
-add_library(ivie_server_pipeline pipeline/pipeline.cpp)
+add_library(ivie_server_pipeline pipeline/pipeline.cpp pipeline/slice.cpp)
 target_link_libraries(ivie_server_pipeline PUBLIC ivie_server_session ivie_server_pool ivie_server_frames
                       ivie_server_adaptive ivie_server_metrics ivie_protocol ivie_filters
-                      PRIVATE ivie_imageio ivie_reference)
+                      PRIVATE ivie_imageio ivie_reference ivie_overlay ivie_slice)
 
 add_library(ivie_server_methods methods/methods.cpp)
 target_link_libraries(ivie_server_methods PUBLIC ivie_server_pool ivie_gl PRIVATE ivie_autoselect)
@@ -31,10 +32,28 @@ target_include_directories(ivie_server_upload PUBLIC ${IVIE_SOURCE_ROOT})
 target_link_libraries(ivie_server_upload PUBLIC ivie_core PkgConfig::HTTPLIB nlohmann_json::nlohmann_json
                       Threads::Threads)
 
-add_library(ivie_server_http http/errors.cpp http/app.cpp http/flags.cpp)
+add_library(ivie_server_net net/connections.cpp)
+target_include_directories(ivie_server_net PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_server_net PUBLIC Threads::Threads ${CMAKE_DL_LIBS})
+
+add_library(ivie_server_http http/errors.cpp http/query.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
-                      ivie_server_pool ivie_server_upload PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+                      ivie_server_pool ivie_server_net ivie_server_upload ivie_display PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(ivie-server main.cpp)
 target_link_libraries(ivie-server PRIVATE ivie_server_http ivie_server_methods ivie_filters)
 target_compile_definitions(ivie-server PRIVATE IVIE_SOURCE_ROOT="${IVIE_SOURCE_ROOT}")
+
+# Session ids that carry their owner and the balancer's routing key (docs/deploy.md).
+add_library(ivie_server_affinity affinity/affinity.cpp)
+target_include_directories(ivie_server_affinity PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_server_affinity PUBLIC ivie_core)
+target_link_libraries(ivie_server_http PUBLIC ivie_server_affinity)
+
+# protocol/openapi.yaml compiled in, served at /api/v1/openapi.yaml (cmake re-runs when it changes).
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${IVIE_SOURCE_ROOT}/protocol/openapi.yaml)
+file(READ ${IVIE_SOURCE_ROOT}/protocol/openapi.yaml IVIE_OPENAPI_YAML)
+configure_file(apidoc/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/apidoc/openapi.cpp @ONLY)
+add_library(ivie_server_apidoc ${CMAKE_CURRENT_BINARY_DIR}/apidoc/openapi.cpp)
+target_include_directories(ivie_server_apidoc PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_server_http PUBLIC ivie_server_apidoc)

@@ -1,6 +1,7 @@
 // ivie-server: parses flags, builds the server from the real modules, serves until SIGTERM or
 // SIGINT (then stops accepting and lets frames in flight finish). Depends on: server/http,
 // server/methods, server/store, server/pipeline, renderer/filters.
+#include <malloc.h>
 #include <pthread.h>
 #include <unistd.h>
 
@@ -38,6 +39,9 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (options.web_root.empty()) options.web_root = default_web_root(argv[0]);
+    // Hundreds of request threads would each get a malloc arena (8 per core): few arenas keep
+    // freed memory reusable across threads, so resident memory follows what is really held.
+    mallopt(M_ARENA_MAX, 4);
 
     // Signals go to one thread that asks the server to stop: every other thread blocks them.
     sigset_t signals;
@@ -49,7 +53,7 @@ int main(int argc, char** argv) {
     ivie::http::Services services{
         ivie::store::default_source(), ivie::methods::workspace_factory(),
         ivie::pipeline::evaluator_runner(
-            std::make_shared<ivie::filters::ChainEvaluator>(options.memory_budget / 2))};
+            std::make_shared<ivie::filters::ChainEvaluator>(ivie::http::plan_memory(options).chain))};
     ivie::http::App app(options, std::move(services));
     const int port = app.bind();
     std::fprintf(stderr, "ivie-server: listening on http://%s:%d/ (data root: %s, web root: %s)\n",

@@ -1,6 +1,8 @@
-// ivie-render: renders one scene (CONTRACT.md's scene JSON) to a PNG or JPEG file without a
-// server, and prints one JSON line about the render. Depends on: protocol, renderer/*.
+// ivie-render: renders one scene (CONTRACT.md's scene JSON) to a PNG or JPEG file, or an orbit
+// movie of it (--frames), without a server, and prints one JSON line about the render.
+// Depends on: protocol, renderer/*, tools/movie.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,15 +14,19 @@
 
 #include "protocol/scene.h"
 #include "renderer/autoselect/autoselect.h"
+#include "renderer/display/defaults.h"
 #include "renderer/core/errors.h"
 #include "renderer/filters/evaluator.h"
 #include "renderer/filters/point_evaluator.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/overlay/overlay.h"
 #include "renderer/sample/sample.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
+#include "server/store/store.h"
 #include "tools/cli.h"
+#include "tools/movie/movie.h"
 
 namespace {
 
@@ -32,13 +38,18 @@ constexpr const char* kUsage =
     "                   [--method slices2d|slices3d|shearwarp|raycast|reference|auto]\n"
     "                   [--gl auto|egl|osmesa] [--repeat N] [--data-root DIR]\n"
     "                   [--chain-integration volume|point]  (point: reference only, the chain\n"
-    "                   evaluated at the voxels the rays touch)";
+    "                   evaluated at the voxels the rays touch)\n"
+    "                   [--frames N [--orbit-deg 360] [--fps 25]]  (an orbit movie: --out\n"
+    "                   frames_%04d.png, or .mp4/.webm through ffmpeg; progress on stderr)";
 
 struct Options {
-  std::string scene, out, gl = "auto", data_root = ".";
+  std::string scene, out, gl = "auto";
+  std::optional<std::string> data_root;  // given: names resolve inside it, as in the server
   std::optional<std::string> method;
   int repeat = 1;
   bool point_based = false;
+  int frames = 0;  // 0: one image
+  double orbit_deg = 360, fps = 25;
 };
 
 UserError usage_error(const std::string& flag, const std::string& message) {
@@ -72,6 +83,17 @@ Options parse_args(int argc, char** argv) {
       if (r < 1 || r > 10000 || r != static_cast<int>(r))
         throw usage_error(flag, "--repeat must be an integer in [1, 10000]");
       o.repeat = static_cast<int>(r);
+    } else if (flag == "--frames") {
+      const double n = cli::parse_number(flag, value, kUsage);
+      if (n < 1 || n > 100000 || n != static_cast<int>(n))
+        throw usage_error(flag, "--frames must be an integer in [1, 100000]");
+      o.frames = static_cast<int>(n);
+    } else if (flag == "--orbit-deg") {
+      o.orbit_deg = cli::parse_number(flag, value, kUsage);
+      if (std::abs(o.orbit_deg) > 36000) throw usage_error(flag, "--orbit-deg must be in [-36000, 36000]");
+    } else if (flag == "--fps") {
+      o.fps = cli::parse_number(flag, value, kUsage);
+      if (!(o.fps > 0 && o.fps <= 240)) throw usage_error(flag, "--fps must be in (0, 240]");
     } else {
       throw usage_error(flag, "unknown option " + flag);
     }
@@ -81,14 +103,22 @@ Options parse_args(int argc, char** argv) {
   return o;
 }
 
-// The volume channels the scene shows (protocol::shown_channels), from one load: the embedded
-// demo or a file under the data root.
+// The scene's volume: the embedded demo, a file confined to --data-root exactly as the server
+// confines it (no escapes by "..", symlinks or a detached header's data file), or without
+// --data-root any path the user names.
+std::shared_ptr<const Volume> load_scene_volume(const std::string& path,
+                                                const std::optional<std::string>& data_root) {
+  if (data_root)
+    return store::VolumeStore(*data_root, LoadOptions{}.memory_budget, store::default_source())
+        .acquire(path);
+  if (path.find('\0') != std::string::npos)
+    throw field_error("volume.path", "must not contain a NUL character");
+  return std::make_shared<const Volume>(path == "demo" ? make_demo_volume() : load_volume(path));
+}
+
+// The volume channels the scene shows (protocol::shown_channels), from one load.
 std::vector<std::shared_ptr<const Field>> load_channels(const protocol::Scene& scene,
-                                                        const std::string& data_root) {
-  const std::filesystem::path p(scene.volume.path);
-  const Volume v = scene.volume.path == "demo"
-                       ? make_demo_volume()
-                       : load_volume(p.is_absolute() ? p.string() : (data_root / p).string());
+                                                        const Volume& v) {
   std::vector<std::shared_ptr<const Field>> out;
   for (const protocol::ChannelSpec& c : protocol::shown_channels(scene)) {
     if (c.channel >= v.channel_count())
@@ -149,11 +179,16 @@ double median(std::vector<double> v) {
 }
 
 int run(const Options& o) {
-  protocol::Scene scene = protocol::parse_scene(cli::read_json_file(o.scene));
+  const json doc = cli::read_json_file(o.scene);
+  protocol::Scene scene = protocol::parse_scene(doc);
   if (o.method) scene = protocol::merge_scene(scene, json{{"render", {{"method", *o.method}}}});
 
   filters::ChainEvaluator evaluator(std::size_t{1} << 30);
-  const auto fields = load_channels(scene, o.data_root);
+  const auto loaded = load_scene_volume(scene.volume.path, o.data_root);
+  // A multi-channel volume the scene leaves to IVIE opens as the server opens it: a composite.
+  if (display::wants_default_channels(doc, *loaded))
+    scene = protocol::merge_scene(scene, json{{"channels", display::default_channels(*loaded)}});
+  const auto fields = load_channels(scene, *loaded);
   const auto& volume = fields.front();
   RenderInput input;
   RenderParams params = protocol::render_params(scene, volume->box());
@@ -198,14 +233,32 @@ int run(const Options& o) {
   Renderer* renderer = method.renderer.get();
   if (method.setting && method.setting->slice_factor != 1.0)
     autoselect::apply_setting(*method.setting, renderer->render(input, params).slices, params);
+  // Scale bar, axes and box over each frame, as the server draws them.
+  const overlay::Options marks{scene.image.scale_bar, scene.image.axes, scene.image.box};
   RenderResult result;
   std::vector<double> times;
-  for (int i = 0; i < o.repeat; ++i) {
-    result = renderer->render(input, params);
-    times.push_back(result.render_ms);
+  if (o.frames == 0) {
+    for (int i = 0; i < o.repeat; ++i) {
+      result = renderer->render(input, params);
+      times.push_back(result.render_ms);
+    }
+    overlay::draw(result.image, params.camera, volume->box(), loaded->unit, marks);
+    imageio::write_image(o.out, result.image, scene.image.quality,
+                         imageio::parse_subsampling(scene.image.subsampling));
+  } else {
+    movie::Writer writer(movie::parse_target(o.out), params.width, params.height, o.fps,
+                         scene.image.quality);
+    for (int k = 0; k < o.frames; ++k) {
+      params.camera = movie::frame_camera(scene.camera, volume->box(), k, o.frames, o.orbit_deg);
+      result = renderer->render(input, params);
+      times.push_back(result.render_ms);
+      overlay::draw(result.image, params.camera, volume->box(), loaded->unit, marks);
+      writer.write(result.image);
+      std::fprintf(stderr, "ivie-render: frame %d/%d (%.1f ms)\n", k + 1, o.frames,
+                   result.render_ms);
+    }
+    writer.close();
   }
-  imageio::write_image(o.out, result.image, scene.image.quality,
-                       imageio::parse_subsampling(scene.image.subsampling));
 
   const std::string device = renderer->device();
   json line = {{"method", renderer->method()},
@@ -217,6 +270,7 @@ int run(const Options& o) {
                {"height", result.image.height},
                {"out", o.out}};
   if (points) line["voxels_computed"] = points->voxels_computed();
+  if (o.frames > 0) line["frames"] = o.frames;
   std::cout << line.dump() << std::endl;
   return 0;
 }

@@ -96,6 +96,9 @@ struct RenderParams {
   glm::dvec3 background{0.0};
   int width = 512;
   int height = 512;
+  // Polled between units of work (rows, slabs, tiles): true stops the render early (the image
+  // is then incomplete: the caller discards it). Empty: never.
+  std::function<bool()> cancelled;
   IsoParams iso;
   BoundaryParams boundary;
   // Several channels mixed per sample (CONTRACT "channels"), parallel to RenderInput::channels.
@@ -147,6 +150,9 @@ class Renderer {
   // The method's name ("slices2d", "reference") and what runs it (GL renderer string, "CPU").
   virtual std::string method() const = 0;
   virtual std::string device() const = 0;
+  // Bytes the renderer keeps between frames (textures, tables, targets; an estimate): counted in
+  // the server's memory budget.
+  virtual std::size_t resident_bytes() const { return 0; }
 };
 
 }  // namespace ivie

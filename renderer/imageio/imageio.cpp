@@ -126,6 +126,7 @@ std::vector<std::uint8_t> encode_jpeg(const Image& image, int quality, ChromaSub
                   &size, samp, quality, TJFLAG_NOREALLOC | TJFLAG_ACCURATEDCT) != 0)
     throw image_error(std::string("JPEG: ") + tjGetErrorStr2(h));
   out.resize(size);
+  out.shrink_to_fit();  // the worst case is ~6x the usual JPEG: cached frames keep only theirs
   return out;
 }
 

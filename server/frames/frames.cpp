@@ -13,6 +13,11 @@ std::string etag_for(const std::string& key) {
   return buf;
 }
 
+std::size_t footprint(const Frame& f, const std::string& key) {
+  return sizeof(Frame) + f.bytes.capacity() + f.content_type.capacity() + f.etag.capacity() +
+         f.method.capacity() + 2 * key.size();  // the key is in the map and in the LRU list
+}
+
 std::shared_ptr<const Frame> FrameCache::find(const std::string& key) {
   const std::lock_guard lock(mutex_);
   auto it = entries_.find(key);
@@ -26,17 +31,17 @@ std::shared_ptr<const Frame> FrameCache::find(const std::string& key) {
 }
 
 void FrameCache::insert(const std::string& key, std::shared_ptr<const Frame> frame) {
-  const std::size_t size = frame->bytes.size() + key.size();
+  const std::size_t size = footprint(*frame, key);
   if (size > max_bytes_) return;
   const std::lock_guard lock(mutex_);
   if (auto it = entries_.find(key); it != entries_.end()) {
-    bytes_ -= it->second.frame->bytes.size() + key.size();
+    bytes_ -= footprint(*it->second.frame, it->first);
     lru_.erase(it->second.lru);
     entries_.erase(it);
   }
   while (bytes_ + size > max_bytes_ && !lru_.empty()) {
     auto victim = entries_.find(lru_.back());
-    bytes_ -= victim->second.frame->bytes.size() + victim->first.size();
+    bytes_ -= footprint(*victim->second.frame, victim->first);
     entries_.erase(victim);
     lru_.pop_back();
   }

@@ -26,6 +26,10 @@ struct Frame {
   bool partial = false;  // a motion frame of a chain output evaluated on its drawn slices only
 };
 
+// What a cached frame holds in memory under `key`: its buffers' capacity, not just their size
+// (what FrameCache counts against its bound).
+std::size_t footprint(const Frame& f, const std::string& key);
+
 // A strong ETag for a cache key: 64-bit FNV-1a in hex, quoted.
 std::string etag_for(const std::string& key);
 

@@ -3,6 +3,7 @@
 #include "server/http/app.h"
 
 #include <httplib.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -15,7 +16,11 @@
 #include <set>
 
 #include "renderer/core/text.h"
+#include "renderer/display/defaults.h"
+#include "server/apidoc/apidoc.h"
 #include "server/http/errors.h"
+#include "server/http/query.h"
+#include "server/net/connections.h"
 #include "server/upload/upload.h"
 
 namespace ivie::http {
@@ -30,9 +35,10 @@ constexpr const char* kSessionPath = R"(/api/v1/sessions/([^/]+))";
 // When this request-handling thread started on its current request (set before routing).
 thread_local Clock::time_point t_request_start{};
 
+// Text in answers can come from files and clients (volume names, notes): never invalid UTF-8.
 void send_json(httplib::Response& res, const json& j, int status = 200) {
   res.status = status;
-  res.set_content(j.dump(), "application/json");
+  res.set_content(j.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
 void send_error(httplib::Response& res, const HttpError& e) {
@@ -42,13 +48,8 @@ void send_error(httplib::Response& res, const HttpError& e) {
   res.set_content(error_body(e), "application/json");
 }
 
-// The request body as a JSON object (UserError / parse_error otherwise).
-json body_object(const httplib::Request& req) {
-  if (req.body.empty()) throw UserError("bad_json", "body", "body: a JSON object is required");
-  json j = json::parse(req.body);
-  if (!j.is_object()) throw UserError("bad_json", "body", "body: must be a JSON object");
-  return j;
-}
+// The request body as a JSON object (UserError otherwise).
+json body_object(const httplib::Request& req) { return parse_json_body(req.body); }
 
 // Splits the server's own "session" key off a scene document.
 json take_settings(json& doc) {
@@ -60,46 +61,10 @@ json take_settings(json& doc) {
   return settings;
 }
 
-// The URL's query parameters, percent-decoded. (httplib's Request::params also holds the fields
-// of a form-encoded body, which is not a query: curl -d sends scenes that way.)
-using Query = std::map<std::string, std::string>;
-
-std::string percent_decode(const std::string& s) {
-  std::string out;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '+') {
-      out += ' ';
-    } else if (s[i] == '%' && i + 2 < s.size() &&
-               std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-               std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-      out += static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16));
-      i += 2;
-    } else {
-      out += s[i];
-    }
-  }
-  return out;
-}
-
-// Parses the query and rejects parameters other than `allowed` (and repeated ones).
+// The URL's query parameters (httplib's Request::params also holds the fields of a
+// form-encoded body, which is not a query: curl -d sends scenes that way).
 Query query(const httplib::Request& req, std::initializer_list<const char*> allowed) {
-  const std::set<std::string> ok(allowed.begin(), allowed.end());
-  Query q;
-  const auto mark = req.target.find('?');
-  if (mark == std::string::npos) return q;
-  std::size_t pos = mark + 1;
-  while (pos <= req.target.size()) {
-    const std::size_t end = std::min(req.target.find('&', pos), req.target.size());
-    const std::string item = req.target.substr(pos, end - pos);
-    pos = end + 1;
-    if (item.empty()) continue;
-    const auto eq = item.find('=');
-    const std::string key = percent_decode(item.substr(0, eq));
-    const std::string value = eq == std::string::npos ? "" : percent_decode(item.substr(eq + 1));
-    if (!ok.count(key)) throw bad_query(key, "unknown query parameter");
-    if (!q.emplace(key, value).second) throw bad_query(key, "given more than once");
-  }
-  return q;
+  return parse_query(req.target, allowed);
 }
 
 int int_param(const Query& q, const std::string& name, int fallback, int lo, int hi) {
@@ -166,8 +131,14 @@ std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Qu
 constexpr std::initializer_list<const char*> kFrameParams = {"motion", "format", "quality",
                                                              "subsampling", "t"};
 
-pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene) {
+// A frame's options: the query's, the render limit, and how to tell that its client has left.
+pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene,
+                                     const httplib::Request& req, const Options& server) {
   pipeline::FrameOptions o;
+  o.max_render = server.max_frame_ms;
+  o.abandoned = [address = req.remote_addr, port = req.remote_port] {
+    return !net::connected(address, port);
+  };
   o.motion = int_param(q, "motion", 0, 0, 1) == 1;
   o.image = scene.image;
   if (auto it = q.find("format"); it != q.end()) {
@@ -214,6 +185,13 @@ void send_frame(httplib::Response& res, const pool::Result& r, const char* sourc
                   f.content_type.c_str());
 }
 
+// Range requests are answered whole (RFC 9110 lets a server ignore Range): httplib 0.11.4 would
+// cut any answer, errors included, to the requested bytes under a 200 or 206 status of the
+// handler's choosing. The request object is the library's own non-const one.
+void ignore_ranges(const httplib::Request& req) {
+  const_cast<httplib::Request&>(req).ranges.clear();
+}
+
 // Equal strings, in time that does not depend on where they differ (token checks).
 bool same_secret(const std::string& a, const std::string& b) {
   unsigned diff = a.size() == b.size() ? 0u : 1u;
@@ -230,6 +208,20 @@ std::string session_of(const std::string& path) {
   return std::regex_match(path, m, re) ? m[1].str() : "-";
 }
 
+// Affinity (server/affinity, docs/deploy.md): an unknown session whose id another process
+// made was lost with that process (503 session_lost: make it again); a create whose routing key
+// is taken is a conflict.
+HttpError affinity_error(HttpError e, const std::string& path, const std::string& tag) {
+  const std::string id = session_of(path);
+  if (e.code == "not_found" && e.field == "id" && affinity::made_elsewhere(id, tag))
+    return {503, "session_lost",
+            "id: session " + id + " was made by another server process, which is gone; create it "
+            "again from its scene",
+            "id"};
+  if (e.code == "session_exists") e.status = 409;
+  return e;
+}
+
 double resident_set_bytes() {
   std::ifstream statm("/proc/self/statm");
   double pages = 0, resident = 0;
@@ -242,7 +234,16 @@ json volume_json(const VolumeInfo& v) {
           {"spacing", v.spacing},   {"type", to_string(v.type)},
           {"channels", v.channels}, {"unit", v.unit},
           {"format", v.format},     {"file_type", v.file_type},
-          {"notes", v.notes},       {"bytes", v.bytes()}};
+          {"notes", v.notes},       {"bytes", v.bytes()},
+          {"channel_colors", display::channel_colors(v.channel_colors, v.channels)}};
+}
+
+// A multi-channel volume opened with neither `channels`, `transfer` nor `volume.channel`: every
+// channel in its own colour with automatic contrast (renderer/display), as microscopy viewers
+// open a stack.
+protocol::Scene with_default_channels(const json& doc, const Volume& v, protocol::Scene scene) {
+  if (!display::wants_default_channels(doc, v)) return scene;
+  return protocol::merge_scene(scene, {{"channels", display::default_channels(v)}});
 }
 
 }  // namespace
@@ -250,9 +251,9 @@ json volume_json(const VolumeInfo& v) {
 App::App(Options options, Services services)
     : options_(std::move(options)),
       services_(std::move(services)),
-      store_(options_.data_root, options_.memory_budget, services_.volumes),
+      store_(options_.data_root, plan_memory(options_).volumes, services_.volumes),
       sessions_(options_.max_sessions, options_.session_ttl),
-      frames_(services_.chain, options_.frame_cache_bytes, metrics_),
+      frames_(services_.chain, plan_memory(options_).frames, metrics_),
       pool_(options_.render_threads, services_.workspace),
       http_(std::make_unique<httplib::Server>()) {
   metrics_.counter("ivie_http_requests_total", "HTTP requests answered, by method and status");
@@ -271,6 +272,9 @@ App::App(Options options, Services services)
   metrics_.gauge("ivie_render_queue", "Sessions waiting for a render thread");
   metrics_.gauge("ivie_render_busy", "Render threads rendering now");
   metrics_.gauge("ivie_process_resident_bytes", "Resident set size of the server process");
+  metrics_.gauge("ivie_memory_bytes",
+                 "Bytes held, by part of the memory budget (volumes, chain, gl, frames, sessions)");
+  metrics_.gauge("ivie_memory_part_budget_bytes", "The memory budget's share of each part");
   routes();
   janitor_ = std::thread(&App::janitor, this);
 }
@@ -296,6 +300,8 @@ int App::bind() {
   if (port < 0)
     throw UserError("unavailable", "--port",
                     "cannot listen on " + options_.host + ":" + std::to_string(options_.port));
+  if (!net::raise_backlog(port, 1024))
+    std::cerr << "ivie-server: could not raise the listen backlog (bursts may be reset)\n";
   return port;
 }
 
@@ -311,10 +317,17 @@ void App::janitor() {
   const auto period = std::clamp(options_.session_ttl / 4, std::chrono::milliseconds(10),
                                  std::chrono::milliseconds(1000));
   std::unique_lock lock(janitor_mutex_);
+  auto trimmed = Clock::now();
   while (!janitor_wake_.wait_for(lock, period, [&] { return stopping_; })) {
     const auto gone = sessions_.expire();
     if (!gone.empty())
       metrics_.add("ivie_sessions_expired_total", {}, static_cast<double>(gone.size()));
+    // Memory freed by ended sessions, evicted frames and chain outputs goes back to the system:
+    // glibc keeps freed pages of its arenas otherwise, and resident memory only grows.
+    if (Clock::now() - trimmed > std::chrono::seconds(5)) {
+      malloc_trim(0);
+      trimmed = Clock::now();
+    }
   }
 }
 
@@ -332,20 +345,46 @@ std::string App::metrics_text() {
   metrics_.set("ivie_render_queue", {}, static_cast<double>(pool.queued));
   metrics_.set("ivie_render_busy", {}, static_cast<double>(pool.busy));
   metrics_.set("ivie_process_resident_bytes", {}, resident_set_bytes());
+  const json parts = memory_parts();
+  for (const auto& [part, bytes] : parts.items()) {
+    metrics_.set("ivie_memory_bytes", {{"part", part}}, bytes["bytes"].get<double>());
+    if (bytes.contains("budget"))
+      metrics_.set("ivie_memory_part_budget_bytes", {{"part", part}},
+                   bytes["budget"].get<double>());
+  }
   return metrics_.text();
+}
+
+json App::memory_parts() {
+  const MemoryPlan plan = plan_memory(options_);
+  const auto part = [](std::size_t bytes, std::size_t budget) {
+    return json{{"bytes", bytes}, {"budget", budget}};
+  };
+  return {{"volumes", part(store_.resident_bytes(), plan.volumes)},
+          {"chain", part(frames_.chain_bytes(), plan.chain)},
+          {"gl", part(pool_.stats().resident_bytes, plan.gl)},
+          {"frames", part(frames_.cache().bytes(), plan.frames)},
+          {"sessions", {{"bytes", sessions_.bytes()}}}};
 }
 
 void App::routes() {
   httplib::Server& svr = *http_;
   // Frame requests wait for a render thread: enough request threads that waiting sessions do
   // not block quick calls (healthz, PATCH) of others.
-  svr.new_task_queue = [] { return new httplib::ThreadPool(32); };
+  // Slow clients each hold a request thread until the request deadline cuts them off (see
+  // server/net): enough threads that they cannot starve quick calls (healthz, PATCH).
+  svr.new_task_queue = [n = options_.http_threads] {
+    return new httplib::ThreadPool(static_cast<std::size_t>(n));
+  };
+  net::configure({options_.max_connections_per_client, options_.max_connections,
+                  options_.request_timeout});
   // Uploads may be as large as their quota; the pre-routing handler keeps other bodies within
   // --max-body.
   svr.set_payload_max_length(std::max(options_.max_body_bytes, options_.upload_quota));
   svr.set_tcp_nodelay(true);
   svr.set_keep_alive_max_count(1000);
 
+  if (options_.instance_id.empty()) options_.instance_id = affinity::default_instance_id();
   httplib::Headers defaults;
   if (!options_.cors_origin.empty()) {
     defaults.emplace("Access-Control-Allow-Origin", options_.cors_origin);
@@ -356,6 +395,7 @@ void App::routes() {
         "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Chain-Ms, X-Ivie-Partial, X-Ivie-Method, "
         "X-Ivie-Motion, X-Ivie-Frame-Source");
   }
+  defaults.emplace(affinity::kServerHeader, options_.instance_id);
   svr.set_default_headers(defaults);
 
   if (!options_.web_root.empty() && !svr.set_mount_point("/", options_.web_root.string()))
@@ -364,6 +404,16 @@ void App::routes() {
 
   svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     t_request_start = Clock::now();
+    ignore_ranges(req);
+    // The library reads a chunked body without --max-body: refused before it is read, and the
+    // connection ends after the answer (its body is not read).
+    if (req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
+      net::close_after(req.remote_addr, req.remote_port, options_.max_body_bytes);
+      send_error(res, {411, "length_required",
+                       "chunked request bodies are not accepted: send Content-Length",
+                       "Transfer-Encoding"});
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (!options_.cors_origin.empty() && req.method == "OPTIONS") {
       res.status = 204;
       res.set_header("Access-Control-Allow-Methods", "GET, POST, PATCH, DELETE, OPTIONS");
@@ -386,22 +436,32 @@ void App::routes() {
     return httplib::Server::HandlerResponse::Unhandled;
   });
 
-  svr.set_exception_handler([](const httplib::Request& req, httplib::Response& res,
+  // The one place a handler's exception becomes an answer; nothing escapes it (a server bug
+  // is a logged 500, never an exit).
+  svr.set_exception_handler([this](const httplib::Request& req, httplib::Response& res,
                                std::exception_ptr ep) {
-    const HttpError e = to_http_error(ep);
-    if (e.status >= 500)
-      std::cerr << "ivie-server: " << req.method << " " << req.path << ": " << e.message << "\n";
-    send_error(res, e);
+    try {
+      const HttpError e = affinity_error(to_http_error(ep), req.path, session_tag_);
+      if (e.status >= 500)
+        std::cerr << "ivie-server: " << utf8_safe(req.method) << " " << utf8_safe(req.path)
+                  << ": " << utf8_safe(e.message) << "\n";
+      send_error(res, e);
+    } catch (...) {
+      res.status = 500;
+      res.set_content(error_body({500, "internal", "internal error", "server"}), "application/json");
+    }
   });
   svr.set_error_handler(
       httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
         // Answers httplib made itself (no route, body too large, bad request line) have no body
         // yet.
+        ignore_ranges(req);  // the library would cut this error's body to a Range
         if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-        send_error(res, library_error(res.status, req.path));
+        send_error(res, library_error(res.status, utf8_safe(req.path)));
         return httplib::Server::HandlerResponse::Handled;
       }));
   svr.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+    net::answered(req.remote_addr, req.remote_port);
     const double ms =
         t_request_start == Clock::time_point{}
             ? 0.0
@@ -413,8 +473,10 @@ void App::routes() {
     if (!options_.log_requests) return;
     static std::mutex log_mutex;
     const std::lock_guard lock(log_mutex);
-    std::fprintf(stderr, "%s %s %d %.1fms %s\n", req.method.c_str(), req.path.c_str(), res.status,
-                 ms, session_of(req.path).c_str());
+    // Client bytes in a log line: no control characters (no forged lines), valid UTF-8.
+    std::fprintf(stderr, "%s %s %d %.1fms %s\n", utf8_safe(req.method).c_str(),
+                 utf8_safe(req.path).c_str(), res.status, ms,
+                 utf8_safe(session_of(req.path)).c_str());
   });
 
   using Req = const httplib::Request&;
@@ -425,18 +487,32 @@ void App::routes() {
   };
   std::vector<Route> table;
   auto add = [&](std::string method, std::string pattern, httplib::Server::Handler h) {
-    table.push_back({std::move(method), std::move(pattern), std::move(h)});
+    // The request has arrived whole: its read deadline stops (server/net).
+    auto arrived = [h = std::move(h)](Req req, Res res) {
+      net::handling(req.remote_addr, req.remote_port);
+      h(req, res);
+    };
+    table.push_back({std::move(method), std::move(pattern), std::move(arrived)});
   };
 
   add("GET", "/healthz", [this](Req, Res res) {
     send_json(res, {{"status", "ok"},
+                    {"instance", options_.instance_id},
                     {"gl_renderer", pool_.device()},
                     {"render_threads", pool_.threads()},
                     {"methods", protocol::known_methods()},
-                    {"sessions", sessions_.size()}});
+                    {"sessions", sessions_.size()},
+                    {"memory",
+                     {{"budget", options_.memory_budget},
+                      {"process_resident", resident_set_bytes()},
+                      {"parts", memory_parts()}}}});
   });
   add("GET", "/metrics",
       [this](Req, Res res) { res.set_content(metrics_text(), "text/plain; version=0.0.4"); });
+  add("GET", "/api/v1/openapi.yaml", [](Req req, Res res) {
+    query(req, {});
+    res.set_content(std::string(apidoc::openapi_yaml()), "application/yaml");
+  });
   add("GET", "/api/v1/volumes", [this](Req req, Res res) {
     query(req, {});
     json list = json::array();
@@ -450,8 +526,9 @@ void App::routes() {
     session::Snapshot snap;
     snap.scene = protocol::parse_scene(doc);
     snap.volume = store_.acquire(snap.scene.volume.path);
-    pipeline::scene_channel(snap);
-    const pipeline::FrameOptions opt = frame_options(q, snap.scene);
+    snap.scene = with_default_channels(doc, *snap.volume, std::move(snap.scene));
+    pipeline::check_scene(snap);
+    const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
     static std::atomic<std::uint64_t> counter{0};
     auto future =
         pool_.submit("render:" + std::to_string(counter++), [this, snap, opt](pool::Workspace& ws) {
@@ -466,9 +543,12 @@ void App::routes() {
     protocol::Scene scene = protocol::parse_scene(doc);
     const session::Settings s = session::merge_settings({}, settings);
     auto volume = store_.acquire(scene.volume.path);
+    scene = with_default_channels(doc, *volume, std::move(scene));
     session::Snapshot probe{"", scene, 1, s, volume};
-    pipeline::scene_channel(probe);
-    const auto snap = sessions_.create(std::move(scene), s, std::move(volume));
+    pipeline::check_scene(probe);
+    const auto snap = sessions_.create(
+        std::move(scene), s, std::move(volume),
+        affinity::new_session_id(session_tag_, req.get_header_value(affinity::kKeyHeader)));
     res.set_header("Location", "/api/v1/sessions/" + snap.id);
     send_json(res, {{"id", snap.id}, {"version", snap.version}}, 201);
   });
@@ -488,8 +568,12 @@ void App::routes() {
       const std::string old_path = s.scene.volume.path;
       s.scene = protocol::merge_scene(s.scene, doc);
       s.settings = session::merge_settings(s.settings, settings);
-      if (s.scene.volume.path != old_path) s.volume = store_.acquire(s.scene.volume.path);
-      pipeline::scene_channel(s);
+      if (s.scene.volume.path != old_path) {
+        s.volume = store_.acquire(s.scene.volume.path);
+        // Another volume opens as a new session would (the old one's channels mean nothing).
+        s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
+      }
+      pipeline::check_scene(s);
     });
     send_json(res, {{"id", snap.id}, {"version", snap.version}});
   });
@@ -502,7 +586,7 @@ void App::routes() {
     const std::string id = req.matches[1];
     const Query q = query(req, kFrameParams);
     const auto snap = sessions_.get(id);
-    const pipeline::FrameOptions opt = frame_options(q, snap.scene);
+    const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
     const std::string key = frames_.key(snap, opt);
     const std::string etag = frames::etag_for(key);
     if (req.get_header_value("If-None-Match") == etag) {
@@ -536,6 +620,11 @@ void App::routes() {
                     {"hi", hi},
                     {"range", {lo, hi}},
                     {"counts", frames_.histogram(*f.field, bins, f.point_map)},
+                    // Float samples outside every bin (lo and hi are the finite range).
+                    {"nonfinite",
+                     {{"nan", f.field->nonfinite.nan},
+                      {"pos_inf", f.field->nonfinite.pos_inf},
+                      {"neg_inf", f.field->nonfinite.neg_inf}}},
                     {"stage_ms", stage_ms},
                     {"chain_ms", f.ms},
                     {"version", snap.version}});
@@ -550,6 +639,24 @@ void App::routes() {
     json j = frames_.boundary_histogram(*f.field, options, sigmas);
     j["version"] = snap.version;
     send_json(res, j);
+  });
+  add("GET", std::string(kSessionPath) + "/slice", [this](Req req, Res res) {
+    const Query q = query(req, {"axis", "index", "format", "width", "height"});
+    const auto axis = q.find("axis");
+    if (axis == q.end() || (axis->second != "x" && axis->second != "y" && axis->second != "z"))
+      throw bad_query("axis", "must be x, y or z");
+    if (!q.count("index")) throw bad_query("index", "is required (a voxel plane number)");
+    const int index = int_param(q, "index", 0, 0, 1 << 30);
+    const auto format = q.count("format") ? q.at("format") : "png";
+    if (format != "png" && format != "jpeg") throw bad_query("format", "must be png or jpeg");
+    const auto snap = sessions_.get(req.matches[1]);
+    const auto slice = frames_.slice(
+        snap, axis->second[0] - 'x', index, int_param(q, "width", 0, 1, 4096),
+        int_param(q, "height", 0, 1, 4096),
+        format == "png" ? protocol::ImageFormat::png : protocol::ImageFormat::jpeg);
+    res.set_header("X-Ivie-Scene-Version", std::to_string(snap.version));
+    res.set_content(reinterpret_cast<const char*>(slice.bytes.data()), slice.bytes.size(),
+                    slice.content_type.c_str());
   });
 
   // Register the table, then answer 405 (with Allow) for the other methods of each path.

@@ -16,6 +16,7 @@
 
 #include "server/pipeline/pipeline.h"
 #include "server/pool/pool.h"
+#include "server/affinity/affinity.h"
 #include "server/store/store.h"
 
 namespace httplib {
@@ -32,14 +33,29 @@ struct Options {
   std::string token;                // non-empty: /api/ calls need "Authorization: Bearer <token>"
   std::string cors_origin;          // non-empty: CORS answers for this origin ("*" allowed)
   int render_threads = 1;
-  std::size_t memory_budget = std::size_t{2} << 30;  // bytes of resident volumes
+  std::size_t memory_budget = std::size_t{2} << 30;  // bytes of data in all (see MemoryPlan)
   std::chrono::milliseconds session_ttl{30 * 60 * 1000};
   std::size_t max_sessions = 64;
   std::size_t max_body_bytes = std::size_t{1} << 20;
   std::size_t upload_quota = std::size_t{1} << 30;  // bytes of uploads/ in all (0: uploads off)
   std::size_t frame_cache_bytes = std::size_t{64} << 20;
+  int http_threads = 256;  // request threads: slow clients each hold one until cut off
+  std::size_t max_connections = 768;             // open connections at most (all clients)
+  std::size_t max_connections_per_client = 256;  // from one client address
+  std::chrono::milliseconds request_timeout{30000};  // to send a whole request (headers + body)
+  std::chrono::milliseconds max_frame_ms{10000};     // a frame's render time at most (then 503)
   bool log_requests = true;  // one line per request on stderr
+  std::string instance_id;   // X-Ivie-Server of every answer; empty: <hostname>-<pid>
 };
+
+// How --memory-budget is shared out, so that everything the server holds for its clients is
+// counted inside it: encoded frames (--frame-cache, at most an eighth), chain outputs and their
+// gradients (a quarter), GL textures (an eighth, estimated from what the renderers upload; with
+// Mesa's llvmpipe they live in this process's memory) and resident volumes (the rest).
+struct MemoryPlan {
+  std::size_t volumes = 0, chain = 0, gl = 0, frames = 0;
+};
+MemoryPlan plan_memory(const Options& o);
 
 // ivie-server's flags (without the program name) as Options; UserError names a bad flag.
 // "--help" yields `help` = true.
@@ -75,6 +91,8 @@ class App {
   void routes();
   void janitor();
   std::string metrics_text();
+  // What each part of the memory budget holds now and may hold (MemoryPlan), as JSON.
+  nlohmann::json memory_parts();
 
   Options options_;
   Services services_;
@@ -88,6 +106,8 @@ class App {
   std::condition_variable janitor_wake_;
   bool stopping_ = false;
   std::thread janitor_;
+  // The first 8 hex digits of this process's session ids (server/affinity).
+  const std::string session_tag_ = affinity::random_tag();
 };
 
 }  // namespace ivie::http

@@ -20,8 +20,10 @@ struct HttpError {
 int status_for_code(const std::string& code);
 // What an exception thrown while handling a request means for the client.
 HttpError to_http_error(std::exception_ptr e);
-// The JSON body of an error answer.
-std::string error_body(const HttpError& e);
+// The JSON body of an error answer: valid UTF-8 JSON whatever bytes the message quotes.
+std::string error_body(const HttpError& e) noexcept;
+// The reason in one of nlohmann-json's exception messages, without its "[json.exception...]".
+std::string json_reason(const std::exception& e);
 // The answer httplib produced on its own (404 route, 413 body, 400 request line) as an error.
 HttpError library_error(int status, const std::string& path);
 

@@ -1,4 +1,5 @@
 // ivie-server's command-line flags. Depends on: renderer/core (errors).
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -33,6 +34,15 @@ std::size_t bytes_flag(const std::string& flag, std::string v) {
 }
 }  // namespace
 
+MemoryPlan plan_memory(const Options& o) {
+  MemoryPlan p;
+  p.frames = std::min(o.frame_cache_bytes, o.memory_budget / 8);
+  p.chain = o.memory_budget / 4;
+  p.gl = o.memory_budget / 8;
+  p.volumes = o.memory_budget - p.frames - p.chain - p.gl;
+  return p;
+}
+
 std::string usage() {
   return R"(ivie-server: the IVIE remote volume-rendering server
   --host ADDR            address to listen on (127.0.0.1)
@@ -40,14 +50,21 @@ std::string usage() {
   --data-root DIR        folder of volumes; names resolve inside it (none: only "demo")
   --web-root DIR         folder served at / (default: web_client next to the binary or in the source tree)
   --render-threads N     render threads, one GL context each (1: the fastest on a 2-core machine)
-  --memory-budget SIZE   bytes of resident volumes, e.g. 512M, 2G (2G)
+  --memory-budget SIZE   bytes of data held in all, e.g. 512M, 2G (2G): volumes, chain
+                         outputs (1/4), GL textures (1/8), encoded frames (--frame-cache, <= 1/8)
   --session-ttl SECONDS  idle time after which a session ends (1800)
   --max-sessions N       open sessions at most; beyond: 503 (64)
   --max-body SIZE        largest request body (1M); uploads are bounded by the quota instead
   --upload-quota SIZE    bytes that uploaded volumes (DATA-ROOT/uploads) may take in all (1G; 0 = no uploads)
-  --frame-cache SIZE     bytes of encoded frames kept (64M)
+  --frame-cache SIZE     bytes of encoded frames kept (64M; at most 1/8 of the memory budget)
+  --http-threads N       request threads (256)
+  --max-connections N    open connections at most (768)
+  --max-connections-per-client N   open connections from one address at most (256)
+  --request-timeout S    seconds a client has to send a whole request (30)
+  --max-frame-ms MS      a frame that renders longer is stopped: 503 (10000)
   --token T              every /api/ call needs "Authorization: Bearer T"
   --cors-origin ORIGIN   answer CORS requests from ORIGIN (off)
+  --instance-id NAME     names this server in X-Ivie-Server on every answer (<hostname>-<pid>)
   --quiet                no per-request log lines
 )";
 }
@@ -75,8 +92,29 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
       {"--max-body", [&](auto& f, auto& v) { o.max_body_bytes = bytes_flag(f, v); }},
       {"--upload-quota", [&](auto& f, auto& v) { o.upload_quota = bytes_flag(f, v); }},
       {"--frame-cache", [&](auto& f, auto& v) { o.frame_cache_bytes = bytes_flag(f, v); }},
+      {"--http-threads",
+       [&](auto& f, auto& v) { o.http_threads = static_cast<int>(number_flag(f, v, 4, 1000)); }},
+      {"--max-connections",
+       [&](auto& f, auto& v) {
+         // The library waits on sockets with select(): descriptors stay below 1024.
+         o.max_connections = static_cast<std::size_t>(number_flag(f, v, 1, 900));
+       }},
+      {"--max-connections-per-client",
+       [&](auto& f, auto& v) {
+         o.max_connections_per_client = static_cast<std::size_t>(number_flag(f, v, 1, 900));
+       }},
+      {"--request-timeout",
+       [&](auto& f, auto& v) {
+         o.request_timeout =
+             std::chrono::milliseconds(std::llround(number_flag(f, v, 0.1, 86400) * 1000));
+       }},
+      {"--max-frame-ms",
+       [&](auto& f, auto& v) {
+         o.max_frame_ms = std::chrono::milliseconds(std::llround(number_flag(f, v, 10, 3.6e6)));
+       }},
       {"--token", [&](auto&, auto& v) { o.token = v; }},
       {"--cors-origin", [&](auto&, auto& v) { o.cors_origin = v; }},
+      {"--instance-id", [&](auto&, auto& v) { o.instance_id = v; }},
   };
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string flag = args[i], value;

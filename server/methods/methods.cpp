@@ -46,6 +46,12 @@ class GlWorkspace : public pool::Workspace {
     return {s.method, s.slice_factor};
   }
 
+  std::size_t resident_bytes() const override {
+    std::size_t n = 0;
+    for (const auto& [name, r] : renderers_) n += r->resident_bytes();
+    return n;
+  }
+
   std::string device() const override {
     return context_ ? context_->renderer() : "CPU (no GL: " + gl_error_ + ")";
   }

@@ -1,116 +1,104 @@
-// Prometheus registry and text format. Depends on: nothing.
+// The server's metrics on prometheus-cpp (its registry, families and text serializer, which
+// escape label values as the exposition format requires). Depends on: prometheus-cpp-core.
 #include "server/metrics/metrics.h"
 
+#include <prometheus/counter.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+#include <prometheus/text_serializer.h>
+
 #include <cassert>
-#include <cmath>
-#include <sstream>
+#include <variant>
 
 namespace ivie::prometheus {
 
-namespace {
-// {a="x",b="y"} with the text format's escapes.
-std::string render_labels(const Labels& labels) {
-  if (labels.empty()) return "";
-  std::string out = "{";
-  for (const auto& [k, v] : labels) {
-    if (out.size() > 1) out += ',';
-    out += k + "=\"";
-    for (char c : v) {
-      if (c == '\\' || c == '"') out += '\\';
-      out += c == '\n' ? 'n' : c;
-    }
-    out += '"';
-  }
-  return out + "}";
-}
+namespace pc = ::prometheus;
 
-std::string number(double v) {
-  if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
+struct Registry::Impl {
+  pc::Registry registry;
+  struct Histo {
+    pc::Family<pc::Histogram>* family;
+    pc::Histogram::BucketBoundaries bounds;
+  };
+  using Family = std::variant<pc::Family<pc::Counter>*, pc::Family<pc::Gauge>*, Histo>;
+  std::map<std::string, Family> families;
+};
+
+namespace {
+pc::Labels to_map(const Labels& labels) { return {labels.begin(), labels.end()}; }
+
+// The family of a declared metric.
+Registry::Impl::Family& family_of(Registry::Impl& impl, const std::string& name) {
+  const auto it = impl.families.find(name);
+  assert(it != impl.families.end() && "prometheus::Registry: metric used before declared");
+  return it->second;
 }
 }  // namespace
 
+Registry::Registry() : impl_(std::make_unique<Impl>()) {}
+Registry::~Registry() = default;
+
 void Registry::counter(const std::string& name, const std::string& help) {
   const std::lock_guard lock(mutex_);
-  families_[name] = Family{"counter", help, {}, {}};
+  impl_->families[name] = &pc::BuildCounter().Name(name).Help(help).Register(impl_->registry);
 }
 
 void Registry::gauge(const std::string& name, const std::string& help) {
   const std::lock_guard lock(mutex_);
-  families_[name] = Family{"gauge", help, {}, {}};
+  impl_->families[name] = &pc::BuildGauge().Name(name).Help(help).Register(impl_->registry);
 }
 
 void Registry::histogram(const std::string& name, const std::string& help,
                          std::vector<double> bounds) {
   const std::lock_guard lock(mutex_);
-  families_[name] = Family{"histogram", help, std::move(bounds), {}};
-}
-
-Registry::Family& Registry::family(const std::string& name, const char* type) {
-  auto it = families_.find(name);
-  assert(it != families_.end() && it->second.type == type &&
-         "metrics::family(): undeclared metric or wrong type");
-  (void)type;
-  return it->second;
+  impl_->families[name] = Impl::Histo{
+      &pc::BuildHistogram().Name(name).Help(help).Register(impl_->registry), std::move(bounds)};
 }
 
 void Registry::add(const std::string& name, const Labels& labels, double v) {
   const std::lock_guard lock(mutex_);
-  family(name, "counter").series[render_labels(labels)].value += v;
+  auto& f = family_of(*impl_, name);
+  if (auto* c = std::get_if<pc::Family<pc::Counter>*>(&f))
+    (*c)->Add(to_map(labels)).Increment(v);
+  else if (auto* g = std::get_if<pc::Family<pc::Gauge>*>(&f))
+    (*g)->Add(to_map(labels)).Increment(v);
+  else
+    assert(false && "prometheus::Registry::add(): not a counter or gauge");
 }
 
 void Registry::set(const std::string& name, const Labels& labels, double v) {
   const std::lock_guard lock(mutex_);
-  auto it = families_.find(name);
-  // A counter kept elsewhere (e.g. the frame cache's hits) is mirrored here at scrape time.
-  assert(it != families_.end() && it->second.type != "histogram" &&
-         "metrics::set(): undeclared or a histogram");
-  it->second.series[render_labels(labels)].value = v;
+  auto& f = family_of(*impl_, name);
+  if (auto* c = std::get_if<pc::Family<pc::Counter>*>(&f)) {
+    // A counter mirrored from elsewhere only moves up.
+    pc::Counter& counter = (*c)->Add(to_map(labels));
+    if (v > counter.Value()) counter.Increment(v - counter.Value());
+  } else if (auto* g = std::get_if<pc::Family<pc::Gauge>*>(&f)) {
+    (*g)->Add(to_map(labels)).Set(v);
+  } else {
+    assert(false && "prometheus::Registry::set(): not a counter or gauge");
+  }
 }
 
 void Registry::observe(const std::string& name, const Labels& labels, double v) {
   const std::lock_guard lock(mutex_);
-  Family& f = family(name, "histogram");
-  Series& s = f.series[render_labels(labels)];
-  s.buckets.resize(f.bounds.size(), 0);
-  for (std::size_t i = 0; i < f.bounds.size(); ++i)
-    if (v <= f.bounds[i]) s.buckets[i] += 1;
-  s.sum += v;
-  s.count += 1;
+  auto* h = std::get_if<Impl::Histo>(&family_of(*impl_, name));
+  assert(h && "prometheus::Registry::observe(): not a histogram");
+  if (h) h->family->Add(to_map(labels), h->bounds).Observe(v);
 }
 
 double Registry::value(const std::string& name, const Labels& labels) const {
   const std::lock_guard lock(mutex_);
-  const auto f = families_.find(name);
-  if (f == families_.end()) return 0;
-  const auto s = f->second.series.find(render_labels(labels));
-  return s == f->second.series.end() ? 0 : s->second.value;
+  auto& f = family_of(*impl_, name);
+  if (auto* c = std::get_if<pc::Family<pc::Counter>*>(&f)) return (*c)->Add(to_map(labels)).Value();
+  if (auto* g = std::get_if<pc::Family<pc::Gauge>*>(&f)) return (*g)->Add(to_map(labels)).Value();
+  return 0;
 }
 
 std::string Registry::text() const {
   const std::lock_guard lock(mutex_);
-  std::string out;
-  for (const auto& [name, f] : families_) {
-    out += "# HELP " + name + " " + f.help + "\n# TYPE " + name + " " + f.type + "\n";
-    for (const auto& [labels, s] : f.series) {
-      if (f.type != "histogram") {
-        out += name + labels + " " + number(s.value) + "\n";
-        continue;
-      }
-      // The label set is stored rendered; "le" goes inside the braces.
-      const std::string inner = labels.empty() ? "" : labels.substr(1, labels.size() - 2) + ",";
-      for (std::size_t i = 0; i < f.bounds.size(); ++i)
-        out += name + "_bucket{" + inner + "le=\"" + number(f.bounds[i]) + "\"} " +
-               number(s.buckets[i]) + "\n";
-      out += name + "_bucket{" + inner + "le=\"+Inf\"} " + number(s.count) + "\n";
-      out += name + "_sum" + labels + " " + number(s.sum) + "\n";
-      out += name + "_count" + labels + " " + number(s.count) + "\n";
-    }
-  }
-  return out;
+  return pc::TextSerializer().Serialize(impl_->registry.Collect());
 }
 
 }  // namespace ivie::prometheus

@@ -1,7 +1,9 @@
-// A small Prometheus registry: counters, gauges and histograms with label sets, written in the
-// Prometheus text exposition format (version 0.0.4). Depends on: nothing.
+// The server's Prometheus registry: counters, gauges and histograms with label sets, written in
+// the text exposition format (version 0.0.4), by name so modules need not hold metric objects.
+// Depends on: prometheus-cpp-core (in the .cpp).
 #pragma once
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <utility>
@@ -14,6 +16,11 @@ using Labels = std::vector<std::pair<std::string, std::string>>;
 
 class Registry {
  public:
+  Registry();
+  ~Registry();
+  Registry(const Registry&) = delete;
+  Registry& operator=(const Registry&) = delete;
+
   // Declares a metric; every name is declared once before use.
   void counter(const std::string& name, const std::string& help);
   void gauge(const std::string& name, const std::string& help);
@@ -29,21 +36,11 @@ class Registry {
   // Everything, in the text format.
   std::string text() const;
 
- private:
-  struct Series {
-    double value = 0;             // counter / gauge
-    std::vector<double> buckets;  // histogram: cumulative counts per bound
-    double sum = 0, count = 0;
-  };
-  struct Family {
-    std::string type, help;
-    std::vector<double> bounds;
-    std::map<std::string, Series> series;  // by rendered label set
-  };
-  Family& family(const std::string& name, const char* type);
+  struct Impl;  // prometheus-cpp's registry and the families by name (in the .cpp)
 
+ private:
   mutable std::mutex mutex_;
-  std::map<std::string, Family> families_;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace ivie::prometheus

@@ -13,6 +13,7 @@
 #include "renderer/core/errors.h"
 #include "renderer/filters/ops.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/overlay/overlay.h"
 #include "renderer/reference/reference.h"
 #include "renderer/sample/sample.h"
 
@@ -86,6 +87,9 @@ void copy_layer(const Field& src, std::int64_t from, Field& dst, std::int64_t to
 }
 }  // namespace
 
+// Whole chain outputs computed in the background for motion frames at one time, at most.
+constexpr std::size_t kBackground = 2;
+
 ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator) {
   struct State {
     std::mutex mutex;
@@ -134,6 +138,8 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     const std::lock_guard lock(state->mutex);
     if (state->done.size() > 1024)
       state->done.clear();  // a bound: forgetting only costs a partial frame
+    if (state->stage_ms.size() > 4096)
+      state->stage_ms.clear();  // a bound: forgetting only loses the times of old chains
     state->done[key] = true;
     state->background.erase(key);
     std::erase_if(state->partial, [&](const auto& p) { return p.first.starts_with(key + "|"); });
@@ -159,10 +165,17 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     {
       const std::lock_guard lock(state->mutex);
       if (state->done.count(key)) return std::nullopt;
+      // Finished background outputs live on in the evaluator's cache (within its budget): the
+      // futures here would otherwise keep every chain edit's whole output alive.
+      std::erase_if(state->background, [](const auto& b) {
+        return b.second.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+      });
       auto bg = state->background.find(key);
       if (bg == state->background.end()) {
-        // The whole output for the next still frame; evaluate() joins it instead of starting over.
-        state->background.emplace(key, evaluator->evaluate_async(chain, input));
+        // The whole output for the next still frame; evaluate() joins it instead of starting
+        // over. At most kBackground run at once: an edit burst does not start one per edit.
+        if (state->background.size() < kBackground)
+          state->background.emplace(key, evaluator->evaluate_async(chain, input));
       } else if (bg->second.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
         return std::nullopt;  // the whole output is cached: full() takes it
       }
@@ -208,8 +221,17 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     finish_field(field);
     f.field = std::make_shared<const Field>(std::move(field));
     const std::lock_guard lock(state->mutex);
+    // Only the newest chain's motion slices are worth keeping: an older chain's are stale.
+    std::erase_if(state->partial, [&](const auto& p) { return !p.first.starts_with(key + "|"); });
     state->partial[pkey] = f;
     return f;
+  };
+  runner.bytes = [evaluator, state] {
+    std::size_t n = evaluator->stats().bytes;
+    const std::lock_guard lock(state->mutex);
+    for (const auto& g : state->gradients) n += g.second->bytes.capacity();
+    for (const auto& p : state->partial) n += p.second.field->bytes.capacity();
+    return n;
   };
   return runner;
 }
@@ -221,6 +243,19 @@ const Field& scene_channel(const session::Snapshot& s) {
                       "the volume has " + std::to_string(s.volume->channel_count()) +
                           " channel(s); channel " + std::to_string(c) + " does not exist");
   return s.volume->channel(c);
+}
+
+void check_scene(const session::Snapshot& s) {
+  scene_channel(s);
+  const Volume& v = *s.volume;
+  for (const protocol::ChannelSpec& c : protocol::shown_channels(s.scene)) {
+    if (c.channel < 0 || c.channel >= v.channel_count())
+      throw field_error("channels", "the volume has " + std::to_string(v.channel_count()) +
+                                        " channel(s); channel " + std::to_string(c.channel) +
+                                        " does not exist");
+    for (std::size_t i = 0; i < c.chain.size(); ++i)
+      if (c.chain[i].enabled) filters::Operator(c.chain[i], i, v.dims(), v.spacing());
+  }
 }
 
 FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes,
@@ -320,6 +355,9 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   }
   sample::require_supported(method, p.params);
   if (auto hit = cache_.find(p.key)) return hit;
+  // A frame nobody waits for any more (its client left while it queued) is not started.
+  if (o.abandoned && o.abandoned())
+    throw UserError("cancelled", "connection", "the client left before the frame");
   Renderer& renderer = ws.renderer(method);  // first: a method this thread cannot run fails fast
 
   // A motion frame right after a chain edit: only the slices it draws (slice-based methods).
@@ -353,13 +391,30 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   const int w = o.image.width, h = o.image.height;
   p.params.width = std::max(1, static_cast<int>(std::lround(w * p.quality.scale)));
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));
+  const auto deadline = o.max_render.count() > 0 ? Clock::now() + o.max_render
+                                                 : Clock::time_point::max();
+  bool abandoned = false, late = false;
+  p.params.cancelled = [&] {
+    abandoned = abandoned || (o.abandoned && o.abandoned());
+    late = late || Clock::now() > deadline;
+    return abandoned || late;
+  };
   RenderResult r = renderer.render(input, p.params);
+  if (late)
+    throw UserError("frame_timeout", "render",
+                    "the frame took longer than the server's limit (--max-frame-ms " +
+                        std::to_string(o.max_render.count()) +
+                        "): lower image.width/height, render.slices or raise render.step");
+  if (abandoned) throw UserError("cancelled", "connection", "the client left before the frame");
 
   auto frame = std::make_shared<frames::Frame>();
   const auto t0 = Clock::now();
   const bool scaled = p.params.width != w || p.params.height != h;
-  const Image image = scaled ? resize_bilinear(r.image, w, h) : std::move(r.image);
+  Image image = scaled ? resize_bilinear(r.image, w, h) : std::move(r.image);
   const double upscale_ms = ms_since(t0);
+  // Scale bar, axes and box at the output size (part of the key: the scene's image spec).
+  overlay::draw(image, p.params.camera, scene_channel(s).box(), s.volume->unit,
+                {o.image.scale_bar, o.image.axes, o.image.box});
   frame->bytes = encode(image, o.image);
   frame->encode_ms = ms_since(t0);
   frame->content_type = o.image.format == protocol::ImageFormat::png ? "image/png" : "image/jpeg";
@@ -484,6 +539,8 @@ void count_into(std::span<const T> samples, std::vector<std::uint64_t>& counts, 
   const double scale = hi > lo ? n / (hi - lo) : 0.0;
   const auto last = static_cast<std::int64_t>(counts.size()) - 1;
   for (const T v : samples) {
+    if constexpr (std::is_floating_point_v<T>)
+      if (!std::isfinite(v)) continue;  // not in any bin: Field::nonfinite counts them
     const auto b = static_cast<std::int64_t>((map(static_cast<double>(v)) - lo) * scale);
     ++counts[static_cast<std::size_t>(std::clamp<std::int64_t>(b, 0, last))];
   }

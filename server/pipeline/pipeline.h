@@ -3,6 +3,7 @@
 // workspace, scale up, encode, cache and count. Depends on: server/{session,pool,frames,
 // adaptive,metrics}, protocol, renderer/{imageio,reference,filters}.
 #pragma once
+#include <chrono>
 #include <deque>
 #include <functional>
 #include <map>
@@ -27,6 +28,10 @@ namespace ivie::pipeline {
 struct FrameOptions {
   bool motion = false;
   protocol::ImageSpec image;  // the scene's image spec with the query's overrides applied
+  // True once nobody waits for the frame (its client left): the render stops early.
+  std::function<bool()> abandoned;
+  // The render stops after this long (then UserError "frame_timeout"); 0: no limit.
+  std::chrono::milliseconds max_render{0};
 };
 
 // The chain's result for one channel: the field to render and its folded point map.
@@ -55,6 +60,8 @@ struct ChainRunner {
   std::function<std::optional<Filtered>(const Volume& volume, int channel,
                                         const filters::Chain& chain, int axis, int slices)>
       partial;
+  // Bytes the runner holds (cached chain outputs, gradients, motion slices). Empty: 0.
+  std::function<std::size_t()> bytes;
 };
 
 // The filters module's evaluator as a ChainRunner; gradients for boundary mode are kept for the
@@ -67,6 +74,10 @@ std::vector<std::int64_t> slice_indices(std::int64_t n, int slices);
 
 // The field a scene renders: its channel of the volume, checked (UserError "volume.channel").
 const Field& scene_channel(const session::Snapshot& s);
+// What of a scene depends on its volume, checked where the scene is set (create, PATCH, a
+// stateless render) rather than failing every frame later: the channels exist and every chain
+// stage's parameters fit the volume (a physical sigma of too many voxels). UserError otherwise.
+void check_scene(const session::Snapshot& s);
 
 class FrameService {
  public:
@@ -93,7 +104,21 @@ class FrameService {
   nlohmann::json boundary_histogram(const Field& f, const filters::BoundaryOptions& options,
                                     const std::vector<double>& sigmas);
 
+  // The slice view (CONTRACT "GET .../slice"): plane `index` along `axis` (0..2) of the shown
+  // channels' chain outputs, classified by their colour maps and mixed (renderer/slice), encoded
+  // as `format`; width/height 0 take the plane's aspect ratio. UserError "bad_query" naming
+  // "index" outside the volume. In slice.cpp.
+  struct Slice {
+    std::vector<std::uint8_t> bytes;
+    std::string content_type;
+    int width = 0, height = 0;
+  };
+  Slice slice(const session::Snapshot& s, int axis, std::int64_t index, int width, int height,
+              protocol::ImageFormat format) const;
+
   const frames::FrameCache& cache() const { return cache_; }
+  // Bytes the chain runner holds (0 when it cannot say).
+  std::size_t chain_bytes() const { return chain_.bytes ? chain_.bytes() : 0; }
 
  private:
   struct Plan {

@@ -15,10 +15,12 @@ std::pair<std::string, double> Workspace::resolve_auto(bool) {
 RenderPool::RenderPool(int threads, WorkspaceFactory factory) {
   assert(threads >= 1 && "pool::RenderPool(): needs at least one thread");
   std::vector<std::future<std::string>> ready;
+  resident_.assign(static_cast<std::size_t>(threads), 0);
   for (int i = 0; i < threads; ++i) {
     std::promise<std::string> p;
     ready.push_back(p.get_future());
-    threads_.emplace_back(&RenderPool::run, this, factory, std::move(p));
+    threads_.emplace_back(&RenderPool::run, this, static_cast<std::size_t>(i), factory,
+                          std::move(p));
   }
   try {
     for (auto& r : ready) {
@@ -51,7 +53,8 @@ std::shared_future<Result> RenderPool::submit(const std::string& key, Work work)
   return lane.pending->future;
 }
 
-void RenderPool::run(WorkspaceFactory factory, std::promise<std::string> ready) {
+void RenderPool::run(std::size_t index, WorkspaceFactory factory,
+                     std::promise<std::string> ready) {
   std::unique_ptr<Workspace> ws;
   try {
     ws = factory();
@@ -77,7 +80,9 @@ void RenderPool::run(WorkspaceFactory factory, std::promise<std::string> ready) 
     } catch (...) {
       job->promise.set_exception(std::current_exception());
     }
+    const std::size_t resident = ws->resident_bytes();
     lock.lock();
+    resident_[index] = resident;
     --stats_.busy;
     ++stats_.done;
     Lane& after = lanes_.at(key);
@@ -112,6 +117,7 @@ PoolStats RenderPool::stats() const {
   const std::lock_guard lock(mutex_);
   PoolStats s = stats_;
   s.queued = ring_.size();
+  for (const std::size_t b : resident_) s.resident_bytes += b;
   return s;
 }
 

@@ -33,6 +33,8 @@ class Workspace {
   // What render.method "auto" stands for here, for a motion or a still frame: a method and a
   // slice factor (times its full-quality slice count). Throws UserError where unsupported.
   virtual std::pair<std::string, double> resolve_auto(bool motion);
+  // Bytes its renderers keep between frames (an estimate).
+  virtual std::size_t resident_bytes() const { return 0; }
 };
 using WorkspaceFactory = std::function<std::unique_ptr<Workspace>()>;
 
@@ -50,6 +52,7 @@ struct PoolStats {
   std::uint64_t superseded = 0;  // jobs replaced by a newer one before they ran
   std::size_t queued = 0;        // sessions with a pending job
   std::size_t busy = 0;          // jobs running now
+  std::size_t resident_bytes = 0;  // the workspaces' renderers' bytes after their last job
 };
 
 class RenderPool {
@@ -81,7 +84,7 @@ class RenderPool {
     std::unique_ptr<Job> pending;
     bool running = false;
   };
-  void run(WorkspaceFactory factory, std::promise<std::string> ready);
+  void run(std::size_t index, WorkspaceFactory factory, std::promise<std::string> ready);
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
@@ -89,6 +92,7 @@ class RenderPool {
   std::deque<std::string> ring_;  // keys with a pending job and none running, oldest turn first
   bool stopping_ = false;
   PoolStats stats_;
+  std::vector<std::size_t> resident_;  // per thread, updated after each job
   std::string device_;
   std::vector<std::thread> threads_;
 };

@@ -48,15 +48,17 @@ SessionTable::SessionTable(std::size_t max_sessions, std::chrono::milliseconds t
     : max_(max_sessions), ttl_(ttl) {}
 
 Snapshot SessionTable::create(protocol::Scene scene, Settings settings,
-                              std::shared_ptr<const Volume> volume) {
+                              std::shared_ptr<const Volume> volume, std::string id) {
   auto e = std::make_shared<Entry>();
-  e->state = Snapshot{random_id(), std::move(scene), 1, settings, std::move(volume)};
+  e->state = Snapshot{std::move(id), std::move(scene), 1, settings, std::move(volume)};
   e->last_used = Clock::now();
   const std::lock_guard lock(mutex_);
   if (sessions_.size() >= max_)
-    throw UserError("too_many_sessions", "",
+    throw UserError("too_many_sessions", "session",
                     "the server already has " + std::to_string(max_) +
                         " sessions (--max-sessions); retry later");
+  if (sessions_.count(e->state.id))
+    throw UserError("session_exists", "id", "id: a session " + e->state.id + " exists already");
   sessions_[e->state.id] = e;
   return e->state;
 }
@@ -117,6 +119,14 @@ std::vector<std::string> SessionTable::expire(Clock::time_point now) {
 std::size_t SessionTable::size() const {
   const std::lock_guard lock(mutex_);
   return sessions_.size();
+}
+
+std::size_t SessionTable::bytes() const {
+  const std::lock_guard lock(mutex_);
+  std::size_t n = 0;
+  for (const auto& [id, e] : sessions_)
+    n += sizeof(Entry) + id.size() + protocol::to_json(e->state.scene).dump().size();
+  return n;
 }
 
 }  // namespace ivie::session

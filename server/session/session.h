@@ -47,7 +47,9 @@ class SessionTable {
   SessionTable(std::size_t max_sessions, std::chrono::milliseconds ttl);
 
   // Adds a session (version 1). Throws UserError "too_many_sessions" at the limit.
-  Snapshot create(protocol::Scene scene, Settings settings, std::shared_ptr<const Volume> volume);
+  // `id` (default: a random one) must not be in use: UserError "session_exists" otherwise.
+  Snapshot create(protocol::Scene scene, Settings settings, std::shared_ptr<const Volume> volume,
+                  std::string id = random_id());
   // The session's current state; counts as activity. Throws UserError "not_found" (field "id").
   Snapshot get(const std::string& id);
   // Runs `change` on a copy of the state and commits it with version + 1. Changes of one session
@@ -59,6 +61,8 @@ class SessionTable {
   // Ends the sessions idle for longer than the TTL; returns their ids.
   std::vector<std::string> expire(Clock::time_point now = Clock::now());
   std::size_t size() const;
+  // Bytes the sessions' own state takes (scenes and bookkeeping; not the shared volumes).
+  std::size_t bytes() const;
   std::size_t max_sessions() const { return max_; }
   std::chrono::milliseconds ttl() const { return ttl_; }
 

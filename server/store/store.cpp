@@ -71,6 +71,9 @@ VolumeStore::VolumeStore(fs::path data_root, std::size_t memory_budget, VolumeSo
 
 fs::path VolumeStore::resolve(const std::string& name) const {
   if (name.empty()) throw field_error(kField, "must not be empty");
+  // A NUL would cut the name where the file system reads it: another file than the one named.
+  if (name.find('\0') != std::string::npos)
+    throw field_error(kField, "must not contain a NUL character");
   const fs::path rel(name);
   if (rel.is_absolute() || rel.has_root_name())
     throw UserError("forbidden", kField, std::string(kField) + ": absolute paths are not allowed");
@@ -89,15 +92,15 @@ fs::path VolumeStore::resolve(const std::string& name) const {
   return p;
 }
 
-void VolumeStore::touch(const std::string& name) {
-  lru_.remove(name);
-  lru_.push_front(name);
+void VolumeStore::touch(const std::string& key) {
+  lru_.remove(key);
+  lru_.push_front(key);
 }
 
 bool VolumeStore::make_room(std::size_t need) {
   // Walk from the least recently used end; a volume is unused when the store holds the only
   // reference (nobody can take a new one without mutex_, so use_count()==1 is stable here).
-  for (auto it = lru_.end(); it != lru_.begin() && resident_ + need > budget_;) {
+  for (auto it = lru_.end(); it != lru_.begin() && resident_ + reserved_ + need > budget_;) {
     --it;
     auto e = entries_.find(*it);
     assert(e != entries_.end() && "store::make_room(): LRU names a missing entry");
@@ -106,37 +109,56 @@ bool VolumeStore::make_room(std::size_t need) {
     entries_.erase(e);
     it = lru_.erase(it);
   }
-  return resident_ + need <= budget_;
+  return resident_ + reserved_ + need <= budget_;
 }
 
 std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
-  auto cached = [&]() -> std::shared_ptr<const Volume> {
-    const std::lock_guard lock(mutex_);
-    auto it = entries_.find(name);
-    if (it == entries_.end()) return nullptr;
-    touch(name);
-    return it->second.volume;
-  };
-  if (auto v = cached()) return v;
-  const std::lock_guard load_lock(load_mutex_);
-  if (auto v = cached()) return v;  // loaded by another thread while this one waited
-
   const bool demo = name == kDemo;
   const fs::path path = demo ? fs::path() : resolve(name);
+  const std::string key = demo ? std::string(kDemo) : path.string();
+  std::promise<std::shared_ptr<const Volume>> promise;
+  Loading wait;
+  {
+    const std::lock_guard lock(mutex_);
+    if (auto it = entries_.find(key); it != entries_.end()) {
+      touch(key);
+      return it->second.volume;
+    }
+    if (auto it = loading_.find(key); it != loading_.end()) {
+      wait = it->second;
+    } else {
+      loading_.emplace(key, promise.get_future().share());
+    }
+  }
+  if (wait.valid()) return wait.get();  // another request is loading this file: its result
   try {
-    return load(name, path);
+    auto volume = load(key, name, path);
+    promise.set_value(volume);
+    const std::lock_guard lock(mutex_);
+    loading_.erase(key);
+    return volume;
   } catch (const UserError& e) {
     // The loaders name the file by its absolute path: name the field, and not the server's folders.
     std::string message = e.what();
     for (auto at = message.find(path.string()); !path.empty() && at != std::string::npos;
          at = message.find(path.string()))
       message.replace(at, path.string().size(), "'" + name + "'");
-    throw UserError(e.code(), kField,
-                    e.field() == kField ? message : std::string(kField) + ": " + message);
+    const UserError named(e.code(), kField,
+                          e.field() == kField ? message : std::string(kField) + ": " + message);
+    promise.set_exception(std::make_exception_ptr(named));
+    const std::lock_guard lock(mutex_);
+    loading_.erase(key);
+    throw named;
+  } catch (...) {
+    promise.set_exception(std::current_exception());
+    const std::lock_guard lock(mutex_);
+    loading_.erase(key);
+    throw;
   }
 }
 
-std::shared_ptr<const Volume> VolumeStore::load(const std::string& name, const fs::path& path) {
+std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const std::string& name,
+                                                const fs::path& path) {
   const bool demo = path.empty();
   std::size_t need = 0, allow = budget_;
   if (!demo) {
@@ -147,19 +169,40 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& name, const f
     if (!make_room(need))
       throw UserError("over_memory_budget", kField,
                       std::string(kField) + ": '" + name + "' needs " + mib(need) + " but only " +
-                          mib(budget_ - std::min(budget_, resident_)) + " of the " + mib(budget_) +
+                          mib(budget_ - std::min(budget_, resident_ + reserved_)) + " of the " +
+                          mib(budget_) +
                           " memory budget can be freed (volumes in use stay loaded)");
-    allow = budget_ - resident_;
+    reserved_ += need;
+    allow = need;
   }
+  // The reservation is given back however the load ends.
+  struct Release {
+    VolumeStore& store;
+    std::size_t bytes;
+    ~Release() {
+      const std::lock_guard lock(store.mutex_);
+      store.reserved_ -= bytes;
+    }
+  } release{*this, need};
   auto volume = std::make_shared<Volume>(demo ? source_.demo() : source_.load(path, allow));
   volume->name = name;
+  for (int c = 0; c < volume->channel_count(); ++c)
+    if (const auto& n = volume->channel(c).nonfinite; n.total() > 0)
+      volume->notes.push_back("channel " + std::to_string(c) + ": " + std::to_string(n.nan) +
+                              " NaN voxels (transparent), " + std::to_string(n.pos_inf) +
+                              " +Inf and " + std::to_string(n.neg_inf) +
+                              " -Inf (clamped to the finite range)");
   const std::size_t bytes = volume_bytes(*volume);
   const std::lock_guard lock(mutex_);
-  // The probe's size is a promise; a loader that returns more still counts what it returned.
-  if (bytes > need) make_room(bytes - need);
-  entries_[name] = Entry{volume, bytes};
+  // The probe's size is a promise; a loader that returns more still counts what it returned,
+  // and is refused if that does not fit.
+  if (bytes > need && !make_room(bytes - need))
+    throw UserError("over_memory_budget", kField,
+                    std::string(kField) + ": '" + name + "' holds " + mib(bytes) +
+                        ", more than its header said, and that does not fit the memory budget");
+  entries_[key] = Entry{volume, bytes};
   resident_ += bytes;
-  touch(name);
+  touch(key);
   return volume;
 }
 

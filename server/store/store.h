@@ -1,12 +1,15 @@
-// The volume store: resolves names inside the data root (never outside it), loads each volume
-// once, shares it between sessions (reference-counted by shared_ptr) and keeps the resident
-// volumes within a memory budget, unloading unused ones least recently used first.
+// The volume store: resolves names inside the data root (never outside it), loads each file
+// once whatever the spelling of its name (keyed by canonical path), shares it between sessions
+// (reference-counted by shared_ptr) and keeps the resident volumes within a memory budget,
+// unloading unused ones least recently used first. Loads of different files run side by side;
+// requests for a file being loaded wait for that one load.
 // Depends on: renderer/volume (loaders, VolumeInfo), renderer/core (errors).
 #pragma once
 #include <chrono>
 #include <cstddef>
 #include <filesystem>
 #include <functional>
+#include <future>
 #include <list>
 #include <map>
 #include <memory>
@@ -54,20 +57,24 @@ class VolumeStore {
     std::shared_ptr<const Volume> volume;
     std::size_t bytes = 0;
   };
-  // Unloads unused volumes, least recently used first, until `need` more bytes fit.
+  using Loading = std::shared_future<std::shared_ptr<const Volume>>;
+  // Unloads unused volumes, least recently used first, until `need` more bytes fit beside the
+  // resident and reserved ones. Call with mutex_ held.
   bool make_room(std::size_t need);
-  // Probes, makes room for and loads a volume (`path` empty: the demo). Holds load_mutex_.
-  std::shared_ptr<const Volume> load(const std::string& name, const std::filesystem::path& path);
-  void touch(const std::string& name);
+  // Probes, reserves room for and loads a volume (`path` empty: the demo), without mutex_.
+  std::shared_ptr<const Volume> load(const std::string& key, const std::string& name,
+                                     const std::filesystem::path& path);
+  void touch(const std::string& key);
 
   std::filesystem::path root_;  // weakly canonical; empty when there is no data root
   std::size_t budget_;
   VolumeSource source_;
-  mutable std::mutex mutex_;  // guards entries_, lru_, resident_
-  std::mutex load_mutex_;     // serialises loads so two sessions never load one file twice
-  std::map<std::string, Entry> entries_;
-  std::list<std::string> lru_;  // front = most recently used
+  mutable std::mutex mutex_;  // guards everything below
+  std::map<std::string, Entry> entries_;    // by canonical path ("demo" for the demo)
+  std::map<std::string, Loading> loading_;  // loads in progress, by canonical path
+  std::list<std::string> lru_;              // front = most recently used
   std::size_t resident_ = 0;
+  std::size_t reserved_ = 0;  // bytes promised to loads in progress
 };
 
 }  // namespace ivie::store

@@ -1,3 +1,5 @@
+ivie_add_test(test_server_query SOURCES test_query.cpp LIBS ivie_server_http)
+ivie_add_test(test_server_hardening SOURCES test_hardening.cpp LIBS ivie_server_http ivie_filters PkgConfig::HTTPLIB)
 ivie_add_test(test_server_units SOURCES test_units.cpp LIBS ivie_server_http ivie_server_pool ivie_server_adaptive)
 ivie_add_test(test_server_http SOURCES test_http.cpp LIBS ivie_server_http ivie_imageio ivie_filters PkgConfig::HTTPLIB)
 ivie_add_test(test_server_render SOURCES test_render.cpp
@@ -12,7 +14,9 @@ add_test(NAME BadInputCorpus COMMAND test_server_bad_input --gtest_filter=Corpus
 set_tests_properties(BadInputCorpus PROPERTIES TIMEOUT 600)
 gtest_discover_tests(test_server_bad_input TEST_FILTER "-Corpus/*" DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 120)
+ivie_add_test(test_server_views SOURCES test_views.cpp LIBS ivie_server_http ivie_imageio ivie_overlay ivie_display PkgConfig::HTTPLIB)
 ivie_add_test(test_server_channels SOURCES test_channels.cpp
               LIBS ivie_server_http ivie_server_methods ivie_imageio ivie_filters PkgConfig::HTTPLIB)
 target_compile_definitions(test_server_channels PRIVATE IVIE_RENDER_EXE="$<TARGET_FILE:ivie-render>")
 add_dependencies(test_server_channels ivie-render)
+ivie_add_test(test_server_affinity SOURCES test_affinity.cpp LIBS ivie_server_http PkgConfig::HTTPLIB)

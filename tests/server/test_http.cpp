@@ -333,7 +333,11 @@ TEST_F(Http, DataRootEscapesAreRefused) {
 
 TEST_F(Http, MemoryBudgetUnloadsUnusedVolumesAndRefusesWhatCannotFit) {
   auto o = options();
-  o.memory_budget = 40000;  // a.vol is 4096 bytes, b.vol and c.vol 32768 each: not b and c at once
+  // Half of the budget is for volumes (http::plan_memory), 40000 bytes: a.vol is 4096 bytes,
+  // b.vol and c.vol 32768 each: not b and c at once.
+  o.memory_budget = 80000;
+  o.frame_cache_bytes = o.memory_budget / 8;
+  ASSERT_EQ(http::plan_memory(o).volumes, 40000u);
   test::Running s(o, test::fake_services(stats));
   auto c = s.client();
   const std::string b = create(c, {{"volume", {{"path", "sub/b.vol"}}}});
@@ -383,7 +387,9 @@ TEST_F(Http, MalformedRequestsGet4xxJsonNamingTheFieldAndTheServerKeepsServing) 
   EXPECT_EQ(error_field(c.Put("/api/v1/sessions", "{}", "application/json"), 405), "method");
   EXPECT_EQ(error_field(c.Delete("/api/v1/volumes"), 405), "method");
   EXPECT_EQ(error_field(c.Get("/api/v1/sessions/not-an-id"), 400), "id");
-  EXPECT_EQ(error_field(c.Get("/api/v1/sessions/0123456789abcdef0123456789abcdef/frame"), 404),
+  // An unknown id with this server's tag (docs/deploy.md) is 404: it ended or expired.
+  EXPECT_EQ(error_field(c.Get(sess.substr(0, sess.size() - 24) + "0123456789abcdef01234567/frame"),
+                        404),
             "id");
   EXPECT_EQ(error_field(c.Get(sess + "/frame?motion=2"), 400), "motion");
   EXPECT_EQ(error_field(c.Get(sess + "/frame?motion=yes"), 400), "motion");

@@ -166,24 +166,34 @@ TEST(Pipeline, SliceIndicesSpreadEvenlyOverTheLayers) {
 }
 
 TEST(FrameCache, StaysWithinItsBoundLeastRecentlyUsedFirst) {
-  frames::FrameCache cache(3000);
   auto frame = [](std::size_t n) {
     auto f = std::make_shared<frames::Frame>();
     f->bytes.resize(n);
+    f->bytes.shrink_to_fit();
     return f;
   };
+  const std::size_t one = frames::footprint(*frame(999), "a");
+  frames::FrameCache cache(3 * one);
   cache.insert("a", frame(999));
   cache.insert("b", frame(999));
   ASSERT_TRUE(cache.find("a"));   // a is now more recent than b
-  cache.insert("c", frame(999));  // 3 x (999 + 1) = 3000 fits exactly
+  cache.insert("c", frame(999));  // three fit exactly
   EXPECT_EQ(cache.count(), 3u);
+  EXPECT_EQ(cache.bytes(), 3 * one);
   cache.insert("d", frame(999));  // evicts b, the least recently used
   EXPECT_FALSE(cache.find("b"));
   EXPECT_TRUE(cache.find("a"));
-  EXPECT_LE(cache.bytes(), 3000u);
+  EXPECT_LE(cache.bytes(), 3 * one);
   cache.insert("huge", frame(5000));  // larger than the bound: not stored, nothing evicted
   EXPECT_FALSE(cache.find("huge"));
   EXPECT_EQ(cache.count(), 3u);
+  // The bound counts what a frame holds, not what it uses: a worst-case JPEG buffer trimmed to
+  // its size would be ~6x smaller (the soak's growth came from counting size()).
+  auto oversized = frame(999);
+  oversized->bytes.reserve(4 * one);
+  EXPECT_GT(frames::footprint(*oversized, "e"), 4 * one);
+  cache.insert("e", oversized);  // larger than the bound in memory: not stored
+  EXPECT_FALSE(cache.find("e"));
   EXPECT_NE(frames::etag_for("a"), frames::etag_for("b"));
   EXPECT_EQ(frames::etag_for("a").front(), '"');
 }

@@ -1,0 +1,254 @@
+// Regression tests of the server's hardening (issue 9): text that is not UTF-8, numbers JSON
+// cannot hold, chunked bodies, Range, NUL in names, one copy per file whatever its spelling,
+// chain parameters checked where they are set, memory parts, slow and greedy clients.
+// Depends on: server (in-process, stand-in renderers), cpp-httplib, POSIX sockets, GoogleTest.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "harness.h"
+
+using namespace ivie;
+using nlohmann::json;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct DataRoot {
+  fs::path root = fs::temp_directory_path() / ("ivie-hardening-" + session::random_id());
+  DataRoot() {
+    fs::create_directories(root / "sub");
+    std::ofstream(root / "a.vol") << "FAKE 16 16 16";
+  }
+  ~DataRoot() { fs::remove_all(root); }
+};
+
+// A raw connection for what a client library will not send.
+class Raw {
+ public:
+  explicit Raw(int port) : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ok_ = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~Raw() { close(fd_); }
+  bool ok() const { return ok_; }
+  void send_text(const std::string& s) { (void)!::send(fd_, s.data(), s.size(), MSG_NOSIGNAL); }
+  // What arrives until the server closes or `timeout` passes.
+  std::string read_all(std::chrono::milliseconds timeout) {
+    std::string out;
+    const auto end = Clock::now() + timeout;
+    while (Clock::now() < end) {
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, 50) <= 0) continue;
+      char buf[4096];
+      const ssize_t n = recv(fd_, buf, sizeof buf, 0);
+      if (n <= 0) break;
+      out.append(buf, static_cast<std::size_t>(n));
+    }
+    return out;
+  }
+  // True once the server has closed the connection (within `timeout`).
+  bool closed_within(std::chrono::milliseconds timeout) {
+    const auto end = Clock::now() + timeout;
+    while (Clock::now() < end) {
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, 50) > 0) {
+        char c;
+        if (recv(fd_, &c, 1, MSG_PEEK) <= 0) return true;
+        (void)recv(fd_, &c, 1, 0);
+      }
+    }
+    return false;
+  }
+
+ private:
+  int fd_;
+  bool ok_ = false;
+};
+
+json error_of(const httplib::Result& r, int status) {
+  EXPECT_TRUE(r);
+  if (!r) return {};
+  EXPECT_EQ(r->status, status) << r->body;
+  return json::parse(r->body)["error"];  // throws (fails the test) when not JSON
+}
+
+struct Hardening : ::testing::Test {
+  test::FakeStats stats;
+  DataRoot data;
+  http::Options options() {
+    http::Options o;
+    o.data_root = data.root;
+    return o;
+  }
+};
+
+}  // namespace
+
+TEST_F(Hardening, InvalidUtf8AnywhereIsAnsweredAndTheServerLives) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  // Each of these ended the process (nlohmann type_error 316 from dumping the echoed bytes).
+  EXPECT_EQ(error_of(c.Get("/%ff%fe"), 404)["field"], "path");
+  EXPECT_EQ(error_of(c.Get("/api/v1/volumes?%ff=1"), 400)["code"], "bad_query");
+  std::string deep = "/api/v1/sessions/%ff";
+  for (int i = 0; i < 31; ++i) deep += "/%ff";
+  EXPECT_EQ(error_of(c.Get(deep), 404)["code"], "not_found");
+  for (const char* bad : {"\xFF\xFE", "\xC3\x28"}) {
+    const std::string path = std::string(R"({"volume":{"path":")") + bad + "\"}}";
+    EXPECT_EQ(error_of(c.Post("/api/v1/sessions", path, "application/json"), 400)["code"],
+              "bad_json");
+    const std::string op = std::string(R"({"transfer":{"chain":[{"op":")") + bad + "\"}]}}";
+    EXPECT_EQ(error_of(c.Post("/api/v1/render", op, "application/json"), 400)["field"], "body");
+  }
+  Raw raw(s.port());
+  ASSERT_TRUE(raw.ok());
+  raw.send_text("GET /api/v1/\xFF HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+  const std::string answer = raw.read_all(std::chrono::seconds(5));
+  EXPECT_NE(answer.find("HTTP/1.1 404"), std::string::npos) << answer;
+  EXPECT_NO_THROW((void)json::parse(answer.substr(answer.find("\r\n\r\n") + 4)));
+  EXPECT_EQ(c.Get("/healthz")->status, 200);
+}
+
+TEST_F(Hardening, NumbersJsonCannotHoldAre400NamingTheField) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  EXPECT_EQ(error_of(c.Post("/api/v1/sessions", R"({"camera":{"zoom":1e999}})", "application/json"),
+                     400)["field"],
+            "camera.zoom");
+  EXPECT_EQ(error_of(c.Post("/api/v1/render",
+                            R"({"transfer":{"colormap":[[0,0,0,0,0],[1e999,1,1,1,1]]}})",
+                            "application/json"),
+                     400)["field"],
+            "transfer.colormap[1][0]");
+}
+
+TEST_F(Hardening, OneResidentCopyWhateverTheSpellingAndNoNul) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  for (const char* name : {"a.vol", "./a.vol", "sub/../a.vol", "sub/.././a.vol"}) {
+    const json scene = {{"volume", {{"path", name}}}};
+    EXPECT_EQ(c.Post("/api/v1/sessions", scene.dump(), "application/json")->status, 201) << name;
+  }
+  const json h = json::parse(c.Get("/healthz")->body);
+  // One 16^3 uint8 volume (and nothing else resident: the listing was never asked for).
+  EXPECT_EQ(h["memory"]["parts"]["volumes"]["bytes"], 16 * 16 * 16);
+  const json nul = {{"volume", {{"path", std::string("a.vol\0.txt", 9)}}}};
+  EXPECT_EQ(error_of(c.Post("/api/v1/sessions", nul.dump(), "application/json"), 400)["field"],
+            "volume.path");
+}
+
+TEST_F(Hardening, ChainParametersAreCheckedWhereTheyAreSet) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  auto r = c.Post("/api/v1/sessions", json::object().dump(), "application/json");
+  const std::string id = json::parse(r->body)["id"];
+  // The demo's z spacing is 0.5: sigma 40 physical units is 80 voxels, beyond the limit. It was
+  // accepted here and then every frame was 400.
+  const json patch = {
+      {"transfer",
+       {{"chain", {{{"op", "gaussian"}, {"sigma", {1, 1, 40}}, {"units", "physical"}}}}}}};
+  EXPECT_EQ(
+      error_of(c.Patch("/api/v1/sessions/" + id, patch.dump(), "application/json"), 400)["field"],
+      "transfer.chain[0].sigma[2]");
+  EXPECT_EQ(c.Get("/api/v1/sessions/" + id + "/frame")->status, 200);  // the old scene stands
+}
+
+TEST_F(Hardening, ChunkedBodiesAreRefusedAndRangeIsIgnored) {
+  test::Running s(options(), test::fake_services(stats));
+  {
+    Raw raw(s.port());
+    raw.send_text(
+        "POST /api/v1/render HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n"
+        "Content-Type: application/json\r\n\r\n2\r\n{}\r\n0\r\n\r\n");
+    const std::string answer = raw.read_all(std::chrono::seconds(5));
+    EXPECT_NE(answer.find("HTTP/1.1 411"), std::string::npos) << "[" << answer << "]";
+    EXPECT_NE(answer.find("\"field\":\"Transfer-Encoding\""), std::string::npos) << answer;
+  }
+  auto c = s.client();
+  const auto whole = c.Get("/healthz");
+  const auto ranged = c.Get("/healthz", {{"Range", "bytes=0-10"}});
+  ASSERT_TRUE(ranged);
+  EXPECT_EQ(ranged->status, 200);
+  EXPECT_EQ(ranged->body.size(), whole->body.size());
+  const auto bad = c.Get("/healthz", {{"Range", "bytes=x-"}});
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 416);
+  EXPECT_EQ(json::parse(bad->body)["error"]["field"], "Range");
+}
+
+TEST_F(Hardening, MemoryPartsAreReported) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const json h = json::parse(c.Get("/healthz")->body);
+  const auto plan = http::plan_memory(options());
+  EXPECT_EQ(h["memory"]["parts"]["volumes"]["budget"], plan.volumes);
+  EXPECT_EQ(h["memory"]["parts"]["chain"]["budget"], plan.chain);
+  EXPECT_EQ(plan.volumes + plan.chain + plan.gl + plan.frames, options().memory_budget);
+  const std::string m = c.Get("/metrics")->body;
+  EXPECT_NE(m.find("ivie_memory_bytes{part=\"frames\"}"), std::string::npos) << m;
+}
+
+TEST_F(Hardening, TricklingClientsAreCutOffAndHealthzStaysQuick) {
+  auto o = options();
+  o.request_timeout = std::chrono::milliseconds(1500);
+  test::Running s(o, test::fake_services(stats));
+  std::vector<std::unique_ptr<Raw>> slow;
+  for (int i = 0; i < 64; ++i) {
+    slow.push_back(std::make_unique<Raw>(s.port()));
+    slow.back()->send_text("GET /healthz HTTP/1.1\r\n");  // and never the rest
+  }
+  auto c = s.client();
+  const auto t0 = Clock::now();
+  EXPECT_EQ(c.Get("/healthz")->status, 200);
+  EXPECT_LT(Clock::now() - t0, std::chrono::seconds(1));
+  // A client sending a header byte every 200 ms never hits the 5 s per-read timeout; the total
+  // request time cuts it off (1.5 s, watched every 250 ms; generous bound for a loaded machine).
+  Raw trickle(s.port());
+  const auto start = Clock::now();
+  bool cut = false;
+  for (int i = 0; i < 60 && !cut; ++i) {
+    trickle.send_text("X");
+    cut = trickle.closed_within(std::chrono::milliseconds(200));
+  }
+  EXPECT_TRUE(cut);
+  EXPECT_LT(Clock::now() - start, std::chrono::seconds(8));
+  for (auto& r : slow) EXPECT_TRUE(r->closed_within(std::chrono::seconds(5)));
+}
+
+TEST_F(Hardening, ConnectionsPerClientAreCappedAndBurstsAreNotReset) {
+  auto o = options();
+  o.max_connections_per_client = 4;
+  test::Running s(o, test::fake_services(stats));
+  std::vector<std::unique_ptr<Raw>> held;
+  for (int i = 0; i < 4; ++i) held.push_back(std::make_unique<Raw>(s.port()));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // accepted and registered
+  Raw fifth(s.port());
+  const std::string answer = fifth.read_all(std::chrono::seconds(3));
+  EXPECT_NE(answer.find("503"), std::string::npos) << answer;
+  EXPECT_NE(answer.find("too_many_connections"), std::string::npos) << answer;
+  held.clear();
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // the watchdog forgets them
+  EXPECT_EQ(s.client().Get("/healthz")->status, 200);
+}
+
+TEST_F(Hardening, ABurstOfConnectsIsAccepted) {
+  test::Running s(options(), test::fake_services(stats));
+  // The library listens with a backlog of 5: 64 connects at once overflowed it (resets).
+  std::vector<std::unique_ptr<Raw>> burst;
+  for (int i = 0; i < 64; ++i) burst.push_back(std::make_unique<Raw>(s.port()));
+  int answered = 0;
+  for (auto& r : burst)
+    r->send_text("GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+  for (auto& r : burst)
+    answered += r->read_all(std::chrono::seconds(10)).find("200 OK") != std::string::npos;
+  EXPECT_EQ(answered, 64);
+}
