@@ -13,20 +13,18 @@ namespace ivie::pipeline {
 
 FrameService::Slice FrameService::slice(const session::Snapshot& s, int axis, std::int64_t index,
                                         int width, int height, protocol::ImageFormat format) const {
-  check_scene(s);
   const std::int64_t n = s.volume->dims()[static_cast<std::size_t>(axis)];
   if (index < 0 || index >= n)
     throw UserError("bad_query", "index",
                     "index: must be in [0, " + std::to_string(n - 1) + "] (the volume has " +
                         std::to_string(n) + " voxels along " + std::string(1, "xyz"[axis]) + ")");
-  // Each channel's whole chain output: a slice of a neighbourhood filter needs its halo anyway,
-  // and the 3-D view shares the cached result.
-  const auto shown = protocol::shown_channels(s.scene);
-  std::vector<Filtered> outputs;
-  for (const auto& c : shown) outputs.push_back(chain_.full(*s.volume, c.channel, c.chain, false));
+  // Each channel's whole chain output, as the 3-D view uses it (and shares the cached result):
+  // a slice of a neighbourhood filter needs its halo anyway.
+  const auto specs = protocol::shown_channels(s.scene);
+  const std::vector<Filtered> outputs = shown(s);
   std::vector<ChannelView> views;
-  for (std::size_t i = 0; i < shown.size(); ++i)
-    views.push_back({outputs[i].field.get(), &shown[i].colormap, &outputs[i].point_map});
+  for (std::size_t i = 0; i < specs.size(); ++i)
+    views.push_back({outputs[i].field.get(), &specs[i].colormap, &outputs[i].point_map});
   slice::image_size(slice::plane_axes(*views.front().field, axis), width, height);
   const Image image = slice::render_slice(views, axis, index, width, height);
   Slice out;
