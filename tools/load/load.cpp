@@ -13,6 +13,7 @@
 #include <functional>
 #include <mutex>
 #include <numeric>
+#include <random>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -84,11 +85,15 @@ struct Shared {
   Target target;
   json colormap;
   std::atomic<long> requests_left{0};
+  // A random start azimuth of this run: views never repeat those of an earlier run against the
+  // same server, whose frame cache would answer them.
+  double phase_deg = (std::random_device{}() % 36000) / 100.0;
 };
 
 httplib::Client make_client(const Shared& s) {
   httplib::Client c(s.target.host, s.target.port);
   c.set_keep_alive(true);
+  c.set_tcp_nodelay(true);  // a PATCH is headers then body: no 40 ms Nagle/delayed-ACK stall
   c.set_connection_timeout(5, 0);
   c.set_read_timeout(30, 0);  // a frame of a loaded server, with room; never a hang
   c.set_write_timeout(10, 0);
@@ -103,7 +108,7 @@ class User {
       : s_(shared),
         index_(index),
         client_(make_client(shared)),
-        az0_(360.0 * index / std::max(1, shared.config.sessions) + 0.37) {
+        az0_(360.0 * index / std::max(1, shared.config.sessions) + shared.phase_deg) {
     const Config& c = s_.config;
     scene_ = {
         {"volume", {{"path", c.volume}}},
