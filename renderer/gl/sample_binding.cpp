@@ -8,23 +8,49 @@
 
 namespace ivie::gl {
 
-const Texture& FieldTextures::get(const Api& gl, const Field& f, const char* field_name) {
+const Texture* FieldTextures::find(std::uint64_t id, bool gradient) {
   for (auto it = entries_.begin(); it != entries_.end(); ++it)
-    if (it->id == f.id) {
+    if (it->id == id && it->gradient == gradient) {
       entries_.splice(entries_.begin(), entries_, it);
-      return entries_.front().texture;
+      return &entries_.front().texture;
     }
-  Texture tex = upload_volume(gl, f, field_name);
+  return nullptr;
+}
+
+const Texture& FieldTextures::insert(std::uint64_t id, bool gradient, Texture tex) {
   ++uploads_;
-  entries_.push_front({f.id, std::move(tex)});
+  entries_.push_front({id, gradient, std::move(tex)});
   while (static_cast<int>(entries_.size()) > capacity_) entries_.pop_back();
   return entries_.front().texture;
+}
+
+const Texture& FieldTextures::get(const Api& gl, const Field& f, const char* field_name) {
+  if (const Texture* t = find(f.id, false)) return *t;
+  return insert(f.id, false, upload_volume(gl, f, field_name));
+}
+
+const Texture& FieldTextures::gradient(const Api& gl, const Field& f) {
+  if (const Texture* t = find(f.id, true)) return *t;
+  const std::vector<float> texels = sample::glsl::gradient_texels(f);
+  Texture tex = Texture::create(gl);
+  gl.BindTexture(GL_TEXTURE_3D, tex.id());
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  gl.TexImage3D(GL_TEXTURE_3D, 0, GL_RGB16F, static_cast<GLsizei>(f.dims[0]),
+                static_cast<GLsizei>(f.dims[1]), static_cast<GLsizei>(f.dims[2]), 0, GL_RGB,
+                GL_FLOAT, texels.data());
+  check_error(gl, "gl::FieldTextures::gradient()");
+  return insert(f.id, true, std::move(tex));
 }
 
 int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Variant& variant,
                         const std::vector<sample::glsl::Uniform>& uniforms,
                         const sample::glsl::TableImage& tables, std::span<const GLuint> volumes,
-                        GLuint boundary, int first_unit) {
+                        std::span<const GLuint> gradients, GLuint boundary, int first_unit) {
   if (!tables_ || !(held_ == tables)) {
     if (!tables_) tables_ = nearest_texture(gl, GL_TEXTURE_2D);
     gl.BindTexture(GL_TEXTURE_2D, tables_.id());
@@ -65,7 +91,9 @@ int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Varia
   int unit = first_unit;
   for (const sample::glsl::Sampler& s : sample::glsl::samplers(variant)) {
     using Role = sample::glsl::Sampler::Role;
-    const GLuint tex = s.role == Role::volume ? volumes[static_cast<std::size_t>(s.channel)]
+    const auto c = static_cast<std::size_t>(s.channel);
+    const GLuint tex = s.role == Role::volume              ? volumes[c]
+                       : s.role == Role::gradient          ? gradients[c]
                        : s.role == Role::boundary_gradient ? boundary
                                                            : tables_.id();
     const GLenum target = s.role == Role::tables ? GL_TEXTURE_2D

@@ -22,16 +22,22 @@ class FieldTextures {
   explicit FieldTextures(int capacity) : capacity_(capacity) {}
   // The texture of `f` (upload_volume() on first use; UserError "too_large" names `field_name`).
   const Texture& get(const Api& gl, const Field& f, const char* field_name);
+  // The RGB16F texture of `f`'s per-voxel gradient (sample::glsl::gradient_texels()), made on
+  // first use and kept like the fields' textures.
+  const Texture& gradient(const Api& gl, const Field& f);
   // Raises the capacity (a frame must keep every field it draws resident).
   void reserve(int capacity) { capacity_ = std::max(capacity_, capacity); }
-  // 3-D textures uploaded since construction.
+  // 3-D textures uploaded since construction (fields and gradients).
   int uploads() const { return uploads_; }
 
  private:
   struct Entry {
     std::uint64_t id;
+    bool gradient;
     Texture texture;
   };
+  const Texture* find(std::uint64_t id, bool gradient);
+  const Texture& insert(std::uint64_t id, bool gradient, Texture tex);
   int capacity_;
   std::list<Entry> entries_;  // most recently used first
   int uploads_ = 0;
@@ -41,13 +47,14 @@ class FieldTextures {
 // change), the uniforms, and the samplers bound to texture units from `first_unit` on.
 class SampleBinding {
  public:
-  // `volumes[c]` is channel c's texture (3-D, or a 2-D array for stack2d), `boundary` the
-  // boundary-mode gradient's (0 when unused). Leaves GL_TEXTURE0 active. Returns the first
-  // texture unit after the sample model's.
+  // `volumes[c]` is channel c's texture (3-D, or a 2-D array for stack2d), `gradients[c]` its
+  // gradient texture (variant.gradient_textures), `boundary` the boundary-mode gradient's (0
+  // when unused). Leaves GL_TEXTURE0 active. Returns the first texture unit after the sample
+  // model's.
   int bind(const Api& gl, GLuint program, const sample::glsl::Variant& variant,
            const std::vector<sample::glsl::Uniform>& uniforms,
-           const sample::glsl::TableImage& tables, std::span<const GLuint> volumes, GLuint boundary,
-           int first_unit);
+           const sample::glsl::TableImage& tables, std::span<const GLuint> volumes,
+           std::span<const GLuint> gradients, GLuint boundary, int first_unit);
   // Table texture uploads since construction.
   int table_uploads() const { return table_uploads_; }
 

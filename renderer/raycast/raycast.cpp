@@ -358,7 +358,7 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   s.context.make_current();
   const Field& f = *channels.front().field;
   s.ensure_target(p.width, p.height);
-  s.fields.reserve(static_cast<int>(channels.size()) + 2);
+  s.fields.reserve(2 * static_cast<int>(channels.size()) + 2);
   std::vector<GLuint> volumes;
   std::vector<sample::ChannelTables> tables;
   std::vector<double> texel_scales;
@@ -370,11 +370,23 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   }
   const bool boundary = p.mode == Mode::boundary;
   const GLuint gradient = boundary ? s.fields.get(gl, *input.gradient, "gradient").id() : 0;
-  s.stats.texture_uploads = s.fields.uploads();
 
-  const sample::glsl::Variant variant{static_cast<int>(channels.size()), p.mode,
-                                      p.shading.enabled && p.mode != Mode::isosurface,
-                                      sample::glsl::Fetch::texture3d};
+  // Shading reads precomputed gradients where they equal the on-the-fly differences (identity
+  // point maps): on llvmpipe (256², 128x128x96, 1-4 channels) a shaded frame costs 1.4-2.1x
+  // the unshaded one that way, 3.4-5.4x on the fly (docs/methods.md). Iso-surfaces shade once
+  // per hit: on the fly.
+  const bool shading = p.shading.enabled && p.mode != Mode::isosurface;
+  const bool gradient_textures =
+      shading && o.gradient_textures &&
+      std::all_of(channels.begin(), channels.end(),
+                  [](const ChannelView& ch) { return ch.point_map->identity(); });
+  const sample::glsl::Variant variant{static_cast<int>(channels.size()), p.mode, shading,
+                                      sample::glsl::Fetch::texture3d, gradient_textures};
+  std::vector<GLuint> gradients;
+  if (gradient_textures)
+    for (const ChannelView& ch : channels)
+      gradients.push_back(s.fields.gradient(gl, *ch.field).id());
+  s.stats.texture_uploads = s.fields.uploads();
   const bool skip = o.skip_empty &&
                     (p.mode == Mode::composite || p.mode == Mode::iso || p.mode == Mode::boundary);
   if (skip) s.ensure_bricks(channels, tables);
@@ -383,7 +395,7 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
       gl, prog, variant,
       sample::glsl::uniforms(variant, channels, tables, texel_scales, p, input.gradient.get(),
                              input.gradient ? gl::texel_scale(input.gradient->type) : 1.0),
-      sample::glsl::table_image(tables), volumes, gradient, 0);
+      sample::glsl::table_image(tables), volumes, gradients, gradient, 0);
 
   auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
   auto real = [&](const char* name, double v) { gl.Uniform1f(loc(name), static_cast<float>(v)); };

@@ -17,7 +17,10 @@ struct RaycastOptions {
   bool early_termination = true;  // stop a ray once its opacity reaches opacity_threshold
   // What termination leaves out changes a channel by at most 1 - threshold (a quarter step).
   double opacity_threshold = 0.999;
-  int brick = 8;          // voxels a side of a skipping brick
+  int brick = 8;  // voxels a side of a skipping brick
+  // Shading with identity point maps reads a precomputed RGB16F gradient per channel (6 bytes
+  // a voxel, made once per field) instead of six more fetches per sample; false: on the fly.
+  bool gradient_textures = true;
   int table_size = 4096;  // entries of each classification table (sample::make_tables), linear
 };
 

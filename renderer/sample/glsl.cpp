@@ -3,6 +3,9 @@
 #include "renderer/sample/glsl.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <span>
 #include <string>
 
 #include "renderer/core/errors.h"
@@ -148,6 +151,9 @@ vec4 classify_$c(float v) { return isnan(v) ? vec4(0.0) : table_at(3 * $c, s_cla
 vec4 color_$c(float m) { return table_at(3 * $c + 2, s_colors[$c], m); }
 float field_$c(vec3 x) { return mapped_$c(raw_$c(x)); }
 vec3 gradient_$c(vec3 x) {
+#ifdef GRADIENT_TEXTURES
+  return texture(s_gradient$c, x * s_tc_scale + s_tc_offset).rgb * s_grad_scale[$c];
+#endif
   vec3 dx = vec3(s_spacing.x, 0.0, 0.0), dy = vec3(0.0, s_spacing.y, 0.0),
        dz = vec3(0.0, 0.0, s_spacing.z);
   return vec3(field_$c(x + dx) - field_$c(x - dx), field_$c(x + dy) - field_$c(x - dy),
@@ -220,8 +226,10 @@ bool exact_filtering(const std::vector<ChannelView>& channels,
 }
 
 int Variant::key() const {
-  return ((channels * 8 + static_cast<int>(mode)) * 2 + (shading ? 1 : 0)) * 2 +
-         (fetch == Fetch::stack2d ? 1 : 0);
+  return (((channels * 8 + static_cast<int>(mode)) * 2 + (shading ? 1 : 0)) * 2 +
+          (fetch == Fetch::stack2d ? 1 : 0)) *
+             2 +
+         (gradient_textures ? 1 : 0);
 }
 
 std::string source(const Variant& v) {
@@ -229,6 +237,8 @@ std::string source(const Variant& v) {
   std::string s = "#define CHANNELS " + std::to_string(n) + "\n#define MAX_PLANES " +
                   std::to_string(kMaxPlanes) + "\n";
   if (v.shading) s += "#define SHADING\n";
+  if (v.gradient_textures)
+    s += "#define GRADIENT_TEXTURES\nuniform float s_grad_scale[CHANNELS];\n";
   std::string mode = to_string(v.mode);
   for (char& ch : mode) ch = static_cast<char>(ch - 'a' + 'A');
   s += "#define MODE_" + mode + "\n";
@@ -246,6 +256,7 @@ std::string source(const Variant& v) {
         (v.fetch == Fetch::texture3d ? "s_volume" : "s_stack") + std::to_string(c);
     s += fetch_function(v.fetch, "raw_" + std::to_string(c), name,
                         "s_texel[" + std::to_string(c) + "]");
+    if (v.gradient_textures) s += per_channel("uniform sampler3D s_gradient$c;\n", c);
     s += per_channel(kChannel, c);
   }
   if (boundary) {
@@ -286,6 +297,9 @@ std::vector<Sampler> samplers(const Variant& v) {
   for (int c = 0; c < v.channels; ++c)
     out.push_back(
         {Sampler::Role::volume, c, (is3d ? "s_volume" : "s_stack") + std::to_string(c), is3d});
+  if (v.gradient_textures)
+    for (int c = 0; c < v.channels; ++c)
+      out.push_back({Sampler::Role::gradient, c, "s_gradient" + std::to_string(c), true});
   if (v.mode == Mode::boundary)
     out.push_back({Sampler::Role::boundary_gradient, 0, "s_boundary", is3d});
   out.push_back({Sampler::Role::tables, 0, "s_tables", false});
@@ -310,6 +324,55 @@ TableImage table_image(const std::vector<ChannelTables>& tables) {
           out[i * 4 + k] = tab->values[static_cast<std::size_t>(i * tab->components + k)];
     }
   return img;
+}
+
+double gradient_scale(const Field& f) {
+  const auto r = finite_range(f);
+  const double g = (r[1] - r[0]) / f.unit();
+  return g > 0 && std::isfinite(g) ? g : 1.0;
+}
+
+namespace {
+template <class T>
+std::vector<float> central_differences(const Field& f, double inv_scale) {
+  const std::span<const T> s = f.samples<T>();
+  const auto [flo, fhi] = finite_range(f);
+  // ±Inf clamped like the uploaded field (gl::finite_samples); NaN stays NaN (unshaded).
+  auto v = [&](std::int64_t i) {
+    const auto x = static_cast<double>(s[static_cast<std::size_t>(i)]);
+    return std::isinf(x) ? (x > 0 ? fhi : flo) : x;
+  };
+  const std::int64_t n[3] = {f.dims[0], f.dims[1], f.dims[2]};
+  const std::int64_t stride[3] = {1, n[0], n[0] * n[1]};
+  std::vector<float> out(static_cast<std::size_t>(f.voxel_count()) * 3);
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i) {
+        const std::int64_t at[3] = {i, j, k}, idx = i + j * stride[1] + k * stride[2];
+        for (int a = 0; a < 3; ++a) {
+          // Clamped at the faces, as every sampler here clamps positions to the grid.
+          const std::int64_t lo = std::max<std::int64_t>(at[a] - 1, 0),
+                             hi = std::min<std::int64_t>(at[a] + 1, n[a] - 1);
+          const double d = v(idx + (hi - at[a]) * stride[a]) - v(idx + (lo - at[a]) * stride[a]);
+          out[static_cast<std::size_t>(idx) * 3 + static_cast<std::size_t>(a)] =
+              static_cast<float>(d / (2.0 * f.spacing[a]) * inv_scale);
+        }
+      }
+  return out;
+}
+}  // namespace
+
+std::vector<float> gradient_texels(const Field& f) {
+  const double inv = 1.0 / gradient_scale(f);
+  switch (f.type) {
+    case SampleType::uint8:
+      return central_differences<std::uint8_t>(f, inv);
+    case SampleType::uint16:
+      return central_differences<std::uint16_t>(f, inv);
+    case SampleType::float32:
+      break;
+  }
+  return central_differences<float>(f, inv);
 }
 
 void check_channels(std::size_t channels) {
@@ -348,6 +411,11 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
   }
   put("s_class", cls, 4), put("s_mapped", mapped, 4), put("s_colors", colors, 4);
   put("s_texel", texel), put("s_floor", floor);
+  if (v.gradient_textures) {
+    std::vector<float> scales;
+    for (const ChannelView& ch : channels) scales.push_back(f(gradient_scale(*ch.field)));
+    put("s_grad_scale", scales);
+  }
 
   const Field& field = *channels.front().field;
   glm::dvec3 spacing, tc_scale, tc_offset;

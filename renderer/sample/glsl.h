@@ -28,6 +28,10 @@ struct Variant {
   Mode mode = Mode::composite;
   bool shading = false;  // composite: Blinn–Phong on every channel (isosurface mode always shades)
   Fetch fetch = Fetch::texture3d;
+  // gradient_<c> reads a precomputed per-voxel gradient (sampler3D s_gradient<c>, see
+  // gradient_texels()) instead of six more fetches: equal for identity point maps (trilinear
+  // interpolation commutes with the one-voxel differences), so only for those.
+  bool gradient_textures = false;
   bool operator==(const Variant&) const = default;
   // A small integer unique per variant (program caches).
   int key() const;
@@ -62,14 +66,21 @@ struct Uniform {
 
 // A sampler of the variant and what the method binds to it.
 struct Sampler {
-  enum class Role { volume, boundary_gradient, tables } role;
-  int channel = 0;  // Role::volume: the channel
+  enum class Role { volume, gradient, boundary_gradient, tables } role;
+  int channel = 0;  // Role::volume, Role::gradient: the channel
   std::string name;
   bool is_3d;  // sampler3D, else (stack2d volumes) sampler2DArray; tables: sampler2D
 };
 
 // The samplers of `v` in the order a method assigns texture units to them.
 std::vector<Sampler> samplers(const Variant& v);
+
+// Channel c's per-voxel gradient as 3 floats per voxel (x fastest), central differences in
+// physical units like sample::central_gradient, divided by gradient_scale(f) so that half floats
+// hold it (an RGB16F texture: 6 bytes a voxel).
+std::vector<float> gradient_texels(const Field& f);
+// What gradient_texels() divides by: the field's finite range per unit distance (1 if 0).
+double gradient_scale(const Field& f);
 
 // The classification tables of every channel as one RGBA32F 2-D texture, width x rows texels
 // (three rows per channel: classified, mapped, colours; shorter tables padded).

@@ -262,7 +262,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   s.context.make_current();
   const Field& f = *channels.front().field;
   s.ensure_targets(p.width, p.height);
-  s.fields.reserve(static_cast<int>(channels.size()) + 2);
+  s.fields.reserve(2 * static_cast<int>(channels.size()) + 2);
   std::vector<GLuint> volumes;
   std::vector<sample::ChannelTables> tables;
   std::vector<double> texel_scales;
@@ -274,9 +274,22 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   }
   const bool boundary = p.mode == Mode::boundary;
   const GLuint gradient = boundary ? s.fields.get(gl, *input.gradient, "gradient").id() : 0;
+  // Shading reads precomputed gradients where they equal the on-the-fly differences (identity
+  // point maps): on llvmpipe (256², 128x128x96, 1-4 channels) a shaded frame costs 1.4-2.1x
+  // the unshaded one that way, 3.4-5.4x on the fly (docs/methods.md). Iso-surfaces shade once
+  // per hit: on the fly.
+  const bool shading = p.shading.enabled;
+  const bool gradient_textures =
+      shading && s.options.gradient_textures &&
+      std::all_of(channels.begin(), channels.end(),
+                  [](const ChannelView& ch) { return ch.point_map->identity(); });
+  const sample::glsl::Variant variant{static_cast<int>(channels.size()), p.mode, shading,
+                                      sample::glsl::Fetch::texture3d, gradient_textures};
+  std::vector<GLuint> gradients;
+  if (gradient_textures)
+    for (const ChannelView& ch : channels)
+      gradients.push_back(s.fields.gradient(gl, *ch.field).id());
   s.stats.texture_uploads = s.fields.uploads();
-  const sample::glsl::Variant variant{static_cast<int>(channels.size()), p.mode, p.shading.enabled,
-                                      sample::glsl::Fetch::texture3d};
   const auto& [slice_prog, finish_prog] = s.program(variant);
   const std::vector<sample::glsl::Uniform> uniforms =
       sample::glsl::uniforms(variant, channels, tables, texel_scales, p, input.gradient.get(),
@@ -310,7 +323,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
       plane_triangles(box, eye, fwd, z_first + 0.5 * dz, dz, planes);
 
   const GLuint prog = slice_prog.id();
-  s.binding.bind(gl, prog, variant, uniforms, table_image, volumes, gradient, 0);
+  s.binding.bind(gl, prog, variant, uniforms, table_image, volumes, gradients, gradient, 0);
   auto loc = [&](GLuint pr, const char* name) { return gl.GetUniformLocation(pr, name); };
   auto vec3 = [&](GLuint pr, const char* name, const glm::dvec3& v) {
     gl.Uniform3f(loc(pr, name), static_cast<float>(v.x), static_cast<float>(v.y),
@@ -352,7 +365,8 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   gl.BlendEquation(GL_FUNC_ADD);
 
   const GLuint fin = finish_prog.id();
-  const int unit = s.binding.bind(gl, fin, variant, uniforms, table_image, volumes, gradient, 0);
+  const int unit =
+      s.binding.bind(gl, fin, variant, uniforms, table_image, volumes, gradients, gradient, 0);
   gl.Uniform1i(loc(fin, "u_accum"), unit);
   vec3(fin, "u_background", p.background);
   gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + unit));

@@ -11,6 +11,7 @@
 namespace ivie {
 
 struct Slices3dOptions {
+  bool gradient_textures = true;  // as RaycastOptions::gradient_textures
   int table_size = 4096;  // entries of each classification table (sample::make_tables), linear
 };
 

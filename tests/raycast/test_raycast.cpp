@@ -253,6 +253,20 @@ TEST_F(Raycast, Shading) {
   EXPECT_GT(psnr_vs_reference("shading_one", RenderInput(t.a), one), 45.0);
   one.camera.projection = Projection::orthographic;  // the headlight along -forward
   EXPECT_GT(psnr_vs_reference("shading_ortho", RenderInput(t.a), one), 45.0);
+  // Precomputed gradients (RGB16F, trilinear) equal the on-the-fly differences up to half-float
+  // rounding of the normal (~5e-4): at most one 8-bit step.
+  RaycastOptions on_the_fly;
+  on_the_fly.gradient_textures = false;
+  RaycastRenderer textured(*context_), fly(*context_, on_the_fly);
+  EXPECT_LE(metrics::max_abs_error(textured.render(t.input, t.params).image,
+                                   fly.render(t.input, t.params).image),
+            1);
+  // A point map (the chain's intensity table) is not interpolated like the field: on the fly
+  // then, still the reference's normals (measured 66 dB).
+  one.point_map.table = {0, 40000, 52000, 60000};
+  one.point_map.lo = 0, one.point_map.hi = 250;
+  one.colormap.points = {{8000, 1, 0.8, 0.4, 0}, {60000, 1, 0.8, 0.4, 0.4}};
+  EXPECT_GT(psnr_vs_reference("shading_point_map", RenderInput(t.a), one), 45.0);
 }
 
 TEST_F(Raycast, Clipping) {
