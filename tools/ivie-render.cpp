@@ -226,8 +226,8 @@ int run(const Options& o) {
   Method method = make_method(scene.render.method, o.gl);
   // auto picks a method that renders what the scene asks for; others say what they cannot.
   if (method.setting && !sample::supported(method.setting->method, params)) {
-    method.setting = autoselect::Setting{"shearwarp", 1.0};
-    method.renderer = autoselect::make_renderer("shearwarp", nullptr);
+    method.setting = autoselect::Setting{sample::fallback_method(params), 1.0};
+    method.renderer = autoselect::make_renderer(method.setting->method, nullptr);
   }
   sample::require_supported(method.setting ? method.setting->method : scene.render.method, params);
   Renderer* renderer = method.renderer.get();

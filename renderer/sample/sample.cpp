@@ -280,6 +280,10 @@ void require_supported(std::string_view method, const RenderParams& p) {
   if (p.clip.active()) fail("clip", "clipping");
 }
 
+const char* fallback_method(const RenderParams& p) {
+  return supported("shearwarp", p) ? "shearwarp" : "reference";
+}
+
 bool supported(std::string_view method, const RenderParams& p) {
   try {
     require_supported(method, p);

@@ -206,5 +206,7 @@ ChannelTables make_tables(const ChannelView& channel, const RenderParams& p, int
 void require_supported(std::string_view method, const RenderParams& p);
 // Whether require_supported() would accept (for "auto", which then picks a method that can).
 bool supported(std::string_view method, const RenderParams& p);
+// The CPU method "auto" takes when its choice cannot render `p`: shearwarp, else reference.
+const char* fallback_method(const RenderParams& p);
 
 }  // namespace ivie::sample

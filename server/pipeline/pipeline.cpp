@@ -350,7 +350,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   Plan p = plan(s, o, method, slice_factor);
   if (s.scene.render.method == "auto" && !sample::supported(method, p.params)) {
     // auto picks a method that renders what the scene asks for.
-    method = "shearwarp", slice_factor = 1.0;
+    method = sample::fallback_method(p.params), slice_factor = 1.0;
     p = plan(s, o, method, slice_factor);
   }
   sample::require_supported(method, p.params);
