@@ -209,7 +209,44 @@ constexpr const char* kProjectColor = R"(
   }
 )";
 
+// The projection modes of the slice methods: channels 0 and 1 of a sample as two (value, flag)
+// pairs, blended by max (mip), min (minip: flag negated) or addition (average: value·length,
+// length) from projection_clear(); unpacked into project_color()'s ray states.
+constexpr const char* kProjectPack = R"(
+vec2 project_pair(float v, float len) {
+#if defined(MODE_AVERAGE)
+  return isnan(v) ? vec2(0.0) : vec2(v * len, len);
+#elif defined(MODE_MINIP)
+  return isnan(v) ? vec2(3e38, 0.0) : vec2(v, -1.0);
+#else
+  return isnan(v) ? vec2(-3e38, 0.0) : vec2(v, 1.0);
+#endif
+}
+vec4 project_pack(vec3 x, float len) {
+#if CHANNELS > 1
+  return vec4(project_pair(field_0(x), len), project_pair(field_1(x), len));
+#else
+  return vec4(project_pair(field_0(x), len), project_pair(uintBitsToFloat(0x7fc00000u), len));
+#endif
+}
+vec2 project_flag(vec2 p) {
+#if defined(MODE_MINIP)
+  return vec2(p.x, -p.y);
+#else
+  return p;
+#endif
+}
+void project_unpack(vec4 acc, out vec2 ray[CHANNELS]) {
+  ray[0] = project_flag(acc.xy);
+#if CHANNELS > 1
+  ray[1] = project_flag(acc.zw);
+#endif
+}
+)";
+
 }  // namespace
+
+float projection_clear(Mode m) { return m == Mode::mip ? -3e38f : m == Mode::minip ? 3e38f : 0.0f; }
 
 bool exact_filtering(const std::vector<ChannelView>& channels,
                      const std::vector<ChannelTables>& tables) {
@@ -280,6 +317,7 @@ std::string source(const Variant& v) {
        "  vec3 sum = vec3(0.0);\n  float transmit = 1.0;\n";
   for (int c = 0; c < n; ++c) s += per_channel(kProjectColor, c);
   s += "  return min(sum + transmit * background, vec3(1.0));\n}\n";
+  s += kProjectPack;
 
   s += R"(
 uniform vec4 s_surface_shading;  // isosurface mode: render.shading or the contract's defaults

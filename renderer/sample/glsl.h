@@ -50,6 +50,8 @@ struct Variant {
 //   bool  clip_keeps(vec3 x); bool clip_interval(vec3 o, vec3 d, inout float t0, inout float t1)
 //   projection modes: CHANNELS-long `vec2 ray[]` states with project_init(ray),
 //   project_add(ray, x, len) and vec3 project_color(ray, vec3 background)
+//   slice methods' projections: vec4 project_pack(vec3 x, float len) (channels 0 and 1 as two
+//   blendable (value, flag) pairs) and project_unpack(vec4 acc, ray)
 //   isosurface mode: float iso_field(vec3 x) and vec3 iso_shade(vec3 color, vec3 x)
 // It #defines CHANNELS, MAX_PLANES, MODE_<MODE> (MODE_COMPOSITE, MODE_MIP, ...), PROJECTION for
 // mip/minip/average and SHADING; every name it declares starts with s_ or is one of the above.
@@ -100,6 +102,10 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
                               const std::vector<double>& texel_scales, const RenderParams& p,
                               const Field* boundary_gradient, double gradient_texel_scale,
                               int stack_axis = 2);
+
+// The value a slice method clears its projection target to (the blending's neutral element for
+// project_pack()): mip -3e38, minip 3e38, average 0. Blend by GL_MAX, GL_MIN, addition.
+float projection_clear(Mode m);
 
 // Whether texture3d fetches filter in the shader (8 fetches) instead of the texture unit: where a
 // float channel's data range is so much wider than its table's span that the unit's 8-bit

@@ -43,37 +43,19 @@ void main() {
 // What slices3d adds to the shared sample model (renderer/sample/glsl.h): the samples lie on
 // planes a depth dz apart along forward; the pixel's ray crosses a slab of thickness dz over a
 // length dz / cos(ray, forward) (orthographic: dz). Composite writes the mixed sample
-// premultiplied (blended front to back); the projection modes write (value, flag) pairs of
-// channels 0 and 1, blended by max (mip), min (minip: the flag negated) or sum (average: value
-// times length, length).
+// premultiplied (blended front to back); the projection modes write project_pack()'s pairs.
 constexpr const char* kSlice = R"(
 uniform vec3 u_eye, u_forward;
 uniform float u_dz, u_inv_unit;
 in vec3 v_x;
 out vec4 out_color;
 
-#ifdef PROJECTION
-vec2 pair(float v, float len) {
-#if defined(MODE_AVERAGE)
-  return isnan(v) ? vec2(0.0) : vec2(v * len, len);
-#elif defined(MODE_MINIP)
-  return isnan(v) ? vec2(3e38, 0.0) : vec2(v, -1.0);
-#else
-  return isnan(v) ? vec2(-3e38, 0.0) : vec2(v, 1.0);
-#endif
-}
-#endif
-
 void main() {
   if (!clip_keeps(v_x)) discard;
   vec3 r = v_x - u_eye;
   float len = (s_perspective ? u_dz * length(r) / dot(r, u_forward) : u_dz) * u_inv_unit;
 #ifdef PROJECTION
-#if CHANNELS > 1
-  out_color = vec4(pair(field_0(v_x), len), pair(field_1(v_x), len));
-#else
-  out_color = vec4(pair(field_0(v_x), len), pair(uintBitsToFloat(0x7fc00000u), len));  // NaN
-#endif
+  out_color = project_pack(v_x, len);
 #else
   vec4 c = sample_composite(v_x, len);
   if (c.a <= 0.0) discard;
@@ -88,23 +70,11 @@ constexpr const char* kFinish = R"(
 uniform sampler2D u_accum;
 uniform vec3 u_background;
 out vec4 out_color;
-#ifdef PROJECTION
-vec2 unpack(vec2 p) {
-#if defined(MODE_MINIP)
-  return vec2(p.x, -p.y);
-#else
-  return p;
-#endif
-}
-#endif
 void main() {
   vec4 acc = texelFetch(u_accum, ivec2(gl_FragCoord.xy), 0);
 #ifdef PROJECTION
   vec2 ray[CHANNELS];
-  ray[0] = unpack(acc.xy);
-#if CHANNELS > 1
-  ray[1] = unpack(acc.zw);
-#endif
+  project_unpack(acc, ray);
   out_color = vec4(project_color(ray, u_background), 1.0);
 #else
   out_color = vec4(acc.rgb + (1.0 - acc.a) * u_background, 1.0);
@@ -340,7 +310,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.accum.fb.id());
   gl.Viewport(0, 0, p.width, p.height);
   // The blending's neutral element: nothing seen (see kSlice).
-  const float none = p.mode == Mode::mip ? -3e38f : p.mode == Mode::minip ? 3e38f : 0.0f;
+  const float none = sample::glsl::projection_clear(p.mode);
   const float clear[4] = {projection ? none : 0.0f, 0.0f, projection ? none : 0.0f, 0.0f};
   gl.ClearBufferfv(GL_COLOR, 0, clear);
   gl.Enable(GL_BLEND);
