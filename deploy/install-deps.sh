@@ -12,6 +12,7 @@ packages=(
   python3 python3-numpy python3-scipy
   python3-matplotlib python3-yaml python3-jsonschema
   nginx
+  ffmpeg
 )
 missing=()
 for p in "${packages[@]}"; do
