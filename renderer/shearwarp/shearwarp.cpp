@@ -392,6 +392,11 @@ std::int64_t general_band(const General& g, int y0, int y1) {
   const std::size_t nc = g.data.size();
   const bool project = sample::is_projection(p.mode);
   std::int64_t samples = 0;
+  // Ray length in units per voxel of w, per pixel of the band (the same on every plane).
+  std::vector<double> kappa(static_cast<std::size_t>((y1 - y0) * w));
+  for (int y = y0; y < y1; ++y)
+    for (int x = 0; x < w; ++x)
+      kappa[static_cast<std::size_t>((y - y0) * w + x)] = v.length_per_w(x, y);
   for (const Plane& pl : v.planes) {
     for (int y = y0; y < y1; ++y) {
       const double js = pl.av + y * pl.bv;
@@ -412,7 +417,7 @@ std::int64_t general_band(const General& g, int y0, int y1) {
           world[v.perm[static_cast<std::size_t>(a)]] = q[a] * v.s[static_cast<std::size_t>(a)];
         if (!p.clip.keeps(world)) continue;
         ++samples;
-        const double d = v.length_per_w(x, y) * pl.thickness;  // unit distances
+        const double d = kappa[static_cast<std::size_t>((y - y0) * w + x)] * pl.thickness;  // units
         if (project) {
           for (std::size_t c = 0; c < nc; ++c) {
             const double m = (*g.point_maps[c])(trilinear(g.data[c], v.n, q));
