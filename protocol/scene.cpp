@@ -129,6 +129,9 @@ void read_volume(const json& j, VolumeSpec& v) {
   r.allow({"path", "channel", "time"});
   r.string("path", v.path);
   if (v.path.empty()) throw field_error("volume.path", "must not be empty");
+  // The operating system would open what comes before a NUL: "a.tif\0x" is not a file name.
+  if (v.path.find('\0') != std::string::npos)
+    throw field_error("volume.path", "must not contain a NUL byte");
   r.integer("channel", v.channel, 0, 1023);
   r.integer("time", v.time, 0, 1000000);
 }

@@ -374,7 +374,9 @@ namespace {
 template <class T>
 std::vector<float> central_differences(const Field& f, double inv_scale) {
   const std::span<const T> s = f.samples<T>();
-  const auto [flo, fhi] = finite_range(f);
+  // Not a structured binding: clang 14 (the fuzz and ASan build) cannot capture one in a lambda.
+  const auto range = finite_range(f);
+  const double flo = range[0], fhi = range[1];
   // ±Inf clamped like the uploaded field (gl::finite_samples); NaN stays NaN (unshaded).
   auto v = [&](std::int64_t i) {
     const auto x = static_cast<double>(s[static_cast<std::size_t>(i)]);

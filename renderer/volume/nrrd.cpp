@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "renderer/core/errors.h"
+#include "renderer/core/text.h"
 #include "renderer/volume/detail.h"
 
 namespace ivie::volume {
@@ -220,6 +221,9 @@ NrrdHeader read_header(const std::string& path) {
       throw file_error(path, "data file: lists of data files are not supported");
     if (data->find('\0') != std::string::npos)
       throw file_error(path, "data file: '" + printable(*data) + "' contains a NUL byte");
+    // The name goes into messages and listings (JSON): found by fuzz_nrrd.
+    if (!valid_utf8(*data))
+      throw file_error(path, "data file: '" + printable(*data) + "' is not valid UTF-8");
     const std::filesystem::path p(*data);
     h.data_path =
         p.is_absolute() ? p.string() : (std::filesystem::path(path).parent_path() / p).string();

@@ -60,6 +60,9 @@ TEST(Scene, ErrorsNameTheField) {
             "transfer.colormap[1][0]");
   EXPECT_EQ(rejected_field({{"transfer", {{"chain", {{{"sigma", 1}}}}}}}), "transfer.chain[0].op");
   EXPECT_EQ(rejected_field(json::array()), "");
+  // Issue 9 item 9: "embryo.nrrd\u0000x" was cut at the NUL and loaded embryo.nrrd.
+  EXPECT_EQ(rejected_field(json::parse(R"({"volume": {"path": "embryo.nrrd\u0000x"}})")),
+            "volume.path");
 }
 
 TEST(Scene, MergeAppliesASubsetAndSwitchesCameraKinds) {

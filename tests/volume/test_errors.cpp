@@ -380,6 +380,9 @@ TEST_F(BadFiles, NulInAPathIsRefusedNamingVolumePath) {
   write_bytes(path("d.nhdr"),
               nrrd("uchar", "2 2 2", "data file: a.nrrd" + std::string(1, '\0') + "x\n"));
   expect_load_error("d.nhdr", "contains a NUL byte");
+  // Found by fuzz_nrrd: a data file name that is not UTF-8 went into the message as it was.
+  write_bytes(path("u.nhdr"), nrrd("uchar", "2 2 2", "data file: d\xff\xfe\n"));
+  expect_load_error("u.nhdr", "data file: 'd\\xFF\\xFE' is not valid UTF-8");
 }
 
 TEST_F(BadFiles, GzipThatInflatesPastItsHeaderIsALie) {
