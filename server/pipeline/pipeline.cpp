@@ -431,8 +431,11 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->partial = in.partial;
 
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
+  // `auto` may draw full x slice_factor slices: the model learns the full count, not the drawn
+  // one (recording the drawn count doubled every still frame's slices under auto: 96, 192, ...).
   if (!o.motion && s.scene.render.slices == 0 && !in.partial)
-    models_.observe_full(p.model_key, p.axis, r.slices);
+    models_.observe_full(p.model_key, p.axis,
+                         static_cast<int>(std::lround(r.slices / slice_factor)));
   // A partial frame's draw includes uploading its new field: not the cost of the view.
   if (!in.partial)
     models_.observe(
