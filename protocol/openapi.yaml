@@ -271,6 +271,32 @@ paths:
         "422": {$ref: "#/components/responses/Unsupported"}
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+    post:
+      tags: [sessions]
+      operationId: patchAndFrame
+      summary: One round trip per motion frame; the body (optional) is merged as by PATCH, then the frame.
+      parameters:
+        - $ref: "#/components/parameters/motion"
+        - $ref: "#/components/parameters/format"
+        - $ref: "#/components/parameters/quality"
+        - $ref: "#/components/parameters/subsampling"
+        - $ref: "#/components/parameters/t"
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/ScenePatch"}
+      responses:
+        "200": {$ref: "#/components/responses/Frame"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "422": {$ref: "#/components/responses/Unsupported"}
+        "502": {$ref: "#/components/responses/SessionLost"}
+        "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+        "507": {$ref: "#/components/responses/OverMemoryBudget"}
   /api/v1/sessions/{id}/histogram:
     parameters:
       - $ref: "#/components/parameters/id"
@@ -282,6 +308,7 @@ paths:
         - name: bins
           in: query
           schema: {type: integer, minimum: 1, maximum: 65536, default: 256}
+        - $ref: "#/components/parameters/channel"
       responses:
         "200":
           description: The histogram.
@@ -312,6 +339,7 @@ paths:
         - {name: relative, in: query, schema: {type: number, minimum: 0, maximum: 1}}
         - {name: thin, in: query, schema: {type: string, enum: ["true", "false", "1", "0"]}}
         - {name: scales, in: query, description: "up to 8 comma-separated pre-smoothing sigmas, 0..32 (multiscale)", schema: {type: string}}
+        - $ref: "#/components/parameters/channel"
       responses:
         "200":
           description: The boundary histogram.
@@ -366,6 +394,11 @@ components:
       required: true
       description: "32 lower-case hex digits: the owner's 8-digit tag, then the 24-digit routing key (docs/deploy.md)."
       schema: {$ref: "#/components/schemas/SessionId"}
+    channel:
+      name: channel
+      in: query
+      description: "Entry N of the scene's channels (its own chain's output); default 0."
+      schema: {type: integer, minimum: 0, maximum: 1023, default: 0}
     motion:
       name: motion
       in: query
