@@ -170,7 +170,16 @@ float Table::at(double v, int k) const {
   return a + t * (b - a);
 }
 
-glm::vec4 Table::rgba(double v) const { return {at(v, 0), at(v, 1), at(v, 2), at(v, 3)}; }
+glm::vec4 Table::rgba(double v) const {
+  // One position for the four components: the shear-warp general path calls this per sample.
+  const double x = position(v);
+  if (std::isnan(x) || n == 0) return glm::vec4(0.0f);
+  const auto i = std::min(static_cast<int>(x), std::max(n - 2, 0));
+  const float* a = values.data() + static_cast<std::size_t>(i) * 4;
+  if (n == 1) return {a[0], a[1], a[2], a[3]};
+  const auto t = static_cast<float>(x - i);
+  return glm::mix(glm::vec4(a[0], a[1], a[2], a[3]), glm::vec4(a[4], a[5], a[6], a[7]), t);
+}
 
 double Table::tex_scale() const { return n > 1 && hi > lo ? (n - 1) / ((hi - lo) * n) : 0.0; }
 
