@@ -355,6 +355,44 @@ std::string App::metrics_text() {
   return metrics_.text();
 }
 
+session::Snapshot App::patch_session(const std::string& id, json doc) {
+  const json settings = take_settings(doc);
+  return sessions_.update(id, [&](session::Snapshot& s) {
+    const std::string old_path = s.scene.volume.path;
+    s.scene = protocol::merge_scene(s.scene, doc);
+    s.settings = session::merge_settings(s.settings, settings);
+    if (s.scene.volume.path != old_path) {
+      s.volume = store_.acquire(s.scene.volume.path);
+      // Another volume opens as a new session would (the old one's channels mean nothing).
+      s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
+    }
+    pipeline::check_scene(s);
+  });
+}
+
+void App::serve_frame(const httplib::Request& req, httplib::Response& res,
+                      const session::Snapshot& snap) {
+  const std::string id = snap.id;
+  const Query q = query(req, kFrameParams);
+  const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
+  const std::string key = frames_.key(snap, opt);
+  const std::string etag = frames::etag_for(key);
+  if (req.get_header_value("If-None-Match") == etag) {
+    res.status = 304;
+    res.set_header("ETag", etag);
+    res.set_header("X-Ivie-Scene-Version", std::to_string(snap.version));
+    return;
+  }
+  if (auto hit = frames_.cached(key)) return send_frame(res, {hit, snap.version}, "cache");
+  // The job reads the session when it starts, so it shows the newest scene even when PATCHes
+  // arrived while it waited.
+  auto future = pool_.submit(id, [this, id, opt](pool::Workspace& ws) {
+    const auto now = sessions_.get(id);
+    return pool::Result{frames_.render(ws, now, opt), now.version};
+  });
+  send_frame(res, future.get(), "render");
+}
+
 json App::memory_parts() {
   const MemoryPlan plan = plan_memory(options_);
   const auto part = [](std::size_t bytes, std::size_t budget) {
@@ -562,19 +600,7 @@ void App::routes() {
   });
   add("PATCH", kSessionPath, [this](Req req, Res res) {
     query(req, {});
-    json doc = body_object(req);
-    const json settings = take_settings(doc);
-    const auto snap = sessions_.update(req.matches[1], [&](session::Snapshot& s) {
-      const std::string old_path = s.scene.volume.path;
-      s.scene = protocol::merge_scene(s.scene, doc);
-      s.settings = session::merge_settings(s.settings, settings);
-      if (s.scene.volume.path != old_path) {
-        s.volume = store_.acquire(s.scene.volume.path);
-        // Another volume opens as a new session would (the old one's channels mean nothing).
-        s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
-      }
-      pipeline::check_scene(s);
-    });
+    const auto snap = patch_session(req.matches[1], body_object(req));
     send_json(res, {{"id", snap.id}, {"version", snap.version}});
   });
   add("DELETE", kSessionPath, [this](Req req, Res res) {
@@ -582,27 +608,14 @@ void App::routes() {
     sessions_.erase(req.matches[1]);
     res.status = 204;
   });
-  add("GET", std::string(kSessionPath) + "/frame", [this](Req req, Res res) {
+  add("GET", std::string(kSessionPath) + "/frame",
+      [this](Req req, Res res) { serve_frame(req, res, sessions_.get(req.matches[1])); });
+  // One round trip per motion frame: the scene patch in the body, the frame in the answer.
+  add("POST", std::string(kSessionPath) + "/frame", [this](Req req, Res res) {
+    query(req, kFrameParams);  // checked before the patch is applied
     const std::string id = req.matches[1];
-    const Query q = query(req, kFrameParams);
-    const auto snap = sessions_.get(id);
-    const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
-    const std::string key = frames_.key(snap, opt);
-    const std::string etag = frames::etag_for(key);
-    if (req.get_header_value("If-None-Match") == etag) {
-      res.status = 304;
-      res.set_header("ETag", etag);
-      res.set_header("X-Ivie-Scene-Version", std::to_string(snap.version));
-      return;
-    }
-    if (auto hit = frames_.cached(key)) return send_frame(res, {hit, snap.version}, "cache");
-    // The job reads the session when it starts, so it shows the newest scene even when
-    // PATCHes arrived while it waited.
-    auto future = pool_.submit(id, [this, id, opt](pool::Workspace& ws) {
-      const auto now = sessions_.get(id);
-      return pool::Result{frames_.render(ws, now, opt), now.version};
-    });
-    send_frame(res, future.get(), "render");
+    serve_frame(req, res,
+                req.body.empty() ? sessions_.get(id) : patch_session(id, body_object(req)));
   });
   add("GET", std::string(kSessionPath) + "/histogram", [this](Req req, Res res) {
     const Query q = query(req, {"bins", "channel"});

@@ -21,6 +21,8 @@
 
 namespace httplib {
 class Server;
+struct Request;
+struct Response;
 }
 
 namespace ivie::http {
@@ -93,6 +95,11 @@ class App {
   std::string metrics_text();
   // What each part of the memory budget holds now and may hold (MemoryPlan), as JSON.
   nlohmann::json memory_parts();
+  // Merges a partial scene (and "session" settings) into a session: PATCH and POST .../frame.
+  session::Snapshot patch_session(const std::string& id, nlohmann::json doc);
+  // The frame of `snap`'s session now (304, cached or rendered): GET and POST .../frame.
+  void serve_frame(const httplib::Request& req, httplib::Response& res,
+                   const session::Snapshot& snap);
 
   Options options_;
   Services services_;

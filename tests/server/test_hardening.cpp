@@ -252,3 +252,28 @@ TEST_F(Hardening, ABurstOfConnectsIsAccepted) {
     answered += r->read_all(std::chrono::seconds(10)).find("200 OK") != std::string::npos;
   EXPECT_EQ(answered, 64);
 }
+
+TEST_F(Hardening, OneRoundTripFramePatchesAndRenders) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = json::parse(
+      c.Post("/api/v1/sessions", json::object().dump(), "application/json")->body)["id"];
+  const std::string url = "/api/v1/sessions/" + id + "/frame?motion=1";
+  auto r = c.Post(url, R"({"camera":{"azimuth_deg":40}})", "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "image/jpeg");
+  EXPECT_EQ(r->get_header_value("X-Ivie-Scene-Version"), "2");
+  EXPECT_EQ(r->get_header_value("X-Ivie-Motion"), "1");
+  const json scene = json::parse(c.Get("/api/v1/sessions/" + id)->body);
+  EXPECT_EQ(scene["camera"]["azimuth_deg"], 40);
+  // A bad patch renders nothing and changes nothing; an empty body renders the scene as it is.
+  EXPECT_EQ(error_of(c.Post(url, R"({"camera":{"zoom":-1}})", "application/json"), 400)["field"],
+            "camera.zoom");
+  EXPECT_EQ(error_of(c.Post(url + "&bogus=1", R"({"camera":{"zoom":2}})", "application/json"),
+                     400)["field"],
+            "bogus");
+  auto again = c.Post(url, "", "application/json");
+  EXPECT_EQ(again->status, 200);
+  EXPECT_EQ(again->get_header_value("X-Ivie-Scene-Version"), "2");
+}
