@@ -119,11 +119,27 @@ TEST(Movie, IvieRenderFramesAreTheOrbitsViews) {
 TEST(Movie, IvieRenderVideoThroughFfmpeg) {
   if (!movie::ffmpeg_available()) GTEST_SKIP() << "ffmpeg is not installed";
   const Folder f;
+  for (const char* name : {"o.mp4", "o.webm"}) {
+    ASSERT_EQ(
+        render("--scene " + f.scene(small_scene(0), "s.json") + " --frames 6 --out " + f.at(name),
+               f),
+        0)
+        << name;
+    // ffprobe (ffmpeg's package) reads the file back: one video stream of 6 frames, 64 x 48.
+    const std::string probe =
+        "ffprobe -v error -count_frames -show_entries "
+        "stream=codec_name,width,height,nb_read_frames -of csv=p=0 " +
+        f.at(name) + " > " + f.at("probe");
+    ASSERT_EQ(std::system(probe.c_str()), 0) << name;
+    std::ifstream in(f.at("probe"));
+    const std::string line((std::istreambuf_iterator<char>(in)), {});
+    EXPECT_EQ(line, std::string(name).ends_with("mp4") ? "h264,64,48,6\n" : "vp9,64,48,6\n");
+  }
+  // An odd size is padded to even (4:2:0 chroma) rather than refused by the encoder.
+  nlohmann::json odd = small_scene(0);
+  odd["image"]["width"] = 63;
   ASSERT_EQ(
-      render("--scene " + f.scene(small_scene(0), "s.json") + " --frames 6 --out " + f.at("o.mp4"),
-             f),
-      0);
-  EXPECT_GT(fs::file_size(f.at("o.mp4")), 100u);
+      render("--scene " + f.scene(odd, "odd.json") + " --frames 2 --out " + f.at("odd.mp4"), f), 0);
 }
 
 TEST(Movie, IvieRenderOpensATwoChannelStackInItsColours) {

@@ -78,10 +78,11 @@ Writer::Writer(Target target, int width, int height, double fps, int quality)
   // yuv420p: what players expect; crf: visually lossless for H.264 (18) and VP9 (24).
   const std::string codec =
       webm ? "-c:v libvpx-vp9 -crf 24 -b:v 0" : "-c:v libx264 -crf 18 -preset medium";
-  const std::string cmd = "ffmpeg -loglevel error -y -f rawvideo -pix_fmt rgba -s " +
-                          std::to_string(width) + "x" + std::to_string(height) + " -r " +
-                          std::to_string(fps) + " -i - " + codec + " -pix_fmt yuv420p " +
-                          shell_quote(target_.path);
+  const std::string cmd =
+      "ffmpeg -loglevel error -y -f rawvideo -pix_fmt rgba -s " + std::to_string(width) + "x" +
+      std::to_string(height) + " -r " + std::to_string(fps) + " -i - " + codec +
+      // 4:2:0 needs even sides: an odd one gets a black row or column.
+      " -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' -pix_fmt yuv420p " + shell_quote(target_.path);
   pipe_ = popen(cmd.c_str(), "w");
   if (!pipe_) throw UserError("usage", "--out", "--out " + target_.path + ": cannot start ffmpeg");
 }
