@@ -262,7 +262,7 @@ ChannelTables make_tables(const ChannelView& ch, const RenderParams& p, int n) {
 void require_supported(std::string_view method, const RenderParams& p) {
   // raycast: the whole model through renderer/sample/glsl (its own limits: glsl::check_channels,
   // kMaxPlanes, 8 surfaces).
-  const bool all = method == "reference" || method == "raycast";
+  const bool all = method == "reference" || method == "raycast" || method == "shearwarp";
   if (all) return;
   const std::string m(method);
   auto fail = [&](const std::string& field, const std::string& what) {
@@ -270,16 +270,14 @@ void require_supported(std::string_view method, const RenderParams& p) {
                     field + ": method " + m + " does not render " + what +
                         " yet (docs/sample.md lists what each method renders)");
   };
-  if (method == "shearwarp") {
-    // Everything but isosurface mode (its planes would need each pixel's previous sample).
+  if (method == "slices3d" || method == "slices2d") {
+    // Planes at fixed depths find no crossings; projections keep two channels per target, and
+    // slices2d keeps three stacks per channel (at most 2 channels).
     if (p.mode == Mode::isosurface) fail("render.mode", "mode isosurface");
-    return;
-  }
-  if (method == "slices3d") {
-    // Planes at fixed depths find no crossings; projections keep two channels per target.
-    if (p.mode == Mode::isosurface) fail("render.mode", "mode isosurface");
-    if (is_projection(p.mode) && p.channels.size() > 2)
-      fail("channels", std::string("more than 2 channels in mode ") + to_string(p.mode));
+    if ((is_projection(p.mode) || method == "slices2d") && p.channels.size() > 2)
+      fail("channels", "more than 2 channels" +
+                           (method == "slices3d" ? " in mode " + std::string(to_string(p.mode))
+                                                 : std::string()));
     return;
   }
   if (p.channels.size() > 1) fail("channels", "several channels");

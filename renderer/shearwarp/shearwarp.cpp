@@ -397,6 +397,35 @@ std::int64_t general_band(const General& g, int y0, int y1) {
   for (int y = y0; y < y1; ++y)
     for (int x = 0; x < w; ++x)
       kappa[static_cast<std::size_t>((y - y0) * w + x)] = v.length_per_w(x, y);
+  // Channel c's chain output point_map(trilinear) at permuted voxel coordinates q.
+  auto value = [&](std::size_t c, const glm::dvec3& q) {
+    return (*g.point_maps[c])(trilinear(g.data[c], v.n, q));
+  };
+  // The reference's gradient: central differences one voxel either side, physical units.
+  auto gradient = [&](std::size_t c, const glm::dvec3& q) {
+    glm::dvec3 grad;
+    for (int a = 0; a < 3; ++a) {
+      glm::dvec3 dq(0.0);
+      dq[a] = 1.0;
+      grad[v.perm[static_cast<std::size_t>(a)]] =
+          (value(c, q + dq) - value(c, q - dq)) / (2.0 * v.s[static_cast<std::size_t>(a)]);
+    }
+    return grad;
+  };
+  auto to_world = [&](const glm::dvec3& q) {
+    glm::dvec3 world;
+    for (int a = 0; a < 3; ++a)
+      world[v.perm[static_cast<std::size_t>(a)]] = q[a] * v.s[static_cast<std::size_t>(a)];
+    return world;
+  };
+  // isosurface: per pixel of the band, the previous sample (NaN: none) and the surfaces hit.
+  const bool surfaces = p.mode == Mode::isosurface;
+  const auto band_px = static_cast<std::size_t>(surfaces ? (y1 - y0) * w : 0);
+  std::vector<double> prev_f(band_px, std::nan(""));
+  std::vector<glm::dvec3> prev_q(band_px);
+  std::vector<std::uint32_t> hit(band_px, 0);
+  const Shading lit = sample::surface_shading(p.shading);
+  std::vector<std::pair<double, std::size_t>> found;
   for (const Plane& pl : v.planes) {
     for (int y = y0; y < y1; ++y) {
       const double js = pl.av + y * pl.bv;
@@ -412,15 +441,50 @@ std::int64_t general_band(const General& g, int y0, int y1) {
         if (!project && out[3] >= g.threshold) continue;
         const glm::dvec3 q(pl.au + x * pl.bu, js, pl.w);
         if (v.cut_active && glm::dot(q, v.cut) + v.cut0 < 0) continue;
-        glm::dvec3 world;
-        for (int a = 0; a < 3; ++a)
-          world[v.perm[static_cast<std::size_t>(a)]] = q[a] * v.s[static_cast<std::size_t>(a)];
-        if (!p.clip.keeps(world)) continue;
+        const glm::dvec3 world = to_world(q);
+        const auto bp = static_cast<std::size_t>((y - y0) * w + x);
+        if (!p.clip.keeps(world)) {
+          if (surfaces) prev_f[bp] = std::nan("");  // no crossing across what is clipped away
+          continue;
+        }
+        if (surfaces) {
+          // The first crossing of each surface between this pixel's previous sample and this
+          // one, bisected on the trilinear field along the segment, shaded, in ray order.
+          ++samples;
+          const double fb = value(0, q), fa = prev_f[bp];
+          const glm::dvec3 qa = prev_q[bp];
+          prev_f[bp] = fb, prev_q[bp] = q;
+          if (std::isnan(fa) || std::isnan(fb)) continue;
+          found.clear();
+          for (std::size_t k = 0; k < p.surfaces.size() && k < 32; ++k) {
+            const double iso = p.surfaces[k].value;
+            if ((hit[bp] >> k & 1u) || (fa < iso) == (fb < iso)) continue;
+            double lo = 0, hi = 1;
+            const bool below = fa < iso;
+            for (int it = 0; it < 24; ++it) {
+              const double mid = 0.5 * (lo + hi);
+              ((value(0, qa + mid * (q - qa)) < iso) == below ? lo : hi) = mid;
+            }
+            found.emplace_back(0.5 * (lo + hi), k);
+            hit[bp] |= 1u << k;
+          }
+          std::sort(found.begin(), found.end());
+          for (const auto& [t, k] : found) {
+            const glm::dvec3 qs = qa + t * (q - qa);
+            const glm::dvec3 col = sample::shade(p.surfaces[k].color, gradient(0, qs),
+                                                 sample::to_eye(p.camera, to_world(qs)), lit,
+                                                 g.tables[0]->gradient_floor);
+            const auto wgt = static_cast<float>((1.0 - out[3]) * p.surfaces[k].opacity);
+            out[0] += wgt * static_cast<float>(col.r), out[1] += wgt * static_cast<float>(col.g);
+            out[2] += wgt * static_cast<float>(col.b), out[3] += wgt;
+          }
+          continue;
+        }
         ++samples;
         const double d = kappa[static_cast<std::size_t>((y - y0) * w + x)] * pl.thickness;  // units
         if (project) {
           for (std::size_t c = 0; c < nc; ++c) {
-            const double m = (*g.point_maps[c])(trilinear(g.data[c], v.n, q));
+            const double m = value(c, q);
             if (std::isnan(m)) continue;
             float* acc = (*g.images)[c].data() + 4 * px;
             if (p.mode == Mode::average)
@@ -444,21 +508,9 @@ std::int64_t general_band(const General& g, int y0, int y1) {
           }
           if (!(e.a > 0)) continue;
           glm::dvec3 rgb(e);
-          if (p.shading.enabled) {
-            // The reference's gradient: central differences of point_map(trilinear) one voxel
-            // either side along each axis, physical units.
-            glm::dvec3 grad;
-            for (int a = 0; a < 3; ++a) {
-              glm::dvec3 dq(0.0);
-              dq[a] = 1.0;
-              const double f1 = (*g.point_maps[c])(trilinear(g.data[c], v.n, q + dq));
-              const double f0 = (*g.point_maps[c])(trilinear(g.data[c], v.n, q - dq));
-              grad[v.perm[static_cast<std::size_t>(a)]] =
-                  (f1 - f0) / (2.0 * v.s[static_cast<std::size_t>(a)]);
-            }
-            rgb = sample::shade(rgb, grad, sample::to_eye(p.camera, world), p.shading,
+          if (p.shading.enabled)
+            rgb = sample::shade(rgb, gradient(c, q), sample::to_eye(p.camera, world), p.shading,
                                 g.tables[c]->gradient_floor);
-          }
           mix.add(rgb, corrected_opacity(e.a, d));
         }
         const glm::dvec4 m = mix.result();
@@ -600,7 +652,7 @@ std::string ShearWarpRenderer::device() const {
 
 bool ShearWarpRenderer::needs_general(const RenderParams& p) {
   return p.channels.size() > 1 || p.shading.enabled || p.clip.active() || p.mode == Mode::minip ||
-         p.mode == Mode::average;
+         p.mode == Mode::average || p.mode == Mode::isosurface;
 }
 
 RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderParams& p) {

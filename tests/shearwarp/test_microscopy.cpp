@@ -113,14 +113,25 @@ TEST(ShearWarpMicroscopy, OneChannelThroughChannelsIsThePlainRender) {
   EXPECT_EQ(sw.render(t.input, t.params).image.rgba, sw.render(RenderInput(t.b), plain).image.rgba);
 }
 
-TEST(ShearWarpMicroscopy, IsosurfaceIsRefusedWithAClearError) {
+TEST(ShearWarpMicroscopy, IsoSurfacesMatchTheReference) {
+  // First crossings between consecutive planes, bisected on the same trilinear field and shaded
+  // with the same gradient: only the silhouette pixels (a crossing found or missed by a plane)
+  // differ. Issue 10's bound for iso-surfaces is 35 dB: two nested semi-transparent shells of a
+  // smooth blob (measured 43.3 dB).
+  const auto blob = gaussian_blob({40, 40, 40}, {1, 1, 1}, SampleType::float32, 8, 1000);
   RenderParams p;
+  p.camera = orbit_camera(blob->box(), 20, 30, 1.3);
+  p.width = p.height = 96;
   p.mode = Mode::isosurface;
-  try {
-    sample::require_supported("shearwarp", p);
-    FAIL() << "accepted";
-  } catch (const UserError& e) {
-    EXPECT_EQ(e.code(), "unsupported");
-    EXPECT_EQ(e.field(), "render.mode");
-  }
+  p.surfaces = {{300, {0.3, 0.6, 1.0}, 0.4}, {700, {1.0, 0.7, 0.3}, 1.0}};
+  ShearWarpRenderer sw;
+  EXPECT_GE(test::psnr_vs_reference(sw, "sw_iso_blob", RenderInput(blob), p), 35.0);
+  TwoChannels t = two_channels();
+  t.params.mode = Mode::isosurface;
+  t.params.surfaces = {{300, {0, 1, 0}, 0.5}, {600, {1, 0, 1}, 1.0}};
+  // Noisy data crosses 300 in specks thinner than a voxel, found or missed depending on where
+  // the samples fall (planes here, quarter steps in the reference): measured 33.4 dB at the
+  // default planes, 34.3 at 4 planes per voxel; 30 dB bounds it (a wrong shading or order
+  // costs far more: the shells' colours differ by up to 255). Smooth data meets 35 dB above.
+  EXPECT_GE(test::psnr_vs_reference(sw, "sw_iso_cells", t.input, t.params), 30.0);
 }
