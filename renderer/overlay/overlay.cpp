@@ -33,22 +33,20 @@ Frame frame_of(const Camera& c) {
   return f;
 }
 
-// Pixels covered by lines, blended once each (overlapping strokes do not darken).
+// Pixels covered by lines, blended once each (overlapping strokes do not darken). Keeps the
+// covered pixels' indices, not an image-sized map: strokes cover a few thousand pixels of a frame.
 class Mask {
  public:
-  Mask(int w, int h)
-      : w_(w), h_(h), on_(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0) {}
+  Mask(int w, int h) : w_(w), h_(h) {}
 
   // Every pixel whose centre lies within t/2 of `c` in x and y.
   void stamp(glm::dvec2 c, double t) {
-    const int x0 = static_cast<int>(std::ceil(c.x - 0.5 * t - 0.5));
-    const int x1 = static_cast<int>(std::floor(c.x + 0.5 * t - 0.5));
-    const int y0 = static_cast<int>(std::ceil(c.y - 0.5 * t - 0.5));
-    const int y1 = static_cast<int>(std::floor(c.y + 0.5 * t - 0.5));
-    for (int y = std::max(y0, 0); y <= std::min(y1, h_ - 1); ++y)
-      for (int x = std::max(x0, 0); x <= std::min(x1, w_ - 1); ++x)
-        on_[static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) +
-            static_cast<std::size_t>(x)] = 1;
+    const int x0 = std::max(static_cast<int>(std::ceil(c.x - 0.5 * t - 0.5)), 0);
+    const int x1 = std::min(static_cast<int>(std::floor(c.x + 0.5 * t - 0.5)), w_ - 1);
+    const int y0 = std::max(static_cast<int>(std::ceil(c.y - 0.5 * t - 0.5)), 0);
+    const int y1 = std::min(static_cast<int>(std::floor(c.y + 0.5 * t - 0.5)), h_ - 1);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) on_.push_back(static_cast<std::uint32_t>(y * w_ + x));
   }
   // A stroke `t` pixels wide from a to b.
   void segment(glm::dvec2 a, glm::dvec2 b, double t) {
@@ -56,21 +54,19 @@ class Mask {
     const int n = std::max(1, static_cast<int>(std::ceil(len * 4)));  // quarter-pixel steps
     for (int i = 0; i <= n; ++i) stamp(a + (b - a) * (static_cast<double>(i) / n), t);
   }
-  void blend_into(Image& image, RGB rgb, double alpha) const {
-    for (int y = 0; y < h_; ++y)
-      for (int x = 0; x < w_; ++x) {
-        if (!on_[static_cast<std::size_t>(y) * static_cast<std::size_t>(w_) +
-                 static_cast<std::size_t>(x)])
-          continue;
-        std::uint8_t* p = image.pixel(x, y);
-        for (std::size_t k = 0; k < 3; ++k)
-          p[k] = static_cast<std::uint8_t>(std::lround((1 - alpha) * p[k] + alpha * rgb[k]));
-      }
+  void blend_into(Image& image, RGB rgb, double alpha) {
+    std::sort(on_.begin(), on_.end());
+    on_.erase(std::unique(on_.begin(), on_.end()), on_.end());
+    for (const std::uint32_t i : on_) {
+      std::uint8_t* p = image.rgba.data() + std::size_t{i} * 4;
+      for (std::size_t k = 0; k < 3; ++k)
+        p[k] = static_cast<std::uint8_t>(std::lround((1 - alpha) * p[k] + alpha * rgb[k]));
+    }
   }
 
  private:
   int w_, h_;
-  std::vector<std::uint8_t> on_;
+  std::vector<std::uint32_t> on_;
 };
 
 void fill_rect(Image& image, int x0, int y0, int x1, int y1, RGB rgb) {
