@@ -31,14 +31,22 @@ std::string fetch_function(Fetch f, const std::string& fn, const std::string& na
            ", x * s_tc_scale + s_tc_offset).r) * " + scale + ";\n}\n";
   // Two bilinear layers mixed: trilinear, like the reference (the second fetch only between
   // layers, so a NaN in the next layer does not leak onto an exact layer).
+  const std::string layer =
+      "(s_exact ? exact2(" + name + ", w, L) : texture(" + name + ", vec3(tc, L)).r)";
+  auto at = [&](const std::string& l) {
+    std::string t = layer;
+    for (std::size_t p = t.find('L'); p != std::string::npos; p = t.find('L', p + l.size()))
+      t.replace(p, 1, l);
+    return t;
+  };
   return "uniform sampler2DArray " + name + ";\nfloat " + fn + R"((vec3 x) {
-  vec2 tc = vec2(dot(x, s_axis_u), dot(x, s_axis_v)) * s_tc_scale2 + s_tc_offset2;
+  vec2 w = vec2(dot(x, s_axis_u), dot(x, s_axis_v)), tc = w * s_tc_scale2 + s_tc_offset2;
   float layer = clamp(dot(x, s_axis_w) * s_layer_scale, 0.0, s_last_layer);
   float l0 = min(floor(layer), max(s_last_layer - 1.0, 0.0)), f = layer - l0;
-  float a = texture()" +
-         name + R"(, vec3(tc, l0)).r;
-  if (f > 0.0) a = mix(a, texture()" +
-         name + R"(, vec3(tc, l0 + 1.0)).r, f);
+  float a = )" +
+         at("l0") + R"(;
+  if (f > 0.0) a = mix(a, )" +
+         at("l0 + 1.0") + R"(, f);
   return a * )" +
          scale + R"(;
 }
@@ -63,6 +71,26 @@ float exact(sampler3D s, vec3 x) {
   float c01 = mix(texelFetch(s, ivec3(i0.x, i0.y, i1.z), 0).r, texelFetch(s, ivec3(i1.x, i0.y, i1.z), 0).r, f.x);
   float c11 = mix(texelFetch(s, ivec3(i0.x, i1.y, i1.z), 0).r, texelFetch(s, i1, 0).r, f.x);
   return mix(mix(c00, c10, f.y), mix(c01, c11, f.y), f.z);
+}
+)";
+
+// The same for 2-D stacks: bilinear in the shader within a layer (texelFetch), at world
+// coordinates w of the in-layer axes.
+constexpr const char* kExact2 = R"(
+uniform vec3 s_axis_u, s_axis_v, s_axis_w;  // in-layer axes, slicing axis
+uniform vec2 s_tc_scale2, s_tc_offset2;
+uniform float s_layer_scale, s_last_layer;
+uniform bool s_exact;
+uniform vec2 s_voxel_inv2, s_vmax2;
+float exact2(sampler2DArray s, vec2 w, float layer) {
+  vec2 g = clamp(w * s_voxel_inv2, vec2(0.0), s_vmax2);
+  ivec2 i0 = ivec2(min(floor(g), max(s_vmax2 - 1.0, vec2(0.0))));
+  vec2 f = g - vec2(i0);
+  ivec2 i1 = min(i0 + 1, ivec2(s_vmax2));
+  int l = int(layer);
+  float c0 = mix(texelFetch(s, ivec3(i0, l), 0).r, texelFetch(s, ivec3(i1.x, i0.y, l), 0).r, f.x);
+  float c1 = mix(texelFetch(s, ivec3(i0.x, i1.y, l), 0).r, texelFetch(s, ivec3(i1, l), 0).r, f.x);
+  return mix(c0, c1, f.y);
 }
 )";
 
@@ -251,13 +279,16 @@ float projection_clear(Mode m) { return m == Mode::mip ? -3e38f : m == Mode::min
 bool exact_filtering(const std::vector<ChannelView>& channels,
                      const std::vector<ChannelTables>& tables) {
   for (std::size_t c = 0; c < channels.size(); ++c) {
-    const auto r = finite_range(*channels[c].field);
+    const Field& f = *channels[c].field;
+    if (f.type != SampleType::float32) continue;
+    const auto r = finite_range(f);
     const Table& t = tables[c].classified;
+    // NaN or ±Inf present (the finite range is not Field::range): filtering units differ in how
+    // they spread NaN (llvmpipe's 2-D arrays do not keep it as the reference's blend does).
+    if (r != f.range) return true;
     // 8-bit weights err by up to 1/512 of a cell's spread (at most the range); the table
     // resolves (hi - lo) / (n - 1). Exact where the former can exceed the latter.
-    if (channels[c].field->type == SampleType::float32 && t.n > 1 &&
-        (r[1] - r[0]) / 512.0 > (t.hi - t.lo) / (t.n - 1))
-      return true;
+    if (t.n > 1 && (r[1] - r[0]) / 512.0 > (t.hi - t.lo) / (t.n - 1)) return true;
   }
   return false;
 }
@@ -283,9 +314,7 @@ std::string source(const Variant& v) {
   if (v.fetch == Fetch::texture3d)
     s += kExact;
   else
-    s += "uniform vec3 s_axis_u, s_axis_v, s_axis_w;  // in-layer axes, slicing axis\n"
-         "uniform vec2 s_tc_scale2, s_tc_offset2;\n"
-         "uniform float s_layer_scale, s_last_layer;\n";
+    s += kExact2;
   s += kCommon;
   const bool boundary = v.mode == Mode::boundary;
   for (int c = 0; c < n; ++c) {
@@ -481,6 +510,11 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
     put("s_axis_u", vec3(eu), 3), put("s_axis_v", vec3(ev), 3), put("s_axis_w", vec3(ew), 3);
     put("s_tc_scale2", {f(tc_scale[uax]), f(tc_scale[vax])}, 2);
     put("s_tc_offset2", {f(tc_offset[uax]), f(tc_offset[vax])}, 2);
+    put("s_voxel_inv2", {f(1.0 / field.spacing[uax]), f(1.0 / field.spacing[vax])}, 2);
+    put("s_vmax2",
+        {f(static_cast<double>(field.dims[uax] - 1)), f(static_cast<double>(field.dims[vax] - 1))},
+        2);
+    put_int("s_exact", exact_filtering(channels, tables) ? 1 : 0);
     put("s_layer_scale", {f(1.0 / field.spacing[a])});
     put("s_last_layer", {f(static_cast<double>(field.dims[a] - 1))});
   }

@@ -15,6 +15,8 @@
 #include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
+#include "renderer/gl/sample_binding.h"
+#include "renderer/sample/glsl.h"
 #include "renderer/slices2d/plan.h"
 #include "renderer/slices2d/shaders.h"
 #include "renderer/slices2d/stacks.h"
@@ -159,6 +161,59 @@ std::vector<float> tile_edges(const SlicePlan& plan, const Field& f, int b, int 
   return e;
 }
 
+// The microscopy features (channels, shading, clipping, minip, average, non-finite data) through
+// the shared GLSL sample model (renderer/sample/glsl.h): each slice fragment is one sample at
+// v_world, a slab of v_weight u_k unit distances along the pixel's ray (perspective: / |cos|);
+// composite premultiplied and blended front to back, projections as project_pack() pairs.
+constexpr const char* kModelSlice = R"(
+uniform float u_k;
+uniform vec3 u_eye, u_axis;
+in vec3 v_world;
+flat in float v_weight;
+out vec4 out_color;
+void main() {
+  if (!clip_keeps(v_world)) discard;
+  float k = v_weight * u_k;
+  if (s_perspective) {
+    vec3 r = v_world - u_eye;
+    k *= length(r) / max(abs(dot(r, u_axis)), 1e-6 * length(r));
+  }
+#ifdef PROJECTION
+  out_color = project_pack(v_world, k);
+#else
+  vec4 c = sample_composite(v_world, k);
+  if (c.a <= 0.0) discard;
+  out_color = vec4(c.a * c.rgb, c.a);
+#endif
+}
+)";
+
+// The model's last pass: rows flipped like final_fragment_source(), projections combined.
+constexpr const char* kModelFinal = R"(
+uniform sampler2D u_acc;
+uniform vec3 u_background;
+uniform int u_height;
+out vec4 out_color;
+void main() {
+  vec4 acc = texelFetch(u_acc, ivec2(int(gl_FragCoord.x), u_height - 1 - int(gl_FragCoord.y)), 0);
+#ifdef PROJECTION
+  vec2 ray[CHANNELS];
+  project_unpack(acc, ray);
+  out_color = vec4(project_color(ray, u_background), 1.0);
+#else
+  out_color = vec4(acc.rgb + (1.0 - acc.a) * u_background, 1.0);
+#endif
+}
+)";
+
+// Whether a frame needs the shared sample model (the look-up-table path renders the rest): float
+// data too, whose NaN, ±Inf and wide ranges the model handles (its tables span the colour map,
+// not the data).
+bool needs_model(const RenderInput& in, const RenderParams& p) {
+  return p.channels.size() > 1 || p.shading.enabled || p.clip.active() || p.mode == Mode::minip ||
+         p.mode == Mode::average || in.field->type == SampleType::float32;
+}
+
 }  // namespace
 
 struct Slices2dRenderer::State {
@@ -188,6 +243,15 @@ struct Slices2dRenderer::State {
 
   std::map<int, gl::Program> slice_programs;
   gl::Program final_programs[2];  // composite, mip
+  // The sample model's slice and final programs by sample::glsl::Variant::key(), and what the
+  // frame binds to them.
+  std::map<int, std::pair<gl::Program, gl::Program>> model_programs;
+  gl::SampleBinding binding;
+  sample::glsl::Variant model_variant;
+  std::vector<sample::glsl::Uniform> model_uniforms;
+  sample::glsl::TableImage model_tables;
+  std::vector<GLuint> model_stacks;
+  GLuint model_boundary = 0;
 
   void ensure_targets(int w, int h);
   int lut_size(const Field& f) const;
@@ -203,8 +267,13 @@ struct Slices2dRenderer::State {
                    // one the maximum, the pixel would show the background either way)
   };
   int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, Skip skip);
+  // The slice pass's geometry uniforms (matrices, axes, texture coordinates, slab length).
+  void set_geometry(GLuint prog, const RenderParams& p, const SlicePlan& plan, const Field& f);
   int draw_slices(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
   void draw_final(const RenderParams& p, const SlicePlan& plan);
+  // The sample model's slice pass and last pass.
+  int draw_model(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
+  void draw_model_final(const RenderParams& p, const SlicePlan& plan);
 };
 
 void Slices2dRenderer::State::ensure_targets(int w, int h) {
@@ -346,29 +415,17 @@ int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan
   return drawn;
 }
 
-int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderParams& p,
-                                         const SlicePlan& plan) {
-  const Field& f = *in.field;
+void Slices2dRenderer::State::set_geometry(GLuint prog, const RenderParams& p,
+                                           const SlicePlan& plan, const Field& f) {
   const int a = plan.axis;
   const auto [u, v] = plane_axes(a);
-  const Stack& stack = stacks.get(f, a);
-  const Stack* gradient = p.mode == Mode::boundary ? &stacks.get(*in.gradient, a) : nullptr;
-  const bool mip = p.mode == Mode::mip;
   const bool perspective = p.camera.projection == Projection::perspective;
-  SliceVariant variant;
-  variant.kind = mip ? (lut.point_map.empty() ? SliceKind::mip : SliceKind::mip_mapped)
-                     : (gradient ? SliceKind::boundary : SliceKind::composite);
-  variant.perspective = perspective;
-  variant.interpolate = needs_interpolation(plan, f);
-  const GLuint prog = slice_program(variant).id();
-  gl.UseProgram(prog);
   auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
   auto vec3 = [&](const char* name, const glm::dvec3& x) {
     gl.Uniform3f(loc(name), static_cast<float>(x.x), static_cast<float>(x.y),
                  static_cast<float>(x.z));
   };
   auto real = [&](const char* name, double x) { gl.Uniform1f(loc(name), static_cast<float>(x)); };
-
   const CameraRays rays(p.camera, p.width, p.height);
   const glm::mat4 mvp(rays.projection_matrix(plan.near, plan.far) * rays.view_matrix());
   gl.UniformMatrix4fv(loc("u_mvp"), 1, GL_FALSE, &mvp[0][0]);
@@ -386,15 +443,34 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
   real("u_layer_scale", 1.0 / f.spacing[a]);
   real("u_last_layer", static_cast<double>(f.dims[a] - 1));
   gl.Uniform1i(loc("u_count"), plan.count);
+  const double k = plan.spacing / f.unit();
+  real("u_k", perspective ? k : k / std::abs(rays.forward()[a]));
+  vec3("u_eye", p.camera.eye);
+}
 
+int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderParams& p,
+                                         const SlicePlan& plan) {
+  const Field& f = *in.field;
+  const int a = plan.axis;
+  const Stack& stack = stacks.get(f, a);
+  const Stack* gradient = p.mode == Mode::boundary ? &stacks.get(*in.gradient, a) : nullptr;
+  const bool mip = p.mode == Mode::mip;
+  const bool perspective = p.camera.projection == Projection::perspective;
+  SliceVariant variant;
+  variant.kind = mip ? (lut.point_map.empty() ? SliceKind::mip : SliceKind::mip_mapped)
+                     : (gradient ? SliceKind::boundary : SliceKind::composite);
+  variant.perspective = perspective;
+  variant.interpolate = needs_interpolation(plan, f);
+  const GLuint prog = slice_program(variant).id();
+  gl.UseProgram(prog);
+  auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
+  auto real = [&](const char* name, double x) { gl.Uniform1f(loc(name), static_cast<float>(x)); };
+  set_geometry(prog, p, plan, f);
   const double scale = texel_scale(f.type);
   const auto range = widened(f.range);
   const int n = lut_key.size;
   real("u_lut_a", scale / (range[1] - range[0]) * (n - 1) / n);
   real("u_lut_b", (0.5 - range[0] / (range[1] - range[0]) * (n - 1)) / n);
-  const double k = plan.spacing / f.unit();
-  real("u_k", perspective ? k : k / std::abs(rays.forward()[a]));
-  vec3("u_eye", p.camera.eye);
   gl.Uniform1i(loc("u_stack"), 0), gl.Uniform1i(loc("u_lut"), 1);
   gl.Uniform1i(loc("u_gradient"), 2), gl.Uniform1i(loc("u_point_map"), 3);
   gl.ActiveTexture(GL_TEXTURE0);
@@ -463,6 +539,86 @@ void Slices2dRenderer::State::draw_final(const RenderParams& p, const SlicePlan&
   gl.Disable(GL_SCISSOR_TEST);
 }
 
+int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParams& p,
+                                        const SlicePlan& plan) {
+  const std::vector<ChannelView> channels = channel_views(in, p);
+  const int a = plan.axis;
+  model_stacks.clear();
+  std::vector<sample::ChannelTables> tables;
+  std::vector<double> scales;
+  for (const ChannelView& ch : channels) {
+    model_stacks.push_back(stacks.get(*ch.field, a).texture.id());
+    tables.push_back(sample::make_tables(ch, p));
+    scales.push_back(texel_scale(ch.field->type));
+  }
+  model_variant = {static_cast<int>(channels.size()), p.mode, p.shading.enabled,
+                   sample::glsl::Fetch::stack2d};
+  auto it = model_programs.find(model_variant.key());
+  if (it == model_programs.end()) {
+    const std::string model =
+        std::string("#version 330 core\n") + sample::glsl::source(model_variant);
+    SliceVariant geometry;  // the vertex stage: v_world and v_weight
+    geometry.perspective = p.camera.projection == Projection::perspective;
+    it = model_programs
+             .emplace(model_variant.key(),
+                      std::pair{gl::make_program(gl, slice_vertex_source(geometry),
+                                                 model + kModelSlice, "slices2d model slice"),
+                                gl::make_program(gl, final_vertex_source(), model + kModelFinal,
+                                                 "slices2d model final")})
+             .first;
+  }
+  const bool boundary = p.mode == Mode::boundary;
+  model_boundary = boundary ? stacks.get(*in.gradient, a).texture.id() : 0;
+  model_uniforms =
+      sample::glsl::uniforms(model_variant, channels, tables, scales, p, in.gradient.get(),
+                             boundary ? texel_scale(in.gradient->type) : 1.0, a);
+  model_tables = sample::glsl::table_image(tables);
+  const GLuint prog = it->second.first.id();
+  binding.bind(gl, prog, model_variant, model_uniforms, model_tables, model_stacks, {},
+               model_boundary, 0);
+  set_geometry(prog, p, plan, *in.field);
+
+  gl.Enable(GL_BLEND);
+  if (p.mode == Mode::mip || p.mode == Mode::minip) {
+    gl.BlendEquation(p.mode == Mode::mip ? GL_MAX : GL_MIN);
+  } else if (p.mode == Mode::average) {
+    gl.BlendEquation(GL_FUNC_ADD);
+    gl.BlendFunc(GL_ONE, GL_ONE);
+  } else {
+    gl.BlendEquation(GL_FUNC_ADD);
+    gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
+  }
+  // Every tile: the tile ranges are the first channel's and the clip and shading are per pixel.
+  const int drawn = build_instances(stacks.get(*in.field, a), plan, *in.field, Skip::nothing);
+  gl.BindVertexArray(vao.id());
+  gl.BindBuffer(GL_ARRAY_BUFFER, instance_buffer.id());
+  gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(instances.size() * sizeof(Instance)),
+                instances.data(), GL_STREAM_DRAW);
+  gl.DrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(instances.size()));
+  gl.BindBuffer(GL_ARRAY_BUFFER, 0);
+  gl.Disable(GL_BLEND);
+  gl.BlendEquation(GL_FUNC_ADD);
+  return drawn;
+}
+
+void Slices2dRenderer::State::draw_model_final(const RenderParams& p, const SlicePlan& plan) {
+  const GLuint prog = model_programs.at(model_variant.key()).second.id();
+  const int unit = binding.bind(gl, prog, model_variant, model_uniforms, model_tables, model_stacks,
+                                {}, model_boundary, 0);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "u_acc"), unit);
+  gl.Uniform1i(gl.GetUniformLocation(prog, "u_height"), height);
+  gl.Uniform3f(gl.GetUniformLocation(prog, "u_background"), static_cast<float>(p.background.r),
+               static_cast<float>(p.background.g), static_cast<float>(p.background.b));
+  gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + unit));
+  gl.BindTexture(GL_TEXTURE_2D, accumulation.id());
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.Enable(GL_SCISSOR_TEST);
+  gl.Scissor(plan.x0, height - plan.y1, plan.x1 - plan.x0, plan.y1 - plan.y0);
+  gl.BindVertexArray(vao.id());
+  gl.DrawArrays(GL_TRIANGLES, 0, 3);
+  gl.Disable(GL_SCISSOR_TEST);
+}
+
 Slices2dRenderer::Slices2dRenderer(gl::Context& context, Slices2dOptions options)
     : s_(std::make_unique<State>(context, options)) {
   const gl::Api& gl = s_->gl;
@@ -495,28 +651,42 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   assert(
       (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
       "Slices2dRenderer::render(): boundary mode needs a gradient of the field's dims");
+  if (p.mode == Mode::isosurface)
+    throw UserError("unsupported", "render.mode",
+                    "render.mode: slices2d does not render isosurface (slices sample the field "
+                    "on fixed layers, not at its crossings); use render.method raycast");
+  // Two channels: their stacks (3 per field) stay resident with the default cache of 4 fields,
+  // and the projection pairs fit one RGBA target.
+  if (p.channels.size() > 2)
+    throw UserError("unsupported", "channels",
+                    "channels: slices2d mixes at most 2 channels, not " +
+                        std::to_string(p.channels.size()) + "; use render.method raycast");
   State& s = *s_;
   const gl::Api& gl = s.gl;
   s.context.make_current();
   const Field& f = *input.field;
+  const bool model = needs_model(input, p);
   s.ensure_targets(p.width, p.height);
-  s.ensure_lut(f, p);
+  if (!model) s.ensure_lut(f, p);
   const SlicePlan plan = plan_slices(f, p.camera, p.width, p.height, p.slices);
 
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.accumulation_fb.id());
   gl.Viewport(0, 0, p.width, p.height);
   gl.Enable(GL_SCISSOR_TEST);
   gl.Scissor(plan.x0, plan.y0, plan.x1 - plan.x0, plan.y1 - plan.y0);
-  const float clear[4] = {p.mode == Mode::mip ? -1.0f : 0.0f, 0.0f, 0.0f, 0.0f};
+  const float none = model ? sample::glsl::projection_clear(p.mode) : -1.0f;
+  const bool projection = sample::is_projection(p.mode);
+  const float clear[4] = {projection ? none : 0.0f, 0.0f, model && projection ? none : 0.0f, 0.0f};
   gl.ClearBufferfv(GL_COLOR, 0, clear);
   gl.Disable(GL_SCISSOR_TEST);
-  const int drawn = plan.visible ? s.draw_slices(input, p, plan) : 0;
+  const int drawn =
+      plan.visible ? (model ? s.draw_model(input, p, plan) : s.draw_slices(input, p, plan)) : 0;
 
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.output_fb.id());
   gl.ClearColor(static_cast<float>(p.background.r), static_cast<float>(p.background.g),
                 static_cast<float>(p.background.b), 1.0f);
   gl.Clear(GL_COLOR_BUFFER_BIT);
-  if (plan.visible) s.draw_final(p, plan);
+  if (plan.visible) model ? s.draw_model_final(p, plan) : s.draw_final(p, plan);
   gl.Finish();
 
   RenderResult result;

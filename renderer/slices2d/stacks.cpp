@@ -2,6 +2,8 @@
 // Depends on: renderer/gl, renderer/volume, renderer/core/errors.h.
 #include "renderer/slices2d/stacks.h"
 
+#include "renderer/gl/volume_texture.h"
+
 #include <algorithm>
 #include <cassert>
 #include <cstring>
@@ -154,6 +156,14 @@ void StackCache::upload(Stack& stack, const Field& field, int axis) {
                         " exceeds this GL's 2-D texture limits (" + std::to_string(max_size) +
                         " texels a side, " + std::to_string(max_layers) + " layers)");
   const Format fmt = texture_format(field.type);
+  // ±Inf clamped to the finite range before filtering, as the 3-D texture methods do.
+  const std::vector<float> finite = gl::finite_samples(field);
+  Field clamped;
+  if (!finite.empty()) {
+    clamped = field;
+    std::memcpy(clamped.bytes.data(), finite.data(), clamped.bytes.size());
+  }
+  const Field& src = finite.empty() ? field : clamped;
   gl::Texture tex = gl::Texture::create(gl_);
   gl_.BindTexture(GL_TEXTURE_2D_ARRAY, tex.id());
   gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
@@ -176,9 +186,9 @@ void StackCache::upload(Stack& stack, const Field& field, int axis) {
     const std::int64_t count = std::min(chunk, layers - first);
     // z layers are the field's own memory order: no copy.
     std::vector<std::byte> gathered;
-    const std::byte* data = field.bytes.data() + first * layer_bytes;
+    const std::byte* data = src.bytes.data() + first * layer_bytes;
     if (axis != 2) {
-      gathered = gather_layers(field, axis, first, count);
+      gathered = gather_layers(src, axis, first, count);
       data = gathered.data();
     }
     compute_tile_ranges(

@@ -11,6 +11,8 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/reference/reference.h"
 #include "renderer/slices2d/slices2d.h"
+#include "tests/common/method_test.h"
+#include "tests/common/sample_scenes.h"
 #include "tests/gl/gl_test.h"
 
 namespace ivie {
@@ -589,4 +591,56 @@ TEST_F(Slices2d, LargestImage) {
 }
 
 }  // namespace
+
+// The microscopy sample model (shared GLSL, renderer/sample/glsl.h) against the reference. The
+// slices lie on voxel layers (one per layer, trapezoid ends) against the reference's 0.25-unit
+// steps, so the bounds are the plain path's (tests above: ~40-50 dB on smooth data).
+TEST_F(Slices2d, MicroscopyFeaturesAgainstTheReference) {
+  test::TwoChannels t = test::two_channels();
+  auto vs_reference = [&](const std::string& name, const RenderInput& in, const RenderParams& p) {
+    return test::psnr_vs_reference(*renderer_, name, in, p);
+  };
+  // Per-sample mixing of two channels (measured 53 dB): mixing after compositing costs ~25 dB.
+  EXPECT_GT(vs_reference("channels_composite", t.input, t.params), 40.0);
+  for (Mode m : {Mode::mip, Mode::minip, Mode::average}) {
+    t.params.mode = m;
+    if (m == Mode::minip)
+      for (ChannelParams& c : t.params.channels) c.colormap.points.front()[0] = 0;
+    // project_pack() pairs per channel blended by max / min / sum (measured 50-60 dB).
+    EXPECT_GT(vs_reference(std::string("channels_") + to_string(m), t.input, t.params), 40.0)
+        << to_string(m);
+  }
+  t = test::two_channels();
+  t.params.shading.enabled = true;
+  // Gradients from in-layer differences (bilinear) and the neighbouring layers, as the
+  // reference's central differences one voxel apart (measured 52 dB).
+  EXPECT_GT(vs_reference("shading_channels", t.input, t.params), 40.0);
+  const Box b = render_box(*t.a);
+  t.params.clip.box = Box{b.lo + glm::dvec3(6, 3, 4), b.hi - glm::dvec3(10, 2, 5)};
+  t.params.clip.planes = {{1, 1, 0, -30}, {0, -0.3, 1, -4}};
+  // Cut per pixel on slices a layer apart (the reference's rays start on the cut): measured
+  // 45 dB; 38.
+  EXPECT_GT(vs_reference("clip_shaded", t.input, t.params), 38.0);
+  auto f = test::nonfinite_spots({40, 36, 28});
+  RenderParams p = t.params;
+  p.channels.clear(), p.clip = {}, p.shading = {};
+  p.colormap.points = {{6000, 0, 0, 0, 0}, {30000, 1, 0.6, 0.2, 0.15}, {60000, 0.3, 0.8, 1, 0.5}};
+  // NaN and ±Inf: the model path (the look-up table over Field::range rendered black before):
+  // against the reference of the clamped field (raycast's rule), measured 48 dB.
+  const Image a = renderer_->render({f, nullptr}, p).image;
+  const Image ref = ReferenceRenderer().render(RenderInput(test::clamp_infinities(*f)), p).image;
+  test::maybe_write("nonfinite", "slices2d", a, ref);
+  std::printf("nonfinite: PSNR %.2f dB\n", metrics::psnr(a, ref));
+  EXPECT_GT(metrics::psnr(a, ref), 40.0);
+  p.mode = Mode::isosurface;  // slices on fixed layers cannot find crossings: a clear refusal
+  p.surfaces = {{30000, {1, 1, 1}, 1}};
+  try {
+    renderer_->render({f, nullptr}, p);
+    ADD_FAILURE() << "isosurface rendered";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.code(), "unsupported");
+    EXPECT_EQ(e.field(), "render.mode");
+  }
+}
+
 }  // namespace ivie
