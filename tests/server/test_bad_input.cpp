@@ -33,11 +33,6 @@ const std::set<std::string> kKnownFailures = {
     "protocol_garbage_request_line",
     // A header line without a colon is ignored (200); RFC 9112 section 5 makes it a 400.
     "protocol_header_without_colon",
-    // Chunked requests: closed without an answer the client can read (the 411 is lost when
-    // the connection is reset with the body unread).
-    "protocol_chunk_size_not_hex",
-    "protocol_chunk_size_huge",
-    "protocol_chunked_ok",
     // Two pipelined requests: the second is dropped, without "Connection: close".
     "RawHttp_Pipelined",
 };
@@ -121,14 +116,17 @@ class Corpus {
   static constexpr BodyRoute kCreate{"create", "POST", "/api/v1/sessions"};
   static constexpr BodyRoute kPatch{"patch", "PATCH", "/api/v1/sessions/{id}"};
   static constexpr BodyRoute kRender{"render", "POST", "/api/v1/render"};
+  // A patch and a frame in one round trip (an empty body is just a frame).
+  static constexpr BodyRoute kPatchFrame{"patchframe", "POST", "/api/v1/sessions/{id}/frame"};
 
   void body(const BodyRoute& r, const std::string& name, const std::string& body, Expect e) {
-    const bool patch = std::string(r.tag) == "patch";
+    const bool patch = std::string(r.tag).rfind("patch", 0) == 0;
     add(std::string(r.tag) + "_" + name, std::string(r.method) + " " + r.target,
         test::http_request(r.method, r.target, body), std::move(e), Server::plain, patch);
   }
   void body_all(const std::string& name, const std::string& b, const Expect& e) {
     for (const auto& r : {kCreate, kPatch, kRender}) body(r, name, b, e);
+    if (!b.empty()) body(kPatchFrame, name, b, e);
   }
   void get(const std::string& name, const std::string& target, Expect e) {
     add(name, "GET " + target.substr(0, target.find('?')), test::http_request("GET", target),
@@ -237,7 +235,8 @@ void add_number_cases(Corpus& c) {
     // 1e999 and -1e999 are not doubles: on every route that takes a body.
     for (const auto& [kind, value] :
          {std::pair{"1e999", "1e999"}, std::pair{"minus1e999", "-1e999"}}) {
-      for (const auto& r : {Corpus::kCreate, Corpus::kPatch, Corpus::kRender}) {
+      for (const auto& r :
+           {Corpus::kCreate, Corpus::kPatch, Corpus::kRender, Corpus::kPatchFrame}) {
         if (f.session_only && std::string(r.tag) == "render") continue;
         c.body(r, name + "_" + kind, replace_at(f.tmpl, value), overflow(field));
       }
@@ -502,6 +501,9 @@ void add_query_cases(Corpus& c) {
   for (const auto& q : {"bins=0", "bins=65537", "bins=x", "bins=1e999", "bins=-1e999", "bins=-1",
                         "bins=2.5", "bins=%ff"})
     c.get(std::string("histogram_query_") + q, hist + "?" + q, error(400, "bad_query", "bins"));
+  for (const auto& q : {"channel=-1", "channel=1024", "channel=x", "channel=1e999", "channel=1"})
+    c.get(std::string("histogram_query_") + q, hist + "?" + q,
+          {{400}, {"bad_query", "invalid_field"}, "channel"});
   c.get("histogram_query_unknown", hist + "?extra=1", error(400, "bad_query", "extra"));
   c.get("histogram_query_name_ff", hist + "?%ff=1", error(400, "bad_query", "*"));
 
@@ -533,6 +535,31 @@ void add_query_cases(Corpus& c) {
                                                         {"colour=1", "colour"},
                                                         {"thin=%ff", "thin"}})
     c.get("boundary_query_" + q, bh + "?" + q, error(400, "bad_query", field));
+
+  // Slice views (docs/api.md "Slice views"): fine.nrrd has 16 planes on each axis.
+  const std::string slice = "/api/v1/sessions/{id}/slice";
+  const Expect slice_index = {{400}, {"bad_query", "invalid_field"}, "index"};
+  for (const auto& [q, e] : std::vector<std::pair<std::string, Expect>>{
+           {"index=3", error(400, "bad_query", "axis")},
+           {"axis=w&index=3", error(400, "bad_query", "axis")},
+           {"axis=%ff&index=3", error(400, "bad_query", "axis")},
+           {"axis=z", error(400, "bad_query", "index")},
+           {"axis=z&index=-1", slice_index},
+           {"axis=z&index=16", slice_index},
+           {"axis=x&index=1e999", slice_index},
+           {"axis=y&index=x", slice_index},
+           {"axis=y&index=1.5", slice_index},
+           {"axis=z&index=3&format=gif", error(400, "bad_query", "format")},
+           {"axis=z&index=3&width=0", error(400, "bad_query", "width")},
+           {"axis=z&index=3&width=5000", error(400, "bad_query", "width")},
+           {"axis=z&index=3&width=1e999", error(400, "bad_query", "width")},
+           {"axis=z&index=3&height=x", error(400, "bad_query", "height")},
+           {"axis=z&index=3&height=-1e999", error(400, "bad_query", "height")},
+           {"axis=z&index=3&extra=1", error(400, "bad_query", "extra")},
+           {"axis=z&index=3&axis=x", error(400, "bad_query", "axis")},
+           {"axis=z&index=3", success(200)}})
+    c.get("slice_query_" + q, slice + "?" + q, e);
+  c.get("openapi_query_unknown", "/api/v1/openapi.yaml?x=1", error(400, "bad_query", "x"));
 
   c.get("volumes_query_unknown", "/api/v1/volumes?x=1", error(400, "bad_query", "x"));
   c.get("volumes_query_name_ff", "/api/v1/volumes?%ff=1", error(400, "bad_query", "*"));
@@ -608,6 +635,12 @@ void add_path_cases(Corpus& c) {
         test::http_request("DELETE", "/api/v1/sessions/{unknown}"), unknown_id);
   c.add("id_unknown_patch", "PATCH /api/v1/sessions/{unknown}",
         test::http_request("PATCH", "/api/v1/sessions/{unknown}", "{}"), unknown_id);
+  // Headers a frame reads: bytes that are not an ETag are no match (a frame, not an error).
+  for (const auto& [name, value] : std::vector<std::pair<std::string, std::string>>{
+           {"raw_ff", "\xff\xfe"}, {"huge", std::string(6000, 'e')}, {"empty", ""}})
+    c.add("frame_if_none_match_" + name, "GET /api/v1/sessions/{id}/frame",
+          test::http_request("GET", "/api/v1/sessions/{id}/frame", "", {"If-None-Match: " + value}),
+          success(200));
   // A URI longer than the server takes.
   c.get("path_100k", "/api/v1/volumes?" + std::string(100000, 'a'),
         {{414, 400}, {"uri_too_long", "bad_request"}, "*"});
@@ -626,7 +659,7 @@ void add_path_cases(Corpus& c) {
            {"DELETE", "/metrics"},
            {"POST", "/api/v1/sessions/{id}"},
            {"PUT", "/api/v1/sessions/{id}"},
-           {"POST", "/api/v1/sessions/{id}/frame"},
+           {"DELETE", "/api/v1/sessions/{id}/frame"},
            {"DELETE", "/api/v1/sessions/{id}/histogram"},
            {"PATCH", "/api/v1/sessions/{id}/boundary-histogram"},
            {"OPTIONS", "/api/v1/volumes"}})
@@ -700,6 +733,66 @@ void add_protocol_cases(Corpus& c) {
     c.add("protocol_" + name, "raw", req, e);
 }
 
+// Uploads (docs/api.md "Uploads"): names are checked, what the loaders cannot read is refused.
+void add_upload_cases(Corpus& c) {
+  const auto upload = [&](const std::string& name, const std::string& query,
+                          const std::string& body, Expect e) {
+    // What the web client sends: the raw file as application/octet-stream.
+    c.add("upload_" + name, "POST /api/v1/volumes",
+          "POST /api/v1/volumes" + query +
+              " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n"
+              "Content-Type: application/octet-stream\r\nContent-Length: " +
+              std::to_string(body.size()) + "\r\n\r\n" + body,
+          std::move(e));
+  };
+  const Expect bad_name = {{400}, {"invalid_field", "bad_query"}, "name"};
+  const std::string garbage = "not a volume at all";
+  upload("no_name", "", garbage, bad_name);
+  upload("name_empty", "?name=", garbage, bad_name);
+  upload("name_ff", "?name=%ff%fe.nrrd", garbage, bad_name);
+  upload("name_c3_28", "?name=%c3%28.tif", garbage, bad_name);
+  upload("name_nul", "?name=a%00.nrrd", garbage, bad_name);
+  upload("name_newline", "?name=a%0a.nrrd", garbage, bad_name);
+  upload("name_hidden", "?name=.hidden.nrrd", garbage, bad_name);
+  upload("name_dotdot", "?name=..", garbage, bad_name);
+  upload("name_300_bytes", "?name=" + std::string(300, 'a') + ".nrrd", garbage, bad_name);
+  upload("name_twice", "?name=a.nrrd&name=b.nrrd", garbage, {{400}, {"bad_query"}, "name"});
+  upload("unknown_param", "?name=a.nrrd&x=1", garbage, error(400, "bad_query", "x"));
+  upload("garbage_body", "?name=garbage.nrrd", garbage, error(400, "bad_file", "file"));
+  upload("empty_body", "?name=empty.nrrd", "", {{400}, {"bad_file", "invalid_field"}, "file"});
+  std::mt19937 rng(2);
+  std::string noise = "NRRD0004\n";
+  for (int i = 0; i < 2048; ++i) noise += static_cast<char>(rng() & 0xFF);
+  upload("nrrd_magic_then_random", "?name=noise.nrrd", noise, error(400, "bad_file", "file"));
+  upload("nrrd_detached_outside", "?name=detached.nrrd",
+         "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: "
+         "../../../etc/passwd\n",
+         {{400, 403}, {"bad_file", "forbidden"}, "*"});
+  upload("tiff_magic_then_random", "?name=noise.tif", "II*\0" + noise.substr(9),
+         error(400, "bad_file", "file"));
+  // A path in the name keeps only its last component (a browser's C:\\...\\cell.tif).
+  upload("name_with_path_garbage", "?name=..%2f..%2fevil.nrrd", garbage,
+         error(400, "bad_file", "file"));
+}
+
+// X-Ivie-Session-Key (docs/deploy.md): a balancer's routing key, 24 lower-case hex digits.
+void add_session_key_cases(Corpus& c) {
+  for (const auto& [name, key] :
+       std::vector<std::pair<std::string, std::string>>{{"short", "abc"},
+                                                        {"upper", "0123456789ABCDEF01234567"},
+                                                        {"long", std::string(25, 'a')},
+                                                        {"raw_ff", std::string(24, '\xff')},
+                                                        {"not_hex", std::string(24, 'g')}})
+    c.add("session_key_" + name, "POST /api/v1/sessions",
+          test::http_request("POST", "/api/v1/sessions", kSessionScene,
+                             {"X-Ivie-Session-Key: " + key}),
+          {{400}, {"invalid_field", "bad_request"}, "X-Ivie-Session-Key"});
+  c.add("session_key_ok", "POST /api/v1/sessions",
+        test::http_request("POST", "/api/v1/sessions", kSessionScene,
+                           {"X-Ivie-Session-Key: 0123456789abcdef01234567"}),
+        success(201));
+}
+
 void add_token_cases(Corpus& c) {
   const Expect unauthorized = error(401, "unauthorized", "Authorization");
   for (const auto& [name, header] : std::vector<std::pair<std::string, std::string>>{
@@ -750,6 +843,8 @@ const std::vector<Case>& corpus(const fs::path& outside) {
     add_path_cases(c);
     add_protocol_cases(c);
     add_token_cases(c);
+    add_upload_cases(c);
+    add_session_key_cases(c);
     add_limit_cases(c);
     return c.cases;
   }();
@@ -1121,5 +1216,50 @@ TEST(SlowClients, HealthzAnswersWithinOneSecondWhile200ClientsTrickle) {
            " probes failed, slowest " + std::to_string(static_cast<int>(worst)) + " ms";
   EXPECT_LT(ms_since(start), 20000) << "the test must stay bounded in time";
   skip_if_known("SlowClients_Healthz", what);
+  EXPECT_TRUE(what.empty()) << what;
+}
+
+TEST(SlowClients, ATricklingClientIsCutOffAfterTheRequestTimeout) {
+  // --request-timeout is the whole request's deadline, not a per-byte one ("What was seen" 6 in
+  // issue 9): a client sending a header byte every 250 ms never stalls for the library's 5 s
+  // read timeout, so without a total deadline it would hold its thread for ever.
+  http::Options o = options(data_root(), Server::plain);
+  o.request_timeout = std::chrono::milliseconds(2000);
+  test::FakeStats stats;
+  test::Running s(o, services(stats));
+  const auto start = Clock::now();
+  test::Socket c = test::start_connect(s.port());
+  ASSERT_TRUE(test::wait_writable(c, start + test::Millis(2000)));
+  const std::string head = "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ";
+  ASSERT_TRUE(test::send_all(c, head, start + test::Millis(2000)));
+  double closed_after = -1;
+  std::string answer;
+  // Up to 8 s: the timeout (2 s) plus the janitor's granularity and a loaded machine's slack.
+  while (ms_since(start) < 8000) {
+    if (::send(c.fd(), "a", 1, MSG_NOSIGNAL) != 1) {
+      closed_after = ms_since(start);
+      break;
+    }
+    pollfd p{c.fd(), POLLIN, 0};
+    if (::poll(&p, 1, 250) > 0) {  // an answer (408) or the close itself
+      char buf[4096];
+      const ssize_t n = ::recv(c.fd(), buf, sizeof buf, 0);
+      if (n > 0) answer.append(buf, static_cast<std::size_t>(n));
+      closed_after = ms_since(start);
+      break;
+    }
+  }
+  std::printf("trickling client cut off after %.0f ms (%s)\n", closed_after,
+              answer.empty() ? "closed" : test::printable(answer, 80).c_str());
+  std::string what;
+  // Not before the deadline (1.5 s: a little under the 2 s, for timer granularity), and within
+  // 8 s of the start.
+  if (closed_after < 0) {
+    what = "still connected after 8 s of trickling";
+  } else if (closed_after < 1500) {
+    what = "cut off after " + std::to_string(static_cast<int>(closed_after)) +
+           " ms, before the 2 s request timeout";
+  }
+  skip_if_known("SlowClients_Trickle", what);
   EXPECT_TRUE(what.empty()) << what;
 }
