@@ -36,8 +36,10 @@ class Slices2dRenderer : public Renderer {
   Slices2dRenderer(const Slices2dRenderer&) = delete;
   Slices2dRenderer& operator=(const Slices2dRenderer&) = delete;
 
-  // Renders every Mode. Throws UserError "too_large" for an image or volume beyond the GL's
-  // limits.
+  // Renders every Mode but isosurface, at most 2 channels (UserError "unsupported" naming
+  // render.mode / channels): the paper's look-up tables for plain frames, the shared GLSL sample
+  // model (renderer/sample/glsl.h) for channels, shading, clipping, minip, average and float data.
+  // Throws UserError "too_large" for an image or volume beyond the GL's limits.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   std::string method() const override { return "slices2d"; }
   // The GL_RENDERER string.
