@@ -600,33 +600,33 @@ TEST_F(Slices2d, MicroscopyFeaturesAgainstTheReference) {
   auto vs_reference = [&](const std::string& name, const RenderInput& in, const RenderParams& p) {
     return test::psnr_vs_reference(*renderer_, name, in, p);
   };
-  // Per-sample mixing of two channels (measured 53 dB): mixing after compositing costs ~25 dB.
+  // Per-sample mixing of two channels (measured 54 dB): mixing after compositing costs ~25 dB.
   EXPECT_GT(vs_reference("channels_composite", t.input, t.params), 40.0);
   for (Mode m : {Mode::mip, Mode::minip, Mode::average}) {
     t.params.mode = m;
     if (m == Mode::minip)
       for (ChannelParams& c : t.params.channels) c.colormap.points.front()[0] = 0;
-    // project_pack() pairs per channel blended by max / min / sum (measured 50-60 dB).
+    // project_pack() pairs per channel blended by max / min / sum (measured 64 / 67 / 64 dB).
     EXPECT_GT(vs_reference(std::string("channels_") + to_string(m), t.input, t.params), 40.0)
         << to_string(m);
   }
   t = test::two_channels();
   t.params.shading.enabled = true;
   // Gradients from in-layer differences (bilinear) and the neighbouring layers, as the
-  // reference's central differences one voxel apart (measured 52 dB).
+  // reference's central differences one voxel apart (measured 55 dB).
   EXPECT_GT(vs_reference("shading_channels", t.input, t.params), 40.0);
   const Box b = render_box(*t.a);
   t.params.clip.box = Box{b.lo + glm::dvec3(6, 3, 4), b.hi - glm::dvec3(10, 2, 5)};
   t.params.clip.planes = {{1, 1, 0, -30}, {0, -0.3, 1, -4}};
   // Cut per pixel on slices a layer apart (the reference's rays start on the cut): measured
-  // 45 dB; 38.
+  // 48 dB; 38.
   EXPECT_GT(vs_reference("clip_shaded", t.input, t.params), 38.0);
   auto f = test::nonfinite_spots({40, 36, 28});
   RenderParams p = t.params;
   p.channels.clear(), p.clip = {}, p.shading = {};
   p.colormap.points = {{6000, 0, 0, 0, 0}, {30000, 1, 0.6, 0.2, 0.15}, {60000, 0.3, 0.8, 1, 0.5}};
   // NaN and ±Inf: the model path (the look-up table over Field::range rendered black before):
-  // against the reference of the clamped field (raycast's rule), measured 48 dB.
+  // against the reference of the clamped field (raycast's rule), measured 45 dB.
   const Image a = renderer_->render({f, nullptr}, p).image;
   const Image ref = ReferenceRenderer().render(RenderInput(test::clamp_infinities(*f)), p).image;
   test::maybe_write("nonfinite", "slices2d", a, ref);
