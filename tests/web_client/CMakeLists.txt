@@ -12,7 +12,7 @@ if(IVIE_NODE AND TARGET ivie-server)
   add_test(NAME web_client
            COMMAND ${IVIE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/client.test.mjs
                    --server $<TARGET_FILE:ivie-server> --port 0
-                   --data-root ${IVIE_SHARED_DATA} --web-root ${IVIE_SOURCE_ROOT}/web_client
+                   --web-root ${IVIE_SOURCE_ROOT}/web_client
                    --shots ${CMAKE_BINARY_DIR}/web_screenshots)
   set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS browser)
 endif()

@@ -1,15 +1,16 @@
-// Browser tests of the web client: starts a real ivie-server on a loopback port, drives Debian's
-// chromium through playwright-core, checks frames, edits, links and movies, and saves screenshots.
+// Browser tests of the web client: starts a real ivie-server on a loopback port with a fresh
+// data root (uploads go there), drives Debian's chromium through playwright-core, checks frames,
+// edits, refused values, undo, upload, links and movies, and saves screenshots.
 // Depends on: node (node:test), tests/web_client/node_modules/playwright-core, /usr/bin/chromium.
 //
-// node client.test.mjs --server BIN --port N (0: a free one) --data-root DIR --web-root DIR --shots DIR
+// node client.test.mjs --server BIN --port N (0: a free one) --web-root DIR --shots DIR
 // Exits 77 (CTest's SKIP_RETURN_CODE) when chromium or node_modules are missing.
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
-import { after, before, test } from 'node:test';
+import { after, before, beforeEach, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { fileURLToPath } from 'node:url';
 
@@ -24,7 +25,7 @@ for (const [what, file] of [['chromium', CHROMIUM], ['playwright-core (run deplo
     process.exit(77);
   }
 }
-for (const k of ['server', 'data-root', 'shots']) if (!args[k]) throw new Error(`--${k} is required`);
+for (const k of ['server', 'shots']) if (!args[k]) throw new Error(`--${k} is required`);
 const { chromium } = await import(PW);
 const shots = args.shots;
 fs.mkdirSync(shots, { recursive: true });
@@ -45,16 +46,23 @@ let server;
 let serverLog = '';
 let context;
 let base;
+// The server's data root: empty but for what the upload test sends (the demo volume is built in).
+const dataRoot = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-web-data-'));
 
 before(async () => {
   const port = Number(args.port) || (await freePort());
   base = `http://127.0.0.1:${port}`;
-  const flags = ['--port', String(port), '--data-root', args['data-root'], '--quiet'];
+  // IVIE_SERVER_LOG=FILE keeps the server's request log there (for slow or failing runs).
+  const flags = ['--port', String(port), '--data-root', dataRoot, '--upload-quota', '64M'];
+  if (!process.env.IVIE_SERVER_LOG) flags.push('--quiet');
   if (args['web-root']) flags.push('--web-root', args['web-root']);
-  server = spawn(args.server, flags, { stdio: ['ignore', 'pipe', 'pipe'] });
+  // auto's calibration is kept beside the screenshots, so that it runs once per build folder.
+  const env = { ...process.env, XDG_CACHE_HOME: path.join(shots, '..', 'web_client_cache') };
+  server = spawn(args.server, flags, { stdio: ['ignore', 'pipe', 'pipe'], env });
   server.on('error', (e) => (serverLog += `cannot start ${args.server}: ${e.message}\n`));
-  server.stdout.on('data', (d) => (serverLog += d));
-  server.stderr.on('data', (d) => (serverLog += d));
+  const stamp = (d) => String(d).replace(/^(?=.)/gm, () => `${(performance.now() / 1000).toFixed(2)} `);
+  server.stdout.on('data', (d) => (serverLog += stamp(d)));
+  server.stderr.on('data', (d) => (serverLog += stamp(d)));
   const deadline = Date.now() + 30000;
   for (;;) {
     if (server.exitCode !== null) throw new Error(`ivie-server exited (${server.exitCode}):\n${serverLog}`);
@@ -80,6 +88,8 @@ before(async () => {
 after(async () => {
   await context?.close();
   server?.kill('SIGTERM');
+  fs.rmSync(dataRoot, { recursive: true, force: true });
+  if (process.env.IVIE_SERVER_LOG) fs.writeFileSync(process.env.IVIE_SERVER_LOG, serverLog);
 });
 
 // A page of the client with its console errors collected (any one fails the test using it).
@@ -90,16 +100,19 @@ async function open(url = `${base}/`) {
   page.on('console', (m) => m.type() === 'error' && page.errors.push(m.text()));
   await page.goto(url);
   await page.waitForFunction(() => window.ivie?.viewer?.stats.stillFrames > 0, null, { timeout: 30000 });
-  await page.evaluate(() => window.ivie.scheduler.idle());
+  await page.evaluate(() => window.ivie.settled());
   return page;
 }
 
+// Each test's start on the server log's clock (IVIE_SERVER_LOG).
+beforeEach((t) => (serverLog += `${(performance.now() / 1000).toFixed(2)} ---- ${t.name}\n`));
+
 const stats = (page) => page.evaluate(() => ({ ...window.ivie.viewer.stats }));
 
-// Waits for a still frame after the given count of still frames, and for the queue to drain.
+// Waits for a still frame after the given count of still frames, and for the page to settle.
 async function nextStill(page, count) {
   await page.waitForFunction((n) => window.ivie.viewer.stats.stillFrames > n, count, { timeout: 30000 });
-  await page.evaluate(() => window.ivie.scheduler.idle());
+  await page.evaluate(() => window.ivie.settled());
 }
 
 // The shown frame's pixels, summarised in the page: mean RGB over all pixels and over the
@@ -154,9 +167,36 @@ function meanAbsDiff(a, b, { foreground = false } = {}) {
 // between two encodings of the same image; a real change of the image moves it far more.
 const SAME = 2;
 
-let shared; // the first page, kept for the link test
+let shared; // the first page: every test but the link test continues on it
 
-test('the page loads the demo volume and shows a non-blank still frame', async () => {
+// A drag across the view from its centre by (dx, dy) CSS pixels in `steps` moves 25 ms apart.
+async function drag(page, dx, dy, steps = 12) {
+  const box = await page.locator('#viewer').boundingBox();
+  const cx = box.x + box.width / 2;
+  const cy = box.y + box.height / 2;
+  await page.mouse.move(cx, cy);
+  await page.mouse.down();
+  for (let i = 1; i <= steps; i++) {
+    await page.mouse.move(cx + (i * dx) / steps, cy + (i * dy) / steps);
+    await page.waitForTimeout(25);
+  }
+  await page.mouse.up();
+}
+
+// The session's scene as the server holds it.
+const held = (page) => page.evaluate(async () => (await fetch(`/api/v1/sessions/${window.ivie.sessionId}`)).json());
+
+// The text of the message shown beside the control holding `field` (waits for one).
+async function messageAt(page, field) {
+  const m = page.locator(`[data-field="${field}"] > .field-error`);
+  await m.waitFor({ timeout: 10000 });
+  return m.textContent();
+}
+
+// The browser logs each refused request as a console error: expected where a test sends one.
+const withoutRefusals = (errors) => errors.filter((e) => !/status of 4\d\d/.test(e));
+
+test('the page loads the demo volume, offers every method in plain words and shows its help', async () => {
   const page = await open();
   shared = page;
   const p = await pixels(page);
@@ -168,10 +208,25 @@ test('the page loads the demo volume and shows a non-blank still frame', async (
   // the background (a blank or failed frame has none).
   assert.ok(p.differ > 0.02, `only ${(p.differ * 100).toFixed(2)}% of the pixels are not background`);
   assert.match(await page.textContent('#ov-slices'), /^\d+$/, 'the overlay shows the slices used');
+  const health = await page.evaluate(() => window.ivie.health);
+  const options = await page.locator('#method-select option').evaluateAll((os) => os.map((o) => [o.value, o.textContent]));
+  assert.deepEqual(options.map(([v]) => v).sort(), [...health.methods].sort(), 'every method of /healthz');
+  assert.equal(await page.inputValue('#method-select'), 'auto', 'auto is the default');
+  if (/llvmpipe|softpipe|software/i.test(health.gl_renderer)) {
+    const words = options.map(([, t]) => t).join(' ') + (await page.textContent('#method-about'));
+    assert.doesNotMatch(words, /GPU/, `"GPU" offered on ${health.gl_renderer}`);
+  }
+  assert.ok(await page.isVisible('#help-line'), 'a visible help line');
+  await page.focus('#viewer');
+  await page.keyboard.press('?');
+  assert.ok(await page.isVisible('#help'), '? opens the help');
+  await page.screenshot({ path: path.join(shots, '02-help.png') });
+  await page.keyboard.press('?');
+  assert.ok(await page.isHidden('#help'), '? closes it again');
   assert.deepEqual(page.errors, []);
 });
 
-test('a drag asks for motion frames, one at a time, then a still frame', async () => {
+test('a drag asks for motion frames, at most two in flight, then a still frame', async () => {
   const page = shared;
   let inFlight = 0;
   let maxInFlight = 0;
@@ -188,43 +243,28 @@ test('a drag asks for motion frames, one at a time, then a still frame', async (
   page.on('requestfinished', onDone);
   page.on('requestfailed', onDone);
   const before = await stats(page);
-  const restMs = await page.evaluate(() => window.ivie.scheduler.restMs);
   const eye0 = await page.evaluate(() => window.ivie.scene.camera.eye);
-  const box = await page.locator('#viewer').boundingBox();
-  const cx = box.x + box.width / 2;
-  const cy = box.y + box.height / 2;
-  await page.mouse.move(cx, cy);
-  await page.mouse.down();
   // 30 moves 25 ms apart: a drag of 0.75 s, longer than a motion frame takes on this machine.
-  // A pause of restMs between moves (a loaded machine can stall the test) rightly asks for a
-  // still frame: count them, so that a still during the drag is only allowed after one.
-  let pauses = 0;
-  let last = Date.now();
-  for (let i = 1; i <= 30; i++) {
-    await page.mouse.move(cx + i * 8, cy + i * 3);
-    if (Date.now() - last >= restMs) pauses++;
-    last = Date.now();
-    await page.waitForTimeout(25);
-  }
-  const stillsDuring = kinds.filter((k) => k === '0').length;
-  const during = await stats(page);
-  await page.screenshot({ path: path.join(shots, '02-dragging.png') });
-  await page.mouse.up();
+  await drag(page, 240, 90, 30);
+  // Settled: the still frame asked 150 ms after the last move has arrived (a still during the
+  // drag, after a stall of the loaded machine, does not end the wait).
   await nextStill(page, before.stillFrames);
   page.off('request', onRequest);
   page.off('requestfinished', onDone);
   page.off('requestfailed', onDone);
-  assert.ok(during.motionFrames > before.motionFrames, 'motion frames arrived during the drag');
-  assert.ok(stillsDuring <= pauses, `${stillsDuring} still requests during the drag, ${pauses} pauses`);
-  assert.equal(maxInFlight, 1, 'at most one frame request in flight');
+  const after = await stats(page);
+  assert.ok(after.motionFrames > before.motionFrames, 'motion frames arrived during the drag');
+  // Two: one rendering and one waiting on the server (frames.js MAX_IN_FLIGHT).
+  assert.ok(maxInFlight <= 2, `${maxInFlight} frame requests in flight at once`);
+  console.log(`# drag: ${after.motionFrames - before.motionFrames} motion frames, at most ${maxInFlight} requests in flight`);
   assert.ok(kinds.includes('1'), 'motion=1 was asked');
   assert.equal(kinds[kinds.length - 1], '0', 'the last request is a still frame');
   assert.equal(await page.getAttribute('#frame', 'data-kind'), 'still');
   const eye1 = await page.evaluate(() => window.ivie.scene.camera.eye);
   assert.notDeepEqual(eye1, eye0, 'the camera turned');
   // The server holds the same camera as the client (the last PATCH reached it).
-  const held = await page.evaluate(async () => (await fetch(`/api/v1/sessions/${window.ivie.sessionId}`)).json());
-  held.camera.eye.forEach((x, i) => assert.ok(Math.abs(x - eye1[i]) < 1e-6 * Math.max(1, Math.abs(x)), 'server camera eye'));
+  const h = await held(page);
+  h.camera.eye.forEach((x, i) => assert.ok(Math.abs(x - eye1[i]) < 1e-6 * Math.max(1, Math.abs(x)), 'server camera eye'));
   await page.screenshot({ path: path.join(shots, '03-rotated.png') });
 });
 
@@ -256,56 +296,277 @@ test('adding a Gaussian stage shows in the chain and changes the frame', async (
   const sigma = page.locator('#chain-list li[data-op="gaussian"] input[type=number]').first();
   await sigma.fill('2');
   await sigma.dispatchEvent('change');
-  await nextStill(page, n);
   await page.waitForFunction(() => window.ivie.scene.transfer.chain[0]?.sigma?.[0] === 2);
-  await nextStill(page, n + 1);
+  await nextStill(page, n);
+  await page.evaluate(() => window.ivie.settled());
   const blurred = await pixels(page);
   await page.screenshot({ path: path.join(shots, '05-gaussian.png') });
   const chain = await page.evaluate(() => window.ivie.scene.transfer.chain);
   assert.deepEqual(chain.map((s) => s.op), ['gaussian']);
-  const held = await page.evaluate(async () => (await fetch(`/api/v1/sessions/${window.ivie.sessionId}`)).json());
-  assert.deepEqual(held.transfer.chain.map((s) => s.op), ['gaussian'], 'the server holds the chain');
+  assert.deepEqual((await held(page)).transfer.chain.map((s) => s.op), ['gaussian'], 'the server holds the chain');
   const change = meanAbsDiff(sharp, blurred, { foreground: true });
   assert.ok(change > 4 * SAME, `the frame changed by only ${change.toFixed(2)} levels on the structure`);
+  // The chain's line sums the times shown beside its stages.
+  const line = await page.textContent('#chain-ms');
+  const stage = await page.textContent('#chain-list .ms');
+  assert.equal(Number(/([\d.]+) ms/.exec(line)[1]), Number(/([\d.]+) ms/.exec(stage)[1]), `${line} vs ${stage}`);
   assert.deepEqual(page.errors, []);
 });
 
-test('an invalid value shows the server’s error beside its control', async () => {
+test('a link with the scene restores it in a new page, the preset box included', async () => {
   const page = shared;
-  await page.fill('#iso-values', '1e999');
-  await page.dispatchEvent('#iso-values', 'change');
-  const msg = page.locator('[data-field="render.iso"] .field-error');
-  await msg.waitFor({ timeout: 10000 });
-  assert.match(await msg.textContent(), /render\.iso/);
-  await page.screenshot({ path: path.join(shots, '06-error.png') });
-  // A valid value clears it.
-  await page.fill('#iso-values', '');
-  await page.dispatchEvent('#iso-values', 'change');
-  await msg.waitFor({ state: 'detached', timeout: 10000 });
-  // The browser logs the rejected request as a console error: expected here.
-  page.errors = page.errors.filter((e) => !/status of 4\d\d/.test(e));
-});
-
-test('a link with the scene restores it in a new page', async () => {
-  const page = shared;
-  await page.evaluate(() => window.ivie.scheduler.idle());
+  await page.evaluate(() => window.ivie.settled());
   await page.waitForTimeout(100); // the URL follows a change after 50 ms
   const url = page.url();
   assert.match(url, /#scene=/);
   const want = await page.evaluate(() => window.ivie.scene);
   const first = await pixels(page);
   const copy = await open(url);
-  await copy.evaluate(() => window.ivie.scheduler.idle());
+  await copy.evaluate(() => window.ivie.settled());
   const got = await copy.evaluate(() => window.ivie.scene);
   for (const k of ['volume', 'camera', 'transfer', 'render']) assert.deepEqual(got[k], want[k], `scene.${k}`);
   assert.equal(await copy.locator('#chain-list li[data-op="gaussian"]').count(), 1, 'the chain editor shows the stage');
+  assert.equal(await copy.inputValue('#preset-select'), 'fire', 'the preset box names the colours shown');
   const second = await pixels(copy);
-  await copy.screenshot({ path: path.join(shots, '07-restored.png') });
+  await copy.screenshot({ path: path.join(shots, '06-restored.png') });
   // Same scene, same size, a deterministic renderer: the same image up to JPEG noise.
   const diff = meanAbsDiff(first, second, { foreground: true });
   assert.ok(diff < SAME, `the restored frame differs by ${diff.toFixed(2)} levels`);
   assert.deepEqual(copy.errors, []);
   await copy.close();
+});
+
+test('a bad value is refused beside its field and a later drag still turns the view', async () => {
+  const page = shared;
+  const patches = [];
+  const onRequest = (r) => r.method() === 'PATCH' && patches.push(JSON.parse(r.postData()));
+  page.on('request', onRequest);
+  // A field of view of 500 is answered in the control's words and never sent.
+  await page.fill('#fov-num', '500');
+  await page.dispatchEvent('#fov-num', 'change');
+  assert.equal(await messageAt(page, 'camera.fov_y_deg'), 'Field of view must be between 1° and 179° (not 500°).');
+  const n = (await stats(page)).stillFrames;
+  const eye0 = (await held(page)).camera.eye;
+  await drag(page, 120, 0);
+  await nextStill(page, n);
+  page.off('request', onRequest);
+  assert.ok(patches.length > 0 && patches.every((p) => !p.camera || p.camera.fov_y_deg !== 500), 'fov 500 was never sent');
+  assert.notDeepEqual((await held(page)).camera.eye, eye0, 'the drag turned the view on the server');
+  await page.screenshot({ path: path.join(shots, '07-bad-fov-then-drag.png') });
+  // A value the page cannot check itself is refused by the server: the last accepted value is
+  // back in force, the reason is beside the control once in plain words, and a later edit of the
+  // same section still goes through.
+  await page.evaluate(() => window.ivie.change({ render: { ...window.ivie.scene.render, slices: -5 } }));
+  const text = await messageAt(page, 'render.slices');
+  assert.match(text, /^Still quality must be/, text);
+  assert.doesNotMatch(text, /render\.slices/, 'the server field is in the tooltip only');
+  assert.match(await page.getAttribute('[data-field="render.slices"] > .field-error', 'title'), /render\.slices/);
+  await page.evaluate(() => window.ivie.settled());
+  assert.equal(await page.evaluate(() => window.ivie.scene.render.slices), 0, 'the accepted value is back');
+  await page.fill('#iso-values', '80, 140');
+  await page.dispatchEvent('#iso-values', 'change');
+  await page.evaluate(() => window.ivie.settled());
+  assert.deepEqual((await held(page)).render.iso.values, [80, 140], 'the iso edit after the refusal went through');
+  await page.screenshot({ path: path.join(shots, '08-refused-by-server.png') });
+  page.errors = withoutRefusals(page.errors);
+  assert.deepEqual(page.errors, []);
+});
+
+test('each silent change of old now shows a message and sends nothing', async () => {
+  const page = shared;
+  await page.selectOption('#op-select', 'median');
+  await page.click('#op-add');
+  await page.locator('#chain-list li[data-op="median"]').waitFor();
+  await page.evaluate(() => window.ivie.settled());
+  const before = await page.evaluate(() => JSON.stringify(window.ivie.scene));
+  const chainBefore = JSON.stringify(JSON.parse(before).transfer.chain);
+  // Letters in a number field: the browser reads them as nothing (badInput), never as 0.
+  await page.fill('#fov-num', '');
+  await page.focus('#fov-num');
+  await page.keyboard.type('1e');
+  await page.dispatchEvent('#fov-num', 'change');
+  assert.match(await messageAt(page, 'camera.fov_y_deg'), /^Field of view needs a number between 1° and 179°/);
+  // Opacity outside 0..1 and a value beyond the neighbouring points are refused, not clamped.
+  await page.evaluate(() => window.ivie.tf.select(1));
+  await page.fill('#pt-alpha', '5');
+  await page.dispatchEvent('#pt-alpha', 'change');
+  assert.equal(await messageAt(page, 'point.alpha'), 'Opacity must be between 0 and 1 (not 5).');
+  await page.fill('#pt-value', '-99999');
+  await page.dispatchEvent('#pt-value', 'change');
+  assert.match(await messageAt(page, 'point.value'), /^Value must be between .* \(not -99999\)\. A point stays between its neighbours\.$/);
+  // An even median size is refused (it used to become 5 silently).
+  const size = page.locator('#chain-list li[data-op="median"] input[type=number]').first();
+  await size.fill('4');
+  await size.dispatchEvent('change');
+  assert.equal(await messageAt(page, 'transfer.chain[1].size'), 'size must be odd: 3 or 5 (not 4).');
+  // Iso values that are not numbers.
+  await page.fill('#iso-values', '80, 1e999');
+  await page.dispatchEvent('#iso-values', 'change');
+  assert.match(await messageAt(page, 'render.iso'), /“1e999” is not a number/);
+  await page.screenshot({ path: path.join(shots, '09-silent-changes-refused.png') });
+  await page.evaluate(() => window.ivie.settled());
+  assert.equal(await page.evaluate(() => JSON.stringify(window.ivie.scene.transfer.chain)), chainBefore, 'size 4 was not sent');
+  const after = JSON.parse(await page.evaluate(() => JSON.stringify(window.ivie.scene)));
+  const was = JSON.parse(before);
+  assert.deepEqual(after.transfer.colormap, was.transfer.colormap, 'the colour map is as it was');
+  assert.deepEqual(after.camera, was.camera, 'the camera is as it was');
+  // Remove the median again; correcting a field clears its message.
+  await page.click('#chain-list li[data-op="median"] button[title="Remove"]');
+  await page.fill('#fov-num', '30');
+  await page.dispatchEvent('#fov-num', 'change');
+  await page.locator('[data-field="camera.fov_y_deg"] > .field-error').waitFor({ state: 'detached' });
+  await page.evaluate(() => window.ivie.settled());
+  assert.deepEqual(page.errors, []);
+});
+
+test('a window / level stage at its defaults keeps the picture, and Auto keeps it visible', async () => {
+  const page = shared;
+  await page.evaluate(() => window.ivie.settled());
+  const base = await pixels(page);
+  let n = (await stats(page)).stillFrames;
+  await page.selectOption('#op-select', 'window');
+  await page.click('#op-add');
+  await page.waitForFunction(() => window.ivie.scene.transfer.chain.at(-1)?.op === 'window');
+  await nextStill(page, n);
+  await page.evaluate(() => window.ivie.settled());
+  const windowed = await pixels(page);
+  await page.screenshot({ path: path.join(shots, '10-window-level.png') });
+  // Not black: as much structure as before (2% of the view, as for the first frame) ...
+  assert.ok(windowed.differ > 0.02, `only ${(windowed.differ * 100).toFixed(2)}% of the pixels are not background`);
+  // ... and the same picture: the stage maps the data linearly onto [0, 1] and the colour map
+  // was rescaled with it; what is left is float rounding and JPEG noise.
+  const diff = meanAbsDiff(base, windowed, { foreground: true });
+  assert.ok(diff < 2 * SAME, `the picture changed by ${diff.toFixed(2)} levels`);
+  const map = await page.evaluate(() => window.ivie.scene.transfer.colormap);
+  // The old map's points, moved by the same linear map as the data: about [0, 1] (its first point
+  // may lie a little below the data's minimum).
+  assert.ok(map.every((p) => p[0] >= -0.05 && p[0] <= 1.05), `map rescaled to the window's [0, 1]: ${JSON.stringify(map)}`);
+  n = (await stats(page)).stillFrames;
+  await page.click('#auto-contrast');
+  await nextStill(page, n);
+  const auto = await pixels(page);
+  await page.screenshot({ path: path.join(shots, '11-window-auto.png') });
+  assert.ok(auto.differ > 0.02, `after Auto only ${(auto.differ * 100).toFixed(2)}% of the pixels are not background`);
+  assert.deepEqual(page.errors, []);
+});
+
+test('undo restores the previous frame (same ETag), redo the next; reset view returns home', async () => {
+  const page = shared;
+  await page.evaluate(() => window.ivie.settled());
+  // Let the last edit be recorded (edits rest 250 ms before they become an undo step).
+  const recorded = () => page.waitForFunction(() => {
+    const h = window.ivie.history;
+    const { image, ...now } = window.ivie.scene;
+    const { image: _, ...top } = h.states[h.at];
+    return JSON.stringify(top) === JSON.stringify(now);
+  });
+  await recorded();
+  const e0 = await page.evaluate(() => window.ivie.lastFrame.etag);
+  let n = (await stats(page)).stillFrames;
+  await page.selectOption('#preset-select', 'ice');
+  await nextStill(page, n);
+  await recorded();
+  const e1 = await page.evaluate(() => window.ivie.lastFrame.etag);
+  assert.notEqual(e1, e0, 'the edit changed the frame');
+  await page.focus('#viewer');
+  n = (await stats(page)).stillFrames;
+  await page.keyboard.press('Control+z');
+  await nextStill(page, n);
+  assert.equal(await page.evaluate(() => window.ivie.lastFrame.etag), e0, 'Ctrl-Z: the frame before the edit');
+  assert.notEqual(await page.inputValue('#preset-select'), 'ice');
+  await page.screenshot({ path: path.join(shots, '12-undo.png') });
+  n = (await stats(page)).stillFrames;
+  await page.keyboard.press('Control+Shift+Z');
+  await nextStill(page, n);
+  assert.equal(await page.evaluate(() => window.ivie.lastFrame.etag), e1, 'Ctrl-Shift-Z: the frame after it');
+  // Reset view: the same home camera whatever the view was turned to.
+  n = (await stats(page)).stillFrames;
+  await page.click('#reset-view');
+  await nextStill(page, n);
+  const home = await page.evaluate(() => window.ivie.scene.camera);
+  n = (await stats(page)).stillFrames;
+  await drag(page, -150, 60);
+  await nextStill(page, n);
+  assert.notDeepEqual(await page.evaluate(() => window.ivie.scene.camera), home);
+  n = (await stats(page)).stillFrames;
+  await page.click('#reset-view');
+  await nextStill(page, n);
+  assert.deepEqual(await page.evaluate(() => window.ivie.scene.camera), home, 'reset view goes home');
+  assert.deepEqual(page.errors, []);
+});
+
+// A little-endian ImageJ TIFF stack (8-bit, uncompressed, one strip per page) of a bright ball,
+// written here by hand so that the upload is checked with a file made apart from the server.
+function imagejTiff(nx, ny, nz) {
+  const desc = Buffer.from(`ImageJ=1.54f\nimages=${nz}\nslices=${nz}\nunit=micron\nspacing=2.0\n\0`, 'latin1');
+  const tags = 10;
+  const ifd = 2 + tags * 12 + 4;
+  const page = ifd + nx * ny;
+  const first = 8 + desc.length;
+  const buf = Buffer.alloc(first + nz * page);
+  buf.write('II', 0, 'latin1');
+  buf.writeUInt16LE(42, 2);
+  buf.writeUInt32LE(first, 4);
+  desc.copy(buf, 8);
+  for (let k = 0; k < nz; k++) {
+    const at = first + k * page;
+    const data = at + ifd;
+    const entries = [[256, 4, nx], [257, 4, ny], [258, 3, 8], [259, 3, 1], [262, 3, 1], [270, 2, desc.length, 8],
+      [273, 4, data], [277, 3, 1], [278, 4, ny], [279, 4, nx * ny]];
+    buf.writeUInt16LE(tags, at);
+    entries.forEach(([tag, type, count, value = count], i) => {
+      const e = at + 2 + i * 12;
+      buf.writeUInt16LE(tag, e);
+      buf.writeUInt16LE(type, e + 2);
+      buf.writeUInt32LE(type === 2 ? count : 1, e + 4);
+      if (type === 3) buf.writeUInt16LE(value, e + 8);
+      else buf.writeUInt32LE(value, e + 8);
+    });
+    buf.writeUInt32LE(k + 1 < nz ? first + (k + 1) * page : 0, at + 2 + tags * 12);
+    for (let j = 0; j < ny; j++) {
+      for (let i = 0; i < nx; i++) {
+        // A ball of radius 12 voxels (z spacing 2: 6 planes) over a dim background of 10.
+        const r2 = (i - nx / 2) ** 2 + (j - ny / 2) ** 2 + (2 * (k - nz / 2)) ** 2;
+        buf[data + j * nx + i] = r2 < 144 ? 200 - Math.round(r2) : 10;
+      }
+    }
+  }
+  return buf;
+}
+
+test('a TIFF from this computer uploads, is listed and renders; an unreadable file says why', async () => {
+  const page = shared;
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-upload-'));
+  const file = path.join(dir, 'cell.tif');
+  fs.writeFileSync(file, imagejTiff(48, 40, 12));
+  const n = (await stats(page)).stillFrames;
+  await page.setInputFiles('#upload-input', file);
+  await page.waitForFunction(() => window.ivie.scene.volume.path === 'uploads/cell.tif', null, { timeout: 30000 });
+  await nextStill(page, n);
+  await page.evaluate(() => window.ivie.settled());
+  const p = await pixels(page);
+  await page.screenshot({ path: path.join(shots, '13-uploaded.png') });
+  assert.ok(p.differ > 0.02, `the uploaded ball covers only ${(p.differ * 100).toFixed(2)}% of the view`);
+  assert.match(await page.textContent('#upload-status'), /opened uploads\/cell\.tif \(48 × 40 × 12\)/);
+  const listed = await page.evaluate(async () => (await (await fetch('/api/v1/volumes')).json()).volumes.map((v) => v.name));
+  assert.ok(listed.includes('uploads/cell.tif'), `listed: ${listed}`);
+  assert.deepEqual(fs.readdirSync(path.join(dataRoot, 'uploads')), ['cell.tif']);
+  // A text file dropped onto the view: a plain message beside the upload button, nothing kept.
+  await page.evaluate(() => {
+    const dt = new DataTransfer();
+    dt.items.add(new File(['just some notes, not a volume'], 'notes.tif', { type: 'image/tiff' }));
+    const v = document.getElementById('viewer');
+    v.dispatchEvent(new DragEvent('dragover', { dataTransfer: dt, bubbles: true, cancelable: true }));
+    v.dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
+  });
+  const text = await messageAt(page, 'file');
+  assert.match(text, /^“notes\.tif” cannot be opened as a volume: /, text);
+  await page.screenshot({ path: path.join(shots, '14-upload-refused.png') });
+  assert.deepEqual(fs.readdirSync(path.join(dataRoot, 'uploads')), ['cell.tif'], 'the unreadable file was deleted');
+  assert.equal(await page.evaluate(() => window.ivie.scene.volume.path), 'uploads/cell.tif', 'the view kept its volume');
+  page.errors = withoutRefusals(page.errors);
+  assert.deepEqual(page.errors, []);
+  fs.rmSync(dir, { recursive: true, force: true });
 });
 
 // Reads a download link's blob in the page as bytes.
@@ -316,9 +577,14 @@ async function downloadBytes(page, selector) {
   }, selector);
 }
 
-test('a snapshot is a PNG of the chosen size', async () => {
+test('a snapshot has the view\'s shape by default, or the size chosen', async () => {
   const page = shared;
   await page.locator('summary', { hasText: 'Snapshot and movie' }).click();
+  const [vw, vh] = await page.evaluate(() => window.ivie.viewer.size());
+  const w = Number(await page.inputValue('#snap-w'));
+  const h = Number(await page.inputValue('#snap-h'));
+  assert.ok(Math.abs(w / h - vw / vh) < 0.01, `snapshot ${w}×${h} for a ${vw}×${vh} view`);
+  await page.uncheck('#snap-view');
   await page.fill('#snap-w', '96');
   await page.fill('#snap-h', '64');
   const links = await page.locator('#downloads a').count();
@@ -334,6 +600,10 @@ test('a short orbit movie is recorded as WebM and as a ZIP of PNG frames', async
   const page = shared;
   await page.fill('#snap-w', '64');
   await page.fill('#snap-h', '64');
+  // 0 frames is answered beside the field (it used to surface a raw drawImage exception).
+  await page.fill('#movie-frames', '0');
+  await page.click('#movie-make');
+  assert.equal(await messageAt(page, 'movie'), 'Frames must be between 2 and 720 (not 0).');
   await page.fill('#movie-frames', '4');
   await page.fill('#movie-fps', '10');
   for (const format of ['webm', 'zip']) {
@@ -346,16 +616,16 @@ test('a short orbit movie is recorded as WebM and as a ZIP of PNG frames', async
     if (format === 'webm') {
       assert.deepEqual(bytes.slice(0, 4), [0x1a, 0x45, 0xdf, 0xa3], 'EBML (WebM) header');
       // The browser's own decoder is the independent reader: it must find a 64x64 video track.
-      const size = await page.evaluate(async () => {
+      const size = await page.evaluate(async (n) => {
         const v = document.createElement('video');
         v.muted = true;
         v.src = document.querySelector('#downloads a').href;
         await new Promise((resolve, reject) => {
           v.onloadeddata = resolve;
-          v.onerror = () => reject(new Error(`video error ${v.error && v.error.code}`));
+          v.onerror = () => reject(new Error(`video error ${v.error && v.error.code} (${v.error && v.error.message}), ${n} bytes`));
         });
         return [v.videoWidth, v.videoHeight];
-      });
+      }, bytes.length);
       assert.deepEqual(size, [64, 64], `a decodable 64x64 video (${bytes.length} bytes)`);
     } else {
       // Four local file headers "PK\3\4", each holding a 64x64 PNG.

@@ -1,5 +1,6 @@
 // Unit tests of the web client's browser-free modules (camera maths, scene links, colour maps,
-// ZIP writer) under node, each against an independent reference. Depends on: node (node:test,
+// ZIP writer, input checks, error wording, undo history, frame scheduling against a stand-in
+// server) under node, each against an independent reference. Depends on: node (node:test,
 // zlib), python3 (zipfile, as an independent ZIP reader), web_client/js.
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
@@ -14,6 +15,10 @@ const cam = await import(new URL('camera.js', js));
 const { makeZip, crc32 } = await import(new URL('zip.js', js));
 const { sceneToHash, sceneFromHash, defaultScene } = await import(new URL('scene.js', js));
 const cm = await import(new URL('colormaps.js', js));
+const { checkNumber, checkList } = await import(new URL('validate.js', js));
+const { plainReason, plainMessage, fieldLabel } = await import(new URL('errors.js', js));
+const { History } = await import(new URL('history.js', js));
+const { FrameScheduler, MAX_IN_FLIGHT } = await import(new URL('frames.js', js));
 
 const sub = (a, b) => a.map((x, i) => x - b[i]);
 const dot = (a, b) => a.reduce((s, x, i) => s + x * b[i], 0);
@@ -112,4 +117,120 @@ test('the ZIP writer makes an archive that an independent reader (Python zipfile
     'print(json.dumps([[i.filename, list(z.read(i))[:5], i.file_size] for i in z.infolist()]))';
   const out = JSON.parse(execFileSync('python3', ['-c', py, file]).toString());
   assert.deepEqual(out, [['frame_0000.png', [1, 2, 3, 4, 5], 5], ['frame_0001.png', [0, 7, 14, 21, 28], 70000]]);
+});
+
+test('number checks refuse letters, out-of-range, fractional and even values in the control\'s words', () => {
+  const fov = { label: 'Field of view', min: 1, max: 179, unit: '°' };
+  assert.deepEqual(checkNumber('30', fov), { value: 30 });
+  assert.equal(checkNumber('500', fov).error, 'Field of view must be between 1° and 179° (not 500°).');
+  assert.match(checkNumber('', fov, true).error, /^Field of view needs a number between 1° and 179°/);
+  assert.match(checkNumber('abc', fov).error, /“abc” is not a number/);
+  assert.match(checkNumber('1e999', fov).error, /not a number/, 'Infinity is not a number a user means');
+  const opacity = { label: 'Opacity', min: 0, max: 1 };
+  assert.match(checkNumber('-1', opacity).error, /between 0 and 1 \(not -1\)/);
+  assert.match(checkNumber('5', opacity).error, /between 0 and 1 \(not 5\)/);
+  const size = { label: 'size', min: 3, max: 7, odd: true };
+  assert.equal(checkNumber('4', size).error, 'size must be odd: 3 or 5 (not 4).');
+  assert.match(checkNumber('3.5', size).error, /whole number/);
+  assert.deepEqual(checkNumber('5', size), { value: 5 });
+  assert.match(checkNumber('0', { label: 'width', min: 0, minOpen: true }).error, /more than 0/);
+  assert.deepEqual(checkList('80, 140;200', { label: 'An iso value' }), { value: [80, 140, 200] });
+  assert.match(checkList('80, x', { label: 'An iso value' }).error, /“x” is not a number/);
+});
+
+test('server errors are said once, in the page\'s words, without interval jargon', () => {
+  const e = { field: 'camera.fov_y_deg', message: 'camera.fov_y_deg: camera.fov_y_deg: must be in (0, 179]' };
+  assert.equal(plainMessage(e), 'Field of view must be more than 0 and at most 179');
+  assert.equal(plainReason('transfer.chain[0].width: must be in (0, 1e+30]'), 'must be more than 0');
+  assert.equal(plainReason('x: must be in [1, 200]'), 'must be between 1 and 200');
+  assert.equal(fieldLabel('transfer.chain[1].sigma'), 'Stage 2 sigma');
+  assert.equal(fieldLabel('render.slices'), 'Still quality');
+  assert.equal(fieldLabel('render.iso.values[2]'), 'Iso values', 'the nearest labelled parent');
+  assert.equal(plainMessage({ field: '', message: 'the server cannot be reached' }), 'The server cannot be reached');
+});
+
+test('undo history: records changes only, undo/redo walk it, a new edit drops the redo branch', () => {
+  const h = new History(3);
+  assert.ok(h.record({ a: 1 }));
+  assert.ok(!h.record({ a: 1 }), 'an unchanged state is not a step');
+  h.record({ a: 2 });
+  h.record({ a: 3 });
+  assert.deepEqual(h.undo(), { a: 2 });
+  assert.deepEqual(h.undo(), { a: 1 });
+  assert.equal(h.undo(), null);
+  assert.deepEqual(h.redo(), { a: 2 });
+  h.record({ a: 9 });
+  assert.ok(!h.canRedo(), 'a new edit after undo drops what was undone');
+  h.record({ a: 10 });
+  assert.deepEqual(h.states.map((s) => s.a), [2, 9, 10], 'the oldest state goes beyond the limit');
+});
+
+test('colour maps: a restored map names its preset, an edited one is custom', () => {
+  assert.equal(cm.presetOf(cm.ramp('fire', 10, 500, 0.3)), 'fire');
+  assert.equal(cm.presetOf(cm.recolor([[0, 0, 0, 0, 0], [255, 1, 1, 1, 0.2]], 'viridis')), 'viridis');
+  assert.equal(cm.presetOf([[0, 0, 0, 0, 0], [255, 1, 1, 1, 0.2]]), 'grey');
+  assert.equal(cm.presetOf([[0, 0, 0, 0, 0], [255, 0.3, 0.9, 0.1, 0.2]]), 'custom');
+});
+
+// Waits for the still frame that follows motion (restMs later) and for the queue to drain.
+async function settle(s) {
+  await new Promise((r) => setTimeout(r, s.restMs + 20));
+  await s.idle();
+}
+
+// A stand-in for the server's session routes: PATCH refuses camera.fov_y_deg > 179 and
+// render.slices < 0 (as the server does), frames answer after `frameMs` with the version.
+function fakeServer({ frameMs = 20 } = {}) {
+  const server = { scene: {}, version: 1, patches: [], inFlight: 0, maxInFlight: 0, frames: 0 };
+  const answer = (status, body, headers = {}) => new Response(JSON.stringify(body), { status, headers: { 'Content-Type': 'application/json', ...headers } });
+  globalThis.fetch = async (url, init = {}) => {
+    if (init.method === 'PATCH') {
+      const patch = JSON.parse(init.body);
+      server.patches.push(patch);
+      if (patch.camera && patch.camera.fov_y_deg > 179) return answer(400, { error: { code: 'invalid_field', field: 'camera.fov_y_deg', message: 'camera.fov_y_deg: must be in (0, 179]' } });
+      if (patch.render && patch.render.slices < 0) return answer(400, { error: { code: 'invalid_field', field: 'render.slices', message: 'render.slices: must be in [0, 16384]' } });
+      Object.assign(server.scene, patch);
+      return answer(200, { version: ++server.version });
+    }
+    server.inFlight++;
+    server.maxInFlight = Math.max(server.maxInFlight, server.inFlight);
+    const version = server.version;
+    await new Promise((r) => setTimeout(r, frameMs));
+    server.inFlight--;
+    server.frames++;
+    return new Response(new Uint8Array([1]), { status: 200, headers: { 'X-Ivie-Scene-Version': String(version) } });
+  };
+  return server;
+}
+
+test('scheduler: a refused section goes back to the accepted value and the rest still goes through', async () => {
+  const server = fakeServer();
+  const rejected = [];
+  const s = new FrameScheduler({ sessionId: 'x', accepted: { camera: { fov_y_deg: 30 }, render: { slices: 0 } },
+    onFrame: () => {}, onError: (e) => assert.fail(`unexpected error ${e.message}`),
+    onRejected: (section, value, err) => rejected.push([section, value, err.field]) });
+  s.change({ camera: { fov_y_deg: 500 }, render: { slices: 64 } });
+  await s.idle();
+  assert.deepEqual(rejected, [['camera', { fov_y_deg: 30 }, 'camera.fov_y_deg']]);
+  assert.deepEqual(server.scene.render, { slices: 64 }, 'the valid section of the same change was sent again alone');
+  // Later camera changes (a drag) are not poisoned by the refused value.
+  s.change({ camera: { fov_y_deg: 31 } }, { motion: true });
+  await settle(s);
+  assert.deepEqual(server.scene.camera, { fov_y_deg: 31 });
+  assert.deepEqual(s.accepted.camera, { fov_y_deg: 31 });
+});
+
+test(`scheduler: at most ${MAX_IN_FLIGHT} frame requests in flight, PATCHes in order, idle at the end`, async () => {
+  const server = fakeServer({ frameMs: 30 });
+  let shown = 0;
+  const s = new FrameScheduler({ sessionId: 'x', accepted: {}, onFrame: () => shown++, onError: (e) => assert.fail(e.message) });
+  for (let i = 0; i < 20; i++) {
+    s.change({ camera: { i } }, { motion: true });
+    await new Promise((r) => setTimeout(r, 5));
+  }
+  await settle(s);
+  assert.equal(server.maxInFlight, MAX_IN_FLIGHT, 'the pipeline was used');
+  assert.deepEqual(server.scene.camera, { i: 19 }, 'the newest change reached the server');
+  assert.ok(server.patches.every((p, k) => k === 0 || p.camera.i > server.patches[k - 1].camera.i), 'PATCHes in order');
+  assert.ok(shown > 0);
 });

@@ -86,6 +86,7 @@ function frameInfo(res, blob, started) {
     scale: num('X-Ivie-Scale'),
     chainMs: num('X-Ivie-Chain-Ms'),
     etag: res.headers.get('ETag') || '',
+    method: res.headers.get('X-Ivie-Method') || '',
     latencyMs: performance.now() - started,
   };
 }

@@ -1,43 +1,57 @@
 // The filter-chain editor: the operators of CONTRACT.md "Operators of a chain" with a control per
-// parameter (slider plus number field); add, remove, reorder, disable. Depends on: the DOM.
+// parameter (slider plus number field); add, remove, reorder, disable. What is typed is checked
+// against the server's rules (docs/filters.md) before it is sent. Depends on: the DOM,
+// errors.js, validate.js.
+import { clearField, showMessage } from './errors.js';
+import { checkNumber } from './validate.js';
 
 // Parameter kinds: num (slider+number), int, odd (odd window width), vec3 (sigma per axis),
-// choice, pairs (intensity table points), list (convolution mask). `data: true` ranges are values
-// in the volume's range [lo, hi]; `data: 'span'` ranges are differences, fractions of hi - lo.
+// choice, pairs (intensity table points), list (convolution mask). min/max are the slider's
+// range; `data: true` ranges are values in the data range [lo, hi], `data: 'span'` ones are
+// differences, fractions of hi - lo. `limits` are the server's rules ({min, max, minOpen}).
 const UNITS = { kind: 'choice', options: ['voxels', 'physical'], value: 'voxels' };
+const SIGMA = { min: 0, max: 32 };
+const POSITIVE = { min: 0, minOpen: true };
 export const OPERATORS = {
   gaussian: { label: 'Gaussian', params: {
-    sigma: { kind: 'vec3', min: 0, max: 8, step: 0.1, value: [1, 1, 1] },
+    sigma: { kind: 'vec3', min: 0, max: 8, step: 0.1, value: [1, 1, 1], limits: SIGMA },
     units: UNITS } },
-  median: { label: 'median', params: { size: { kind: 'odd', min: 3, max: 7, value: 3 } } },
-  mean: { label: 'box mean', params: { size: { kind: 'odd', min: 3, max: 15, value: 3 } } },
+  median: { label: 'median', params: { size: { kind: 'odd', min: 3, max: 7, value: 3, limits: { min: 3, max: 7 } } } },
+  mean: { label: 'box mean', params: { size: { kind: 'odd', min: 3, max: 15, value: 3, limits: { min: 1, max: 15 } } } },
   unsharp: { label: 'unsharp mask', params: {
-    gamma: { kind: 'num', min: 0, max: 5, step: 0.05, value: 1 },
-    sigma: { kind: 'num', min: 0.1, max: 8, step: 0.1, value: 1 },
+    gamma: { kind: 'num', min: 0, max: 5, step: 0.05, value: 1, limits: { min: 0, max: 100 } },
+    sigma: { kind: 'num', min: 0.1, max: 8, step: 0.1, value: 1, limits: { min: 0, max: 32, minOpen: true } },
     units: UNITS } },
   sharpen: { label: 'sharpen (Laplacian masking)', params: {} },
   laplacian: { label: 'Laplacian', params: {} },
   gradient_magnitude: { label: 'gradient magnitude', params: {} },
   gradient_threshold: { label: 'gradient threshold', params: {
-    threshold: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.1, data: 'span' } } },
-  dilate: { label: 'dilate (max)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
-  erode: { label: 'erode (min)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3 } } },
+    threshold: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.1, data: 'span', limits: { min: 0 } } } },
+  dilate: { label: 'dilate (max)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3, limits: { min: 1, max: 15 } } } },
+  erode: { label: 'erode (min)', params: { size: { kind: 'odd', min: 3, max: 9, value: 3, limits: { min: 1, max: 15 } } } },
   diffusion: { label: 'anisotropic diffusion', params: {
-    kappa: { kind: 'num', min: 0.001, max: 1, step: 0.001, value: 0.1, data: 'span' },
-    iterations: { kind: 'int', min: 1, max: 50, value: 5 },
-    step: { kind: 'num', min: 0.01, max: 0.16, step: 0.01, value: 0.1 } } },
+    kappa: { kind: 'num', min: 0.001, max: 1, step: 0.001, value: 0.1, data: 'span', limits: POSITIVE },
+    iterations: { kind: 'int', min: 1, max: 50, value: 5, limits: { min: 1, max: 200 } },
+    step: { kind: 'num', min: 0.01, max: 0.16, step: 0.01, value: 0.1, limits: { min: 0, max: 1 / 6, minOpen: true } } } },
+  // Centre and width over the whole data range: the output is the input scaled to [0, 1], and
+  // the colour map is rescaled with it (main.js), so the picture stays as it was.
   window: { label: 'window / level', params: {
-    center: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.5, data: true },
-    width: { kind: 'num', min: 0.001, max: 1, step: 0.001, value: 1, data: 'span' } } },
-  gamma: { label: 'gamma', params: { gamma: { kind: 'num', min: 0.1, max: 5, step: 0.05, value: 1 } } },
-  equalize: { label: 'histogram equalisation', params: { bins: { kind: 'int', min: 16, max: 4096, value: 256 } } },
+    center: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.5, data: true, limits: {} },
+    width: { kind: 'num', min: 0.001, max: 1, step: 0.001, value: 1, data: 'span', limits: POSITIVE } } },
+  gamma: { label: 'gamma', params: { gamma: { kind: 'num', min: 0.1, max: 5, step: 0.05, value: 1, limits: { min: 0, max: 100, minOpen: true } } } },
+  equalize: { label: 'histogram equalisation', params: { bins: { kind: 'int', min: 16, max: 4096, value: 256, limits: { min: 2, max: 65536 } } } },
   intensity_table: { label: 'intensity table', params: {
     points: { kind: 'pairs', value: [[0, 0], [1, 1]], data: true } } },
   convolve: { label: 'convolution', params: {
-    size: { kind: 'odd', min: 3, max: 7, value: 3 },
-    mask: { kind: 'list', value: Array(27).fill(+(1 / 27).toFixed(6)) } } },
+    size: { kind: 'odd', min: 3, max: 7, value: 3, limits: { min: 1, max: 15 } },
+    mask: { kind: 'list', value: boxMask(3) } } },
   bleach_correction: { label: 'bleach correction', params: {} },
 };
+
+// The m³ box-mean mask (what a convolution's mask becomes when its size changes).
+function boxMask(m) {
+  return Array(m * m * m).fill(+(1 / (m * m * m)).toPrecision(6));
+}
 
 // A new stage of `op` with default parameters; `range` = [lo, hi] of the data scales the
 // defaults of data-unit parameters.
@@ -60,17 +74,24 @@ const el = (tag, props = {}, ...children) => {
   return e;
 };
 
-// A slider and a number field bound together; `commit(value)` runs when either is settled.
-function sliderRow(label, field, value, { min, max, step }, commit) {
+// A slider and a number field bound together; `commit(value)` runs when either is settled with
+// a value that passes `check` (checkNumber's spec); otherwise the row says why.
+function sliderRow(label, field, value, { min, max, step }, check, commit) {
   const id = `p${++uid}`;
-  const slider = el('input', { type: 'range', min, max: Math.max(max, value), step, value, id });
-  const num = el('input', { type: 'number', min, step, value });
+  const slider = el('input', { type: 'range', min: Math.min(min, value), max: Math.max(max, value), step, value, id });
+  const num = el('input', { type: 'number', step, value });
   num.setAttribute('aria-label', label);
+  const settle = (text, bad) => {
+    const r = checkNumber(text, { label, ...check }, bad);
+    if (r.error) return showMessage(field, r.error, '', { local: true });
+    clearField(field);
+    commit(r.value);
+  };
   slider.addEventListener('input', () => (num.value = slider.value));
-  slider.addEventListener('change', () => commit(Number(slider.value)));
+  slider.addEventListener('change', () => settle(slider.value, false));
   num.addEventListener('change', () => {
     slider.value = num.value;
-    commit(Number(num.value));
+    settle(num.value, num.validity.badInput);
   });
   const row = el('div', { className: 'row' }, el('label', { htmlFor: id, textContent: label }), slider, num);
   row.dataset.field = field;
@@ -84,19 +105,22 @@ function textRow(label, field, text, parse, commit) {
   const row = el('div', { className: 'row' }, el('label', { htmlFor: id, textContent: label }), input);
   row.dataset.field = field;
   input.addEventListener('change', () => {
-    row.querySelector('.field-error')?.remove();
+    let value;
     try {
-      commit(parse(input.value));
+      value = parse(input.value);
     } catch (err) {
-      row.append(el('p', { className: 'field-error', textContent: err.message }));
+      showMessage(field, err.message, '', { local: true });
+      return;
     }
+    clearField(field);
+    commit(value);
   });
   return row;
 }
 
 const numbers = (text) => {
   const xs = text.split(/[\s,;]+/).filter(Boolean).map(Number);
-  if (!xs.length || xs.some((x) => !Number.isFinite(x))) throw new Error('give numbers separated by commas');
+  if (!xs.length || xs.some((x) => !Number.isFinite(x))) throw new Error('Give numbers separated by commas.');
   return xs;
 };
 
@@ -180,21 +204,28 @@ export class ChainEditor {
     };
     const v = stage[name] ?? p.value;
     const [lo, hi] = this.range();
+    const check = { ...p.limits, integer: p.kind === 'int', odd: p.kind === 'odd' };
     if (p.kind === 'num' || p.kind === 'int' || p.kind === 'odd') {
       const base = p.data === 'span' ? 0 : lo;
       const scaled = p.data ? { min: base + p.min * (hi - lo), max: base + p.max * (hi - lo), step: 'any' } : p;
       const step = p.kind === 'odd' ? 2 : p.kind === 'int' ? 1 : scaled.step;
-      return sliderRow(name, field, v, { min: scaled.min, max: scaled.max, step }, (x) => {
-        if (p.kind === 'odd') x = 2 * Math.round((x - 1) / 2) + 1;
-        set(p.kind === 'num' ? x : Math.round(x));
+      return sliderRow(name, field, v, { min: scaled.min, max: scaled.max, step }, check, (x) => {
+        // A convolution mask has size³ numbers: a new size starts from the box mean.
+        if (stage.op === 'convolve' && name === 'size') stage.mask = boxMask(x);
+        set(x);
       });
     }
     if (p.kind === 'vec3') {
       // One slider sets all three axes (the common case); the text field edits them apart.
-      const row = sliderRow(name, field, v[0], p, (x) => set([x, x, x]));
+      const row = sliderRow(name, `${field}[0]`, v[0], p, { ...check, minOpen: true }, (x) => set([x, x, x]));
       const axes = textRow(`${name} x,y,z`, field, v.join(', '), (t) => {
         const xs = numbers(t);
-        if (xs.length !== 3) throw new Error('give three numbers: x, y, z');
+        if (xs.length !== 3) throw new Error(`${name} needs three numbers: x, y, z`);
+        for (const x of xs) {
+          const r = checkNumber(x, { label: name, ...check });
+          if (r.error) throw new Error(r.error);
+        }
+        if (xs.every((x) => x === 0)) throw new Error(`${name} must not be 0 on all three axes`);
         return xs;
       }, set);
       return el('div', {}, row, axes);
@@ -212,7 +243,7 @@ export class ChainEditor {
       return textRow('in:out, …', field, v.map(([a, b]) => `${a}:${b}`).join(', '), (t) =>
         t.split(',').map((pair) => {
           const xy = pair.split(':').map(Number);
-          if (xy.length !== 2 || xy.some((x) => !Number.isFinite(x))) throw new Error('give pairs in:out separated by commas');
+          if (xy.length !== 2 || xy.some((x) => !Number.isFinite(x))) throw new Error('Give pairs in:out separated by commas, e.g. 0:0, 255:1.');
           return xy;
         }), set);
     }

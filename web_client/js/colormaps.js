@@ -57,6 +57,18 @@ export function ramp(name, lo, hi, alpha) {
 
 const round4 = (x) => +x.toFixed(4);
 
+// The preset whose colours the map shows (each point within 0.01 of the preset at its place
+// between the first and last value), or 'custom': what the Preset box says after a link.
+export function presetOf(colormap) {
+  const lo = colormap[0][0];
+  const hi = colormap[colormap.length - 1][0];
+  const fits = (name) => colormap.every((p) => {
+    const t = hi > lo ? (p[0] - lo) / (hi - lo) : 1;
+    return presetColor(name, t).every((c, k) => Math.abs(c - p[k + 1]) <= 0.01);
+  });
+  return Object.keys(PRESETS).find(fits) || 'custom';
+}
+
 // The data value below which a fraction p of the histogram's samples lie.
 export function percentile(hist, p) {
   const total = hist.counts.reduce((a, b) => a + b, 0);

@@ -1,6 +1,60 @@
-// Shows API errors beside the control that caused them: every control's container carries
-// data-field="render.mode" (etc.); an error's "field" goes to the longest matching one.
-// Depends on: the page's [data-field] elements and #global-error.
+// Messages beside the controls: an API error's "field" (or a client-side check) goes to the page
+// element whose data-field is its longest prefix, in the control's words, once; the server's own
+// wording stays in the tooltip. Depends on: the page's [data-field] elements and #global-error.
+import { show } from './validate.js';
+
+// What each scene field is called on the page.
+const LABELS = {
+  volume: 'Volume', 'volume.path': 'Volume', 'volume.channel': 'Channel',
+  camera: 'View', 'camera.fov_y_deg': 'Field of view', 'camera.parallel_scale': 'Zoom', 'camera.zoom': 'Zoom',
+  render: 'Rendering', 'render.method': 'Method', 'render.mode': 'Mode', 'render.slices': 'Still quality',
+  'render.iso': 'Iso values', 'render.background': 'Background',
+  image: 'Image', 'image.quality': 'JPEG quality', 'image.width': 'Width', 'image.height': 'Height',
+  session: 'Session', 'session.motion_budget_ms': 'Smoothness while moving',
+  transfer: 'Transfer function', 'transfer.colormap': 'Colour map', 'transfer.chain': 'Filter chain',
+  file: 'File', name: 'File name',
+};
+
+// The page's words for a field: "transfer.chain[1].sigma" is "Stage 2 sigma".
+export function fieldLabel(field) {
+  const stage = /^transfer\.chain\[(\d+)\](?:\.(\w+))?/.exec(field || '');
+  if (stage) return `Stage ${Number(stage[1]) + 1}${stage[2] ? ' ' + stage[2].replace(/_/g, ' ') : ''}`;
+  for (let f = field || ''; f; f = f.replace(/(\.[^.[]*|\[\d+\])$/, '')) {
+    if (LABELS[f]) return LABELS[f];
+    if (!/[.[]/.test(f)) break;
+  }
+  return '';
+}
+
+const bound = (s) => {
+  const x = Number(s);
+  return Math.abs(x) >= 1e29 ? null : x;
+};
+
+// A server message in plain words: without the field names it starts with (one or several
+// times), and with intervals such as "(0, 179]" said as "more than 0 and at most 179".
+export function plainReason(message) {
+  let m = String(message || '');
+  for (let next; (next = m.replace(/^[A-Za-z_][\w.[\]-]*: /, '')) !== m;) m = next;
+  m = m.replace(/in ([[(])\s*([-+\d.e]+),\s*([-+\d.e]+)\s*([\])])/g, (_, a, lo, hi, b) => {
+    const l = bound(lo);
+    const h = bound(hi);
+    const low = l === null ? '' : `${a === '(' ? 'more than' : 'at least'} ${show(l)}`;
+    const high = h === null ? '' : `${b === ')' ? 'less than' : 'at most'} ${show(h)}`;
+    if (a === '[' && b === ']' && low && high) return `between ${show(l)} and ${show(h)}`;
+    return [low, high].filter(Boolean).join(' and ') || 'any number';
+  });
+  return m;
+}
+
+// An API error as one sentence in the page's words ("Field of view must be more than 0 and at
+// most 179").
+export function plainMessage(err) {
+  const reason = plainReason(err.message);
+  const label = fieldLabel(err.field);
+  if (!label) return reason.charAt(0).toUpperCase() + reason.slice(1);
+  return /^(must|is|has|needs|cannot|does|should|was)\b/.test(reason) ? `${label} ${reason}` : `${label}: ${reason}`;
+}
 
 // The container whose data-field is the longest prefix of `field` (at a "." or "[" boundary).
 function holderFor(field) {
@@ -17,15 +71,15 @@ function holderFor(field) {
   return best;
 }
 
-// Shows an error's message beside its control, or in the viewer's error bar when no control
-// owns its field (a network failure, a server error).
-export function showError(err) {
-  const field = err.field || '';
-  const text = field ? `${field}: ${err.message}` : err.message;
+// Shows `text` beside the control that owns `field` (its tooltip: `title`), or in the view's
+// error bar when no control owns it. A `local` message (a client-side check of what was typed)
+// stays until that field is corrected, whatever the server accepts meanwhile.
+export function showMessage(field, text, title = '', { local = false } = {}) {
   const holder = field ? holderFor(field) : null;
   if (!holder) {
     const bar = document.getElementById('global-error');
     bar.textContent = text;
+    bar.title = title;
     bar.hidden = false;
     return;
   }
@@ -37,15 +91,32 @@ export function showError(err) {
     holder.append(msg);
   }
   msg.textContent = text;
+  msg.title = title;
+  msg.dataset.field = field;
+  msg.classList.toggle('local', local);
   holder.classList.add('has-error');
 }
 
-// Clears the errors of the given top-level scene sections (all when none are given), once the
-// server has accepted new values for them.
+// Shows an API error (or any Error) beside its control in plain words.
+export function showError(err) {
+  const field = err.field || '';
+  showMessage(field, plainMessage(err), field ? `${field}: ${err.message}` : err.message);
+}
+
+// Removes the message shown for exactly this field (its value has been corrected).
+export function clearField(field) {
+  const holder = holderFor(field);
+  if (!holder || holder.dataset.field !== field) return;
+  holder.classList.remove('has-error');
+  holder.querySelector(':scope > .field-error')?.remove();
+}
+
+// Clears the server's errors of the given top-level scene sections (all, local ones included,
+// when none are given), once the server has accepted new values for them.
 export function clearErrors(sections) {
   for (const el of document.querySelectorAll('.has-error')) {
     const top = el.dataset.field.split(/[.[]/)[0];
-    if (sections && !sections.includes(top)) continue;
+    if (sections && (!sections.includes(top) || el.querySelector(':scope > .field-error.local'))) continue;
     el.classList.remove('has-error');
     el.querySelector(':scope > .field-error')?.remove();
   }

@@ -1,16 +1,20 @@
 // The web client's entry point: holds the scene, opens the session, and wires the viewer and the
-// panels to it. Depends on: every other module in js/.
+// panels to it; what is typed is checked here before it is sent. Depends on: every other module
+// in js/.
 import * as api from './api.js';
 import { showBoundary } from './boundary.js';
 import * as cam from './camera.js';
 import { ChainEditor, OPERATORS } from './chain.js';
-import { percentile, PRESETS, ramp, recolor } from './colormaps.js';
-import { clearErrors, clearGlobalError, showError } from './errors.js';
+import { percentile, PRESETS, presetOf, ramp, recolor } from './colormaps.js';
+import { clearErrors, clearField, clearGlobalError, plainReason, showError, showMessage } from './errors.js';
 import { FrameScheduler } from './frames.js';
 import { readHistogram } from './histogram.js';
+import { History } from './history.js';
 import { makeMovie, orbitPath, viewsPath } from './movie.js';
 import { clone, defaultScene, fromHex, sceneFromHash, sceneToHash, toHex, withDefaults } from './scene.js';
 import { TransferEditor } from './transfer.js';
+import { uploadVolume } from './upload.js';
+import { checkList, checkNumber, show } from './validate.js';
 import { Viewer } from './viewer.js';
 
 const $ = (id) => document.getElementById(id);
@@ -18,14 +22,19 @@ const $ = (id) => document.getElementById(id);
 // Everything the page knows; exposed as window.ivie for the browser tests and for debugging.
 const app = {
   scene: defaultScene(),
+  health: null,
   volumes: [],
   box: { lo: [0, 0, 0], hi: [1, 1, 1] },
   sessionId: '',
   scheduler: null,
   histogram: null,
+  history: new History(),
   views: [],
   movieAbort: null,
   lastFrame: null,
+  pendingAutoContrast: false, // the next histogram sets an auto-contrast ramp (new volume)
+  pendingRescale: false,      // the next histogram rescales the colour map (the chain changed)
+  histogramKey: '',           // the volume and chain of the last histogram asked for
 };
 window.ivie = app;
 
@@ -43,28 +52,102 @@ function homeCamera() {
 }
 
 let urlTimer = 0;
-// Applies scene sections locally and sends them; the URL follows shortly after.
-function change(sections, { motion = false } = {}) {
+// Applies scene sections locally and sends them; the URL follows shortly after. `frame: false`
+// sends them without asking for a frame (the histogram answer asks for it, see onPatched).
+function change(sections, { motion = false, frame = true } = {}) {
   Object.assign(app.scene, clone(sections));
-  app.scheduler.change(clone(sections), { motion });
+  app.scheduler.change(clone(sections), { motion, frame });
   clearTimeout(urlTimer);
   urlTimer = setTimeout(() => history.replaceState(null, '', sceneToHash(app.scene)), motion ? 400 : 50);
 }
+app.change = change;
+
+// Resolves once nothing is pending: no request in flight and no histogram follow-up (for tests).
+app.work = Promise.resolve();
+app.settled = async () => {
+  for (;;) {
+    await app.scheduler.idle();
+    await app.work;
+    if (app.scheduler.quiet()) return;
+  }
+};
 
 const setCamera = (c, opts) => change({ camera: cam.rounded(c) }, opts);
 const setRender = (part) => change({ render: { ...app.scene.render, ...part } });
 const setTransfer = (part, opts) => change({ transfer: { ...app.scene.transfer, ...part } }, opts);
 
+// Checks a number field; shows the reason beside it and returns null when it does not pass.
+function readNumber(input, field, spec) {
+  const r = checkNumber(input.value, spec, input.validity.badInput);
+  if (r.error) {
+    showMessage(field, r.error, '', { local: true });
+    return null;
+  }
+  clearField(field);
+  return r.value;
+}
+
+// ---- undo and redo -------------------------------------------------------------------------
+
+// What undo restores: the scene without the image size (that follows the window).
+function undoState() {
+  const { image, ...rest } = clone(app.scene);
+  return { ...rest, image: { quality: image.quality } };
+}
+
+let recordTimer = 0;
+// Records the scene once edits have rested for 250 ms (a drag or a slider is one step).
+function recordSoon() {
+  clearTimeout(recordTimer);
+  recordTimer = setTimeout(() => {
+    app.history.record(undoState());
+    updateUndoButtons();
+  }, 250);
+}
+
+function updateUndoButtons() {
+  $('undo').disabled = !app.history.canUndo();
+  $('redo').disabled = !app.history.canRedo();
+}
+
+function restore(state) {
+  if (!state) return;
+  clearTimeout(recordTimer);
+  app.scene = { ...state, image: { ...app.scene.image, quality: state.image.quality } };
+  app.pendingAutoContrast = false;
+  app.pendingRescale = false;
+  updateBox();
+  clearErrors();
+  syncControls();
+  change(clone(app.scene));
+  updateUndoButtons();
+}
+const undo = () => restore(app.history.undo());
+const redo = () => restore(app.history.redo());
+
 // ---- histograms ----------------------------------------------------------------------------
 
+// What the histogram depends on, as the server holds it.
+function histogramKey() {
+  const s = app.scheduler ? app.scheduler.accepted : app.scene;
+  return JSON.stringify([s.volume, s.transfer?.chain || []]);
+}
+
 async function refreshHistogram() {
+  app.histogramKey = histogramKey();
   try {
     const h = await api.histogram(app.sessionId);
     app.histogram = readHistogram(h);
     tf.setHistogram(app.histogram);
-    $('hist-range').textContent = `${+app.histogram.lo.toPrecision(5)} … ${+app.histogram.hi.toPrecision(5)}`;
-    const times = h.stage_ms ?? h.chain_ms ?? (h.stages && h.stages.map((s) => s.ms ?? s.compute_ms));
-    if (times) chain.setTimes(times);
+    $('hist-range').textContent = `${show(app.histogram.lo)} … ${show(app.histogram.hi)}`;
+    const times = h.stage_ms ?? (h.stages && h.stages.map((s) => s.ms ?? s.compute_ms));
+    if (times) {
+      chain.setTimes(times);
+      // The line sums the stage times shown beside the stages, so the two always agree.
+      const ran = times.filter(Number.isFinite);
+      const total = ran.reduce((a, b) => a + b, 0);
+      $('chain-ms').textContent = ran.length ? `chain: ${total.toFixed(total < 10 ? 1 : 0)} ms for ${ran.length} stage${ran.length > 1 ? 's' : ''}` : '';
+    }
     return app.histogram;
   } catch (err) {
     showError(err);
@@ -94,24 +177,50 @@ function dataRange() {
   return v && v.type === 'uint16' ? [0, 65535] : [0, 255];
 }
 
-// Sets a ramp over the histogram's 1st..99.5th percentiles; false when there is no histogram.
-function autoContrast() {
-  if (!app.histogram) return false;
-  const lo = percentile(app.histogram, 0.01);
-  const hi = percentile(app.histogram, 0.995);
-  const alpha = Math.max(...app.scene.transfer.colormap.map((p) => p[4])) || 0.2;
-  const map = ramp($('preset-select').value, lo, hi > lo ? hi : lo + 1, alpha);
+function setColormap(map) {
   tf.setColormap(map);
+  $('preset-select').value = presetOf(map);
   setTransfer({ colormap: map });
+}
+
+// Sets a ramp over the histogram's 1st..99.5th percentiles (the whole range when they meet:
+// mostly empty volumes) with at least 0.2 opacity, so that it always gives a visible image;
+// false when there is no histogram.
+function autoContrast() {
+  const h = app.histogram;
+  if (!h) return false;
+  let lo = percentile(h, 0.01);
+  let hi = percentile(h, 0.995);
+  if (!(hi - lo > 1e-3 * (h.hi - h.lo))) [lo, hi] = [h.lo, h.hi];
+  const alpha = Math.max(0.2, ...app.scene.transfer.colormap.map((p) => p[4]));
+  const preset = $('preset-select').value;
+  setColormap(ramp(PRESETS[preset] ? preset : 'grey', lo, hi > lo ? hi : lo + 1, alpha));
   return true;
+}
+
+// The colour map moved linearly from the value range `a` to `b`, so that the picture stays when
+// a stage rescales the data (window / level maps it onto [0, 1], gradient magnitude shrinks it);
+// null when the range stayed about the same (a smoothing stage trims its noise peaks: within a
+// factor of 2 and overlapping by half), where the map written for the data still applies.
+function rescaled(map, a, b) {
+  const span = a.hi - a.lo;
+  const k = (b.hi - b.lo) / span;
+  const overlap = Math.min(a.hi, b.hi) - Math.max(a.lo, b.lo);
+  if (k > 0.5 && k < 2 && overlap > 0.5 * span) return null;
+  return map.map(([v, ...rest]) => [+(b.lo + (v - a.lo) * k).toPrecision(6), ...rest]);
 }
 
 // ---- panels --------------------------------------------------------------------------------
 
 const tf = new TransferEditor($('tf-canvas'), {
-  onChange: (colormap, opts) => setTransfer({ colormap }, opts),
+  onChange: (colormap, opts) => {
+    $('preset-select').value = presetOf(colormap);
+    setTransfer({ colormap }, opts);
+  },
   onSelect: (p) => {
     $('tf-point').disabled = !p;
+    clearField('point.value');
+    clearField('point.alpha');
     if (!p) return;
     $('pt-value').value = +p[0].toPrecision(6);
     $('pt-alpha').value = +p[4].toFixed(3);
@@ -120,21 +229,66 @@ const tf = new TransferEditor($('tf-canvas'), {
 });
 
 const chain = new ChainEditor($('chain-list'), {
-  onChange: (c) => setTransfer({ chain: c }),
+  onChange: (c) => {
+    // The frame waits for the new histogram: a stage that moves the value range (window / level)
+    // gets its colour map rescaled first, so no black frame is shown.
+    app.pendingRescale = true;
+    setTransfer({ chain: c }, { frame: false });
+  },
   range: dataRange,
 });
 
-// A slider and its number field as one control; commit(value) when settled.
-function bindPair(rangeId, numId, commit) {
+// A slider and its number field as one control; commit(value) when settled with a value that
+// passes `spec` (checkNumber), else the reason is shown beside it and nothing is sent.
+function bindPair(rangeId, numId, field, spec, commit) {
   const r = $(rangeId);
   const n = $(numId);
   r.addEventListener('input', () => (n.value = r.value));
-  r.addEventListener('change', () => commit(Number(r.value)));
+  r.addEventListener('change', () => {
+    n.value = r.value;
+    clearField(field);
+    commit(Number(r.value));
+  });
   n.addEventListener('change', () => {
-    r.value = n.value;
-    commit(Number(n.value));
+    const v = readNumber(n, field, spec);
+    if (v === null) return;
+    r.value = v;
+    commit(v);
   });
 }
+
+// The methods of /healthz in plain words; "GPU" only where the GL renderer is a real one.
+function methodWords(method) {
+  const renderer = app.health?.gl_renderer || '';
+  const software = !renderer || /llvmpipe|softpipe|swrast|software|lavapipe|swiftshader|fake/i.test(renderer);
+  const gl = software ? 'OpenGL drawn in software by the processor (this server has no graphics card)' : `on the GPU (${renderer})`;
+  const words = {
+    auto: ['Automatic', 'the fastest method that stays accurate on this server (measured once)'],
+    slices2d: ['Texture slices', `the paper's method: stacks of 2-D texture slices, ${gl}`],
+    slices3d: ['3-D texture slices', `planes facing you through a 3-D texture, ${gl}`],
+    raycast: ['Ray casting', `rays through a 3-D texture, sharp on thin structures, ${gl}`],
+    shearwarp: ['Shear-warp', 'fast slice compositing on the processor (CPU)'],
+    reference: ['Reference (slow)', 'exact, on the processor: for checking the other methods (CPU)'],
+  };
+  return words[method] || [method, ''];
+}
+
+function fillMethods() {
+  const methods = [...(app.health?.methods || ['auto'])];
+  if (!methods.includes(app.scene.render.method)) methods.push(app.scene.render.method);
+  methods.sort((a, b) => (a === 'auto' ? -1 : b === 'auto' ? 1 : 0));
+  $('method-select').replaceChildren(...methods.map((m) => {
+    const [name, about] = methodWords(m);
+    return Object.assign(new Option(`${name} (${m})`, m), { title: about });
+  }));
+}
+
+const MODE_ABOUT = {
+  composite: '',
+  mip: 'The brightest value along each ray; its brightness follows the opacity curve: raise the curve’s right end for a brighter picture.',
+  iso: 'Surfaces where the data crosses the iso values.',
+  boundary: 'Only voxels at boundaries between materials.',
+};
 
 function fillVolumes() {
   const sel = $('volume-select');
@@ -143,7 +297,7 @@ function fillVolumes() {
   sel.replaceChildren(...paths.map((p) => new Option(p, p)));
 }
 
-// Puts every control in step with app.scene (after loading, a link or a volume change).
+// Puts every control in step with app.scene (after loading, a link, undo or a volume change).
 function syncControls() {
   const s = app.scene;
   $('volume-select').value = s.volume.path;
@@ -161,60 +315,139 @@ function syncControls() {
   $('channel-select').replaceChildren(...Array.from({ length: channels }, (_, i) => new Option(`channel ${i}`, String(i))));
   $('channel-select').value = String(s.volume.channel ?? 0);
   $('volume-title').textContent = s.volume.path;
+  fillMethods();
   $('method-select').value = s.render.method;
+  $('method-about').textContent = methodWords(s.render.method)[1];
   $('mode-select').value = s.render.mode;
+  $('mode-about').textContent = MODE_ABOUT[s.render.mode] || '';
   $('iso-values').value = (s.render.iso?.values || []).join(', ');
   $('projection-select').value = s.camera.projection || 'perspective';
   const persp = (s.camera.projection || 'perspective') === 'perspective';
   $('fov').value = $('fov-num').value = Math.round(s.camera.fov_y_deg ?? 30);
   $('fov').disabled = $('fov-num').disabled = !persp;
-  $('budget').value = $('budget-num').value = s.session?.motion_budget_ms ?? 33;
+  $('smooth').value = $('smooth-num').value = Math.round(1000 / (s.session?.motion_budget_ms ?? 33));
   $('quality').value = $('quality-num').value = s.image.quality ?? 90;
-  $('slices').value = s.render.slices ?? 0;
+  const slices = String(s.render.slices ?? 0);
+  if (![...$('slices').options].some((o) => o.value === slices)) $('slices').append(new Option(`${slices} layers`, slices));
+  $('slices').value = slices;
   $('background').value = toHex(s.render.background || [0, 0, 0]);
   tf.setColormap(s.transfer.colormap);
+  $('preset-select').value = presetOf(s.transfer.colormap);
   chain.setChain(s.transfer.chain || []);
 }
 
+// Switches to another volume: the view resets and auto-contrast follows its first histogram.
+function selectVolume(path) {
+  app.scene.volume = { path, channel: 0 };
+  updateBox();
+  app.pendingAutoContrast = true;
+  change({ volume: app.scene.volume, camera: cam.rounded(homeCamera()) }, { frame: false });
+  syncControls();
+}
+
+// Uploads a file from the user's computer and opens it.
+async function upload(file) {
+  const bar = $('upload-progress');
+  const status = $('upload-status');
+  clearField('file');
+  bar.hidden = false;
+  bar.value = 0;
+  status.textContent = `sending ${file.name}…`;
+  try {
+    const entry = await uploadVolume(file, {
+      onProgress: (p) => {
+        bar.value = p;
+        status.textContent = p < 1 ? `sending ${file.name}: ${Math.round(p * 100)}%` : `reading ${file.name}…`;
+      },
+    });
+    app.volumes = await api.volumes();
+    fillVolumes();
+    selectVolume(entry.name);
+    status.textContent = `opened ${entry.name} (${(entry.dims || []).join(' × ')})`;
+  } catch (err) {
+    status.textContent = '';
+    const why = plainReason(err.message);
+    const text = err.code === 'bad_file' ? `“${file.name}” cannot be opened as a volume: ${why}` : `“${file.name}” was not uploaded: ${why}`;
+    showMessage('file', text, `${err.field}: ${err.message}`);
+  } finally {
+    bar.hidden = true;
+  }
+}
+
+// Snapshot size: the view's shape unless the user unticks it.
+function snapToView(changed) {
+  if (!$('snap-view').checked) return;
+  const [vw, vh] = viewer.size();
+  const w = $('snap-w');
+  const h = $('snap-h');
+  if (changed === 'h') w.value = Math.max(16, Math.round((Number(h.value) * vw) / vh));
+  else if (changed === 'w') h.value = Math.max(16, Math.round((Number(w.value) * vh) / vw));
+  else [w.value, h.value] = [vw, vh];
+}
+
+function toggleHelp(show = $('help').hidden) {
+  $('help').hidden = !show;
+  $('help-toggle').setAttribute('aria-expanded', String(show));
+}
+
 function wirePanels() {
-  $('volume-select').addEventListener('change', () => {
-    app.scene.volume = { path: $('volume-select').value, channel: 0 };
-    updateBox();
-    app.pendingAutoContrast = true;
-    change({ volume: app.scene.volume, camera: cam.rounded(homeCamera()) });
-    syncControls();
-  });
+  $('volume-select').addEventListener('change', () => selectVolume($('volume-select').value));
   $('channel-select').addEventListener('change', () => {
     app.pendingAutoContrast = true;
-    change({ volume: { ...app.scene.volume, channel: Number($('channel-select').value) } });
+    change({ volume: { ...app.scene.volume, channel: Number($('channel-select').value) } }, { frame: false });
   });
-  $('method-select').addEventListener('change', () => setRender({ method: $('method-select').value }));
-  $('mode-select').addEventListener('change', () => setRender({ mode: $('mode-select').value }));
+  $('upload-open').addEventListener('click', () => $('upload-input').click());
+  $('upload-input').addEventListener('change', () => {
+    const f = $('upload-input').files[0];
+    $('upload-input').value = '';
+    if (f) upload(f);
+  });
+  $('method-select').addEventListener('change', () => {
+    $('method-about').textContent = methodWords($('method-select').value)[1];
+    setRender({ method: $('method-select').value });
+  });
+  $('mode-select').addEventListener('change', () => {
+    $('mode-about').textContent = MODE_ABOUT[$('mode-select').value] || '';
+    setRender({ mode: $('mode-select').value });
+  });
   $('iso-values').addEventListener('change', () => {
-    const values = $('iso-values').value.split(/[\s,;]+/).filter(Boolean).map(Number);
-    setRender({ iso: { ...(app.scene.render.iso || {}), values } });
+    const r = checkList($('iso-values').value, { label: 'An iso value' });
+    if (r.error) return showMessage('render.iso', r.error, '', { local: true });
+    clearField('render.iso');
+    setRender({ iso: { ...(app.scene.render.iso || {}), values: r.value } });
   });
   $('projection-select').addEventListener('change', () => {
     setCamera(cam.withProjection(cam.explicitCamera(app.box, app.scene.camera), $('projection-select').value));
     syncControls();
   });
-  bindPair('fov', 'fov-num', (deg) => setCamera({ ...cam.explicitCamera(app.box, app.scene.camera), fov_y_deg: deg }));
-  // The motion budget is a per-session server setting (docs/api.md), not part of a scene.
-  bindPair('budget', 'budget-num', (ms) => change({ session: { motion_budget_ms: ms } }));
-  bindPair('quality', 'quality-num', (q) => change({ image: { ...app.scene.image, quality: q } }));
+  bindPair('fov', 'fov-num', 'camera.fov_y_deg', { label: 'Field of view', min: 1, max: 179, unit: '°' },
+    (deg) => setCamera({ ...cam.explicitCamera(app.box, app.scene.camera), fov_y_deg: deg }));
+  // Smoothness is the session's frame-time budget (docs/api.md) said as frames per second.
+  bindPair('smooth', 'smooth-num', 'session.motion_budget_ms', { label: 'Smoothness while moving', min: 5, max: 60, integer: true, unit: ' frames/s' },
+    (fps) => change({ session: { motion_budget_ms: Math.round(1000 / fps) } }));
+  bindPair('quality', 'quality-num', 'image.quality', { label: 'JPEG quality', min: 1, max: 100, integer: true },
+    (q) => change({ image: { ...app.scene.image, quality: q } }));
   $('slices').addEventListener('change', () => setRender({ slices: Number($('slices').value) }));
   $('background').addEventListener('input', () => setRender({ background: fromHex($('background').value) }));
 
   $('hist-scale').addEventListener('change', () => tf.setLog($('hist-scale').value === 'log'));
-  $('preset-select').replaceChildren(...Object.keys(PRESETS).map((p) => new Option(p, p)));
+  $('preset-select').replaceChildren(...Object.keys(PRESETS).map((p) => new Option(p, p)), new Option('custom', 'custom'));
   $('preset-select').addEventListener('change', () => {
-    const map = recolor(app.scene.transfer.colormap, $('preset-select').value);
-    tf.setColormap(map);
-    setTransfer({ colormap: map });
+    const name = $('preset-select').value;
+    if (PRESETS[name]) setColormap(recolor(app.scene.transfer.colormap, name));
   });
   $('auto-contrast').addEventListener('click', autoContrast);
-  $('pt-value').addEventListener('change', () => tf.editSelected({ 0: Number($('pt-value').value) }));
-  $('pt-alpha').addEventListener('change', () => tf.editSelected({ 4: Number($('pt-alpha').value) }));
+  $('pt-value').addEventListener('change', () => {
+    const [lo, hi] = tf.neighbours();
+    const r = checkNumber($('pt-value').value, { label: 'Value', min: lo, max: hi }, $('pt-value').validity.badInput);
+    if (r.error) return showMessage('point.value', `${r.error} A point stays between its neighbours.`, '', { local: true });
+    clearField('point.value');
+    tf.editSelected({ 0: r.value });
+  });
+  $('pt-alpha').addEventListener('change', () => {
+    const v = readNumber($('pt-alpha'), 'point.alpha', { label: 'Opacity', min: 0, max: 1 });
+    if (v !== null) tf.editSelected({ 4: v });
+  });
   $('pt-color').addEventListener('input', () => {
     const [r, g, b] = fromHex($('pt-color').value);
     tf.editSelected({ 1: r, 2: g, 3: b });
@@ -225,6 +458,9 @@ function wirePanels() {
   $('op-add').addEventListener('click', () => chain.add($('op-select').value));
   $('bh-refresh').addEventListener('click', refreshBoundary);
 
+  $('snap-w').addEventListener('change', () => snapToView('w'));
+  $('snap-h').addEventListener('change', () => snapToView('h'));
+  $('snap-view').addEventListener('change', () => snapToView(''));
   $('snapshot').addEventListener('click', snapshot);
   $('view-save').addEventListener('click', () => {
     app.views.push(cam.explicitCamera(app.box, app.scene.camera));
@@ -246,6 +482,44 @@ function wirePanels() {
       $('copy-link').textContent = 'Link in address bar';
     }
     setTimeout(() => ($('copy-link').textContent = 'Copy link'), 1500);
+  });
+
+  $('undo').addEventListener('click', undo);
+  $('redo').addEventListener('click', redo);
+  $('reset-view').addEventListener('click', () => setCamera(homeCamera()));
+  $('help-toggle').addEventListener('click', () => toggleHelp());
+  window.addEventListener('keydown', (e) => {
+    // Text fields keep their own undo and their own '?'.
+    const typing = e.target instanceof HTMLElement && e.target.matches('input:not([type=range]):not([type=checkbox]), textarea, select');
+    if (typing) return;
+    const key = e.key.toLowerCase();
+    if ((e.ctrlKey || e.metaKey) && (key === 'z' || key === 'y')) {
+      e.preventDefault();
+      if (key === 'y' || e.shiftKey) redo();
+      else undo();
+    } else if (e.key === '?') {
+      toggleHelp();
+    } else if (e.key === 'Escape') {
+      toggleHelp(false);
+    }
+  });
+
+  // Files dropped onto the view are uploaded.
+  const view = $('viewer');
+  const hasFiles = (e) => [...(e.dataTransfer?.types || [])].includes('Files');
+  view.addEventListener('dragover', (e) => {
+    if (!hasFiles(e)) return;
+    e.preventDefault();
+    $('drop-zone').hidden = false;
+  });
+  view.addEventListener('dragleave', (e) => {
+    if (!view.contains(e.relatedTarget)) $('drop-zone').hidden = true;
+  });
+  view.addEventListener('drop', (e) => {
+    e.preventDefault();
+    $('drop-zone').hidden = true;
+    const f = e.dataTransfer?.files[0];
+    if (f) upload(f);
   });
 }
 
@@ -269,15 +543,19 @@ function statelessScene() {
   return scene;
 }
 
+// The snapshot size fields, checked; null (and a message beside them) when one does not pass.
 function snapshotSize() {
-  return [Number($('snap-w').value), Number($('snap-h').value)];
+  const w = readNumber($('snap-w'), 'image.width', { label: 'Width', min: 16, max: 4096, integer: true, unit: ' px' });
+  const h = w === null ? null : readNumber($('snap-h'), 'image.width', { label: 'Height', min: 16, max: 4096, integer: true, unit: ' px' });
+  return h === null ? null : [w, h];
 }
 
 async function snapshot() {
-  const [width, height] = snapshotSize();
+  const size = snapshotSize();
+  if (!size) return;
+  const [width, height] = size;
   $('snapshot').disabled = true;
   try {
-    clearErrors(['image']);
     const f = await api.render({ ...statelessScene(), image: { ...app.scene.image, width, height, format: 'png' } });
     offerDownload(f.blob, `ivie-${app.scene.volume.path.replace(/\W+/g, '_')}-${width}x${height}.png`);
   } catch (err) {
@@ -288,8 +566,11 @@ async function snapshot() {
 }
 
 async function movie() {
-  const [width, height] = snapshotSize();
-  const n = Number($('movie-frames').value);
+  const size = snapshotSize();
+  const n = size && readNumber($('movie-frames'), 'movie', { label: 'Frames', min: 2, max: 720, integer: true });
+  const fps = n && readNumber($('movie-fps'), 'movie', { label: 'Frames per second', min: 1, max: 60, integer: true });
+  if (!fps) return;
+  const [width, height] = size;
   const current = cam.explicitCamera(app.box, app.scene.camera);
   const status = $('movie-status');
   let cameras;
@@ -305,7 +586,7 @@ async function movie() {
   try {
     const out = await makeMovie({
       scene: statelessScene(), cameras: cameras.map((c) => cam.rounded(c)), width, height,
-      format: $('movie-format').value, fps: Number($('movie-fps').value), signal: app.movieAbort.signal,
+      format: $('movie-format').value, fps, signal: app.movieAbort.signal,
       onProgress: (p, text) => {
         $('movie-progress').value = p;
         status.textContent = text;
@@ -314,8 +595,8 @@ async function movie() {
     offerDownload(out.blob, out.name);
     status.textContent = `${out.frames} frames, ${(out.blob.size / 1024).toFixed(0)} KiB`;
   } catch (err) {
-    status.textContent = err.name === 'AbortError' ? 'cancelled' : err.message;
     if (err instanceof api.ApiError) showError(err);
+    else status.textContent = err.name === 'AbortError' ? 'cancelled' : `The movie could not be made: ${err.message}`;
   } finally {
     $('movie-make').disabled = false;
     $('movie-cancel').disabled = true;
@@ -325,15 +606,43 @@ async function movie() {
 
 // ---- session and frames --------------------------------------------------------------------
 
+async function onPatched(patch) {
+  clearErrors(Object.keys(patch));
+  recordSoon();
+  // A new histogram only when the server's volume or chain changed (not for colour-map edits).
+  const moved = histogramKey() !== app.histogramKey;
+  if (!moved) {
+    // A volume or chain sent again unchanged: no new histogram, but the frame it holds back.
+    if ((patch.volume || patch.transfer) && (app.pendingAutoContrast || app.pendingRescale)) {
+      app.pendingAutoContrast = app.pendingRescale = false;
+      app.scheduler.still();
+    }
+    return;
+  }
+  const before = app.histogram;
+  const h = await refreshHistogram();
+  if (app.pendingAutoContrast) {
+    app.pendingAutoContrast = false;
+    if (autoContrast()) return;
+  } else if (app.pendingRescale) {
+    app.pendingRescale = false;
+    const map = before && h && rescaled(app.scene.transfer.colormap, before, h);
+    if (map) {
+      setColormap(map);
+      return;
+    }
+  }
+  app.scheduler.still();
+}
+
 async function openSession() {
   app.sessionId = await api.createSession(app.scene);
   app.scheduler = new FrameScheduler({
     sessionId: app.sessionId,
+    accepted: app.scene,
     onFrame: (f, motion) => {
       app.lastFrame = f;
       viewer.show(f, motion);
-      // The chain's evaluation time, when the server reports it (0: the result was cached).
-      if (f.chainMs > 0) $('chain-ms').textContent = `chain evaluated in ${f.chainMs.toFixed(0)} ms`;
       clearGlobalError();
       setConnection('ok', 'connected');
     },
@@ -346,15 +655,16 @@ async function openSession() {
       if (err.status === 0) setConnection('bad', 'server unreachable');
       showError(err);
     },
-    onPatched: async (patch) => {
-      clearErrors(Object.keys(patch));
-      if (patch.volume || (patch.transfer && patch.transfer.chain)) {
-        await refreshHistogram();
-        if (app.pendingAutoContrast) {
-          app.pendingAutoContrast = false;
-          autoContrast();
-        }
-      }
+    // The server refused a section: the last accepted one is in force again (and shown), the
+    // reason beside its control; everything else went through.
+    onRejected: (section, value, err) => {
+      app.scene[section] = value;
+      if (section === 'volume') updateBox();
+      syncControls();
+      showError(err);
+    },
+    onPatched: (patch) => {
+      app.work = onPatched(patch);
     },
   });
   // Without a link, the default grey ramp over 0..255 rarely suits the data: the first frame
@@ -367,6 +677,8 @@ async function openSession() {
     app.scheduler.still();
     refreshHistogram();
   }
+  app.history.record(undoState());
+  updateUndoButtons();
 }
 
 function setConnection(kind, text) {
@@ -381,6 +693,7 @@ const viewer = new Viewer($('viewer'), {
   setCamera,
   reset: () => setCamera(homeCamera(), { motion: false }),
   resize: (width, height) => {
+    snapToView('');
     if (width === app.scene.image.width && height === app.scene.image.height) return;
     app.scene.image = { ...app.scene.image, width, height };
     if (app.scheduler) change({ image: app.scene.image });
@@ -399,7 +712,7 @@ function sceneFromLink() {
 async function start() {
   wirePanels();
   try {
-    await api.health();
+    app.health = await api.health();
     setConnection('ok', 'connected');
   } catch (err) {
     setConnection('bad', 'server not ready');
@@ -412,6 +725,7 @@ async function start() {
   }
   const [width, height] = viewer.size();
   app.scene.image = { ...app.scene.image, width, height };
+  snapToView('');
   app.pendingAutoContrast = true;
   try {
     const linked = sceneFromLink();
@@ -453,4 +767,6 @@ async function start() {
 }
 
 app.viewer = viewer;
+app.tf = tf;
+app.chain = chain;
 start();

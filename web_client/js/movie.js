@@ -53,6 +53,11 @@ async function recordWebm(bitmaps, width, height, fps, onProgress, signal) {
     onProgress(0.8 + (0.2 * (i + 1)) / bitmaps.length, `recording frame ${i + 1} of ${bitmaps.length}`);
     await sleep(1000 / fps);
   }
+  // The last frame again, so that it gets its full duration and the encoder flushes it (short
+  // recordings on a loaded machine otherwise came out without a decodable frame).
+  ctx.drawImage(bitmaps[bitmaps.length - 1], 0, 0);
+  track.requestFrame();
+  await sleep(1000 / fps);
   rec.stop();
   await stopped;
   track.stop();

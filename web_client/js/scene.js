@@ -4,14 +4,15 @@
 // The parts of a scene that a link carries: the image size belongs to the window that opens it.
 const LINK_KEYS = ['volume', 'camera', 'transfer', 'render'];
 
-// The contract's example scene on the demo volume with a grey ramp. Zoom 1.6 rather than 1:
+// The contract's example scene on the demo volume with a grey ramp, drawn by the method the
+// server finds fastest at good accuracy (`auto`). Zoom 1.6 rather than 1:
 // zoom 1 fits the box's bounding sphere, and a specimen rarely fills its stack's corners.
 export function defaultScene() {
   return {
     volume: { path: 'demo', channel: 0 },
     camera: { azimuth_deg: 30, elevation_deg: 20, zoom: 1.6, projection: 'perspective' },
     transfer: { chain: [], colormap: [[0, 0, 0, 0, 0], [255, 1, 1, 1, 0.2]] },
-    render: { method: 'slices2d', slices: 0, mode: 'composite', background: [0, 0, 0] },
+    render: { method: 'auto', slices: 0, mode: 'composite', background: [0, 0, 0] },
     image: { width: 512, height: 512, format: 'jpeg', quality: 90 },
   };
 }

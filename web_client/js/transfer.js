@@ -48,8 +48,8 @@ export class TransferEditor {
   // Replaces the colour map shown (from the scene or a link), keeping the selection if it exists.
   setColormap(points) {
     this.points = points.map((p) => p.slice());
-    if (this.selected >= this.points.length) this.select(-1);
-    this.draw();
+    // The selected point's fields show the new map's point (or nothing).
+    this.select(this.selected < this.points.length ? this.selected : -1);
   }
 
   setHistogram(hist) {
@@ -68,7 +68,15 @@ export class TransferEditor {
     this.draw();
   }
 
-  // Changes the selected point (value, colour or opacity), keeping the points in value order.
+  // The values the selected point may take: between its neighbours' (a typed value outside is
+  // refused by the page rather than moved there).
+  neighbours() {
+    const i = this.selected;
+    return [i > 0 ? this.points[i - 1][0] : -Infinity, i < this.points.length - 1 ? this.points[i + 1][0] : Infinity];
+  }
+
+  // Changes the selected point (value, colour or opacity), keeping the points in value order
+  // (a drag past a neighbour stops at it).
   editSelected(update, { motion = false } = {}) {
     const i = this.selected;
     if (i < 0) return;

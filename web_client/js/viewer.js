@@ -41,7 +41,8 @@ export class Viewer {
     set('ov-render', fmt(f.renderMs, ' ms'));
     set('ov-slices', fmt(f.slices));
     set('ov-scale', Number.isFinite(f.scale) ? f.scale.toFixed(2) : '–');
-    set('ov-kind', motion ? 'motion' : 'still');
+    // Which method drew it: what `auto` chose.
+    set('ov-kind', `${motion ? 'motion' : 'still'}${f.method ? ' · ' + f.method : ''}`);
   }
 
   // Normalised view coordinates of a pointer event: the shorter side spans -1..1, y up.
@@ -55,7 +56,8 @@ export class Viewer {
     const el = this.el;
     el.addEventListener('contextmenu', (e) => e.preventDefault());
     el.addEventListener('pointerdown', (e) => {
-      if (e.button !== 0 && e.button !== 2) return;
+      // The view's own buttons and help card are not part of the picture.
+      if ((e.button !== 0 && e.button !== 2) || e.target.closest('button, .help')) return;
       el.setPointerCapture(e.pointerId);
       el.focus();
       this.drag = { pan: e.button === 2 || e.shiftKey, last: this.point(e) };
