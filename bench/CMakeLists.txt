@@ -32,3 +32,7 @@ target_compile_definitions(bench_soak PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DA
 add_dependencies(bench_soak ivie-server)
 add_test(NAME soak_60s COMMAND bench_soak --seconds 60 --memory-budget 1G --check)
 set_tests_properties(soak_60s PROPERTIES LABELS soak TIMEOUT 300)
+# Issue 11's views: overlay, slice view, default channels, boundary-histogram proposals.
+add_executable(bench_views bench_views.cpp)
+target_link_libraries(bench_views PRIVATE ivie_overlay ivie_slice ivie_display ivie_filters ivie_volume benchmark::benchmark)
+target_compile_definitions(bench_views PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
