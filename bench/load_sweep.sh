@@ -18,6 +18,11 @@ port=${PORT:-18080}
 data=${DATA:-$root/../shared/data}
 mkdir -p "$out"
 
+# ivie-server's socket has SO_REUSEPORT: a second server on a taken port would share its load.
+if curl -s -o /dev/null "http://127.0.0.1:$port/healthz"; then
+  echo "load_sweep.sh: port $port is in use" >&2
+  exit 1
+fi
 server_pid=""
 stop() {
   if [ "${CLUSTER:-0}" != 0 ]; then

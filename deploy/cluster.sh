@@ -18,7 +18,7 @@ usage() { echo "usage: $0 up N [PORT] | down" >&2; exit 2; }
 # The HTTP status of GET PATH on 127.0.0.1:PORT, or 000 when nothing answers within 3 s.
 http_status() {
   local port=$1 path=$2 line=""
-  if exec 3<>"/dev/tcp/127.0.0.1/$port" 2>/dev/null; then
+  if { exec 3<>"/dev/tcp/127.0.0.1/$port"; } 2>/dev/null; then
     printf 'GET %s HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n' "$path" >&3
     IFS= read -r -t 3 line <&3 || true
     exec 3<&- 3>&-
@@ -77,6 +77,13 @@ up() {
     echo "cluster.sh: a cluster is already up in $state (deploy/cluster.sh down)" >&2
     exit 1
   fi
+  # The server's socket has SO_REUSEPORT: a second server on a taken port would silently share it.
+  for p in $(seq "$port" $((port + n))); do
+    if [ "$(http_status "$p" /healthz)" != 000 ]; then
+      echo "cluster.sh: port $p is in use" >&2
+      exit 1
+    fi
+  done
   mkdir -p "$state/tmp"
   trap 'down' ERR
   local data=${IVIE_DATA_ROOT:-}
