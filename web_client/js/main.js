@@ -647,8 +647,9 @@ async function openSession() {
       setConnection('ok', 'connected');
     },
     onError: async (err) => {
-      if (err.status === 404 && !err.field) {
-        // The session is gone (server restarted or it expired): open a new one on the same scene.
+      if ((err.status === 404 && (!err.field || err.field === 'id')) || err.code === 'session_lost') {
+        // The session is gone (it expired, its server restarted, or a balancer lost its server:
+        // session_lost, docs/deploy.md): open a new one on the same scene.
         await openSession();
         return;
       }
