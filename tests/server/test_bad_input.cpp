@@ -1061,11 +1061,10 @@ double ms_since(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-// Known failures among the tests below (same rules as the corpus's).
-void skip_if_known(const std::string& name, const std::string& what) {
-  if (what.empty()) return;
-  if ((kKnownFailures.count(name) || kKnownCrashes.count(name)) && !strict())
-    GTEST_SKIP() << "known failure (issue 9): " << what;
+// Whether a failure `what` of the test `name` is a known one to skip (same rules as the
+// corpus's).
+bool known_failure(const std::string& name, const std::string& what) {
+  return !what.empty() && (kKnownFailures.count(name) || kKnownCrashes.count(name)) && !strict();
 }
 
 }  // namespace
@@ -1088,7 +1087,7 @@ TEST(RawHttp, PipelinedRequestsAreServedOrRefusedCleanly) {
            (a.empty() ? ""
                       : ", first " + std::to_string(a[0].status) + " connection '" +
                             a[0].header("connection") + "'");
-  skip_if_known("RawHttp_Pipelined", what);
+  if (known_failure("RawHttp_Pipelined", what)) GTEST_SKIP() << "known failure (issue 9): " << what;
   EXPECT_TRUE(what.empty()) << what;
 }
 
@@ -1132,7 +1131,7 @@ TEST(RawHttp, RangeOnAFrameIsServedCorrectlyOrIgnored) {
     what += "; unsatisfiable Range got " + std::to_string(beyond[0].status) + " " +
             test::printable(beyond[0].body, 80);
   }
-  skip_if_known("RawHttp_Range", what);
+  if (known_failure("RawHttp_Range", what)) GTEST_SKIP() << "known failure (issue 9): " << what;
   EXPECT_TRUE(what.empty()) << what;
 }
 
@@ -1162,7 +1161,7 @@ TEST(RawHttp, ABurstOf64ConnectsIsAnsweredWithoutResets) {
   if (ok != kClients || slowest > 1500)
     what = std::to_string(ok) + "/" + std::to_string(kClients) + " answered 200, slowest " +
            std::to_string(static_cast<int>(slowest)) + " ms";
-  skip_if_known("RawHttp_Burst", what);
+  if (known_failure("RawHttp_Burst", what)) GTEST_SKIP() << "known failure (issue 9): " << what;
   EXPECT_TRUE(what.empty()) << what;
 }
 
@@ -1215,7 +1214,8 @@ TEST(SlowClients, HealthzAnswersWithinOneSecondWhile200ClientsTrickle) {
     what = std::to_string(failures) + " of " + std::to_string(latencies.size()) +
            " probes failed, slowest " + std::to_string(static_cast<int>(worst)) + " ms";
   EXPECT_LT(ms_since(start), 20000) << "the test must stay bounded in time";
-  skip_if_known("SlowClients_Healthz", what);
+  if (known_failure("SlowClients_Healthz", what))
+    GTEST_SKIP() << "known failure (issue 9): " << what;
   EXPECT_TRUE(what.empty()) << what;
 }
 
@@ -1260,6 +1260,7 @@ TEST(SlowClients, ATricklingClientIsCutOffAfterTheRequestTimeout) {
     what = "cut off after " + std::to_string(static_cast<int>(closed_after)) +
            " ms, before the 2 s request timeout";
   }
-  skip_if_known("SlowClients_Trickle", what);
+  if (known_failure("SlowClients_Trickle", what))
+    GTEST_SKIP() << "known failure (issue 9): " << what;
   EXPECT_TRUE(what.empty()) << what;
 }
