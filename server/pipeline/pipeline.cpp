@@ -358,6 +358,24 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   // A frame nobody waits for any more (its client left while it queued) is not started.
   if (o.abandoned && o.abandoned())
     throw UserError("cancelled", "connection", "the client left before the frame");
+  if (method == "reference" && o.max_render.count() > 0) {
+    // Admitted by a cost estimate, not only by range checks: the CPU reference costs about its
+    // sample count (half the box diagonal per ray on average), at >= 2e4 samples/ms on this
+    // class of machine (measured ~1.3e4/ms per core); one that would run far past the frame
+    // limit is refused before it takes the render thread.
+    const Field& f = scene_channel(s);
+    const double step = (p.params.step > 0 ? p.params.step : kReferenceDefaultStep) * f.unit();
+    const double samples = p.params.width * static_cast<double>(p.params.height) *
+                           f.box().radius() / std::max(step, 1e-30);
+    const double estimate_ms = samples / 2e4;
+    if (estimate_ms > 4.0 * static_cast<double>(o.max_render.count()))
+      throw UserError("too_costly", "render.step",
+                      "render.step: the reference would take about " +
+                          std::to_string(std::lround(estimate_ms / 1000)) +
+                          " s for this image, over the server's limit (--max-frame-ms " +
+                          std::to_string(o.max_render.count()) +
+                          "): raise render.step or lower image.width/height");
+  }
   Renderer& renderer = ws.renderer(method);  // first: a method this thread cannot run fails fast
 
   // A motion frame right after a chain edit: only the slices it draws (slice-based methods).

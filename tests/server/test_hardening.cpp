@@ -277,3 +277,22 @@ TEST_F(Hardening, OneRoundTripFramePatchesAndRenders) {
   EXPECT_EQ(again->status, 200);
   EXPECT_EQ(again->get_header_value("X-Ivie-Scene-Version"), "2");
 }
+
+TEST_F(Hardening, HopelessReferenceFramesAreRefusedByTheirCost) {
+  auto o = options();
+  o.max_frame_ms = std::chrono::milliseconds(1000);
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  // 4096^2 rays through the demo (radius ~35 units) at 0.01 unit steps: ~6e10 samples, hours.
+  const json huge = {{"render", {{"method", "reference"}, {"step", 0.01}}},
+                     {"image", {{"width", 4096}, {"height", 4096}}}};
+  const json e = error_of(c.Post("/api/v1/render", huge.dump(), "application/json"), 422);
+  EXPECT_EQ(e["code"], "too_costly");
+  EXPECT_EQ(e["field"], "render.step");
+  EXPECT_EQ(stats.renders, 0);  // refused before it took the render thread
+  // A small one is admitted (and then refused only because the stand-in renders slices2d).
+  const json small = {{"render", {{"method", "reference"}}},
+                      {"image", {{"width", 32}, {"height", 32}}}};
+  EXPECT_EQ(error_of(c.Post("/api/v1/render", small.dump(), "application/json"), 422)["code"],
+            "unsupported");
+}

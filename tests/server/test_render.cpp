@@ -307,7 +307,8 @@ TEST(ServerRender, EveryGlMethodOfTheRegistryRenders) {
 // calibration cache goes to this test's own folder), for stills and motion frames alike, and the
 // frame says which method drew it.
 TEST(ServerRender, AutoResolvesToACalibratedMethod) {
-  const auto cache = std::filesystem::temp_directory_path() / ("ivie_auto_" + std::to_string(::getpid()));
+  const auto cache =
+      std::filesystem::temp_directory_path() / ("ivie_auto_" + std::to_string(::getpid()));
   ::setenv("XDG_CACHE_HOME", cache.c_str(), 1);
   test::Running s({}, real_services());
   auto c = s.client();
@@ -321,9 +322,30 @@ TEST(ServerRender, AutoResolvesToACalibratedMethod) {
     auto f = c.Get("/api/v1/sessions/" + id + "/frame?motion=" + motion);
     ASSERT_EQ(f->status, 200) << f->body;
     const std::string used = f->get_header_value("X-Ivie-Method");
-    EXPECT_NE(std::find(methods.begin(), methods.end(), used), methods.end()) << "motion=" << motion << ": " << used;
+    EXPECT_NE(std::find(methods.begin(), methods.end(), used), methods.end())
+        << "motion=" << motion << ": " << used;
     EXPECT_EQ(decode(f).width, 64);
   }
   EXPECT_TRUE(std::filesystem::exists(cache / "ivie" / "auto.json")) << "the calibration is cached";
   std::filesystem::remove_all(cache);
+}
+
+TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
+  http::Options o;
+  o.max_frame_ms = std::chrono::milliseconds(500);
+  test::Running s(o, real_services());
+  auto c = s.client();
+  // 256^2 rays through the demo at the default step: ~2.8e7 samples, an estimate of ~1.4 s (so
+  // admitted: under 4 limits) and >= 2 s of CPU here: stopped by the limit while rendering.
+  json doc = scene("reference");
+  doc["image"] = {{"width", 256}, {"height", 256}};
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 503) << r->body;
+  EXPECT_EQ(json::parse(r->body)["error"]["code"], "frame_timeout");
+  EXPECT_LT(ms, 3000);  // the limit plus one row of work and the answer, on a loaded machine
+  EXPECT_EQ(c.Get("/healthz")->status, 200);
 }
