@@ -403,6 +403,7 @@ test('each silent change of old now shows a message and sends nothing', async ()
   await page.fill('#iso-values', '80, 1e999');
   await page.dispatchEvent('#iso-values', 'change');
   assert.match(await messageAt(page, 'render.iso'), /“1e999” is not a number/);
+  await page.locator('#tf-point').scrollIntoViewIfNeeded();
   await page.screenshot({ path: path.join(shots, '09-silent-changes-refused.png') });
   await page.evaluate(() => window.ivie.settled());
   assert.equal(await page.evaluate(() => JSON.stringify(window.ivie.scene.transfer.chain)), chainBefore, 'size 4 was not sent');
@@ -561,6 +562,7 @@ test('a TIFF from this computer uploads, is listed and renders; an unreadable fi
   });
   const text = await messageAt(page, 'file');
   assert.match(text, /^“notes\.tif” cannot be opened as a volume: /, text);
+  await page.locator('div[data-field="file"]').scrollIntoViewIfNeeded();
   await page.screenshot({ path: path.join(shots, '14-upload-refused.png') });
   assert.deepEqual(fs.readdirSync(path.join(dataRoot, 'uploads')), ['cell.tif'], 'the unreadable file was deleted');
   assert.equal(await page.evaluate(() => window.ivie.scene.volume.path), 'uploads/cell.tif', 'the view kept its volume');

@@ -87,6 +87,8 @@ function frameInfo(res, blob, started) {
     chainMs: num('X-Ivie-Chain-Ms'),
     etag: res.headers.get('ETag') || '',
     method: res.headers.get('X-Ivie-Method') || '',
+    // What the server drew (a waiting motion request may be answered with the newer still).
+    motion: res.headers.has('X-Ivie-Motion') ? res.headers.get('X-Ivie-Motion') === '1' : null,
     latencyMs: performance.now() - started,
   };
 }

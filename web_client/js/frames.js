@@ -33,6 +33,7 @@ export class FrameScheduler {
     this.restTimer = 0;
     this.resting = false;  // a still frame is due once the motion rests
     this.shownVersion = -Infinity;
+    this.shownMotion = true;
     this.idleWaiters = [];
   }
 
@@ -127,11 +128,16 @@ export class FrameScheduler {
     const sent = structuredClone(this.accepted);
     try {
       const f = await api.frame(this.sessionId, { motion });
-      // An answer older than the frame on screen is stale (the server may finish out of order).
-      if (!(f.sceneVersion < this.shownVersion)) {
+      // The server may answer a waiting motion request with the newer still frame (latest wins).
+      const drawn = f.motion ?? motion;
+      // An answer older than the frame on screen is stale (the server may finish out of order),
+      // and so is a motion frame of the scene whose still frame is already shown.
+      const stale = f.sceneVersion < this.shownVersion || (f.sceneVersion === this.shownVersion && drawn && !this.shownMotion);
+      if (!stale) {
         if (Number.isFinite(f.sceneVersion)) this.shownVersion = f.sceneVersion;
+        this.shownMotion = drawn;
         this.rendered = sent;
-        this.onFrame(f, motion);
+        this.onFrame(f, drawn);
       }
     } catch (err) {
       // A scene the server accepted but cannot render (a method this machine lacks): back to

@@ -45,7 +45,11 @@ async function recordWebm(bitmaps, width, height, fps, onProgress, signal) {
   const chunks = [];
   rec.ondataavailable = (e) => e.data.size && chunks.push(e.data);
   const stopped = new Promise((r) => (rec.onstop = r));
+  const started = new Promise((r) => (rec.onstart = r));
   rec.start();
+  // Frames drawn before the recorder runs are lost (a loaded machine starts it late: a 4-frame
+  // movie came out as a 110-byte header without a frame).
+  await started;
   for (let i = 0; i < bitmaps.length; i++) {
     if (signal.aborted) break;
     ctx.drawImage(bitmaps[i], 0, 0);
