@@ -201,25 +201,6 @@ std::vector<std::array<float, 2>> brick_ranges(const Field& f, int B, const glm:
   return out;
 }
 
-// Per entry of a classification table: visible entries below it (prefix sums of opacity > 0).
-std::vector<int> visible_prefix(const sample::Table& t) {
-  std::vector<int> prefix(static_cast<std::size_t>(t.n) + 1, 0);
-  for (int i = 0; i < t.n; ++i)
-    prefix[static_cast<std::size_t>(i) + 1] =
-        prefix[static_cast<std::size_t>(i)] +
-        (t.values[static_cast<std::size_t>(i * t.components + 3)] > 0.0f ? 1 : 0);
-  return prefix;
-}
-
-// Whether a sample with a value in [lo, hi] can be visible under table `t` (prefix of it): the
-// entries the interpolation between them reads.
-bool may_be_visible(const sample::Table& t, const std::vector<int>& prefix, float lo, float hi) {
-  if (!(lo <= hi) || t.n == 0) return false;
-  const int a = static_cast<int>(std::floor(t.position(lo)));
-  const int b = std::min(t.n - 1, static_cast<int>(std::ceil(t.position(hi))));
-  return prefix[static_cast<std::size_t>(b) + 1] - prefix[static_cast<std::size_t>(a)] > 0;
-}
-
 }  // namespace
 
 struct RaycastRenderer::State {
@@ -309,11 +290,10 @@ void RaycastRenderer::State::ensure_bricks(const std::vector<ChannelView>& chann
                      static_cast<std::size_t>(nbricks.z);
   std::vector<std::uint8_t> texels(count, 0);
   for (std::size_t c = 0; c < channels.size(); ++c) {
-    const sample::Table& t = tables[c].classified;
-    const std::vector<int> prefix = visible_prefix(t);
+    const sample::glsl::Visibility visibility(tables[c].classified);
     const auto& ranges = brick_values[channels[c].field->id];
     for (std::size_t i = 0; i < count; ++i)
-      if (!texels[i] && may_be_visible(t, prefix, ranges[i][0], ranges[i][1])) texels[i] = 255;
+      if (!texels[i] && visibility.may_be_visible(ranges[i][0], ranges[i][1])) texels[i] = 255;
   }
   stats.bricks = static_cast<int>(count);
   stats.bricks_visible = static_cast<int>(std::count(texels.begin(), texels.end(), 255));

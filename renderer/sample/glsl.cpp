@@ -444,6 +444,22 @@ std::vector<float> gradient_texels(const Field& f) {
   return central_differences<float>(f, inv);
 }
 
+Visibility::Visibility(const Table& t) : table_(&t), prefix_(static_cast<std::size_t>(t.n) + 1, 0) {
+  for (int i = 0; i < t.n; ++i)
+    prefix_[static_cast<std::size_t>(i) + 1] =
+        prefix_[static_cast<std::size_t>(i)] +
+        (t.values[static_cast<std::size_t>(i * t.components + 3)] > 0.0f ? 1 : 0);
+}
+
+bool Visibility::may_be_visible(double lo, double hi) const {
+  const Table& t = *table_;
+  if (!(lo <= hi) || t.n == 0) return false;
+  // The entries the interpolation between them reads.
+  const int a = static_cast<int>(std::floor(t.position(lo)));
+  const int b = std::min(t.n - 1, static_cast<int>(std::ceil(t.position(hi))));
+  return prefix_[static_cast<std::size_t>(b) + 1] - prefix_[static_cast<std::size_t>(a)] > 0;
+}
+
 void check_channels(std::size_t channels) {
   if (channels > static_cast<std::size_t>(kMaxChannels))
     throw UserError("unsupported", "channels",

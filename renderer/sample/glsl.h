@@ -113,6 +113,20 @@ float projection_clear(Mode m);
 bool exact_filtering(const std::vector<ChannelView>& channels,
                      const std::vector<ChannelTables>& tables);
 
+// Which raw values a channel's classified table can show (prefix sums of its entries with
+// opacity > 0): the GL methods' empty-space skipping (raycast's bricks, slices2d's tiles).
+class Visibility {
+ public:
+  explicit Visibility(const Table& classified);
+  // Whether a sample whose value is a blend of values in [lo, hi] can be visible (false for an
+  // empty or NaN range: such samples are transparent).
+  bool may_be_visible(double lo, double hi) const;
+
+ private:
+  const Table* table_;
+  std::vector<int> prefix_;
+};
+
 // UserError("unsupported", "channels", ...) when `channels` exceeds what a GL program takes
 // (kMaxChannels); the GL methods call it before compiling.
 void check_channels(std::size_t channels);

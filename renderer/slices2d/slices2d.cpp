@@ -252,6 +252,8 @@ struct Slices2dRenderer::State {
   sample::glsl::TableImage model_tables;
   std::vector<GLuint> model_stacks;
   GLuint model_boundary = 0;
+  std::vector<const Stack*> model_ranges;                  // the channels' stacks, for their tiles
+  std::vector<sample::glsl::Visibility> model_visibility;  // over this frame's tables
 
   void ensure_targets(int w, int h);
   int lut_size(const Field& f) const;
@@ -265,6 +267,8 @@ struct Slices2dRenderer::State {
     transparent,   // composite, iso, boundary: tiles whose values all have zero opacity
     below_opaque,  // mip: tiles whose values all lie below the first value with opacity (were
                    // one the maximum, the pixel would show the background either way)
+    channels,      // the sample model's composite: tiles transparent in every channel
+                   // (model_ranges, model_visibility)
   };
   int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, Skip skip);
   // The slice pass's geometry uniforms (matrices, axes, texture coordinates, slab length).
@@ -386,10 +390,19 @@ int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan
       for (int tu = 0; tu < stack.tiles_u; ++tu) {
         const auto& r0 = stack.range(k0, tv, tu);
         const auto& r1 = stack.range(k1, tv, tu);
+        bool any = false;
+        if (skip == Skip::channels)
+          for (std::size_t c = 0; c < model_ranges.size() && !any; ++c) {
+            const auto& c0 = model_ranges[c]->range(k0, tv, tu);
+            const auto& c1 = model_ranges[c]->range(k1, tv, tu);
+            any =
+                model_visibility[c].may_be_visible(std::min(c0[0], c1[0]), std::max(c0[1], c1[1]));
+          }
         visible[static_cast<std::size_t>(tu)] =
-            skip == Skip::nothing ||
-            opaque(skip == Skip::transparent ? std::min(r0[0], r1[0]) : f.range[0],
-                   std::max(r0[1], r1[1]), f);
+            skip == Skip::nothing || any ||
+            (skip != Skip::channels &&
+             opaque(skip == Skip::transparent ? std::min(r0[0], r1[0]) : f.range[0],
+                    std::max(r0[1], r1[1]), f));
         all = all && visible[static_cast<std::size_t>(tu)];
       }
       for (int tu = 0; tu < stack.tiles_u;) {
@@ -543,14 +556,16 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
                                         const SlicePlan& plan) {
   const std::vector<ChannelView> channels = channel_views(in, p);
   const int a = plan.axis;
-  model_stacks.clear();
+  model_stacks.clear(), model_ranges.clear(), model_visibility.clear();
   std::vector<sample::ChannelTables> tables;
   std::vector<double> scales;
   for (const ChannelView& ch : channels) {
-    model_stacks.push_back(stacks.get(*ch.field, a).texture.id());
+    model_ranges.push_back(&stacks.get(*ch.field, a));
+    model_stacks.push_back(model_ranges.back()->texture.id());
     tables.push_back(sample::make_tables(ch, p));
     scales.push_back(texel_scale(ch.field->type));
   }
+  for (const sample::ChannelTables& t : tables) model_visibility.emplace_back(t.classified);
   model_variant = {static_cast<int>(channels.size()), p.mode, p.shading.enabled,
                    sample::glsl::Fetch::stack2d};
   auto it = model_programs.find(model_variant.key());
@@ -588,8 +603,14 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
     gl.BlendEquation(GL_FUNC_ADD);
     gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
   }
-  // Every tile: the tile ranges are the first channel's and the clip and shading are per pixel.
-  const int drawn = build_instances(stacks.get(*in.field, a), plan, *in.field, Skip::nothing);
+  // Composite skips tiles transparent in every channel (integer data: float tiles' ranges do
+  // not keep NaN apart); the projections draw every tile (a mean or minimum needs them all).
+  const bool skip = (p.mode == Mode::composite || p.mode == Mode::iso) &&
+                    std::none_of(channels.begin(), channels.end(), [](const ChannelView& ch) {
+                      return ch.field->type == SampleType::float32;
+                    });
+  const int drawn = build_instances(*model_ranges.front(), plan, *in.field,
+                                    skip ? Skip::channels : Skip::nothing);
   gl.BindVertexArray(vao.id());
   gl.BindBuffer(GL_ARRAY_BUFFER, instance_buffer.id());
   gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(instances.size() * sizeof(Instance)),
