@@ -193,23 +193,39 @@ TEST_F(Cluster, AffinityLossAndRecovery) {
 
   // Only ivie-load's sessions from here on (the survivors' counts below are its own).
   for (const auto& [id, server] : sessions) {
-    if (server != victim) EXPECT_EQ(c.Delete("/api/v1/sessions/" + id)->status, 204);
+    if (server != victim) {
+      EXPECT_EQ(c.Delete("/api/v1/sessions/" + id)->status, 204);
+    }
   }
   for (const auto& id : fresh) EXPECT_EQ(c.Delete("/api/v1/sessions/" + id)->status, 204);
 
-  // ivie-load through nginx; 3 s in, the living server holding most of its sessions dies. Its
+  // ivie-load through nginx; once it runs, the living server holding most of its sessions dies. Its
   // users get session_lost and make their sessions again from the scenes they hold.
   const fs::path report = dir_ / "load.json";
   std::thread load([&] {
     const std::string cmd = std::string(IVIE_LOAD_EXE) +
                             " --url http://127.0.0.1:" + std::to_string(port_) +
-                            " --sessions 6 --duration 5 --size 64x64 --motion-rate 10 --json " +
+                            " --sessions 6 --duration 6 --size 64x64 --motion-rate 10 --json " +
                             report.string() + " >" + (dir_ / "load.out").string() + " 2>&1";
     EXPECT_EQ(std::system(cmd.c_str()), 0) << slurp(dir_ / "load.out");
   });
-  std::this_thread::sleep_for(std::chrono::seconds(3));  // setup done (~1 s), frames flowing
+  // Wait (30 s at most) until its 6 sessions exist, then 1.5 s more: the warm-up frames are
+  // drawn and the measured window has begun; only then kill the server holding the most.
   std::string second;
   int most = -1;
+  for (int tries = 0; tries < 120; ++tries) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    int total = 0;
+    for (const auto& [id, s] : servers_) {
+      if (id == victim) continue;
+      httplib::Client direct("127.0.0.1", s["port"].get<int>());
+      auto h = direct.Get("/healthz");
+      ASSERT_TRUE(h && h->status == 200);
+      total += json::parse(h->body)["sessions"].get<int>();
+    }
+    if (total >= 6) break;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   for (const auto& [id, s] : servers_) {
     if (id == victim) continue;
     httplib::Client direct("127.0.0.1", s["port"].get<int>());
