@@ -202,12 +202,19 @@ TEST_F(IvieLoad, RecreatesSessionsAServerLost) {
   auto serving = std::thread([&] { first->serve(); });
   std::thread runner([&, port = o.port] {
     const Outcome r =
-        run("--url " + url(port) + " --sessions 2 --duration 4 --size 64x64 --motion-rate 20 " +
+        run("--url " + url(port) + " --sessions 2 --duration 5 --size 64x64 --motion-rate 20 " +
             json_flag());
     EXPECT_EQ(r.code, 0) << r.err;
   });
-  // 2.5 s: the setup (a probe, two creates, two frames) has long finished, and frames flow.
-  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  // Once both sessions exist (polled, 30 s at most) and 1 s more: the setup (a probe, two
+  // creates, two frames) is over and measured frames flow.
+  httplib::Client probe("127.0.0.1", o.port);
+  for (int i = 0; i < 300; ++i) {
+    auto h = probe.Get("/healthz");
+    if (h && json::parse(h->body)["sessions"] == 2) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(1));
   first->stop();
   serving.join();
   first.reset();
