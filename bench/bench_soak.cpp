@@ -237,6 +237,14 @@ void client(int port, const Flags& f, int who, const std::atomic<bool>& stop, To
   }
 }
 
+// The 1-minute load average: the soak's frame rate means little without it on a shared machine.
+std::string load_average() {
+  std::ifstream in("/proc/loadavg");
+  std::string one;
+  in >> one;
+  return one.empty() ? "?" : one;
+}
+
 std::string utc_now() {
   char buf[64];
   const std::time_t now = std::time(nullptr);
@@ -259,14 +267,16 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     out << s;
   };
-  char line[512];
+  char line[1024];
   std::snprintf(
       line, sizeof line,
       "# bench_soak %s: %.0f s, %d clients, %s, %dx%d JPEG, --memory-budget %s; "
       "ivie-server (slices2d, llvmpipe) as its own process\n"
+      "# machine: %u cores, shared with other work (load average %s at the start)\n"
       "# cycle: create -> 20 frames (azimuth/elevation change every frame, Gaussian sigma "
       "edit every 5th, motion=1 except after an edit and the last) -> delete\n",
-      utc_now().c_str(), f.seconds, f.clients, f.volume.c_str(), f.size, f.size, f.budget.c_str());
+      utc_now().c_str(), f.seconds, f.clients, f.volume.c_str(), f.size, f.size, f.budget.c_str(),
+      std::thread::hardware_concurrency(), load_average().c_str());
   emit(line);
 
   httplib::Client probe("127.0.0.1", server.port());
@@ -347,6 +357,7 @@ int main(int argc, char** argv) {
                 budget_ok ? "holds" : "BROKEN", rss_after / 1048576, totals.frames.load(),
                 fps_median, totals.cycles.load(), totals.errors.load());
   emit(line);
+  emit("# load average at the end " + load_average() + "\n");
   if (!alive) emit("# THE SERVER DIED during the soak\n");
   if (!totals.first_error.empty())
     emit("# first error: " + totals.first_error.substr(0, 300) + "\n");
