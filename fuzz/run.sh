@@ -17,14 +17,15 @@ for t in "${targets[@]}"; do
   dict=()
   [ -f "fuzz/$t.dict" ] && dict=(-dict="fuzz/$t.dict")
   echo "== fuzz_$t: $seconds s"
-  # -rss_limit_mb: a load within the targets' 64 MiB budget never needs more; -timeout: no input
-  # of a few KB may take 10 s.
-  if ! "$bin/fuzz_$t" -max_total_time="$seconds" -print_final_stats=1 -timeout=10 \
+  # -rss_limit_mb: a load within the targets' 64 MiB budget never needs more. -timeout: no input
+  # of a few KB may take 60 s (a 0.04 s TIFF once took 12 s on the loaded 2-core machine at
+  # nice 19, so a tighter limit would report the scheduler, not the loader).
+  if ! "$bin/fuzz_$t" -max_total_time="$seconds" -print_final_stats=1 -timeout=60 \
     -rss_limit_mb=2048 "${dict[@]}" -artifact_prefix="$bin/artifacts/$t-" "$bin/corpus/$t" \
     "$bin/seeds/$t" >"$log" 2>&1; then
     tail -n 80 "$log"
     echo "fuzz_$t: FAILED (the input is in $bin/artifacts/)" >&2
     exit 1
   fi
-  grep -E "^#[0-9]+ +DONE|stat::number_of_executed_units|stat::peak_rss_mb" "$log"
+  grep -E "^#[0-9]+[[:space:]]+DONE|stat::number_of_executed_units|stat::peak_rss_mb" "$log"
 done

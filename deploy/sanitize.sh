@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# CI's sanitizer stages (docs/fuzzing.md), each failing on the first report:
+#   deploy/sanitize.sh asan [build-dir]  clang ASan+UBSan build of everything with the libFuzzer
+#                                        targets (IVIE_FUZZ=ON), the whole ctest suite, then 30 s
+#                                        of every fuzz target (FUZZ_SECONDS to change it)
+#   deploy/sanitize.sh tsan [build-dir]  GCC ThreadSanitizer build of the server tests, run by ctest
+set -euo pipefail
+cd "$(dirname "$0")/.."
+stage=${1:?usage: deploy/sanitize.sh asan|tsan [build-dir]}
+jobs=$(nproc)
+launcher=()
+if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+supp="$PWD/deploy/sanitizers"
+# Reports abort the process (a failed test), with stacks; leaks are checked (suppressions: only
+# what Mesa's and the system libraries' own allocations leave at exit).
+export ASAN_OPTIONS="abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
+export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
+
+case "$stage" in
+  asan)
+    build=${2:-build-asan}
+    CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DIVIE_FUZZ=ON \
+      -DIVIE_BUILD_BENCH=OFF "${launcher[@]}"
+    cmake --build "$build" -j"$jobs"
+    ctest --test-dir "$build" --output-on-failure -j"$jobs"
+    ./fuzz/run.sh "$build" "${FUZZ_SECONDS:-30}"
+    ;;
+  tsan)
+    build=${2:-build-tsan}
+    cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DIVIE_SANITIZE=thread \
+      -DIVIE_BUILD_BENCH=OFF "${launcher[@]}"
+    # Only what tests/server needs (its folder's Makefile builds its targets and their libraries).
+    make -C "$build/tests/server" -j"$jobs" --no-print-directory
+    ctest --test-dir "$build/tests/server" --output-on-failure -j"$jobs"
+    ;;
+  *)
+    echo "deploy/sanitize.sh: unknown stage '$stage' (asan or tsan)" >&2
+    exit 2
+    ;;
+esac
