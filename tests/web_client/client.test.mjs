@@ -226,6 +226,139 @@ test('the page loads the demo volume, offers every method in plain words and sho
   assert.deepEqual(page.errors, []);
 });
 
+// Fractions of the frame's pixels that are clearly green (channel 0 of the demo) and clearly
+// magenta (channel 1): each colour leads the others by more than 40 levels, far beyond JPEG
+// chroma error on a dark background, which a grey or single-colour frame never reaches.
+function hues(p) {
+  let green = 0;
+  let magenta = 0;
+  for (let i = 0; i < p.rgb.length; i += 3) {
+    const [r, g, b] = [p.rgb[i], p.rgb[i + 1], p.rgb[i + 2]];
+    if (g > r + 40 && g > b + 40) green++;
+    if (r > g + 40 && b > g + 40) magenta++;
+  }
+  const n = p.rgb.length / 3;
+  return { green: green / n, magenta: magenta / n };
+}
+
+// The PATCH bodies the page sends while `fn` runs.
+async function patchesDuring(page, fn) {
+  const bodies = [];
+  const onRequest = (r) => r.method() === 'PATCH' && bodies.push(JSON.parse(r.postData()));
+  page.on('request', onRequest);
+  await fn();
+  await page.evaluate(() => window.ivie.settled());
+  page.off('request', onRequest);
+  return bodies;
+}
+
+// Runs `fn`, then waits for the still frame it asks for and returns the frame's pixels.
+async function afterStill(page, fn) {
+  const n = (await stats(page)).stillFrames;
+  await fn();
+  await nextStill(page, n);
+  return pixels(page);
+}
+
+test('the two-channel demo opens as a green / magenta composite; channel edits send only channels', async () => {
+  const page = shared;
+  const p = await pixels(page);
+  const h = hues(p);
+  // The demo's nucleus (channel 0) and fibres (channel 1) each cover well over 0.5% of the view.
+  assert.ok(h.green > 0.005 && h.magenta > 0.005, `green ${h.green}, magenta ${h.magenta}`);
+  const held0 = await held(page);
+  assert.equal(held0.channels.length, 2, 'the server chose two channels');
+  assert.ok(await page.isVisible('#channel-list li[data-channel="1"]'), 'a row per channel');
+  assert.ok(await page.isHidden('#tf-panel'), 'no single-channel transfer editor in the composite');
+  // Channel 1's window moved: its colour stays magenta, only `channels` is sent.
+  let after;
+  const bodies = await patchesDuring(page, async () => {
+    after = await afterStill(page, async () => {
+      await page.fill('#channel-list li[data-channel="1"] .ch-hi', '600');
+      await page.dispatchEvent('#channel-list li[data-channel="1"] .ch-hi', 'change');
+    });
+  });
+  assert.ok(bodies.length > 0 && bodies.every((b) => Object.keys(b).join() === 'channels'), JSON.stringify(bodies));
+  const map = (await held(page)).channels[1].colormap;
+  assert.deepEqual(map.at(-1).slice(0, 4), [600, ...held0.channels[1].colormap.at(-1).slice(1, 4)], 'high end at 600, same colour');
+  assert.ok(hues(after).magenta > h.magenta, 'a narrower window: brighter fibres');
+  // Channel 0 hidden: no green left.
+  const hidden = await afterStill(page, () => page.uncheck('#channel-list li[data-channel="0"] input[type=checkbox]'));
+  await page.screenshot({ path: path.join(shots, '01b-channel0-hidden.png') });
+  assert.ok(hues(hidden).green < 0.1 * h.green, `green left: ${hues(hidden).green}`);
+  await afterStill(page, () => page.check('#channel-list li[data-channel="0"] input[type=checkbox]'));
+  assert.deepEqual(page.errors, []);
+});
+
+test('lighting, scale bar, clip box and a one-click iso-surface reach the server and the frame', async () => {
+  const page = shared;
+  const plain = await pixels(page);
+  const lit = await afterStill(page, () => page.check('#shading'));
+  assert.deepEqual(Object.keys((await held(page)).render.shading).sort(), ['ambient', 'diffuse', 'shininess', 'specular']);
+  assert.ok(meanAbsDiff(plain, lit, { foreground: true }) > 2 * SAME, 'lighting changed the frame');
+  const bar = await afterStill(page, () => page.check('#ov-scale-bar'));
+  assert.equal((await held(page)).image.scale_bar, true);
+  assert.ok(meanAbsDiff(lit, bar) > 0, 'the scale bar is drawn');
+  await page.locator('summary', { hasText: 'Clipping' }).click();
+  await afterStill(page, () => page.check('#clip-on'));
+  const box = await page.evaluate(() => window.ivie.box);
+  const clipped = await afterStill(page, async () => {
+    await page.locator('#clip-x-max').fill(String(box.hi[0] / 2));
+    await page.dispatchEvent('#clip-x-max', 'change');
+  });
+  await page.screenshot({ path: path.join(shots, '01c-lit-clipped.png') });
+  const heldBox = (await held(page)).clip.box;
+  assert.ok(Math.abs(heldBox[1][0] - box.hi[0] / 2) < box.hi[0] / 50, `clip box ${JSON.stringify(heldBox)}`);
+  // Half the box clipped away: the picture changes far beyond JPEG noise and keeps structure.
+  const cut = meanAbsDiff(bar, clipped, { foreground: true });
+  assert.ok(cut > 4 * SAME && clipped.differ > 0.02, `clipping changed the frame by ${cut.toFixed(2)} levels`);
+  await afterStill(page, () => page.uncheck('#clip-on'));
+  assert.equal((await held(page)).clip.box, null);
+  // The boundary histogram's first proposal as a surface, one click.
+  await page.locator('summary', { hasText: 'Boundaries' }).click();
+  await page.click('#bh-refresh');
+  await page.locator('#iso-buttons button').first().waitFor({ timeout: 30000 });
+  const iso = await afterStill(page, () => page.locator('#iso-buttons button').first().click());
+  await page.screenshot({ path: path.join(shots, '01d-isosurface.png') });
+  const r = (await held(page)).render;
+  assert.equal(r.mode, 'isosurface');
+  assert.equal(r.iso.length, 1);
+  assert.ok(iso.differ > 0.02, `the surface covers only ${(iso.differ * 100).toFixed(2)}% of the view`);
+  // Back to the plain composite, then channel 0 alone for the transfer-function tests below.
+  await afterStill(page, async () => {
+    await page.selectOption('#mode-select', 'composite');
+    await page.uncheck('#shading');
+    await page.uncheck('#ov-scale-bar');
+    await page.selectOption('#channel-select', '0');
+  });
+  assert.deepEqual((await held(page)).channels, [], 'one channel: no composite');
+  assert.ok(await page.isVisible('#tf-panel'), 'the transfer editor is back');
+  assert.deepEqual(page.errors, []);
+});
+
+test('the slice views show XY, XZ and YZ; a click in one moves the other two planes', async () => {
+  const page = shared;
+  await page.waitForFunction(() => [...document.querySelectorAll('.slice-view img')].every((i) => i.complete && i.naturalWidth > 0));
+  await page.evaluate(() => window.ivie.settled());
+  const srcs = () => page.locator('.slice-view img').evaluateAll((is) => is.map((i) => i.src));
+  const before = await srcs();
+  const cursor0 = await page.evaluate(() => window.ivie.slices.cursor);
+  const dims = await page.evaluate(() => window.ivie.slices.dims);
+  // A click at a quarter of the XY view's width and height: x = nx/4, y = 3 ny/4 (+y is up).
+  const box = await page.locator('.slice-view[data-axis="z"] img').boundingBox();
+  await page.mouse.click(box.x + box.width / 4, box.y + box.height / 4);
+  await page.evaluate(() => window.ivie.slices.pending);
+  const cursor = await page.evaluate(() => window.ivie.slices.cursor);
+  // One voxel of slack each way: the click lands inside a voxel cell near the quarter mark.
+  assert.ok(Math.abs(cursor[0] - dims[0] / 4) <= 1 && Math.abs(cursor[1] - (3 * dims[1]) / 4) <= 1, `cursor ${cursor}`);
+  assert.equal(cursor[2], cursor0[2], 'the XY plane itself stays');
+  const after = await srcs();
+  assert.equal(after[0], before[0], 'XY not fetched again');
+  assert.ok(after[1] !== before[1] && after[2] !== before[2], 'XZ and YZ moved to the new cursor');
+  await page.locator('#slice-views').screenshot({ path: path.join(shots, '01e-slices.png') });
+  assert.deepEqual(page.errors, []);
+});
+
 test('a drag asks for motion frames, at most two in flight, then a still frame', async () => {
   const page = shared;
   let inFlight = 0;

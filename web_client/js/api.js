@@ -72,6 +72,10 @@ export const histogram = (id) => json('GET', `${session(id)}/histogram`);
 // GET .../boundary-histogram: boundary voxels' histogram and the iso-values found.
 export const boundaryHistogram = (id) => json('GET', `${session(id)}/boundary-histogram`);
 
+// GET .../slice?axis=x|y|z&index=N&width=W: one classified voxel plane (PNG).
+export const slice = (id, axis, index, width) =>
+  call('GET', `${session(id)}/slice?${new URLSearchParams({ axis, index: String(index), width: String(width) })}`);
+
 // The numbers a frame carries in its headers (NaN where the server leaves one out).
 function frameInfo(res, blob, started) {
   const num = (h) => {

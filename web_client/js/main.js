@@ -3,8 +3,10 @@
 // in js/.
 import * as api from './api.js';
 import { showBoundary } from './boundary.js';
+import { SliceViews } from './slices.js';
 import * as cam from './camera.js';
 import { ChainEditor, OPERATORS } from './chain.js';
+import { ChannelsPanel, windowMap } from './channels.js';
 import { percentile, PRESETS, presetOf, ramp, recolor } from './colormaps.js';
 import { clearErrors, clearField, clearGlobalError, plainReason, showError, showMessage } from './errors.js';
 import { FrameScheduler } from './frames.js';
@@ -35,6 +37,8 @@ const app = {
   pendingAutoContrast: false, // the next histogram sets an auto-contrast ramp (new volume)
   pendingRescale: false,      // the next histogram rescales the colour map (the chain changed)
   histogramKey: '',           // the volume and chain of the last histogram asked for
+  serverChannels: false,      // the next create or volume switch takes the server's default channels
+  lastChannels: null,         // the composite's channels while one channel is shown alone
 };
 window.ivie = app;
 
@@ -43,8 +47,31 @@ const volumeEntry = (path) => app.volumes.find((v) => (v.path ?? v.name) === pat
 
 function updateBox() {
   const v = volumeEntry(app.scene.volume.path);
-  if (v && v.dims) app.box = cam.volumeBox(v.dims, v.spacing || [1, 1, 1]);
+  if (v && v.dims) {
+    app.box = cam.volumeBox(v.dims, v.spacing || [1, 1, 1]);
+    slices.setVolume(v.dims);
+  }
 }
+
+const slices = new SliceViews($('slice-views'), {
+  fetchSlice: async (axis, index, width) => (await api.slice(app.sessionId, axis, index, width)).blob(),
+  onError: (err) => showError(err),
+});
+
+let sliceTimer = 0;
+// The slice views follow what they show (volume, colour maps, chains), not the camera; asked
+// once edits rest, after the still frame, so they never delay the 3-D view.
+function refreshSlicesSoon() {
+  clearTimeout(sliceTimer);
+  const s = app.scheduler.accepted;
+  const key = JSON.stringify([s.volume, s.channels, s.transfer]);
+  sliceTimer = setTimeout(() => (app.work = Promise.all([app.work, slices.refresh(key)])), 100);
+}
+
+// The volume's channel count (1 when the listing does not say).
+const channelCount = () => volumeEntry(app.scene.volume.path)?.channels || 1;
+// True when the scene shows its volume's channels as a colour composite (scene `channels`).
+const composite = () => (app.scene.channels || []).length > 0;
 
 // The default view of the current volume as an explicit camera (the arcball needs one).
 function homeCamera() {
@@ -92,7 +119,7 @@ function readNumber(input, field, spec) {
 // What undo restores: the scene without the image size (that follows the window).
 function undoState() {
   const { image, ...rest } = clone(app.scene);
-  return { ...rest, image: { quality: image.quality } };
+  return { ...rest, image: { quality: image.quality, scale_bar: !!image.scale_bar, axes: !!image.axes, box: !!image.box } };
 }
 
 let recordTimer = 0;
@@ -113,7 +140,7 @@ function updateUndoButtons() {
 function restore(state) {
   if (!state) return;
   clearTimeout(recordTimer);
-  app.scene = { ...state, image: { ...app.scene.image, quality: state.image.quality } };
+  app.scene = { ...state, image: { ...app.scene.image, ...state.image } };
   app.pendingAutoContrast = false;
   app.pendingRescale = false;
   updateBox();
@@ -130,7 +157,7 @@ const redo = () => restore(app.history.redo());
 // What the histogram depends on, as the server holds it.
 function histogramKey() {
   const s = app.scheduler ? app.scheduler.accepted : app.scene;
-  return JSON.stringify([s.volume, s.transfer?.chain || []]);
+  return JSON.stringify([s.volume, s.transfer?.chain || [], (s.channels || []).map((c) => c.chain || [])]);
 }
 
 async function refreshHistogram() {
@@ -159,8 +186,9 @@ async function refreshBoundary() {
   $('bh-status').textContent = 'detecting…';
   try {
     const answer = await api.boundaryHistogram(app.sessionId);
+    // One click: that value as a lit surface (the contract's default light when shading is off).
     const isos = showBoundary($('bh-canvas'), $('iso-buttons'), answer, (v) => {
-      setRender({ mode: 'iso', iso: { ...(app.scene.render.iso || {}), values: [v] } });
+      setRender({ mode: 'isosurface', iso: surfaces([v]) });
       syncControls();
     });
     $('bh-status').textContent = isos.length ? `${isos.length} iso-value${isos.length > 1 ? 's' : ''} found` : 'no boundary found';
@@ -169,6 +197,9 @@ async function refreshBoundary() {
     showError(err);
   }
 }
+
+// Iso-surfaces at `values` in a warm light colour, opaque (CONTRACT render.iso).
+const surfaces = (values) => values.map((value) => ({ value, color: [1, 0.85, 0.7], opacity: 1 }));
 
 // The data range for parameter sliders: the histogram's, else the type's.
 function dataRange() {
@@ -237,6 +268,81 @@ const chain = new ChainEditor($('chain-list'), {
   },
   range: dataRange,
 });
+
+const channelsPanel = new ChannelsPanel($('channel-list'), {
+  onChange: (channels) => change({ channels: clone(channels) }),
+  onError: (field, message) => showMessage(field, message, '', { local: true }),
+  onClear: clearField,
+});
+
+// The composite's channels for a volume that shows one channel now: the ones shown before, else
+// each channel in its listed colour over the data range.
+function compositeChannels() {
+  if (app.lastChannels && app.lastChannels.length === channelCount()) return clone(app.lastChannels);
+  const colors = volumeEntry(app.scene.volume.path)?.channel_colors || [];
+  const [lo, hi] = dataRange();
+  return Array.from({ length: channelCount() }, (_, i) => ({
+    channel: i, visible: true, colormap: windowMap({ color: colors[i] || [1, 1, 1], lo, hi, opacity: 0.3 }) }));
+}
+
+// Switches between the composite ('all') and one channel alone with the transfer-function editor.
+function selectChannel(which) {
+  if (which === 'all') {
+    change({ channels: compositeChannels() });
+  } else {
+    if (composite()) app.lastChannels = clone(app.scene.channels);
+    app.pendingAutoContrast = true;
+    change({ channels: [], volume: { ...app.scene.volume, channel: Number(which) }, transfer: app.scene.transfer }, { frame: false });
+  }
+  syncControls();
+}
+
+const SHADING = { ambient: 0.3, diffuse: 0.7, specular: 0.2, shininess: 16 }; // the contract's example light
+
+// The shading the light sliders describe, or null when lighting is off.
+function shadingOfControls() {
+  if (!$('shading').checked) return null;
+  const v = (id) => Number($(id).value);
+  return { ...SHADING, ...(app.scene.render.shading || {}), ambient: v('sh-ambient'), diffuse: v('sh-diffuse'), specular: v('sh-specular') };
+}
+
+// The six clip sliders (x, y, z min and max in world units over the volume's box).
+function fillClip() {
+  const root = $('clip-sliders');
+  const box = app.scene.clip?.box || [app.box.lo, app.box.hi];
+  root.replaceChildren();
+  for (const [k, axis] of ['x', 'y', 'z'].entries()) {
+    for (const [end, word] of [[0, 'min'], [1, 'max']]) {
+      const lo = app.box.lo[k];
+      const hi = app.box.hi[k];
+      const input = Object.assign(document.createElement('input'), {
+        type: 'range', id: `clip-${axis}-${word}`, min: String(lo), max: String(hi), step: String((hi - lo) / 100 || 1),
+        value: String(box[end][k]), disabled: !$('clip-on').checked });
+      input.setAttribute('aria-label', `Clip ${axis} ${word}`);
+      input.addEventListener('change', sendClip);
+      const label = Object.assign(document.createElement('label'), { htmlFor: input.id, textContent: `${axis} ${word}` });
+      const row = document.createElement('div');
+      row.className = 'row';
+      row.append(label, input);
+      root.append(row);
+    }
+  }
+  $('clip-range').textContent = `box ${app.box.hi.map((x) => show(x)).join(' × ')}`;
+}
+
+// Sends the clip box of the sliders (a slider pushed past its partner moves the partner along).
+function sendClip() {
+  if (!$('clip-on').checked) return change({ clip: { ...(app.scene.clip || {}), box: null } });
+  const lo = [];
+  const hi = [];
+  for (const [k, axis] of ['x', 'y', 'z'].entries()) {
+    const a = Number($(`clip-${axis}-min`).value);
+    const b = Number($(`clip-${axis}-max`).value);
+    lo[k] = Math.min(a, b);
+    hi[k] = Math.max(a, b);
+  }
+  change({ clip: { ...(app.scene.clip || {}), box: [lo, hi] } });
+}
 
 // A slider and its number field as one control; commit(value) when settled with a value that
 // passes `spec` (checkNumber), else the reason is shown beside it and nothing is sent.
@@ -312,15 +418,29 @@ function syncControls() {
       Object.assign(document.createElement('dd'), { textContent: val }));
   }
   const channels = (v && v.channels) || 1;
-  $('channel-select').replaceChildren(...Array.from({ length: channels }, (_, i) => new Option(`channel ${i}`, String(i))));
-  $('channel-select').value = String(s.volume.channel ?? 0);
+  const all = channels > 1 ? [new Option('all (colour composite)', 'all')] : [];
+  $('channel-select').replaceChildren(...all, ...Array.from({ length: channels }, (_, i) => new Option(`channel ${i}`, String(i))));
+  $('channel-select').value = composite() ? 'all' : String(s.volume.channel ?? 0);
+  $('channels-panel').hidden = !composite();
+  $('tf-panel').hidden = $('chain-panel').hidden = composite();
+  channelsPanel.set(s.channels);
+  const shading = s.render.shading;
+  $('shading').checked = !!shading;
+  $('shading-params').disabled = !shading;
+  for (const k of ['ambient', 'diffuse', 'specular']) $(`sh-${k}`).value = String((shading || SHADING)[k]);
+  $('ov-scale-bar').checked = !!s.image.scale_bar;
+  $('ov-axes').checked = !!s.image.axes;
+  $('ov-box').checked = !!s.image.box;
+  $('clip-on').checked = !!s.clip?.box;
+  fillClip();
   $('volume-title').textContent = s.volume.path;
   fillMethods();
   $('method-select').value = s.render.method;
   $('method-about').textContent = methodWords(s.render.method)[1];
   $('mode-select').value = s.render.mode;
   $('mode-about').textContent = MODE_ABOUT[s.render.mode] || '';
-  $('iso-values').value = (s.render.iso?.values || []).join(', ');
+  const iso = s.render.iso;
+  $('iso-values').value = (Array.isArray(iso) ? iso.map((x) => x.value) : iso?.values || []).join(', ');
   $('projection-select').value = s.camera.projection || 'perspective';
   const persp = (s.camera.projection || 'perspective') === 'perspective';
   $('fov').value = $('fov-num').value = Math.round(s.camera.fov_y_deg ?? 30);
@@ -337,11 +457,29 @@ function syncControls() {
 }
 
 // Switches to another volume: the view resets and auto-contrast follows its first histogram.
+// A volume of several channels opens as the server's default composite (its answer is read back).
 function selectVolume(path) {
-  app.scene.volume = { path, channel: 0 };
+  const many = (volumeEntry(path)?.channels || 1) > 1;
+  app.scene.volume = many ? { path } : { path, channel: 0 };
+  app.scene.channels = [];
+  app.lastChannels = null;
+  app.scene.clip = { ...(app.scene.clip || {}), box: null };
   updateBox();
-  app.pendingAutoContrast = true;
-  change({ volume: app.scene.volume, camera: cam.rounded(homeCamera()) }, { frame: false });
+  app.pendingAutoContrast = !many;
+  app.serverChannels = many;
+  const camera = cam.rounded(homeCamera());
+  change(many ? { volume: app.scene.volume, camera, clip: app.scene.clip }
+    : { volume: app.scene.volume, camera, channels: [], clip: app.scene.clip }, { frame: false });
+  syncControls();
+}
+
+// Takes the channels the server chose (a new session or volume) into the scene and the panel.
+async function adoptServerChannels() {
+  app.serverChannels = false;
+  const held = await api.getSession(app.sessionId);
+  app.scene.channels = held.channels || [];
+  app.scheduler.accepted.channels = clone(app.scene.channels);
+  app.scheduler.rendered.channels = clone(app.scene.channels);
   syncControls();
 }
 
@@ -392,9 +530,19 @@ function toggleHelp(show = $('help').hidden) {
 
 function wirePanels() {
   $('volume-select').addEventListener('change', () => selectVolume($('volume-select').value));
-  $('channel-select').addEventListener('change', () => {
-    app.pendingAutoContrast = true;
-    change({ volume: { ...app.scene.volume, channel: Number($('channel-select').value) } }, { frame: false });
+  $('channel-select').addEventListener('change', () => selectChannel($('channel-select').value));
+  const sendShading = () => {
+    setRender({ shading: shadingOfControls() });
+    $('shading-params').disabled = !$('shading').checked;
+  };
+  $('shading').addEventListener('change', sendShading);
+  for (const k of ['ambient', 'diffuse', 'specular']) $(`sh-${k}`).addEventListener('change', sendShading);
+  for (const [id, key] of [['ov-scale-bar', 'scale_bar'], ['ov-axes', 'axes'], ['ov-box', 'box']]) {
+    $(id).addEventListener('change', () => change({ image: { ...app.scene.image, [key]: $(id).checked } }));
+  }
+  $('clip-on').addEventListener('change', () => {
+    fillClip();
+    sendClip();
   });
   $('upload-open').addEventListener('click', () => $('upload-input').click());
   $('upload-input').addEventListener('change', () => {
@@ -414,7 +562,9 @@ function wirePanels() {
     const r = checkList($('iso-values').value, { label: 'An iso value' });
     if (r.error) return showMessage('render.iso', r.error, '', { local: true });
     clearField('render.iso');
-    setRender({ iso: { ...(app.scene.render.iso || {}), values: r.value } });
+    // In iso-surface mode the values are surfaces; otherwise the iso band's values.
+    const band = Array.isArray(app.scene.render.iso) ? {} : app.scene.render.iso || {};
+    setRender({ iso: app.scene.render.mode === 'isosurface' ? surfaces(r.value) : { ...band, values: r.value } });
   });
   $('projection-select').addEventListener('change', () => {
     setCamera(cam.withProjection(cam.explicitCamera(app.box, app.scene.camera), $('projection-select').value));
@@ -608,6 +758,10 @@ async function movie() {
 
 async function onPatched(patch) {
   clearErrors(Object.keys(patch));
+  if (app.serverChannels && patch.volume) {
+    await adoptServerChannels();
+    app.histogramKey = '';
+  }
   recordSoon();
   // A new histogram only when the server's volume or chain changed (not for colour-map edits).
   const moved = histogramKey() !== app.histogramKey;
@@ -636,13 +790,16 @@ async function onPatched(patch) {
 }
 
 async function openSession() {
-  app.sessionId = await api.createSession(app.scene);
+  // The server's default channels: a scene without its own transfer, channels or channel.
+  const { transfer, channels, ...bare } = clone(app.scene);
+  app.sessionId = await api.createSession(app.serverChannels ? { ...bare, volume: { path: bare.volume.path } } : app.scene);
   app.scheduler = new FrameScheduler({
     sessionId: app.sessionId,
     accepted: app.scene,
     onFrame: (f, motion) => {
       app.lastFrame = f;
       viewer.show(f, motion);
+      if (!motion) refreshSlicesSoon();
       clearGlobalError();
       setConnection('ok', 'connected');
     },
@@ -668,6 +825,7 @@ async function openSession() {
       app.work = onPatched(patch);
     },
   });
+  if (app.serverChannels) await adoptServerChannels();
   // Without a link, the default grey ramp over 0..255 rarely suits the data: the first frame
   // waits for the histogram and uses auto-contrast instead.
   if (app.pendingAutoContrast) {
@@ -734,6 +892,11 @@ async function start() {
       app.scene = linked;
       app.pendingAutoContrast = false;
     }
+    // Several channels and no link: the server's composite, not a grey ramp over channel 0.
+    if (!linked && (volumeEntry(app.scene.volume.path)?.channels || 1) > 1) {
+      app.serverChannels = true;
+      app.pendingAutoContrast = false;
+    }
   } catch (err) {
     showError(err);
   }
@@ -768,6 +931,7 @@ async function start() {
 }
 
 app.viewer = viewer;
+app.slices = slices;
 app.tf = tf;
 app.chain = chain;
 start();

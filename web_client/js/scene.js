@@ -2,7 +2,7 @@
 // (#scene=<base64url JSON>). Depends on: nothing.
 
 // The parts of a scene that a link carries: the image size belongs to the window that opens it.
-const LINK_KEYS = ['volume', 'camera', 'transfer', 'render'];
+const LINK_KEYS = ['volume', 'camera', 'transfer', 'render', 'channels', 'clip'];
 
 // The contract's example scene on the demo volume with a grey ramp, drawn by the method the
 // server finds fastest at good accuracy (`auto`). Zoom 1.6 rather than 1:
@@ -61,7 +61,7 @@ export const clone = (x) => JSON.parse(JSON.stringify(x));
 export function withDefaults(part) {
   const s = defaultScene();
   for (const [k, v] of Object.entries(part || {})) {
-    s[k] = k === 'camera' ? v : { ...s[k], ...v };
+    s[k] = k === 'camera' || Array.isArray(v) ? v : { ...s[k], ...v };
   }
   return s;
 }
