@@ -324,6 +324,17 @@ test('lighting, scale bar, clip box and a one-click iso-surface reach the server
   assert.equal(r.mode, 'isosurface');
   assert.equal(r.iso.length, 1);
   assert.ok(iso.differ > 0.02, `the surface covers only ${(iso.differ * 100).toFixed(2)}% of the view`);
+  // Shift-click adds a second proposal: two surfaces, the outer one translucent.
+  if ((await page.locator('#iso-buttons button').count()) > 1) {
+    await afterStill(page, () => page.locator('#iso-buttons button').nth(1).click({ modifiers: ['Shift'] }));
+    await page.screenshot({ path: path.join(shots, '01d-isosurfaces-two.png') });
+    const two = (await held(page)).render.iso;
+    assert.equal(two.length, 2, JSON.stringify(two));
+    // The higher value opaque, the lower (outer) one translucent; the first keeps its colour.
+    const [lo, hi] = two[0].value < two[1].value ? [two[0], two[1]] : [two[1], two[0]];
+    assert.deepEqual([lo.opacity, hi.opacity], [0.35, 1]);
+    assert.deepEqual(two[0].color, r.iso[0].color, 'the first surface keeps its colour');
+  }
   // Back to the plain composite, then channel 0 alone for the transfer-function tests below.
   await afterStill(page, async () => {
     await page.selectOption('#mode-select', 'composite');

@@ -8,7 +8,8 @@ export function isoValuesOf(answer) {
   return v.map((x) => (typeof x === 'object' ? x.value : x)).filter(Number.isFinite);
 }
 
-// Draws the boundary histogram and its iso-values; onPick(value) runs when one is chosen.
+// Draws the boundary histogram and its iso-values; onPick(value, add) runs when one is chosen
+// (add: shift-click, to add the value to the surfaces shown).
 export function showBoundary(canvas, buttons, answer, onPick) {
   const hist = readHistogram(answer.histogram ?? answer);
   const isos = isoValuesOf(answer);
@@ -29,8 +30,8 @@ export function showBoundary(canvas, buttons, answer, onPick) {
     const b = document.createElement('button');
     b.type = 'button';
     b.textContent = `iso ${+v.toPrecision(4)}`;
-    b.title = `Render the iso layer at ${v}`;
-    b.addEventListener('click', () => onPick(v));
+    b.title = `Show the surface at ${v} (shift-click: add it to the surfaces shown)`;
+    b.addEventListener('click', (e) => onPick(v, e.shiftKey));
     return b;
   }));
   return isos;

@@ -187,8 +187,10 @@ async function refreshBoundary() {
   try {
     const answer = await api.boundaryHistogram(app.sessionId);
     // One click: that value as a lit surface (the contract's default light when shading is off).
-    const isos = showBoundary($('bh-canvas'), $('iso-buttons'), answer, (v) => {
-      setRender({ mode: 'isosurface', iso: surfaces([v]) });
+    const isos = showBoundary($('bh-canvas'), $('iso-buttons'), answer, (v, add) => {
+      const iso = app.scene.render.iso;
+      const shown = add && app.scene.render.mode === 'isosurface' && Array.isArray(iso) ? iso.map((x) => x.value) : [];
+      setRender({ mode: 'isosurface', iso: surfaces([...new Set([...shown, v])]) });
       syncControls();
     });
     $('bh-status').textContent = isos.length ? `${isos.length} iso-value${isos.length > 1 ? 's' : ''} found` : 'no boundary found';
@@ -198,8 +200,15 @@ async function refreshBoundary() {
   }
 }
 
-// Iso-surfaces at `values` in a warm light colour, opaque (CONTRACT render.iso).
-const surfaces = (values) => values.map((value) => ({ value, color: [1, 0.85, 0.7], opacity: 1 }));
+// Iso-surfaces at `values` (CONTRACT render.iso), each in its own colour (in the order they were
+// chosen, so adding one keeps the others' colours); one is opaque; of several, the highest value
+// (the innermost of a bright specimen) is opaque and the outer ones translucent, so that they do
+// not hide it.
+const ISO_COLORS = [[1, 0.85, 0.7], [0.45, 0.8, 1], [0.6, 1, 0.55], [1, 0.55, 0.9]];
+function surfaces(values) {
+  const top = Math.max(...values);
+  return values.map((value, i) => ({ value, color: ISO_COLORS[i % ISO_COLORS.length], opacity: value === top ? 1 : 0.35 }));
+}
 
 // The data range for parameter sliders: the histogram's, else the type's.
 function dataRange() {
@@ -392,7 +401,10 @@ function fillMethods() {
 const MODE_ABOUT = {
   composite: '',
   mip: 'The brightest value along each ray; its brightness follows the opacity curve: raise the curve’s right end for a brighter picture.',
-  iso: 'Surfaces where the data crosses the iso values.',
+  minip: 'The darkest value along each ray (per channel, channels added).',
+  average: 'The mean value along each ray inside the box (per channel, channels added).',
+  isosurface: 'Lit surfaces where the data crosses the iso values, at the exact crossing.',
+  iso: 'A band of voxels around the iso values.',
   boundary: 'Only voxels at boundaries between materials.',
 };
 
@@ -414,6 +426,8 @@ function syncControls() {
     const unit = v.unit ? ` ${v.unit}` : '';
     const rows = [['dims', (v.dims || []).join(' × ')], ['spacing', (v.spacing || []).map((x) => +x.toPrecision(4)).join(' × ') + unit],
       ['type', v.type ?? '?'], ['channels', String(v.channels ?? 1)]];
+    // What the loader assumed or converted (guessed spacing, types, NaNs): worth reading.
+    if (v.notes?.length) rows.push(['notes', v.notes.join('; ')]);
     for (const [k, val] of rows) info.append(Object.assign(document.createElement('dt'), { textContent: k }),
       Object.assign(document.createElement('dd'), { textContent: val }));
   }
@@ -555,8 +569,16 @@ function wirePanels() {
     setRender({ method: $('method-select').value });
   });
   $('mode-select').addEventListener('change', () => {
-    $('mode-about').textContent = MODE_ABOUT[$('mode-select').value] || '';
-    setRender({ mode: $('mode-select').value });
+    const mode = $('mode-select').value;
+    $('mode-about').textContent = MODE_ABOUT[mode] || '';
+    const iso = app.scene.render.iso;
+    if (mode !== 'isosurface' || Array.isArray(iso)) return setRender({ mode });
+    // Iso-surfaces need values: the field's, else the middle of the histogram's bulk.
+    const typed = iso?.values?.length ? iso.values : null;
+    const h = app.histogram;
+    const mid = h ? +((percentile(h, 0.01) + percentile(h, 0.995)) / 2).toPrecision(4) : dataRange()[1] / 2;
+    setRender({ mode, iso: surfaces(typed || [mid]) });
+    syncControls();
   });
   $('iso-values').addEventListener('change', () => {
     const r = checkList($('iso-values').value, { label: 'An iso value' });
