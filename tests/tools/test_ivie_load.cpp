@@ -249,6 +249,9 @@ TEST_F(IvieLoad, SaysWhenNoServerAnswers) {
     test::FakeStats stats;
     test::Running server({}, test::fake_services(stats));
     port = server.port();
+    // Served once before it stops: httplib's stop() is lost if it comes before the listen
+    // loop has started (the join would then wait for ever).
+    ASSERT_TRUE(server.client().Get("/healthz"));
   }
   const Outcome r = run("--url " + url(port) + " --duration 1");
   EXPECT_EQ(r.code, 2);
