@@ -69,8 +69,10 @@ export function deleteSession(id) {
 }
 // GET .../histogram of the filtered volume.
 export const histogram = (id) => json('GET', `${session(id)}/histogram`);
-// GET .../boundary-histogram: boundary voxels' histogram and the iso-values found.
-export const boundaryHistogram = (id) => json('GET', `${session(id)}/boundary-histogram`);
+// GET .../boundary-histogram: boundary voxels' histogram and the iso-values found; `channel`:
+// that entry of the scene's `channels` (omitted: the server's default, entry 0).
+export const boundaryHistogram = (id, channel) =>
+  json('GET', `${session(id)}/boundary-histogram${channel === undefined ? '' : `?channel=${channel}`}`);
 
 // GET .../slice?axis=x|y|z&index=N&width=W: one classified voxel plane (PNG).
 export const slice = (id, axis, index, width) =>

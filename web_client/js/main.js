@@ -185,7 +185,9 @@ async function refreshHistogram() {
 async function refreshBoundary() {
   $('bh-status').textContent = 'detecting…';
   try {
-    const answer = await api.boundaryHistogram(app.sessionId);
+    // In a composite, the boundaries of the first visible channel.
+    const entry = composite() ? Math.max(0, app.scene.channels.findIndex((c) => c.visible !== false)) : undefined;
+    const answer = await api.boundaryHistogram(app.sessionId, entry);
     // One click: that value as a lit surface (the contract's default light when shading is off).
     const isos = showBoundary($('bh-canvas'), $('iso-buttons'), answer, (v, add) => {
       const iso = app.scene.render.iso;
@@ -193,7 +195,8 @@ async function refreshBoundary() {
       setRender({ mode: 'isosurface', iso: surfaces([...new Set([...shown, v])]) });
       syncControls();
     });
-    $('bh-status').textContent = isos.length ? `${isos.length} iso-value${isos.length > 1 ? 's' : ''} found` : 'no boundary found';
+    const of = entry === undefined ? '' : ` in channel ${app.scene.channels[entry].channel ?? entry}`;
+    $('bh-status').textContent = (isos.length ? `${isos.length} iso-value${isos.length > 1 ? 's' : ''} found` : 'no boundary found') + of;
   } catch (err) {
     $('bh-status').textContent = '';
     showError(err);
@@ -328,11 +331,13 @@ function fillClip() {
         type: 'range', id: `clip-${axis}-${word}`, min: String(lo), max: String(hi), step: String((hi - lo) / 100 || 1),
         value: String(box[end][k]), disabled: !$('clip-on').checked });
       input.setAttribute('aria-label', `Clip ${axis} ${word}`);
+      const shown = Object.assign(document.createElement('span'), { className: 'muted small', textContent: show(Number(input.value)) });
+      input.addEventListener('input', () => (shown.textContent = show(Number(input.value))));
       input.addEventListener('change', sendClip);
       const label = Object.assign(document.createElement('label'), { htmlFor: input.id, textContent: `${axis} ${word}` });
       const row = document.createElement('div');
       row.className = 'row';
-      row.append(label, input);
+      row.append(label, input, shown);
       root.append(row);
     }
   }
