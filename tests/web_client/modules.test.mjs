@@ -19,6 +19,8 @@ const { checkNumber, checkList } = await import(new URL('validate.js', js));
 const { plainReason, plainMessage, fieldLabel } = await import(new URL('errors.js', js));
 const { History } = await import(new URL('history.js', js));
 const { FrameScheduler, MAX_IN_FLIGHT } = await import(new URL('frames.js', js));
+const { windowOf, windowMap } = await import(new URL('channels.js', js));
+const { withDefaults } = await import(new URL('scene.js', js));
 
 const sub = (a, b) => a.map((x, i) => x - b[i]);
 const dot = (a, b) => a.reduce((s, x, i) => s + x * b[i], 0);
@@ -233,4 +235,17 @@ test(`scheduler: at most ${MAX_IN_FLIGHT} frame requests in flight, PATCHes in o
   assert.deepEqual(server.scene.camera, { i: 19 }, 'the newest change reached the server');
   assert.ok(server.patches.every((p, k) => k === 0 || p.camera.i > server.patches[k - 1].camera.i), 'PATCHes in order');
   assert.ok(shown > 0);
+});
+
+test('a channel window reads the server default map and writes a one-colour ramp; links keep channels', () => {
+  // The server's default map rises as a cube over the window (docs/api.md "Default channels").
+  const cubic = [[100, 1, 0, 1, 0], [300, 1, 0, 1, 0.0375], [500, 1, 0, 1, 0.3]];
+  const w = windowOf(cubic);
+  assert.deepEqual(w, { color: [1, 0, 1], lo: 100, hi: 500, opacity: 0.3 });
+  assert.deepEqual(windowMap({ ...w, hi: 400 }), [[100, 1, 0, 1, 0], [400, 1, 0, 1, 0.3]]);
+  // A link's channels stay an array (one level of defaults must not turn it into an object).
+  const channels = [{ channel: 0, colormap: cubic }];
+  const back = withDefaults(sceneFromHash(sceneToHash({ ...defaultScene(), channels, clip: { box: null } })));
+  assert.deepEqual(back.channels, channels);
+  assert.deepEqual(back.clip, { box: null });
 });
