@@ -16,7 +16,8 @@ namespace {
 template <class T>
 void fill(Field& f, const std::function<double(const glm::dvec3&)>& fn) {
   auto out = f.samples_mut<T>();
-  const auto [nx, ny, nz] = f.dims;
+  // Not a structured binding: clang 14 (the fuzz and ASan build) cannot capture one in a lambda.
+  const std::int64_t nx = f.dims[0], ny = f.dims[1], nz = f.dims[2];
   // Slabs of z in parallel: large synthetic volumes are made per test and per benchmark run.
   auto work = [&](std::int64_t k0, std::int64_t k1) {
     for (std::int64_t k = k0; k < k1; ++k)
