@@ -281,6 +281,7 @@ test('the two-channel demo opens as a green / magenta composite; channel edits s
   assert.ok(bodies.length > 0 && bodies.every((b) => Object.keys(b).join() === 'channels'), JSON.stringify(bodies));
   const map = (await held(page)).channels[1].colormap;
   assert.deepEqual(map.at(-1).slice(0, 4), [600, ...held0.channels[1].colormap.at(-1).slice(1, 4)], 'high end at 600, same colour');
+  assert.equal(map.length, held0.channels[1].colormap.length, 'the curve keeps its points (its shape)');
   assert.ok(hues(after).magenta > h.magenta, 'a narrower window: brighter fibres');
   // Channel 0 hidden: no green left.
   const hidden = await afterStill(page, () => page.uncheck('#channel-list li[data-channel="0"] input[type=checkbox]'));

@@ -19,7 +19,7 @@ const { checkNumber, checkList } = await import(new URL('validate.js', js));
 const { plainReason, plainMessage, fieldLabel } = await import(new URL('errors.js', js));
 const { History } = await import(new URL('history.js', js));
 const { FrameScheduler, MAX_IN_FLIGHT } = await import(new URL('frames.js', js));
-const { windowOf, windowMap } = await import(new URL('channels.js', js));
+const { rewindow, windowOf, windowMap } = await import(new URL('channels.js', js));
 const { withDefaults } = await import(new URL('scene.js', js));
 
 const sub = (a, b) => a.map((x, i) => x - b[i]);
@@ -243,6 +243,9 @@ test('a channel window reads the server default map and writes a one-colour ramp
   const w = windowOf(cubic);
   assert.deepEqual(w, { color: [1, 0, 1], lo: 100, hi: 500, opacity: 0.3 });
   assert.deepEqual(windowMap({ ...w, hi: 400 }), [[100, 1, 0, 1, 0], [400, 1, 0, 1, 0.3]]);
+  // A new window keeps the curve's shape (its middle point halfway, same opacity) and recolours.
+  assert.deepEqual(rewindow(cubic, { hi: 900, color: [0, 1, 0] }), [[100, 0, 1, 0, 0], [500, 0, 1, 0, 0.0375], [900, 0, 1, 0, 0.3]]);
+  assert.deepEqual(rewindow([[0, 1, 1, 1, 0], [10, 1, 1, 1, 0.5]], { lo: 2 }), [[2, 1, 1, 1, 0], [10, 1, 1, 1, 0.5]]);
   // A link's channels stay an array (one level of defaults must not turn it into an object).
   const channels = [{ channel: 0, colormap: cubic }];
   const back = withDefaults(sceneFromHash(sceneToHash({ ...defaultScene(), channels, clip: { box: null } })));

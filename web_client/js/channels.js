@@ -18,6 +18,18 @@ export function windowMap({ color, lo, hi, opacity }) {
   return [[lo, r, g, b, 0], [hi, r, g, b, opacity]];
 }
 
+// `colormap` moved onto the window `part` (lo, hi) and recoloured (color): its points keep their
+// place in the window and their opacities, so the server's default curve (a cube over the window)
+// keeps its shape instead of turning into a hazier straight ramp; a two-point map is the ramp.
+export function rewindow(colormap, part) {
+  const w = { ...windowOf(colormap), ...part };
+  const old = windowOf(colormap);
+  if (!(old.hi > old.lo)) return windowMap(w);
+  const k = (w.hi - w.lo) / (old.hi - old.lo);
+  const [r, g, b] = w.color;
+  return colormap.map(([v, , , , a]) => [+(w.lo + (v - old.lo) * k).toPrecision(7), r, g, b, a]);
+}
+
 export class ChannelsPanel {
   // list: the element that holds the rows; onChange(channels, field) runs after every edit that
   // passes its checks; onError(field, message) when one does not (nothing is sent then).
@@ -70,10 +82,10 @@ export class ChannelsPanel {
     return li;
   }
 
-  // Replaces part of channel i's window (its colour kept unless given) and sends the channels.
+  // Moves channel i's window or colour (the rest kept) and sends the channels.
   edit(i, part) {
     const c = this.channels[i];
-    c.colormap = windowMap({ ...windowOf(c.colormap), ...part });
+    c.colormap = rewindow(c.colormap, part);
     this.onChange(this.channels, `channels[${i}].colormap`);
   }
 }
