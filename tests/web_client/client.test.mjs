@@ -336,7 +336,9 @@ test('lighting, scale bar, clip box and a one-click iso-surface reach the server
     assert.deepEqual([lo.opacity, hi.opacity], [0.35, 1]);
     assert.deepEqual(two[0].color, r.iso[0].color, 'the first surface keeps its colour');
   }
-  // Back to the plain composite, then channel 0 alone for the transfer-function tests below.
+  // Back to the plain composite; channel 0 alone, the composite again (the same channels), then
+  // channel 0 alone for the transfer-function tests below.
+  const composite = (await held(page)).channels;
   await afterStill(page, async () => {
     await page.selectOption('#mode-select', 'composite');
     await page.uncheck('#shading');
@@ -345,6 +347,10 @@ test('lighting, scale bar, clip box and a one-click iso-surface reach the server
   });
   assert.deepEqual((await held(page)).channels, [], 'one channel: no composite');
   assert.ok(await page.isVisible('#tf-panel'), 'the transfer editor is back');
+  await afterStill(page, () => page.selectOption('#channel-select', 'all'));
+  assert.deepEqual((await held(page)).channels, composite, '"all" brings back the composite as it was');
+  await afterStill(page, () => page.selectOption('#channel-select', '0'));
+  assert.equal((await held(page)).volume.channel, 0);
   assert.deepEqual(page.errors, []);
 });
 
