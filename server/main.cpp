@@ -51,7 +51,10 @@ int main(int argc, char** argv) {
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
     ivie::http::Services services{
-        ivie::store::default_source(), ivie::methods::workspace_factory(),
+        ivie::store::default_source(),
+        ivie::methods::workspace_factory(
+            ivie::gl::Backend::automatic,
+            ivie::http::plan_memory(options).gl / static_cast<std::size_t>(options.render_threads)),
         ivie::pipeline::evaluator_runner(
             std::make_shared<ivie::filters::ChainEvaluator>(ivie::http::plan_memory(options).chain))};
     ivie::http::App app(options, std::move(services));

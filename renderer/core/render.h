@@ -153,6 +153,9 @@ class Renderer {
   // Bytes the renderer keeps between frames (textures, tables, targets; an estimate): counted in
   // the server's memory budget.
   virtual std::size_t resident_bytes() const { return 0; }
+  // Drops what it keeps between frames (least recently used first) until resident_bytes() is at
+  // most `max_bytes`, keeping what the last frame drew.
+  virtual void trim(std::size_t /*max_bytes*/) {}
 };
 
 }  // namespace ivie

@@ -3,6 +3,7 @@
 #include "renderer/gl/sample_binding.h"
 
 #include <string>
+#include <utility>
 
 #include "renderer/gl/volume_texture.h"
 
@@ -12,21 +13,38 @@ const Texture* FieldTextures::find(std::uint64_t id, bool gradient) {
   for (auto it = entries_.begin(); it != entries_.end(); ++it)
     if (it->id == id && it->gradient == gradient) {
       entries_.splice(entries_.begin(), entries_, it);
+      entries_.front().used = true;
       return &entries_.front().texture;
     }
   return nullptr;
 }
 
-const Texture& FieldTextures::insert(std::uint64_t id, bool gradient, Texture tex) {
+const Texture& FieldTextures::insert(std::uint64_t id, bool gradient, Texture tex,
+                                     std::size_t bytes) {
   ++uploads_;
-  entries_.push_front({id, gradient, std::move(tex)});
+  entries_.push_front({id, gradient, std::move(tex), bytes, true});
   while (static_cast<int>(entries_.size()) > capacity_) entries_.pop_back();
   return entries_.front().texture;
 }
 
+std::size_t FieldTextures::bytes() const {
+  std::size_t n = 0;
+  for (const Entry& e : entries_) n += e.bytes;
+  return n;
+}
+
+void FieldTextures::trim(std::size_t max_bytes) {
+  std::size_t keep = 0;
+  for (Entry& e : entries_) keep += std::exchange(e.used, false);
+  while (entries_.size() > keep && bytes() > max_bytes) entries_.pop_back();
+}
+
 const Texture& FieldTextures::get(const Api& gl, const Field& f, const char* field_name) {
   if (const Texture* t = find(f.id, false)) return *t;
-  return insert(f.id, false, upload_volume(gl, f, field_name));
+  // upload_volume(): R16 for 8- and 16-bit samples, R32F for float.
+  const std::size_t texel = f.type == SampleType::float32 ? 4 : 2;
+  return insert(f.id, false, upload_volume(gl, f, field_name),
+                static_cast<std::size_t>(f.voxel_count()) * texel);
 }
 
 const Texture& FieldTextures::gradient(const Api& gl, const Field& f) {
@@ -44,7 +62,7 @@ const Texture& FieldTextures::gradient(const Api& gl, const Field& f) {
                 static_cast<GLsizei>(f.dims[1]), static_cast<GLsizei>(f.dims[2]), 0, GL_RGB,
                 GL_FLOAT, texels.data());
   check_error(gl, "gl::FieldTextures::gradient()");
-  return insert(f.id, true, std::move(tex));
+  return insert(f.id, true, std::move(tex), static_cast<std::size_t>(f.voxel_count()) * 6);
 }
 
 int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Variant& variant,

@@ -29,15 +29,22 @@ class FieldTextures {
   void reserve(int capacity) { capacity_ = std::max(capacity_, capacity); }
   // 3-D textures uploaded since construction (fields and gradients).
   int uploads() const { return uploads_; }
+  // Bytes of the resident textures (texture memory: the process's own with llvmpipe).
+  std::size_t bytes() const;
+  // Drops least recently used textures until bytes() <= max_bytes, keeping those used since the
+  // last trim (what the last frame drew).
+  void trim(std::size_t max_bytes);
 
  private:
   struct Entry {
     std::uint64_t id;
     bool gradient;
     Texture texture;
+    std::size_t bytes;
+    bool used;  // since the last trim()
   };
   const Texture* find(std::uint64_t id, bool gradient);
-  const Texture& insert(std::uint64_t id, bool gradient, Texture tex);
+  const Texture& insert(std::uint64_t id, bool gradient, Texture tex, std::size_t bytes);
   int capacity_;
   std::list<Entry> entries_;  // most recently used first
   int uploads_ = 0;

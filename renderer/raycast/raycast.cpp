@@ -435,4 +435,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   return result;
 }
 
+std::size_t RaycastRenderer::resident_bytes() const { return s_->fields.bytes(); }
+
+void RaycastRenderer::trim(std::size_t max_bytes) { s_->fields.trim(max_bytes); }
+
 }  // namespace ivie

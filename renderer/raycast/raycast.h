@@ -45,6 +45,8 @@ class RaycastRenderer : public Renderer {
   std::string method() const override { return "raycast"; }
   // The GL renderer string of the context.
   std::string device() const override;
+  std::size_t resident_bytes() const override;
+  void trim(std::size_t max_bytes) override;
 
   // Counters of the last frame and since construction.
   const RaycastStats& stats() const;

@@ -33,6 +33,14 @@ class Grid {
     }
     if (lazy && lazy->voxels) {
       voxels_ = &lazy->voxels;
+    } else if (f.type == SampleType::float32 && f.nonfinite.pos_inf + f.nonfinite.neg_inf > 0) {
+      // The contract for any data (issue 10): +-Inf voxels are clamped to the finite range
+      // before interpolation, as every method uploads them (Inf * 0 would spread NaN).
+      const auto lo = static_cast<float>(f.range[0]), hi = static_cast<float>(f.range[1]);
+      copy_.assign(f.samples<float>().begin(), f.samples<float>().end());
+      for (float& v : copy_)
+        if (std::isinf(v)) v = v > 0 ? hi : lo;
+      data_ = copy_;
     } else if (f.type == SampleType::float32) {
       data_ = f.samples<float>();
     } else {

@@ -724,4 +724,8 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   return result;
 }
 
+std::size_t Slices2dRenderer::resident_bytes() const { return s_->stacks.bytes(); }
+
+void Slices2dRenderer::trim(std::size_t max_bytes) { s_->stacks.trim(max_bytes); }
+
 }  // namespace ivie

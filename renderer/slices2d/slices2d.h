@@ -44,6 +44,8 @@ class Slices2dRenderer : public Renderer {
   std::string method() const override { return "slices2d"; }
   // The GL_RENDERER string.
   std::string device() const override;
+  std::size_t resident_bytes() const override;
+  void trim(std::size_t max_bytes) override;
   const Slices2dStats& stats() const;
 
  private:

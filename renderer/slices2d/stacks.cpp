@@ -2,14 +2,14 @@
 // Depends on: renderer/gl, renderer/volume, renderer/core/errors.h.
 #include "renderer/slices2d/stacks.h"
 
-#include "renderer/gl/volume_texture.h"
-
 #include <algorithm>
 #include <cassert>
 #include <cstring>
 #include <string>
+#include <utility>
 
 #include "renderer/core/errors.h"
+#include "renderer/gl/volume_texture.h"
 #include "renderer/slices2d/plan.h"
 
 namespace ivie::slices2d {
@@ -138,9 +138,25 @@ const Stack& StackCache::get(const Field& field, int axis) {
   } else {
     entries_.splice(entries_.begin(), entries_, it);
   }
+  entries_.front().used = true;
   Stack& stack = entries_.front().stacks[static_cast<std::size_t>(axis)];
   if (!stack.texture) upload(stack, field, axis);
   return stack;
+}
+
+std::size_t StackCache::bytes() const {
+  std::size_t n = 0;
+  for (const Entry& e : entries_)
+    for (const Stack& s : e.stacks) n += s.bytes;
+  return n;
+}
+
+void StackCache::trim(std::size_t max_bytes) {
+  // The fields drawn since the last trim are the most recently used ones: they stay.
+  std::size_t keep = 0;
+  for (Entry& e : entries_) keep += std::exchange(e.used, false);
+  while (entries_.size() > std::max<std::size_t>(keep, 1) && bytes() > max_bytes)
+    entries_.pop_back();
 }
 
 void StackCache::upload(Stack& stack, const Field& field, int axis) {
@@ -179,6 +195,8 @@ void StackCache::upload(Stack& stack, const Field& field, int axis) {
   stack.tiles_u = tile_count(w), stack.tiles_v = tile_count(h);
   const auto tiles_per_layer = static_cast<std::size_t>(stack.tiles_u * stack.tiles_v);
   stack.tile_range.assign(tiles_per_layer * static_cast<std::size_t>(layers), {0.0f, 0.0f});
+  stack.bytes = static_cast<std::size_t>(w * h * layers) * sample_size(field.type) +
+                stack.tile_range.size() * sizeof(stack.tile_range[0]);
   const std::int64_t layer_bytes = w * h * static_cast<std::int64_t>(sample_size(field.type));
   const std::int64_t chunk =
       std::max<std::int64_t>(1, static_cast<std::int64_t>(kChunkBytes) / layer_bytes);

@@ -23,6 +23,7 @@ int tile_count(std::int64_t n);
 // One axis's stack of a field.
 struct Stack {
   gl::Texture texture;  // empty until uploaded
+  std::size_t bytes = 0;  // texels and tile ranges held
   int tiles_u = 0, tiles_v = 0;
   // Min and max sample of each tile of each layer, layer-major, then v, then u.
   std::vector<std::array<float, 2>> tile_range;
@@ -53,10 +54,16 @@ class StackCache {
   // Stacks uploaded since construction: one per (field, axis) the first time it is drawn.
   std::uint64_t uploads() const { return uploads_; }
   int resident() const { return static_cast<int>(entries_.size()); }
+  // Bytes of the resident stacks (texture memory: the process's own with llvmpipe).
+  std::size_t bytes() const;
+  // Drops least recently used fields' stacks until bytes() <= max_bytes, keeping those drawn
+  // since the last trim (at least the most recently used field's).
+  void trim(std::size_t max_bytes);
 
  private:
   struct Entry {
     std::uint64_t id = 0;
+    bool used = false;  // drawn since the last trim()
     std::array<Stack, 3> stacks;
   };
   void upload(Stack& stack, const Field& field, int axis);

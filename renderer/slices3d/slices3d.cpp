@@ -355,4 +355,8 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   return result;
 }
 
+std::size_t Slices3dRenderer::resident_bytes() const { return s_->fields.bytes(); }
+
+void Slices3dRenderer::trim(std::size_t max_bytes) { s_->fields.trim(max_bytes); }
+
 }  // namespace ivie

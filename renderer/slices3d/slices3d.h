@@ -36,6 +36,8 @@ class Slices3dRenderer : public Renderer {
   std::string method() const override { return "slices3d"; }
   // The GL renderer string of the context.
   std::string device() const override;
+  std::size_t resident_bytes() const override;
+  void trim(std::size_t max_bytes) override;
   // Counters since construction.
   const Slices3dStats& stats() const;
 

@@ -4,6 +4,7 @@
 
 #include <httplib.h>
 #include <malloc.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -312,6 +313,8 @@ void App::serve() {
 
 void App::stop() { http_->stop(); }
 
+bool App::serving() const { return http_->is_running(); }
+
 void App::janitor() {
   // Expiry granularity: a quarter of the TTL, at most one second.
   const auto period = std::clamp(options_.session_ttl / 4, std::chrono::milliseconds(10),
@@ -420,6 +423,12 @@ void App::routes() {
   // --max-body.
   svr.set_payload_max_length(std::max(options_.max_body_bytes, options_.upload_quota));
   svr.set_tcp_nodelay(true);
+  // SO_REUSEADDR only: the library's default also sets SO_REUSEPORT, with which a second server
+  // started on a port in use silently shares its connections instead of failing to bind.
+  svr.set_socket_options([](int sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   svr.set_keep_alive_max_count(1000);
 
   if (options_.instance_id.empty()) options_.instance_id = affinity::default_instance_id();

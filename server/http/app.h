@@ -88,6 +88,8 @@ class App {
   void stop();
 
   const Options& options() const { return options_; }
+  // True once serve() accepts connections (a stop() before that would be lost).
+  bool serving() const;
 
  private:
   void routes();

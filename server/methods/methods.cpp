@@ -14,7 +14,7 @@ namespace {
 
 class GlWorkspace : public pool::Workspace {
  public:
-  explicit GlWorkspace(gl::Backend backend) {
+  GlWorkspace(gl::Backend backend, std::size_t gl_budget) : gl_budget_(gl_budget) {
     try {
       context_.emplace(gl::Context::create(backend));
     } catch (const UserError& e) {
@@ -46,6 +46,12 @@ class GlWorkspace : public pool::Workspace {
     return {s.method, s.slice_factor};
   }
 
+  // Each renderer gets an equal part of the share; what the last frame drew always stays.
+  void trim() override {
+    if (gl_budget_ == 0 || renderers_.empty() || resident_bytes() <= gl_budget_) return;
+    for (auto& [name, r] : renderers_) r->trim(gl_budget_ / renderers_.size());
+  }
+
   std::size_t resident_bytes() const override {
     std::size_t n = 0;
     for (const auto& [name, r] : renderers_) n += r->resident_bytes();
@@ -57,6 +63,7 @@ class GlWorkspace : public pool::Workspace {
   }
 
  private:
+  std::size_t gl_budget_;  // bytes its renderers may keep; 0: no bound
   std::optional<gl::Context> context_;
   std::string gl_error_;
   std::map<std::string, std::unique_ptr<Renderer>> renderers_;
@@ -64,8 +71,8 @@ class GlWorkspace : public pool::Workspace {
 
 }  // namespace
 
-pool::WorkspaceFactory workspace_factory(gl::Backend backend) {
-  return [backend] { return std::make_unique<GlWorkspace>(backend); };
+pool::WorkspaceFactory workspace_factory(gl::Backend backend, std::size_t gl_budget) {
+  return [backend, gl_budget] { return std::make_unique<GlWorkspace>(backend, gl_budget); };
 }
 
 }  // namespace ivie::methods

@@ -2,6 +2,7 @@
 // (the methods are autoselect::make_renderer's, by protocol::known_methods() names).
 // Depends on: server/pool (Workspace), renderer/gl, renderer/autoselect.
 #pragma once
+#include <cstddef>
 #include <functional>
 #include <memory>
 #include <string>
@@ -13,7 +14,10 @@
 namespace ivie::methods {
 
 // A factory of workspaces that each create a GL context with `backend` on their thread (when
-// none can be made, GL methods answer a UserError "no_gl" and CPU methods still work).
-pool::WorkspaceFactory workspace_factory(gl::Backend backend = gl::Backend::automatic);
+// none can be made, GL methods answer a UserError "no_gl" and CPU methods still work) and keep
+// their renderers' textures within `gl_budget` bytes each (0: unbounded), beyond what the
+// last frame drew.
+pool::WorkspaceFactory workspace_factory(gl::Backend backend = gl::Backend::automatic,
+                                         std::size_t gl_budget = 0);
 
 }  // namespace ivie::methods

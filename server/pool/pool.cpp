@@ -80,6 +80,7 @@ void RenderPool::run(std::size_t index, WorkspaceFactory factory,
     } catch (...) {
       job->promise.set_exception(std::current_exception());
     }
+    ws->trim();
     const std::size_t resident = ws->resident_bytes();
     lock.lock();
     resident_[index] = resident;

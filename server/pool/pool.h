@@ -35,6 +35,9 @@ class Workspace {
   virtual std::pair<std::string, double> resolve_auto(bool motion);
   // Bytes its renderers keep between frames (an estimate).
   virtual std::size_t resident_bytes() const { return 0; }
+  // Brings what its renderers keep within the workspace's share of the memory budget (called
+  // after each job).
+  virtual void trim() {}
 };
 using WorkspaceFactory = std::function<std::unique_ptr<Workspace>()>;
 

@@ -126,6 +126,8 @@ class Running {
       : app_(std::make_unique<http::App>(adjust(std::move(o)), std::move(s))) {
     port_ = app_->bind();
     thread_ = std::thread([this] { app_->serve(); });
+    // A stop() before the listen loop runs would be lost and the join would wait for ever.
+    while (!app_->serving()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   ~Running() {
     app_->stop();

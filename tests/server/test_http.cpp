@@ -225,8 +225,9 @@ TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {
 }
 
 TEST_F(Http, LatestWinsUnderABurstOfPatches) {
-  // 60 ms per frame: while the first frame renders, a burst of PATCH + frame requests queues up.
-  test::Running s(options(), test::fake_services(stats, 60.0 / (64 * 0.016384)));
+  // 400 ms per frame: while the first frame renders, a burst of PATCH + frame requests queues
+  // up (60 ms was too short for the burst on a loaded 2-core machine: the test flaked).
+  test::Running s(options(), test::fake_services(stats, 400.0 / (64 * 0.016384)));
   const std::string id = [&] {
     auto c = s.client();
     return create(c, kSmall);

@@ -481,6 +481,24 @@ TEST_F(Slices2d, ColourMapChangeUploadsOnlyTheLut) {
   EXPECT_EQ(renderer_->stats().texture_uploads, 3u);
 }
 
+TEST_F(Slices2d, TrimKeepsWhatTheLastFrameDrewWithinTheBound) {
+  const auto a = ball({16, 16, 16}, {1, 1, 1}), b = ball({16, 16, 16}, {1, 1, 1});
+  RenderParams p = params(orbit_camera(a->box(), 10, 10, 1), 32, 32);
+  p.colormap.points = {{0, 1, 1, 1, 0}, {200, 1, 1, 1, 0.5}};
+  render(a, p);
+  const std::size_t one = renderer_->resident_bytes();
+  EXPECT_GE(one, 16u * 16 * 16);  // one 8-bit stack of 16^3 texels at least
+  renderer_->trim(0);  // what the last frame drew stays, whatever the bound
+  EXPECT_EQ(renderer_->resident_bytes(), one);
+  render(b, p);
+  EXPECT_EQ(renderer_->resident_bytes(), 2 * one);
+  renderer_->trim(one);  // a's stack was not drawn by the last frame: it goes
+  EXPECT_EQ(renderer_->resident_bytes(), one);
+  const auto uploads = renderer_->stats().texture_uploads;
+  render(b, p);
+  EXPECT_EQ(renderer_->stats().texture_uploads, uploads) << "b's stack stayed resident";
+}
+
 TEST_F(Slices2d, StackFlipsAt45DegreesAndTheImagesAgree) {
   const auto f = ball({24, 24, 24}, {1, 1, 1});
   RenderParams p = params(orbit_camera(f->box(), 44.9, 0, 1), 64, 64);
