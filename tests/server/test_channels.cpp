@@ -104,15 +104,20 @@ TEST(ServerChannels, HistogramsArePerChannel) {
   EXPECT_EQ(json::parse(bad->body)["error"]["field"], "channel");
 }
 
-TEST(ServerChannels, GlMethodsSayWhatTheyCannotRenderYet) {
-  // Until the GL methods gain a feature, asking them for it is a clear 4xx naming the field.
+TEST(ServerChannels, GlMethodsSayWhatTheyCannotRender) {
+  // A method asked for a feature it lacks (iso-surfaces in the slice methods) is a clear 4xx
+  // naming the field, never a wrong image.
   test::Running s({}, real_services());
   auto c = s.client();
-  json doc = two_channel_scene();
-  doc["render"]["method"] = "slices2d";
-  auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
-  if (r->status == 200) GTEST_SKIP() << "slices2d renders these features now";
-  EXPECT_GE(r->status, 400);
-  EXPECT_LT(r->status, 500) << r->body;
-  EXPECT_EQ(json::parse(r->body)["error"]["code"], "unsupported") << r->body;
+  for (const char* method : {"slices2d", "slices3d"}) {
+    json doc = two_channel_scene();
+    doc["render"]["method"] = method;
+    doc["render"]["mode"] = "isosurface";
+    doc["render"]["iso"] = {{{"value", 300}, {"color", {1, 0.8, 0.6}}, {"opacity", 1}}};
+    auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 422) << method << ": " << r->body;
+    EXPECT_EQ(json::parse(r->body)["error"]["code"], "unsupported") << r->body;
+    EXPECT_EQ(json::parse(r->body)["error"]["field"], "render.mode") << r->body;
+  }
 }
