@@ -580,6 +580,13 @@ components:
         stage_ms: {type: array, items: {type: ["number", "null"]}}
         chain_ms: {type: number}
         version: {type: integer, minimum: 1}
+        nonfinite:
+          description: float samples in no bin (lo and hi are the finite range)
+          type: object
+          properties:
+            nan: {type: integer, minimum: 0}
+            pos_inf: {type: integer, minimum: 0}
+            neg_inf: {type: integer, minimum: 0}
 
     BoundaryHistogram:
       type: object

@@ -27,6 +27,7 @@ struct VolumeInfo {
       SampleType::uint8;  // what load_volume() gives (for signed files: see file_type)
   std::string file_type;  // the type stored in the file: "uint8", "int16", "float32", ...
   int channels = 1;
+  int times = 1;  // time points the file holds (ImageJ frames, OME SizeT); the first is loaded
   std::vector<std::string> notes;  // what was assumed, e.g. "spacing not stored: 1 1 1 assumed"
   std::vector<std::array<double, 3>> channel_colors;  // as Volume::channel_colors
   // Other files the samples are read from (a detached NRRD header's "data file"), as the

@@ -390,6 +390,7 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
     if (!(spacing[a] > 0) || !std::isfinite(spacing[a]))
       throw file_error(path, std::string("spacing of axis ") + "xyz"[a] + " is " +
                                  std::to_string(spacing[a]) + ": must be positive");
+  l.info.times = static_cast<int>(std::min<std::int64_t>(l.order.size['T'], 1 << 30));
   if (l.order.size['T'] > 1)
     l.info.notes.push_back(std::to_string(l.order.size['T']) +
                            " time points: only the first is loaded");

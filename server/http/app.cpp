@@ -236,6 +236,7 @@ json volume_json(const VolumeInfo& v) {
           {"channels", v.channels}, {"unit", v.unit},
           {"format", v.format},     {"file_type", v.file_type},
           {"notes", v.notes},       {"bytes", v.bytes()},
+          {"times", v.times},
           {"channel_colors", display::channel_colors(v.channel_colors, v.channels)}};
 }
 

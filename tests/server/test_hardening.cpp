@@ -296,3 +296,13 @@ TEST_F(Hardening, HopelessReferenceFramesAreRefusedByTheirCost) {
   EXPECT_EQ(error_of(c.Post("/api/v1/render", small.dump(), "application/json"), 422)["code"],
             "unsupported");
 }
+
+TEST_F(Hardening, ATimePointThatIsNotLoadedIsRefusedNotReplaced) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  EXPECT_EQ(error_of(c.Post("/api/v1/sessions", R"({"volume":{"time":3}})", "application/json"),
+                     400)["field"],
+            "volume.time");
+  EXPECT_EQ(c.Post("/api/v1/sessions", R"({"volume":{"time":0}})", "application/json")->status,
+            201);
+}
