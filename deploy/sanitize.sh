@@ -24,7 +24,12 @@ case "$stage" in
     CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DIVIE_FUZZ=ON \
       -DIVIE_BUILD_BENCH=OFF "${launcher[@]}"
     cmake --build "$build" -j"$jobs"
-    ctest --test-dir "$build" --output-on-failure -j"$jobs"
+    # The suite without leak checks: Mesa's llvmpipe leaves allocations at exit from its JIT code
+    # and dlopened drivers ("<unknown module>" in the report), which no suppression can name, so
+    # every GL test (and every program that makes a context) would fail on them. Memory errors
+    # and undefined behaviour still abort. The fuzz targets (no GL) keep leak checks on.
+    ASAN_OPTIONS="${ASAN_OPTIONS/detect_leaks=1/detect_leaks=0}" \
+      ctest --test-dir "$build" --output-on-failure -j"$jobs"
     ./fuzz/run.sh "$build" "${FUZZ_SECONDS:-30}"
     ;;
   tsan)
