@@ -182,6 +182,7 @@ TEST_F(Views, TwoChannelVolumeOpensAsAComposite) {
   EXPECT_TRUE(
       body(c.Get("/api/v1/sessions/" + create(c, {{"volume", {{"path", "a.vol"}}}})))["channels"]
           .empty());
-  for (const json& v : body(c.Get("/api/v1/volumes"))["volumes"])
+  const json listing = body(c.Get("/api/v1/volumes"));  // kept: the loop reads inside it
+  for (const json& v : listing["volumes"])
     EXPECT_EQ(v["channel_colors"].size(), v["channels"].get<std::size_t>()) << v.dump();
 }
