@@ -77,8 +77,10 @@ class Registry {
     if ((limits_->per_address && same >= limits_->per_address) ||
         (limits_->total && by_fd_.size() >= limits_->total)) {
       ++stats_.refused;
+      // Read while holding the lock: refused for the total unless the address is over its cap.
+      const bool over_total = !(limits_->per_address && same >= limits_->per_address);
       lock.unlock();
-      refuse(fd, limits_->total && same < limits_->per_address);
+      refuse(fd, over_total);
       return;
     }
     by_fd_[fd] = Connection{*peer, true, false, deadline_from(Clock::now())};
