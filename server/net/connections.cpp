@@ -97,25 +97,23 @@ class Registry {
     }
   }
 
+  // The descriptor of the connection from `p`, -1 when none is registered.
+  int fd_of(const Peer& p) {
+    const std::lock_guard lock(mutex_);
+    for (const auto& [fd, c] : by_fd_)
+      if (c.peer == p) return fd;
+    return -1;
+  }
+
   bool connected(const Peer& p) {
-    int fd = -1;
-    {
-      const std::lock_guard lock(mutex_);
-      for (const auto& [f, c] : by_fd_)
-        if (c.peer == p) fd = f;
-    }
+    const int fd = fd_of(p);
     if (fd < 0) return true;  // not watched (no limits configured): assume so
     pollfd q{fd, POLLRDHUP, 0};
     return poll(&q, 1, 0) == 0 || !(q.revents & (POLLRDHUP | POLLHUP | POLLERR | POLLNVAL));
   }
 
   void close_after(const Peer& p, std::size_t max_bytes) {
-    int fd = -1;
-    {
-      const std::lock_guard lock(mutex_);
-      for (const auto& [f, c] : by_fd_)
-        if (c.peer == p) fd = f;
-    }
+    const int fd = fd_of(p);
     if (fd < 0) return;
     // What the client is still sending is read and dropped first (until it pauses for 100 ms or
     // max_bytes have come): closing a socket with unread input sends a reset, which can destroy
