@@ -38,8 +38,10 @@ http::Services services() {
     v.channels.push_back(synthetic_fluorescence({256, 256, 64}, {1, 1, 1}, 4000));
     return v;
   };
-  return {src, methods::workspace_factory(),
-          pipeline::evaluator_runner(std::make_shared<filters::ChainEvaluator>(std::size_t{512} << 20))};
+  auto calibration = std::make_shared<autoselect::BackgroundCalibration>(gl::Backend::automatic);
+  return {src, methods::workspace_factory(gl::Backend::automatic, 0, calibration),
+          pipeline::evaluator_runner(std::make_shared<filters::ChainEvaluator>(std::size_t{512} << 20)),
+          calibration};
 }
 
 struct Row {

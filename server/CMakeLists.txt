@@ -38,7 +38,7 @@ target_link_libraries(ivie_server_net PUBLIC Threads::Threads ${CMAKE_DL_LIBS})
 
 add_library(ivie_server_http http/errors.cpp http/query.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
-                      ivie_server_pool ivie_server_net ivie_server_upload ivie_display PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+                      ivie_server_pool ivie_server_net ivie_server_upload ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(ivie-server main.cpp)
 target_link_libraries(ivie-server PRIVATE ivie_server_http ivie_server_methods ivie_filters)

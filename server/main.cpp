@@ -50,13 +50,20 @@ int main(int argc, char** argv) {
     sigaddset(&signals, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+    // "auto"'s calibration starts now, beside the server: frames never wait for it (until it is
+    // ready, auto is provisional; /healthz says which).
+    const auto calibration =
+        std::make_shared<ivie::autoselect::BackgroundCalibration>(ivie::gl::Backend::automatic);
+    calibration->start();
     ivie::http::Services services{
         ivie::store::default_source(),
         ivie::methods::workspace_factory(
             ivie::gl::Backend::automatic,
-            ivie::http::plan_memory(options).gl / static_cast<std::size_t>(options.render_threads)),
-        ivie::pipeline::evaluator_runner(
-            std::make_shared<ivie::filters::ChainEvaluator>(ivie::http::plan_memory(options).chain))};
+            ivie::http::plan_memory(options).gl / static_cast<std::size_t>(options.render_threads),
+            calibration),
+        ivie::pipeline::evaluator_runner(std::make_shared<ivie::filters::ChainEvaluator>(
+            ivie::http::plan_memory(options).chain)),
+        calibration};
     ivie::http::App app(options, std::move(services));
     const int port = app.bind();
     std::fprintf(stderr, "ivie-server: listening on http://%s:%d/ (data root: %s, web root: %s)\n",

@@ -189,10 +189,14 @@ std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* 
   return nullptr;
 }
 
-Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
+Calibration calibrate(const CalibrationOptions& o, gl::Context* gl, std::stop_token stop) {
   assert(o.reps >= 1 && "autoselect::calibrate(): at least one repetition");
   const CalibrationScene scene = calibration_scene(o);
   const RenderInput in{scene.field, nullptr};
+  const auto render = [&](Renderer& r, const RenderParams& p) {
+    if (stop.stop_requested()) throw Stopped{};
+    return r.render(in, p);
+  };
   Calibration c;
   c.machine = machine_key(gl);
   c.targets = o.targets;
@@ -202,7 +206,7 @@ Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
   double truth_ms = 0;
   ReferenceRenderer reference;
   for (const RenderParams& p : scene.views) {
-    const RenderResult r = reference.render(in, p);
+    const RenderResult r = render(reference, p);
     truth.push_back(r.image);
     truth_ms += r.render_ms;
   }
@@ -214,17 +218,17 @@ Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
       std::unique_ptr<Renderer> renderer = make_renderer(method, gl);
       if (!renderer) continue;
       for (std::size_t v = 0; v < scene.views.size(); ++v) {
-        const int full = renderer->render(in, scene.views[v]).slices;  // also warms caches up
+        const int full = render(*renderer, scene.views[v]).slices;  // also warms caches up
         for (double factor : kFactors) {
           const Setting s{method, factor};
           if (s.method == "reference" && factor >= 1.0) continue;  // the ground truth and finer
           RenderParams p = scene.views[v];
           apply_setting(s, full, p);
-          RenderResult r = renderer->render(in, p);
+          RenderResult r = render(*renderer, p);
           std::vector<double> ms;
           for (int i = 0; i < o.reps; ++i) {
             const auto t0 = Clock::now();
-            r = renderer->render(in, p);
+            r = render(*renderer, p);
             ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
           }
           Measurement& m =
@@ -245,7 +249,7 @@ Calibration calibrate(const CalibrationOptions& o, gl::Context* gl) {
   return c;
 }
 
-Calibration load_or_calibrate(const CalibrationOptions& o, gl::Context* gl) {
+Calibration load_or_calibrate(const CalibrationOptions& o, gl::Context* gl, std::stop_token stop) {
   const std::string path = o.cache_file.empty() ? default_cache_file() : o.cache_file;
   const std::string key = machine_key(gl);
   json doc = read_cache(path);
@@ -261,7 +265,7 @@ Calibration load_or_calibrate(const CalibrationOptions& o, gl::Context* gl) {
       // A damaged entry is measured again and overwritten below.
     }
   }
-  Calibration c = calibrate(o, gl);
+  Calibration c = calibrate(o, gl, stop);
   if (doc.empty()) doc = {{"version", kCacheVersion}, {"machines", json::object()}};
   doc["machines"][key] = {{"options", options_json(o)}, {"calibration", to_json(c)}};
   write_cache(path, doc);
@@ -284,6 +288,71 @@ Setting choose_setting(bool motion, gl::Context* gl) {
 
 std::string choose_method(bool motion, gl::Context* gl) {
   return choose_setting(motion, gl).method;
+}
+
+Setting provisional_setting(bool motion, bool gl) {
+  return {gl ? "slices2d" : "shearwarp", motion ? 0.5 : 1.0};
+}
+
+BackgroundCalibration::BackgroundCalibration(gl::Backend backend, CalibrationOptions options)
+    : backend_(backend), options_(std::move(options)) {}
+
+BackgroundCalibration::~BackgroundCalibration() = default;
+
+void BackgroundCalibration::start() {
+  const std::lock_guard lock(mutex_);
+  if (state_ != "idle") return;
+  state_ = "measuring";
+  thread_ = std::jthread([this](std::stop_token stop) { run(std::move(stop)); });
+}
+
+Setting BackgroundCalibration::setting(bool motion, bool gl) {
+  start();
+  const std::lock_guard lock(mutex_);
+  if (calibration_) {
+    const Setting& s = motion ? calibration_->motion : calibration_->still;
+    if (gl || !needs_gl(s.method)) return s;
+  }
+  return provisional_setting(motion, gl);
+}
+
+bool BackgroundCalibration::ready() const {
+  const std::lock_guard lock(mutex_);
+  return calibration_.has_value();
+}
+
+json BackgroundCalibration::status() const {
+  const std::lock_guard lock(mutex_);
+  json j = {{"state", state_}};
+  if (calibration_) {
+    j["machine"] = calibration_->machine;
+    j["still"] = setting_json(calibration_->still);
+    j["motion"] = setting_json(calibration_->motion);
+    j["from_cache"] = calibration_->from_cache;
+  }
+  if (!error_.empty()) j["error"] = error_;
+  return j;
+}
+
+void BackgroundCalibration::run(std::stop_token stop) {
+  try {
+    std::optional<gl::Context> context;
+    try {
+      context.emplace(gl::Context::create(backend_));
+    } catch (const UserError&) {
+      // No GL here: the CPU methods are calibrated.
+    }
+    Calibration c = load_or_calibrate(options_, context ? &*context : nullptr, stop);
+    const std::lock_guard lock(mutex_);
+    calibration_ = std::move(c);
+    state_ = "ready";
+  } catch (const Stopped&) {
+    // The owner is going away.
+  } catch (const std::exception& e) {
+    const std::lock_guard lock(mutex_);
+    state_ = "failed";
+    error_ = e.what();
+  }
 }
 
 json to_json(const Calibration& c) {

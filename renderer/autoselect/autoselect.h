@@ -3,8 +3,12 @@
 // Depends on: renderer/{core,reference,shearwarp,slices2d,raycast,gl,metrics}, nlohmann-json.
 #pragma once
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <stop_token>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "renderer/core/render.h"
@@ -77,12 +81,57 @@ std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* 
 // Whether a method renders through OpenGL and so needs a context (slices2d, raycast).
 bool needs_gl(const std::string& method);
 
+// What calibrate() throws when its stop token asks it to stop (not a std::exception, so that no
+// handler on the way takes it for a method that cannot run).
+struct Stopped {};
+
 // Measures every method and slice factor that can run here (GL methods only with `gl`, which
 // must be current) and picks the fastest meeting each target (the reference at full quality
-// always meets them). Does not touch the cache.
-Calibration calibrate(const CalibrationOptions& options, gl::Context* gl);
+// always meets them). Does not touch the cache. Checks `stop` before every render.
+Calibration calibrate(const CalibrationOptions& options, gl::Context* gl,
+                      std::stop_token stop = {});
 // The cached calibration for machine_key(gl) and these targets, or calibrate() and store it.
-Calibration load_or_calibrate(const CalibrationOptions& options, gl::Context* gl);
+Calibration load_or_calibrate(const CalibrationOptions& options, gl::Context* gl,
+                              std::stop_token stop = {});
+
+// What "auto" stands for while no calibration is known: the 2-D slice stack with GL, else
+// shear-warp; a motion frame at half the slices.
+Setting provisional_setting(bool motion, bool gl);
+
+// "auto" for a server, whose render threads never wait for a calibration: start() loads it from
+// the cache or measures it on a thread of its own, which makes its own context with `backend`
+// (CPU methods only when none can be made); until it is ready, setting() answers
+// provisional_setting(). The measurement shares the machine with whatever else runs then.
+// Thread-safe. The destructor stops a measurement in progress (nothing is cached) and joins.
+class BackgroundCalibration {
+ public:
+  explicit BackgroundCalibration(gl::Backend backend, CalibrationOptions options = {});
+  ~BackgroundCalibration();
+  BackgroundCalibration(const BackgroundCalibration&) = delete;
+  BackgroundCalibration& operator=(const BackgroundCalibration&) = delete;
+
+  // Starts the thread unless it has started (idempotent).
+  void start();
+  // The calibrated choice once ready(), else the provisional one for a caller with (`gl`) or
+  // without a context; a calibrated GL method is not offered to a caller without one. Starts.
+  Setting setting(bool motion, bool gl);
+  // Whether the calibration is known (its state is "ready"); once true, stays true.
+  bool ready() const;
+  // {"state": "idle" | "measuring" | "ready" | "failed"}, with "still", "motion", "machine" and
+  // "from_cache" when ready, "error" when failed.
+  nlohmann::json status() const;
+
+ private:
+  void run(std::stop_token stop);
+
+  const gl::Backend backend_;
+  const CalibrationOptions options_;
+  mutable std::mutex mutex_;
+  std::string state_ = "idle";
+  std::optional<Calibration> calibration_;
+  std::string error_;
+  std::jthread thread_;  // the last member: stopped and joined before the others go
+};
 
 // The method "auto" stands for: the still or the motion choice.
 std::string choose_method(const Calibration& c, bool motion);

@@ -216,8 +216,9 @@ HttpError affinity_error(HttpError e, const std::string& path, const std::string
   const std::string id = session_of(path);
   if (e.code == "not_found" && e.field == "id" && affinity::made_elsewhere(id, tag))
     return {503, "session_lost",
-            "id: session " + id + " was made by another server process, which is gone; create it "
-            "again from its scene",
+            "id: session " + id +
+                " was made by another server process, which is gone; create it "
+                "again from its scene",
             "id"};
   if (e.code == "session_exists") e.status = 409;
   return e;
@@ -231,11 +232,16 @@ double resident_set_bytes() {
 }
 
 json volume_json(const VolumeInfo& v) {
-  return {{"name", v.name},         {"dims", v.dims},
-          {"spacing", v.spacing},   {"type", to_string(v.type)},
-          {"channels", v.channels}, {"unit", v.unit},
-          {"format", v.format},     {"file_type", v.file_type},
-          {"notes", v.notes},       {"bytes", v.bytes()},
+  return {{"name", v.name},
+          {"dims", v.dims},
+          {"spacing", v.spacing},
+          {"type", to_string(v.type)},
+          {"channels", v.channels},
+          {"unit", v.unit},
+          {"format", v.format},
+          {"file_type", v.file_type},
+          {"notes", v.notes},
+          {"bytes", v.bytes()},
           {"times", v.times},
           {"channel_colors", display::channel_colors(v.channel_colors, v.channels)}};
 }
@@ -255,7 +261,10 @@ App::App(Options options, Services services)
       services_(std::move(services)),
       store_(options_.data_root, plan_memory(options_).volumes, services_.volumes),
       sessions_(options_.max_sessions, options_.session_ttl),
-      frames_(services_.chain, plan_memory(options_).frames, metrics_),
+      frames_(services_.chain, plan_memory(options_).frames, metrics_,
+              services_.calibration
+                  ? std::function<bool()>([c = services_.calibration] { return c->ready(); })
+                  : std::function<bool()>()),
       pool_(options_.render_threads, services_.workspace),
       http_(std::make_unique<httplib::Server>()) {
   metrics_.counter("ivie_http_requests_total", "HTTP requests answered, by method and status");
@@ -418,8 +427,8 @@ void App::routes() {
   svr.new_task_queue = [n = options_.http_threads] {
     return new httplib::ThreadPool(static_cast<std::size_t>(n));
   };
-  net::configure({options_.max_connections_per_client, options_.max_connections,
-                  options_.request_timeout});
+  net::configure(
+      {options_.max_connections_per_client, options_.max_connections, options_.request_timeout});
   // Uploads may be as large as their quota; the pre-routing handler keeps other bodies within
   // --max-body.
   svr.set_payload_max_length(std::max(options_.max_body_bytes, options_.upload_quota));
@@ -486,19 +495,20 @@ void App::routes() {
 
   // The one place a handler's exception becomes an answer; nothing escapes it (a server bug
   // is a logged 500, never an exit).
-  svr.set_exception_handler([this](const httplib::Request& req, httplib::Response& res,
-                               std::exception_ptr ep) {
-    try {
-      const HttpError e = affinity_error(to_http_error(ep), req.path, session_tag_);
-      if (e.status >= 500)
-        std::cerr << "ivie-server: " << utf8_safe(req.method) << " " << utf8_safe(req.path)
-                  << ": " << utf8_safe(e.message) << "\n";
-      send_error(res, e);
-    } catch (...) {
-      res.status = 500;
-      res.set_content(error_body({500, "internal", "internal error", "server"}), "application/json");
-    }
-  });
+  svr.set_exception_handler(
+      [this](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+        try {
+          const HttpError e = affinity_error(to_http_error(ep), req.path, session_tag_);
+          if (e.status >= 500)
+            std::cerr << "ivie-server: " << utf8_safe(req.method) << " " << utf8_safe(req.path)
+                      << ": " << utf8_safe(e.message) << "\n";
+          send_error(res, e);
+        } catch (...) {
+          res.status = 500;
+          res.set_content(error_body({500, "internal", "internal error", "server"}),
+                          "application/json");
+        }
+      });
   svr.set_error_handler(
       httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
         // Answers httplib made itself (no route, body too large, bad request line) have no body
@@ -544,16 +554,18 @@ void App::routes() {
   };
 
   add("GET", "/healthz", [this](Req, Res res) {
-    send_json(res, {{"status", "ok"},
-                    {"instance", options_.instance_id},
-                    {"gl_renderer", pool_.device()},
-                    {"render_threads", pool_.threads()},
-                    {"methods", protocol::known_methods()},
-                    {"sessions", sessions_.size()},
-                    {"memory",
-                     {{"budget", options_.memory_budget},
-                      {"process_resident", resident_set_bytes()},
-                      {"parts", memory_parts()}}}});
+    json health = {{"status", "ok"},
+                   {"instance", options_.instance_id},
+                   {"gl_renderer", pool_.device()},
+                   {"render_threads", pool_.threads()},
+                   {"methods", protocol::known_methods()},
+                   {"sessions", sessions_.size()},
+                   {"memory",
+                    {{"budget", options_.memory_budget},
+                     {"process_resident", resident_set_bytes()},
+                     {"parts", memory_parts()}}}};
+    if (services_.calibration) health["auto"] = services_.calibration->status();
+    send_json(res, health);
   });
   add("GET", "/metrics",
       [this](Req, Res res) { res.set_content(metrics_text(), "text/plain; version=0.0.4"); });
@@ -653,9 +665,9 @@ void App::routes() {
                     {"version", snap.version}});
   });
   add("GET", std::string(kSessionPath) + "/boundary-histogram", [this](Req req, Res res) {
-    const Query q = query(req, {"threshold", "percentile", "bins", "smoothing", "sigma",
-                                "presmooth", "min_prominence", "relative", "thin", "scales",
-                                "channel"});
+    const Query q =
+        query(req, {"threshold", "percentile", "bins", "smoothing", "sigma", "presmooth",
+                    "min_prominence", "relative", "thin", "scales", "channel"});
     const auto [options, sigmas] = boundary_query(q);
     const auto snap = sessions_.get(req.matches[1]);
     const auto f = frames_.filtered(snap, int_param(q, "channel", 0, 0, 1023));
@@ -673,10 +685,10 @@ void App::routes() {
     const auto format = q.count("format") ? q.at("format") : "png";
     if (format != "png" && format != "jpeg") throw bad_query("format", "must be png or jpeg");
     const auto snap = sessions_.get(req.matches[1]);
-    const auto slice = frames_.slice(
-        snap, axis->second[0] - 'x', index, int_param(q, "width", 0, 1, 4096),
-        int_param(q, "height", 0, 1, 4096),
-        format == "png" ? protocol::ImageFormat::png : protocol::ImageFormat::jpeg);
+    const auto slice =
+        frames_.slice(snap, axis->second[0] - 'x', index, int_param(q, "width", 0, 1, 4096),
+                      int_param(q, "height", 0, 1, 4096),
+                      format == "png" ? protocol::ImageFormat::png : protocol::ImageFormat::jpeg);
     res.set_header("X-Ivie-Scene-Version", std::to_string(snap.version));
     res.set_content(reinterpret_cast<const char*>(slice.bytes.data()), slice.bytes.size(),
                     slice.content_type.c_str());

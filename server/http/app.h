@@ -14,16 +14,17 @@
 #include <thread>
 #include <vector>
 
+#include "renderer/autoselect/autoselect.h"
+#include "server/affinity/affinity.h"
 #include "server/pipeline/pipeline.h"
 #include "server/pool/pool.h"
-#include "server/affinity/affinity.h"
 #include "server/store/store.h"
 
 namespace httplib {
 class Server;
 struct Request;
 struct Response;
-}
+}  // namespace httplib
 
 namespace ivie::http {
 
@@ -41,13 +42,13 @@ struct Options {
   std::size_t max_body_bytes = std::size_t{1} << 20;
   std::size_t upload_quota = std::size_t{1} << 30;  // bytes of uploads/ in all (0: uploads off)
   std::size_t frame_cache_bytes = std::size_t{64} << 20;
-  int http_threads = 256;  // request threads: slow clients each hold one until cut off
-  std::size_t max_connections = 768;             // open connections at most (all clients)
-  std::size_t max_connections_per_client = 256;  // from one client address
+  int http_threads = 256;             // request threads: slow clients each hold one until cut off
+  std::size_t max_connections = 768;  // open connections at most (all clients)
+  std::size_t max_connections_per_client = 256;      // from one client address
   std::chrono::milliseconds request_timeout{30000};  // to send a whole request (headers + body)
   std::chrono::milliseconds max_frame_ms{10000};     // a frame's render time at most (then 503)
-  bool log_requests = true;  // one line per request on stderr
-  std::string instance_id;   // X-Ivie-Server of every answer; empty: <hostname>-<pid>
+  bool log_requests = true;                          // one line per request on stderr
+  std::string instance_id;  // X-Ivie-Server of every answer; empty: <hostname>-<pid>
 };
 
 // How --memory-budget is shared out, so that everything the server holds for its clients is
@@ -70,6 +71,9 @@ struct Services {
   store::VolumeSource volumes;
   pool::WorkspaceFactory workspace;  // called once on each render thread
   pipeline::ChainRunner chain;
+  // render.method "auto"'s calibration, the one `workspace` resolves auto with (frames of auto are
+  // cached under its state; /healthz reports it). None: auto frames are keyed as provisional.
+  std::shared_ptr<const autoselect::BackgroundCalibration> calibration;
 };
 
 class App {

@@ -14,7 +14,9 @@ namespace {
 
 class GlWorkspace : public pool::Workspace {
  public:
-  GlWorkspace(gl::Backend backend, std::size_t gl_budget) : gl_budget_(gl_budget) {
+  GlWorkspace(gl::Backend backend, std::size_t gl_budget,
+              std::shared_ptr<autoselect::BackgroundCalibration> calibration)
+      : gl_budget_(gl_budget), calibration_(std::move(calibration)) {
     try {
       context_.emplace(gl::Context::create(backend));
     } catch (const UserError& e) {
@@ -38,12 +40,14 @@ class GlWorkspace : public pool::Workspace {
     return *(renderers_[name] = std::move(made));
   }
 
-  // The calibrated choice (autoselect: measured once per machine and cached on disk; the first
-  // call on a new machine takes a few seconds on this render thread).
-  std::pair<std::string, double> resolve_auto(bool motion) override {
-    const autoselect::Setting s =
-        autoselect::choose_setting(motion, context_ ? &*context_ : nullptr);
-    return {s.method, s.slice_factor};
+  // The calibrated choice (measured once per machine on the calibration's own thread and cached
+  // on disk); the provisional one until then.
+  pool::AutoChoice resolve_auto(bool motion) override {
+    // ready() first: a choice made as the calibration completes is then counted as provisional
+    // (a frame cached under the older key), never a provisional frame under the calibrated key.
+    const bool calibrated = calibration_->ready();
+    const autoselect::Setting s = calibration_->setting(motion, context_.has_value());
+    return {s.method, s.slice_factor, calibrated};
   }
 
   // Each renderer gets an equal part of the share; what the last frame drew always stays.
@@ -64,6 +68,7 @@ class GlWorkspace : public pool::Workspace {
 
  private:
   std::size_t gl_budget_;  // bytes its renderers may keep; 0: no bound
+  std::shared_ptr<autoselect::BackgroundCalibration> calibration_;
   std::optional<gl::Context> context_;
   std::string gl_error_;
   std::map<std::string, std::unique_ptr<Renderer>> renderers_;
@@ -71,8 +76,13 @@ class GlWorkspace : public pool::Workspace {
 
 }  // namespace
 
-pool::WorkspaceFactory workspace_factory(gl::Backend backend, std::size_t gl_budget) {
-  return [backend, gl_budget] { return std::make_unique<GlWorkspace>(backend, gl_budget); };
+pool::WorkspaceFactory workspace_factory(
+    gl::Backend backend, std::size_t gl_budget,
+    std::shared_ptr<autoselect::BackgroundCalibration> calibration) {
+  if (!calibration) calibration = std::make_shared<autoselect::BackgroundCalibration>(backend);
+  return [backend, gl_budget, calibration] {
+    return std::make_unique<GlWorkspace>(backend, gl_budget, calibration);
+  };
 }
 
 }  // namespace ivie::methods

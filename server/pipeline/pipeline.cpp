@@ -265,8 +265,11 @@ void check_scene(const session::Snapshot& s) {
 }
 
 FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes,
-                           prometheus::Registry& metrics)
-    : chain_(std::move(chain)), cache_(cache_bytes), metrics_(metrics) {
+                           prometheus::Registry& metrics, std::function<bool()> auto_calibrated)
+    : chain_(std::move(chain)),
+      auto_calibrated_(std::move(auto_calibrated)),
+      cache_(cache_bytes),
+      metrics_(metrics) {
   metrics_.counter("ivie_frames_total", "Frames rendered, by method and mode (motion or still)");
   metrics_.histogram("ivie_frame_render_seconds", "Render time of a frame, readback included",
                      {0.005, 0.01, 0.02, 0.033, 0.05, 0.1, 0.2, 0.5, 1, 2, 5});
@@ -277,7 +280,8 @@ FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes,
 }
 
 FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOptions& o,
-                                      const std::string& method, double slice_factor) const {
+                                      const std::string& method, double slice_factor,
+                                      bool auto_calibrated) const {
   const Field& f = scene_channel(s);
   Plan p;
   // The box ivie-render gives render_params(): a session's frame is ivie-render's image.
@@ -305,12 +309,13 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
   p.key = protocol::to_json(shown).dump() + "|field " + std::to_string(f.id) + "|" +
           (o.motion ? "motion " + std::to_string(p.quality.slices) + " " +
                           std::to_string(p.quality.scale)
-                    : "still");
+                    : "still") +
+          (s.scene.render.method == "auto" ? auto_calibrated ? "|auto" : "|auto provisional" : "");
   return p;
 }
 
 std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o) const {
-  return plan(s, o, s.scene.render.method).key;
+  return plan(s, o, s.scene.render.method, 1.0, auto_calibrated_ && auto_calibrated_()).key;
 }
 
 pool::FramePtr FrameService::cached(const std::string& key) { return cache_.find(key); }
@@ -352,12 +357,16 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
                                     const FrameOptions& o) {
   std::string method = s.scene.render.method;
   double slice_factor = 1.0;
-  if (method == "auto") std::tie(method, slice_factor) = ws.resolve_auto(o.motion);
-  Plan p = plan(s, o, method, slice_factor);
+  bool calibrated = false;
+  if (method == "auto") {
+    const pool::AutoChoice a = ws.resolve_auto(o.motion);
+    method = a.method, slice_factor = a.slice_factor, calibrated = a.calibrated;
+  }
+  Plan p = plan(s, o, method, slice_factor, calibrated);
   if (s.scene.render.method == "auto" && !sample::supported(method, p.params)) {
     // auto picks a method that renders what the scene asks for.
     method = sample::fallback_method(p.params), slice_factor = 1.0;
-    p = plan(s, o, method, slice_factor);
+    p = plan(s, o, method, slice_factor, calibrated);
   }
   sample::require_supported(method, p.params);
   if (auto hit = cache_.find(p.key)) return hit;
@@ -395,8 +404,10 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     partial = chain_.partial(*s.volume, s.scene.volume.channel, s.scene.chain, p.axis, n);
   }
   std::vector<Filtered> channels;
-  if (partial) channels.push_back(std::move(*partial));
-  else channels = shown(s);
+  if (partial)
+    channels.push_back(std::move(*partial));
+  else
+    channels = shown(s);
   const Filtered& in = channels.front();
   p.params.point_map = in.point_map;
   RenderInput input{in.field, in.gradient};
@@ -415,8 +426,8 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   const int w = o.image.width, h = o.image.height;
   p.params.width = std::max(1, static_cast<int>(std::lround(w * p.quality.scale)));
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));
-  const auto deadline = o.max_render.count() > 0 ? Clock::now() + o.max_render
-                                                 : Clock::time_point::max();
+  const auto deadline =
+      o.max_render.count() > 0 ? Clock::now() + o.max_render : Clock::time_point::max();
   bool abandoned = false, late = false;
   p.params.cancelled = [&] {
     abandoned = abandoned || (o.abandoned && o.abandoned());

@@ -81,7 +81,11 @@ void check_scene(const session::Snapshot& s);
 
 class FrameService {
  public:
-  FrameService(ChainRunner chain, std::size_t cache_bytes, prometheus::Registry& metrics);
+  // `auto_calibrated`: whether render.method "auto" has its calibrated choice now (the workspaces'
+  // resolve_auto() says the same); a frame of "auto" is cached under that state, so that frames
+  // drawn provisionally are not served once the calibration is known. None: never.
+  FrameService(ChainRunner chain, std::size_t cache_bytes, prometheus::Registry& metrics,
+               std::function<bool()> auto_calibrated = {});
 
   // The cache key (and so the ETag) of the frame these would render now.
   std::string key(const session::Snapshot& s, const FrameOptions& o) const;
@@ -129,9 +133,9 @@ class FrameService {
     int full = 0;  // the renderer's full slice count along it
   };
   // The frame's plan for `method` (the scene's, or what "auto" resolved to) at `slice_factor`
-  // times the full-quality slice count for still frames.
+  // times the full-quality slice count for still frames; `auto_calibrated`: how "auto" resolved.
   Plan plan(const session::Snapshot& s, const FrameOptions& o, const std::string& method,
-            double slice_factor = 1.0) const;
+            double slice_factor = 1.0, bool auto_calibrated = false) const;
 
   // The last few answers of a histogram kind, newest first (a request thread asking again for
   // an unchanged field gets the answer without recomputing it).
@@ -143,6 +147,7 @@ class FrameService {
   };
 
   ChainRunner chain_;
+  std::function<bool()> auto_calibrated_;
   frames::FrameCache cache_;
   Recent<std::vector<std::uint64_t>> histograms_;
   Recent<nlohmann::json> boundary_;

@@ -7,7 +7,7 @@
 
 namespace ivie::pool {
 
-std::pair<std::string, double> Workspace::resolve_auto(bool) {
+AutoChoice Workspace::resolve_auto(bool) {
   throw UserError("unsupported", "render.method",
                   "render.method: auto is not available on this render thread");
 }
@@ -53,8 +53,7 @@ std::shared_future<Result> RenderPool::submit(const std::string& key, Work work)
   return lane.pending->future;
 }
 
-void RenderPool::run(std::size_t index, WorkspaceFactory factory,
-                     std::promise<std::string> ready) {
+void RenderPool::run(std::size_t index, WorkspaceFactory factory, std::promise<std::string> ready) {
   std::unique_ptr<Workspace> ws;
   try {
     ws = factory();

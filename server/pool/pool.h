@@ -20,6 +20,15 @@
 
 namespace ivie::pool {
 
+// What render.method "auto" stands for at one moment: a method, a slice factor (times its
+// full-quality slice count), and whether it is the calibrated choice (false: the provisional one,
+// until the calibration is ready).
+struct AutoChoice {
+  std::string method;
+  double slice_factor = 1.0;
+  bool calibrated = false;
+};
+
 // What one render thread owns. Made on that thread (GL objects belong to the thread that owns
 // the context) and used only there.
 class Workspace {
@@ -30,9 +39,9 @@ class Workspace {
   virtual Renderer& renderer(const std::string& method) = 0;
   // What renders here (GL renderer string, "CPU").
   virtual std::string device() const = 0;
-  // What render.method "auto" stands for here, for a motion or a still frame: a method and a
-  // slice factor (times its full-quality slice count). Throws UserError where unsupported.
-  virtual std::pair<std::string, double> resolve_auto(bool motion);
+  // What render.method "auto" stands for here, for a motion or a still frame. Throws UserError
+  // where unsupported.
+  virtual AutoChoice resolve_auto(bool motion);
   // Bytes its renderers keep between frames (an estimate).
   virtual std::size_t resident_bytes() const { return 0; }
   // Brings what its renderers keep within the workspace's share of the memory budget (called
@@ -51,10 +60,10 @@ struct Result {
 using Work = std::function<Result(Workspace&)>;
 
 struct PoolStats {
-  std::uint64_t done = 0;        // jobs run
-  std::uint64_t superseded = 0;  // jobs replaced by a newer one before they ran
-  std::size_t queued = 0;        // sessions with a pending job
-  std::size_t busy = 0;          // jobs running now
+  std::uint64_t done = 0;          // jobs run
+  std::uint64_t superseded = 0;    // jobs replaced by a newer one before they ran
+  std::size_t queued = 0;          // sessions with a pending job
+  std::size_t busy = 0;            // jobs running now
   std::size_t resident_bytes = 0;  // the workspaces' renderers' bytes after their last job
 };
 

@@ -5,9 +5,12 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <stop_token>
+#include <thread>
 
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
@@ -128,6 +131,71 @@ TEST_F(AutoSelect, DamagedOrForeignCacheRecalibrates) {
   const Calibration c = load_or_calibrate(o, context());
   EXPECT_FALSE(c.from_cache);
   EXPECT_EQ(c.targets.still_db, 35);
+}
+
+// A stop asked for mid-measurement ends calibrate() with Stopped before its next render.
+TEST_F(AutoSelect, AStopEndsTheMeasurementBeforeTheNextRender) {
+  std::stop_source stop;
+  stop.request_stop();
+  EXPECT_THROW(calibrate(options("stopped.json"), context(), stop.get_token()), Stopped);
+}
+
+// The server's calibration: idle until started; provisional while it measures; then the
+// calibrated choice (the same as a direct load of its cache), never a GL method for a caller
+// without a context; a second calibration of the same cache loads it.
+TEST_F(AutoSelect, BackgroundCalibrationIsProvisionalThenCalibrated) {
+  const CalibrationOptions o = options("background.json");
+  const bool gl = context() != nullptr;
+  Setting provisional_still, provisional_motion;
+  {
+    BackgroundCalibration b(gl::Backend::automatic, o);
+    EXPECT_EQ(b.status()["state"], "idle");
+    b.start();
+    // The small calibration takes seconds: the first answers come before it is ready.
+    provisional_still = b.setting(false, gl);
+    provisional_motion = b.setting(true, gl);
+    const auto t0 = std::chrono::steady_clock::now();
+    while (b.status()["state"] == "measuring" &&
+           std::chrono::steady_clock::now() - t0 < std::chrono::minutes(3))
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const nlohmann::json st = b.status();
+    ASSERT_EQ(st["state"], "ready") << st.dump();
+    EXPECT_FALSE(st["from_cache"].get<bool>());
+    const Calibration loaded = load_or_calibrate(o, context());
+    EXPECT_TRUE(loaded.from_cache);
+    EXPECT_EQ(b.setting(false, gl), loaded.still);
+    EXPECT_EQ(b.setting(true, gl), loaded.motion);
+    EXPECT_EQ(st["still"]["method"], loaded.still.method);
+    EXPECT_FALSE(needs_gl(b.setting(false, false).method));
+    EXPECT_FALSE(needs_gl(b.setting(true, false).method));
+  }
+  EXPECT_EQ(provisional_still, provisional_setting(false, gl));
+  EXPECT_EQ(provisional_motion, provisional_setting(true, gl));
+  EXPECT_LT(provisional_motion.slice_factor, provisional_still.slice_factor);
+  BackgroundCalibration again(gl::Backend::automatic, o);
+  again.start();
+  const auto t0 = std::chrono::steady_clock::now();
+  while (again.status()["state"] == "measuring" &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(30))
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_TRUE(again.status()["from_cache"].get<bool>());
+}
+
+// Going away mid-measurement stops it at once (well before it would finish) and caches nothing.
+TEST_F(AutoSelect, BackgroundCalibrationStopsWhenItsOwnerGoes) {
+  CalibrationOptions o = options("abandoned.json");
+  o.dims = {128, 128, 32};  // long enough to be mid-measurement when stopped
+  o.size = 256;
+  o.reps = 3;
+  const auto t0 = std::chrono::steady_clock::now();
+  {
+    BackgroundCalibration b(gl::Backend::automatic, o);
+    b.start();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_EQ(b.status()["state"], "measuring");
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(10));
+  EXPECT_FALSE(fs::exists(o.cache_file));
 }
 
 TEST(AutoSelectJson, RoundTrip) {

@@ -157,7 +157,7 @@ class Running {
 // Services with the fake renderer.
 inline http::Services fake_services(FakeStats& stats, double cost = 20.0) {
   return {fake_source(), [&stats, cost] { return std::make_unique<FakeWorkspace>(stats, cost); },
-          identity_chain()};
+          identity_chain(), nullptr};
 }
 
 }  // namespace ivie::test

@@ -18,9 +18,12 @@ using nlohmann::json;
 namespace {
 
 http::Services real_services() {
-  return {store::default_source(), methods::workspace_factory(),
+  auto calibration = std::make_shared<autoselect::BackgroundCalibration>(gl::Backend::automatic);
+  return {store::default_source(),
+          methods::workspace_factory(gl::Backend::automatic, 0, calibration),
           pipeline::evaluator_runner(
-              std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20))};
+              std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20)),
+          calibration};
 }
 
 // The demo's DNA (green) and microtubules (magenta, smoothed), lit, with a clip plane: every

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "harness.h"
 #include "protocol/scene.h"
@@ -22,9 +23,12 @@ using nlohmann::json;
 namespace {
 
 http::Services real_services() {
-  return {store::default_source(), methods::workspace_factory(),
+  auto calibration = std::make_shared<autoselect::BackgroundCalibration>(gl::Backend::automatic);
+  return {store::default_source(),
+          methods::workspace_factory(gl::Backend::automatic, 0, calibration),
           pipeline::evaluator_runner(
-              std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20))};
+              std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20)),
+          calibration};
 }
 
 bool have_gl() {
@@ -303,29 +307,43 @@ TEST(ServerRender, EveryGlMethodOfTheRegistryRenders) {
   }
 }
 
-// render.method "auto": the render thread resolves it to the calibrated method (autoselect; the
-// calibration cache goes to this test's own folder), for stills and motion frames alike, and the
+// render.method "auto": frames never wait for the calibration (it runs on its own thread; its
+// cache goes to this test's own folder): until /healthz says it is ready they are drawn by the
+// provisional choice, then by the calibrated one, for stills and motion frames alike, and each
 // frame says which method drew it.
-TEST(ServerRender, AutoResolvesToACalibratedMethod) {
+TEST(ServerRender, AutoIsProvisionalUntilCalibratedThenTheCalibratedChoice) {
   const auto cache =
       std::filesystem::temp_directory_path() / ("ivie_auto_" + std::to_string(::getpid()));
   ::setenv("XDG_CACHE_HOME", cache.c_str(), 1);
   test::Running s({}, real_services());
   auto c = s.client();
+  EXPECT_EQ(json::parse(c.Get("/healthz")->body)["auto"]["state"], "idle")
+      << "nothing measured before a frame asks for auto";
   json doc = scene("auto");
   doc["image"] = {{"width", 64}, {"height", 64}};
   auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
   ASSERT_EQ(r->status, 201) << r->body;
   const std::string id = json::parse(r->body)["id"];
-  const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp", "raycast"};
-  for (const char* motion : {"0", "1"}) {
+  const auto frame_method = [&](const char* motion) {
     auto f = c.Get("/api/v1/sessions/" + id + "/frame?motion=" + motion);
-    ASSERT_EQ(f->status, 200) << f->body;
-    const std::string used = f->get_header_value("X-Ivie-Method");
-    EXPECT_NE(std::find(methods.begin(), methods.end(), used), methods.end())
-        << "motion=" << motion << ": " << used;
+    EXPECT_EQ(f->status, 200) << f->body;
     EXPECT_EQ(decode(f).width, 64);
+    return f->get_header_value("X-Ivie-Method");
+  };
+  const bool gl = have_gl();
+  const auto t0 = std::chrono::steady_clock::now();
+  // The first frame starts the calibration and, far quicker than it, is drawn provisionally.
+  EXPECT_EQ(frame_method("0"), autoselect::provisional_setting(false, gl).method);
+  json state = json::parse(c.Get("/healthz")->body)["auto"];
+  while (state["state"] == "measuring" &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::minutes(4)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    state = json::parse(c.Get("/healthz")->body)["auto"];
   }
+  ASSERT_EQ(state["state"], "ready") << state.dump();
+  EXPECT_FALSE(state["from_cache"].get<bool>()) << "measured here, in a fresh cache";
+  EXPECT_EQ(frame_method("0"), state["still"]["method"]);
+  EXPECT_EQ(frame_method("1"), state["motion"]["method"]);
   EXPECT_TRUE(std::filesystem::exists(cache / "ivie" / "auto.json")) << "the calibration is cached";
   std::filesystem::remove_all(cache);
 }

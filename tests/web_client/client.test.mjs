@@ -74,6 +74,15 @@ before(async () => {
     if (Date.now() > deadline) throw new Error(`ivie-server not ready in 30 s:\n${serverLog}`);
     await new Promise((r) => setTimeout(r, 100));
   }
+  // "auto" (the page's default method) calibrates once per build folder beside the server, which
+  // serves provisional frames meanwhile: the tests compare frames, so they start once it is ready.
+  const calibrated = Date.now() + 180000;
+  for (;;) {
+    const state = (await (await fetch(`${base}/healthz`)).json()).auto?.state;
+    if (state !== 'measuring') break;
+    if (Date.now() > calibrated) throw new Error(`auto's calibration not done in 180 s:\n${serverLog}`);
+    await new Promise((r) => setTimeout(r, 250));
+  }
   // A fresh profile and no network chatter: the machine has no internet.
   const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-chromium-'));
   context = await chromium.launchPersistentContext(profile, {
