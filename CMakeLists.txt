@@ -27,8 +27,9 @@ if(IVIE_FUZZ)
   add_compile_options(-Wno-sign-conversion)
 endif()
 if(IVIE_SANITIZE)
-  # Frame pointers and -g for readable reports; UBSan aborts at its first report so a test fails.
-  add_compile_options(-fsanitize=${IVIE_SANITIZE} -fno-omit-frame-pointer -g)
+  # Frame pointers and line tables (-g1: file:line in every report, at a fraction of -g's compile
+  # and link time) for readable reports; UBSan aborts at its first report so a test fails.
+  add_compile_options(-fsanitize=${IVIE_SANITIZE} -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=${IVIE_SANITIZE})
   if(IVIE_SANITIZE MATCHES "undefined")
     add_compile_options(-fno-sanitize-recover=undefined)
