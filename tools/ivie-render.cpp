@@ -14,8 +14,8 @@
 
 #include "protocol/scene.h"
 #include "renderer/autoselect/autoselect.h"
-#include "renderer/display/defaults.h"
 #include "renderer/core/errors.h"
+#include "renderer/display/defaults.h"
 #include "renderer/filters/evaluator.h"
 #include "renderer/filters/point_evaluator.h"
 #include "renderer/gl/context.h"
@@ -90,7 +90,8 @@ Options parse_args(int argc, char** argv) {
       o.frames = static_cast<int>(n);
     } else if (flag == "--orbit-deg") {
       o.orbit_deg = cli::parse_number(flag, value, kUsage);
-      if (std::abs(o.orbit_deg) > 36000) throw usage_error(flag, "--orbit-deg must be in [-36000, 36000]");
+      if (std::abs(o.orbit_deg) > 36000)
+        throw usage_error(flag, "--orbit-deg must be in [-36000, 36000]");
     } else if (flag == "--fps") {
       o.fps = cli::parse_number(flag, value, kUsage);
       if (!(o.fps > 0 && o.fps <= 240)) throw usage_error(flag, "--fps must be in (0, 240]");
@@ -103,17 +104,20 @@ Options parse_args(int argc, char** argv) {
   return o;
 }
 
-// The scene's volume: the embedded demo, a file confined to --data-root exactly as the server
-// confines it (no escapes by "..", symlinks or a detached header's data file), or without
-// --data-root any path the user names.
-std::shared_ptr<const Volume> load_scene_volume(const std::string& path,
+// The scene's volume at its time point: the embedded demo, a file confined to --data-root exactly
+// as the server confines it (no escapes by "..", symlinks or a detached header's data file), or
+// without --data-root any path the user names.
+std::shared_ptr<const Volume> load_scene_volume(const protocol::VolumeSpec& v,
                                                 const std::optional<std::string>& data_root) {
-  if (data_root)
-    return store::VolumeStore(*data_root, LoadOptions{}.memory_budget, store::default_source())
-        .acquire(path);
-  if (path.find('\0') != std::string::npos)
+  if (data_root || v.path == "demo")
+    return store::VolumeStore(data_root.value_or(""), LoadOptions{}.memory_budget,
+                              store::default_source())
+        .acquire(v.path, v.time);
+  if (v.path.find('\0') != std::string::npos)
     throw field_error("volume.path", "must not contain a NUL character");
-  return std::make_shared<const Volume>(path == "demo" ? make_demo_volume() : load_volume(path));
+  LoadOptions o;
+  o.time = v.time;
+  return std::make_shared<const Volume>(load_volume(v.path, o));
 }
 
 // The volume channels the scene shows (protocol::shown_channels), from one load.
@@ -184,7 +188,7 @@ int run(const Options& o) {
   if (o.method) scene = protocol::merge_scene(scene, json{{"render", {{"method", *o.method}}}});
 
   filters::ChainEvaluator evaluator(std::size_t{1} << 30);
-  const auto loaded = load_scene_volume(scene.volume.path, o.data_root);
+  const auto loaded = load_scene_volume(scene.volume, o.data_root);
   // A multi-channel volume the scene leaves to IVIE opens as the server opens it: a composite.
   if (display::wants_default_channels(doc, *loaded))
     scene = protocol::merge_scene(scene, json{{"channels", display::default_channels(*loaded)}});

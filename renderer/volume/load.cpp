@@ -157,6 +157,11 @@ void check_budget(const std::string& path, std::size_t bytes, const LoadOptions&
 
 std::vector<Field> allocate_channels(const std::string& path, const VolumeInfo& info, FileType type,
                                      const LoadOptions& options) {
+  if (options.time < 0 || options.time >= info.times)
+    throw field_error("volume.time", "time point " + std::to_string(options.time) +
+                                         " does not exist: " + path + " holds " +
+                                         std::to_string(info.times) + " (0 to " +
+                                         std::to_string(info.times - 1) + ")");
   check_budget(path, checked_bytes(path, info.dims, info.channels, file_type_size(type)), options);
   std::vector<Field> fields;
   fields.reserve(static_cast<std::size_t>(info.channels));

@@ -14,6 +14,8 @@ namespace ivie {
 // any sample buffer is allocated.
 struct LoadOptions {
   std::size_t memory_budget = 8ull << 30;
+  // The time point to load, 0 to VolumeInfo::times - 1; another is a UserError on "volume.time".
+  int time = 0;
 };
 
 // What a file holds, read from its header only (no samples): the server lists volumes with it.
@@ -27,7 +29,7 @@ struct VolumeInfo {
       SampleType::uint8;  // what load_volume() gives (for signed files: see file_type)
   std::string file_type;  // the type stored in the file: "uint8", "int16", "float32", ...
   int channels = 1;
-  int times = 1;  // time points the file holds (ImageJ frames, OME SizeT); the first is loaded
+  int times = 1;  // time points the file holds (ImageJ frames, OME SizeT); LoadOptions::time picks one
   std::vector<std::string> notes;  // what was assumed, e.g. "spacing not stored: 1 1 1 assumed"
   std::vector<std::array<double, 3>> channel_colors;  // as Volume::channel_colors
   // Other files the samples are read from (a detached NRRD header's "data file"), as the

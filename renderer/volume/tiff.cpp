@@ -390,10 +390,9 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
     if (!(spacing[a] > 0) || !std::isfinite(spacing[a]))
       throw file_error(path, std::string("spacing of axis ") + "xyz"[a] + " is " +
                                  std::to_string(spacing[a]) + ": must be positive");
-  l.info.times = static_cast<int>(std::min<std::int64_t>(l.order.size['T'], 1 << 30));
   if (l.order.size['T'] > 1)
     l.info.notes.push_back(std::to_string(l.order.size['T']) +
-                           " time points: only the first is loaded");
+                           " time points: volume.time picks one (the first by default)");
 
   auto notes = std::move(l.info.notes);
   auto colors = std::move(l.info.channel_colors);
@@ -403,6 +402,7 @@ TiffLayout read_layout(const std::string& path, const TiffFile& file) {
       make_info(path, format, dims, static_cast<int>(l.order.size['C']), l.type, spacing, unit);
   l.info.notes.insert(l.info.notes.end(), notes.begin(), notes.end());
   l.info.channel_colors = std::move(colors);
+  l.info.times = static_cast<int>(std::min<std::int64_t>(l.order.size['T'], 1 << 30));
   return l;
 }
 
@@ -466,9 +466,17 @@ Volume load_tiff(const std::string& path, const LoadOptions& options) {
   const std::size_t plane_bytes =
       std::size_t{l.format.width} * l.format.height * file_type_size(l.type);
   const std::int64_t needed = l.order.planes();
+  // The planes of one time point; reading stops once all are read.
+  const std::int64_t per_time = l.order.size['C'] * l.order.size['Z'];
+  std::int64_t read = 0;
   // The contiguous layout is read plane by plane from the file; libtiff only for directories.
-  const auto source = l.contiguous ? open_plain(path, l.data_offset) : nullptr;
-  for (std::int64_t page = 0; page < needed; ++page) {
+  // ImageJ's order puts time slowest: a time point's planes lie back to back.
+  const auto source =
+      l.contiguous
+          ? open_plain(path, l.data_offset +
+                                 static_cast<std::size_t>(options.time * per_time) * plane_bytes)
+          : nullptr;
+  for (std::int64_t page = 0; page < needed && read < per_time; ++page) {
     if (page > 0 && !source && !TIFFReadDirectory(file.get()))
       throw file.fail("page " + std::to_string(page) + " cannot be read");
     std::map<char, std::int64_t> at;
@@ -478,15 +486,14 @@ Volume load_tiff(const std::string& path, const LoadOptions& options) {
       rest /= l.order.size[axis];
     }
     if (source) {
-      // ImageJ's order puts time slowest: the planes after the first time point are not read.
-      if (at['T'] != 0) break;
       auto plane = std::span(fields[static_cast<std::size_t>(at['C'])].bytes)
                        .subspan(static_cast<std::size_t>(at['Z']) * plane_bytes, plane_bytes);
       source->read(plane);
       if (TIFFIsByteSwapped(file.get())) swap_bytes(plane, file_type_size(l.type));
+      ++read;
       continue;
     }
-    if (at['T'] != 0) continue;
+    if (at['T'] != options.time) continue;
     const PageFormat f = page_format(file.get());
     if (!(f == l.format))
       throw file_error(path, "page " + std::to_string(page) + " is " + describe(f) +
@@ -495,6 +502,7 @@ Volume load_tiff(const std::string& path, const LoadOptions& options) {
     read_page(path, file, page, f,
               std::span(field.bytes)
                   .subspan(static_cast<std::size_t>(at['Z']) * plane_bytes, plane_bytes));
+    ++read;
   }
   return finish_volume(path, std::move(fields), l.type, std::move(l.info), options);
 }

@@ -371,13 +371,16 @@ std::string App::metrics_text() {
 session::Snapshot App::patch_session(const std::string& id, json doc) {
   const json settings = take_settings(doc);
   return sessions_.update(id, [&](session::Snapshot& s) {
-    const std::string old_path = s.scene.volume.path;
+    const protocol::VolumeSpec old = s.scene.volume;
     s.scene = protocol::merge_scene(s.scene, doc);
     s.settings = session::merge_settings(s.settings, settings);
-    if (s.scene.volume.path != old_path) {
-      s.volume = store_.acquire(s.scene.volume.path);
+    if (s.scene.volume.path != old.path) {
+      s.volume = store_.acquire(s.scene.volume.path, s.scene.volume.time);
       // Another volume opens as a new session would (the old one's channels mean nothing).
       s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
+    } else if (s.scene.volume.time != old.time) {
+      // Another time point of the same file: the same channels, colour maps and chains.
+      s.volume = store_.acquire(s.scene.volume.path, s.scene.volume.time);
     }
     pipeline::check_scene(s);
   });
@@ -585,7 +588,7 @@ void App::routes() {
     if (doc.contains("session")) throw field_error("session", "unknown key (sessions only)");
     session::Snapshot snap;
     snap.scene = protocol::parse_scene(doc);
-    snap.volume = store_.acquire(snap.scene.volume.path);
+    snap.volume = store_.acquire(snap.scene.volume.path, snap.scene.volume.time);
     snap.scene = with_default_channels(doc, *snap.volume, std::move(snap.scene));
     pipeline::check_scene(snap);
     const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
@@ -602,7 +605,7 @@ void App::routes() {
     const json settings = take_settings(doc);
     protocol::Scene scene = protocol::parse_scene(doc);
     const session::Settings s = session::merge_settings({}, settings);
-    auto volume = store_.acquire(scene.volume.path);
+    auto volume = store_.acquire(scene.volume.path, scene.volume.time);
     scene = with_default_channels(doc, *volume, std::move(scene));
     session::Snapshot probe{"", scene, 1, s, volume};
     pipeline::check_scene(probe);

@@ -248,12 +248,6 @@ const Field& scene_channel(const session::Snapshot& s) {
 void check_scene(const session::Snapshot& s) {
   scene_channel(s);
   const Volume& v = *s.volume;
-  // Only the first time point of a 4-D/5-D file is loaded so far: another one is refused, not
-  // silently replaced by the first.
-  if (s.scene.volume.time != 0)
-    throw field_error("volume.time", "time point " + std::to_string(s.scene.volume.time) +
-                                         " is not available: this server loads the first time "
-                                         "point (0) of a file only");
   for (const protocol::ChannelSpec& c : protocol::shown_channels(s.scene)) {
     if (c.channel < 0 || c.channel >= v.channel_count())
       throw field_error("channels", "the volume has " + std::to_string(v.channel_count()) +

@@ -15,6 +15,7 @@ namespace fs = std::filesystem;
 
 namespace {
 constexpr const char* kField = "volume.path";
+constexpr const char* kTimeField = "volume.time";
 constexpr const char* kDemo = "demo";
 
 // True when `p` is `root` or lies below it, compared component by component (a plain string
@@ -51,8 +52,8 @@ void check_data_files(const fs::path& root, const VolumeInfo& info, const std::s
 }  // namespace
 
 VolumeSource default_source() {
-  return {[](const fs::path& p, std::size_t budget) {
-            return load_volume(p.string(), LoadOptions{budget});
+  return {[](const fs::path& p, std::size_t budget, int time) {
+            return load_volume(p.string(), LoadOptions{budget, time});
           },
           [](const fs::path& p) { return probe_volume(p.string()); },
           [] { return make_demo_volume(); }};
@@ -112,10 +113,14 @@ bool VolumeStore::make_room(std::size_t need) {
   return resident_ + reserved_ + need <= budget_;
 }
 
-std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
+std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int time) {
   const bool demo = name == kDemo;
+  if (demo && time != 0)
+    throw field_error(
+        kTimeField, "time point " + std::to_string(time) + " does not exist: the demo holds 1 (0)");
   const fs::path path = demo ? fs::path() : resolve(name);
-  const std::string key = demo ? std::string(kDemo) : path.string();
+  const std::string key =
+      (demo ? std::string(kDemo) : path.string()) + (time ? " @t" + std::to_string(time) : "");
   std::promise<std::shared_ptr<const Volume>> promise;
   Loading wait;
   {
@@ -132,7 +137,7 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
   }
   if (wait.valid()) return wait.get();  // another request is loading this file: its result
   try {
-    auto volume = load(key, name, path);
+    auto volume = load(key, name, path, time);
     promise.set_value(volume);
     const std::lock_guard lock(mutex_);
     loading_.erase(key);
@@ -143,8 +148,11 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
     for (auto at = message.find(path.string()); !path.empty() && at != std::string::npos;
          at = message.find(path.string()))
       message.replace(at, path.string().size(), "'" + name + "'");
-    const UserError named(e.code(), kField,
-                          e.field() == kField ? message : std::string(kField) + ": " + message);
+    // A time point the file does not hold stays an error of volume.time.
+    const bool of_time = e.field() == kTimeField;
+    const UserError named(
+        e.code(), of_time ? kTimeField : kField,
+        e.field() == kField || of_time ? message : std::string(kField) + ": " + message);
     promise.set_exception(std::make_exception_ptr(named));
     const std::lock_guard lock(mutex_);
     loading_.erase(key);
@@ -158,7 +166,7 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name) {
 }
 
 std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const std::string& name,
-                                                const fs::path& path) {
+                                                const fs::path& path, int time) {
   const bool demo = path.empty();
   std::size_t need = 0, allow = budget_;
   if (!demo) {
@@ -184,7 +192,7 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const st
       store.reserved_ -= bytes;
     }
   } release{*this, need};
-  auto volume = std::make_shared<Volume>(demo ? source_.demo() : source_.load(path, allow));
+  auto volume = std::make_shared<Volume>(demo ? source_.demo() : source_.load(path, allow, time));
   volume->name = name;
   for (int c = 0; c < volume->channel_count(); ++c)
     if (const auto& n = volume->channel(c).nonfinite; n.total() > 0)

@@ -24,9 +24,9 @@
 namespace ivie::store {
 
 // How volumes are read: the volume module's loaders in the server, stand-ins in tests.
-// `load` is given the bytes it may use at most.
+// `load` is given the bytes it may use at most and the time point to read.
 struct VolumeSource {
-  std::function<Volume(const std::filesystem::path&, std::size_t budget)> load;
+  std::function<Volume(const std::filesystem::path&, std::size_t budget, int time)> load;
   std::function<VolumeInfo(const std::filesystem::path&)> probe;
   std::function<Volume()> demo;
 };
@@ -42,9 +42,11 @@ class VolumeStore {
   // The file a name stands for, inside the data root. Throws UserError (field "volume.path")
   // for absolute names, names that leave the root (.., symlinks) and missing files.
   std::filesystem::path resolve(const std::string& name) const;
-  // The volume, loaded if needed; it stays resident while the returned pointer (or a copy) lives.
-  // Throws UserError "over_memory_budget" when it cannot fit even after unloading unused volumes.
-  std::shared_ptr<const Volume> acquire(const std::string& name);
+  // The volume at time point `time` (each time point is a volume of its own), loaded if needed;
+  // it stays resident while the returned pointer (or a copy) lives. Throws UserError
+  // "over_memory_budget" when it cannot fit even after unloading unused volumes, and one on
+  // "volume.time" for a time point the file does not hold.
+  std::shared_ptr<const Volume> acquire(const std::string& name, int time = 0);
   // "demo" and every readable volume in the data root (subfolders included), sorted by name.
   std::vector<VolumeInfo> list();
 
@@ -63,15 +65,16 @@ class VolumeStore {
   bool make_room(std::size_t need);
   // Probes, reserves room for and loads a volume (`path` empty: the demo), without mutex_.
   std::shared_ptr<const Volume> load(const std::string& key, const std::string& name,
-                                     const std::filesystem::path& path);
+                                     const std::filesystem::path& path, int time);
   void touch(const std::string& key);
 
   std::filesystem::path root_;  // weakly canonical; empty when there is no data root
   std::size_t budget_;
   VolumeSource source_;
   mutable std::mutex mutex_;  // guards everything below
-  std::map<std::string, Entry> entries_;    // by canonical path ("demo" for the demo)
-  std::map<std::string, Loading> loading_;  // loads in progress, by canonical path
+  // By canonical path ("demo" for the demo), with " @t<time>" after it for later time points.
+  std::map<std::string, Entry> entries_;
+  std::map<std::string, Loading> loading_;  // loads in progress, by the same keys
   std::list<std::string> lru_;              // front = most recently used
   std::size_t resident_ = 0;
   std::size_t reserved_ = 0;  // bytes promised to loads in progress

@@ -3,7 +3,8 @@ ivie_add_test(test_server_hardening SOURCES test_hardening.cpp LIBS ivie_server_
 ivie_add_test(test_server_units SOURCES test_units.cpp LIBS ivie_server_http ivie_server_pool ivie_server_adaptive)
 ivie_add_test(test_server_http SOURCES test_http.cpp LIBS ivie_server_http ivie_imageio ivie_filters PkgConfig::HTTPLIB)
 ivie_add_test(test_server_render SOURCES test_render.cpp
-              LIBS ivie_server_http ivie_server_methods ivie_slices2d ivie_reference ivie_metrics ivie_imageio ivie_filters PkgConfig::HTTPLIB)
+              LIBS ivie_server_http ivie_server_methods ivie_slices2d ivie_reference ivie_metrics ivie_imageio ivie_filters PkgConfig::HTTPLIB
+                   TIFF::TIFF ZLIB::ZLIB)
 # The bad-input corpus (issue 9) is one ctest: its ~1000 cases share one server per kind in one
 # process (~20 ms a case; a process per case would spend ~250 ms each starting a server). The
 # raw-socket and slow-client tests are registered one by one.

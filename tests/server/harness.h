@@ -52,7 +52,7 @@ inline store::VolumeSource fake_source() {
     info.format = "fake";
     return info;
   };
-  src.load = [read](const std::filesystem::path& p, std::size_t) {
+  src.load = [read](const std::filesystem::path& p, std::size_t, int) {
     return ramp_volume(read(p), p.filename().string());
   };
   src.demo = [] { return ramp_volume({24, 24, 64}, "demo"); };

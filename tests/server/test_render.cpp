@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "../volume/files.h"
 #include "harness.h"
 #include "protocol/scene.h"
 #include "renderer/filters/evaluator.h"
@@ -24,11 +25,10 @@ namespace {
 
 http::Services real_services() {
   auto calibration = std::make_shared<autoselect::BackgroundCalibration>(gl::Backend::automatic);
-  return {store::default_source(),
-          methods::workspace_factory(gl::Backend::automatic, 0, calibration),
-          pipeline::evaluator_runner(
-              std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20)),
-          calibration};
+  return {
+      store::default_source(), methods::workspace_factory(gl::Backend::automatic, 0, calibration),
+      pipeline::evaluator_runner(std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20)),
+      calibration};
 }
 
 bool have_gl() {
@@ -366,4 +366,77 @@ TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
   EXPECT_EQ(json::parse(r->body)["error"]["code"], "frame_timeout");
   EXPECT_LT(ms, 3000);  // the limit plus one row of work and the answer, on a loaded machine
   EXPECT_EQ(c.Get("/healthz")->status, 200);
+}
+
+// volume.time: each time point of a 4-D stack is a volume of its own. The listing says how many
+// there are; a session opens at the first, a PATCH moves it to another and keeps its channels
+// (colour maps and chains), each shows its own samples, and one past the last is refused on
+// volume.time with the session left where it was.
+class ServerTimePoints : public test::TempDir {};
+
+TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
+  test::TiffSpec t;
+  t.width = t.height = 24;
+  t.pages = 2 * 6 * 3;  // 2 channels x 6 slices x 3 frames (ImageJ's order: time slowest)
+  t.description = "ImageJ=1.54f\nimages=36\nchannels=2\nslices=6\nframes=3\nhyperstack=true\n";
+  // A bright cube whose side grows with the time point: every frame looks different.
+  t.value = [](std::uint32_t page, std::uint32_t x, std::uint32_t y) {
+    const std::uint32_t frame = page / 12, z = page / 2 % 6, half = 3 + 3 * frame;
+    const auto in = [&](std::uint32_t v, std::uint32_t c) {
+      return v + half >= c && v <= c + half;
+    };
+    return in(x, 12) && in(y, 12) && in(z * 4, 12) ? 3000.0 : 50.0;
+  };
+  test::write_tiff(path("cell.tif"), t);
+  http::Options o;
+  o.data_root = std::filesystem::path(path("cell.tif")).parent_path();
+  test::Running s(o, real_services());
+  auto c = s.client();
+  bool listed = false;
+  const json listing = json::parse(c.Get("/api/v1/volumes")->body);
+  for (const json& v : listing["volumes"])
+    if (v["name"] == "cell.tif") {
+      listed = true;
+      EXPECT_EQ(v["times"], 3);
+    }
+  EXPECT_TRUE(listed) << listing.dump();
+
+  json doc = {{"volume", {{"path", "cell.tif"}}},
+              {"render", {{"method", "shearwarp"}}},
+              {"image", {{"width", 64}, {"height", 64}}}};
+  auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string at = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>();
+  const json channels = json::parse(c.Get(at)->body)["channels"];
+  ASSERT_EQ(channels.size(), 2u);
+  std::vector<double> lit(3);  // the frame's mean brightness at each time point
+  for (int time : {0, 2, 1}) {
+    if (time) {
+      auto p = c.Patch(at, json{{"volume", {{"time", time}}}}.dump(), "application/json");
+      ASSERT_EQ(p->status, 200) << p->body;
+    }
+    const json held = json::parse(c.Get(at)->body);
+    EXPECT_EQ(held["volume"]["time"], time);
+    EXPECT_EQ(held["channels"], channels) << "the channels stay as they were";
+    auto f = c.Get(at + "/frame");
+    ASSERT_EQ(f->status, 200) << f->body;
+    const Image img = decode(f);
+    double sum = 0;
+    for (std::size_t i = 0; i < img.rgba.size(); i += 4)
+      sum += img.rgba[i] + img.rgba[i + 1] + img.rgba[i + 2];
+    lit[static_cast<std::size_t>(time)] = sum / static_cast<double>(img.rgba.size());
+  }
+  // The cube grows with time: 0 < 1 < 2 in brightness, by clear margins.
+  EXPECT_LT(lit[0] * 1.3, lit[2]) << lit[0] << " " << lit[1] << " " << lit[2];
+  EXPECT_LT(lit[0] * 1.1, lit[1]);
+  EXPECT_LT(lit[1] * 1.1, lit[2]);
+
+  auto bad = c.Patch(at, R"({"volume":{"time":3}})", "application/json");
+  ASSERT_EQ(bad->status, 400) << bad->body;
+  const json e = json::parse(bad->body)["error"];
+  EXPECT_EQ(e["field"], "volume.time");
+  EXPECT_NE(e["message"].get<std::string>().find("0 to 2"), std::string::npos) << e.dump();
+  EXPECT_EQ(e["message"].get<std::string>().find(o.data_root.string()), std::string::npos)
+      << "the server's folders stay private";
+  EXPECT_EQ(json::parse(c.Get(at)->body)["volume"]["time"], 1) << "the session did not move";
 }

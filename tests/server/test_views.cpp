@@ -35,8 +35,8 @@ struct Views : ::testing::Test {
   http::Services services() {
     http::Services s = test::fake_services(stats);
     auto load = s.volumes.load;
-    s.volumes.load = [load](const fs::path& p, std::size_t budget) {
-      Volume v = load(p, budget);
+    s.volumes.load = [load](const fs::path& p, std::size_t budget, int time) {
+      Volume v = load(p, budget, time);
       if (p.filename() != "two.vol") return v;
       Field f = make_field(v.dims(), v.spacing(), SampleType::uint8);
       auto out = f.samples_mut<std::uint8_t>();

@@ -326,16 +326,58 @@ TEST_F(Formats, ImageJContiguousStackInOneDirectory) {
             std::string::npos);
 }
 
-TEST_F(Formats, ImageJFramesLoadTheFirstTimePoint) {
+// ImageJ frames are time points: probed as `times`, the first loaded by default, any other by
+// LoadOptions::time, one past the last refused on volume.time.
+TEST_F(Formats, ImageJFramesLoadTheChosenTimePoint) {
   test::TiffSpec s;
-  s.pages = 12;  // 2 channels x 3 slices x 2 frames
+  s.pages = 12;  // 2 channels x 3 slices x 2 frames, ImageJ's order: channel fastest, time slowest
   s.description = "ImageJ=1.54f\nimages=12\nchannels=2\nslices=3\nframes=2\nhyperstack=true\n";
   test::write_tiff(path("t.tif"), s);
-  const Volume v = load_volume(path("t.tif"));
-  ASSERT_EQ(v.channel_count(), 2);
-  EXPECT_EQ(v.dims()[2], 3);
-  EXPECT_EQ(v.channel(1).at(0, 0, 2), s.value(2 * 2 + 1, 0, 0));
-  EXPECT_NE(v.notes.back().find("time points"), std::string::npos);
+  EXPECT_EQ(probe_volume(path("t.tif")).times, 2);
+  const Volume first = load_volume(path("t.tif"));
+  ASSERT_EQ(first.channel_count(), 2);
+  EXPECT_EQ(first.dims()[2], 3);
+  EXPECT_EQ(first.channel(1).at(0, 0, 2), s.value(2 * 2 + 1, 0, 0));
+  EXPECT_NE(first.notes.back().find("time points"), std::string::npos);
+  LoadOptions o;
+  o.time = 1;
+  const Volume second = load_volume(path("t.tif"), o);
+  ASSERT_EQ(second.channel_count(), 2);
+  for (int c = 0; c < 2; ++c)
+    for (int z = 0; z < 3; ++z)
+      EXPECT_EQ(second.channel(c).at(3, 1, z), s.value(6 + z * 2 + c, 3, 1)) << c << " " << z;
+  o.time = 2;
+  try {
+    load_volume(path("t.tif"), o);
+    ADD_FAILURE() << "time point 2 of 2 loaded";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.field(), "volume.time");
+    EXPECT_NE(std::string(e.what()).find("0 to 1"), std::string::npos) << e.what();
+  }
+}
+
+// ImageJ's one-page layout of big stacks (every plane back to back after the first page's
+// header): a later time point is read from its own offset.
+TEST_F(Formats, ImageJContiguousFramesLoadTheChosenTimePoint) {
+  std::string planes;
+  for (int i = 0; i < 12 * 16 * 16; ++i) planes += static_cast<char>((i * 7 + i / 256) % 251);
+  write_bytes(path("c.tif"), test::tiny_tiff(16, 16, 256,
+                                             "ImageJ=1.54f\nimages=12\nchannels=2\nslices=3\n"
+                                             "frames=2\nhyperstack=true\n") +
+                                 planes);
+  EXPECT_EQ(probe_volume(path("c.tif")).times, 2);
+  for (int t = 0; t < 2; ++t) {
+    LoadOptions o;
+    o.time = t;
+    const Volume v = load_volume(path("c.tif"), o);
+    ASSERT_EQ(v.channel_count(), 2);
+    for (int c = 0; c < 2; ++c)
+      for (int z = 0; z < 3; ++z)
+        EXPECT_EQ(v.channel(c).at(7, 9, z),
+                  static_cast<unsigned char>(
+                      planes[static_cast<std::size_t>(((t * 3 + z) * 2 + c) * 256 + 9 * 16 + 7)]))
+            << t << " " << c << " " << z;
+  }
 }
 
 TEST_F(Formats, TiffResolutionUnits) {
