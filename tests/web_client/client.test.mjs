@@ -657,20 +657,25 @@ test('undo restores the previous frame (same ETag), redo the next; reset view re
 });
 
 // A little-endian ImageJ TIFF stack (8-bit, uncompressed, one strip per page) of a bright ball,
-// written here by hand so that the upload is checked with a file made apart from the server.
-function imagejTiff(nx, ny, nz) {
-  const desc = Buffer.from(`ImageJ=1.54f\nimages=${nz}\nslices=${nz}\nunit=micron\nspacing=2.0\n\0`, 'latin1');
+// written here by hand so that the upload is checked with a file made apart from the server;
+// with `frames` > 1 a time-lapse hyperstack whose ball grows by 4 voxels a time point.
+function imagejTiff(nx, ny, nz, frames = 1) {
+  const time = frames > 1 ? `frames=${frames}\nhyperstack=true\n` : '';
+  const desc = Buffer.from(`ImageJ=1.54f\nimages=${nz * frames}\nslices=${nz}\n${time}unit=micron\nspacing=2.0\n\0`, 'latin1');
+  const pages = nz * frames;
   const tags = 10;
   const ifd = 2 + tags * 12 + 4;
   const page = ifd + nx * ny;
   const first = 8 + desc.length;
-  const buf = Buffer.alloc(first + nz * page);
+  const buf = Buffer.alloc(first + pages * page);
   buf.write('II', 0, 'latin1');
   buf.writeUInt16LE(42, 2);
   buf.writeUInt32LE(first, 4);
   desc.copy(buf, 8);
-  for (let k = 0; k < nz; k++) {
-    const at = first + k * page;
+  for (let p = 0; p < pages; p++) {
+    const k = p % nz;
+    const radius = 12 + 4 * Math.floor(p / nz);
+    const at = first + p * page;
     const data = at + ifd;
     const entries = [[256, 4, nx], [257, 4, ny], [258, 3, 8], [259, 3, 1], [262, 3, 1], [270, 2, desc.length, 8],
       [273, 4, data], [277, 3, 1], [278, 4, ny], [279, 4, nx * ny]];
@@ -683,12 +688,12 @@ function imagejTiff(nx, ny, nz) {
       if (type === 3) buf.writeUInt16LE(value, e + 8);
       else buf.writeUInt32LE(value, e + 8);
     });
-    buf.writeUInt32LE(k + 1 < nz ? first + (k + 1) * page : 0, at + 2 + tags * 12);
+    buf.writeUInt32LE(p + 1 < pages ? first + (p + 1) * page : 0, at + 2 + tags * 12);
     for (let j = 0; j < ny; j++) {
       for (let i = 0; i < nx; i++) {
-        // A ball of radius 12 voxels (z spacing 2: 6 planes) over a dim background of 10.
+        // A ball of `radius` voxels (z spacing 2) over a dim background of 10.
         const r2 = (i - nx / 2) ** 2 + (j - ny / 2) ** 2 + (2 * (k - nz / 2)) ** 2;
-        buf[data + j * nx + i] = r2 < 144 ? 200 - Math.round(r2) : 10;
+        buf[data + j * nx + i] = r2 < radius * radius ? 200 - Math.round((150 * r2) / (radius * radius)) : 10;
       }
     }
   }
@@ -726,6 +731,40 @@ test('a TIFF from this computer uploads, is listed and renders; an unreadable fi
   await page.screenshot({ path: path.join(shots, '14-upload-refused.png') });
   assert.deepEqual(fs.readdirSync(path.join(dataRoot, 'uploads')), ['cell.tif'], 'the unreadable file was deleted');
   assert.equal(await page.evaluate(() => window.ivie.scene.volume.path), 'uploads/cell.tif', 'the view kept its volume');
+  page.errors = withoutRefusals(page.errors);
+  assert.deepEqual(page.errors, []);
+  fs.rmSync(dir, { recursive: true, force: true });
+});
+
+test('a time-lapse stack offers a time-point slider; another time point shows its own samples in the same colours', async () => {
+  const page = shared;
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-upload-'));
+  const file = path.join(dir, 'growth.tif');
+  fs.writeFileSync(file, imagejTiff(48, 40, 12, 3));
+  let n = (await stats(page)).stillFrames;
+  await page.setInputFiles('#upload-input', file);
+  await page.waitForFunction(() => window.ivie.scene.volume.path === 'uploads/growth.tif', null, { timeout: 30000 });
+  await nextStill(page, n);
+  assert.ok(await page.isVisible('#time'), 'the slider is shown for a stack of 3 time points');
+  assert.equal(await page.getAttribute('#time', 'max'), '2');
+  assert.equal(await page.textContent('#time-out'), '1 of 3');
+  const first = await pixels(page);
+  const before = await held(page);
+  n = (await stats(page)).stillFrames;
+  await page.locator('#time').fill('2');
+  await nextStill(page, n);
+  const later = await pixels(page);
+  const after = await held(page);
+  await page.screenshot({ path: path.join(shots, '15-time-point.png') });
+  assert.equal(after.volume.time, 2, 'the server holds time point 2');
+  assert.equal(await page.textContent('#time-out'), '3 of 3');
+  assert.deepEqual(after.transfer.colormap, before.transfer.colormap, 'the colours stay');
+  assert.ok(later.differ > first.differ * 1.5, `the ball grew: ${first.differ.toFixed(3)} -> ${later.differ.toFixed(3)} of the view`);
+  // The earlier upload has one time point: no slider (and the tests after this one go on with it).
+  await page.selectOption('#volume-select', 'uploads/cell.tif');
+  await page.evaluate(() => window.ivie.settled());
+  assert.ok(!(await page.isVisible('#time')), 'no slider for one time point');
+  assert.equal((await held(page)).volume.time, 0);
   page.errors = withoutRefusals(page.errors);
   assert.deepEqual(page.errors, []);
   fs.rmSync(dir, { recursive: true, force: true });

@@ -431,11 +431,17 @@ function syncControls() {
     const unit = v.unit ? ` ${v.unit}` : '';
     const rows = [['dims', (v.dims || []).join(' × ')], ['spacing', (v.spacing || []).map((x) => +x.toPrecision(4)).join(' × ') + unit],
       ['type', v.type ?? '?'], ['channels', String(v.channels ?? 1)]];
+    if ((v.times ?? 1) > 1) rows.push(['time points', String(v.times)]);
     // What the loader assumed or converted (guessed spacing, types, NaNs): worth reading.
     if (v.notes?.length) rows.push(['notes', v.notes.join('; ')]);
     for (const [k, val] of rows) info.append(Object.assign(document.createElement('dt'), { textContent: k }),
       Object.assign(document.createElement('dd'), { textContent: val }));
   }
+  const times = (v && v.times) || 1;
+  $('time-row').hidden = times <= 1;
+  $('time').max = String(times - 1);
+  $('time').value = String(s.volume.time ?? 0);
+  $('time-out').textContent = `${(s.volume.time ?? 0) + 1} of ${times}`;
   const channels = (v && v.channels) || 1;
   const all = channels > 1 ? [new Option('all (colour composite)', 'all')] : [];
   $('channel-select').replaceChildren(...all, ...Array.from({ length: channels }, (_, i) => new Option(`channel ${i}`, String(i))));
@@ -479,7 +485,7 @@ function syncControls() {
 // A volume of several channels opens as the server's default composite (its answer is read back).
 function selectVolume(path) {
   const many = (volumeEntry(path)?.channels || 1) > 1;
-  app.scene.volume = many ? { path } : { path, channel: 0 };
+  app.scene.volume = many ? { path, time: 0 } : { path, channel: 0, time: 0 };
   app.scene.channels = [];
   app.lastChannels = null;
   app.scene.clip = { ...(app.scene.clip || {}), box: null };
@@ -549,6 +555,13 @@ function toggleHelp(show = $('help').hidden) {
 
 function wirePanels() {
   $('volume-select').addEventListener('change', () => selectVolume($('volume-select').value));
+  // Another time point of the same volume: only volume.time changes (channels, colour maps and
+  // chains stay, so a time series is compared under one classification).
+  $('time').addEventListener('input', () => {
+    const times = Number($('time').max) + 1;
+    $('time-out').textContent = `${Number($('time').value) + 1} of ${times}`;
+  });
+  $('time').addEventListener('change', () => change({ volume: { ...app.scene.volume, time: Number($('time').value) } }));
   $('channel-select').addEventListener('change', () => selectChannel($('channel-select').value));
   const sendShading = () => {
     setRender({ shading: shadingOfControls() });
@@ -819,7 +832,7 @@ async function onPatched(patch) {
 async function openSession() {
   // The server's default channels: a scene without its own transfer, channels or channel.
   const { transfer, channels, ...bare } = clone(app.scene);
-  app.sessionId = await api.createSession(app.serverChannels ? { ...bare, volume: { path: bare.volume.path } } : app.scene);
+  app.sessionId = await api.createSession(app.serverChannels ? { ...bare, volume: { path: bare.volume.path, time: bare.volume.time ?? 0 } } : app.scene);
   app.scheduler = new FrameScheduler({
     sessionId: app.sessionId,
     accepted: app.scene,
