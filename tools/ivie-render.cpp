@@ -39,8 +39,10 @@ constexpr const char* kUsage =
     "                   [--gl auto|egl|osmesa] [--repeat N] [--data-root DIR]\n"
     "                   [--chain-integration volume|point]  (point: reference only, the chain\n"
     "                   evaluated at the voxels the rays touch)\n"
-    "                   [--frames N [--orbit-deg 360] [--fps 25]]  (an orbit movie: --out\n"
-    "                   frames_%04d.png, or .mp4/.webm through ffmpeg; progress on stderr)";
+    "                   [--frames N [--orbit-deg 360] [--fps 25] [--over-time]]  (an orbit\n"
+    "                   movie: --out frames_%04d.png, or .mp4/.webm through ffmpeg; progress on\n"
+    "                   stderr; --over-time: the frames step through every time point of the\n"
+    "                   volume, an equal share each, --orbit-deg 0 for the view alone)";
 
 struct Options {
   std::string scene, out, gl = "auto";
@@ -50,6 +52,7 @@ struct Options {
   bool point_based = false;
   int frames = 0;  // 0: one image
   double orbit_deg = 360, fps = 25;
+  bool over_time = false;  // the movie's frames step through the volume's time points
 };
 
 UserError usage_error(const std::string& flag, const std::string& message) {
@@ -62,6 +65,10 @@ Options parse_args(int argc, char** argv) {
     const std::string flag = argv[i];
     if (flag == "--help" || flag == "-h")
       throw usage_error(flag, "renders one scene to an image file");
+    if (flag == "--over-time") {
+      o.over_time = true;
+      continue;
+    }
     if (i + 1 >= argc) throw usage_error(flag, flag + " needs a value");
     const std::string value = argv[++i];
     if (flag == "--scene") {
@@ -101,6 +108,9 @@ Options parse_args(int argc, char** argv) {
   }
   if (o.scene.empty()) throw usage_error("--scene", "--scene is required");
   if (o.out.empty()) throw usage_error("--out", "--out is required");
+  if (o.over_time && o.frames == 0) throw usage_error("--over-time", "--over-time needs --frames");
+  if (o.over_time && o.point_based)
+    throw usage_error("--over-time", "--over-time renders with --chain-integration volume");
   return o;
 }
 
@@ -118,6 +128,16 @@ std::shared_ptr<const Volume> load_scene_volume(const protocol::VolumeSpec& v,
   LoadOptions o;
   o.time = v.time;
   return std::make_shared<const Volume>(load_volume(v.path, o));
+}
+
+// The time points the scene's volume holds (probed; the demo has one).
+int time_points(const protocol::VolumeSpec& v, const std::optional<std::string>& data_root) {
+  if (v.path == "demo") return 1;
+  return probe_volume(data_root ? store::VolumeStore(*data_root, 0, store::default_source())
+                                      .resolve(v.path)
+                                      .string()
+                                : v.path)
+      .times;
 }
 
 // The volume channels the scene shows (protocol::shown_channels), from one load.
@@ -176,6 +196,27 @@ Method make_method(const std::string& method, const std::string& gl_name) {
   return m;
 }
 
+// Each channel the scene shows of `v` through its own chain into `input` and the point maps of
+// `params`, as the server does (pipeline::FrameService).
+void classify(const protocol::Scene& scene, const Volume& v, filters::ChainEvaluator& evaluator,
+              RenderInput& input, RenderParams& params) {
+  const auto fields = load_channels(scene, v);
+  const auto shown = protocol::shown_channels(scene);
+  input.channels.clear();
+  for (std::size_t c = 0; c < shown.size(); ++c) {
+    const filters::ChainOutput chain = evaluator.evaluate(shown[c].chain, fields[c]);
+    if (c == 0) {
+      input.field = chain.field;
+      if (scene.render.mode == Mode::boundary)
+        input.gradient = filters::gradient_magnitude(*chain.field);
+      params.point_map = chain.point_map;
+    }
+    if (params.channels.empty()) continue;
+    input.channels.push_back(chain.field);
+    params.channels[c].point_map = chain.point_map;
+  }
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
@@ -209,20 +250,7 @@ int run(const Options& o) {
     };
     params.point_map = points->point_map();
   } else {
-    // Each channel shown through its own chain, as the server does (pipeline::FrameService).
-    const auto shown = protocol::shown_channels(scene);
-    for (std::size_t c = 0; c < shown.size(); ++c) {
-      const filters::ChainOutput chain = evaluator.evaluate(shown[c].chain, fields[c]);
-      if (c == 0) {
-        input.field = chain.field;
-        if (scene.render.mode == Mode::boundary)
-          input.gradient = filters::gradient_magnitude(*chain.field);
-        params.point_map = chain.point_map;
-      }
-      if (params.channels.empty()) continue;
-      input.channels.push_back(chain.field);
-      params.channels[c].point_map = chain.point_map;
-    }
+    classify(scene, *loaded, evaluator, input, params);
   }
   if (o.point_based && !params.channels.empty())
     throw usage_error("--chain-integration", "--chain-integration point renders one channel");
@@ -250,9 +278,21 @@ int run(const Options& o) {
     imageio::write_image(o.out, result.image, scene.image.quality,
                          imageio::parse_subsampling(scene.image.subsampling));
   } else {
+    const int time_count = o.over_time ? time_points(scene.volume, o.data_root) : 1;
+    if (o.over_time && time_count > o.frames)
+      throw usage_error("--frames", "--over-time through " + std::to_string(time_count) +
+                                        " time points needs at least as many frames");
     movie::Writer writer(movie::parse_target(o.out), params.width, params.height, o.fps,
                          scene.image.quality);
+    int time = scene.volume.time;
     for (int k = 0; k < o.frames; ++k) {
+      // Each time point an equal share of the frames, in order.
+      if (const int t = static_cast<int>(std::int64_t{k} * time_count / o.frames);
+          o.over_time && t != time) {
+        protocol::VolumeSpec at = scene.volume;
+        at.time = time = t;
+        classify(scene, *load_scene_volume(at, o.data_root), evaluator, input, params);
+      }
       params.camera = movie::frame_camera(scene.camera, volume->box(), k, o.frames, o.orbit_deg);
       result = renderer->render(input, params);
       times.push_back(result.render_ms);

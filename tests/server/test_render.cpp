@@ -45,6 +45,14 @@ Image decode(const httplib::Result& r) {
       {reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
 }
 
+// The mean of R, G and B over the image (0..255).
+double brightness(const Image& img) {
+  double sum = 0;
+  for (std::size_t i = 0; i < img.rgba.size(); i += 4)
+    sum += img.rgba[i] + img.rgba[i + 1] + img.rgba[i + 2];
+  return sum / (3.0 * static_cast<double>(img.width) * img.height);
+}
+
 // The library's render of a scene on the demo volume, as ivie-render makes it.
 Image library_render(const json& doc, Renderer& renderer) {
   const protocol::Scene scene = protocol::parse_scene(doc);
@@ -420,16 +428,20 @@ TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
     EXPECT_EQ(held["channels"], channels) << "the channels stay as they were";
     auto f = c.Get(at + "/frame");
     ASSERT_EQ(f->status, 200) << f->body;
-    const Image img = decode(f);
-    double sum = 0;
-    for (std::size_t i = 0; i < img.rgba.size(); i += 4)
-      sum += img.rgba[i] + img.rgba[i + 1] + img.rgba[i + 2];
-    lit[static_cast<std::size_t>(time)] = sum / static_cast<double>(img.rgba.size());
+    lit[static_cast<std::size_t>(time)] = brightness(decode(f));
   }
   // The cube grows with time: 0 < 1 < 2 in brightness, by clear margins.
   EXPECT_LT(lit[0] * 1.3, lit[2]) << lit[0] << " " << lit[1] << " " << lit[2];
   EXPECT_LT(lit[0] * 1.1, lit[1]);
   EXPECT_LT(lit[1] * 1.1, lit[2]);
+
+  // A stateless render (what the client's movie over time asks for) at a time point draws it as
+  // the session did.
+  doc["volume"]["time"] = 2;
+  doc["channels"] = channels;
+  auto rendered = c.Post("/api/v1/render", doc.dump(), "application/json");
+  ASSERT_EQ(rendered->status, 200) << rendered->body;
+  EXPECT_NEAR(brightness(decode(rendered)), lit[2], 0.02 * lit[2]);
 
   auto bad = c.Patch(at, R"({"volume":{"time":3}})", "application/json");
   ASSERT_EQ(bad->status, 400) << bad->body;

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <numbers>
 
+#include "../volume/files.h"
 #include "renderer/core/errors.h"
 #include "renderer/imageio/imageio.h"
 #include "tools/movie/movie.h"
@@ -159,4 +160,54 @@ TEST(Movie, IvieRenderOpensATwoChannelStackInItsColours) {
   EXPECT_GT(g, 40.0 * 40 * 5) << r << " " << g << " " << b;
   EXPECT_GT(b, 40.0 * 40 * 5) << r << " " << g << " " << b;
   EXPECT_EQ(r, 0);
+}
+
+// --over-time: a movie through every time point of a time-lapse stack, each an equal share of
+// the frames; with --orbit-deg 0 the view stays, so frames of one time point are identical and
+// each equals a single render of that volume.time.
+TEST(Movie, IvieRenderOverTimeStepsThroughEveryTimePoint) {
+  const Folder f;
+  test::TiffSpec t;
+  t.width = t.height = 20;
+  t.bits = 8;
+  t.pages = 5 * 3;  // 5 slices x 3 frames
+  t.description = "ImageJ=1.54f\nimages=15\nslices=5\nframes=3\nhyperstack=true\n";
+  // A square that widens with the time point.
+  t.value = [](std::uint32_t page, std::uint32_t x, std::uint32_t y) {
+    const std::uint32_t half = 2 + 3 * (page / 5);
+    return x + half >= 10 && x <= 10 + half && y + half >= 10 && y <= 10 + half ? 220.0 : 5.0;
+  };
+  test::write_tiff(f.at("grow.tif"), t);
+  nlohmann::json scene = {{"volume", {{"path", f.at("grow.tif")}}},
+                          {"camera", {{"azimuth_deg", 0}, {"elevation_deg", 0}}},
+                          {"transfer", {{"colormap", {{20, 0, 0, 0, 0}, {200, 1, 1, 1, 0.5}}}}},
+                          {"render", {{"method", "shearwarp"}}},
+                          {"image", {{"width", 48}, {"height", 48}}}};
+  ASSERT_EQ(render("--scene " + f.scene(scene, "s.json") +
+                       " --frames 6 --orbit-deg 0 --over-time --out " + f.at("f_%02d.png"),
+                   f),
+            0);
+  std::vector<double> lit;
+  for (int k = 0; k < 6; ++k) {
+    const Image frame = imageio::read_image(movie::frame_path(f.at("f_%02d.png"), k));
+    if (k % 2 == 1)
+      EXPECT_EQ(frame, imageio::read_image(movie::frame_path(f.at("f_%02d.png"), k - 1))) << k;
+    double sum = 0;
+    for (std::size_t i = 0; i + 3 < frame.rgba.size(); i += 4) sum += frame.rgba[i];
+    lit.push_back(sum);
+  }
+  EXPECT_LT(lit[0] * 1.5, lit[2]) << "time point 1 shows the wider square";
+  EXPECT_LT(lit[2] * 1.3, lit[4]) << "time point 2 wider still";
+  scene["volume"]["time"] = 1;
+  ASSERT_EQ(render("--scene " + f.scene(scene, "one.json") + " --out " + f.at("one.png"), f), 0);
+  EXPECT_EQ(imageio::read_image(f.at("one.png")),
+            imageio::read_image(movie::frame_path(f.at("f_%02d.png"), 2)));
+  // Fewer frames than time points, and --over-time without a movie, are usage errors (exit 2).
+  EXPECT_EQ(
+      WEXITSTATUS(render(
+          "--scene " + f.at("s.json") + " --frames 2 --over-time --out " + f.at("g_%02d.png"), f)),
+      2);
+  EXPECT_EQ(
+      WEXITSTATUS(render("--scene " + f.at("s.json") + " --over-time --out " + f.at("h.png"), f)),
+      2);
 }

@@ -806,6 +806,11 @@ test('a short orbit movie is recorded as WebM and as a ZIP of PNG frames', async
   await page.click('#movie-make');
   assert.equal(await messageAt(page, 'movie'), 'Frames must be between 2 and 720 (not 0).');
   await page.fill('#movie-frames', '4');
+  // A movie over time needs a time-lapse stack: this one has one time point, and says so.
+  await page.selectOption('#movie-kind', 'time');
+  await page.click('#movie-make');
+  assert.match(await page.textContent('#movie-status'), /one time point/);
+  await page.selectOption('#movie-kind', 'orbit');
   await page.fill('#movie-fps', '10');
   for (const format of ['webm', 'zip']) {
     await page.selectOption('#movie-format', format);

@@ -21,6 +21,7 @@ const { History } = await import(new URL('history.js', js));
 const { FrameScheduler, MAX_IN_FLIGHT } = await import(new URL('frames.js', js));
 const { rewindow, windowOf, windowMap } = await import(new URL('channels.js', js));
 const { withDefaults } = await import(new URL('scene.js', js));
+const { timeSteps } = await import(new URL('movie.js', js));
 
 const sub = (a, b) => a.map((x, i) => x - b[i]);
 const dot = (a, b) => a.reduce((s, x, i) => s + x * b[i], 0);
@@ -251,4 +252,14 @@ test('a channel window reads the server default map and writes a one-colour ramp
   const back = withDefaults(sceneFromHash(sceneToHash({ ...defaultScene(), channels, clip: { box: null } })));
   assert.deepEqual(back.channels, channels);
   assert.deepEqual(back.clip, { box: null });
+});
+
+test('a movie over time gives each time point an equal, ordered share of the frames', () => {
+  assert.deepEqual(timeSteps(3, 3), [0, 1, 2]);
+  assert.deepEqual(timeSteps(3, 7), [0, 0, 0, 1, 1, 2, 2]);
+  const steps = timeSteps(5, 100);
+  for (let t = 0; t < 5; t++) assert.equal(steps.filter((x) => x === t).length, 20);
+  assert.ok(steps.every((x, i) => i === 0 || x >= steps[i - 1]), 'in order');
+  assert.throws(() => timeSteps(1, 10), /one time point/);
+  assert.throws(() => timeSteps(6, 4), /at least 6 frames/);
 });

@@ -12,7 +12,7 @@ import { clearErrors, clearField, clearGlobalError, plainReason, showError, show
 import { FrameScheduler } from './frames.js';
 import { readHistogram } from './histogram.js';
 import { History } from './history.js';
-import { makeMovie, orbitPath, viewsPath } from './movie.js';
+import { makeMovie, orbitPath, timeSteps, viewsPath } from './movie.js';
 import { clone, defaultScene, fromHex, sceneFromHash, sceneToHash, toHex, withDefaults } from './scene.js';
 import { TransferEditor } from './transfer.js';
 import { uploadVolume } from './upload.js';
@@ -763,9 +763,13 @@ async function movie() {
   const [width, height] = size;
   const current = cam.explicitCamera(app.box, app.scene.camera);
   const status = $('movie-status');
+  const kind = $('movie-kind').value;
   let cameras;
+  let times = null;
   try {
-    cameras = $('movie-kind').value === 'orbit' ? orbitPath(current, n) : viewsPath(app.views, n);
+    if (kind.startsWith('time')) times = timeSteps(volumeEntry(app.scene.volume.path)?.times || 1, n);
+    cameras = kind === 'path' ? viewsPath(app.views, n)
+      : kind === 'time' ? Array.from({ length: n }, () => current) : orbitPath(current, n);
   } catch (err) {
     status.textContent = err.message;
     return;
@@ -775,7 +779,7 @@ async function movie() {
   $('movie-cancel').disabled = false;
   try {
     const out = await makeMovie({
-      scene: statelessScene(), cameras: cameras.map((c) => cam.rounded(c)), width, height,
+      scene: statelessScene(), cameras: cameras.map((c) => cam.rounded(c)), times, width, height,
       format: $('movie-format').value, fps, signal: app.movieAbort.signal,
       onProgress: (p, text) => {
         $('movie-progress').value = p;

@@ -1,4 +1,5 @@
-// Movie making: camera paths (a 360° orbit, or a path through saved views), frames rendered at
+// Movie making: camera paths (a 360° orbit, or a path through saved views) and time steps (a
+// time-lapse stack's time points, alone or while orbiting), frames rendered at
 // still quality by the stateless render endpoint, saved as WebM (MediaRecorder) or a ZIP of PNGs.
 // Depends on: api.js, camera.js, zip.js.
 import * as api from './api.js';
@@ -21,6 +22,14 @@ export function viewsPath(views, n) {
     const k = Math.min(Math.floor(u), segs - 1);
     return interpolate(views[k], views[k + 1], u - k);
   });
+}
+
+// The time point of each of n frames over `times` time points: each time point gets an equal
+// share of the frames, in order, the first frame at 0 and the last at times - 1 (n >= times).
+export function timeSteps(times, n) {
+  if (times < 2) throw new Error('this volume has one time point: choose an orbit or a path');
+  if (n < times) throw new Error(`a movie over ${times} time points needs at least ${times} frames`);
+  return Array.from({ length: n }, (_, i) => Math.floor((i * times) / n));
 }
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -68,12 +77,14 @@ async function recordWebm(bitmaps, width, height, fps, onProgress, signal) {
   return new Blob(chunks, { type: 'video/webm' });
 }
 
-// Renders the scene along `cameras` and returns {blob, name, frames}; onProgress(fraction, text).
-export async function makeMovie({ scene, cameras, width, height, format, fps, onProgress, signal }) {
+// Renders the scene along `cameras` (at the time points `times`, one per camera, when given) and
+// returns {blob, name, frames}; onProgress(fraction, text).
+export async function makeMovie({ scene, cameras, times, width, height, format, fps, onProgress, signal }) {
   const pngs = [];
   for (let i = 0; i < cameras.length; i++) {
     if (signal.aborted) throw new DOMException('cancelled', 'AbortError');
-    const s = { ...scene, camera: cameras[i], image: { ...scene.image, width, height, format: 'png' } };
+    const volume = times ? { ...scene.volume, time: times[i] } : scene.volume;
+    const s = { ...scene, volume, camera: cameras[i], image: { ...scene.image, width, height, format: 'png' } };
     pngs.push((await api.render(s, signal)).blob);
     const share = format === 'zip' ? 1 : 0.8;
     onProgress((share * (i + 1)) / cameras.length, `rendered frame ${i + 1} of ${cameras.length}`);
