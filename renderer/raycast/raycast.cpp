@@ -267,6 +267,8 @@ void RaycastRenderer::State::ensure_bricks(const std::vector<ChannelView>& chann
   std::map<std::uint64_t, std::vector<std::array<float, 2>>> kept;
   for (const ChannelView& ch : channels) {
     const Field& f = *ch.field;
+    // A field shown by two channels (two colour maps of one volume channel) is ranged once.
+    if (kept.contains(f.id)) continue;
     auto it = brick_values.find(f.id);
     if (it != brick_values.end()) {
       kept[f.id] = std::move(it->second);

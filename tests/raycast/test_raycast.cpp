@@ -240,6 +240,22 @@ TEST_F(Raycast, ChannelsShareUploads) {
   EXPECT_EQ(rc.stats().texture_uploads, 2);  // the tables change, the textures stay
 }
 
+// One volume channel shown twice, under two colour maps (two bands of one stain): its brick
+// ranges are computed once and stay for the next frame (the second frame used to read a
+// moved-from range table and crash), and the mix matches the reference.
+TEST_F(Raycast, OneFieldShownByTwoChannels) {
+  test::TwoChannels t = test::two_channels(32);
+  t.input.channels[1] = t.input.channels[0];
+  RaycastRenderer rc(*context_);
+  const Image first = rc.render(t.input, t.params).image;
+  EXPECT_EQ(rc.render(t.input, t.params).image, first);
+  t.params.channels[1].colormap.points.back()[4] = 0.9;
+  const Image other = rc.render(t.input, t.params).image;
+  EXPECT_NE(other, first);
+  // As ChannelsCompositeAndAdditive: the step differs from the reference's by 2x (45 dB).
+  EXPECT_GT(psnr_vs_reference("channels_same_field", t.input, t.params), 45.0);
+}
+
 TEST_F(Raycast, Shading) {
   test::TwoChannels t = test::two_channels();
   t.params.shading.enabled = true;
