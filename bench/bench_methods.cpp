@@ -32,6 +32,7 @@
 #include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "renderer/slices2d/slices2d.h"
+#include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 
 namespace fs = std::filesystem;
@@ -60,6 +61,7 @@ struct Options {
   bool calibrate = false;  // --calibrate: only render.method "auto"'s calibration, printed
   bool skipping = false;   // --skipping: each skipping technique on and off, sparse map
   bool stability = false;  // --stability: the stress cases of issue 6 against each method's bound
+  bool features = false;   // --features: cost and accuracy per added channel and with shading
   std::string png_dir;     // --png DIR (with --stability): each case's reference and renders
 };
 
@@ -331,6 +333,70 @@ int print_skipping(const Options& o, gl::Context* gl) {
       }
       std::printf("%-30s %-10s %9.2f %9.2f %9.2f %9.2f %7.2f %7.2f %7.2f\n", sc.name.c_str(), method, ms[0], ms[1],
                   ms[2], ms[3], ms[0] / ms[1], ms[0] / ms[2], ms[0] / ms[3]);
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
+// --features (issue 11): what each added channel and the headlight cost each method, and how close
+// it stays to the reference, on the demo's two channels (four: each twice more, in cyan and
+// yellow) at an oblique perspective view; each configuration's reference is rendered afresh.
+int print_features(const Options& o, gl::Context* gl) {
+  const Volume demo = make_demo_volume();
+  const glm::dvec3 colours[] = {{0, 1, 0}, {1, 0, 1}, {0, 1, 1}, {1, 1, 0}};
+  struct Config {
+    const char* name;
+    int channels;
+    bool shading;
+  };
+  std::unique_ptr<Slices2dRenderer> s2d;
+  std::unique_ptr<RaycastRenderer> rc;
+  std::unique_ptr<Slices3dRenderer> s3d;
+  std::vector<Setting> settings;
+  for (Setting& s : make_settings(gl, s2d, rc, s3d))
+    if (s.quality == "f1-p1" || s.quality == "default" || s.quality == "step0.5")
+      settings.push_back(std::move(s));
+  std::printf("# GL renderer: %s; demo %lldx%lldx%lld, image %dx%d, median of %d\n",
+              gl ? gl->renderer().c_str() : "none", static_cast<long long>(demo.dims()[0]),
+              static_cast<long long>(demo.dims()[1]), static_cast<long long>(demo.dims()[2]), o.size,
+              o.size, o.reps);
+  std::printf("%-20s %-10s %10s %10s %8s\n", "config", "method", "render_ms", "x_1channel", "psnr");
+  std::map<std::string, double> one;  // each method's 1-channel unshaded time
+  for (const Config& c : {Config{"1 channel", 1, false}, Config{"2 channels", 2, false},
+                          Config{"4 channels", 4, false}, Config{"1 channel, shaded", 1, true},
+                          Config{"2 channels, shaded", 2, true}}) {
+    RenderInput in;
+    RenderParams p;
+    const Field& first = *demo.channels[0];
+    p.camera = orbit_camera(render_box(first), 30, 20, 1.0, Projection::perspective);
+    p.width = p.height = o.size;
+    p.shading.enabled = c.shading;
+    for (int k = 0; k < c.channels; ++k) {
+      const auto& field = demo.channels[static_cast<std::size_t>(k % 2)];
+      ChannelParams ch;
+      ch.colormap = make_looks(*field).front().map;
+      for (auto& point : ch.colormap.points)
+        for (int j = 0; j < 3; ++j) point[1 + j] = point[4] > 0 ? colours[k][j] : 0.0;
+      in.channels.push_back(field);
+      p.channels.push_back(ch);
+    }
+    in.field = in.channels.front();
+    p.colormap = p.channels.front().colormap;
+    const Image ref = ReferenceRenderer().render(in, p).image;
+    for (const Setting& s : settings) {
+      if (!o.only_method.empty() && s.method != o.only_method) continue;
+      Image image;
+      double ms = 0;
+      try {
+        ms = median_ms(o, [&] { image = s.render(in, p).image; });
+      } catch (const UserError& e) {
+        std::printf("%-20s %-10s %10s (%s)\n", c.name, s.method.c_str(), "-", e.what());
+        continue;
+      }
+      if (c.channels == 1 && !c.shading) one[s.method] = ms;
+      std::printf("%-20s %-10s %10.2f %10.2f %8.2f\n", c.name, s.method.c_str(), ms,
+                  ms / one[s.method], metrics::psnr(image, ref));
       std::fflush(stdout);
     }
   }
@@ -657,12 +723,14 @@ Options parse(int argc, char** argv) {
     else if (a == "--calibrate") o.calibrate = true;
     else if (a == "--skipping") o.skipping = true;
     else if (a == "--stability") o.stability = true;
+    else if (a == "--features") o.features = true;
     else if (a == "--png") o.png_dir = next();
     else {
       std::printf(
           "usage: bench_methods [--quick] [--size N] [--reps N] [--scene SUBSTR] [--method NAME]\n"
           "                     [--look sparse|dense] [--data DIR] [--cache DIR] [--csv FILE] [--no-gl]\n"
-          "                     [--export-peer DIR] [--calibrate] [--skipping] [--stability [--png DIR]]\n");
+          "                     [--export-peer DIR] [--calibrate] [--skipping] [--stability [--png DIR]]\n"
+          "                     [--features]\n");
       std::exit(a == "--help" ? 0 : 2);
     }
   }
@@ -684,6 +752,7 @@ int main(int argc, char** argv) {
   if (o.calibrate) return print_calibration(gl ? &*gl : nullptr);
   if (o.skipping) return print_skipping(o, gl ? &*gl : nullptr);
   if (o.stability) return print_stability(o, gl ? &*gl : nullptr);
+  if (o.features) return print_features(o, gl ? &*gl : nullptr);
   std::unique_ptr<Slices2dRenderer> s2d;
   std::unique_ptr<RaycastRenderer> rc;
   std::unique_ptr<Slices3dRenderer> s3d;
