@@ -141,20 +141,30 @@ NrrdHeader read_header(const std::string& path) {
   NrrdHeader h;
   h.type = parse_type(path, need("type"));
   const auto dimension = parse_integer(path, "dimension", need("dimension"));
-  if (dimension != 3 && dimension != 4)
+  if (dimension < 3 || dimension > 5)
     throw file_error(path, "dimension: " + std::to_string(dimension) +
-                               " is not supported (3, or 4 with a leading channel axis)");
+                               " is not supported (3; 4 with a leading channel axis or a trailing "
+                               "time axis, kinds '... time'; 5: channels, x, y, z, time)");
   const auto size_words = words(need("sizes"));
   if (static_cast<std::int64_t>(size_words.size()) != dimension)
     throw file_error(path, "sizes: " + std::to_string(size_words.size()) +
                                " numbers for dimension " + std::to_string(dimension));
   std::vector<std::int64_t> sizes;
   for (const auto& w : size_words) sizes.push_back(parse_integer(path, "sizes", w));
-  const std::size_t first = dimension == 4 ? 1 : 0;  // the first spatial axis
-  const std::int64_t channels = dimension == 4 ? sizes[0] : 1;
+  // A trailing time axis: 4-D x y z t (its kind "time") or 5-D c x y z t. Time is the slowest
+  // axis, so each time point's samples lie together.
+  const auto kinds = get("kinds") ? words(*get("kinds")) : std::vector<std::string>{};
+  const bool timed = dimension == 5 || (dimension == 4 && kinds.size() == 4 && kinds[3] == "time");
+  const bool channelled = dimension - (timed ? 1 : 0) == 4;
+  const std::size_t first = channelled ? 1 : 0;  // the first spatial axis
+  const std::int64_t channels = channelled ? sizes[0] : 1;
   if (channels < 1 || channels > 1024)
     throw file_error(path, "sizes: a channel axis of " + std::to_string(channels) +
                                " is not a channel count (1 to 1024)");
+  const std::int64_t times = timed ? sizes.back() : 1;
+  if (times < 1 || times > (1 << 20))
+    throw file_error(path, "sizes: a time axis of " + std::to_string(times) +
+                               " is not a time point count (1 to 1048576)");
   const Dims dims{sizes[first], sizes[first + 1], sizes[first + 2]};
 
   Spacing spacing{1, 1, 1};
@@ -193,6 +203,10 @@ NrrdHeader read_header(const std::string& path) {
 
   h.info = make_info(path, "nrrd", dims, static_cast<int>(channels), h.type, spacing, unit);
   h.info.notes.insert(h.info.notes.end(), notes.begin(), notes.end());
+  h.info.times = static_cast<int>(times);
+  if (times > 1)
+    h.info.notes.push_back(std::to_string(times) +
+                           " time points: volume.time picks one (the first by default)");
 
   const std::string& encoding = need("encoding");
   if (encoding == "gzip" || encoding == "gz") {
@@ -269,9 +283,12 @@ VolumeInfo probe_nrrd(const std::string& path) { return read_header(path).info; 
 
 Volume load_nrrd(const std::string& path, const LoadOptions& options) {
   NrrdHeader h = read_header(path);
-  const std::size_t bytes =
-      checked_bytes(path, h.info.dims, h.info.channels, file_type_size(h.type));
-  check_budget(path, bytes, options);
+  // One time point's bytes (what is loaded) and every time point's (what the file holds).
+  const std::size_t one = checked_bytes(path, h.info.dims, h.info.channels, file_type_size(h.type));
+  check_budget(path, one, options);
+  std::size_t bytes = 0;
+  if (__builtin_mul_overflow(one, static_cast<std::size_t>(h.info.times), &bytes))
+    throw file_error(path, "sizes: the samples of all time points overflow 64 bits");
   const std::size_t start = data_start(h, bytes);
   // Checked before allocating: a short file must not cost a full-size buffer. Deflate inflates
   // at most 1032:1 (zlib's documented limit, headers not counted), so a gzip stream too short
@@ -289,10 +306,18 @@ Volume load_nrrd(const std::string& path, const LoadOptions& options) {
                                       " gzip bytes after byte " + std::to_string(start) +
                                       " can inflate to");
   auto fields = allocate_channels(path, h.info, h.type, options);
-  auto source = h.gzip ? open_gzip(h.data_path, start) : open_plain(h.data_path, start);
+  // The time points before the one loaded: skipped in the file, or inflated and dropped.
+  const std::size_t before = one * static_cast<std::size_t>(options.time);
+  auto source = h.gzip ? open_gzip(h.data_path, start) : open_plain(h.data_path, start + before);
+  if (h.gzip) {
+    std::vector<std::byte> scratch(std::min<std::size_t>(before, std::size_t{1} << 20));
+    for (std::size_t left = before; left > 0; left -= std::min(left, scratch.size()))
+      source->read(std::span(scratch).first(std::min(left, scratch.size())));
+  }
   const bool swap = h.big_endian != (std::endian::native == std::endian::big);
   read_channels(*source, fields, true, swap);
-  source->finish();
+  // Only a stream read to its end can say it holds more than the header declares.
+  if (options.time + 1 == h.info.times) source->finish();
   return finish_volume(path, std::move(fields), h.type, std::move(h.info), options);
 }
 

@@ -117,6 +117,61 @@ TEST_F(Formats, NrrdFourDimensionalChannelsAreDeinterleaved) {
                     values[static_cast<std::size_t>(((k * ny + j) * nx + i) * c + ch)]);
 }
 
+// A trailing time axis: 4-D x y z t (kinds "... time", raw) and 5-D c x y z t (gzip). Every
+// time point loads its own samples; the channel axis is still deinterleaved; one past the last
+// is refused on volume.time. Without the time kind a 4-D file stays channels-first.
+TEST_F(Formats, NrrdTimeAxesLoadTheChosenTimePoint) {
+  const std::int64_t nx = 4, ny = 3, nz = 2, nt = 3;
+  const auto values = ramp16(static_cast<std::size_t>(nx * ny * nz * nt));
+  write_bytes(path("t.nrrd"),
+              nrrd_header("uint16", "4 3 2 3",
+                          "kinds: domain domain domain time\nspacings: 0.5 0.5 1 nan\n"
+                          "endian: little\nencoding: raw",
+                          4) +
+                  as_bytes(values, big_host));
+  EXPECT_EQ(probe_volume(path("t.nrrd")).times, nt);
+  EXPECT_EQ(probe_volume(path("t.nrrd")).channels, 1);
+  for (int t = 0; t < nt; ++t) {
+    LoadOptions o;
+    o.time = t;
+    const Volume v = load_volume(path("t.nrrd"), o);
+    EXPECT_EQ(v.dims(), (Dims{nx, ny, nz}));
+    EXPECT_EQ(v.spacing(), (Spacing{0.5, 0.5, 1}));
+    const auto block = static_cast<std::ptrdiff_t>(nx * ny * nz);
+    expect_samples(v.channel(0), std::vector<std::uint16_t>(values.begin() + t * block,
+                                                            values.begin() + (t + 1) * block));
+  }
+  LoadOptions past;
+  past.time = nt;
+  try {
+    load_volume(path("t.nrrd"), past);
+    ADD_FAILURE() << "time point 3 of 3 loaded";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.field(), "volume.time");
+  }
+
+  const std::int64_t c = 2;
+  const auto five = ramp16(static_cast<std::size_t>(c * nx * ny * nz * nt));
+  write_bytes(path("f.nrrd"),
+              nrrd_header("uint16", "2 4 3 2 3", "endian: little\nencoding: gzip", 5) +
+                  test::gzip(as_bytes(five, big_host)));
+  EXPECT_EQ(probe_volume(path("f.nrrd")).times, nt);
+  LoadOptions o;
+  o.time = 2;
+  const Volume v = load_volume(path("f.nrrd"), o);
+  ASSERT_EQ(v.channel_count(), 2);
+  for (std::int64_t ch = 0; ch < c; ++ch)
+    for (std::int64_t k = 0; k < nz; ++k)
+      EXPECT_EQ(v.channel(static_cast<int>(ch)).at(1, 2, k),
+                five[static_cast<std::size_t>((((2 * nz + k) * ny + 2) * nx + 1) * c + ch)])
+          << ch << " " << k;
+
+  write_bytes(path("c.nrrd"), nrrd_header("uint16", "3 4 3 2", "endian: little\nencoding: raw", 4) +
+                                  as_bytes(ramp16(3 * 4 * 3 * 2), big_host));
+  EXPECT_EQ(probe_volume(path("c.nrrd")).channels, 3);
+  EXPECT_EQ(probe_volume(path("c.nrrd")).times, 1);
+}
+
 TEST_F(Formats, NrrdTypeAliases) {
   const std::vector<std::pair<std::string, SampleType>> aliases = {
       {"uchar", SampleType::uint8},           {"unsigned char", SampleType::uint8},
