@@ -2,7 +2,8 @@
 # CI's sanitizer stages (docs/fuzzing.md), each failing on the first report:
 #   deploy/sanitize.sh asan [build-dir]  clang ASan+UBSan build of everything with the libFuzzer
 #                                        targets (IVIE_FUZZ=ON), the whole ctest suite, then 30 s
-#                                        of every fuzz target (FUZZ_SECONDS to change it)
+#                                        of every fuzz target (FUZZ_SECONDS to change it); the
+#                                        browser test runs only in the Release stage
 #   deploy/sanitize.sh tsan [build-dir]  GCC ThreadSanitizer build of the server tests, run by ctest
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,8 +29,10 @@ case "$stage" in
     # and dlopened drivers ("<unknown module>" in the report), which no suppression can name, so
     # every GL test (and every program that makes a context) would fail on them. Memory errors
     # and undefined behaviour still abort. The fuzz targets (no GL) keep leak checks on.
+    # The browser test (label browser) is left to the Release stage: it checks the page, and an
+    # instrumented server 3-5x slower makes its 30 s frame waits a timing lottery on 2 cores.
     ASAN_OPTIONS="${ASAN_OPTIONS/detect_leaks=1/detect_leaks=0}" \
-      ctest --test-dir "$build" --output-on-failure -j"$jobs"
+      ctest --test-dir "$build" --output-on-failure -j"$jobs" -LE browser
     ./fuzz/run.sh "$build" "${FUZZ_SECONDS:-30}"
     ;;
   tsan)
