@@ -14,5 +14,6 @@ if(IVIE_NODE AND TARGET ivie-server)
                    --server $<TARGET_FILE:ivie-server> --port 0
                    --web-root ${IVIE_SOURCE_ROOT}/web_client
                    --shots ${CMAKE_BINARY_DIR}/web_screenshots)
-  set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS browser)
+  # TIMEOUT: up to 180 s of waiting for "auto"'s first calibration on a loaded machine, then the pages.
+  set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS browser)
 endif()
