@@ -785,6 +785,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     std::vector<std::int64_t> counts(static_cast<std::size_t>(threads), 0);
     on_threads(threads, [&](int t) {
       for (int band = next++; band * kBandRows < view.height; band = next++) {
+        if (p.cancelled && p.cancelled()) return;  // the image is discarded
         const int y0 = band * kBandRows, y1 = std::min(view.height, y0 + kBandRows);
         std::int64_t n = 0;
         switch (field.type) {
@@ -876,9 +877,11 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
   std::vector<std::int64_t> counts(static_cast<std::size_t>(threads), 0);
   if (!view.planes.empty())
     on_threads(threads, [&](int t) {
-      for (int band = next++; band * kBandRows < view.height; band = next++)
+      for (int band = next++; band * kBandRows < view.height; band = next++) {
+        if (p.cancelled && p.cancelled()) return;  // the image is discarded
         counts[static_cast<std::size_t>(t)] +=
             general_band(g, band * kBandRows, std::min(view.height, (band + 1) * kBandRows));
+      }
     });
   for (auto n : counts) stats_.samples += n;
   stats_.composite_ms = ms_since(comp);

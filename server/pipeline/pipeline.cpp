@@ -3,6 +3,7 @@
 #include "server/pipeline/pipeline.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <chrono>
 #include <cmath>
@@ -422,10 +423,11 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));
   const auto deadline =
       o.max_render.count() > 0 ? Clock::now() + o.max_render : Clock::time_point::max();
-  bool abandoned = false, late = false;
+  // Polled by the renderer's threads at once (the reference's rows, shear-warp's bands).
+  std::atomic<bool> abandoned = false, late = false;
   p.params.cancelled = [&] {
-    abandoned = abandoned || (o.abandoned && o.abandoned());
-    late = late || Clock::now() > deadline;
+    if (o.abandoned && o.abandoned()) abandoned = true;
+    if (Clock::now() > deadline) late = true;
     return abandoned || late;
   };
   RenderResult r = renderer.render(input, p.params);

@@ -376,6 +376,26 @@ TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
   EXPECT_EQ(c.Get("/healthz")->status, 200);
 }
 
+// Shear-warp polls the limit too, once per band of intermediate rows: a shaded frame (its
+// general path, ~100 ms at 256^2 here) under a 5 ms limit stops and answers 503; the same frame
+// without a limit renders.
+TEST(ServerRender, AShearWarpFrameOverTheLimitStopsAndAnswers503) {
+  json doc = scene("shearwarp");
+  doc["render"]["shading"] = {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}};
+  doc["image"] = {{"width", 256}, {"height", 256}};
+  http::Options o;
+  o.max_frame_ms = std::chrono::milliseconds(5);
+  {
+    test::Running s(o, real_services());
+    auto r = s.client().Post("/api/v1/render", doc.dump(), "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 503) << r->body;
+    EXPECT_EQ(json::parse(r->body)["error"]["code"], "frame_timeout");
+  }
+  test::Running s({}, real_services());
+  EXPECT_EQ(s.client().Post("/api/v1/render", doc.dump(), "application/json")->status, 200);
+}
+
 // volume.time: each time point of a 4-D stack is a volume of its own. The listing says how many
 // there are; a session opens at the first, a PATCH moves it to another and keeps its channels
 // (colour maps and chains), each shows its own samples, and one past the last is refused on
