@@ -1,5 +1,6 @@
 # deploy/cluster.sh and deploy/nginx/ivie.conf with real servers on loopback (skips without nginx).
-ivie_add_test(test_cluster SOURCES test_cluster.cpp LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+ivie_add_test(test_cluster SOURCES test_cluster.cpp LIBS PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads
+              STARTS_SERVER)
 target_compile_definitions(test_cluster PRIVATE IVIE_BUILD_DIR="${CMAKE_BINARY_DIR}"
                                                 IVIE_LOAD_EXE="$<TARGET_FILE:ivie-load>")
 add_dependencies(test_cluster ivie-server ivie-load)
@@ -11,4 +12,5 @@ if(IVIE_DEBIAN_PYTHON)
   add_test(NAME deploy_manifests COMMAND ${IVIE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_manifests.py
                                          $<TARGET_FILE:ivie-server> ${IVIE_SOURCE_ROOT})
   set_tests_properties(deploy_manifests PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  ivie_starts_server(deploy_manifests)
 endif()

@@ -16,4 +16,5 @@ if(IVIE_NODE AND TARGET ivie-server)
                    --shots ${CMAKE_BINARY_DIR}/web_screenshots)
   # TIMEOUT: up to 180 s of waiting for "auto"'s first calibration on a loaded machine, then the pages.
   set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS browser)
+  ivie_starts_server(web_client)
 endif()

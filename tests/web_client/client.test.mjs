@@ -56,8 +56,9 @@ before(async () => {
   const flags = ['--port', String(port), '--data-root', dataRoot, '--upload-quota', '64M'];
   if (!process.env.IVIE_SERVER_LOG) flags.push('--quiet');
   if (args['web-root']) flags.push('--web-root', args['web-root']);
-  // auto's calibration is kept beside the screenshots, so that it runs once per build folder.
-  const env = { ...process.env, XDG_CACHE_HOME: path.join(shots, '..', 'web_client_cache') };
+  // auto's calibration: the suite's (ctest sets XDG_CACHE_HOME), else one beside the screenshots,
+  // so that it runs once per build folder.
+  const env = { ...process.env, XDG_CACHE_HOME: process.env.XDG_CACHE_HOME || path.join(shots, '..', 'web_client_cache') };
   server = spawn(args.server, flags, { stdio: ['ignore', 'pipe', 'pipe'], env });
   server.on('error', (e) => (serverLog += `cannot start ${args.server}: ${e.message}\n`));
   const stamp = (d) => String(d).replace(/^(?=.)/gm, () => `${(performance.now() / 1000).toFixed(2)} `);
