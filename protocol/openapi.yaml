@@ -550,6 +550,19 @@ components:
         methods: {type: array, items: {$ref: "#/components/schemas/Method"}}
         sessions: {type: integer, minimum: 0}
         memory: {type: object, description: "budget, process_resident and the MemoryPlan parts (bytes)"}
+        auto:
+          type: object
+          description: >-
+            render.method "auto": its calibration, measured beside the server at start; until it
+            is ready, auto frames are drawn by the provisional choice.
+          required: [state]
+          properties:
+            state: {enum: [idle, measuring, ready, failed]}
+            still: {type: object, properties: {method: {type: string}, slice_factor: {type: number}}}
+            motion: {type: object, properties: {method: {type: string}, slice_factor: {type: number}}}
+            machine: {type: string}
+            from_cache: {type: boolean}
+            error: {type: string}
 
     VolumeInfo:
       type: object
