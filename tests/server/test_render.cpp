@@ -438,6 +438,7 @@ TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
   const json channels = json::parse(c.Get(at)->body)["channels"];
   ASSERT_EQ(channels.size(), 2u);
   std::vector<double> lit(3);  // the frame's mean brightness at each time point
+  Image at_two;                // the session's frame of time point 2
   for (int time : {0, 2, 1}) {
     if (time) {
       auto p = c.Patch(at, json{{"volume", {{"time", time}}}}.dump(), "application/json");
@@ -448,20 +449,22 @@ TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
     EXPECT_EQ(held["channels"], channels) << "the channels stay as they were";
     auto f = c.Get(at + "/frame");
     ASSERT_EQ(f->status, 200) << f->body;
-    lit[static_cast<std::size_t>(time)] = brightness(decode(f));
+    const Image img = decode(f);
+    lit[static_cast<std::size_t>(time)] = brightness(img);
+    if (time == 2) at_two = img;
   }
   // The cube grows with time: 0 < 1 < 2 in brightness, by clear margins.
   EXPECT_LT(lit[0] * 1.3, lit[2]) << lit[0] << " " << lit[1] << " " << lit[2];
   EXPECT_LT(lit[0] * 1.1, lit[1]);
   EXPECT_LT(lit[1] * 1.1, lit[2]);
 
-  // A stateless render (what the client's movie over time asks for) at a time point draws it as
-  // the session did.
+  // A stateless render (what the client's movie over time asks for) at a time point draws the
+  // session's image of it, pixel for pixel.
   doc["volume"]["time"] = 2;
   doc["channels"] = channels;
   auto rendered = c.Post("/api/v1/render", doc.dump(), "application/json");
   ASSERT_EQ(rendered->status, 200) << rendered->body;
-  EXPECT_NEAR(brightness(decode(rendered)), lit[2], 0.02 * lit[2]);
+  EXPECT_EQ(decode(rendered), at_two);
 
   auto bad = c.Patch(at, R"({"volume":{"time":3}})", "application/json");
   ASSERT_EQ(bad->status, 400) << bad->body;
