@@ -30,7 +30,7 @@ case "$stage" in
     # every GL test (and every program that makes a context) would fail on them. Memory errors
     # and undefined behaviour still abort. The fuzz targets (no GL) keep leak checks on.
     # The browser test (label browser) is left to the Release stage: it checks the page, and an
-    # instrumented server 3-5x slower makes its 30 s frame waits a timing lottery on 2 cores.
+    # instrumented, slower server makes its 30 s frame waits a timing lottery on 2 cores.
     ASAN_OPTIONS="${ASAN_OPTIONS/detect_leaks=1/detect_leaks=0}" \
       ctest --test-dir "$build" --output-on-failure -j"$jobs" -LE browser
     ./fuzz/run.sh "$build" "${FUZZ_SECONDS:-30}"
