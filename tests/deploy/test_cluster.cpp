@@ -1,7 +1,9 @@
 // The scale-out claims of docs/deploy.md, on loopback: deploy/cluster.sh starts nginx and three
 // real ivie-servers; sessions stick to one server (X-Ivie-Server), a killed server costs only
 // its own sessions (a prompt JSON session_lost, never a hang) and ivie-load makes a lost session
-// again from the scene it holds. Skips where nginx is not installed.
+// again from the scene it holds; hostile clients (bytes that are not UTF-8, pipelining, a huge
+// header, trickling and cut-off requests) get an answer or are cut off, and nothing falls over.
+// Skips where nginx is not installed.
 // Depends on: deploy/cluster.sh, deploy/nginx/ivie.conf, nginx, ivie-server, ivie-load,
 // cpp-httplib.
 #include <gtest/gtest.h>
@@ -255,6 +257,99 @@ TEST_F(Cluster, AffinityLossAndRecovery) {
     EXPECT_GT(s["errors_by_status"].value("502", 0) + s["errors_by_status"].value("503", 0), 0);
   }
   EXPECT_EQ(moved, most) << j.dump(2);
+}
+
+// One raw exchange through a socket: sends `bytes` (in pieces `gap` apart when given), then reads
+// until the peer closes or `wait` passes. Returns what came back.
+std::string raw_exchange(int port, const std::vector<std::string>& pieces,
+                         std::chrono::milliseconds gap, std::chrono::seconds wait) {
+  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(s);
+    return "(no connection)";
+  }
+  for (const std::string& piece : pieces) {
+    if (::send(s, piece.data(), piece.size(), MSG_NOSIGNAL) < 0) break;
+    std::this_thread::sleep_for(gap);
+  }
+  timeval tv{static_cast<time_t>(wait.count()), 0};
+  ::setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  std::string got;
+  char buf[4096];
+  for (ssize_t n; (n = ::recv(s, buf, sizeof buf, 0)) > 0;)
+    got.append(buf, static_cast<std::size_t>(n));
+  ::close(s);
+  return got;
+}
+
+std::size_t count_of(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// Issue 9's hostile clients against the deployment docs/deploy.md recommends (nginx in front):
+// a URL with bytes that are not UTF-8, pipelined requests (which nginx serves one by one, the
+// server's own limit), a header too large, a client that trickles its request, and a request cut
+// off half way. Each gets an answer or is cut off, /healthz keeps answering promptly meanwhile,
+// and every server is still running at the end.
+TEST_F(Cluster, HostileClientsThroughNginx) {
+  const auto ms = std::chrono::milliseconds(0);
+  // Not UTF-8 in the path and the query: a 4xx (from nginx or, as JSON, from the server).
+  const std::string bad =
+      raw_exchange(port_,
+                   {"GET /api/v1/sessions/\xff\xfe%FF?x=%C3%28 HTTP/1.1\r\nHost: a\r\n"
+                    "Connection: close\r\n\r\n"},
+                   ms, std::chrono::seconds(10));
+  EXPECT_TRUE(bad.rfind("HTTP/1.1 4", 0) == 0) << bad.substr(0, 200);
+  // Three pipelined requests in one write: three answers, in order.
+  const std::string one = "GET /healthz HTTP/1.1\r\nHost: a\r\n\r\n";
+  const std::string piped = raw_exchange(
+      port_, {one + one + "GET /healthz HTTP/1.1\r\nHost: a\r\nConnection: close\r\n\r\n"}, ms,
+      std::chrono::seconds(10));
+  EXPECT_EQ(count_of(piped, "HTTP/1.1 200"), 3u) << piped.substr(0, 400);
+  // A 64 KiB header line: refused by nginx (400 or 431), never passed on.
+  const std::string huge =
+      raw_exchange(port_,
+                   {"GET /healthz HTTP/1.1\r\nHost: a\r\nX-Big: " + std::string(65536, 'a') +
+                    "\r\nConnection: close\r\n\r\n"},
+                   ms, std::chrono::seconds(10));
+  EXPECT_TRUE(huge.rfind("HTTP/1.1 4", 0) == 0) << huge.substr(0, 200);
+  // A request cut off half way (the client goes): nothing to answer, nothing breaks.
+  raw_exchange(port_,
+               {"POST /api/v1/sessions HTTP/1.1\r\nHost: a\r\nContent-Length: 500\r\n\r\n{\"vol"},
+               ms, std::chrono::seconds(1));
+  // Eight clients trickling a request a byte every 200 ms while /healthz is asked through nginx.
+  std::vector<std::thread> slow;
+  for (int i = 0; i < 8; ++i)
+    slow.emplace_back([&] {
+      std::vector<std::string> bytes;
+      for (char ch : std::string("GET /healthz HTTP/1.1\r\nHost: a\r\nConnection: close\r\n\r\n"))
+        bytes.emplace_back(1, ch);
+      raw_exchange(port_, {bytes.begin(), bytes.begin() + 20}, std::chrono::milliseconds(200),
+                   std::chrono::seconds(1));
+    });
+  httplib::Client c = client();
+  for (int i = 0; i < 5; ++i) {
+    const auto t0 = Clock::now();
+    auto h = c.Get("/healthz");
+    ASSERT_TRUE(h) << httplib::to_string(h.error());
+    EXPECT_EQ(h->status, 200);
+    EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 1.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  for (std::thread& t : slow) t.join();
+  for (const auto& [id, server] : servers_) {
+    EXPECT_TRUE(alive(server["pid"])) << id;
+    httplib::Client direct("127.0.0.1", server["port"].get<int>());
+    auto h = direct.Get("/healthz");
+    ASSERT_TRUE(h) << id;
+    EXPECT_EQ(h->status, 200) << id;
+  }
 }
 
 }  // namespace
