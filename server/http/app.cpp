@@ -374,14 +374,12 @@ session::Snapshot App::patch_session(const std::string& id, json doc) {
     const protocol::VolumeSpec old = s.scene.volume;
     s.scene = protocol::merge_scene(s.scene, doc);
     s.settings = session::merge_settings(s.settings, settings);
-    if (s.scene.volume.path != old.path) {
+    const bool other_file = s.scene.volume.path != old.path;
+    if (other_file || s.scene.volume.time != old.time)
       s.volume = store_.acquire(s.scene.volume.path, s.scene.volume.time);
-      // Another volume opens as a new session would (the old one's channels mean nothing).
-      s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
-    } else if (s.scene.volume.time != old.time) {
-      // Another time point of the same file: the same channels, colour maps and chains.
-      s.volume = store_.acquire(s.scene.volume.path, s.scene.volume.time);
-    }
+    // Another volume opens as a new session would (the old one's channels mean nothing); another
+    // time point of the same file keeps its channels, colour maps and chains.
+    if (other_file) s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
     pipeline::check_scene(s);
   });
 }
