@@ -8,23 +8,13 @@
 #include <nlohmann/json.hpp>
 
 #include "harness.h"
-#include "renderer/filters/evaluator.h"
+#include "real_services.h"
 #include "renderer/imageio/imageio.h"
-#include "server/methods/methods.h"
 
 using namespace ivie;
 using nlohmann::json;
 
 namespace {
-
-http::Services real_services() {
-  auto calibration = std::make_shared<autoselect::BackgroundCalibration>(gl::Backend::automatic);
-  return {store::default_source(),
-          methods::workspace_factory(gl::Backend::automatic, 0, calibration),
-          pipeline::evaluator_runner(
-              std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20)),
-          calibration};
-}
 
 // The demo's DNA (green) and microtubules (magenta, smoothed), lit, with a clip plane: every
 // per-channel path (chain, colour map, point map) and the shading and clip are in the image.
@@ -49,7 +39,7 @@ Image decode_png(const std::string& body) {
 
 TEST(ServerChannels, OneSceneOneImageOnEveryPath) {
   const json doc = two_channel_scene();
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   auto stateless = c.Post("/api/v1/render", doc.dump(), "application/json");
   ASSERT_EQ(stateless->status, 200) << stateless->body;
@@ -88,7 +78,7 @@ TEST(ServerChannels, OneSceneOneImageOnEveryPath) {
 }
 
 TEST(ServerChannels, HistogramsArePerChannel) {
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   auto created = c.Post("/api/v1/sessions", two_channel_scene().dump(), "application/json");
   ASSERT_EQ(created->status, 201) << created->body;
@@ -110,7 +100,7 @@ TEST(ServerChannels, HistogramsArePerChannel) {
 TEST(ServerChannels, GlMethodsSayWhatTheyCannotRender) {
   // A method asked for a feature it lacks (iso-surfaces in the slice methods) is a clear 4xx
   // naming the field, never a wrong image.
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   for (const char* method : {"slices2d", "slices3d"}) {
     json doc = two_channel_scene();

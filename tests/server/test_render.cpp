@@ -9,6 +9,7 @@
 #include "../volume/files.h"
 #include "harness.h"
 #include "protocol/scene.h"
+#include "real_services.h"
 #include "renderer/filters/evaluator.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
@@ -16,20 +17,11 @@
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
-#include "server/methods/methods.h"
 
 using namespace ivie;
 using nlohmann::json;
 
 namespace {
-
-http::Services real_services() {
-  auto calibration = std::make_shared<autoselect::BackgroundCalibration>(gl::Backend::automatic);
-  return {
-      store::default_source(), methods::workspace_factory(gl::Backend::automatic, 0, calibration),
-      pipeline::evaluator_runner(std::make_shared<filters::ChainEvaluator>(std::size_t{256} << 20)),
-      calibration};
-}
 
 bool have_gl() {
   try {
@@ -80,7 +72,7 @@ json scene(const std::string& method) {
 
 TEST(ServerRender, Slices2dFrameMatchesTheLibraryRender) {
   if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   auto r = c.Post("/api/v1/sessions", scene("slices2d").dump(), "application/json");
   ASSERT_EQ(r->status, 201) << r->body;
@@ -99,7 +91,7 @@ TEST(ServerRender, Slices2dFrameMatchesTheLibraryRender) {
 }
 
 TEST(ServerRender, ReferenceFrameMatchesTheLibraryRender) {
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   json doc = scene("reference");
   doc["image"]["width"] = 64;  // the CPU ray caster in double precision: keep it small
@@ -113,7 +105,7 @@ TEST(ServerRender, ReferenceFrameMatchesTheLibraryRender) {
 
 TEST(ServerRender, Slices2dMotionFramesUseFewerSlicesAndLessTime) {
   if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   json doc = scene("slices2d");
   doc["image"] = {{"width", 256}, {"height", 256}};
@@ -145,7 +137,7 @@ TEST(ServerRender, ListsTheSharedVolumes) {
   o.data_root = IVIE_SHARED_DATA;
   if (!std::filesystem::is_directory(o.data_root))
     GTEST_SKIP() << "no shared data at " << IVIE_SHARED_DATA;
-  test::Running s(o, real_services());
+  test::Running s(o, test::real_services());
   auto r = s.client().Get("/api/v1/volumes");
   ASSERT_EQ(r->status, 200);
   bool embryo = false;
@@ -176,7 +168,7 @@ TEST(ServerRender, EmbryoWithTheDefaultSceneThroughThePool) {
   if (!std::filesystem::is_regular_file(file)) GTEST_SKIP() << "no " << file;
   http::Options o;
   o.data_root = IVIE_SHARED_DATA;
-  test::Running s(o, real_services());
+  test::Running s(o, test::real_services());
   auto c = s.client();
   const json doc = {{"volume", {{"path", "embryo.nrrd"}}},
                     {"image", {{"width", 128}, {"height", 128}}}};
@@ -193,7 +185,7 @@ TEST(ServerRender, EmbryoWithTheDefaultSceneThroughThePool) {
 
 TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
   if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   json doc = scene("slices2d");
   doc["transfer"]["chain"] = json::array();
@@ -255,7 +247,7 @@ TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole)
   }
   http::Options o;
   o.data_root = IVIE_SHARED_DATA;
-  test::Running s(o, real_services());
+  test::Running s(o, test::real_services());
   auto c = s.client();
   json doc = {{"volume", {{"path", "embryo.nrrd"}}},
               {"transfer", {{"colormap", {{40, 0, 0, 0, 0}, {150, 1, 0.9, 0.7, 0.1}}}}},
@@ -303,7 +295,7 @@ TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole)
 
 TEST(ServerRender, EveryGlMethodOfTheRegistryRenders) {
   if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   for (const std::string method : {"slices2d", "raycast"}) {
     json doc = scene(method);
@@ -323,7 +315,7 @@ TEST(ServerRender, AutoIsProvisionalUntilCalibratedThenTheCalibratedChoice) {
   const auto cache =
       std::filesystem::temp_directory_path() / ("ivie_auto_" + std::to_string(::getpid()));
   ::setenv("XDG_CACHE_HOME", cache.c_str(), 1);
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   auto c = s.client();
   EXPECT_EQ(json::parse(c.Get("/healthz")->body)["auto"]["state"], "idle")
       << "nothing measured before a frame asks for auto";
@@ -359,7 +351,7 @@ TEST(ServerRender, AutoIsProvisionalUntilCalibratedThenTheCalibratedChoice) {
 TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
   http::Options o;
   o.max_frame_ms = std::chrono::milliseconds(500);
-  test::Running s(o, real_services());
+  test::Running s(o, test::real_services());
   auto c = s.client();
   // 256^2 rays through the demo at the default step: ~2.8e7 samples, an estimate of ~1.4 s (so
   // admitted: under 4 limits) and >= 2 s of CPU here: stopped by the limit while rendering.
@@ -386,13 +378,13 @@ TEST(ServerRender, AShearWarpFrameOverTheLimitStopsAndAnswers503) {
   http::Options o;
   o.max_frame_ms = std::chrono::milliseconds(5);
   {
-    test::Running s(o, real_services());
+    test::Running s(o, test::real_services());
     auto r = s.client().Post("/api/v1/render", doc.dump(), "application/json");
     ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 503) << r->body;
     EXPECT_EQ(json::parse(r->body)["error"]["code"], "frame_timeout");
   }
-  test::Running s({}, real_services());
+  test::Running s({}, test::real_services());
   EXPECT_EQ(s.client().Post("/api/v1/render", doc.dump(), "application/json")->status, 200);
 }
 
@@ -418,7 +410,7 @@ TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
   test::write_tiff(path("cell.tif"), t);
   http::Options o;
   o.data_root = std::filesystem::path(path("cell.tif")).parent_path();
-  test::Running s(o, real_services());
+  test::Running s(o, test::real_services());
   auto c = s.client();
   bool listed = false;
   const json listing = json::parse(c.Get("/api/v1/volumes")->body);
