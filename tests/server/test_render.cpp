@@ -354,9 +354,18 @@ TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
   test::Running s(o, test::real_services());
   auto c = s.client();
   // 256^2 rays through the demo at the default step: ~2.8e7 samples, an estimate of ~1.4 s (so
-  // admitted: under 4 limits) and >= 2 s of CPU here: stopped by the limit while rendering.
-  json doc = scene("reference");
-  doc["image"] = {{"width", 256}, {"height", 256}};
+  // admitted: under 4 limits). Both channels under faint maps (no ray terminates early) and lit:
+  // each sample costs far more than the estimate assumes, 5.5 s on an idle 2-core machine (one
+  // opaque channel took 0.34 s there, under the limit), so the limit stops it while rendering.
+  const json faint = {{0, 0, 0, 0, 0.001}, {4000, 1, 1, 1, 0.01}};
+  const json doc = {
+      {"volume", {{"path", "demo"}}},
+      {"camera", {{"azimuth_deg", 35}, {"elevation_deg", 25}, {"zoom", 1.3}}},
+      {"channels", {{{"channel", 0}, {"colormap", faint}}, {{"channel", 1}, {"colormap", faint}}}},
+      {"render",
+       {{"method", "reference"},
+        {"shading", {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}}}}},
+      {"image", {{"width", 256}, {"height", 256}}}};
   const auto t0 = std::chrono::steady_clock::now();
   auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
   const double ms =
