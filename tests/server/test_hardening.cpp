@@ -297,7 +297,7 @@ TEST_F(Hardening, HopelessReferenceFramesAreRefusedByTheirCost) {
             "unsupported");
 }
 
-TEST_F(Hardening, ATimePointThatIsNotLoadedIsRefusedNotReplaced) {
+TEST_F(Hardening, ATimePointTheVolumeLacksIsRefusedNotReplaced) {
   test::Running s(options(), test::fake_services(stats));
   auto c = s.client();
   EXPECT_EQ(error_of(c.Post("/api/v1/sessions", R"({"volume":{"time":3}})", "application/json"),
