@@ -17,6 +17,7 @@
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
+#include "server/adaptive/adaptive.h"
 
 using namespace ivie;
 using nlohmann::json;
@@ -200,7 +201,7 @@ TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
   ASSERT_EQ(still->status, 200);
   const double still_total =
       header_ms(still, "X-Ivie-Render-Ms") + header_ms(still, "X-Ivie-Encode-Ms");
-  std::vector<double> totals, scales;
+  std::vector<double> totals, scales, at_floor;
   for (int i = 0; i < 16; ++i) {
     c.Patch(sess, json{{"camera", {{"azimuth_deg", 35 + 2 * i}}}}.dump(), "application/json");
     auto m = c.Get(sess + "/frame?motion=1");
@@ -208,24 +209,23 @@ TEST(ServerRender, Slices2dMotionFramesMeetTheBudgetAboveTheSmallestScale) {
     if (i < 6) continue;  // the model learns from the first frames
     totals.push_back(header_ms(m, "X-Ivie-Render-Ms") + header_ms(m, "X-Ivie-Encode-Ms"));
     scales.push_back(std::stod(m->get_header_value("X-Ivie-Scale")));
+    if (scales.back() <= std::end(adaptive::kScales)[-1]) at_floor.push_back(totals.back());
   }
   std::sort(totals.begin(), totals.end());
   std::sort(scales.begin(), scales.end());
   // The median frame meets the default 33 ms budget; 50% slack for a loaded 2-core machine
   // (other engineers build and test on it at the same time).
   EXPECT_LE(totals[totals.size() / 2], 1.5 * 33) << "still frame " << still_total << " ms";
-  // A full-quality frame's cost scaled to the fewest slices a motion frame keeps at a scale
-  // (max(16, full/8)) estimates that setting at full resolution; when it is well within the
-  // budget (20 of 33 ms: the fixed costs do not shrink with the slices), motion must not drop
-  // to the smallest scale (the old model settled at 0.177 with 2 ms of 33 used).
-  const int full = std::stoi(still->get_header_value("X-Ivie-Slices"));
-  const double floor_ms = still_total * std::min(full, std::max(16, full / 8)) / full;
-  if (floor_ms < 20) {
-    EXPECT_GT(scales[scales.size() / 2], 0.177) << "still frame " << still_total << " ms";
-  } else {
-    std::printf(
-        "note: the fewest slices at full resolution take about %.1f ms here: no scale check\n",
-        floor_ms);
+  // Motion may settle at the smallest scale only when the frames there really cost a good part
+  // of the budget: one step up doubles the pixels, so a floor frame of under a third of the
+  // budget leaves room for it (the old model settled at 0.177 with 2 ms of 33 used). The check
+  // is on the frames' own times, not on the still's, so a machine that gets busier between the
+  // still and the motion frames cannot fail it.
+  if (at_floor.size() > scales.size() / 2) {
+    std::sort(at_floor.begin(), at_floor.end());
+    EXPECT_GT(at_floor[at_floor.size() / 2], 33.0 / 3)
+        << "motion sits at the smallest scale with most of the budget unused (still frame "
+        << still_total << " ms)";
   }
 }
 
