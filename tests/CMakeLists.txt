@@ -33,6 +33,7 @@ function(ivie_starts_server)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(sample)
 add_subdirectory(protocol)
 add_subdirectory(reference)
 add_subdirectory(imageio)

@@ -1,0 +1,1 @@
+ivie_add_test(test_preintegrate SOURCES test_preintegrate.cpp LIBS ivie_sample)
