@@ -781,6 +781,14 @@ components:
           type: string
           enum: [composite, mip, iso, boundary, minip, average, isosurface]
           default: composite
+        classification:
+          description: >-
+            composite mode: "preintegrated" classifies each ray segment between two samples
+            whole, its value linear along it (Engel, Kraus & Ertl 2001); "post" classifies the
+            samples alone. Methods that do not pre-integrate yet render "post" (docs/sample.md).
+          type: string
+          enum: [preintegrated, post]
+          default: preintegrated
         background: {$ref: "#/components/schemas/Color"}
         iso:
           description: "isosurface mode: a list of surfaces; iso mode: a band {values, width}."

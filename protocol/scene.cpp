@@ -21,7 +21,9 @@ class ObjectReader {
   }
   ~ObjectReader() = default;
 
-  std::string field(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  std::string field(const std::string& key) const {
+    return path_.empty() ? key : path_ + "." + key;
+  }
   bool has(const std::string& key) const { return j_.contains(key); }
   const json& at(const std::string& key) const { return j_.at(key); }
 
@@ -31,7 +33,8 @@ class ObjectReader {
       if (!ok.count(it.key())) throw field_error(field(it.key()), "unknown key");
   }
 
-  void number(const std::string& key, double& out, double lo, double hi, bool open_lo = false) const {
+  void number(const std::string& key, double& out, double lo, double hi,
+              bool open_lo = false) const {
     if (!has(key)) return;
     const json& v = j_.at(key);
     if (!v.is_number()) throw field_error(field(key), "must be a number");
@@ -45,10 +48,12 @@ class ObjectReader {
   void integer(const std::string& key, int& out, int lo, int hi) const {
     if (!has(key)) return;
     const json& v = j_.at(key);
-    if (!v.is_number_integer() && !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
+    if (!v.is_number_integer() &&
+        !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
       throw field_error(field(key), "must be an integer");
     const double x = v.get<double>();
-    if (x < lo || x > hi) throw field_error(field(key), "must be in [" + fmt(lo) + ", " + fmt(hi) + "]");
+    if (x < lo || x > hi)
+      throw field_error(field(key), "must be in [" + fmt(lo) + ", " + fmt(hi) + "]");
     out = static_cast<int>(x);
   }
 
@@ -65,7 +70,8 @@ class ObjectReader {
   }
 
   template <class E>
-  void choice(const std::string& key, E& out, std::initializer_list<std::pair<const char*, E>> opts) const {
+  void choice(const std::string& key, E& out,
+              std::initializer_list<std::pair<const char*, E>> opts) const {
     if (!has(key)) return;
     std::string s;
     string(key, s);
@@ -83,9 +89,11 @@ class ObjectReader {
   void vec3(const std::string& key, glm::dvec3& out, double lo, double hi) const {
     if (!has(key)) return;
     const json& v = j_.at(key);
-    if (!v.is_array() || v.size() != 3) throw field_error(field(key), "must be an array of 3 numbers");
+    if (!v.is_array() || v.size() != 3)
+      throw field_error(field(key), "must be an array of 3 numbers");
     for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number()) throw field_error(field(key) + "[" + std::to_string(i) + "]", "must be a number");
+      if (!v[i].is_number())
+        throw field_error(field(key) + "[" + std::to_string(i) + "]", "must be a number");
       const double x = v[i].get<double>();
       if (!std::isfinite(x) || x < lo || x > hi)
         throw field_error(field(key) + "[" + std::to_string(i) + "]",
@@ -141,7 +149,8 @@ void read_camera(const json& j, CameraSpec& c) {
   const bool explicit_cam = r.has("eye") || r.has("center") || r.has("up");
   const bool orbit_cam = r.has("azimuth_deg") || r.has("elevation_deg") || r.has("zoom");
   if (explicit_cam && orbit_cam)
-    throw field_error("camera", "give either eye/center/up or azimuth_deg/elevation_deg/zoom, not both");
+    throw field_error("camera",
+                      "give either eye/center/up or azimuth_deg/elevation_deg/zoom, not both");
   r.allow({"azimuth_deg", "elevation_deg", "zoom", "projection", "eye", "center", "up", "fov_y_deg",
            "parallel_scale"});
   r.choice("projection", c.projection,
@@ -153,8 +162,10 @@ void read_camera(const json& j, CameraSpec& c) {
     r.vec3("eye", c.eye, -kBig, kBig);
     r.vec3("center", c.center, -kBig, kBig);
     r.vec3("up", c.up, -kBig, kBig);
-    if (glm::length(c.center - c.eye) <= 0) throw field_error("camera.center", "must differ from eye");
-    if (glm::length(glm::cross(c.center - c.eye, c.up)) <= 1e-12 * glm::length(c.center - c.eye) * glm::length(c.up))
+    if (glm::length(c.center - c.eye) <= 0)
+      throw field_error("camera.center", "must differ from eye");
+    if (glm::length(glm::cross(c.center - c.eye, c.up)) <=
+        1e-12 * glm::length(c.center - c.eye) * glm::length(c.up))
       throw field_error("camera.up", "must not be parallel to the view direction");
   } else if (orbit_cam) {
     c.orbit = true;
@@ -172,16 +183,19 @@ void read_camera(const json& j, CameraSpec& c) {
 }
 
 void read_colormap(const json& j, ColorMap& m, const std::string& f = "transfer.colormap") {
-  if (!j.is_array() || j.empty()) throw field_error(f, "must be a non-empty array of [value, r, g, b, a]");
+  if (!j.is_array() || j.empty())
+    throw field_error(f, "must be a non-empty array of [value, r, g, b, a]");
   ColorMap out;
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string fi = f + "[" + std::to_string(i) + "]";
     if (!j[i].is_array() || j[i].size() != 5) throw field_error(fi, "must be [value, r, g, b, a]");
     std::array<double, 5> p{};
     for (int k = 0; k < 5; ++k) {
-      if (!j[i][k].is_number()) throw field_error(fi + "[" + std::to_string(k) + "]", "must be a number");
+      if (!j[i][k].is_number())
+        throw field_error(fi + "[" + std::to_string(k) + "]", "must be a number");
       p[k] = j[i][k].get<double>();
-      if (!std::isfinite(p[k])) throw field_error(fi + "[" + std::to_string(k) + "]", "must be finite");
+      if (!std::isfinite(p[k]))
+        throw field_error(fi + "[" + std::to_string(k) + "]", "must be finite");
       if (k > 0 && (p[k] < 0 || p[k] > 1))
         throw field_error(fi + "[" + std::to_string(k) + "]", "must be in [0, 1]");
     }
@@ -201,7 +215,8 @@ void read_transfer(const json& j, Scene& s) {
 
 void read_render(const json& j, RenderSpec& rs) {
   ObjectReader r(j, "render");
-  r.allow({"method", "slices", "step", "mode", "background", "iso", "boundary", "shading"});
+  r.allow({"method", "slices", "step", "mode", "classification", "background", "iso", "boundary",
+           "shading"});
   if (r.has("method")) {
     std::string m;
     r.string("method", m);
@@ -216,8 +231,14 @@ void read_render(const json& j, RenderSpec& rs) {
   r.integer("slices", rs.slices, 0, 16384);
   r.number("step", rs.step, 0, 64);
   r.choice("mode", rs.mode,
-           {{"composite", Mode::composite}, {"mip", Mode::mip}, {"iso", Mode::iso}, {"boundary", Mode::boundary},
-            {"minip", Mode::minip}, {"average", Mode::average}, {"isosurface", Mode::isosurface}});
+           {{"composite", Mode::composite},
+            {"mip", Mode::mip},
+            {"iso", Mode::iso},
+            {"boundary", Mode::boundary},
+            {"minip", Mode::minip},
+            {"average", Mode::average},
+            {"isosurface", Mode::isosurface}});
+  r.choice("classification", rs.preintegrated, {{"preintegrated", true}, {"post", false}});
   r.vec3("background", rs.background, 0, 1);
   if (r.has("iso") && r.at("iso").is_array()) {
     // The surfaces of isosurface mode; this form replaces the band's.
@@ -243,11 +264,13 @@ void read_render(const json& j, RenderSpec& rs) {
     ri.allow({"values", "width"});
     if (ri.has("values")) {
       const json& v = ri.at("values");
-      if (!v.is_array() || v.size() > 64) throw field_error("render.iso.values", "must be an array of at most 64 numbers");
+      if (!v.is_array() || v.size() > 64)
+        throw field_error("render.iso.values", "must be an array of at most 64 numbers");
       rs.iso.values.clear();
       for (std::size_t i = 0; i < v.size(); ++i) {
         if (!v[i].is_number() || !std::isfinite(v[i].get<double>()))
-          throw field_error("render.iso.values[" + std::to_string(i) + "]", "must be a finite number");
+          throw field_error("render.iso.values[" + std::to_string(i) + "]",
+                            "must be a finite number");
         rs.iso.values.push_back(v[i].get<double>());
       }
     }
@@ -324,12 +347,14 @@ void read_clip(const json& j, Clip& clip) {
     } else {
       if (!b.is_array() || b.size() != 2)
         throw field_error("clip.box", "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]]");
-      const auto lo = read_numbers(b[0], "clip.box[0]", 3), hi = read_numbers(b[1], "clip.box[1]", 3);
+      const auto lo = read_numbers(b[0], "clip.box[0]", 3),
+                 hi = read_numbers(b[1], "clip.box[1]", 3);
       Box box;
       for (int a = 0; a < 3; ++a) {
         const auto ua = static_cast<std::size_t>(a);
         if (hi[ua] < lo[ua])
-          throw field_error("clip.box[1][" + std::to_string(a) + "]", "must not be below the min corner");
+          throw field_error("clip.box[1][" + std::to_string(a) + "]",
+                            "must not be below the min corner");
         box.lo[a] = lo[ua], box.hi[a] = hi[ua];
       }
       clip.box = box;
@@ -343,7 +368,8 @@ void read_clip(const json& j, Clip& clip) {
     for (std::size_t i = 0; i < p.size(); ++i) {
       const std::string fi = "clip.planes[" + std::to_string(i) + "]";
       const auto v = read_numbers(p[i], fi, 4);
-      if (v[0] == 0 && v[1] == 0 && v[2] == 0) throw field_error(fi, "the normal (a, b, c) must not be zero");
+      if (v[0] == 0 && v[1] == 0 && v[2] == 0)
+        throw field_error(fi, "the normal (a, b, c) must not be zero");
       planes.emplace_back(v[0], v[1], v[2], v[3]);
     }
     clip.planes = std::move(planes);
@@ -394,8 +420,8 @@ const char* projection_name(Projection p) {
 }  // namespace
 
 const std::vector<std::string>& known_methods() {
-  static const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp", "raycast",
-                                                     "slices3d", "auto"};
+  static const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp",
+                                                   "raycast",  "slices3d",  "auto"};
   return methods;
 }
 
@@ -429,7 +455,8 @@ Scene merge_scene(const Scene& base, const json& patch) {
     // Switching between orbit and explicit cameras starts that camera afresh.
     const json& c = patch["camera"];
     const bool to_explicit = c.contains("eye") || c.contains("center") || c.contains("up");
-    const bool to_orbit = c.contains("azimuth_deg") || c.contains("elevation_deg") || c.contains("zoom");
+    const bool to_orbit =
+        c.contains("azimuth_deg") || c.contains("elevation_deg") || c.contains("zoom");
     if ((to_explicit && s.camera.orbit) || (to_orbit && !s.camera.orbit)) {
       const Projection p = s.camera.projection;
       s.camera = CameraSpec{};
@@ -465,13 +492,16 @@ json to_json(const Scene& s) {
                  {"slices", r.slices},
                  {"step", r.step},
                  {"mode", to_string(r.mode)},
+                 {"classification", r.preintegrated ? "preintegrated" : "post"},
                  {"background", {r.background.x, r.background.y, r.background.z}},
                  {"iso", {{"values", r.iso.values}, {"width", r.iso.width}}},
                  {"boundary", {{"threshold", r.boundary.threshold}, {"scale", r.boundary.scale}}}};
   if (!r.surfaces.empty()) {
     json surfaces = json::array();
     for (const IsoSurface& i : r.surfaces)
-      surfaces.push_back({{"value", i.value}, {"color", {i.color.r, i.color.g, i.color.b}}, {"opacity", i.opacity}});
+      surfaces.push_back({{"value", i.value},
+                          {"color", {i.color.r, i.color.g, i.color.b}},
+                          {"opacity", i.opacity}});
     j["render"]["iso"] = surfaces;
   }
   if (r.shading.enabled)
@@ -508,6 +538,7 @@ RenderParams render_params(const Scene& s, const Box& box) {
   p.camera = s.camera.resolve(box);
   p.colormap = s.colormap;
   p.mode = s.render.mode;
+  p.preintegrated = s.render.preintegrated;
   p.slices = s.render.slices;
   p.step = s.render.step;
   p.background = s.render.background;

@@ -51,6 +51,7 @@ struct RenderSpec {
   int slices = 0;
   double step = 0;
   Mode mode = Mode::composite;
+  bool preintegrated = true;        // render.classification: "preintegrated" (default) or "post"
   glm::dvec3 background{0.0};
   IsoParams iso;                    // render.iso as an object: the band of Mode::iso
   std::vector<IsoSurface> surfaces;  // render.iso as an array: Mode::isosurface's surfaces

@@ -91,6 +91,10 @@ struct RenderParams {
   ColorMap colormap;
   PointMap point_map;
   Mode mode = Mode::composite;
+  // Composite mode: classify each ray segment between consecutive samples whole, its value
+  // linear along it (pre-integrated classification, renderer/sample/preintegrate.h), in the
+  // methods that implement it (docs/sample.md); false: classify the samples alone.
+  bool preintegrated = true;
   int slices = 0;     // slice-based methods: 0 = full quality (one slice per voxel on the axis)
   double step = 0;    // ray casters: sample distance in unit distances; 0 = method default
   glm::dvec3 background{0.0};

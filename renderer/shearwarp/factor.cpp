@@ -1,5 +1,6 @@
 // The shear-warp factorisation: principal axis, planes, shear (orthographic) or per-plane scale
-// (perspective), intermediate image extent and the warp. Depends on: renderer/core, renderer/volume.
+// (perspective), intermediate image extent and the warp. Depends on: renderer/core,
+// renderer/volume.
 #include "renderer/shearwarp/factor.h"
 
 #include <algorithm>
@@ -15,12 +16,14 @@ constexpr double kThinAxisMinCos = 0.25;
 
 namespace {
 
-// Planes closer to the eye than this (voxels along w) are dropped: their perspective scale blows up.
+// Planes closer to the eye than this (voxels along w) are dropped: their perspective scale blows
+// up.
 constexpr double kEyeClearance = 1e-3;
 
 glm::dvec3 permute_point(const View& v, const glm::dvec3& world, const Spacing& spacing) {
   glm::dvec3 q;
-  for (int a = 0; a < 3; ++a) q[a] = world[v.perm[a]] / spacing[static_cast<std::size_t>(v.perm[a])];
+  for (int a = 0; a < 3; ++a)
+    q[a] = world[v.perm[a]] / spacing[static_cast<std::size_t>(v.perm[a])];
   return q;
 }
 
@@ -60,8 +63,10 @@ std::vector<Plane> make_planes(const View& v, int slices, double plane_factor, i
   // anisotropic stacks (z spacing > x, y) one per voxel would sample the ray coarser than the
   // opacity's own unit.
   const double per_unit = std::ceil(static_cast<double>(nw - 1) * v.s[2] / v.unit - 1e-9) + 1;
-  const int count = slices > 0 ? std::max(2, slices)
-                               : std::max(2, static_cast<int>(std::lround(plane_factor * std::max(static_cast<double>(nw), per_unit))));
+  const int count =
+      slices > 0 ? std::max(2, slices)
+                 : std::max(2, static_cast<int>(std::lround(
+                                   plane_factor * std::max(static_cast<double>(nw), per_unit))));
   const double last = static_cast<double>(nw - 1), delta = last / (count - 1);
   for (int m = 0; m < count; ++m) {
     const double w = std::clamp(dir > 0 ? m * delta : last - m * delta, 0.0, last);
@@ -96,9 +101,10 @@ bool View::to_intermediate(double x, double y, double& xi, double& yi) const {
   return true;
 }
 
-View factor_view(const Field& field, const Camera& camera, int out_width, int out_height, int slices,
-                 double oversample, double plane_factor, double max_pixels_factor) {
-  assert(out_width > 0 && out_height > 0 && oversample > 0 && "shearwarp::factor_view(): bad sizes");
+View factor_view(const Field& field, const Camera& camera, int out_width, int out_height,
+                 int slices, double oversample, double plane_factor, double max_pixels_factor) {
+  assert(out_width > 0 && out_height > 0 && oversample > 0 &&
+         "shearwarp::factor_view(): bad sizes");
   View v;
   v.perspective = camera.projection == Projection::perspective;
   v.unit = field.unit();
@@ -150,7 +156,8 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
     for (int a = 0; a < 3; ++a) v.cut[a] = v.s[a] * fwd[v.perm[a]];
     v.cut0 = -glm::dot(camera.eye, fwd);
     for (int c = 0; c < 8; ++c) {
-      const glm::dvec3 q(c & 1 ? v.hi[0] : v.lo[0], c & 2 ? v.hi[1] : v.lo[1], c & 4 ? v.hi[2] : v.lo[2]);
+      const glm::dvec3 q(c & 1 ? v.hi[0] : v.lo[0], c & 2 ? v.hi[1] : v.lo[1],
+                         c & 4 ? v.hi[2] : v.lo[2]);
       if (glm::dot(q, v.cut) + v.cut0 < 0) v.cut_active = true;
     }
   }
@@ -160,10 +167,12 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
     // Planes behind (or at) the eye are not seen; the first one left also stands for the part of
     // its slab between it and the eye.
     const std::size_t before = v.planes.size();
-    std::erase_if(v.planes, [&](const Plane& pl) { return (pl.w - v.eye.z) * dir <= kEyeClearance; });
+    std::erase_if(v.planes,
+                  [&](const Plane& pl) { return (pl.w - v.eye.z) * dir <= kEyeClearance; });
     if (!v.planes.empty() && v.planes.size() < before && v.planes.size() > 1) {
       const double delta = std::abs(v.planes[1].w - v.planes[0].w);
-      v.planes.front().thickness = 0.5 * delta + std::min(0.5 * delta, std::abs(v.planes.front().w - v.eye.z));
+      v.planes.front().thickness =
+          0.5 * delta + std::min(0.5 * delta, std::abs(v.planes.front().w - v.eye.z));
     }
   }
   if (v.planes.empty()) return v;
@@ -171,17 +180,19 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
 
   // Perspective: plane w is the base plane scaled by sigma(w) about the eye's foot.
   auto sigma = [&](double w) { return v.perspective ? (w - v.eye.z) / (v.w0 - v.eye.z) : 1.0; };
-  // Pixel size: `oversample` pixels per voxel on the middle plane (the base plane when orthographic).
+  // Pixel size: `oversample` pixels per voxel on the middle plane (the base plane when
+  // orthographic).
   const double w_mid = 0.5 * (v.planes.front().w + v.planes.back().w);
   if (oversample <= 0) {
-    // Auto: as many intermediate pixels per voxel as the output has there (at least 1, at most
-    // 2): classification then happens at the output's resolution, as post-classification asks;
-    // the warp would otherwise magnify composited colours.
+    // Auto: as many intermediate pixels per voxel as the output has there, at least 1 and with
+    // no upper bound (a zoomed-in view samples every slice at the output's resolution: no
+    // magnified, blurred intermediate image); the image is clipped to what the output sees and
+    // capped at max_pixels_factor times its pixels below.
     const double world_per_pixel =
         v.perspective ? 2.0 * std::abs((w_mid - v.eye.z) * v.s[2] / fwd[v.axis]) *
                             std::tan(0.5 * camera.fov_y_deg * 3.14159265358979 / 180.0) / out_height
                       : 2.0 * camera.parallel_scale / out_height;
-    oversample = std::clamp(std::min(v.s[0], v.s[1]) / world_per_pixel, 1.0, 2.0);
+    oversample = std::max(std::min(v.s[0], v.s[1]) / world_per_pixel, 1.0);
   }
   v.p = 1.0 / (oversample * sigma(w_mid));
   // A slice axis of dimension 1 is a layer one unit thick seen edge-on: a few pixels across it
@@ -202,14 +213,16 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
         u = i - v.ray_dir.x / v.ray_dir.z * (pl->w - v.w0);
         w = j - v.ray_dir.y / v.ray_dir.z * (pl->w - v.w0);
       }
-      umin = std::min(umin, u), umax = std::max(umax, u), vmin = std::min(vmin, w), vmax = std::max(vmax, w);
+      umin = std::min(umin, u), umax = std::max(umax, u), vmin = std::min(vmin, w),
+      vmax = std::max(vmax, w);
     }
   }
   // ...clipped to what the output image sees (nothing is composited outside the view).
   double cu[4], cv[4];
   bool all = true;
   for (int c = 0; c < 4; ++c)
-    all = all && base_point(v, c & 1 ? out_width - 0.5 : -0.5, c & 2 ? out_height - 0.5 : -0.5, cu[c], cv[c]);
+    all = all && base_point(v, c & 1 ? out_width - 0.5 : -0.5, c & 2 ? out_height - 0.5 : -0.5,
+                            cu[c], cv[c]);
   if (all) {
     const double margin = 2.0 * v.p;
     umin = std::max(umin, *std::min_element(cu, cu + 4) - margin);

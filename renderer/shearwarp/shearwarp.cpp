@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "renderer/core/clock.h"
+#include "renderer/sample/preintegrate.h"
 #include "renderer/sample/sample.h"
 #include "renderer/shearwarp/classify.h"
 #include "renderer/shearwarp/factor.h"
@@ -61,6 +62,19 @@ std::vector<float> log_table(const Table& t) {
   return out;
 }
 
+// Pre-integration: each plane's segment, from the plane before it, in voxels of w; the first
+// plane's is the constant stretch its slab reaches beyond it (0 but for an eye inside the
+// volume, whose first plane also stands for the part up to the eye).
+std::vector<float> segment_lengths(const View& view) {
+  const auto& pl = view.planes;
+  const double delta = pl.size() > 1 ? std::abs(pl[1].w - pl[0].w) : 0.0;
+  std::vector<float> out;
+  for (std::size_t m = 0; m < pl.size(); ++m)
+    out.push_back(static_cast<float>(m == 0 ? std::max(0.0, pl[0].thickness - 0.5 * delta)
+                                            : std::abs(pl[m].w - pl[m - 1].w)));
+  return out;
+}
+
 // Everything the compositing threads share for one frame.
 struct Frame {
   const View* view = nullptr;
@@ -77,7 +91,48 @@ struct Frame {
   float g_threshold = 0, g_inv_scale = 0;
   float threshold = 1.0f;               // early termination (> 1: never)
   std::vector<float>* image = nullptr;  // intermediate RGBA (mip: max value, -, -, hit)
+  // Pre-integrated composite (seg_n > 0): the segment between a pixel's samples on consecutive
+  // planes is classified whole from a segment table of seg_n x seg_n entries, read at (previous
+  // sample, this sample). Orthographic: per plane, (r, g, b, opacity) for the length of the
+  // segment ending there (null: none ends there). Perspective: one table of (r, g, b, log2
+  // transmittance per unit) and per plane the segment's length in voxels of w. Where a ray enters
+  // or leaves the box between two planes (through a side), the sample inside stands for half its
+  // segment, as in the trapezoid rule: seg_half holds the tables for half of each plane's length.
+  int seg_n = 0;
+  float seg_scale = 0, seg_offset = 0;  // sample value -> entry position
+  // Entry positions outside [seg_lo, seg_hi] are transparent: a segment with both ends below
+  // seg_lo (or both above seg_hi) is transparent along its whole length.
+  float seg_lo = 0, seg_hi = 0;
+  std::vector<const float*> seg_table, seg_half;
+  const float* seg_log = nullptr;
+  std::vector<float> seg_length;
 };
+
+// Entry (pf, pb) of an n x n segment table (n >= 2), bilinear; positions within [0, n - 1].
+inline void segment_entry(const float* t, int n, float pf, float pb, float* out) {
+  const int i = std::min(static_cast<int>(pf), n - 2), j = std::min(static_cast<int>(pb), n - 2);
+  const float tx = pf - static_cast<float>(i), ty = pb - static_cast<float>(j);
+  const float* a =
+      t +
+      (static_cast<std::size_t>(j) * static_cast<std::size_t>(n) + static_cast<std::size_t>(i)) * 4;
+  const float* b = a + static_cast<std::size_t>(n) * 4;
+  for (int k = 0; k < 4; ++k) {
+    const float front = a[k] + tx * (a[4 + k] - a[k]), back = b[k] + tx * (b[4 + k] - b[k]);
+    out[k] = front + ty * (back - front);
+  }
+}
+
+// Composites segment (pf -> pb) of table t over intermediate pixel px, front to back. `units` < 0:
+// t holds opacities; else t holds log2 transmittance per unit and the segment is `units` long.
+inline void composite_segment(const float* t, int n, float pf, float pb, float units, float* px) {
+  float e[4];
+  segment_entry(t, n, pf, pb, e);
+  if (!(e[3] != 0.0f)) return;  // transparent (both forms hold 0 there)
+  const float a = units >= 0 ? 1.0f - std::exp2(units * e[3]) : e[3];
+  if (!(a > 0.0f)) return;
+  const float wgt = (1.0f - px[3]) * a;
+  px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
+}
 
 // Bilinear (tw = 0) or trilinear sample values of slice rows along one intermediate row.
 template <class T>
@@ -185,6 +240,11 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
   // turned opaque, so only they are rescanned.
   std::vector<Span> dirty(static_cast<std::size_t>(y1 - y0), Span{w, 0});
   std::vector<float> vals(static_cast<std::size_t>(w)), gvals(f.gradient ? vals.size() : 0);
+  // Pre-integration: per pixel of the band, its last sample's entry position and the plane it
+  // was taken on (a segment is composited only between samples of consecutive planes).
+  std::vector<float> prev(f.seg_n > 0 ? static_cast<std::size_t>((y1 - y0) * w) : 0);
+  std::vector<int> prev_plane(prev.size(), -2);
+  const float seg_max = static_cast<float>(f.seg_n - 1);
   // Perspective and boundary mode: ray length per voxel of w, per pixel of the band (boundary
   // corrects opacity per sample since its factor comes before the correction).
   std::vector<float> kappa;
@@ -285,6 +345,36 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
             const float wgt = (1.0f - px[3]) * a;
             px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
           }
+        } else if (f.seg_n > 0) {
+          const auto row = static_cast<std::size_t>((y - y0) * w);
+          float* pv = prev.data() + row;
+          int* pp = prev_plane.data() + row;
+          const float* kap = v.perspective ? kappa.data() + row : nullptr;
+          const float len = f.seg_length[m];
+          const int mi = static_cast<int>(m);
+          for (int x = s.x0; x < s.x1; ++x) {
+            const float val = vals[static_cast<std::size_t>(x - s.x0)];
+            if (std::isnan(val)) {  // NaN is transparent: no segment touches it
+              pp[x] = -2;
+              continue;
+            }
+            const float back = std::clamp(val * f.seg_scale + f.seg_offset, 0.0f, seg_max);
+            // The first plane: the constant stretch before it, if any. Later planes: the segment
+            // from the previous plane's sample, or, where the ray entered the box since (or left
+            // skipped space, where the segment is transparent anyway), half a constant segment.
+            const bool whole = mi > 0 && pp[x] == mi - 1;
+            const float front = whole ? pv[x] : back;
+            pv[x] = back;
+            pp[x] = mi;
+            if (std::max(front, back) < f.seg_lo || std::min(front, back) > f.seg_hi) continue;
+            const float* t = v.perspective      ? f.seg_log
+                             : mi == 0 || whole ? f.seg_table[m]
+                                                : f.seg_half[m];
+            const float l = mi == 0 || whole ? len : 0.5f * len;
+            if (l > 0)
+              composite_segment(t, f.seg_n, front, back, v.perspective ? kap[x] * l : -1.0f,
+                                irow + 4 * x);
+          }
         } else if (v.perspective) {
           const float* kap = kappa.data() + static_cast<std::size_t>((y - y0) * w);
           const auto thick = static_cast<float>(pl.thickness);
@@ -346,6 +436,25 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
       }
     }
   }
+  // Rays that left the box through a side after their last sample: that sample stands for half
+  // of the next plane's segment (nothing lies behind it on this pixel's ray).
+  if (f.seg_n > 0) {
+    const int last = static_cast<int>(v.planes.size()) - 1;
+    for (int y = y0; y < y1; ++y) {
+      const auto row = static_cast<std::size_t>((y - y0) * w);
+      float* irow = img.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 4;
+      for (int x = 0; x < w; ++x) {
+        const int m = prev_plane[row + static_cast<std::size_t>(x)];
+        if (m < 0 || m >= last) continue;
+        const auto next = static_cast<std::size_t>(m + 1);
+        const float l = 0.5f * f.seg_length[next];
+        composite_segment(
+            v.perspective ? f.seg_log : f.seg_half[next], f.seg_n,
+            prev[row + static_cast<std::size_t>(x)], prev[row + static_cast<std::size_t>(x)],
+            v.perspective ? kappa[row + static_cast<std::size_t>(x)] * l : -1.0f, irow + 4 * x);
+      }
+    }
+  }
   return samples;
 }
 
@@ -363,6 +472,10 @@ struct General {
   float threshold = 1.0f;  // early termination (> 1: never)
   // Composite: one RGBA image; projections: per channel (value, length, -, hit).
   std::vector<std::vector<float>>* images = nullptr;
+  // Pre-integrated composite (non-empty): per channel its segment table, and per plane its
+  // segment length in voxels of w (segment_lengths()).
+  std::vector<const sample::SegmentTable*> segments;
+  std::vector<float> seg_length;
 };
 
 // Trilinear sample of permuted float data at permuted voxel coordinates q, clamped to the grid.
@@ -426,7 +539,38 @@ std::int64_t general_band(const General& g, int y0, int y1) {
   std::vector<std::uint32_t> hit(band_px, 0);
   const Shading lit = sample::surface_shading(p.shading);
   std::vector<std::pair<double, std::size_t>> found;
-  for (const Plane& pl : v.planes) {
+  // Pre-integration: per pixel of the band, each channel's last raw sample, where it was taken
+  // and on which plane (segments join samples of consecutive planes only).
+  const bool segments = !g.segments.empty();
+  const std::size_t seg_px = segments ? static_cast<std::size_t>((y1 - y0) * w) : 0;
+  // With shading, each channel's gradient there too.
+  std::vector<double> last_v(seg_px * nc);
+  std::vector<glm::dvec3> last_q(seg_px), last_g(p.shading.enabled ? seg_px * nc : 0);
+  std::vector<int> last_m(seg_px, -2);
+  std::vector<double> vals(nc);
+  std::vector<glm::dvec3> grads(p.shading.enabled ? nc : 0);
+  // Composites over `out` the segment of every channel from `front` to `back` (raw values per
+  // channel; gradients g_front, g_back when shaded) at q, `units` long (sample::mix_segment).
+  std::vector<sample::SegmentChannel> seg_channels(segments ? nc : 0);
+  for (std::size_t c = 0; c < seg_channels.size(); ++c)
+    seg_channels[c] = {g.segments[c], &g.tables[c]->classified, g.tables[c]->gradient_floor};
+  auto composite_segment = [&](const double* front, const double* back, const glm::dvec3* g_front,
+                               const glm::dvec3* g_back, const glm::dvec3& q, double units,
+                               float* out) {
+    for (std::size_t c = 0; c < nc; ++c) {
+      seg_channels[c].front = front[c], seg_channels[c].back = back[c];
+      if (p.shading.enabled)
+        seg_channels[c].g_front = g_front[c], seg_channels[c].g_back = g_back[c];
+    }
+    const glm::dvec4 m =
+        sample::mix_segment(seg_channels, units, sample::to_eye(p.camera, to_world(q)), p.shading);
+    if (!(m.a > 0)) return;
+    const auto wgt = static_cast<float>((1.0 - out[3]) * m.a);
+    out[0] += wgt * static_cast<float>(m.r), out[1] += wgt * static_cast<float>(m.g);
+    out[2] += wgt * static_cast<float>(m.b), out[3] += wgt;
+  };
+  for (std::size_t mi = 0; mi < v.planes.size(); ++mi) {
+    const Plane& pl = v.planes[mi];
     for (int y = y0; y < y1; ++y) {
       const double js = pl.av + y * pl.bv;
       if (js < v.lo[1] - kPixelSlack || js > v.hi[1] + kPixelSlack) continue;
@@ -481,6 +625,26 @@ std::int64_t general_band(const General& g, int y0, int y1) {
           continue;
         }
         ++samples;
+        if (segments) {
+          // The segment from this pixel's sample on the plane before; where there is none (the
+          // ray entered the box or the clip since), half a constant segment (trapezoid rule).
+          const int m = static_cast<int>(mi);
+          const bool whole = m > 0 && last_m[bp] == m - 1;
+          const double len = m == 0 || whole ? g.seg_length[mi] : 0.5 * g.seg_length[mi];
+          double* prev = last_v.data() + bp * nc;
+          glm::dvec3* prev_g = p.shading.enabled ? last_g.data() + bp * nc : nullptr;
+          for (std::size_t c = 0; c < nc; ++c) {
+            vals[c] = trilinear(g.data[c], v.n, q);
+            if (p.shading.enabled) grads[c] = gradient(c, q);
+          }
+          if (len > 0)
+            composite_segment(whole ? prev : vals.data(), vals.data(),
+                              whole ? prev_g : grads.data(), grads.data(), q, kappa[bp] * len, out);
+          std::copy(vals.begin(), vals.end(), prev);
+          if (prev_g) std::copy(grads.begin(), grads.end(), prev_g);
+          last_q[bp] = q, last_m[bp] = m;
+          continue;
+        }
         const double d = kappa[static_cast<std::size_t>((y - y0) * w + x)] * pl.thickness;  // units
         if (project) {
           for (std::size_t c = 0; c < nc; ++c) {
@@ -520,6 +684,19 @@ std::int64_t general_band(const General& g, int y0, int y1) {
         out[2] += wgt * static_cast<float>(m.b), out[3] += wgt;
       }
     }
+  }
+  // Rays that left the box (or the clip) after their last sample: it stands for half of the
+  // next plane's segment.
+  const int last_plane = static_cast<int>(v.planes.size()) - 1;
+  for (std::size_t bp = 0; bp < seg_px; ++bp) {
+    const int m = last_m[bp];
+    if (m < 0 || m >= last_plane) continue;
+    const std::size_t px = static_cast<std::size_t>(y0) * static_cast<std::size_t>(w) + bp;
+    const double* prev = last_v.data() + bp * nc;
+    const glm::dvec3* prev_g = p.shading.enabled ? last_g.data() + bp * nc : nullptr;
+    composite_segment(prev, prev, prev_g, prev_g, last_q[bp],
+                      kappa[bp] * 0.5 * g.seg_length[static_cast<std::size_t>(m + 1)],
+                      (*g.images)[0].data() + 4 * px);
   }
   return samples;
 }
@@ -607,6 +784,77 @@ void warp_image(const View& view, int threads, Image& out, F&& pixel) {
   });
 }
 
+// The pre-integrated forms of one classification table: its segment table, built for a
+// rounded segment length (sample::segment_table_length), and what the loops read: (r, g, b,
+// opacity) per segment length (orthographic) or (r, g, b, log2 transmittance per unit).
+class PlainSegments {
+ public:
+  // Fills f's seg_* fields for `view`, whose planes' segments are `lengths` voxels of w.
+  void prepare(const Table& table, const shearwarp::Quantizer& q, const View& view,
+               std::vector<float> lengths, Frame& f) {
+    const double delta = lengths.size() > 1 ? lengths[1] : lengths.front();
+    const double centre = view.length_per_w(0.5 * view.width, 0.5 * view.height);
+    const double length = sample::segment_table_length(delta * centre);
+    if (segments_.n == 0 || segments_.length != length) {
+      sample::Table t;
+      t.n = q.n, t.components = 4, t.lo = q.lo;
+      t.hi = q.scale > 0 ? q.lo + (q.n - 1) / q.scale : q.lo;
+      t.values = table.rgba;
+      segments_ = sample::pre_integrate(t, length);
+      alpha_.clear();
+      log_.clear();
+    }
+    const int n = segments_.n;
+    f.seg_n = n;
+    f.seg_scale = segments_.hi > segments_.lo
+                      ? static_cast<float>((n - 1) / (segments_.hi - segments_.lo))
+                      : 0.0f;
+    f.seg_offset = static_cast<float>(-segments_.lo * f.seg_scale);
+    // The visible entries of the classification table, as segment table positions (widened by
+    // one entry: the segment table interpolates).
+    int first = q.n, last = -1;
+    for (int i = 0; i < q.n; ++i)
+      if (table.visible[static_cast<std::size_t>(i)]) first = std::min(first, i), last = i;
+    const double per_entry = q.n > 1 ? (n - 1) / static_cast<double>(q.n - 1) : 0.0;
+    f.seg_lo = static_cast<float>(first * per_entry - 1.0);
+    f.seg_hi = static_cast<float>(last < 0 ? -2.0 : last * per_entry + 1.0);
+    if (view.perspective) {
+      if (log_.empty()) {
+        log_ = segments_.values;
+        for (std::size_t i = 3; i < log_.size(); i += 4)
+          log_[i] = static_cast<float>(-segments_.values[i] / std::log(2.0));
+      }
+      f.seg_log = log_.data();
+    } else {
+      const double kappa = view.length_per_w(0, 0);
+      if (alpha_.size() > 24) alpha_.clear();
+      auto find = [&](double d) {
+        return std::find_if(alpha_.begin(), alpha_.end(),
+                            [&](const auto& e) { return e.first == d; });
+      };
+      for (const float len : lengths)
+        for (const double d : {len * kappa, 0.5 * len * kappa}) {
+          if (!(d > 0) || find(d) != alpha_.end()) continue;
+          std::vector<float> a = segments_.values;
+          for (std::size_t i = 3; i < a.size(); i += 4)
+            a[i] = static_cast<float>(sample::segment_opacity(segments_.values[i], d));
+          alpha_.emplace_back(d, std::move(a));
+        }
+      // Pointers only once the cache stops growing.
+      for (const float len : lengths) {
+        f.seg_table.push_back(len > 0 ? find(len * kappa)->second.data() : nullptr);
+        f.seg_half.push_back(len > 0 ? find(0.5 * len * kappa)->second.data() : nullptr);
+      }
+    }
+    f.seg_length = std::move(lengths);
+  }
+
+ private:
+  sample::SegmentTable segments_;
+  std::vector<std::pair<double, std::vector<float>>> alpha_;
+  std::vector<float> log_;
+};
+
 }  // namespace
 
 struct ShearWarpRenderer::Cache {
@@ -620,6 +868,11 @@ struct ShearWarpRenderer::Cache {
     shearwarp::BlockRanges ranges;
     std::vector<std::uint8_t> runs_visible;  // the classification the runs were built for
     shearwarp::Runs runs;
+    // Pre-integration: the ranges dilated by (dk, dj, db) and their runs.
+    std::array<int, 3> dilation{-1, -1, -1};
+    shearwarp::BlockRanges dilated;
+    std::vector<std::uint8_t> dilated_visible;
+    shearwarp::Runs dilated_runs;
   };
   Axis axes[3];
   // The last classification table and what it was made from.
@@ -631,10 +884,12 @@ struct ShearWarpRenderer::Cache {
   IsoParams iso;
   Table table;
   std::vector<std::pair<double, std::vector<float>>> corrected;  // by ray length per sample
-  std::vector<float> image;                                      // the intermediate image
+  PlainSegments segments;
+  std::vector<float> image;  // the intermediate image
   // The general path: float copies of channels in each axis' order, by field id; its images.
   std::map<std::pair<std::uint64_t, int>, std::vector<float>> floats;
   std::vector<std::vector<float>> general_images;
+  sample::SegmentCache general_segments;  // the general path's segment tables
 };
 
 ShearWarpRenderer::ShearWarpRenderer(ShearWarpOptions options)
@@ -697,6 +952,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       !(c.point_map == p.point_map) || c.mode != p.mode || !(c.iso == p.iso)) {
     c.table = shearwarp::make_table(field, p, q);
     c.corrected.clear();
+    c.segments = {};  // made from the table
     c.table_field = field.id, c.table_n = q.n, c.colormap = p.colormap, c.point_map = p.point_map;
     c.mode = p.mode, c.iso = p.iso;
   }
@@ -716,23 +972,61 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     const std::span<const std::byte> samples = view.axis == 2
                                                    ? std::span<const std::byte>(field.bytes)
                                                    : std::span<const std::byte>(ax.permuted);
-    const bool skip = options_.skip_empty && p.mode != Mode::mip;
+    const bool preintegrate = p.mode == Mode::composite && p.preintegrated;
+    // Pre-integration: how far a segment reaches across slices, rows and blocks (what skipping
+    // must widen its blocks by).
+    std::vector<float> seg_length;
+    std::array<int, 3> dilation{0, 0, 0};
+    bool skippable = true;
+    if (preintegrate) {
+      const auto& pl = view.planes;
+      const double delta = pl.size() > 1 ? std::abs(pl[1].w - pl[0].w) : 0.0;
+      seg_length = segment_lengths(view);
+      double su = 0, sv = 0;  // the largest |du/dw|, |dv/dw| of a ray
+      if (view.perspective) {
+        double dz = HUGE_VAL;
+        for (const Plane& q_pl : pl) dz = std::min(dz, std::abs(q_pl.w - view.eye.z));
+        su = std::max(std::abs(view.lo[0] - view.eye.x), std::abs(view.hi[0] - view.eye.x)) / dz;
+        sv = std::max(std::abs(view.lo[1] - view.eye.y), std::abs(view.hi[1] - view.eye.y)) / dz;
+      } else {
+        su = std::abs(view.ray_dir.x / view.ray_dir.z),
+        sv = std::abs(view.ray_dir.y / view.ray_dir.z);
+      }
+      const double dj = std::ceil(delta * sv - 1e-9),
+                   db = std::ceil(delta * su / shearwarp::kBlock - 1e-9);
+      // Rays that fan out this far (an eye close to the volume) would widen the blocks to
+      // nearly everything: no skipping then.
+      skippable = std::isfinite(dj) && std::isfinite(db) && dj <= 64 && db <= 8;
+      if (skippable)
+        dilation = {static_cast<int>(std::ceil(delta - 1e-9)), static_cast<int>(dj),
+                    static_cast<int>(db)};
+    }
+    const bool skip = options_.skip_empty && p.mode != Mode::mip && skippable;
     if (skip) {
       if (ax.ranges_n != q.n) {
         ax.ranges = shearwarp::block_ranges(samples, field.type, view.n, q);
         ax.ranges_n = q.n;
         ax.runs_visible.clear();
+        ax.dilation = {-1, -1, -1};
       }
-      if (ax.runs_visible != c.table.visible) {
+      if (!preintegrate && ax.runs_visible != c.table.visible) {
         ax.runs = shearwarp::build_runs(ax.ranges, c.table.visible);
         ax.runs_visible = c.table.visible;
       }
+      if (preintegrate && ax.dilation != dilation) {
+        ax.dilated = shearwarp::dilate(ax.ranges, dilation[0], dilation[1], dilation[2]);
+        ax.dilation = dilation;
+        ax.dilated_visible.clear();
+      }
+      if (preintegrate && ax.dilated_visible != c.table.visible) {
+        ax.dilated_runs = shearwarp::build_runs(ax.dilated, c.table.visible);
+        ax.dilated_visible = c.table.visible;
+      }
     }
-    stats_.prepare_ms = ms_since(prep);
 
     Frame f;
     f.view = &view;
-    f.runs = skip ? &ax.runs : nullptr;
+    f.runs = skip ? (preintegrate ? &ax.dilated_runs : &ax.runs) : nullptr;
     f.q = q;
     f.mode = p.mode;
     f.threshold = options_.early_termination && p.mode != Mode::mip
@@ -755,6 +1049,8 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       f.rgba = c.table.rgba.data();
       f.g_threshold = static_cast<float>(p.boundary.threshold);
       f.g_inv_scale = scale > 0 ? static_cast<float>(1.0 / scale) : 0.0f;
+    } else if (preintegrate) {
+      c.segments.prepare(c.table, q, view, std::move(seg_length), f);
     } else if (view.perspective) {
       logs = log_table(c.table);
       f.log_rgba = logs.data();
@@ -779,6 +1075,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
                            })->second.data();
       }
     }
+    stats_.prepare_ms = ms_since(prep);
 
     const auto comp = Clock::now();
     std::atomic<int> next{0};
@@ -855,6 +1152,17 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
     g.data.push_back(floats(*views[i].field));
     g.tables.push_back(&tables[i]);
     g.point_maps.push_back(views[i].point_map);
+  }
+  std::vector<std::shared_ptr<const sample::SegmentTable>> segment_tables;  // for this frame
+  if (p.mode == Mode::composite && p.preintegrated && !view.planes.empty()) {
+    // Segment tables by classification table and rounded length (cached).
+    g.seg_length = segment_lengths(view);
+    const double delta = g.seg_length.size() > 1 ? g.seg_length[1] : g.seg_length.front();
+    const double length = sample::segment_table_length(
+        delta * view.length_per_w(0.5 * view.width, 0.5 * view.height));
+    for (const sample::ChannelTables& t : tables)
+      segment_tables.push_back(c.general_segments.get(t.classified, length));
+    for (const auto& t : segment_tables) g.segments.push_back(t.get());
   }
   if (p.mode == Mode::boundary) {
     g.gradient = floats(*input.gradient);

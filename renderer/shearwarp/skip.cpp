@@ -63,8 +63,10 @@ BlockRanges block_ranges_typed(std::span<const T> s, const std::array<std::int64
       for (std::int64_t b = 0; b < r.nb; ++b) {
         const std::int64_t first = b * kBlock, last = std::min(r.nu, (b + 1) * kBlock + 1);
         const auto c = static_cast<std::size_t>((k * r.nv + j) * r.nb + b);
-        r.lo[c] = static_cast<std::uint16_t>(q(static_cast<double>(*std::min_element(mn.begin() + first, mn.begin() + last))));
-        r.hi[c] = static_cast<std::uint16_t>(q(static_cast<double>(*std::max_element(mx.begin() + first, mx.begin() + last))));
+        r.lo[c] = static_cast<std::uint16_t>(
+            q(static_cast<double>(*std::min_element(mn.begin() + first, mn.begin() + last))));
+        r.hi[c] = static_cast<std::uint16_t>(
+            q(static_cast<double>(*std::max_element(mx.begin() + first, mx.begin() + last))));
       }
     }
   return r;
@@ -76,13 +78,18 @@ std::vector<std::byte> permute_samples(const Field& field, const std::array<int,
   std::vector<std::byte> out(field.bytes.size());
   switch (field.type) {
     case SampleType::uint8:
-      permute_typed<std::uint8_t>(field, perm, std::span<std::uint8_t>(reinterpret_cast<std::uint8_t*>(out.data()), out.size()));
+      permute_typed<std::uint8_t>(
+          field, perm,
+          std::span<std::uint8_t>(reinterpret_cast<std::uint8_t*>(out.data()), out.size()));
       break;
     case SampleType::uint16:
-      permute_typed<std::uint16_t>(field, perm, std::span<std::uint16_t>(reinterpret_cast<std::uint16_t*>(out.data()), out.size() / 2));
+      permute_typed<std::uint16_t>(
+          field, perm,
+          std::span<std::uint16_t>(reinterpret_cast<std::uint16_t*>(out.data()), out.size() / 2));
       break;
     case SampleType::float32:
-      permute_typed<float>(field, perm, std::span<float>(reinterpret_cast<float*>(out.data()), out.size() / 4));
+      permute_typed<float>(field, perm,
+                           std::span<float>(reinterpret_cast<float*>(out.data()), out.size() / 4));
       break;
   }
   return out;
@@ -91,9 +98,15 @@ std::vector<std::byte> permute_samples(const Field& field, const std::array<int,
 std::vector<float> permute_as_float(const Field& field, const std::array<int, 3>& perm) {
   std::vector<float> out(static_cast<std::size_t>(field.voxel_count()));
   switch (field.type) {
-    case SampleType::uint8: permute_typed<std::uint8_t>(field, perm, std::span<float>(out)); break;
-    case SampleType::uint16: permute_typed<std::uint16_t>(field, perm, std::span<float>(out)); break;
-    case SampleType::float32: permute_typed<float>(field, perm, std::span<float>(out)); break;
+    case SampleType::uint8:
+      permute_typed<std::uint8_t>(field, perm, std::span<float>(out));
+      break;
+    case SampleType::uint16:
+      permute_typed<std::uint16_t>(field, perm, std::span<float>(out));
+      break;
+    case SampleType::float32:
+      permute_typed<float>(field, perm, std::span<float>(out));
+      break;
   }
   return out;
 }
@@ -103,13 +116,42 @@ BlockRanges block_ranges(std::span<const std::byte> samples, SampleType type,
   assert(q.n <= 65536 && "shearwarp::block_ranges(): indices must fit 16 bits");
   switch (type) {
     case SampleType::uint8:
-      return block_ranges_typed(std::span(reinterpret_cast<const std::uint8_t*>(samples.data()), samples.size()), n, q);
+      return block_ranges_typed(
+          std::span(reinterpret_cast<const std::uint8_t*>(samples.data()), samples.size()), n, q);
     case SampleType::uint16:
-      return block_ranges_typed(std::span(reinterpret_cast<const std::uint16_t*>(samples.data()), samples.size() / 2), n, q);
+      return block_ranges_typed(
+          std::span(reinterpret_cast<const std::uint16_t*>(samples.data()), samples.size() / 2), n,
+          q);
     case SampleType::float32:
-      return block_ranges_typed(std::span(reinterpret_cast<const float*>(samples.data()), samples.size() / 4), n, q);
+      return block_ranges_typed(
+          std::span(reinterpret_cast<const float*>(samples.data()), samples.size() / 4), n, q);
   }
   return {};
+}
+
+BlockRanges dilate(const BlockRanges& r, int dk, int dj, int db) {
+  BlockRanges out = r;
+  // Separable: a running min and max along b, then j, then k (each pass reads the last one).
+  auto pass = [&](std::int64_t count, std::int64_t stride, int radius) {
+    if (radius <= 0 || count <= 1) return;
+    const std::vector<std::uint16_t> lo = out.lo, hi = out.hi;
+    const auto cells = static_cast<std::int64_t>(lo.size());
+    for (std::int64_t c = 0; c < cells; ++c) {
+      const std::int64_t i = (c / stride) % count;
+      const std::int64_t a = std::max<std::int64_t>(0, i - radius),
+                         b = std::min(count - 1, i + radius);
+      std::uint16_t mn = lo[static_cast<std::size_t>(c)], mx = hi[static_cast<std::size_t>(c)];
+      for (std::int64_t t = a; t <= b; ++t) {
+        const auto o = static_cast<std::size_t>(c + (t - i) * stride);
+        mn = std::min(mn, lo[o]), mx = std::max(mx, hi[o]);
+      }
+      out.lo[static_cast<std::size_t>(c)] = mn, out.hi[static_cast<std::size_t>(c)] = mx;
+    }
+  };
+  pass(r.nb, 1, db);
+  pass(r.nv, r.nb, dj);
+  pass(r.nw, r.nb * r.nv, dk);
+  return out;
 }
 
 Runs build_runs(const BlockRanges& r, const std::vector<std::uint8_t>& visible) {

@@ -40,6 +40,12 @@ struct BlockRanges {
 BlockRanges block_ranges(std::span<const std::byte> samples, SampleType type,
                          const std::array<std::int64_t, 3>& n, const Quantizer& q);
 
+// The ranges widened over every cell within dk slices, dj rows and db blocks of each: all a ray
+// segment between two planes up to dk slices apart (and dj rows, db blocks across) can meet, so
+// that pre-integrated classification, which classifies whole segments, finds both ends of every
+// segment that can be visible inside the runs.
+BlockRanges dilate(const BlockRanges& ranges, int dk, int dj, int db);
+
 // Runs of blocks that may be visible, per (slice k, row j): blocks [first, last).
 struct Runs {
   std::int64_t nv = 0;

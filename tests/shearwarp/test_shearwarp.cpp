@@ -1,6 +1,7 @@
 // Tests of the shear-warp renderer: an analytic slab, agreement with the reference ray caster over
 // views, projections, spacings and modes, skipping that changes nothing, degenerate inputs.
-// Depends on: renderer/shearwarp, renderer/reference, renderer/metrics, renderer/imageio, GoogleTest.
+// Depends on: renderer/shearwarp, renderer/reference, renderer/metrics, renderer/imageio,
+// GoogleTest.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -15,32 +16,39 @@
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "tests/common/method_test.h"
+#include "tests/common/sample_scenes.h"
 
 namespace ivie {
 namespace {
 
 // A fluorescence-like test field: a few Gaussian spots of different sizes on a dim background.
-std::shared_ptr<const Field> spots(Dims dims, Spacing spacing, SampleType type = SampleType::uint8) {
+std::shared_ptr<const Field> spots(Dims dims, Spacing spacing,
+                                   SampleType type = SampleType::uint8) {
   Field f = make_field(dims, spacing, type);
   const double peak = type == SampleType::uint8 ? 250.0 : 60000.0;
-  const double blobs[4][4] = {{0.3, 0.4, 0.5, 0.18}, {0.7, 0.6, 0.4, 0.12}, {0.5, 0.25, 0.7, 0.1},
-                              {0.45, 0.7, 0.3, 0.08}};
+  const double blobs[4][4] = {
+      {0.3, 0.4, 0.5, 0.18}, {0.7, 0.6, 0.4, 0.12}, {0.5, 0.25, 0.7, 0.1}, {0.45, 0.7, 0.3, 0.08}};
   for (std::int64_t k = 0; k < dims[2]; ++k)
     for (std::int64_t j = 0; j < dims[1]; ++j)
       for (std::int64_t i = 0; i < dims[0]; ++i) {
-        const double p[3] = {static_cast<double>(i) / static_cast<double>(std::max<std::int64_t>(dims[0] - 1, 1)),
-                             static_cast<double>(j) / static_cast<double>(std::max<std::int64_t>(dims[1] - 1, 1)),
-                             static_cast<double>(k) / static_cast<double>(std::max<std::int64_t>(dims[2] - 1, 1))};
+        const double p[3] = {
+            static_cast<double>(i) / static_cast<double>(std::max<std::int64_t>(dims[0] - 1, 1)),
+            static_cast<double>(j) / static_cast<double>(std::max<std::int64_t>(dims[1] - 1, 1)),
+            static_cast<double>(k) / static_cast<double>(std::max<std::int64_t>(dims[2] - 1, 1))};
         double v = 0.04 * peak;
         for (const auto& b : blobs) {
-          const double d2 = (p[0] - b[0]) * (p[0] - b[0]) + (p[1] - b[1]) * (p[1] - b[1]) + (p[2] - b[2]) * (p[2] - b[2]);
+          const double d2 = (p[0] - b[0]) * (p[0] - b[0]) + (p[1] - b[1]) * (p[1] - b[1]) +
+                            (p[2] - b[2]) * (p[2] - b[2]);
           v += peak * 0.9 * std::exp(-d2 / (2 * b[3] * b[3]));
         }
         v = std::min(v, peak);
         const auto idx = static_cast<std::size_t>((k * dims[1] + j) * dims[0] + i);
-        if (type == SampleType::uint8) f.samples_mut<std::uint8_t>()[idx] = static_cast<std::uint8_t>(v);
-        else if (type == SampleType::uint16) f.samples_mut<std::uint16_t>()[idx] = static_cast<std::uint16_t>(v);
-        else f.samples_mut<float>()[idx] = static_cast<float>(v);
+        if (type == SampleType::uint8)
+          f.samples_mut<std::uint8_t>()[idx] = static_cast<std::uint8_t>(v);
+        else if (type == SampleType::uint16)
+          f.samples_mut<std::uint16_t>()[idx] = static_cast<std::uint16_t>(v);
+        else
+          f.samples_mut<float>()[idx] = static_cast<float>(v);
       }
   finish_field(f);
   return std::make_shared<const Field>(std::move(f));
@@ -51,7 +59,8 @@ RenderParams params_for(const Field& f, double az, double el, Projection proj, i
   p.camera = orbit_camera(f.box(), az, el, 1.0, proj);
   p.width = p.height = size;
   const double top = f.range[1];
-  p.colormap.points = {{0.1 * top, 0, 0, 0, 0}, {0.5 * top, 1.0, 0.6, 0.2, 0.15}, {top, 0.3, 0.8, 1.0, 0.5}};
+  p.colormap.points = {
+      {0.1 * top, 0, 0, 0, 0}, {0.5 * top, 1.0, 0.6, 0.2, 0.15}, {top, 0.3, 0.8, 1.0, 0.5}};
   return p;
 }
 
@@ -59,6 +68,31 @@ double psnr_vs_reference(const std::string& name, const RenderInput& in, const R
                          ShearWarpOptions opt = {}) {
   ShearWarpRenderer sw(opt);
   return test::psnr_vs_reference(sw, name, in, p);
+}
+
+TEST(ShearWarp, PreIntegrationRendersBinarySkeletonsCloserToTheReference) {
+  // One sample per layer over-weights the 255 voxels of a one-voxel line (issue 10); segments
+  // between layers, classified whole, follow the ramp the reference samples finely. Measured at
+  // 96 x 96: pre-integrated 35.5-40.5 dB, post-classified 34.7-38.1, 0.7-2.7 dB better on every
+  // view. What is left is in-plane: the intermediate image (one pixel per output pixel) is
+  // resampled once more by the warp; at two intermediate pixels per output pixel the same views
+  // are 43-48 dB (post 38-39), at about three times the compositing time.
+  const auto skeleton = test::binary_skeleton({48, 48, 48});
+  double gain = 0;
+  for (const Projection proj : {Projection::orthographic, Projection::perspective})
+    for (const double az : {0.0, 30.0, 70.0}) {
+      RenderParams p = params_for(*skeleton, az, 20, proj);
+      p.colormap.points = {{0, 0, 0, 0, 0}, {255, 1, 1, 1, 0.4}};
+      const std::string name = std::string(proj == Projection::orthographic ? "ortho" : "persp") +
+                               "_skeleton_az" + std::to_string(static_cast<int>(az));
+      const double pre = psnr_vs_reference(name, {skeleton, nullptr}, p);
+      p.preintegrated = false;
+      const double post = psnr_vs_reference(name + "_post", {skeleton, nullptr}, p);
+      EXPECT_GT(pre, 35.0) << name;
+      EXPECT_GT(pre, post + 0.4) << name;
+      gain += (pre - post) / 6;
+    }
+  EXPECT_GT(gain, 1.5);  // 1.9 dB on average
 }
 
 TEST(ShearWarp, ConstantSlabMatchesAnalyticOpacity) {
@@ -79,7 +113,8 @@ TEST(ShearWarp, MatchesReferenceOrthographic) {
     // Shear-warp samples once per slice (the reference 4 times per unit) and interpolates twice
     // (bilinear in the slice, bilinear in the warp): on this smooth field that costs a few 8-bit
     // steps RMS, so 30 dB (RMSE 8) leaves room; a wrong shear or opacity correction gives < 20 dB.
-    EXPECT_GT(psnr_vs_reference("ortho_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0) << az;
+    EXPECT_GT(psnr_vs_reference("ortho_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0)
+        << az;
   }
 }
 
@@ -88,7 +123,8 @@ TEST(ShearWarp, MatchesReferencePerspective) {
   for (double az : {0.0, 30.0, 45.0, 200.0}) {
     const RenderParams p = params_for(*field, az, 25, Projection::perspective);
     // Same bound as orthographic: the per-plane scale keeps the sampling the same order.
-    EXPECT_GT(psnr_vs_reference("persp_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0) << az;
+    EXPECT_GT(psnr_vs_reference("persp_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0)
+        << az;
   }
 }
 
@@ -99,7 +135,8 @@ TEST(ShearWarp, AnisotropicSpacing) {
   for (Projection proj : {Projection::orthographic, Projection::perspective})
     for (double az : {0.0, 30.0, 70.0}) {
       const RenderParams p = params_for(*field, az, 15, proj);
-      EXPECT_GT(psnr_vs_reference("aniso_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0) << az;
+      EXPECT_GT(psnr_vs_reference("aniso_az" + std::to_string(int(az)), {field, nullptr}, p), 30.0)
+          << az;
     }
 }
 
@@ -126,9 +163,13 @@ TEST(ShearWarp, DimensionOne) {
   auto wall = spots({1, 32, 24}, {1, 1, 1});
   for (double az : {0.0, 40.0, 90.0}) {
     EXPECT_GT(psnr_vs_reference("dim1_z_az" + std::to_string(int(az)), {plane, nullptr},
-                                params_for(*plane, az, 10, Projection::orthographic)), 30.0) << az;
+                                params_for(*plane, az, 10, Projection::orthographic)),
+              30.0)
+        << az;
     EXPECT_GT(psnr_vs_reference("dim1_x_az" + std::to_string(int(az)), {wall, nullptr},
-                                params_for(*wall, az, 10, Projection::perspective)), 30.0) << az;
+                                params_for(*wall, az, 10, Projection::perspective)),
+              30.0)
+        << az;
   }
 }
 
@@ -141,7 +182,8 @@ TEST(ShearWarp, ThinAnisotropicLayersSeenObliquely) {
     auto layer = spots({40, 32, nz}, {0.5, 0.5, 0.8});
     for (Projection proj : {Projection::orthographic, Projection::perspective})
       EXPECT_GT(psnr_vs_reference("thin_nz" + std::to_string(nz), {layer, nullptr},
-                                  params_for(*layer, 35, 20, proj)), 30.0)
+                                  params_for(*layer, 35, 20, proj)),
+                30.0)
           << "nz = " << nz;
   }
 }
@@ -191,7 +233,8 @@ TEST(ShearWarp, BoundaryMode) {
     p.boundary.threshold = 0.3 * in.gradient->range[1];
     p.boundary.scale = 0.2 * in.gradient->range[1];
     EXPECT_GT(psnr_vs_reference(name + "_thr", in, p), 30.0);
-    // Not vacuous: with an opaque-ish map, hiding the low-gradient interiors changes the image a lot.
+    // Not vacuous: with an opaque-ish map, hiding the low-gradient interiors changes the image a
+    // lot.
     EXPECT_LT(metrics::psnr(ShearWarpRenderer().render(in, p).image, composite), 20.0);
   }
 }
@@ -206,7 +249,8 @@ TEST(ShearWarp, SampleTypesAndPointMap) {
     p.point_map.lo = field->range[0];
     p.point_map.hi = field->range[1];
     p.colormap.points = {{0.0, 1, 1, 1, 0.0}, {field->range[1], 1, 1, 1, 0.02}};
-    EXPECT_GT(psnr_vs_reference(std::string("pointmap_") + to_string(t), {field, nullptr}, p), 30.0);
+    EXPECT_GT(psnr_vs_reference(std::string("pointmap_") + to_string(t), {field, nullptr}, p),
+              30.0);
   }
 }
 
