@@ -69,13 +69,35 @@ int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Varia
                         const std::vector<sample::glsl::Uniform>& uniforms,
                         const sample::glsl::TableImage& tables, std::span<const GLuint> volumes,
                         std::span<const GLuint> gradients, GLuint boundary, int first_unit) {
-  if (!tables_ || !(held_ == tables)) {
+  if (!tables_ || held_.width != tables.width || held_.rows != tables.rows ||
+      held_.texels != tables.texels) {
     if (!tables_) tables_ = nearest_texture(gl, GL_TEXTURE_2D);
     gl.BindTexture(GL_TEXTURE_2D, tables_.id());
     gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, tables.width, tables.rows, 0, GL_RGBA, GL_FLOAT,
                   tables.texels.data());
     check_error(gl, "gl::SampleBinding: tables");
-    held_ = tables;
+    held_.width = tables.width, held_.rows = tables.rows, held_.texels = tables.texels;
+    ++table_uploads_;
+  }
+  if (tables.segment_n > 0 && !(held_segments_ == tables.segments)) {
+    // Pre-integrated: one layer per channel, filtered linearly (the bilinear of the CPU form).
+    if (!segments_) {
+      segments_ = Texture::create(gl);
+      gl.BindTexture(GL_TEXTURE_2D_ARRAY, segments_.id());
+      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
+    }
+    const auto n = static_cast<GLsizei>(tables.segment_n);
+    const auto layers =
+        static_cast<GLsizei>(tables.segments.size() / (4u * static_cast<std::size_t>(n * n)));
+    gl.BindTexture(GL_TEXTURE_2D_ARRAY, segments_.id());
+    gl.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA32F, n, n, layers, 0, GL_RGBA, GL_FLOAT,
+                  tables.segments.data());
+    check_error(gl, "gl::SampleBinding: segment tables");
+    held_segments_ = tables.segments;
     ++table_uploads_;
   }
   gl.UseProgram(program);
@@ -113,6 +135,7 @@ int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Varia
     const GLuint tex = s.role == Role::volume              ? volumes[c]
                        : s.role == Role::gradient          ? gradients[c]
                        : s.role == Role::boundary_gradient ? boundary
+                       : s.role == Role::segments          ? segments_.id()
                                                            : tables_.id();
     const GLenum target = s.role == Role::tables ? GL_TEXTURE_2D
                           : s.is_3d              ? GL_TEXTURE_3D

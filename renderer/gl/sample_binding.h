@@ -62,12 +62,14 @@ class SampleBinding {
            const std::vector<sample::glsl::Uniform>& uniforms,
            const sample::glsl::TableImage& tables, std::span<const GLuint> volumes,
            std::span<const GLuint> gradients, GLuint boundary, int first_unit);
-  // Table texture uploads since construction.
+  // Table texture uploads since construction (the segment tables' included).
   int table_uploads() const { return table_uploads_; }
 
  private:
   Texture tables_;
-  sample::glsl::TableImage held_;
+  sample::glsl::TableImage held_;  // its tables (not its segments)
+  Texture segments_;
+  std::vector<float> held_segments_;
   int table_uploads_ = 0;
 };
 

@@ -49,18 +49,32 @@ uniform vec3 u_surface_color[MAX_SURFACES];
 #endif
 out vec4 out_color;
 
-// The first sample at or past the far side of the transparent brick holding x (the outer bricks
-// reach to infinity: positions clamp to them); -1 when x's brick may be visible.
-int skip_brick(vec3 o, vec3 d, vec3 x, float t0, int i) {
+// Where the ray leaves the transparent brick holding x (the outer bricks reach to infinity:
+// positions clamp to them); -1 when x's brick may be visible.
+float brick_exit(vec3 o, vec3 d, vec3 x) {
   ivec3 last = ivec3(u_nbricks) - 1;
   ivec3 bi = min(ivec3(floor(clamp(x * u_voxel_inv, vec3(0.0), u_vmax) / u_brick)), last);
-  if (texelFetch(u_bricks, bi, 0).r >= 0.5) return -1;
+  if (texelFetch(u_bricks, bi, 0).r >= 0.5) return -1.0;
   vec3 lo = mix(vec3(bi) * u_brick_world, vec3(-1e30), equal(bi, ivec3(0)));
   vec3 hi = mix(vec3(bi + 1) * u_brick_world, vec3(1e30), equal(bi, last));
   float te = 1e30;
   for (int k = 0; k < 3; ++k)
     if (d[k] != 0.0) te = min(te, ((d[k] > 0.0 ? hi[k] : lo[k]) - o[k]) / d[k]);
-  return max(i + 1, int(ceil((te - t0) / u_dt - 0.5)));
+  return te;
+}
+
+// The first sample (step midpoints) at or past the far side of the transparent brick holding x;
+// -1 when x's brick may be visible.
+int skip_brick(vec3 o, vec3 d, vec3 x, float t0, int i) {
+  float te = brick_exit(o, d, x);
+  return te < 0.0 ? -1 : max(i + 1, int(ceil((te - t0) / u_dt - 0.5)));
+}
+
+// Pre-integration (samples at the step ends): the last sample inside the transparent brick
+// holding x (every segment between samples there is transparent); -1 when it may be visible.
+int last_in_brick(vec3 o, vec3 d, vec3 x, float t0) {
+  float te = brick_exit(o, d, x);
+  return te < 0.0 ? -1 : int(floor((te - t0) / u_dt));
 }
 
 #ifdef MODE_ISOSURFACE
@@ -135,6 +149,36 @@ void main() {
       alpha += (1.0 - alpha) * a;
     }
     ta = tb, fa = fb;
+  }
+  out_color = vec4(color + (1.0 - alpha) * u_background, 1.0);
+#elif defined(PREINTEGRATED)
+  // Samples at the step ends t0, t0 + dt, ..., t1; each segment between two classified whole
+  // (its true length), shaded, mixed. A run of samples inside one transparent brick is skipped
+  // and its last sample is the next segment's front.
+  vec3 color = vec3(0.0);
+  float alpha = 0.0;
+  float ta = t0;
+  segment_start(o + t0 * d);
+  for (int i = 1; i <= n;) {
+    if (u_skip) {
+      int last = last_in_brick(o, d, o + ta * d, t0);
+      if (last >= i) {
+        if (last >= n) break;
+        ta = t0 + float(last) * u_dt;
+        segment_start(o + ta * d);
+        i = last + 1;
+        continue;
+      }
+    }
+    float tb = min(t0 + float(i) * u_dt, t1);
+    vec4 c = segment_composite(o + tb * d, (tb - ta) * u_inv_unit);
+    if (c.a > 0.0) {
+      color += (1.0 - alpha) * c.a * c.rgb;
+      alpha += (1.0 - alpha) * c.a;
+      if (alpha >= u_terminate) break;
+    }
+    ta = tb;
+    ++i;
   }
   out_color = vec4(color + (1.0 - alpha) * u_background, 1.0);
 #else
@@ -215,6 +259,7 @@ struct RaycastRenderer::State {
   gl::Framebuffer fb;
   gl::FieldTextures fields{4};
   gl::SampleBinding binding;
+  sample::SegmentCache segments;  // pre-integration: by classification table and length
   gl::Texture bricks;
   glm::ivec3 nbricks{1};
   // Per field (by id) its bricks' value ranges, for the brick size `brick_size`.
@@ -362,8 +407,21 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
       shading && o.gradient_textures &&
       std::all_of(channels.begin(), channels.end(),
                   [](const ChannelView& ch) { return ch.point_map->identity(); });
-  const sample::glsl::Variant variant{static_cast<int>(channels.size()), p.mode, shading,
-                                      sample::glsl::Fetch::texture3d, gradient_textures};
+  const bool preintegrated = p.mode == Mode::composite && p.preintegrated;
+  const sample::glsl::Variant variant{static_cast<int>(channels.size()),
+                                      p.mode,
+                                      shading,
+                                      sample::glsl::Fetch::texture3d,
+                                      gradient_textures,
+                                      preintegrated};
+  const double step = (p.step > 0 ? p.step : o.step) * f.unit();
+  std::vector<std::shared_ptr<const sample::SegmentTable>> held;  // for this frame
+  std::vector<const sample::SegmentTable*> segments;
+  if (preintegrated)
+    for (const sample::ChannelTables& t : tables) {
+      held.push_back(s.segments.get(t.classified, sample::segment_table_length(step / f.unit())));
+      segments.push_back(held.back().get());
+    }
   std::vector<GLuint> gradients;
   if (gradient_textures)
     for (const ChannelView& ch : channels)
@@ -377,7 +435,7 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
       gl, prog, variant,
       sample::glsl::uniforms(variant, channels, tables, texel_scales, p, input.gradient.get(),
                              input.gradient ? gl::texel_scale(input.gradient->type) : 1.0),
-      sample::glsl::table_image(tables), volumes, gradients, gradient, 0);
+      sample::glsl::table_image(tables, segments), volumes, gradients, gradient, 0);
 
   auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
   auto real = [&](const char* name, double v) { gl.Uniform1f(loc(name), static_cast<float>(v)); };
@@ -403,7 +461,6 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   vec3("u_voxel_inv", voxel_inv), vec3("u_vmax", vmax), vec3("u_brick_world", brick_world);
   real("u_brick", o.brick);
   vec3("u_nbricks", glm::dvec3(s.nbricks));
-  const double step = (p.step > 0 ? p.step : o.step) * f.unit();
   real("u_dt", step), real("u_inv_unit", 1.0 / f.unit());
   real("u_terminate", o.early_termination ? o.opacity_threshold : 2.0);
   gl.Uniform1i(loc("u_skip"), skip ? 1 : 0);

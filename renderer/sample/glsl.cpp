@@ -3,6 +3,7 @@
 #include "renderer/sample/glsl.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -207,6 +208,89 @@ constexpr const char* kMixTerm = R"(
   }
 )";
 
+// Pre-integrated segments (sample::SegmentTable::segment, sample::mix_segment).
+constexpr const char* kSegments = R"(
+uniform sampler2DArray s_segments;  // layer c: channel c's segment table, texel (front, back)
+uniform vec4 s_seg[CHANNELS];       // lo, hi, (n - 1) / (hi - lo) (0: one value), n
+float s_front[CHANNELS];            // the segment's front: raw values...
+vec3 s_front_g[CHANNELS];           // ...and gradients (shaded)
+
+// SegmentTable::entry: bilinear between entries (the texture unit's), clamped into [lo, hi].
+vec4 segment_entry(int c, float f, float b) {
+  vec4 t = s_seg[c];
+  vec2 p = clamp((clamp(vec2(f, b), t.x, t.y) - t.x) * t.z, 0.0, t.w - 1.0);
+  return texture(s_segments, vec3((p + 0.5) / t.w, float(c)));
+}
+// 1 - exp(-x), accurate for tiny x.
+float segment_opacity(float e, float len) {
+  float x = e * len;
+  return x < 1e-3 ? x * (1.0 - 0.5 * x) : 1.0 - exp(-x);
+}
+vec4 segment_piece(int c, float f, float b, float len) {
+  vec4 e = segment_entry(c, f, b);
+  return vec4(e.rgb, segment_opacity(e.a, len));
+}
+// SegmentTable::segment: (colour, opacity) of the segment f -> b, `len` units long; a segment
+// that leaves [lo, hi] is cut where it crosses them and its pieces composited front to back.
+vec4 segment_of(int c, float f, float b, float len) {
+  if (isnan(f) || isnan(b)) return vec4(0.0);
+  vec4 t = s_seg[c];
+  if (!(t.y > t.x) || f == b || (min(f, b) >= t.x && max(f, b) <= t.y))
+    return segment_piece(c, f, b, len);
+  float ta = (t.x - f) / (b - f), tb = (t.y - f) / (b - f);
+  float cuts[4] = float[4](0.0, clamp(min(ta, tb), 0.0, 1.0), clamp(max(ta, tb), 0.0, 1.0), 1.0);
+  vec3 color = vec3(0.0), fallback = vec3(0.0);
+  float transmit = 1.0;
+  bool first = true;
+  for (int k = 0; k < 3; ++k) {
+    float u0 = cuts[k], u1 = cuts[k + 1];
+    if (!(u1 > u0)) continue;
+    vec4 q = segment_piece(c, f + (b - f) * u0, f + (b - f) * u1, (u1 - u0) * len);
+    color += transmit * q.a * q.rgb;
+    transmit *= 1.0 - q.a;
+    if (first || q.a > 0.0) fallback = q.rgb;
+    first = false;
+  }
+  float alpha = 1.0 - transmit;
+  return vec4(alpha > 0.0 ? color / alpha : fallback, alpha);
+}
+)";
+
+// One channel's term of segment_composite(): its segment mixed like sample::Mixer; shaded, lit
+// at both ends, weighted by the ends' opacities (sample::mix_segment).
+constexpr const char* kSegmentTerm = R"(
+  {
+    float b = raw_$c(x);
+#ifdef SHADING
+    vec3 gb = gradient_$c(x);
+#endif
+    vec4 k = segment_of($c, s_front[$c], b, len);
+    if (k.a > 0.0) {
+      vec3 c = k.rgb;
+#ifdef SHADING
+      float af = classify_$c(s_front[$c]).a, ab = classify_$c(b).a;
+      float wf = af + ab > 0.0 ? af / (af + ab) : 0.5;
+      vec3 l = to_eye(x);
+      c = wf * shade(c, s_front_g[$c], l, s_floor[$c]) + (1.0 - wf) * shade(c, gb, l, s_floor[$c]);
+#endif
+      weighted += k.a * c;
+      weight += k.a;
+      transmit *= 1.0 - k.a;
+    }
+    s_front[$c] = b;
+#ifdef SHADING
+    s_front_g[$c] = gb;
+#endif
+  }
+)";
+
+constexpr const char* kSegmentStart = R"(
+  s_front[$c] = raw_$c(x);
+#ifdef SHADING
+  s_front_g[$c] = gradient_$c(x);
+#endif
+)";
+
 // One channel's terms of the projection functions.
 constexpr const char* kProjectAdd = R"(
   {
@@ -294,10 +378,12 @@ bool exact_filtering(const std::vector<ChannelView>& channels,
 }
 
 int Variant::key() const {
-  return (((channels * 8 + static_cast<int>(mode)) * 2 + (shading ? 1 : 0)) * 2 +
-          (fetch == Fetch::stack2d ? 1 : 0)) *
+  return ((((channels * 8 + static_cast<int>(mode)) * 2 + (shading ? 1 : 0)) * 2 +
+           (fetch == Fetch::stack2d ? 1 : 0)) *
+              2 +
+          (gradient_textures ? 1 : 0)) *
              2 +
-         (gradient_textures ? 1 : 0);
+         (preintegrated ? 1 : 0);
 }
 
 std::string source(const Variant& v) {
@@ -337,6 +423,16 @@ std::string source(const Variant& v) {
   term.replace(term.find("BOUNDARY_FACTOR"), 15, factor);
   for (int c = 0; c < n; ++c) s += per_channel(term, c);
   s += "  return weight > 0.0 ? vec4(weighted / weight, 1.0 - transmit) : vec4(0.0);\n}\n";
+  if (v.preintegrated) {
+    s += "#define PREINTEGRATED\n";
+    s += kSegments;
+    s += "\nvoid segment_start(vec3 x) {\n";
+    for (int c = 0; c < n; ++c) s += per_channel(kSegmentStart, c);
+    s += "}\nvec4 segment_composite(vec3 x, float len) {\n"
+         "  vec3 weighted = vec3(0.0);\n  float weight = 0.0, transmit = 1.0;\n";
+    for (int c = 0; c < n; ++c) s += per_channel(kSegmentTerm, c);
+    s += "  return weight > 0.0 ? vec4(weighted / weight, 1.0 - transmit) : vec4(0.0);\n}\n";
+  }
 
   s += "\nvoid project_init(out vec2 ray[CHANNELS]) {\n"
        "  for (int c = 0; c < CHANNELS; ++c) ray[c] = vec2(0.0);\n}\n";
@@ -370,10 +466,12 @@ std::vector<Sampler> samplers(const Variant& v) {
   if (v.mode == Mode::boundary)
     out.push_back({Sampler::Role::boundary_gradient, 0, "s_boundary", is3d});
   out.push_back({Sampler::Role::tables, 0, "s_tables", false});
+  if (v.preintegrated) out.push_back({Sampler::Role::segments, 0, "s_segments", false});
   return out;
 }
 
-TableImage table_image(const std::vector<ChannelTables>& tables) {
+TableImage table_image(const std::vector<ChannelTables>& tables,
+                       const std::vector<const SegmentTable*>& segments) {
   TableImage img;
   for (const ChannelTables& t : tables)
     img.width = std::max({img.width, t.classified.n, t.mapped.n, t.colors.n});
@@ -390,6 +488,13 @@ TableImage table_image(const std::vector<ChannelTables>& tables) {
         for (int k = 0; k < tab->components; ++k)
           out[i * 4 + k] = tab->values[static_cast<std::size_t>(i * tab->components + k)];
     }
+  if (!segments.empty()) {
+    img.segment_n = segments.front()->n;
+    for (const SegmentTable* t : segments) {
+      assert(t->n == img.segment_n && "glsl::table_image(): segment tables of one size");
+      img.segments.insert(img.segments.end(), t->values.begin(), t->values.end());
+    }
+  }
   return img;
 }
 
@@ -496,6 +601,19 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
   }
   put("s_class", cls, 4), put("s_mapped", mapped, 4), put("s_colors", colors, 4);
   put("s_texel", texel), put("s_floor", floor);
+  if (v.preintegrated) {
+    // The segment tables span the classified tables' intervals (sample::pre_integrate).
+    std::vector<float> seg;
+    const int n = kSegmentTableSize;
+    for (const ChannelTables& t : tables) {
+      const Table& c = t.classified;
+      const bool spans = c.n > 1 && c.hi > c.lo;
+      for (const double x : {c.lo, spans ? c.hi : c.lo, spans ? (n - 1) / (c.hi - c.lo) : 0.0,
+                             static_cast<double>(n)})
+        seg.push_back(f(x));
+    }
+    put("s_seg", seg, 4);
+  }
   if (v.gradient_textures) {
     std::vector<float> scales;
     for (const ChannelView& ch : channels) scales.push_back(f(gradient_scale(*ch.field)));

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "renderer/core/render.h"
+#include "renderer/sample/preintegrate.h"
 #include "renderer/sample/sample.h"
 
 namespace ivie::sample::glsl {
@@ -32,6 +33,9 @@ struct Variant {
   // gradient_texels()) instead of six more fetches: equal for identity point maps (trilinear
   // interpolation commutes with the one-voxel differences), so only for those.
   bool gradient_textures = false;
+  // Composite mode, pre-integrated (RenderParams::preintegrated): segment_start() and
+  // segment_composite() classify whole segments through the channels' segment tables.
+  bool preintegrated = false;
   bool operator==(const Variant&) const = default;
   // A small integer unique per variant (program caches).
   int key() const;
@@ -53,6 +57,11 @@ struct Variant {
 //   slice methods' projections: vec4 project_pack(vec3 x, float len) (channels 0 and 1 as two
 //   blendable (value, flag) pairs) and project_unpack(vec4 acc, ray)
 //   isosurface mode: float iso_field(vec3 x) and vec3 iso_shade(vec3 color, vec3 x)
+//   pre-integrated (Variant::preintegrated): void segment_start(vec3 x) takes every channel's
+//                              value (and gradient) at the segment's front; vec4
+//                              segment_composite(vec3 x, float len) classifies the segment from
+//                              there to x, `len` unit distances long, mixed over the channels
+//                              (sample::mix_segment: colour, a'), and makes x the next front
 // It #defines CHANNELS, MAX_PLANES, MODE_<MODE> (MODE_COMPOSITE, MODE_MIP, ...), PROJECTION for
 // mip/minip/average and SHADING; every name it declares starts with s_ or is one of the above.
 std::string source(const Variant& v);
@@ -68,10 +77,10 @@ struct Uniform {
 
 // A sampler of the variant and what the method binds to it.
 struct Sampler {
-  enum class Role { volume, gradient, boundary_gradient, tables } role;
+  enum class Role { volume, gradient, boundary_gradient, tables, segments } role;
   int channel = 0;  // Role::volume, Role::gradient: the channel
   std::string name;
-  bool is_3d;  // sampler3D, else (stack2d volumes) sampler2DArray; tables: sampler2D
+  bool is_3d;  // sampler3D, else (stack2d volumes, segments) sampler2DArray; tables: sampler2D
 };
 
 // The samplers of `v` in the order a method assigns texture units to them.
@@ -85,13 +94,19 @@ std::vector<float> gradient_texels(const Field& f);
 double gradient_scale(const Field& f);
 
 // The classification tables of every channel as one RGBA32F 2-D texture, width x rows texels
-// (three rows per channel: classified, mapped, colours; shorter tables padded).
+// (three rows per channel: classified, mapped, colours; shorter tables padded); pre-integrated,
+// also every channel's segment table (sample/preintegrate.h), one layer each of an RGBA32F 2-D
+// array texture of segment_n x segment_n texels, filtered linearly.
 struct TableImage {
   int width = 0, rows = 0;
   std::vector<float> texels;
+  int segment_n = 0;  // 0: no segment tables
+  std::vector<float> segments;
   bool operator==(const TableImage&) const = default;
 };
-TableImage table_image(const std::vector<ChannelTables>& tables);
+// `segments` (pre-integrated variants): channel c's segment table of tables[c].classified.
+TableImage table_image(const std::vector<ChannelTables>& tables,
+                       const std::vector<const SegmentTable*>& segments = {});
 
 // The uniform values of one frame: per channel its tables' intervals, texel scale and gradient
 // floor; grid (texture coordinates, spacing), shading, headlight, clip, background, boundary.

@@ -98,6 +98,32 @@ TEST_F(Raycast, MatchesReferenceOverViews) {
     }
 }
 
+TEST_F(Raycast, PreIntegrationResolvesSharpColourMaps) {
+  // Smooth cells under a map with two one-unit steps: the samples (half a unit apart) alias the
+  // steps; segments between them classified whole do not (renderer/sample/preintegrate.h). The
+  // truth is the reference at a step of 0.02 units (its default 0.25 is itself only 44 dB
+  // here). Measured at 96 x 96 (llvmpipe): pre-integrated 56.5-58.2 dB, post 40.3 dB. On smooth
+  // maps pre-integration costs accuracy far above the 40 dB bar (68.5-68.8 against 76.3 dB:
+  // the value between two samples is taken linear).
+  const auto field = cells({48, 40, 32}, {1, 1, 1});
+  for (const Projection proj : {Projection::orthographic, Projection::perspective}) {
+    RenderParams p = params_for(*field, 30, 20, proj);
+    p.colormap.points = {
+        {60, 0, 0, 0, 0}, {61, 1, 0.5, 0.2, 0.9}, {200, 1, 0.5, 0.2, 0.9}, {201, 0.2, 0.5, 1, 0.3}};
+    RenderParams fine = p;
+    fine.step = 0.02;
+    const Image truth = ReferenceRenderer().render({field, nullptr}, fine).image;
+    RaycastRenderer rc(*context_);
+    const Image pre = rc.render({field, nullptr}, p).image;
+    p.preintegrated = false;
+    const Image post = rc.render({field, nullptr}, p).image;
+    test::maybe_write(proj == Projection::perspective ? "sharp_map_p" : "sharp_map_o", "raycast",
+                      pre, truth);
+    EXPECT_GT(metrics::psnr(pre, truth), 50.0);
+    EXPECT_GT(metrics::psnr(pre, truth), metrics::psnr(post, truth) + 8.0);
+  }
+}
+
 TEST_F(Raycast, AnisotropicAndTypes) {
   auto aniso = cells({40, 36, 12}, {0.5, 0.5, 2.0});
   // z spacing 4x: texture coordinates and the unit distance (0.5) per axis; same 50 dB bound.
