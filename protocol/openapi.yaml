@@ -785,10 +785,10 @@ components:
           description: >-
             composite mode: "preintegrated" classifies each ray segment between two samples
             whole, its value linear along it (Engel, Kraus & Ertl 2001); "post" classifies the
-            samples alone. Methods that do not pre-integrate yet render "post" (docs/sample.md).
+            samples alone. Absent: the method's own default (shearwarp pre-integrates;
+            raycast and slices2d on request; slices3d not yet), see docs/sample.md.
           type: string
           enum: [preintegrated, post]
-          default: preintegrated
         background: {$ref: "#/components/schemas/Color"}
         iso:
           description: "isosurface mode: a list of surfaces; iso mode: a band {values, width}."

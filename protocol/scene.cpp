@@ -238,7 +238,8 @@ void read_render(const json& j, RenderSpec& rs) {
             {"minip", Mode::minip},
             {"average", Mode::average},
             {"isosurface", Mode::isosurface}});
-  r.choice("classification", rs.preintegrated, {{"preintegrated", true}, {"post", false}});
+  r.choice("classification", rs.classification,
+           {{"preintegrated", Classification::preintegrated}, {"post", Classification::post}});
   r.vec3("background", rs.background, 0, 1);
   if (r.has("iso") && r.at("iso").is_array()) {
     // The surfaces of isosurface mode; this form replaces the band's.
@@ -492,7 +493,6 @@ json to_json(const Scene& s) {
                  {"slices", r.slices},
                  {"step", r.step},
                  {"mode", to_string(r.mode)},
-                 {"classification", r.preintegrated ? "preintegrated" : "post"},
                  {"background", {r.background.x, r.background.y, r.background.z}},
                  {"iso", {{"values", r.iso.values}, {"width", r.iso.width}}},
                  {"boundary", {{"threshold", r.boundary.threshold}, {"scale", r.boundary.scale}}}};
@@ -504,6 +504,9 @@ json to_json(const Scene& s) {
                           {"opacity", i.opacity}});
     j["render"]["iso"] = surfaces;
   }
+  if (r.classification != Classification::method_default)
+    j["render"]["classification"] =
+        r.classification == Classification::preintegrated ? "preintegrated" : "post";
   if (r.shading.enabled)
     j["render"]["shading"] = {{"ambient", r.shading.ambient},
                               {"diffuse", r.shading.diffuse},
@@ -538,7 +541,7 @@ RenderParams render_params(const Scene& s, const Box& box) {
   p.camera = s.camera.resolve(box);
   p.colormap = s.colormap;
   p.mode = s.render.mode;
-  p.preintegrated = s.render.preintegrated;
+  p.classification = s.render.classification;
   p.slices = s.render.slices;
   p.step = s.render.step;
   p.background = s.render.background;

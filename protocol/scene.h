@@ -25,8 +25,8 @@ struct CameraSpec {
   bool orbit = true;
   double azimuth_deg = 30, elevation_deg = 20, zoom = 1;
   Projection projection = Projection::perspective;
-  double fov_y_deg = 30;         // explicit cameras only (orbit: 30 / zoom)
-  double parallel_scale = 0;     // explicit orthographic only
+  double fov_y_deg = 30;      // explicit cameras only (orbit: 30 / zoom)
+  double parallel_scale = 0;  // explicit orthographic only
   glm::dvec3 eye{0, 0, 1}, center{0}, up{0, 1, 0};
   bool operator==(const CameraSpec&) const = default;
 
@@ -38,11 +38,11 @@ enum class ImageFormat { jpeg, png };
 struct ImageSpec {
   int width = 512, height = 512;
   ImageFormat format = ImageFormat::jpeg;
-  int quality = 90;               // JPEG quality 1..100
+  int quality = 90;                 // JPEG quality 1..100
   std::string subsampling = "420";  // JPEG chroma subsampling: "444", "422", "420", "gray"
-  bool scale_bar = false;  // burn a scale bar into the frame's lower corner
-  bool axes = false;       // burn an x/y/z axes triad into the frame's lower corner
-  bool box = false;        // IVIE extension: burn the volume box's outline (docs/api.md)
+  bool scale_bar = false;           // burn a scale bar into the frame's lower corner
+  bool axes = false;                // burn an x/y/z axes triad into the frame's lower corner
+  bool box = false;                 // IVIE extension: burn the volume box's outline (docs/api.md)
   bool operator==(const ImageSpec&) const = default;
 };
 
@@ -51,12 +51,12 @@ struct RenderSpec {
   int slices = 0;
   double step = 0;
   Mode mode = Mode::composite;
-  bool preintegrated = true;        // render.classification: "preintegrated" (default) or "post"
+  Classification classification = Classification::method_default;  // render.classification
   glm::dvec3 background{0.0};
-  IsoParams iso;                    // render.iso as an object: the band of Mode::iso
+  IsoParams iso;                     // render.iso as an object: the band of Mode::iso
   std::vector<IsoSurface> surfaces;  // render.iso as an array: Mode::isosurface's surfaces
   BoundaryParams boundary;
-  Shading shading;                   // render.shading; absent: enabled = false
+  Shading shading;  // render.shading; absent: enabled = false
   bool operator==(const RenderSpec&) const = default;
 };
 

@@ -3,9 +3,9 @@
 #pragma once
 #include <cstdint>
 #include <functional>
-#include <optional>
 #include <glm/glm.hpp>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,8 +22,8 @@ enum class Mode { composite, mip, iso, boundary, minip, average, isosurface };
 const char* to_string(Mode m);
 
 // The chain's folded point operations (intensity tables), applied after interpolation and before
-// the colour map: `table` samples the map at n points evenly over [lo, hi], linear between, clamped.
-// Empty table = identity.
+// the colour map: `table` samples the map at n points evenly over [lo, hi], linear between,
+// clamped. Empty table = identity.
 struct PointMap {
   std::vector<double> table;
   double lo = 0, hi = 1;
@@ -86,17 +86,20 @@ struct ChannelParams {
   bool operator==(const ChannelParams&) const = default;
 };
 
+// render.classification (docs/sample.md).
+enum class Classification { method_default, preintegrated, post };
+
 struct RenderParams {
   Camera camera;
   ColorMap colormap;
   PointMap point_map;
   Mode mode = Mode::composite;
   // Composite mode: classify each ray segment between consecutive samples whole, its value
-  // linear along it (pre-integrated classification, renderer/sample/preintegrate.h), in the
-  // methods that implement it (docs/sample.md); false: classify the samples alone.
-  bool preintegrated = true;
-  int slices = 0;     // slice-based methods: 0 = full quality (one slice per voxel on the axis)
-  double step = 0;    // ray casters: sample distance in unit distances; 0 = method default
+  // linear along it (pre-integrated classification, renderer/sample/preintegrate.h), or the
+  // samples alone (post); method_default: what the method does best (docs/sample.md).
+  Classification classification = Classification::method_default;
+  int slices = 0;   // slice-based methods: 0 = full quality (one slice per voxel on the axis)
+  double step = 0;  // ray casters: sample distance in unit distances; 0 = method default
   glm::dvec3 background{0.0};
   int width = 512;
   int height = 512;
@@ -112,6 +115,13 @@ struct RenderParams {
   std::vector<IsoSurface> surfaces;  // isosurface mode, on the first channel
   Clip clip;
 };
+
+// Whether a method whose own default is `method_default` pre-integrates the frame of `p`.
+inline bool preintegrates(const RenderParams& p, bool method_default) {
+  return p.mode == Mode::composite &&
+         (p.classification == Classification::preintegrated ||
+          (p.classification == Classification::method_default && method_default));
+}
 
 // The data to render: the (filtered) scalar field and, for boundary mode, its gradient magnitude.
 struct RenderInput {

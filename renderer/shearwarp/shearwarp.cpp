@@ -972,7 +972,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     const std::span<const std::byte> samples = view.axis == 2
                                                    ? std::span<const std::byte>(field.bytes)
                                                    : std::span<const std::byte>(ax.permuted);
-    const bool preintegrate = p.mode == Mode::composite && p.preintegrated;
+    const bool preintegrate = preintegrates(p, true);
     // Pre-integration: how far a segment reaches across slices, rows and blocks (what skipping
     // must widen its blocks by).
     std::vector<float> seg_length;
@@ -1154,7 +1154,7 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
     g.point_maps.push_back(views[i].point_map);
   }
   std::vector<std::shared_ptr<const sample::SegmentTable>> segment_tables;  // for this frame
-  if (p.mode == Mode::composite && p.preintegrated && !view.planes.empty()) {
+  if (preintegrates(p, true) && !view.planes.empty()) {
     // Segment tables by classification table and rounded length (cached).
     g.seg_length = segment_lengths(view);
     const double delta = g.seg_length.size() > 1 ? g.seg_length[1] : g.seg_length.front();

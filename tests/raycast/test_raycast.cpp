@@ -110,12 +110,13 @@ TEST_F(Raycast, PreIntegrationResolvesSharpColourMaps) {
     RenderParams p = params_for(*field, 30, 20, proj);
     p.colormap.points = {
         {60, 0, 0, 0, 0}, {61, 1, 0.5, 0.2, 0.9}, {200, 1, 0.5, 0.2, 0.9}, {201, 0.2, 0.5, 1, 0.3}};
+    p.classification = Classification::preintegrated;  // raycast's default is post
     RenderParams fine = p;
     fine.step = 0.02;
     const Image truth = ReferenceRenderer().render({field, nullptr}, fine).image;
     RaycastRenderer rc(*context_);
     const Image pre = rc.render({field, nullptr}, p).image;
-    p.preintegrated = false;
+    p.classification = Classification::post;
     const Image post = rc.render({field, nullptr}, p).image;
     test::maybe_write(proj == Projection::perspective ? "sharp_map_p" : "sharp_map_o", "raycast",
                       pre, truth);
