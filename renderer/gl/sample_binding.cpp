@@ -65,6 +65,16 @@ const Texture& FieldTextures::gradient(const Api& gl, const Field& f) {
   return insert(f.id, true, std::move(tex), static_cast<std::size_t>(f.voxel_count()) * 6);
 }
 
+void upload_segments(const Api& gl, Texture& tex, const std::vector<float>& texels, int n) {
+  if (!tex) tex = linear_texture(gl, GL_TEXTURE_2D_ARRAY);
+  const auto layers = static_cast<GLsizei>(
+      texels.size() / (4u * static_cast<std::size_t>(n) * static_cast<std::size_t>(n)));
+  gl.BindTexture(GL_TEXTURE_2D_ARRAY, tex.id());
+  gl.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA32F, n, n, layers, 0, GL_RGBA, GL_FLOAT,
+                texels.data());
+  check_error(gl, "gl::upload_segments");
+}
+
 int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Variant& variant,
                         const std::vector<sample::glsl::Uniform>& uniforms,
                         const sample::glsl::TableImage& tables, std::span<const GLuint> volumes,
@@ -80,23 +90,7 @@ int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Varia
     ++table_uploads_;
   }
   if (tables.segment_n > 0 && !(held_segments_ == tables.segments)) {
-    // Pre-integrated: one layer per channel, filtered linearly (the bilinear of the CPU form).
-    if (!segments_) {
-      segments_ = Texture::create(gl);
-      gl.BindTexture(GL_TEXTURE_2D_ARRAY, segments_.id());
-      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-      gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
-    }
-    const auto n = static_cast<GLsizei>(tables.segment_n);
-    const auto layers =
-        static_cast<GLsizei>(tables.segments.size() / (4u * static_cast<std::size_t>(n * n)));
-    gl.BindTexture(GL_TEXTURE_2D_ARRAY, segments_.id());
-    gl.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA32F, n, n, layers, 0, GL_RGBA, GL_FLOAT,
-                  tables.segments.data());
-    check_error(gl, "gl::SampleBinding: segment tables");
+    upload_segments(gl, segments_, tables.segments, tables.segment_n);
     held_segments_ = tables.segments;
     ++table_uploads_;
   }

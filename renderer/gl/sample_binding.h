@@ -50,6 +50,11 @@ class FieldTextures {
   int uploads_ = 0;
 };
 
+// Uploads pre-integrated segment tables (n x n RGBA floats each, sample::SegmentTable::values
+// laid end to end) as the layers of a linearly filtered 2-D array texture, made on first use; the
+// caller's active texture unit is used for the upload.
+void upload_segments(const Api& gl, Texture& tex, const std::vector<float>& texels, int n);
+
 // The frame's sample model on a program: the tables texture (re-sent only when its texels
 // change), the uniforms, and the samplers bound to texture units from `first_unit` on.
 class SampleBinding {

@@ -26,6 +26,18 @@ Texture nearest_texture(const Api& gl, GLenum target) {
   return tex;
 }
 
+Texture linear_texture(const Api& gl, GLenum target) {
+  Texture tex = Texture::create(gl);
+  gl.BindTexture(target, tex.id());
+  gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  gl.TexParameteri(target, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(target, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(target, GL_TEXTURE_BASE_LEVEL, 0);
+  gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+  return tex;
+}
+
 std::vector<float> finite_samples(const Field& f) {
   if (f.type != SampleType::float32) return {};
   // Scanned every upload (once per field): with a NaN present Field::range need not show an Inf.

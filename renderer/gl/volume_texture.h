@@ -18,6 +18,9 @@ double texel_scale(SampleType t);
 
 // A new texture of `target` without mipmaps, sampled nearest (targets, tables, masks).
 Texture nearest_texture(const Api& gl, GLenum target);
+// A new 2-D or 2-D array texture without mipmaps, filtered linearly and clamped to its edges
+// (slice stacks, segment tables).
+Texture linear_texture(const Api& gl, GLenum target);
 
 // A float field's samples with ±Inf clamped to its finite range (sample::finite_range), so linear
 // filtering never makes Inf·0 = NaN or Inf − Inf; NaN stays (transparent in the sample model).

@@ -23,7 +23,8 @@ void fill(Field& f, const std::function<double(const glm::dvec3&)>& fn) {
     for (std::int64_t k = k0; k < k1; ++k)
       for (std::int64_t j = 0; j < ny; ++j)
         for (std::int64_t i = 0; i < nx; ++i) {
-          const glm::dvec3 x(static_cast<double>(i) * f.spacing[0], static_cast<double>(j) * f.spacing[1],
+          const glm::dvec3 x(static_cast<double>(i) * f.spacing[0],
+                             static_cast<double>(j) * f.spacing[1],
                              static_cast<double>(k) * f.spacing[2]);
           double v = fn(x);
           if constexpr (std::is_integral_v<T>)
@@ -33,7 +34,8 @@ void fill(Field& f, const std::function<double(const glm::dvec3&)>& fn) {
   };
   const std::int64_t threads = std::max(1u, std::thread::hardware_concurrency());
   std::vector<std::jthread> pool;
-  for (std::int64_t t = 0; t < threads; ++t) pool.emplace_back(work, nz * t / threads, nz * (t + 1) / threads);
+  for (std::int64_t t = 0; t < threads; ++t)
+    pool.emplace_back(work, nz * t / threads, nz * (t + 1) / threads);
 }
 
 }  // namespace
@@ -42,16 +44,22 @@ std::shared_ptr<const Field> sampled_field(Dims dims, Spacing spacing, SampleTyp
                                            const std::function<double(const glm::dvec3&)>& fn) {
   Field f = make_field(dims, spacing, type);
   switch (type) {
-    case SampleType::uint8: fill<std::uint8_t>(f, fn); break;
-    case SampleType::uint16: fill<std::uint16_t>(f, fn); break;
-    case SampleType::float32: fill<float>(f, fn); break;
+    case SampleType::uint8:
+      fill<std::uint8_t>(f, fn);
+      break;
+    case SampleType::uint16:
+      fill<std::uint16_t>(f, fn);
+      break;
+    case SampleType::float32:
+      fill<float>(f, fn);
+      break;
   }
   finish_field(f);
   return std::make_shared<const Field>(std::move(f));
 }
 
-std::shared_ptr<const Field> gaussian_blob(Dims dims, Spacing spacing, SampleType type, double sigma,
-                                           double peak) {
+std::shared_ptr<const Field> gaussian_blob(Dims dims, Spacing spacing, SampleType type,
+                                           double sigma, double peak) {
   Field probe;
   probe.dims = dims;
   probe.spacing = spacing;
@@ -76,7 +84,8 @@ std::shared_ptr<const Field> synthetic_fluorescence(Dims dims, Spacing spacing, 
     double phase, pitch, radius;
   };
   std::vector<Filament> filaments;
-  for (int i = 0; i < 6; ++i) filaments.push_back({std::numbers::pi * u(rng), 2.0 + u(rng), 0.55 + 0.2 * u(rng)});
+  for (int i = 0; i < 6; ++i)
+    filaments.push_back({std::numbers::pi * u(rng), 2.0 + u(rng), 0.55 + 0.2 * u(rng)});
   const glm::dvec3 nucleus = c + 0.15 * half * glm::dvec3(u(rng), u(rng), 0.0);
 
   return sampled_field(dims, spacing, SampleType::uint16, [&](const glm::dvec3& x) {
@@ -97,12 +106,44 @@ std::shared_ptr<const Field> synthetic_fluorescence(Dims dims, Spacing spacing, 
     // Deterministic per-voxel noise (a hash, so the fill can run in parallel), shot-noise-like.
     std::uint32_t h = seed * 0x9E3779B1u;
     for (int a = 0; a < 3; ++a) {
-      h ^= static_cast<std::uint32_t>(std::lround(x[a] / spacing[static_cast<std::size_t>(a)])) + 0x7F4A7C15u + (h << 6) + (h >> 2);
+      h ^= static_cast<std::uint32_t>(std::lround(x[a] / spacing[static_cast<std::size_t>(a)])) +
+           0x7F4A7C15u + (h << 6) + (h >> 2);
       h *= 0x85EBCA6Bu;
     }
     const double noise = (static_cast<double>(h >> 8) / 16777216.0 - 0.5) * 0.04;
     return std::max(0.0, (v + noise) * peak + 0.02 * peak);
   });
+}
+
+std::shared_ptr<const Field> binary_skeleton(Dims dims) {
+  Field f = make_field(dims, {1, 1, 1}, SampleType::uint8);
+  auto s = f.samples_mut<std::uint8_t>();
+  auto set = [&](glm::dvec3 q) {
+    const auto i = static_cast<std::int64_t>(std::lround(q.x)),
+               j = static_cast<std::int64_t>(std::lround(q.y)),
+               k = static_cast<std::int64_t>(std::lround(q.z));
+    if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2]) return;
+    s[static_cast<std::size_t>((k * dims[1] + j) * dims[0] + i)] = 255;
+  };
+  const glm::dvec3 n(static_cast<double>(dims[0]), static_cast<double>(dims[1]),
+                     static_cast<double>(dims[2]));
+  const glm::dvec3 lines[][2] = {{{0.1, 0.2, 0.5}, {0.9, 0.8, 0.5}},
+                                 {{0.5, 0.1, 0.2}, {0.5, 0.9, 0.8}},
+                                 {{0.2, 0.5, 0.1}, {0.8, 0.5, 0.9}},
+                                 {{0.1, 0.9, 0.1}, {0.9, 0.1, 0.9}},
+                                 {{0.3, 0.3, 0.2}, {0.3, 0.3, 0.8}}};
+  for (const auto& l : lines)
+    for (int t = 0; t <= 400; ++t) set(glm::mix(l[0], l[1], t / 400.0) * (n - 1.0));
+  for (std::int64_t k = 0; k < dims[2]; ++k)
+    for (std::int64_t j = 0; j < dims[1]; ++j)
+      for (std::int64_t i = 0; i < dims[0]; ++i) {
+        const glm::dvec3 q =
+            glm::dvec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)) /
+            (n - 1.0);
+        if (glm::length(q - glm::dvec3(0.7, 0.3, 0.6)) < 0.12) set(q * (n - 1.0));
+      }
+  finish_field(f);
+  return std::make_shared<const Field>(std::move(f));
 }
 
 }  // namespace ivie

@@ -1,5 +1,5 @@
 // Analytic volumes for accuracy tests and benchmarks: fields sampled from a function of the world
-// position, and a synthetic fluorescence stack. Depends on: renderer/volume, GLM.
+// position, a synthetic fluorescence stack and a binary skeleton. Depends on: renderer/volume, GLM.
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -22,5 +22,9 @@ std::shared_ptr<const Field> gaussian_blob(Dims dims, Spacing spacing, SampleTyp
 // Poisson-like noise, deterministic for a seed. Values span about 0..`peak`.
 std::shared_ptr<const Field> synthetic_fluorescence(Dims dims, Spacing spacing, double peak,
                                                     std::uint32_t seed = 1);
+
+// A binary skeleton (0 or 255, as Fiji saves a segmentation's skeleton): one-voxel-thick lines
+// in several directions and a ball, unit spacing.
+std::shared_ptr<const Field> binary_skeleton(Dims dims);
 
 }  // namespace ivie

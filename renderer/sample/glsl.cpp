@@ -358,6 +358,16 @@ void project_unpack(vec4 acc, out vec2 ray[CHANNELS]) {
 
 }  // namespace
 
+std::string segment_source() { return kSegments; }
+
+std::array<float, 4> segment_uniform(const Table& c) {
+  // The segment tables span the classified tables' intervals (sample::pre_integrate).
+  const int n = kSegmentTableSize;
+  const bool spans = c.n > 1 && c.hi > c.lo;
+  return {static_cast<float>(c.lo), static_cast<float>(spans ? c.hi : c.lo),
+          static_cast<float>(spans ? (n - 1) / (c.hi - c.lo) : 0.0), static_cast<float>(n)};
+}
+
 float projection_clear(Mode m) { return m == Mode::mip ? -3e38f : m == Mode::minip ? 3e38f : 0.0f; }
 
 bool exact_filtering(const std::vector<ChannelView>& channels,
@@ -602,16 +612,9 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
   put("s_class", cls, 4), put("s_mapped", mapped, 4), put("s_colors", colors, 4);
   put("s_texel", texel), put("s_floor", floor);
   if (v.preintegrated) {
-    // The segment tables span the classified tables' intervals (sample::pre_integrate).
     std::vector<float> seg;
-    const int n = kSegmentTableSize;
-    for (const ChannelTables& t : tables) {
-      const Table& c = t.classified;
-      const bool spans = c.n > 1 && c.hi > c.lo;
-      for (const double x : {c.lo, spans ? c.hi : c.lo, spans ? (n - 1) / (c.hi - c.lo) : 0.0,
-                             static_cast<double>(n)})
-        seg.push_back(f(x));
-    }
+    for (const ChannelTables& t : tables)
+      for (const float x : segment_uniform(t.classified)) seg.push_back(x);
     put("s_seg", seg, 4);
   }
   if (v.gradient_textures) {

@@ -3,6 +3,7 @@
 // table texels of one frame, so the GL methods share one sample model and only choose where
 // samples are taken. Depends on: renderer/sample (tables, shading), renderer/core, volume.
 #pragma once
+#include <array>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,14 @@ struct Variant {
 // It #defines CHANNELS, MAX_PLANES, MODE_<MODE> (MODE_COMPOSITE, MODE_MIP, ...), PROJECTION for
 // mip/minip/average and SHADING; every name it declares starts with s_ or is one of the above.
 std::string source(const Variant& v);
+
+// The pre-integrated segment functions alone (segment_entry, segment_opacity, segment_of), for a
+// program outside the sample model (slices2d's look-up-table path): it #defines CHANNELS and binds
+// s_segments and s_seg[] as uniforms() and samplers() do for a pre-integrated variant.
+std::string segment_source();
+// s_seg[c] of the segment table of classification table `classified` (sample::pre_integrate()
+// with its default size): lo, hi, entries per data unit, entries.
+std::array<float, 4> segment_uniform(const Table& classified);
 
 // One uniform's values: `components` floats (or ints) per element, values.size() / components
 // elements (an array when more than one: set element by element, "name[i]").

@@ -1,5 +1,7 @@
-// GLSL of the slice and final passes. Depends on: nothing.
+// GLSL of the slice and final passes. Depends on: renderer/sample (the segment functions).
 #include "renderer/slices2d/shaders.h"
+
+#include "renderer/sample/glsl.h"
 
 namespace ivie::slices2d {
 
@@ -12,6 +14,7 @@ std::string header(const SliceVariant& v) {
   if (v.kind == SliceKind::boundary) h += "#define BOUNDARY\n";
   if (v.kind == SliceKind::mip || v.kind == SliceKind::mip_mapped) h += "#define MIP\n";
   if (v.kind == SliceKind::mip_mapped) h += "#define POINT_MAP\n";
+  if (v.kind == SliceKind::segments) h += "#define SEGMENTS\n";
   return h;
 }
 
@@ -73,6 +76,18 @@ uniform sampler2DArray u_gradient;
 uniform float u_gradient_scale;  // texel to gradient magnitude
 uniform float u_threshold, u_inv_scale;
 #endif
+#ifdef SEGMENTS
+// Pre-integration: the value where this pixel's ray crosses the neighbouring slices, the
+// segment between classified by the sample model's segment functions (s_segments, s_seg[0]).
+uniform float u_texel;             // texel -> data units
+uniform vec3 u_axis_u, u_axis_v;
+uniform vec2 u_tc_scale, u_tc_offset;
+uniform float u_layer_scale, u_last_layer;
+#ifndef PERSPECTIVE
+uniform vec3 u_eye;
+uniform vec3 u_axis;
+#endif
+#endif
 in vec3 v_world;
 in vec2 v_tc;
 flat in float v_layer;
@@ -88,9 +103,48 @@ float fetch(sampler2DArray s) {
   return t;
 }
 
+#ifdef SEGMENTS
+// The data value at world point p (bilinear in a layer, linear between two).
+float value_at(vec3 p) {
+  vec2 tc = vec2(dot(p, u_axis_u), dot(p, u_axis_v)) * u_tc_scale + u_tc_offset;
+  float layer = clamp(dot(p, u_axis) * u_layer_scale, 0.0, u_last_layer);
+  // On a layer (slices one per layer: the usual case), one fetch.
+  if (abs(layer - round(layer)) < 1e-3) return texture(u_stack, vec3(tc, round(layer))).r * u_texel;
+  float l0 = min(floor(layer), max(u_last_layer - 1.0, 0.0));
+  float t = mix(texture(u_stack, vec3(tc, l0)).r, texture(u_stack, vec3(tc, l0 + 1.0)).r, layer - l0);
+  return t * u_texel;
+}
+vec4 segment(float f, float b, float len) { return segment_of(0, f, b, len); }
+#endif
+
 void main() {
+#ifdef SEGMENTS
+  float x = fetch(u_stack) * u_texel;  // data units
+#ifdef PERSPECTIVE
+  const bool perspective = true;
+#else
+  const bool perspective = false;
+#endif
+  vec3 front;
+  float len;
+  bool leaves;
+  int plan = segment_plan(perspective, front, len, leaves);
+  vec4 c = plan == 1 ? segment(value_at(front), x, len)
+           : plan > 1 ? segment(x, x, plan == 2 ? 0.5 * len : len)
+                      : vec4(0.0);
+  vec3 color = c.a * c.rgb;
+  float alpha = c.a;
+  if (leaves) {
+    vec4 e = segment(x, x, 0.5 * len);
+    color += (1.0 - alpha) * e.a * e.rgb;
+    alpha += (1.0 - alpha) * e.a;
+  }
+  out_color = vec4(color, alpha);
+#else
   float x = fetch(u_stack) * u_lut_a + u_lut_b;
-#ifdef MIP
+#endif
+#if defined(SEGMENTS)
+#elif defined(MIP)
 #ifdef POINT_MAP
   x = texture(u_point_map, x).r;
 #endif
@@ -147,10 +201,59 @@ void main() {
 }
 )";
 
+// Pre-integration's geometry (both slices2d paths): where this fragment's ray crosses the slice
+// toward the eye, and what it composites. Needs u_k, u_eye, u_axis, v_world and SEGMENT_KEEPS(p).
+constexpr const char* kSegmentPlan = R"(
+uniform vec3 u_forward;           // orthographic rays' direction
+uniform float u_slice_gap;        // |spacing| along the axis, world units
+uniform vec2 u_slice_range;       // the first and last slices' axis coordinates (sorted)
+uniform vec3 u_box_lo, u_box_hi;  // the render box
+uniform int u_count;              // slices in all
+bool inside_slices(vec3 p) {
+  float s = dot(p, u_axis), eps = 1e-3 * u_slice_gap;
+  return s >= u_slice_range.x - eps && s <= u_slice_range.y + eps;
+}
+bool in_box(vec3 p) {
+  vec3 eps = 1e-4 * (u_box_hi - u_box_lo) + 1e-6;
+  return all(greaterThanEqual(p, u_box_lo - eps)) && all(lessThanEqual(p, u_box_hi + eps));
+}
+// 0: nothing (the slice nearest the eye); 1: the segment from `front`, where the ray crosses the
+// slice toward the eye; 2: half a constant segment (the ray entered the box, or the clip, since:
+// the trapezoid rule, as in shear-warp); 3: a whole constant segment (a lone slice: its layer).
+// `len`: a whole segment's length in unit distances; `leaves`: the ray leaves the box (or the
+// clip) through a side before the next slice, which is half a constant segment more.
+int segment_plan(bool perspective, out vec3 front, out float len, out bool leaves) {
+  vec3 dir = perspective ? normalize(v_world - u_eye) : u_forward;
+  float along = max(abs(dot(dir, u_axis)), 1e-6);
+  vec3 step = dir * (u_slice_gap / along);
+  len = perspective ? u_k / along : u_k;
+  front = v_world - step;
+  vec3 back = v_world + step;
+  leaves = false;
+  if (u_count == 1) return 3;
+  leaves = inside_slices(back) && (!in_box(back) || !SEGMENT_KEEPS(back));
+  if (!inside_slices(front)) return 0;
+  bool ahead = !perspective || dot(front - u_eye, dir) > 0.0;
+  return ahead && in_box(front) && SEGMENT_KEEPS(front) ? 1 : 2;
+}
+)";
+
 }  // namespace
 
+std::string segment_plan_source() { return kSegmentPlan; }
+
 std::string slice_vertex_source(const SliceVariant& v) { return header(v) + kSliceVertex; }
-std::string slice_fragment_source(const SliceVariant& v) { return header(v) + kSliceFragment; }
+std::string slice_fragment_source(const SliceVariant& v) {
+  std::string segments;
+  if (v.kind == SliceKind::segments)
+    segments = "#define CHANNELS 1\n" + sample::glsl::segment_source();
+  const std::string body = kSliceFragment;
+  // The segment functions after the declarations they use (u_stack is declared first).
+  const std::size_t at = body.find("#ifdef SEGMENTS\n// The data value");
+  if (v.kind == SliceKind::segments)
+    segments += "#define SEGMENT_KEEPS(p) true\n" + std::string(kSegmentPlan);
+  return header(v) + body.substr(0, at) + segments + body.substr(at);
+}
 std::string final_vertex_source() { return kFinalVertex; }
 std::string final_fragment_source(bool mip) {
   return std::string("#version 330 core\n") + (mip ? "#define MIP\n" : "") + kFinalFragment;

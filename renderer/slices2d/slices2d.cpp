@@ -166,9 +166,11 @@ std::vector<float> tile_edges(const SlicePlan& plan, const Field& f, int b, int 
 // v_world, a slab of v_weight u_k unit distances along the pixel's ray (perspective: / |cos|);
 // composite premultiplied and blended front to back, projections as project_pack() pairs.
 constexpr const char* kModelSlice = R"(
+#ifndef SEGMENT_DECLARED
 uniform float u_k;
 uniform vec3 u_eye, u_axis;
 in vec3 v_world;
+#endif
 flat in float v_weight;
 out vec4 out_color;
 void main() {
@@ -178,8 +180,29 @@ void main() {
     vec3 r = v_world - u_eye;
     k *= length(r) / max(abs(dot(r, u_axis)), 1e-6 * length(r));
   }
-#ifdef PROJECTION
+#if defined(PROJECTION)
   out_color = project_pack(v_world, k);
+#elif defined(PREINTEGRATED)
+  // The segment from the slice toward the eye along this pixel's ray (segment_plan()).
+  vec3 front;
+  float len;
+  bool leaves;
+  int plan = segment_plan(s_perspective, front, len, leaves);
+  vec4 c = vec4(0.0);
+  if (plan > 0) {
+    segment_start(plan == 1 ? front : v_world);
+    c = segment_composite(v_world, plan == 2 ? 0.5 * len : len);
+  }
+  vec3 color = c.a * c.rgb;
+  float alpha = c.a;
+  if (leaves) {
+    segment_start(v_world);
+    vec4 e = segment_composite(v_world, 0.5 * len);
+    color += (1.0 - alpha) * e.a * e.rgb;
+    alpha += (1.0 - alpha) * e.a;
+  }
+  if (alpha <= 0.0) discard;
+  out_color = vec4(color, alpha);
 #else
   vec4 c = sample_composite(v_world, k);
   if (c.a <= 0.0) discard;
@@ -209,6 +232,16 @@ void main() {
 // Whether a frame needs the shared sample model (the look-up-table path renders the rest): float
 // data too, whose NaN, ±Inf and wide ranges the model handles (its tables span the colour map,
 // not the data).
+// The segment length (unit distances) a frame's segment tables are built for: the slice spacing
+// along the central ray, rounded (sample::segment_table_length).
+double segment_length(const RenderParams& p, const SlicePlan& plan, const Field& f) {
+  const int a = plan.axis;
+  const double gap = plan.count > 1 ? std::abs(plan.spacing) : f.spacing[a];
+  const double along =
+      std::max(std::abs(CameraRays(p.camera, p.width, p.height).forward()[a]), 1e-6);
+  return sample::segment_table_length(gap / along / f.unit());
+}
+
 bool needs_model(const RenderInput& in, const RenderParams& p) {
   return p.channels.size() > 1 || p.shading.enabled || p.clip.active() || p.mode == Mode::minip ||
          p.mode == Mode::average || in.field->type == SampleType::float32;
@@ -254,6 +287,9 @@ struct Slices2dRenderer::State {
   GLuint model_boundary = 0;
   std::vector<const Stack*> model_ranges;                  // the channels' stacks, for their tiles
   std::vector<sample::glsl::Visibility> model_visibility;  // over this frame's tables
+  sample::SegmentCache segments;  // pre-integration: by classification table and length
+  gl::Texture segment_texture;    // the look-up-table path's segment table...
+  std::shared_ptr<const sample::SegmentTable> segment_held;  // ...and what it holds
 
   void ensure_targets(int w, int h);
   int lut_size(const Field& f) const;
@@ -269,10 +305,18 @@ struct Slices2dRenderer::State {
                    // one the maximum, the pixel would show the background either way)
     channels,      // the sample model's composite: tiles transparent in every channel
                    // (model_ranges, model_visibility)
+    segments,      // pre-integrated composite: transparent tiles, widened by what a segment
+                   // between neighbouring slices reaches
   };
   int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, Skip skip);
   // The slice pass's geometry uniforms (matrices, axes, texture coordinates, slab length).
   void set_geometry(GLuint prog, const RenderParams& p, const SlicePlan& plan, const Field& f);
+  // Pre-integration's uniforms (the front slice along each ray, the box) on `prog`.
+  void set_segment_geometry(GLuint prog, const RenderParams& p, const SlicePlan& plan,
+                            const Field& f);
+  // The look-up-table path's segment table (the sample model's) on texture unit 4.
+  void bind_segments(GLuint prog, const RenderInput& in, const RenderParams& p,
+                     const SlicePlan& plan);
   int draw_slices(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
   void draw_final(const RenderParams& p, const SlicePlan& plan);
   // The sample model's slice pass and last pass.
@@ -379,30 +423,50 @@ int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan
   instances.clear();
   int drawn = 0;
   std::vector<char> visible(static_cast<std::size_t>(stack.tiles_u));
+  // Pre-integrated slices classify the segments to their neighbours: a tile is drawn when any
+  // tile next to it, on any layer between the neighbouring slices, can be visible (a ray moves
+  // less than a tile between slices).
+  const bool segments =
+      skip == Skip::segments || (skip == Skip::channels && model_variant.preintegrated);
+  // The lowest and highest value of `st`'s tiles within d of (tv, tu) on layers k0..k1.
+  auto reach = [&](const Stack& st, std::int64_t k0, std::int64_t k1, int tv, int tu, int d) {
+    std::array<double, 2> r{HUGE_VAL, -HUGE_VAL};
+    for (std::int64_t k = k0; k <= k1; ++k)
+      for (int jv = std::max(0, tv - d); jv <= std::min(st.tiles_v - 1, tv + d); ++jv)
+        for (int ju = std::max(0, tu - d); ju <= std::min(st.tiles_u - 1, tu + d); ++ju) {
+          const auto& t = st.range(k, jv, ju);
+          r[0] = std::min(r[0], static_cast<double>(t[0]));
+          r[1] = std::max(r[1], static_cast<double>(t[1]));
+        }
+    return r;
+  };
+  auto layer_of = [&](int i) {
+    return std::clamp(plan.position(std::clamp(i, 0, plan.count - 1)) * inv, 0.0, last);
+  };
   auto add_slice = [&](int i) {
     const std::size_t before = instances.size();
-    const double layer = std::clamp(plan.position(i) * inv, 0.0, last);
-    const auto k0 = static_cast<std::int64_t>(std::floor(layer));
-    const auto k1 = static_cast<std::int64_t>(std::ceil(layer));
+    const double layer = layer_of(i);
+    const double reach_lo = segments ? std::min(layer_of(i - 1), layer_of(i + 1)) : layer;
+    const double reach_hi = segments ? std::max(layer_of(i - 1), layer_of(i + 1)) : layer;
+    const auto k0 = static_cast<std::int64_t>(std::floor(std::min(layer, reach_lo)));
+    const auto k1 = static_cast<std::int64_t>(std::ceil(std::max(layer, reach_hi)));
     bool all = true;
     for (int tv = 0; tv < stack.tiles_v; ++tv) {
       // Runs of visible tiles in this row become one rectangle each.
       for (int tu = 0; tu < stack.tiles_u; ++tu) {
-        const auto& r0 = stack.range(k0, tv, tu);
-        const auto& r1 = stack.range(k1, tv, tu);
-        bool any = false;
+        // The union of the values every sample (or segment) drawn here can blend.
+        const int d = segments ? 1 : 0;
+        bool any = skip == Skip::nothing;
         if (skip == Skip::channels)
           for (std::size_t c = 0; c < model_ranges.size() && !any; ++c) {
-            const auto& c0 = model_ranges[c]->range(k0, tv, tu);
-            const auto& c1 = model_ranges[c]->range(k1, tv, tu);
-            any =
-                model_visibility[c].may_be_visible(std::min(c0[0], c1[0]), std::max(c0[1], c1[1]));
+            const auto r = reach(*model_ranges[c], k0, k1, tv, tu, d);
+            any = model_visibility[c].may_be_visible(r[0], r[1]);
           }
-        visible[static_cast<std::size_t>(tu)] =
-            skip == Skip::nothing || any ||
-            (skip != Skip::channels &&
-             opaque(skip == Skip::transparent ? std::min(r0[0], r1[0]) : f.range[0],
-                    std::max(r0[1], r1[1]), f));
+        if (skip == Skip::transparent || skip == Skip::segments || skip == Skip::below_opaque) {
+          const auto r = reach(stack, k0, k1, tv, tu, d);
+          any = opaque(skip == Skip::below_opaque ? f.range[0] : r[0], r[1], f);
+        }
+        visible[static_cast<std::size_t>(tu)] = any;
         all = all && visible[static_cast<std::size_t>(tu)];
       }
       for (int tu = 0; tu < stack.tiles_u;) {
@@ -461,6 +525,44 @@ void Slices2dRenderer::State::set_geometry(GLuint prog, const RenderParams& p,
   vec3("u_eye", p.camera.eye);
 }
 
+void Slices2dRenderer::State::set_segment_geometry(GLuint prog, const RenderParams& p,
+                                                   const SlicePlan& plan, const Field& f) {
+  auto loc = [&](const char* name) { return gl.GetUniformLocation(prog, name); };
+  auto vec3 = [&](const char* name, const glm::dvec3& x) {
+    gl.Uniform3f(loc(name), static_cast<float>(x.x), static_cast<float>(x.y),
+                 static_cast<float>(x.z));
+  };
+  vec3("u_forward", CameraRays(p.camera, p.width, p.height).forward());
+  gl.Uniform1f(loc("u_slice_gap"),
+               static_cast<float>(plan.count > 1 ? std::abs(plan.spacing) : f.spacing[plan.axis]));
+  const double s0 = plan.position(0), s1 = plan.position(plan.count - 1);
+  gl.Uniform2f(loc("u_slice_range"), static_cast<float>(std::min(s0, s1)),
+               static_cast<float>(std::max(s0, s1)));
+  const Box box = render_box(f);
+  vec3("u_box_lo", box.lo), vec3("u_box_hi", box.hi);
+}
+
+void Slices2dRenderer::State::bind_segments(GLuint prog, const RenderInput& in,
+                                            const RenderParams& p, const SlicePlan& plan) {
+  // The sample model's segment table of this channel (over its colour map's interval).
+  const Field& f = *in.field;
+  const sample::ChannelTables tables = sample::make_tables(channel_views(in, p).front(), p);
+  auto table = segments.get(tables.classified, segment_length(p, plan, f));
+  gl.ActiveTexture(GL_TEXTURE4);  // unit 0 holds the stack
+  if (table != segment_held) {
+    gl::upload_segments(gl, segment_texture, table->values, table->n);
+    segment_held = std::move(table);
+    ++stats.lut_uploads;
+  }
+  set_segment_geometry(prog, p, plan, f);
+  const std::array<float, 4> seg = sample::glsl::segment_uniform(tables.classified);
+  gl.Uniform4f(gl.GetUniformLocation(prog, "s_seg[0]"), seg[0], seg[1], seg[2], seg[3]);
+  gl.Uniform1f(gl.GetUniformLocation(prog, "u_texel"), static_cast<float>(texel_scale(f.type)));
+  gl.Uniform1i(gl.GetUniformLocation(prog, "s_segments"), 4);
+  gl.BindTexture(GL_TEXTURE_2D_ARRAY, segment_texture.id());
+  gl.ActiveTexture(GL_TEXTURE0);
+}
+
 int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderParams& p,
                                          const SlicePlan& plan) {
   const Field& f = *in.field;
@@ -470,8 +572,13 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
   const bool mip = p.mode == Mode::mip;
   const bool perspective = p.camera.projection == Projection::perspective;
   SliceVariant variant;
-  variant.kind = mip ? (lut.point_map.empty() ? SliceKind::mip : SliceKind::mip_mapped)
-                     : (gradient ? SliceKind::boundary : SliceKind::composite);
+  // Pre-integrated on request only: on llvmpipe it costs 3.5-6 times the samples alone and loses
+  // 1-2 dB on smooth 16-bit data, while it gains 9-13 dB on binary skeletons (docs/sample.md).
+  const bool segments = preintegrates(p, false) && !gradient;
+  variant.kind = mip        ? (lut.point_map.empty() ? SliceKind::mip : SliceKind::mip_mapped)
+                 : gradient ? SliceKind::boundary
+                 : segments ? SliceKind::segments
+                            : SliceKind::composite;
   variant.perspective = perspective;
   variant.interpolate = needs_interpolation(plan, f);
   const GLuint prog = slice_program(variant).id();
@@ -516,8 +623,10 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
     gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
   }
   // Front-to-back order; tiles that cannot change the image are not drawn.
+  if (segments) bind_segments(prog, in, p, plan);
   const int drawn = build_instances(stack, plan, f,
-                                    !mip                    ? Skip::transparent
+                                    segments                ? Skip::segments
+                                    : !mip                  ? Skip::transparent
                                     : lut.point_map.empty() ? Skip::below_opaque
                                                             : Skip::nothing);
   gl.BindVertexArray(vao.id());
@@ -566,18 +675,28 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
     scales.push_back(texel_scale(ch.field->type));
   }
   for (const sample::ChannelTables& t : tables) model_visibility.emplace_back(t.classified);
+  // Pre-integrated on request only, like the look-up-table path (its segments cost 6-7 times its
+  // samples on llvmpipe).
+  const bool preintegrated = preintegrates(p, false);
   model_variant = {static_cast<int>(channels.size()), p.mode, p.shading.enabled,
-                   sample::glsl::Fetch::stack2d};
+                   sample::glsl::Fetch::stack2d,      false,  preintegrated};
   auto it = model_programs.find(model_variant.key());
   if (it == model_programs.end()) {
     const std::string model =
         std::string("#version 330 core\n") + sample::glsl::source(model_variant);
+    // The slice pass's own uniforms precede the shared segment geometry that reads them.
+    const std::string plan_source =
+        preintegrated ? "uniform float u_k;\nuniform vec3 u_eye, u_axis;\nin vec3 v_world;\n"
+                        "#define SEGMENT_KEEPS(p) clip_keeps(p)\n" +
+                            segment_plan_source() + "#define SEGMENT_DECLARED\n"
+                      : std::string();
     SliceVariant geometry;  // the vertex stage: v_world and v_weight
     geometry.perspective = p.camera.projection == Projection::perspective;
     it = model_programs
              .emplace(model_variant.key(),
                       std::pair{gl::make_program(gl, slice_vertex_source(geometry),
-                                                 model + kModelSlice, "slices2d model slice"),
+                                                 model + plan_source + kModelSlice,
+                                                 "slices2d model slice"),
                                 gl::make_program(gl, final_vertex_source(), model + kModelFinal,
                                                  "slices2d model final")})
              .first;
@@ -587,11 +706,19 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
   model_uniforms =
       sample::glsl::uniforms(model_variant, channels, tables, scales, p, in.gradient.get(),
                              boundary ? texel_scale(in.gradient->type) : 1.0, a);
-  model_tables = sample::glsl::table_image(tables);
+  std::vector<std::shared_ptr<const sample::SegmentTable>> held;  // for this frame
+  std::vector<const sample::SegmentTable*> segment_tables;
+  if (preintegrated)
+    for (const sample::ChannelTables& t : tables) {
+      held.push_back(segments.get(t.classified, segment_length(p, plan, *in.field)));
+      segment_tables.push_back(held.back().get());
+    }
+  model_tables = sample::glsl::table_image(tables, segment_tables);
   const GLuint prog = it->second.first.id();
   binding.bind(gl, prog, model_variant, model_uniforms, model_tables, model_stacks, {},
                model_boundary, 0);
   set_geometry(prog, p, plan, *in.field);
+  if (preintegrated) set_segment_geometry(prog, p, plan, *in.field);
 
   gl.Enable(GL_BLEND);
   if (p.mode == Mode::mip || p.mode == Mode::minip) {

@@ -180,14 +180,7 @@ void StackCache::upload(Stack& stack, const Field& field, int axis) {
     std::memcpy(clamped.bytes.data(), finite.data(), clamped.bytes.size());
   }
   const Field& src = finite.empty() ? field : clamped;
-  gl::Texture tex = gl::Texture::create(gl_);
-  gl_.BindTexture(GL_TEXTURE_2D_ARRAY, tex.id());
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_BASE_LEVEL, 0);
-  gl_.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAX_LEVEL, 0);
+  gl::Texture tex = gl::linear_texture(gl_, GL_TEXTURE_2D_ARRAY);
   gl_.PixelStorei(GL_UNPACK_ALIGNMENT, 1);  // rows of odd widths are not padded
   const auto W = static_cast<GLsizei>(w), H = static_cast<GLsizei>(h);
   gl_.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, static_cast<GLint>(fmt.internal), W, H,

@@ -32,39 +32,6 @@ inline std::shared_ptr<const Field> spots(Dims dims, Spacing spacing, SampleType
   });
 }
 
-// A binary skeleton (0 or 255, as Fiji saves one): one-voxel-thick lines in several directions
-// and a ball.
-inline std::shared_ptr<const Field> binary_skeleton(Dims dims) {
-  Field f = make_field(dims, {1, 1, 1}, SampleType::uint8);
-  auto s = f.samples_mut<std::uint8_t>();
-  auto set = [&](glm::dvec3 q) {
-    const auto i = static_cast<std::int64_t>(std::lround(q.x)),
-               j = static_cast<std::int64_t>(std::lround(q.y)),
-               k = static_cast<std::int64_t>(std::lround(q.z));
-    if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2]) return;
-    s[static_cast<std::size_t>((k * dims[1] + j) * dims[0] + i)] = 255;
-  };
-  const glm::dvec3 n(static_cast<double>(dims[0]), static_cast<double>(dims[1]),
-                     static_cast<double>(dims[2]));
-  const glm::dvec3 lines[][2] = {{{0.1, 0.2, 0.5}, {0.9, 0.8, 0.5}},
-                                 {{0.5, 0.1, 0.2}, {0.5, 0.9, 0.8}},
-                                 {{0.2, 0.5, 0.1}, {0.8, 0.5, 0.9}},
-                                 {{0.1, 0.9, 0.1}, {0.9, 0.1, 0.9}},
-                                 {{0.3, 0.3, 0.2}, {0.3, 0.3, 0.8}}};
-  for (const auto& l : lines)
-    for (int t = 0; t <= 400; ++t) set(glm::mix(l[0], l[1], t / 400.0) * (n - 1.0));
-  for (std::int64_t k = 0; k < dims[2]; ++k)
-    for (std::int64_t j = 0; j < dims[1]; ++j)
-      for (std::int64_t i = 0; i < dims[0]; ++i) {
-        const glm::dvec3 q =
-            glm::dvec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)) /
-            (n - 1.0);
-        if (glm::length(q - glm::dvec3(0.7, 0.3, 0.6)) < 0.12) set(q * (n - 1.0));
-      }
-  finish_field(f);
-  return std::make_shared<const Field>(std::move(f));
-}
-
 // Two channels of one grid: spots that overlap in part, so occlusion between them shows.
 struct TwoChannels {
   std::shared_ptr<const Field> a, b;

@@ -13,6 +13,7 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
+#include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "tests/common/method_test.h"
@@ -77,7 +78,7 @@ TEST(ShearWarp, PreIntegrationRendersBinarySkeletonsCloserToTheReference) {
   // view. What is left is in-plane: the intermediate image (one pixel per output pixel) is
   // resampled once more by the warp; at two intermediate pixels per output pixel the same views
   // are 43-48 dB (post 38-39), at about three times the compositing time.
-  const auto skeleton = test::binary_skeleton({48, 48, 48});
+  const auto skeleton = binary_skeleton({48, 48, 48});
   double gain = 0;
   for (const Projection proj : {Projection::orthographic, Projection::perspective})
     for (const double az : {0.0, 30.0, 70.0}) {
@@ -86,7 +87,7 @@ TEST(ShearWarp, PreIntegrationRendersBinarySkeletonsCloserToTheReference) {
       const std::string name = std::string(proj == Projection::orthographic ? "ortho" : "persp") +
                                "_skeleton_az" + std::to_string(static_cast<int>(az));
       const double pre = psnr_vs_reference(name, {skeleton, nullptr}, p);
-      p.preintegrated = false;
+      p.classification = Classification::post;
       const double post = psnr_vs_reference(name + "_post", {skeleton, nullptr}, p);
       EXPECT_GT(pre, 35.0) << name;
       EXPECT_GT(pre, post + 0.4) << name;

@@ -10,6 +10,7 @@
 
 #include "renderer/imageio/imageio.h"
 #include "renderer/reference/reference.h"
+#include "renderer/reference/synthetic.h"
 #include "renderer/slices2d/slices2d.h"
 #include "tests/common/method_test.h"
 #include "tests/common/sample_scenes.h"
@@ -279,6 +280,8 @@ TEST_F(Slices2d, IntermediateSlicesInterpolateBetweenLayers) {
   RenderParams p = params(look_from(*f, {0, 0, 1}, 50, Projection::orthographic), 32, 32);
   const glm::dvec3 c{1, 0.5, 0};
   p.colormap.points = {{80, c.r, c.g, c.b, 0}, {100, c.r, c.g, c.b, 0.6}, {120, c.r, c.g, c.b, 0}};
+  p.classification =
+      Classification::post;  // the samples alone (pre-integrated, 0 -> 200 shows 100)
   p.slices = 2;
   expect_pixel(render(f, p).image, 16, 16, {0, 0, 0}, 0, "on the layers");
   p.slices = 3;
@@ -460,6 +463,8 @@ TEST_F(Slices2d, ColourMapChangeUploadsOnlyTheLut) {
   const auto f = ball({16, 16, 16}, {1, 1, 1});
   RenderParams p = params(orbit_camera(f->box(), 10, 10, 1), 48, 48);
   p.colormap.points = {{0, 1, 1, 1, 0}, {200, 1, 1, 1, 0.5}};
+  p.classification =
+      Classification::post;  // the look-up-table path (pre-integrated frames take the sample model)
   render(f, p);
   const Slices2dStats first = renderer_->stats();
   EXPECT_EQ(first.texture_uploads, 1u) << "only the stack in view is uploaded";
@@ -488,7 +493,7 @@ TEST_F(Slices2d, TrimKeepsWhatTheLastFrameDrewWithinTheBound) {
   render(a, p);
   const std::size_t one = renderer_->resident_bytes();
   EXPECT_GE(one, 16u * 16 * 16);  // one 8-bit stack of 16^3 texels at least
-  renderer_->trim(0);  // what the last frame drew stays, whatever the bound
+  renderer_->trim(0);             // what the last frame drew stays, whatever the bound
   EXPECT_EQ(renderer_->resident_bytes(), one);
   render(b, p);
   EXPECT_EQ(renderer_->resident_bytes(), 2 * one);
@@ -522,6 +527,8 @@ TEST_F(Slices2d, SkipsTransparentSlicesAtTheEnds) {
                           [](auto, auto, auto k) { return k >= 10 && k <= 13 ? 150.0 : 0.0; });
   RenderParams p = params(look_from(*f, {0, 0, 1}, 60, Projection::orthographic), 32, 32);
   p.colormap.points = {{50, 1, 1, 1, 0}, {150, 1, 1, 1, 0.5}};
+  p.classification =
+      Classification::post;  // the samples alone: pre-integrated, the ramps at both ends show too
   const RenderResult r = render(f, p);
   EXPECT_EQ(r.slices, 24);
   // Slices 9..14 touch a visible layer through interpolation (on layers: 10..13 only).
@@ -580,6 +587,28 @@ TEST_F(Slices2d, DimensionOneAndTwo) {
   EXPECT_NO_THROW(render(line, params(orbit_camera(line->box(), 30, 30, 1))));
 }
 
+TEST_F(Slices2d, PreIntegrationRendersBinarySkeletonsAsTheReferenceDoes) {
+  // One-voxel lines of 0 and 255 (issue 10: 25-26 dB): a slice on a layer sees the 255 voxels
+  // at full weight where the trilinear field between layers is a ramp; the segment between two
+  // slices, classified whole, is that ramp. Measured at 96 x 96 (llvmpipe): pre-integrated
+  // 46.2-51.0 dB, the samples alone 36.4-37.6.
+  const auto skeleton = binary_skeleton({48, 48, 48});
+  for (const Projection proj : {Projection::orthographic, Projection::perspective})
+    for (const double az : {0.0, 30.0, 70.0}) {
+      RenderParams p = params(orbit_camera(skeleton->box(), az, 20, 1.0, proj), 96, 96);
+      p.colormap.points = {{0, 0, 0, 0, 0}, {255, 1, 1, 1, 0.4}};
+      p.classification = Classification::preintegrated;  // slices2d's default is post
+      const std::string name = std::string(proj == Projection::orthographic ? "ortho" : "persp") +
+                               "_skeleton_az" + std::to_string(static_cast<int>(az));
+      const double pre = test::psnr_vs_reference(*renderer_, name, {skeleton, nullptr}, p);
+      p.classification = Classification::post;
+      const double post =
+          test::psnr_vs_reference(*renderer_, name + "_post", {skeleton, nullptr}, p);
+      EXPECT_GT(pre, 40.0) << name;
+      EXPECT_GT(pre, post + 5.0) << name;
+    }
+}
+
 TEST_F(Slices2d, LargestImage) {
   // Zoomed out to half: the ball covers a sixteenth of the image, which keeps a 4096^2 frame on
   // llvmpipe near a second (its cost is the fragments drawn, ~30 ns each on one core).
@@ -620,6 +649,15 @@ TEST_F(Slices2d, MicroscopyFeaturesAgainstTheReference) {
   };
   // Per-sample mixing of two channels (measured 54 dB): mixing after compositing costs ~25 dB.
   EXPECT_GT(vs_reference("channels_composite", t.input, t.params), 40.0);
+  {
+    // The sample-model path pre-integrated on request (segments of both channels, mixed):
+    // measured 54.8 dB, shaded 54.4.
+    RenderParams pre = t.params;
+    pre.classification = Classification::preintegrated;
+    EXPECT_GT(vs_reference("channels_composite_preintegrated", t.input, pre), 40.0);
+    pre.shading.enabled = true;
+    EXPECT_GT(vs_reference("channels_shaded_preintegrated", t.input, pre), 40.0);
+  }
   for (Mode m : {Mode::mip, Mode::minip, Mode::average}) {
     t.params.mode = m;
     if (m == Mode::minip)
