@@ -84,6 +84,8 @@ std::shared_ptr<const Field> fluorescence8(Dims dims) {
 std::vector<Scene> make_scenes(const Options& o) {
   std::vector<Scene> s;
   s.push_back({"fluo256x256x64", fluorescence8({256, 256, 64})});
+  // Issue 10's binary data: one-voxel lines of 0 and 255.
+  s.push_back({"skeleton128", binary_skeleton({128, 128, 128})});
   if (!o.quick) s.push_back({"fluo512x512x64", fluorescence8({512, 512, 64})});
   const std::vector<std::string> files =
       o.quick ? std::vector<std::string>{"nuclear_envelope_drosophila.nrrd"}
@@ -214,6 +216,15 @@ std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRend
                    return sw->render(in, p);
                  }});
   }
+  // Every method's default with the other classification (render.classification).
+  auto classified = [](RenderParams p, Classification c) {
+    p.classification = c;
+    return p;
+  };
+  s.push_back({"shearwarp", "auto-p1-post", false, [sw, classified](const RenderInput& in, const RenderParams& p) {
+                 sw->set_options({});
+                 return sw->render(in, classified(p, Classification::post));
+               }});
   for (double step : {1.0, 2.0}) {
     auto ref = std::make_shared<ReferenceRenderer>();
     s.push_back({"reference", "step" + std::to_string(static_cast<int>(step)), false,
@@ -226,6 +237,9 @@ std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRend
     s2d = std::make_unique<Slices2dRenderer>(*gl);
     Slices2dRenderer* r = s2d.get();
     s.push_back({"slices2d", "default", false, [r](const RenderInput& in, const RenderParams& p) { return r->render(in, p); }});
+    s.push_back({"slices2d", "preintegrated", false, [r, classified](const RenderInput& in, const RenderParams& p) {
+                   return r->render(in, classified(p, Classification::preintegrated));
+                 }});
     s3d = std::make_unique<Slices3dRenderer>(*gl);
     Slices3dRenderer* r3 = s3d.get();
     s.push_back({"slices3d", "default", false, [r3](const RenderInput& in, const RenderParams& p) { return r3->render(in, p); }});
@@ -237,6 +251,9 @@ std::vector<Setting> make_settings(gl::Context* gl, std::unique_ptr<Slices2dRend
                      p.step = step;
                      return c->render(in, p);
                    }});
+    s.push_back({"raycast", "step0.5-preintegrated", false, [c, classified](const RenderInput& in, const RenderParams& p) {
+                   return c->render(in, classified(p, Classification::preintegrated));
+                 }});
   }
   return s;
 }
