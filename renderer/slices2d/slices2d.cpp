@@ -816,7 +816,10 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   const bool model = needs_model(input, p);
   s.ensure_targets(p.width, p.height);
   if (!model) s.ensure_lut(f, p);
-  const SlicePlan plan = plan_slices(f, p.camera, p.width, p.height, p.slices);
+  // The sample model's frames (channels, shading, clip, float data) keep one slice per layer
+  // when zoomed in: on llvmpipe they cost 5-10 times the look-up-table path's already.
+  const SlicePlan plan =
+      plan_slices(f, p.camera, p.width, p.height, p.slices, model ? 1 : kMaxFootprint);
 
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.accumulation_fb.id());
   gl.Viewport(0, 0, p.width, p.height);

@@ -68,21 +68,39 @@ TEST(Slices2dPlan, DimensionOneIsOneUnitThick) {
 TEST(Slices2dPlan, OrderIsFrontToBack) {
   const Field f = make_field({8, 8, 8}, {1, 1, 1}, SampleType::uint8);
   // Orthographic from +z: slices are met from high z down, so everything is in the second run.
+  // (Eight slices, one per layer, asked for: at 32 pixels the full-quality count would be more.)
   Camera top = orbit_camera(f.box(), 0, 0, 1, Projection::orthographic);
-  EXPECT_EQ(plan_slices(f, top, 32, 32, 0).split, 8);
+  EXPECT_EQ(plan_slices(f, top, 32, 32, 8).split, 8);
   Camera bottom = orbit_camera(f.box(), 180, 0, 1, Projection::orthographic);
-  EXPECT_EQ(plan_slices(f, bottom, 32, 32, 0).split, 0);
+  EXPECT_EQ(plan_slices(f, bottom, 32, 32, 8).split, 0);
   // Perspective with the eye at z = 3.5 inside the box: slices 4..7 go first (ascending, for
   // rays heading +z), then 3..0 (descending, for rays heading -z).
   Camera inside;
   inside.eye = {3.5, 3.5, 3.5};
   inside.center = {3.6, 3.5, 4.5};
-  const SlicePlan p = plan_slices(f, inside, 32, 32, 0);
+  const SlicePlan p = plan_slices(f, inside, 32, 32, 8);
   EXPECT_EQ(p.axis, 2);
   EXPECT_EQ(p.split, 4);
   EXPECT_TRUE(p.visible);
   EXPECT_GT(p.near, 0.0);
   EXPECT_EQ(p.x1 - p.x0, 32) << "the eye is inside: the footprint is the whole image";
+}
+
+TEST(Slices2dPlan, ZoomedInViewsStepAboutAPixelAlongTheRay) {
+  // A 64-layer stack seen obliquely in 64 pixels: a step between layers spans under two pixels
+  // (one slice per layer); zoomed in 4x it spans 2-4 pixels, so the full-quality plan draws at
+  // least twice the slices (issue 10: no slice stripes when zoomed in), never more than 4x;
+  // asked-for counts (motion frames) are kept.
+  const Field f = make_field({64, 64, 64}, {1, 1, 1}, SampleType::uint8);
+  for (const Projection proj : {Projection::orthographic, Projection::perspective}) {
+    auto count = [&](double zoom, int slices = 0) {
+      return plan_slices(f, orbit_camera(f.box(), 20, 10, zoom, proj), 64, 64, slices).count;
+    };
+    EXPECT_EQ(count(1), 64);
+    EXPECT_GE(count(4), 2 * 63 + 1);
+    EXPECT_EQ(count(40), 4 * 63 + 1);
+    EXPECT_EQ(count(40, 30), 30);
+  }
 }
 
 TEST(Slices2dPlan, FootprintEnclosesTheProjectedBox) {

@@ -199,7 +199,12 @@ TEST_F(Slices2d, ConstantSlabMatchesBeerLambertOrthographic) {
     for (int slices : {0, 3, 11, 40}) {
       p.slices = slices;
       const RenderResult r = render(f, p);
-      EXPECT_EQ(r.slices, slices == 0 ? 6 : slices);
+      // Full quality: at least one slice per layer (more where the step along the ray spans
+      // two pixels or more: slices2d::plan_slices' footprint rule).
+      if (slices > 0)
+        EXPECT_EQ(r.slices, slices);
+      else
+        EXPECT_GE(r.slices, 6);
       ASSERT_EQ(renderer_->stats().axis, 2);
       // The central ray crosses both z faces: path = thickness / cos(tilt).
       const glm::dvec3 want = slab_color(c, a, 4.0 / std::cos(t) / 0.8, bg);
@@ -607,6 +612,22 @@ TEST_F(Slices2d, PreIntegrationRendersBinarySkeletonsAsTheReferenceDoes) {
       EXPECT_GT(pre, 40.0) << name;
       EXPECT_GT(pre, post + 5.0) << name;
     }
+}
+
+TEST_F(Slices2d, ZoomedInStillsShowNoSliceStripes) {
+  // Smooth spots on 24 layers seen obliquely at zoom 4: a step between layers spans several
+  // pixels, and one slice per layer draws each layer as a band (the Golgi stack in the browser,
+  // issue 10). The full-quality plan steps about a pixel along the ray instead (up to 4 slices
+  // per layer). Measured at 128 x 128 (llvmpipe): 53.6 dB against 32.6 with one per layer.
+  const auto f = test::spots({48, 48, 24}, {1, 1, 1}, SampleType::uint8,
+                             {{0.4, 0.45, 0.5, 0.2}, {0.65, 0.6, 0.45, 0.12}});
+  RenderParams p = params(orbit_camera(f->box(), 35, 25, 4.0), 128, 128);
+  p.colormap.points = {{100, 1, 1, 1, 0}, {130, 1, 0.8, 0.6, 0.9}};  // a sharp map: edges show
+  const double full = test::psnr_vs_reference(*renderer_, "zoom4_full", {f, nullptr}, p);
+  p.slices = 24;
+  const double per_layer = test::psnr_vs_reference(*renderer_, "zoom4_per_layer", {f, nullptr}, p);
+  EXPECT_GT(full, 45.0);
+  EXPECT_GT(full, per_layer + 6.0);
 }
 
 TEST_F(Slices2d, LargestImage) {
