@@ -45,6 +45,20 @@ TEST(Scene, RoundTripsThroughJson) {
   EXPECT_EQ(protocol::parse_scene(protocol::to_json(s)), s);
 }
 
+TEST(Scene, ClassificationIsTheMethodsDefaultUnlessGiven) {
+  auto s = protocol::default_scene();
+  EXPECT_EQ(s.render.classification, Classification::method_default);
+  EXPECT_FALSE(protocol::to_json(s)["render"].contains("classification"));
+  for (const auto& [name, c] : {std::pair{"preintegrated", Classification::preintegrated},
+                                {"post", Classification::post}}) {
+    const auto t = protocol::merge_scene(s, {{"render", {{"classification", name}}}});
+    EXPECT_EQ(t.render.classification, c);
+    EXPECT_EQ(protocol::to_json(t)["render"]["classification"], name);
+    EXPECT_EQ(protocol::parse_scene(protocol::to_json(t)), t);
+  }
+  EXPECT_EQ(rejected_field({{"render", {{"classification", "pre"}}}}), "render.classification");
+}
+
 TEST(Scene, ErrorsNameTheField) {
   EXPECT_EQ(rejected_field({{"volume", {{"paht", "x"}}}}), "volume.paht");
   EXPECT_EQ(rejected_field({{"colour", 1}}), "colour");
@@ -55,7 +69,8 @@ TEST(Scene, ErrorsNameTheField) {
   EXPECT_EQ(rejected_field({{"render", {{"background", {0, 2, 0}}}}}), "render.background[1]");
   EXPECT_EQ(rejected_field({{"camera", {{"zoom", 0}}}}), "camera.zoom");
   EXPECT_EQ(rejected_field({{"camera", {{"elevation_deg", 91}}}}), "camera.elevation_deg");
-  EXPECT_EQ(rejected_field({{"transfer", {{"colormap", {{0, 0, 0, 0, 2}}}}}}), "transfer.colormap[0][4]");
+  EXPECT_EQ(rejected_field({{"transfer", {{"colormap", {{0, 0, 0, 0, 2}}}}}}),
+            "transfer.colormap[0][4]");
   EXPECT_EQ(rejected_field({{"transfer", {{"colormap", {{5, 0, 0, 0, 0}, {1, 0, 0, 0, 0}}}}}}),
             "transfer.colormap[1][0]");
   EXPECT_EQ(rejected_field({{"transfer", {{"chain", {{{"sigma", 1}}}}}}}), "transfer.chain[0].op");
@@ -70,7 +85,8 @@ TEST(Scene, MergeAppliesASubsetAndSwitchesCameraKinds) {
   auto s = protocol::merge_scene(base, {{"camera", {{"azimuth_deg", 90}}}});
   EXPECT_EQ(s.camera.azimuth_deg, 90);
   EXPECT_EQ(s.image, base.image);
-  s = protocol::merge_scene(s, {{"camera", {{"eye", {0, 0, 5}}, {"center", {0, 0, 0}}, {"up", {0, 1, 0}}}}});
+  s = protocol::merge_scene(
+      s, {{"camera", {{"eye", {0, 0, 5}}, {"center", {0, 0, 0}}, {"up", {0, 1, 0}}}}});
   EXPECT_FALSE(s.camera.orbit);
   s = protocol::merge_scene(s, {{"camera", {{"zoom", 2}}}});
   EXPECT_TRUE(s.camera.orbit);
