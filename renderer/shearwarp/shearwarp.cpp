@@ -75,6 +75,14 @@ std::vector<float> segment_lengths(const View& view) {
   return out;
 }
 
+// The segment length (units) a view's segment tables are built for: the plane spacing (its
+// `lengths`, segment_lengths()) along the central ray, rounded (sample::segment_table_length).
+double segment_table_length(const View& view, const std::vector<float>& lengths) {
+  const double delta = lengths.size() > 1 ? lengths[1] : lengths.front();
+  return sample::segment_table_length(delta *
+                                      view.length_per_w(0.5 * view.width, 0.5 * view.height));
+}
+
 // Everything the compositing threads share for one frame.
 struct Frame {
   const View* view = nullptr;
@@ -792,9 +800,7 @@ class PlainSegments {
   // Fills f's seg_* fields for `view`, whose planes' segments are `lengths` voxels of w.
   void prepare(const Table& table, const shearwarp::Quantizer& q, const View& view,
                std::vector<float> lengths, Frame& f) {
-    const double delta = lengths.size() > 1 ? lengths[1] : lengths.front();
-    const double centre = view.length_per_w(0.5 * view.width, 0.5 * view.height);
-    const double length = sample::segment_table_length(delta * centre);
+    const double length = segment_table_length(view, lengths);
     if (segments_.n == 0 || segments_.length != length) {
       sample::Table t;
       t.n = q.n, t.components = 4, t.lo = q.lo;
@@ -1157,9 +1163,7 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
   if (preintegrates(p, true) && !view.planes.empty()) {
     // Segment tables by classification table and rounded length (cached).
     g.seg_length = segment_lengths(view);
-    const double delta = g.seg_length.size() > 1 ? g.seg_length[1] : g.seg_length.front();
-    const double length = sample::segment_table_length(
-        delta * view.length_per_w(0.5 * view.width, 0.5 * view.height));
+    const double length = segment_table_length(view, g.seg_length);
     for (const sample::ChannelTables& t : tables)
       segment_tables.push_back(c.general_segments.get(t.classified, length));
     for (const auto& t : segment_tables) g.segments.push_back(t.get());

@@ -229,19 +229,22 @@ void main() {
 }
 )";
 
-// Whether a frame needs the shared sample model (the look-up-table path renders the rest): float
-// data too, whose NaN, ±Inf and wide ranges the model handles (its tables span the colour map,
-// not the data).
+// The distance between neighbouring slices along the axis, world units (a lone slice: one voxel).
+double slice_gap(const SlicePlan& plan, const Field& f) {
+  return plan.count > 1 ? std::abs(plan.spacing) : f.spacing[plan.axis];
+}
+
 // The segment length (unit distances) a frame's segment tables are built for: the slice spacing
 // along the central ray, rounded (sample::segment_table_length).
 double segment_length(const RenderParams& p, const SlicePlan& plan, const Field& f) {
-  const int a = plan.axis;
-  const double gap = plan.count > 1 ? std::abs(plan.spacing) : f.spacing[a];
   const double along =
-      std::max(std::abs(CameraRays(p.camera, p.width, p.height).forward()[a]), 1e-6);
-  return sample::segment_table_length(gap / along / f.unit());
+      std::max(std::abs(CameraRays(p.camera, p.width, p.height).forward()[plan.axis]), 1e-6);
+  return sample::segment_table_length(slice_gap(plan, f) / along / f.unit());
 }
 
+// Whether a frame needs the shared sample model (the look-up-table path renders the rest): float
+// data too, whose NaN, ±Inf and wide ranges the model handles (its tables span the colour map,
+// not the data).
 bool needs_model(const RenderInput& in, const RenderParams& p) {
   return p.channels.size() > 1 || p.shading.enabled || p.clip.active() || p.mode == Mode::minip ||
          p.mode == Mode::average || in.field->type == SampleType::float32;
@@ -533,8 +536,7 @@ void Slices2dRenderer::State::set_segment_geometry(GLuint prog, const RenderPara
                  static_cast<float>(x.z));
   };
   vec3("u_forward", CameraRays(p.camera, p.width, p.height).forward());
-  gl.Uniform1f(loc("u_slice_gap"),
-               static_cast<float>(plan.count > 1 ? std::abs(plan.spacing) : f.spacing[plan.axis]));
+  gl.Uniform1f(loc("u_slice_gap"), static_cast<float>(slice_gap(plan, f)));
   const double s0 = plan.position(0), s1 = plan.position(plan.count - 1);
   gl.Uniform2f(loc("u_slice_range"), static_cast<float>(std::min(s0, s1)),
                static_cast<float>(std::max(s0, s1)));
