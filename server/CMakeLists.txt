@@ -3,8 +3,13 @@ add_library(ivie_server_store store/store.cpp)
 target_include_directories(ivie_server_store PUBLIC ${IVIE_SOURCE_ROOT})
 target_link_libraries(ivie_server_store PUBLIC ivie_volume ivie_core)
 
+# Tokens, roles, session cookies, constant-time compare (docs/security.md).
+add_library(ivie_server_auth auth/auth.cpp)
+target_include_directories(ivie_server_auth PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_server_auth PUBLIC ivie_core)
+
 add_library(ivie_server_session session/session.cpp)
-target_link_libraries(ivie_server_session PUBLIC ivie_protocol ivie_volume)
+target_link_libraries(ivie_server_session PUBLIC ivie_protocol ivie_volume PRIVATE ivie_server_auth)
 
 add_library(ivie_server_frames frames/frames.cpp)
 target_include_directories(ivie_server_frames PUBLIC ${IVIE_SOURCE_ROOT})
@@ -38,7 +43,7 @@ target_link_libraries(ivie_server_net PUBLIC Threads::Threads ${CMAKE_DL_LIBS})
 
 add_library(ivie_server_http http/errors.cpp http/query.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
-                      ivie_server_pool ivie_server_net ivie_server_upload ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+                      ivie_server_pool ivie_server_net ivie_server_upload ivie_server_auth ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(ivie-server main.cpp)
 target_link_libraries(ivie-server PRIVATE ivie_server_http ivie_server_methods ivie_filters)

@@ -70,6 +70,25 @@ int main(int argc, char** argv) {
                  options.host.c_str(), port,
                  options.data_root.empty() ? "none" : options.data_root.c_str(),
                  options.web_root.empty() ? "none" : options.web_root.c_str());
+    // Who may use it (docs/security.md). The generated token goes to stdout only, as one line a
+    // user can open; the log (stderr) never holds a token.
+    if (!app.generated_token().empty()) {
+      std::fprintf(stderr,
+                   "ivie-server: listening beyond loopback, so a token is required: the link is on "
+                   "standard output\n");
+      std::printf("ivie-server: open %s\n", app.access_url(port).c_str());
+      std::fflush(stdout);
+    } else if (options.no_auth && !ivie::auth::loopback(options.host)) {
+      std::fprintf(stderr,
+                   "ivie-server: --no-auth: anyone who can reach %s:%d can use this server\n",
+                   options.host.c_str(), port);
+    } else if (options.token.empty() && options.upload_token.empty() &&
+               options.token_file.empty()) {
+      std::fprintf(stderr, "ivie-server: loopback only, no token: open to this machine's users\n");
+    } else {
+      std::fprintf(stderr, "ivie-server: a token is required (open %s?token=TOKEN)\n",
+                   app.access_url(port).c_str());
+    }
     std::thread waiter([&] {
       int sig = 0;
       sigwait(&signals, &sig);

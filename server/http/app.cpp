@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <regex>
 #include <set>
 
@@ -35,6 +36,39 @@ constexpr const char* kSessionPath = R"(/api/v1/sessions/([^/]+))";
 
 // When this request-handling thread started on its current request (set before routing).
 thread_local Clock::time_point t_request_start{};
+// Who sent this thread's current request (set before routing; none outside /api/).
+thread_local std::optional<auth::Identity> t_who;
+
+// The owner a session route acts for: the request's identity.
+session::SessionTable::Owner owner() { return t_who ? t_who->name : std::string("-"); }
+
+// The credentials a server accepts: its flags and --token-file; a fresh editor token in
+// `generated` when there are none and it listens beyond loopback without --no-auth.
+std::vector<auth::Credential> credentials(const Options& o, std::string& generated) {
+  std::vector<auth::Credential> c;
+  if (!o.token.empty()) c.push_back({o.token, auth::Role::viewer});
+  if (!o.upload_token.empty()) c.push_back({o.upload_token, auth::Role::editor});
+  if (!o.token_file.empty())
+    for (auto& f : auth::read_token_file(o.token_file.string())) c.push_back(std::move(f));
+  if (o.no_auth && !c.empty())
+    throw UserError("invalid_field", "--no-auth",
+                    "--no-auth: cannot be combined with --token, --upload-token or --token-file");
+  if (c.empty() && !o.no_auth && !auth::loopback(o.host)) {
+    generated = auth::random_token();
+    c.push_back({generated, auth::Role::editor});
+  }
+  return c;
+}
+
+// The query parameter `name` of the URL itself (not of a form body), or "".
+std::string url_param(const httplib::Request& req, const std::string& name) {
+  const auto q = req.target.find('?');
+  if (q == std::string::npos) return "";
+  httplib::Params params;
+  httplib::detail::parse_query_text(req.target.substr(q + 1), params);
+  const auto it = params.find(name);
+  return it == params.end() ? "" : it->second;
+}
 
 // Text in answers can come from files and clients (volume names, notes): never invalid UTF-8.
 void send_json(httplib::Response& res, const json& j, int status = 200) {
@@ -193,16 +227,6 @@ void ignore_ranges(const httplib::Request& req) {
   const_cast<httplib::Request&>(req).ranges.clear();
 }
 
-// Equal strings, in time that does not depend on where they differ (token checks).
-bool same_secret(const std::string& a, const std::string& b) {
-  unsigned diff = a.size() == b.size() ? 0u : 1u;
-  const std::size_t n = std::max(a.size(), b.size());
-  for (std::size_t i = 0; i < n; ++i)
-    diff |= static_cast<unsigned>(i < a.size() ? a[i] : 0) ^
-            static_cast<unsigned>(i < b.size() ? b[i] : 0);
-  return diff == 0;
-}
-
 std::string session_of(const std::string& path) {
   static const std::regex re(std::string(kSessionPath) + ".*");
   std::smatch m;
@@ -286,6 +310,10 @@ App::App(Options options, Services services)
   metrics_.gauge("ivie_memory_bytes",
                  "Bytes held, by part of the memory budget (volumes, chain, gl, frames, sessions)");
   metrics_.gauge("ivie_memory_part_budget_bytes", "The memory budget's share of each part");
+  metrics_.counter("ivie_auth_refused_total",
+                   "API requests refused for their credential, by status (401 none or unknown, "
+                   "403 role)");
+  gate_ = std::make_unique<auth::Gate>(credentials(options_, generated_token_), options_.cookie_ttl);
   routes();
   janitor_ = std::thread(&App::janitor, this);
 }
@@ -322,6 +350,84 @@ void App::serve() {
 }
 
 void App::stop() { http_->stop(); }
+
+void App::exchange_token(const httplib::Request& req, httplib::Response& res) {
+  res.set_header("Cache-Control", "no-store");
+  res.set_header("Referrer-Policy", "no-referrer");  // the token must not travel on in a Referer
+  if (gate_->open()) {  // nothing to exchange: just the token out of the address bar
+    res.set_redirect("/", 303);
+    return;
+  }
+  const auto who = gate_->check_token(url_param(req, "token"));
+  if (!who) {
+    metrics_.add("ivie_auth_refused_total", {{"status", "401"}});
+    // A browser gets the client's token page saying so; a script the JSON error.
+    if (req.get_header_value("Accept").find("text/html") != std::string::npos)
+      return res.set_redirect("/#token-rejected", 303);
+    send_error(res, {401, "unauthorized",
+                     "the token in the link is not one this server accepts; ask for a new link",
+                     "token"});
+    return;
+  }
+  if (options_.behind_tls && req.get_header_value("X-Forwarded-Proto") == "http") {
+    // The cookie would be Secure and never come back over http: say so instead.
+    send_error(res, {403, "forbidden",
+                     "this server is behind TLS (--behind-tls): open the link with https://",
+                     "X-Forwarded-Proto"});
+    return;
+  }
+  t_who = who;  // for the log line
+  res.set_header("Set-Cookie", auth::set_cookie(auth::kCookie, gate_->issue_cookie(*who),
+                                                options_.cookie_ttl, options_.behind_tls));
+  res.set_redirect("/", 303);
+}
+
+std::optional<HttpError> App::authenticate(const httplib::Request& req) {
+  if (gate_->open()) {
+    t_who = auth::Identity{"open", auth::Role::editor};
+  } else if (req.has_header("Authorization")) {
+    const std::string header = req.get_header_value("Authorization");
+    const std::string scheme = "Bearer ";
+    if (header.size() > scheme.size() && header.compare(0, scheme.size(), scheme) == 0)
+      t_who = gate_->check_token(std::string_view(header).substr(scheme.size()));
+    if (!t_who)
+      return HttpError{401, "unauthorized",
+                       "Authorization: not a token this server accepts (Bearer TOKEN)",
+                       "Authorization"};
+  } else if (const std::string c = auth::cookie_value(req.get_header_value("Cookie"), auth::kCookie);
+             !c.empty()) {
+    t_who = gate_->check_cookie(c);
+    if (!t_who)
+      return HttpError{401, "unauthorized",
+                       "Cookie: the browser's session has expired or the server restarted; open "
+                       "the link with ?token= again",
+                       "Cookie"};
+  } else {
+    return HttpError{401, "unauthorized",
+                     "this server needs a token: open /?token=TOKEN in a browser, or send "
+                     "Authorization: Bearer TOKEN",
+                     "Authorization"};
+  }
+  if (req.method == "POST" && req.path == "/api/v1/volumes" && t_who->role != auth::Role::editor)
+    return HttpError{403, "forbidden",
+                     "Authorization: this token may render and explore only; uploading needs an "
+                     "editor token (--upload-token)",
+                     "Authorization"};
+  return std::nullopt;
+}
+
+std::string App::access_url(int port) const {
+  std::string host = options_.host;
+  if (host.empty() || host == "0.0.0.0" || host == "::") {
+    char name[256] = {};
+    host = ::gethostname(name, sizeof name - 1) == 0 && name[0] ? name : "localhost";
+  } else if (host.find(':') != std::string::npos) {
+    host = "[" + host + "]";  // an IPv6 address
+  }
+  std::string url = "http://" + host + ":" + std::to_string(port) + "/";
+  if (!generated_token_.empty()) url += "?token=" + generated_token_;
+  return url;
+}
 
 bool App::serving() const { return http_->is_running(); }
 
@@ -381,7 +487,7 @@ session::Snapshot App::patch_session(const std::string& id, json doc) {
     // time point of the same file keeps its channels, colour maps and chains.
     if (other_file) s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
     pipeline::check_scene(s);
-  });
+  }, owner());
 }
 
 void App::serve_frame(const httplib::Request& req, httplib::Response& res,
@@ -446,6 +552,9 @@ void App::routes() {
   httplib::Headers defaults;
   if (!options_.cors_origin.empty()) {
     defaults.emplace("Access-Control-Allow-Origin", options_.cors_origin);
+    // Credentials (the Authorization header, the cookie) for one exact origin only: browsers
+    // refuse them with "*" anyway, and a wildcard must never carry a lab's token.
+    if (options_.cors_origin != "*") defaults.emplace("Access-Control-Allow-Credentials", "true");
     defaults.emplace("Vary", "Origin");
     defaults.emplace(
         "Access-Control-Expose-Headers",
@@ -462,6 +571,7 @@ void App::routes() {
 
   svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
     t_request_start = Clock::now();
+    t_who.reset();
     ignore_ranges(req);
     // The library reads a chunked body without --max-body: refused before it is read, and the
     // connection ends after the answer (its body is not read).
@@ -479,11 +589,23 @@ void App::routes() {
       res.set_header("Access-Control-Max-Age", "600");
       return httplib::Server::HandlerResponse::Handled;
     }
-    if (!options_.token.empty() && req.path.rfind("/api/", 0) == 0 &&
-        !same_secret(req.get_header_value("Authorization"), "Bearer " + options_.token)) {
-      send_error(res, {401, "unauthorized", "this server needs Authorization: Bearer <token>",
-                       "Authorization"});
+    if (req.method == "GET" && req.path == "/" && req.target.find('?') != std::string::npos &&
+        req.has_param("token")) {
+      exchange_token(req, res);
       return httplib::Server::HandlerResponse::Handled;
+    }
+    if (req.path.rfind("/api/", 0) == 0) {
+      if (auto refused = authenticate(req)) {
+        metrics_.add("ivie_auth_refused_total", {{"status", std::to_string(refused->status)}});
+        if (refused->field == "Cookie")
+          res.set_header("Set-Cookie", auth::set_cookie(auth::kCookie, "", options_.cookie_ttl,
+                                                        options_.behind_tls));
+        // An upload's body is left unread: the connection cannot carry another request.
+        if (req.method == "POST" && req.path == "/api/v1/volumes")
+          res.set_header("Connection", "close");
+        send_error(res, *refused);
+        return httplib::Server::HandlerResponse::Handled;
+      }
     }
     if (req.get_header_value<std::uint64_t>("Content-Length") > options_.max_body_bytes &&
         !(req.method == "POST" && req.path == "/api/v1/volumes")) {
@@ -533,9 +655,10 @@ void App::routes() {
     static std::mutex log_mutex;
     const std::lock_guard lock(log_mutex);
     // Client bytes in a log line: no control characters (no forged lines), valid UTF-8.
-    std::fprintf(stderr, "%s %s %d %.1fms %s\n", utf8_safe(req.method).c_str(),
+    // The identity ("viewer#1"), never the token; the path has no query (where /?token= is).
+    std::fprintf(stderr, "%s %s %d %.1fms %s %s\n", utf8_safe(req.method).c_str(),
                  utf8_safe(req.path).c_str(), res.status, ms,
-                 utf8_safe(session_of(req.path)).c_str());
+                 utf8_safe(session_of(req.path)).c_str(), t_who ? t_who->name.c_str() : "-");
   });
 
   using Req = const httplib::Request&;
@@ -605,17 +728,18 @@ void App::routes() {
     const session::Settings s = session::merge_settings({}, settings);
     auto volume = store_.acquire(scene.volume.path, scene.volume.time);
     scene = with_default_channels(doc, *volume, std::move(scene));
-    session::Snapshot probe{"", scene, 1, s, volume};
+    session::Snapshot probe{"", scene, 1, s, volume, ""};
     pipeline::check_scene(probe);
     const auto snap = sessions_.create(
         std::move(scene), s, std::move(volume),
-        affinity::new_session_id(session_tag_, req.get_header_value(affinity::kKeyHeader)));
+        affinity::new_session_id(session_tag_, req.get_header_value(affinity::kKeyHeader)),
+        *owner());
     res.set_header("Location", "/api/v1/sessions/" + snap.id);
     send_json(res, {{"id", snap.id}, {"version", snap.version}}, 201);
   });
   add("GET", kSessionPath, [this](Req req, Res res) {
     query(req, {});
-    const auto snap = sessions_.get(req.matches[1]);
+    const auto snap = sessions_.get(req.matches[1], owner());
     json j = protocol::to_json(snap.scene);
     j["session"] = session::to_json(snap.settings);
     res.set_header("X-Ivie-Scene-Version", std::to_string(snap.version));
@@ -628,22 +752,22 @@ void App::routes() {
   });
   add("DELETE", kSessionPath, [this](Req req, Res res) {
     query(req, {});
-    sessions_.erase(req.matches[1]);
+    sessions_.erase(req.matches[1], owner());
     res.status = 204;
   });
   add("GET", std::string(kSessionPath) + "/frame",
-      [this](Req req, Res res) { serve_frame(req, res, sessions_.get(req.matches[1])); });
+      [this](Req req, Res res) { serve_frame(req, res, sessions_.get(req.matches[1], owner())); });
   // One round trip per motion frame: the scene patch in the body, the frame in the answer.
   add("POST", std::string(kSessionPath) + "/frame", [this](Req req, Res res) {
     query(req, kFrameParams);  // checked before the patch is applied
     const std::string id = req.matches[1];
     serve_frame(req, res,
-                req.body.empty() ? sessions_.get(id) : patch_session(id, body_object(req)));
+                req.body.empty() ? sessions_.get(id, owner()) : patch_session(id, body_object(req)));
   });
   add("GET", std::string(kSessionPath) + "/histogram", [this](Req req, Res res) {
     const Query q = query(req, {"bins", "channel"});
     const int bins = int_param(q, "bins", 256, 1, 65536);
-    const auto snap = sessions_.get(req.matches[1]);
+    const auto snap = sessions_.get(req.matches[1], owner());
     // ?channel=N: entry N of the scene's `channels` (its own chain's output).
     const auto f = frames_.filtered(snap, int_param(q, "channel", 0, 0, 1023));
     // The range and counts of what the colour map sees: point stages (window / level, ...)
@@ -670,7 +794,7 @@ void App::routes() {
         query(req, {"threshold", "percentile", "bins", "smoothing", "sigma", "presmooth",
                     "min_prominence", "relative", "thin", "scales", "channel"});
     const auto [options, sigmas] = boundary_query(q);
-    const auto snap = sessions_.get(req.matches[1]);
+    const auto snap = sessions_.get(req.matches[1], owner());
     const auto f = frames_.filtered(snap, int_param(q, "channel", 0, 0, 1023));
     json j = frames_.boundary_histogram(*f.field, options, sigmas);
     j["version"] = snap.version;
@@ -685,7 +809,7 @@ void App::routes() {
     const int index = int_param(q, "index", 0, 0, 1 << 30);
     const auto format = q.count("format") ? q.at("format") : "png";
     if (format != "png" && format != "jpeg") throw bad_query("format", "must be png or jpeg");
-    const auto snap = sessions_.get(req.matches[1]);
+    const auto snap = sessions_.get(req.matches[1], owner());
     const auto slice =
         frames_.slice(snap, axis->second[0] - 'x', index, int_param(q, "width", 0, 1, 4096),
                       int_param(q, "height", 0, 1, 4096),
@@ -707,14 +831,16 @@ void App::routes() {
   // Uploads stream to disk (a content-reader route, dispatched before the table's) and are
   // checked by loading them like any other volume.
   auto uploads = std::make_shared<upload::Uploads>(
-      options_.data_root, options_.upload_quota, [this](const std::string& name) {
+      options_.data_root, options_.upload_quota,
+      [this](const std::string& name) {
         store_.acquire(name);
         VolumeInfo info = services_.volumes.probe(store_.resolve(name));
         info.name = name;
         return volume_json(info);
-      });
+      },
+      options_.upload_quota_per_token);
   svr.Post("/api/v1/volumes", [uploads](Req req, Res res, const httplib::ContentReader& body) {
-    uploads->handle(req, res, body);
+    uploads->handle(req, res, body, *owner());
   });
   methods_of["/api/v1/volumes"].insert("POST");
   for (const auto& [pattern, methods] : methods_of) {

@@ -1,7 +1,7 @@
 // The ivie-server application: options, the services it is built from (real modules in the
 // server, stand-ins in tests), and the HTTP server that routes the API (CONTRACT.md "HTTP API"
 // plus docs/api.md) onto sessions, the volume store and the render pool.
-// Depends on: cpp-httplib, server/{store,session,pool,pipeline,metrics,http/errors}, protocol.
+// Depends on: cpp-httplib, server/{store,session,pool,pipeline,metrics,auth,http/errors}, protocol.
 #pragma once
 #include <chrono>
 #include <condition_variable>
@@ -16,6 +16,8 @@
 
 #include "renderer/autoselect/autoselect.h"
 #include "server/affinity/affinity.h"
+#include "server/auth/auth.h"
+#include "server/http/errors.h"
 #include "server/pipeline/pipeline.h"
 #include "server/pool/pool.h"
 #include "server/store/store.h"
@@ -33,14 +35,23 @@ struct Options {
   int port = 8080;                  // 0: any free port (see App::bind)
   std::filesystem::path data_root;  // empty: only the demo volume
   std::filesystem::path web_root;   // empty: no static files
-  std::string token;                // non-empty: /api/ calls need "Authorization: Bearer <token>"
-  std::string cors_origin;          // non-empty: CORS answers for this origin ("*" allowed)
+  // Who may use /api/ (docs/security.md). No token on loopback: open; no token elsewhere: a
+  // generated editor token (App::generated_token) unless no_auth.
+  std::string token;                // a viewer token: render and explore
+  std::string upload_token;         // an editor token: also upload volumes
+  std::filesystem::path token_file;  // more tokens, one a line ("[viewer|editor] TOKEN")
+  bool no_auth = false;              // listen beyond loopback without any token (logged)
+  bool behind_tls = false;           // a TLS proxy in front: cookies are Secure
+  std::chrono::seconds cookie_ttl{12 * 3600};  // a browser's session cookie lasts this long
+  std::string cors_origin;  // non-empty: CORS answers for this origin ("*" allowed; credentials
+                            // only for an exact origin)
   int render_threads = 1;
   std::size_t memory_budget = std::size_t{2} << 30;  // bytes of data in all (see MemoryPlan)
   std::chrono::milliseconds session_ttl{30 * 60 * 1000};
   std::size_t max_sessions = 64;
   std::size_t max_body_bytes = std::size_t{1} << 20;
   std::size_t upload_quota = std::size_t{1} << 30;  // bytes of uploads/ in all (0: uploads off)
+  std::size_t upload_quota_per_token = 0;  // bytes of uploads/ per editor token (0: no own limit)
   std::size_t frame_cache_bytes = std::size_t{64} << 20;
   int http_threads = 256;             // request threads: slow clients each hold one until cut off
   std::size_t max_connections = 768;  // open connections at most (all clients)
@@ -92,11 +103,22 @@ class App {
   void stop();
 
   const Options& options() const { return options_; }
+  // The token made at start (off loopback without one), or "" when none was made.
+  const std::string& generated_token() const { return generated_token_; }
+  // The link that opens the web client with access: http://HOST:PORT/?token=... (HOST: the
+  // machine's name when listening on every address).
+  std::string access_url(int port) const;
   // True once serve() accepts connections (a stop() before that would be lost).
   bool serving() const;
 
  private:
   void routes();
+  // GET /?token=T: a valid token becomes a session cookie and a redirect to / (the token leaves
+  // the address bar); a wrong one is 401 (a browser is sent to the client's token page).
+  void exchange_token(const httplib::Request& req, httplib::Response& res);
+  // Sets the request's identity (Bearer token or cookie) for an /api/ call; the refusal (401
+  // no or unknown credential, 403 a viewer's upload) when there is one.
+  std::optional<HttpError> authenticate(const httplib::Request& req);
   void janitor();
   std::string metrics_text();
   // What each part of the memory budget holds now and may hold (MemoryPlan), as JSON.
@@ -108,6 +130,8 @@ class App {
                    const session::Snapshot& snap);
 
   Options options_;
+  std::string generated_token_;
+  std::unique_ptr<auth::Gate> gate_;
   Services services_;
   prometheus::Registry metrics_;
   store::VolumeStore store_;

@@ -62,8 +62,16 @@ std::string usage() {
   --max-connections-per-client N   open connections from one address at most (256)
   --request-timeout S    seconds a client has to send a whole request (30)
   --max-frame-ms MS      a frame that renders longer is stopped: 503 (10000)
-  --token T              every /api/ call needs "Authorization: Bearer T"
-  --cors-origin ORIGIN   answer CORS requests from ORIGIN (off)
+  --token T              a viewer token: /api/ calls need it (Authorization: Bearer T, or the
+                         cookie a browser gets from /?token=T); viewers render and explore
+  --upload-token T       an editor token: also uploads volumes
+  --token-file FILE      tokens one a line: "TOKEN", "viewer TOKEN" or "editor TOKEN"
+  --upload-quota-per-token SIZE   bytes each editor token's uploads may take (0 = only --upload-quota)
+  --no-auth              listen beyond loopback without a token (by default such a server makes
+                         one and prints its link; loopback stays open unless a token is given)
+  --behind-tls           a TLS proxy is in front: session cookies are Secure
+  --cookie-ttl SECONDS   how long a browser's session cookie lasts (43200)
+  --cors-origin ORIGIN   answer CORS requests from ORIGIN (off; credentials for an exact origin only)
   --instance-id NAME     names this server in X-Ivie-Server on every answer (<hostname>-<pid>)
   --quiet                no per-request log lines
 )";
@@ -113,6 +121,14 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
          o.max_frame_ms = std::chrono::milliseconds(std::llround(number_flag(f, v, 10, 3.6e6)));
        }},
       {"--token", [&](auto&, auto& v) { o.token = v; }},
+      {"--upload-token", [&](auto&, auto& v) { o.upload_token = v; }},
+      {"--token-file", [&](auto&, auto& v) { o.token_file = v; }},
+      {"--upload-quota-per-token",
+       [&](auto& f, auto& v) { o.upload_quota_per_token = bytes_flag(f, v); }},
+      {"--cookie-ttl",
+       [&](auto& f, auto& v) {
+         o.cookie_ttl = std::chrono::seconds(std::llround(number_flag(f, v, 1, 3.2e7)));
+       }},
       {"--cors-origin", [&](auto&, auto& v) { o.cors_origin = v; }},
       {"--instance-id", [&](auto&, auto& v) { o.instance_id = v; }},
   };
@@ -124,6 +140,10 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
     }
     if (flag == "--quiet") {
       o.log_requests = false;
+      continue;
+    }
+    if (flag == "--no-auth" || flag == "--behind-tls") {
+      (flag == "--no-auth" ? o.no_auth : o.behind_tls) = true;
       continue;
     }
     if (const auto eq = flag.find('='); eq != std::string::npos) {

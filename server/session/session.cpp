@@ -1,4 +1,5 @@
-// Sessions: ids, settings, versioned scenes, idle expiry. Depends on: protocol, nlohmann-json.
+// Sessions: ids, settings, versioned scenes, owners, idle expiry. Depends on: protocol,
+// nlohmann-json, server/auth (constant-time compare, keyed hash).
 #include "server/session/session.h"
 
 #include <algorithm>
@@ -6,6 +7,7 @@
 #include <random>
 
 #include "renderer/core/errors.h"
+#include "server/auth/auth.h"
 
 namespace ivie::session {
 
@@ -45,42 +47,61 @@ void check_id(const std::string& id) {
 }
 
 SessionTable::SessionTable(std::size_t max_sessions, std::chrono::milliseconds ttl)
-    : max_(max_sessions), ttl_(ttl) {}
+    : max_(max_sessions), ttl_(ttl) {
+  const std::string k = auth::random_hex(16);
+  key_[0] = std::stoull(k.substr(0, 16), nullptr, 16);
+  key_[1] = std::stoull(k.substr(16), nullptr, 16);
+}
+
+std::uint64_t SessionTable::slot(const std::string& id) const { return auth::keyed_hash(id, key_); }
+
+namespace {
+UserError no_session() {
+  // The id is not repeated: it is its owner's capability, and messages may be logged.
+  return UserError("not_found", "id", "id: no such session (ended, expired or not yours)");
+}
+}  // namespace
 
 Snapshot SessionTable::create(protocol::Scene scene, Settings settings,
-                              std::shared_ptr<const Volume> volume, std::string id) {
+                              std::shared_ptr<const Volume> volume, std::string id,
+                              std::string owner) {
   auto e = std::make_shared<Entry>();
-  e->state = Snapshot{std::move(id), std::move(scene), 1, settings, std::move(volume)};
+  e->state = Snapshot{std::move(id), std::move(scene), 1, settings, std::move(volume),
+                      std::move(owner)};
   e->last_used = Clock::now();
+  const auto key = slot(e->state.id);
   const std::lock_guard lock(mutex_);
   if (sessions_.size() >= max_)
     throw UserError("too_many_sessions", "session",
                     "the server already has " + std::to_string(max_) +
                         " sessions (--max-sessions); retry later");
-  if (sessions_.count(e->state.id))
+  if (sessions_.count(key))
     throw UserError("session_exists", "id", "id: a session " + e->state.id + " exists already");
-  sessions_[e->state.id] = e;
+  sessions_[key] = e;
   return e->state;
 }
 
-std::shared_ptr<SessionTable::Entry> SessionTable::find(const std::string& id) {
+std::shared_ptr<SessionTable::Entry> SessionTable::find(const std::string& id, const Owner& who) {
   check_id(id);
+  const auto key = slot(id);
   const std::lock_guard lock(mutex_);
-  auto it = sessions_.find(id);
-  if (it == sessions_.end())
-    throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
+  auto it = sessions_.find(key);
+  if (it == sessions_.end() || !auth::same_secret(it->second->state.id, id) ||
+      (who && !auth::same_secret(it->second->state.owner, *who)))
+    throw no_session();
   it->second->last_used = Clock::now();
   return it->second;
 }
 
-Snapshot SessionTable::get(const std::string& id) {
-  auto e = find(id);
+Snapshot SessionTable::get(const std::string& id, const Owner& who) {
+  auto e = find(id, who);
   const std::lock_guard lock(mutex_);
   return e->state;
 }
 
-Snapshot SessionTable::update(const std::string& id, const std::function<void(Snapshot&)>& change) {
-  auto e = find(id);
+Snapshot SessionTable::update(const std::string& id, const std::function<void(Snapshot&)>& change,
+                              const Owner& who) {
+  auto e = find(id, who);
   const std::lock_guard serial(e->update_mutex);
   Snapshot next;
   {
@@ -90,16 +111,18 @@ Snapshot SessionTable::update(const std::string& id, const std::function<void(Sn
   change(next);
   const std::lock_guard lock(mutex_);
   next.version = e->state.version + 1;
+  next.owner = e->state.owner;  // a change never hands the session to someone else
   e->state = next;
   e->last_used = Clock::now();
   return next;
 }
 
-void SessionTable::erase(const std::string& id) {
-  check_id(id);
+void SessionTable::erase(const std::string& id, const Owner& who) {
+  const auto e = find(id, who);
   const std::lock_guard lock(mutex_);
-  if (sessions_.erase(id) == 0)
-    throw UserError("not_found", "id", "id: no session " + id + " (ended or expired)");
+  const auto it = sessions_.find(slot(id));
+  if (it == sessions_.end() || it->second != e) throw no_session();
+  sessions_.erase(it);
 }
 
 std::vector<std::string> SessionTable::expire(Clock::time_point now) {
@@ -107,7 +130,7 @@ std::vector<std::string> SessionTable::expire(Clock::time_point now) {
   const std::lock_guard lock(mutex_);
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     if (now - it->second->last_used > ttl_) {
-      gone.push_back(it->first);
+      gone.push_back(it->second->state.id);
       it = sessions_.erase(it);
     } else {
       ++it;
@@ -124,8 +147,8 @@ std::size_t SessionTable::size() const {
 std::size_t SessionTable::bytes() const {
   const std::lock_guard lock(mutex_);
   std::size_t n = 0;
-  for (const auto& [id, e] : sessions_)
-    n += sizeof(Entry) + id.size() + protocol::to_json(e->state.scene).dump().size();
+  for (const auto& [key, e] : sessions_)
+    n += sizeof(Entry) + e->state.id.size() + e->state.owner.size() + protocol::to_json(e->state.scene).dump().size();
   return n;
 }
 

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -34,6 +35,8 @@ struct Snapshot {
   std::uint64_t version = 1;
   Settings settings;
   std::shared_ptr<const Volume> volume;
+  // The identity (server/auth's Identity::name) that created it: only it may use the session.
+  std::string owner;
 };
 
 // A fresh 128-bit id from std::random_device, as 32 lower-case hex digits.
@@ -46,18 +49,24 @@ class SessionTable {
   using Clock = std::chrono::steady_clock;
   SessionTable(std::size_t max_sessions, std::chrono::milliseconds ttl);
 
-  // Adds a session (version 1). Throws UserError "too_many_sessions" at the limit.
-  // `id` (default: a random one) must not be in use: UserError "session_exists" otherwise.
+  // Who asks: a session's owner, or nullopt for the server itself (no check).
+  using Owner = std::optional<std::string>;
+
+  // Adds a session (version 1) owned by `owner`. Throws UserError "too_many_sessions" at the
+  // limit. `id` (default: a random one) must not be in use: UserError "session_exists" otherwise.
   Snapshot create(protocol::Scene scene, Settings settings, std::shared_ptr<const Volume> volume,
-                  std::string id = random_id());
-  // The session's current state; counts as activity. Throws UserError "not_found" (field "id").
-  Snapshot get(const std::string& id);
+                  std::string id = random_id(), std::string owner = "");
+  // The session's current state; counts as activity. Throws UserError "not_found" (field "id")
+  // when there is no such session or `who` is not its owner (the same answer: an id is no use
+  // without its owner's credential). Ids and owners are compared in constant time.
+  Snapshot get(const std::string& id, const Owner& who = std::nullopt);
   // Runs `change` on a copy of the state and commits it with version + 1. Changes of one session
   // are serialised; `change` may be slow (a volume load) without blocking other sessions or
-  // readers. If it throws, nothing is applied.
-  Snapshot update(const std::string& id, const std::function<void(Snapshot&)>& change);
-  // Ends a session. Throws UserError "not_found".
-  void erase(const std::string& id);
+  // readers. If it throws, nothing is applied. "not_found" as get().
+  Snapshot update(const std::string& id, const std::function<void(Snapshot&)>& change,
+                  const Owner& who = std::nullopt);
+  // Ends a session. Throws UserError "not_found" as get().
+  void erase(const std::string& id, const Owner& who = std::nullopt);
   // Ends the sessions idle for longer than the TTL; returns their ids.
   std::vector<std::string> expire(Clock::time_point now = Clock::now());
   std::size_t size() const;
@@ -72,12 +81,17 @@ class SessionTable {
     Snapshot state;           // guarded by the table's mutex_
     Clock::time_point last_used;
   };
-  std::shared_ptr<Entry> find(const std::string& id);
+  // The entry of `id` owned by `who` (or any owner when nullopt); "not_found" otherwise.
+  std::shared_ptr<Entry> find(const std::string& id, const Owner& who);
+  std::uint64_t slot(const std::string& id) const;
 
   std::size_t max_;
   std::chrono::milliseconds ttl_;
   mutable std::mutex mutex_;
-  std::map<std::string, std::shared_ptr<Entry>> sessions_;
+  // By a keyed hash of the id (server/auth): the map's comparisons see only hashes that an
+  // attacker cannot predict, and the id itself is compared in constant time.
+  std::map<std::uint64_t, std::shared_ptr<Entry>> sessions_;
+  std::uint64_t key_[2] = {0, 0};
 };
 
 }  // namespace ivie::session

@@ -97,8 +97,8 @@ std::string free_name(const std::string& name,
   return candidate;
 }
 
-Uploads::Uploads(fs::path data_root, std::size_t quota, Validate validate)
-    : quota_(quota), validate_(std::move(validate)) {
+Uploads::Uploads(fs::path data_root, std::size_t quota, Validate validate, std::size_t owner_quota)
+    : quota_(quota), validate_(std::move(validate)), owner_quota_(owner_quota) {
   if (!data_root.empty()) {
     std::error_code ec;
     root_ = fs::weakly_canonical(fs::absolute(data_root), ec);
@@ -122,7 +122,7 @@ fs::path Uploads::folder() const {
 
 std::size_t Uploads::used_locked() const {
   std::size_t n = root_.empty() ? 0 : finished_bytes(root_ / kFolder);
-  for (const auto& [id, bytes] : reserved_) n += bytes;
+  for (const auto& [id, r] : reserved_) n += r.bytes;
   return n;
 }
 
@@ -131,8 +131,32 @@ std::size_t Uploads::used() const {
   return used_locked();
 }
 
+std::size_t Uploads::used_by_locked(const std::string& owner) const {
+  std::size_t n = 0;
+  if (const auto it = owned_.find(owner); it != owned_.end())
+    for (const auto& [name, bytes] : it->second) {
+      std::error_code ec;
+      if (fs::is_regular_file(root_ / kFolder / name, ec)) n += bytes;
+    }
+  for (const auto& [id, r] : reserved_)
+    if (r.owner == owner) n += r.bytes;
+  return n;
+}
+
+std::size_t Uploads::used_by(const std::string& owner) const {
+  const std::lock_guard lock(mutex_);
+  return used_by_locked(owner);
+}
+
+std::size_t Uploads::room_locked(const std::string& owner) const {
+  std::size_t room = quota_ - std::min(quota_, used_locked());
+  if (owner_quota_ > 0)
+    room = std::min(room, owner_quota_ - std::min(owner_quota_, used_by_locked(owner)));
+  return room;
+}
+
 void Uploads::handle(const httplib::Request& req, httplib::Response& res,
-                     const httplib::ContentReader& reader) {
+                     const httplib::ContentReader& reader, const std::string& owner) {
   // Every refusal still reads the body (as httplib does for bodies over its limit), so the
   // connection stays usable for the client's next request.
   std::optional<UserError> error;
@@ -175,16 +199,22 @@ void Uploads::handle(const httplib::Request& req, httplib::Response& res,
 
   const fs::path dir = folder();
   std::uint64_t id = 0;
-  std::size_t base = 0;
+  std::size_t room = 0;  // bytes this upload may take
+  // The quota that binds: the server's, or this uploader's own (--upload-quota-per-token).
+  const auto space = [&] {
+    const bool own = owner_quota_ > 0 && owner_quota_ < quota_;
+    return mib(room) + " of " + mib(own ? owner_quota_ : quota_) +
+           (own ? " per token (--upload-quota-per-token)" : "");
+  };
   {
     const std::lock_guard lock(mutex_);
-    base = used_locked();
-    if (length > quota_ - std::min(quota_, base))
+    room = room_locked(owner);
+    if (length > room)
       refuse(UserError("too_large", "file",
                        "this file (" + mib(length) + ") does not fit in the upload space left (" +
-                           mib(quota_ - std::min(quota_, base)) + " of " + mib(quota_) + ")"));
+                           space() + ")"));
     id = next_id_++;
-    reserved_[id] = 0;
+    reserved_[id] = {owner, 0};
   }
   // Releases the reservation and removes the temporary file, whatever happens.
   const fs::path temp = dir / (kPartial + std::to_string(::getpid()) + "-" + std::to_string(id));
@@ -210,11 +240,10 @@ void Uploads::handle(const httplib::Request& req, httplib::Response& res,
     written += n;
     {
       const std::lock_guard lock(mutex_);
-      reserved_[id] = written;
-      if (base + written > quota_)
+      reserved_[id].bytes = written;
+      if (written > room)
         refuse(UserError("too_large", "file",
-                         "this file does not fit in the upload space left (" +
-                             mib(quota_ - std::min(quota_, base)) + " of " + mib(quota_) + ")"));
+                         "this file does not fit in the upload space left (" + space() + ")"));
     }
     out.write(data, static_cast<std::streamsize>(n));
     return true;
@@ -261,6 +290,8 @@ void Uploads::handle(const httplib::Request& req, httplib::Response& res,
       throw UserError("too_large", "file", "this file does not fit in the upload space left");
     stored = free_name(name, [&](const std::string& n) { return fs::exists(dir / n); });
     fs::rename(temp, dir / stored);
+    for (auto& [who, files] : owned_) files.erase(stored);  // a free name: any entry is stale
+    owned_[owner][stored] = written;
   }
   const std::string volume = std::string(kFolder) + "/" + stored;
   nlohmann::json entry;
@@ -269,6 +300,10 @@ void Uploads::handle(const httplib::Request& req, httplib::Response& res,
   } catch (const UserError& e) {
     std::error_code ec;
     fs::remove(dir / stored, ec);
+    {
+      const std::lock_guard lock(mutex_);
+      owned_[owner].erase(stored);
+    }
     throw UserError(e.code(), "file", without_field(e.what()));
   }
   res.status = 201;

@@ -1,5 +1,6 @@
 // Volume uploads (POST /api/v1/volumes): a raw body named by ?name= or one multipart file part,
-// streamed into <data root>/uploads/ within a per-server quota, then loaded once to validate.
+// streamed into <data root>/uploads/ within a per-server quota (and one per uploader's token),
+// then loaded once to validate.
 // Depends on: cpp-httplib, nlohmann-json, renderer/core (errors).
 #pragma once
 #include <cstddef>
@@ -39,25 +40,42 @@ std::string free_name(const std::string& name,
 class Uploads {
  public:
   // `data_root` empty or `quota` 0: every upload is refused (403) with the reason.
-  Uploads(std::filesystem::path data_root, std::size_t quota, Validate validate);
+  // `owner_quota` (0: none): bytes each uploader (an auth identity) may hold in the folder, counted
+  // over the files it uploaded while this server runs.
+  Uploads(std::filesystem::path data_root, std::size_t quota, Validate validate,
+          std::size_t owner_quota = 0);
 
   // The POST handler: 201 with the volume's listing entry; UserError for the client's mistakes
-  // (bad name 400, over the quota 413, unreadable file 400 with the loader's message).
+  // (bad name 400, over a quota 413, unreadable file 400 with the loader's message). `owner`
+  // names the uploader for the per-owner quota.
   void handle(const httplib::Request& req, httplib::Response& res,
-              const httplib::ContentReader& reader);
+              const httplib::ContentReader& reader, const std::string& owner = "");
   // Bytes the upload folder holds now plus those reserved by uploads in progress.
   std::size_t used() const;
+  // Bytes of `owner`'s uploads still in the folder plus its uploads in progress.
+  std::size_t used_by(const std::string& owner) const;
   std::size_t quota() const { return quota_; }
+  std::size_t owner_quota() const { return owner_quota_; }
 
  private:
   std::filesystem::path folder() const;  // creates it; refuses one that leads out of the root
   std::size_t used_locked() const;
+  std::size_t used_by_locked(const std::string& owner) const;
+  // The bytes `owner` may still add: the least of the folder's and its own space left.
+  std::size_t room_locked(const std::string& owner) const;
 
+  struct Reservation {
+    std::string owner;
+    std::size_t bytes = 0;  // written so far
+  };
   std::filesystem::path root_;
   std::size_t quota_;
   Validate validate_;
-  mutable std::mutex mutex_;                       // guards reserved_ and the choice of final names
-  std::map<std::uint64_t, std::size_t> reserved_;  // bytes written so far per upload in progress
+  std::size_t owner_quota_;
+  mutable std::mutex mutex_;  // guards reserved_, owned_ and the choice of final names
+  std::map<std::uint64_t, Reservation> reserved_;  // per upload in progress
+  // owner -> stored file name -> its size (files deleted since no longer count).
+  std::map<std::string, std::map<std::string, std::size_t>> owned_;
   std::uint64_t next_id_ = 0;
 };
 

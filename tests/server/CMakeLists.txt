@@ -21,3 +21,8 @@ ivie_add_test(test_server_channels SOURCES test_channels.cpp
 target_compile_definitions(test_server_channels PRIVATE IVIE_RENDER_EXE="$<TARGET_FILE:ivie-render>")
 add_dependencies(test_server_channels ivie-render)
 ivie_add_test(test_server_affinity SOURCES test_affinity.cpp LIBS ivie_server_http PkgConfig::HTTPLIB)
+# Who may use the server (issue 14): tokens, cookies, roles, owned sessions; and the real program.
+ivie_add_test(test_server_access SOURCES test_access.cpp LIBS ivie_server_http PkgConfig::HTTPLIB
+              STARTS_SERVER)
+target_compile_definitions(test_server_access PRIVATE IVIE_SERVER_EXE="$<TARGET_FILE:ivie-server>")
+add_dependencies(test_server_access ivie-server)
