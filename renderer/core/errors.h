@@ -11,11 +11,20 @@ namespace ivie {
 class UserError : public std::runtime_error {
  public:
   UserError(std::string code, std::string field, const std::string& message)
-      : std::runtime_error(message), code_(std::move(code)), field_(std::move(field)) {}
+      : std::runtime_error(without_nul(message)),
+        code_(std::move(code)),
+        field_(std::move(field)) {}
   const std::string& code() const { return code_; }
   const std::string& field() const { return field_; }
 
  private:
+  // what() is a C string: a NUL the message quotes from a client (a query name "%00", a JSON
+  // key "\u0000") would cut it there, often to nothing. Each becomes U+FFFD.
+  static std::string without_nul(std::string s) {
+    for (std::size_t at = s.find('\0'); at != std::string::npos; at = s.find('\0', at + 3))
+      s.replace(at, 1, "\xEF\xBF\xBD");
+    return s;
+  }
   std::string code_;
   std::string field_;
 };
