@@ -14,3 +14,8 @@ if(IVIE_DEBIAN_PYTHON)
   set_tests_properties(deploy_manifests PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   ivie_starts_server(deploy_manifests)
 endif()
+# deploy/nginx/ivie-tls.conf: TLS termination, HSTS and Secure cookies on loopback with a
+# certificate made at test time (skips without nginx, openssl or curl).
+ivie_add_test(test_tls SOURCES test_tls.cpp STARTS_SERVER)
+target_compile_definitions(test_tls PRIVATE IVIE_SERVER_EXE="$<TARGET_FILE:ivie-server>")
+add_dependencies(test_tls ivie-server)
