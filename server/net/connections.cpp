@@ -9,11 +9,16 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
+#include <cctype>
 #include <condition_variable>
 #include <map>
 #include <mutex>
 #include <optional>
+#include <string_view>
 #include <thread>
+#include <vector>
 
 namespace ivie::net {
 
@@ -46,12 +51,159 @@ std::optional<Peer> peer_of(int fd) {
   return Peer{host, port};
 }
 
+using Recv = ssize_t (*)(int, void*, std::size_t, int);
+Recv real_recv() {
+  static const Recv real = reinterpret_cast<Recv>(dlsym(RTLD_NEXT, "recv"));
+  return real;
+}
+
+// Where a connection's byte stream is between requests. The library reads into a buffer of its
+// own, made anew for each request, so whatever a read brings past the end of a request (the
+// next pipelined one) is lost with it; recv() therefore gives it no byte past the end of the
+// current request's head or body, and the next request stays in the socket for the next read.
+struct Framing {
+  bool passthrough = false;  // framing unknown (chunked, odd lengths, huge heads): not cut
+  bool in_head = true;
+  std::string head;  // the current request's head as delivered so far
+  std::uint64_t body_left = 0;
+};
+
 struct Connection {
   Peer peer;
   bool reading = true;  // between an answer (or the accept) and the next handler
   bool close_on_answer = false;
   Clock::time_point deadline;
+  Framing framing;
 };
+
+// The offset just past the blank line that ends a request head in `text` (the library ends a
+// head at the first line that is exactly CRLF), npos when it has not all arrived.
+std::size_t head_end(std::string_view text) {
+  const auto at = text.find("\n\r\n");
+  return at == std::string_view::npos ? at : at + 3;
+}
+
+bool is_space_or_tab(char c) { return c == ' ' || c == '\t'; }
+
+bool same_name(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+// What a complete request head says about its framing, read as cpp-httplib 0.11.4 reads it: the
+// request line (three words, a method it knows, HTTP/1.0 or 1.1), header lines ending in CRLF
+// (others it skips), a body only for the methods it reads one for, Content-Length as a number.
+struct Head {
+  std::string error;    // what is malformed (the library would skip or mis-frame it); "" if fine
+  bool framed = false;  // the body length is known: not chunked, one plain Content-Length
+  std::uint64_t body = 0;
+};
+
+// The methods the library knows (any other is its 400).
+constexpr std::array<std::string_view, 10> kMethods = {
+    "GET", "HEAD", "POST", "PUT", "DELETE", "CONNECT", "OPTIONS", "TRACE", "PATCH", "PRI"};
+
+Head parse_head(std::string_view head) {
+  Head h;
+  const auto line_end = head.find('\n');
+  std::string_view line = head.substr(0, line_end + 1);
+  if (line.size() < 2 || line.substr(line.size() - 2) != "\r\n" ||
+      line.find('\0') != std::string_view::npos) {
+    h.error = "the request line is not METHOD TARGET HTTP/1.1 followed by CRLF";
+    return h;
+  }
+  line.remove_suffix(2);
+  std::vector<std::string_view> words;  // split at spaces, as the library splits it
+  for (std::size_t pos = 0; pos <= line.size();) {
+    const std::size_t end = std::min(line.find(' ', pos), line.size());
+    std::string_view w = line.substr(pos, end - pos);
+    while (!w.empty() && is_space_or_tab(w.front())) w.remove_prefix(1);
+    while (!w.empty() && is_space_or_tab(w.back())) w.remove_suffix(1);
+    if (!w.empty()) words.push_back(w);
+    pos = end + 1;
+  }
+  if (words.size() != 3 ||
+      std::find(kMethods.begin(), kMethods.end(), words[0]) == kMethods.end()) {
+    h.error = "the request line is not METHOD TARGET HTTP/1.1 (a method in capitals)";
+    return h;
+  }
+  const std::string_view method = words[0];
+  if (words[2] != "HTTP/1.1" && words[2] != "HTTP/1.0") {
+    h.error = "the request line must end in HTTP/1.1 or HTTP/1.0";
+    return h;
+  }
+  int lengths = 0;
+  bool chunked = false;
+  std::uint64_t length = 0;
+  bool length_ok = true;
+  for (std::size_t pos = line_end + 1; pos < head.size();) {
+    const std::size_t end = std::min(head.find('\n', pos), head.size() - 1);
+    std::string_view l = head.substr(pos, end + 1 - pos);
+    pos = end + 1;
+    if (l == "\r\n") break;
+    if (l.size() < 2 || l.substr(l.size() - 2) != "\r\n") continue;  // skipped by the library
+    l.remove_suffix(2);
+    const auto colon = l.find(':');
+    if (colon == std::string_view::npos) {
+      // RFC 9112 section 5: a field line is name ":" value; the library would ignore it.
+      h.error = "a header line has no colon (name: value)";
+      return h;
+    }
+    const std::string_view name = l.substr(0, colon);
+    std::string_view value = l.substr(colon + 1);
+    while (!value.empty() && is_space_or_tab(value.front())) value.remove_prefix(1);
+    while (!value.empty() && is_space_or_tab(value.back())) value.remove_suffix(1);
+    if (same_name(name, "Transfer-Encoding")) chunked = true;
+    if (same_name(name, "Content-Length")) {
+      ++lengths;
+      length_ok =
+          !value.empty() && value.size() <= 18 &&
+          std::all_of(value.begin(), value.end(), [](char c) { return c >= '0' && c <= '9'; });
+      if (length_ok) length = std::stoull(std::string(value));
+    }
+  }
+  const bool has_body = method == "POST" || method == "PUT" || method == "PATCH" ||
+                        method == "PRI" || method == "DELETE";
+  h.framed = !chunked && lengths <= 1 && length_ok;
+  h.body = has_body && lengths == 1 ? length : 0;
+  return h;
+}
+
+// What the start of a request head shows to be wrong before the rest has come: a request line
+// that cannot become METHOD TARGET HTTP/1.x. A TLS handshake on the plain port (its first byte is
+// 0x16) has no line end the library would wait for: it is answered at once, as nginx does.
+std::string early_error(std::string_view seen) {
+  const auto nl = seen.find('\n');
+  if (nl != std::string_view::npos)  // the request line is whole: checked as a head without fields
+    return parse_head(std::string(seen.substr(0, nl + 1)) + "\r\n").error;
+  if (!seen.empty() && seen.front() == '\x16')
+    return "a TLS handshake on a plain HTTP port (use http://, or TLS in a proxy in front)";
+  std::string_view line = seen;
+  while (!line.empty() && is_space_or_tab(line.front())) line.remove_prefix(1);
+  const std::string_view word = line.substr(0, line.find(' '));
+  const bool whole = word.size() < line.size();  // a space ends it
+  const bool known = std::any_of(kMethods.begin(), kMethods.end(), [&](std::string_view m) {
+    return whole ? m == word : m.substr(0, word.size()) == word;
+  });
+  if (!known || line.find('\0') != std::string_view::npos)
+    return "the request line is not METHOD TARGET HTTP/1.1 (a method in capitals)";
+  return "";
+}
+
+// A short JSON error answer and the end of the connection, written here because the library
+// cannot be made to give it (the library's worker then closes the socket).
+void answer_and_end(int fd, const char* status, const std::string& code, const std::string& message,
+                    const std::string& field, const char* extra) {
+  const std::string body = R"({"error":{"code":")" + code + R"(","message":")" + message +
+                           R"(","field":")" + field + R"("}})";
+  const std::string answer =
+      std::string("HTTP/1.1 ") + status + "\r\nContent-Type: application/json\r\n" + extra +
+      "Connection: close\r\nContent-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
+  (void)!send(fd, answer.data(), answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+  shutdown(fd, SHUT_RDWR);
+}
 
 class Registry {
  public:
@@ -83,7 +235,7 @@ class Registry {
       refuse(fd, over_total);
       return;
     }
-    by_fd_[fd] = Connection{*peer, true, false, deadline_from(Clock::now())};
+    by_fd_[fd] = Connection{*peer, true, false, deadline_from(Clock::now()), {}};
   }
 
   void set_reading(const Peer& p, bool reading) {
@@ -122,7 +274,7 @@ class Registry {
     for (std::size_t n = 0; n < max_bytes;) {
       pollfd q{fd, POLLIN, 0};
       if (poll(&q, 1, 100) <= 0) break;
-      const ssize_t got = recv(fd, scratch, sizeof scratch, MSG_DONTWAIT);
+      const ssize_t got = real_recv()(fd, scratch, sizeof scratch, MSG_DONTWAIT);
       if (got <= 0) break;
       n += static_cast<std::size_t>(got);
     }
@@ -130,6 +282,76 @@ class Registry {
     const std::lock_guard lock(mutex_);
     if (auto it = by_fd_.find(fd); it != by_fd_.end() && it->second.peer == p)
       it->second.close_on_answer = true;
+  }
+
+  // The library's recv() on a watched connection: at most to the end of the current request's
+  // head or body (see Framing). A head is checked once it is all there, before the library sees
+  // any of it: one the library would mis-read (a header line without a colon, which it skips)
+  // is answered 400 here and the connection ends.
+  ssize_t receive(int fd, void* buf, std::size_t n, int flags) {
+    Framing f;
+    Peer peer;
+    {
+      const std::lock_guard lock(mutex_);
+      const auto it = by_fd_.find(fd);
+      if (it == by_fd_.end() || it->second.framing.passthrough)
+        return real_recv()(fd, buf, n, flags);
+      f = it->second.framing;
+      peer = it->second.peer;
+    }
+    std::size_t give = n;
+    std::optional<Head> complete;  // the head, when this read ends it
+    if (!f.in_head) {
+      // (Were this number now another socket, a closed connection's left over until the
+      // watchdog's next round, a shorter read is all it would get.)
+      give = static_cast<std::size_t>(std::min<std::uint64_t>(n, f.body_left));
+    } else {
+      // The registered connection, not another socket (say this process's own client) that
+      // has since been given its closed descriptor's number.
+      if (const auto now = peer_of(fd); !now || !(*now == peer))
+        return real_recv()(fd, buf, n, flags);
+      // What has arrived of the head (the library reads 4 KiB at a time; a head the size of the
+      // peek buffer is past the library's own limits and is left unchecked).
+      thread_local std::array<char, 65536> peek;
+      const ssize_t got = real_recv()(fd, peek.data(), peek.size(), flags | MSG_PEEK);
+      if (got <= 0) return real_recv()(fd, buf, n, flags);
+      const std::string_view seen(peek.data(), static_cast<std::size_t>(got));
+      const std::string text = f.head + std::string(seen);
+      const std::size_t end = head_end(text);
+      if (end == std::string::npos) {
+        if (const std::string why = f.head.empty() ? early_error(seen) : ""; !why.empty()) {
+          refuse_malformed(fd, seen.size(), why);
+          return 0;
+        }
+        give = std::min(n, seen.size());
+      } else {
+        const Head h = parse_head(text.substr(0, end));
+        if (!h.error.empty() && f.head.empty()) {
+          refuse_malformed(fd, end, h.error);
+          return 0;  // the library sees the end of the connection and closes it
+        }
+        give = std::min(n, end - f.head.size());
+        if (f.head.size() + give == end) complete = h;
+      }
+    }
+    const ssize_t got = real_recv()(fd, buf, give, flags);
+    if (got <= 0) return got;
+    const auto k = static_cast<std::size_t>(got);
+    if (!f.in_head) {
+      f.body_left -= k;
+      f.in_head = f.body_left == 0;
+    } else if (complete && k == give) {
+      f.head.clear();
+      f.passthrough = !complete->framed;
+      f.body_left = complete->body;
+      f.in_head = f.body_left == 0;
+    } else {
+      f.head.append(static_cast<const char*>(buf), k);
+      f.passthrough = f.head.size() > (256u << 10);  // far past what a client sends
+    }
+    const std::lock_guard lock(mutex_);
+    if (const auto it = by_fd_.find(fd); it != by_fd_.end()) it->second.framing = std::move(f);
+    return got;
   }
 
   Stats stats() {
@@ -147,16 +369,30 @@ class Registry {
 
   // A short JSON 503, then the end of the connection (the library's worker then closes it).
   static void refuse(int fd, bool total) {
-    const std::string body = std::string(R"({"error":{"code":"too_many_connections","message":")") +
-                             (total ? "the server has too many open connections"
-                                    : "too many open connections from this address") +
-                             R"(; retry later","field":"connection"}})";
-    const std::string answer =
-        "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json"
-        "\r\nRetry-After: 1\r\nConnection: close\r\nContent-Length: " +
-        std::to_string(body.size()) + "\r\n\r\n" + body;
-    (void)!send(fd, answer.data(), answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-    shutdown(fd, SHUT_RDWR);
+    answer_and_end(fd, "503 Service Unavailable", "too_many_connections",
+                   std::string(total ? "the server has too many open connections"
+                                     : "too many open connections from this address") +
+                       "; retry later",
+                   "connection", "Retry-After: 1\r\n");
+  }
+
+  // A head the library would mis-read: read (with what else has arrived, so that closing does
+  // not reset the connection before the client reads the answer), answered 400, ended.
+  void refuse_malformed(int fd, std::size_t head_bytes, const std::string& why) {
+    {
+      const std::lock_guard lock(mutex_);
+      ++stats_.malformed;
+      if (const auto it = by_fd_.find(fd); it != by_fd_.end())
+        it->second.framing.passthrough = true;
+    }
+    char scratch[16384];
+    for (std::size_t n = 0; n < std::max<std::size_t>(head_bytes, 1u << 20);) {
+      const ssize_t got = real_recv()(fd, scratch, sizeof scratch, MSG_DONTWAIT);
+      if (got <= 0) break;
+      n += static_cast<std::size_t>(got);
+    }
+    answer_and_end(fd, "400 Bad Request", "bad_request", "malformed HTTP request: " + why,
+                   "request", "");
   }
 
   // Drops the connections the library has closed since. A number may have been closed (and
@@ -228,8 +464,14 @@ bool raise_backlog(int port, int backlog) {
 
 }  // namespace ivie::net
 
-// The process's accept(): the C library's, then the registry sees the new socket. (The HTTP
-// library calls accept() through the dynamic linker, which finds this definition first.)
+// The process's accept() and recv(): the C library's, with the registry watching (accept) and
+// framing (recv) the server's connections; other sockets are passed through. (The HTTP library
+// calls both through the dynamic linker, which finds these definitions first.)
+extern "C" ssize_t recv(int fd, void* buf, size_t n, int flags) {
+  if (n == 0 || (flags & MSG_PEEK)) return ivie::net::real_recv()(fd, buf, n, flags);
+  return ivie::net::Registry::get().receive(fd, buf, n, flags);
+}
+
 extern "C" int accept(int fd, sockaddr* address, socklen_t* length) {
   using Accept = int (*)(int, sockaddr*, socklen_t*);
   static const Accept real = reinterpret_cast<Accept>(dlsym(RTLD_NEXT, "accept"));

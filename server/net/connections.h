@@ -38,6 +38,7 @@ struct Stats {
   std::size_t open = 0;         // connections open now
   std::uint64_t refused = 0;    // refused at accept (per-address or total limit)
   std::uint64_t timed_out = 0;  // cut off by the request deadline
+  std::uint64_t malformed = 0;  // request heads answered 400 here (the library would mis-read)
 };
 Stats stats();
 

@@ -26,16 +26,10 @@ namespace {
 // what it got) so CI stays green while issue 9 is worked on, and a pass prints a reminder to
 // remove it here. IVIE_BAD_INPUT_STRICT=1 turns them into failures. /tmp/h7_failures.txt lists
 // them with what they get.
-const std::set<std::string> kKnownFailures = {
-    // GET .../frame?%00=1: 400 bad_query with field U+FFFD but an empty message.
-    "frame_query_name_nul",
-    // A TLS ClientHello on the plain port: closed without an answer (nginx answers 400).
-    "protocol_garbage_request_line",
-    // A header line without a colon is ignored (200); RFC 9112 section 5 makes it a 400.
-    "protocol_header_without_colon",
-    // Two pipelined requests: the second is dropped, without "Connection: close".
-    "RawHttp_Pipelined",
-};
+// None now: the last four (a NUL query name's empty message, a TLS handshake and a header line
+// without a colon left to the library, pipelined requests dropped) are fixed (server/net frames
+// and checks request heads; UserError keeps a message past a NUL).
+const std::set<std::string> kKnownFailures = {};
 // Cases that kill the server process today (so the test process too): not run unless strict.
 const std::set<std::string> kKnownCrashes = {};
 // ---------------------------------------------------------------------------------------------
@@ -680,8 +674,10 @@ void add_protocol_cases(Corpus& c) {
            {"lower_case_method",
             "get /healthz HTTP/1.1\r\n" + host + "\r\n",
             {{400, 405, 501}, {"bad_request", "method_not_allowed", "not_implemented"}, "*"}},
-           {"garbage_request_line", "\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03\r\n\r\n",
-            bad_request},
+           // The start of a TLS ClientHello, NUL bytes and all (a literal alone would end at the
+           // first NUL).
+           {"garbage_request_line",
+            std::string("\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03\r\n\r\n", 15), bad_request},
            {"no_version", "GET /healthz HTTP\r\n" + host + "\r\n", bad_request},
            {"header_without_colon", "GET /healthz HTTP/1.1\r\n" + host + "NoColonHere\r\n\r\n",
             bad_request},
