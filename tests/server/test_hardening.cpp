@@ -8,9 +8,13 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cstdio>
+#include <future>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "harness.h"
+#include "server/store/store.h"
 
 using namespace ivie;
 using nlohmann::json;
@@ -305,4 +309,126 @@ TEST_F(Hardening, ATimePointTheVolumeLacksIsRefusedNotReplaced) {
             "volume.time");
   EXPECT_EQ(c.Post("/api/v1/sessions", R"({"volume":{"time":0}})", "application/json")->status,
             201);
+}
+
+// "What was seen" 11: NaN and +-Inf voxels made the histogram's lo/hi NaN, which JSON writes as
+// null. They are the range of the finite samples, and the others are counted apart. A 4^3 float
+// NRRD (the real loaders) of v[i] = i/2 - 3 with two NaNs, one +Inf and one -Inf: the finite
+// range is v[1] = -2.5 .. v[62] = 28, and the bins hold the 60 finite samples.
+TEST_F(Hardening, HistogramsOfNonFiniteVoxelsAreFiniteAndCountThem) {
+  std::vector<float> v(64);
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = static_cast<float>(i) * 0.5f - 3.0f;
+  v[0] = v[5] = std::numeric_limits<float>::quiet_NaN();
+  v[10] = std::numeric_limits<float>::infinity();
+  v[63] = -std::numeric_limits<float>::infinity();
+  {
+    std::ofstream f(data.root / "nonfinite.nrrd", std::ios::binary);
+    f << "NRRD0004\ntype: float\ndimension: 3\nsizes: 4 4 4\nencoding: raw\nendian: little\n\n";
+    f.write(reinterpret_cast<const char*>(v.data()),
+            static_cast<std::streamsize>(v.size() * sizeof(float)));
+  }
+  http::Services services = test::fake_services(stats);
+  services.volumes = store::default_source();
+  test::Running s(options(), std::move(services));
+  auto c = s.client();
+  auto r = c.Post("/api/v1/sessions", R"({"volume":{"path":"nonfinite.nrrd"}})", "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string id = json::parse(r->body)["id"];
+  r = c.Get("/api/v1/sessions/" + id + "/histogram?bins=16");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json h = json::parse(r->body);
+  ASSERT_TRUE(h["lo"].is_number()) << h["lo"];
+  ASSERT_TRUE(h["hi"].is_number()) << h["hi"];
+  // The samples are exact in float: the range is exact too.
+  EXPECT_EQ(h["lo"].get<double>(), -2.5);
+  EXPECT_EQ(h["hi"].get<double>(), 28.0);
+  EXPECT_EQ(h["nonfinite"]["nan"], 2);
+  EXPECT_EQ(h["nonfinite"]["pos_inf"], 1);
+  EXPECT_EQ(h["nonfinite"]["neg_inf"], 1);
+  std::uint64_t counted = 0;
+  for (const auto& n : h["counts"]) counted += n.get<std::uint64_t>();
+  EXPECT_EQ(counted, 60u);
+}
+
+// "What was seen" 5: a large load (a 1 MB gzip NRRD that inflates to 1 GiB: 18-20 s) held the
+// store's one load mutex throughout, so every other load waited behind it. The stand-in load
+// of big.vol waits at a gate the test opens, so the load is in progress for exactly as long as
+// the test looks (a real inflate's duration depends on the machine's load and could end before
+// the probes, passing without testing anything). Meanwhile a loaded session's frame and a load
+// of another file answer at once.
+TEST_F(Hardening, ALoadInProgressBlocksNeitherOtherLoadsNorFrames) {
+  std::ofstream(data.root / "big.vol") << "FAKE 16 16 16";
+  std::ofstream(data.root / "b.vol") << "FAKE 8 8 8";
+  std::promise<void> gate;
+  std::shared_future<void> open = gate.get_future().share();
+  auto big_started = std::make_shared<std::atomic<bool>>(false);
+  http::Services services = test::fake_services(stats);
+  services.volumes.load = [load = services.volumes.load, open, big_started](
+                              const fs::path& p, std::size_t budget, int time) {
+    if (p.filename() == "big.vol") {
+      *big_started = true;
+      open.wait();
+    }
+    return load(p, budget, time);
+  };
+  test::Running s(options(), std::move(services));
+  auto c = s.client();
+  // Probes give up after 5 s: the old store held them until the gate opened (never, here).
+  c.set_read_timeout(5, 0);
+  const std::string image = R"("image":{"width":64,"height":64})";
+  auto r = c.Post("/api/v1/sessions", R"({"volume":{"path":"a.vol"},)" + image + "}",
+                  "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string id = json::parse(r->body)["id"];
+  ASSERT_EQ(c.Get("/api/v1/sessions/" + id + "/frame")->status, 200);
+
+  std::atomic<int> big_status{0};
+  std::thread big([&] {
+    auto b = s.client().Post("/api/v1/sessions", R"({"volume":{"path":"big.vol"}})",
+                             "application/json");
+    big_status = b ? b->status : -1;
+  });
+  // Opens the gate and joins, at the latest when a failed assertion leaves (before the server
+  // stops).
+  struct Release {
+    std::promise<void>& gate;
+    std::thread& t;
+    void now() {
+      if (!t.joinable()) return;
+      gate.set_value();
+      t.join();
+    }
+    ~Release() { now(); }
+  } release{gate, big};
+  const auto until = Clock::now() + std::chrono::seconds(10);
+  while (!*big_started && Clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(*big_started) << "the big load never started";
+
+  const auto ms_since = [](Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  };
+  // A new view (not in the frame cache): rendered while big.vol loads.
+  auto t = Clock::now();
+  r = c.Post("/api/v1/sessions/" + id + "/frame", R"({"camera":{"azimuth_deg":40}})",
+             "application/json");
+  const double frame_ms = ms_since(t);
+  ASSERT_TRUE(r) << "no frame while another load was in progress";
+  EXPECT_EQ(r->status, 200) << r->body;
+  t = Clock::now();
+  r = c.Post("/api/v1/sessions", R"({"volume":{"path":"b.vol"}})", "application/json");
+  const double load_ms = ms_since(t);
+  ASSERT_TRUE(r) << "a load of another file waited for the one in progress";
+  EXPECT_EQ(r->status, 201) << r->body;
+  EXPECT_EQ(big_status, 0) << "big.vol's load finished before the gate opened";
+  // A stand-in frame of 64^2 costs ~1 ms and an 8^3 stand-in load microseconds: 2 s is ample
+  // slack for a loaded 2-core machine and far below the gate's wait (until the test ends).
+  EXPECT_LT(frame_ms, 2000);
+  EXPECT_LT(load_ms, 2000);
+  std::printf("while a load waits: frame %.0f ms, another load %.0f ms\n", frame_ms, load_ms);
+  release.now();
+  EXPECT_EQ(big_status, 201) << "the big load, once let through";
 }

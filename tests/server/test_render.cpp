@@ -9,6 +9,7 @@
 #include "../volume/files.h"
 #include "harness.h"
 #include "protocol/scene.h"
+#include "raw_http.h"
 #include "real_services.h"
 #include "renderer/filters/evaluator.h"
 #include "renderer/imageio/imageio.h"
@@ -375,6 +376,67 @@ TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
   EXPECT_EQ(json::parse(r->body)["error"]["code"], "frame_timeout");
   EXPECT_LT(ms, 3000);  // the limit plus one row of work and the answer, on a loaded machine
   EXPECT_EQ(c.Get("/healthz")->status, 200);
+}
+
+// "What was seen" 8 (issue 9): a client that left a 1024^2 reference render kept the only render
+// thread busy to the end, and another session's small frame then took 24.7 s. The reference
+// polls whether its client is still connected once per row: once the client has gone the frame
+// stops within about a row, and the other session's frame answers promptly.
+TEST(ServerRender, AFrameWhoseClientLeftFreesTheRenderThread) {
+  http::Options o;
+  o.max_frame_ms = std::chrono::milliseconds(300000);  // the time limit is not what stops it
+  test::Running s(o, test::real_services());
+  auto c = s.client();
+  // The faint, lit scene of the test above at 1024^2: 16 times its 5.5 s on an idle machine, so
+  // ~90 s of rendering (admitted: its estimate, ~22 s, is far under 4 limits).
+  const json faint = {{0, 0, 0, 0, 0.001}, {4000, 1, 1, 1, 0.01}};
+  const json big = {
+      {"volume", {{"path", "demo"}}},
+      {"camera", {{"azimuth_deg", 35}, {"elevation_deg", 25}, {"zoom", 1.3}}},
+      {"channels", {{{"channel", 0}, {"colormap", faint}}, {{"channel", 1}, {"colormap", faint}}}},
+      {"render",
+       {{"method", "reference"},
+        {"shading", {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}}}}},
+      {"image", {{"width", 1024}, {"height", 1024}}}};
+  // The other session: a 64^2 reference frame (tens of ms), rendered once so that the demo is
+  // loaded and the first frame's costs are paid before the measurement.
+  const json small = {{"volume", {{"path", "demo"}}},
+                      {"render", {{"method", "reference"}}},
+                      {"image", {{"width", 64}, {"height", 64}}}};
+  auto r = c.Post("/api/v1/sessions", small.dump(), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string frame = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>() +
+                            "/frame";
+  ASSERT_EQ(c.Get(frame)->status, 200);
+
+  const auto busy = [&] {
+    const auto m = c.Get("/metrics");
+    return m && m->body.find("\nivie_render_busy 1\n") != std::string::npos;
+  };
+  {
+    test::Socket gone = test::start_connect(s.port());
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    ASSERT_TRUE(test::wait_writable(gone, deadline));
+    ASSERT_TRUE(test::send_all(gone, test::http_request("POST", "/api/v1/render", big.dump()),
+                               deadline));
+    while (!busy() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_TRUE(busy()) << "the big frame never started rendering";
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // well into its rows
+    ASSERT_TRUE(busy()) << "the big frame ended by itself: nothing to abandon";
+  }  // the client leaves
+  const auto t0 = std::chrono::steady_clock::now();
+  r = c.Post(frame, R"({"camera":{"azimuth_deg":50}})", "application/json");  // not cached
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  std::printf("the other session's frame after the client left: %.0f ms\n", ms);
+  // A row of the big frame costs ~0.1 s (90 s / 1024 rows) and the small frame tens of ms: 5 s
+  // is ample for a loaded 2-core machine and far below the ~90 s the abandoned frame would
+  // hold the render thread.
+  EXPECT_LT(ms, 5000);
 }
 
 // Shear-warp polls the limit too, once per band of intermediate rows: a shaded frame (its

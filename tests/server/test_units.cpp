@@ -212,6 +212,24 @@ TEST(Prometheus, TextFormat) {
   EXPECT_NE(t.find("t_seconds_sum{m=\"a\"} 5.55\n"), std::string::npos) << t;
 }
 
+// Issue 9: the hand-written registry wrote a label value's newline as is, which ends the sample
+// line and breaks every scraper's parse of the rest. The text format (0.0.4) escapes a label
+// value's backslash, double quote and newline as \\, \" and \n.
+TEST(Prometheus, LabelValuesWithNewlinesAreEscaped) {
+  prometheus::Registry r;
+  r.counter("x_total", "Things");
+  r.add("x_total", {{"path", "line1\nline2\\end"}}, 3);
+  const std::string t = r.text();
+  EXPECT_NE(t.find("x_total{path=\"line1\\nline2\\\\end\"} 3\n"), std::string::npos) << t;
+  EXPECT_EQ(t.find("line1\nline2"), std::string::npos) << "a raw newline inside a label:\n" << t;
+  // Every line is a comment or a whole sample: name{labels} value.
+  std::size_t pos = 0;
+  for (std::size_t end; (end = t.find('\n', pos)) != std::string::npos; pos = end + 1) {
+    const std::string line = t.substr(pos, end - pos);
+    EXPECT_TRUE(line.rfind("# ", 0) == 0 || line.rfind("x_total", 0) == 0) << line;
+  }
+}
+
 TEST(Flags, ParseAndReject) {
   const auto o = http::parse_options({"--port", "0", "--memory-budget=512M", "--session-ttl", "2.5",
                                       "--token", "t", "--render-threads", "2", "--quiet"});

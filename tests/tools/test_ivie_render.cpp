@@ -203,3 +203,57 @@ TEST_F(IvieRender, EveryMethodMatchesTheReference) {
     EXPECT_GT(ivie::metrics::psnr(truth, ivie::imageio::read_image(out)), 30.0) << method;
   }
 }
+
+// "What was seen" 10 (issue 9): with --data-root, ivie-render read what the server refuses. In
+// a root R, a detached NRRD header whose data file is /etc/passwd, one whose data file is a
+// symlink in R to a file outside, and a volume that is itself a symlink to a file outside are
+// each refused with exit code 2 and a message saying why. Not vacuous: the same header reading a
+// file inside R renders, and the /etc/passwd header renders without --data-root (so each
+// refusal is the confinement, not an unreadable file).
+TEST_F(IvieRender, DataRootConfinesDetachedDataFilesAndSymlinks) {
+  const fs::path root = dir_ / "root", outside = dir_ / "outside";
+  fs::create_directories(root);
+  fs::create_directories(outside);
+  // 4^3 uint8 samples; "byte skip: -1" reads the last 64 bytes of the data file, whatever its size.
+  const auto header = [](const std::string& data_file) {
+    return "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\nbyte skip: -1\n"
+           "data file: " +
+           data_file + "\n";
+  };
+  const std::string samples(64, '\x80');
+  std::ofstream(root / "inside.raw", std::ios::binary) << samples;
+  std::ofstream(outside / "secret.raw", std::ios::binary) << samples;
+  std::ofstream(root / "inside.nhdr") << header("inside.raw");
+  std::ofstream(root / "passwd.nhdr") << header("/etc/passwd");
+  fs::create_symlink(outside / "secret.raw", root / "link.raw");
+  std::ofstream(root / "via_link.nhdr") << header("link.raw");
+  std::ofstream(outside / "whole.nhdr") << header("secret.raw");
+  fs::create_symlink(outside / "whole.nhdr", root / "linked.nhdr");
+  ASSERT_GE(fs::file_size("/etc/passwd"), 64u) << "the test needs a readable /etc/passwd";
+
+  const auto scene_of = [&](const std::string& volume, const std::string& file) {
+    json j = small_scene();
+    j["volume"] = {{"path", volume}};
+    j["transfer"]["colormap"] = json::parse("[[0, 0, 0, 0, 0], [255, 1, 1, 1, 1]]");
+    return write_scene(j, file);
+  };
+  const std::string in_root = " --data-root " + root.string();
+  Outcome r = run("--scene " + scene_of("inside.nhdr", "s0.json") + " --out " + path("in.png") +
+                  in_root);
+  ASSERT_EQ(r.code, 0) << "a volume inside the root must render: " << r.err;
+  r = run("--scene " + scene_of((root / "passwd.nhdr").string(), "s1.json") + " --out " +
+          path("free.png"));
+  ASSERT_EQ(r.code, 0) << "without --data-root the header is readable: " << r.err;
+
+  for (const auto& [name, why] : std::vector<std::pair<std::string, std::string>>{
+           {"passwd.nhdr", "outside the data root"},
+           {"via_link.nhdr", "outside the data root"},
+           {"linked.nhdr", "outside the data root"}}) {
+    SCOPED_TRACE(name);
+    const Outcome o = run("--scene " + scene_of(name, "s_" + name + ".json") + " --out " +
+                          path("x_" + name + ".png") + in_root);
+    expect_user_error(o, why);
+    EXPECT_NE(o.err.find(name), std::string::npos) << "names the volume: " << o.err;
+    EXPECT_FALSE(fs::exists(path("x_" + name + ".png"))) << "nothing written";
+  }
+}
