@@ -577,20 +577,33 @@ std::int64_t general_band(const General& g, int y0, int y1) {
     out[0] += wgt * static_cast<float>(m.r), out[1] += wgt * static_cast<float>(m.g);
     out[2] += wgt * static_cast<float>(m.b), out[3] += wgt;
   };
+  // Where samples are taken, in permuted voxel coordinates: the volume's box, narrowed to the
+  // clip box, so that what it clips away costs nothing (Clip::keeps still decides at its faces;
+  // a sample it skips here it would have clipped: the box is convex, so a ray's samples inside
+  // it are consecutive and their segments and crossings are those of the full visit).
+  std::array<double, 3> lo = v.lo, hi = v.hi;
+  if (p.clip.box)
+    for (std::size_t a = 0; a < 3; ++a) {
+      const auto axis = static_cast<glm::length_t>(v.perm[a]);
+      lo[a] = std::max(lo[a], p.clip.box->lo[axis] / v.s[a] - kPixelSlack);
+      hi[a] = std::min(hi[a], p.clip.box->hi[axis] / v.s[a] + kPixelSlack);
+    }
   for (std::size_t mi = 0; mi < v.planes.size(); ++mi) {
     const Plane& pl = v.planes[mi];
+    if (pl.w < lo[2] || pl.w > hi[2]) continue;
     for (int y = y0; y < y1; ++y) {
       const double js = pl.av + y * pl.bv;
-      if (js < v.lo[1] - kPixelSlack || js > v.hi[1] + kPixelSlack) continue;
+      if (js < lo[1] - kPixelSlack || js > hi[1] + kPixelSlack) continue;
       const int xa =
-          static_cast<int>(std::max(0.0, std::ceil((v.lo[0] - pl.au) / pl.bu - kPixelSlack)));
+          static_cast<int>(std::max(0.0, std::ceil((lo[0] - pl.au) / pl.bu - kPixelSlack)));
       const int xb = static_cast<int>(
-          std::min<double>(w, std::floor((v.hi[0] - pl.au) / pl.bu + kPixelSlack) + 1));
+          std::min<double>(w, std::floor((hi[0] - pl.au) / pl.bu + kPixelSlack) + 1));
       for (int x = xa; x < xb; ++x) {
         const std::size_t px =
             static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
         float* out = (*g.images)[0].data() + 4 * px;
         if (!project && out[3] >= g.threshold) continue;
+        ++samples;  // visited: tested against the clip, then classified unless clipped
         const glm::dvec3 q(pl.au + x * pl.bu, js, pl.w);
         if (v.cut_active && glm::dot(q, v.cut) + v.cut0 < 0) continue;
         const glm::dvec3 world = to_world(q);
@@ -602,7 +615,6 @@ std::int64_t general_band(const General& g, int y0, int y1) {
         if (surfaces) {
           // The first crossing of each surface between this pixel's previous sample and this
           // one, bisected on the trilinear field along the segment, shaded, in ray order.
-          ++samples;
           const double fb = value(0, q), fa = prev_f[bp];
           const glm::dvec3 qa = prev_q[bp];
           prev_f[bp] = fb, prev_q[bp] = q;
@@ -632,7 +644,6 @@ std::int64_t general_band(const General& g, int y0, int y1) {
           }
           continue;
         }
-        ++samples;
         if (segments) {
           // The segment from this pixel's sample on the plane before; where there is none (the
           // ray entered the box or the clip since), half a constant segment (trapezoid rule).

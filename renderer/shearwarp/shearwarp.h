@@ -35,7 +35,7 @@ struct ShearWarpStats {
   int axis = 2;    // principal axis
   int planes = 0;  // planes composited
   int intermediate_width = 0, intermediate_height = 0;
-  std::int64_t samples = 0;  // samples classified and composited
+  std::int64_t samples = 0;  // samples visited (classified and composited, or clipped)
   double prepare_ms = 0;     // permutation, min-max and runs rebuilt (0 when cached)
   double composite_ms = 0, warp_ms = 0;
 };

@@ -103,6 +103,28 @@ TEST(ShearWarpMicroscopy, ClippingMatchesTheReference) {
   EXPECT_LT(metrics::psnr(sw.render(t.input, open).image, clipped), db - 6);
 }
 
+TEST(ShearWarpMicroscopy, AClipBoxCostsOnlyWhatItKeeps) {
+  // The same region as a box and as its six planes: the same image, sample for sample (the
+  // planes' tests x - lo >= 0 decide exactly as the box's x >= lo), but the box is not visited
+  // outside itself. It keeps half of each axis, an eighth of the volume: the samples fall to
+  // about an eighth of the planes' full visit (0.2 leaves room for the rays' slant).
+  TwoChannels t = two_channels();
+  const Box box{{5, 4, 3}, {25, 22, 17}};
+  RenderParams planes = t.params;
+  planes.clip.planes = {{1, 0, 0, -box.lo.x}, {-1, 0, 0, box.hi.x}, {0, 1, 0, -box.lo.y},
+                        {0, -1, 0, box.hi.y}, {0, 0, 1, -box.lo.z}, {0, 0, -1, box.hi.z}};
+  RenderParams boxed = t.params;
+  boxed.clip.box = box;
+  ShearWarpRenderer sw;
+  const Image by_planes = sw.render(t.input, planes).image;
+  const auto full = sw.last_stats().samples;
+  const Image by_box = sw.render(t.input, boxed).image;
+  const auto visited = sw.last_stats().samples;
+  EXPECT_EQ(metrics::max_abs_error(by_box, by_planes), 0);
+  EXPECT_LT(static_cast<double>(visited), 0.2 * static_cast<double>(full)) << visited << " of " << full;
+  EXPECT_GT(visited, 0);
+}
+
 TEST(ShearWarpMicroscopy, OneChannelThroughChannelsIsThePlainRender) {
   TwoChannels t = two_channels();
   t.input.channels = {t.b};
