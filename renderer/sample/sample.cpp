@@ -272,12 +272,11 @@ void require_supported(std::string_view method, const RenderParams& p) {
   };
   if (method == "slices3d" || method == "slices2d") {
     // Planes at fixed depths find no crossings; projections keep two channels per target, and
-    // slices2d keeps three stacks per channel (at most 2 channels).
+    // slices2d's stack cache holds the fields of 4 channels (Slices2dOptions::cache_fields).
     if (p.mode == Mode::isosurface) fail("render.mode", "mode isosurface");
-    if ((is_projection(p.mode) || method == "slices2d") && p.channels.size() > 2)
-      fail("channels", "more than 2 channels" +
-                           (method == "slices3d" ? " in mode " + std::string(to_string(p.mode))
-                                                 : std::string()));
+    if (is_projection(p.mode) && p.channels.size() > 2)
+      fail("channels", "more than 2 channels in mode " + std::string(to_string(p.mode)));
+    if (method == "slices2d" && p.channels.size() > 4) fail("channels", "more than 4 channels");
     return;
   }
   if (p.channels.size() > 1) fail("channels", "several channels");

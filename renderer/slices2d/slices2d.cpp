@@ -311,7 +311,10 @@ struct Slices2dRenderer::State {
     segments,      // pre-integrated composite: transparent tiles, widened by what a segment
                    // between neighbouring slices reaches
   };
-  int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, Skip skip);
+  // The frame's rectangles, front to back, without the tiles `skip` leaves out and, with a clip
+  // box `keep`, without the tiles and slices outside it (all their fragments would be discarded).
+  int build_instances(const Stack& stack, const SlicePlan& plan, const Field& f, Skip skip,
+                      const std::optional<Box>& keep = std::nullopt);
   // The slice pass's geometry uniforms (matrices, axes, texture coordinates, slab length).
   void set_geometry(GLuint prog, const RenderParams& p, const SlicePlan& plan, const Field& f);
   // Pre-integration's uniforms (the front slice along each ray, the box) on `prog`.
@@ -417,8 +420,15 @@ bool Slices2dRenderer::State::opaque(double lo, double hi, const Field& f) const
 }
 
 int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan& plan,
-                                             const Field& f, Skip skip) {
+                                             const Field& f, Skip skip,
+                                             const std::optional<Box>& keep) {
   const auto [u, v] = plane_axes(plan.axis);
+  // Whether [lo, hi] along axis b meets the clip box (with the shader's in_box() slack).
+  auto kept = [&](int b, double lo, double hi) {
+    if (!keep) return true;
+    const double eps = 1e-4 * (plan.box.hi[b] - plan.box.lo[b]) + 1e-6;
+    return hi >= keep->lo[b] - eps && lo <= keep->hi[b] + eps;
+  };
   const std::vector<float> eu = tile_edges(plan, f, u, stack.tiles_u);
   const std::vector<float> ev = tile_edges(plan, f, v, stack.tiles_v);
   const double inv = 1.0 / f.spacing[plan.axis];
@@ -447,6 +457,7 @@ int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan
     return std::clamp(plan.position(std::clamp(i, 0, plan.count - 1)) * inv, 0.0, last);
   };
   auto add_slice = [&](int i) {
+    if (!kept(plan.axis, plan.position(i), plan.position(i))) return;
     const std::size_t before = instances.size();
     const double layer = layer_of(i);
     const double reach_lo = segments ? std::min(layer_of(i - 1), layer_of(i + 1)) : layer;
@@ -469,7 +480,9 @@ int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan
           const auto r = reach(stack, k0, k1, tv, tu, d);
           any = opaque(skip == Skip::below_opaque ? f.range[0] : r[0], r[1], f);
         }
-        visible[static_cast<std::size_t>(tu)] = any;
+        visible[static_cast<std::size_t>(tu)] =
+            any && kept(u, eu[static_cast<std::size_t>(tu)], eu[static_cast<std::size_t>(tu) + 1]) &&
+            kept(v, ev[static_cast<std::size_t>(tv)], ev[static_cast<std::size_t>(tv) + 1]);
         all = all && visible[static_cast<std::size_t>(tu)];
       }
       for (int tu = 0; tu < stack.tiles_u;) {
@@ -739,7 +752,7 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
                       return ch.field->type == SampleType::float32;
                     });
   const int drawn = build_instances(*model_ranges.front(), plan, *in.field,
-                                    skip ? Skip::channels : Skip::nothing);
+                                    skip ? Skip::channels : Skip::nothing, p.clip.box);
   gl.BindVertexArray(vao.id());
   gl.BindBuffer(GL_ARRAY_BUFFER, instance_buffer.id());
   gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(instances.size() * sizeof(Instance)),
@@ -805,11 +818,16 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
     throw UserError("unsupported", "render.mode",
                     "render.mode: slices2d does not render isosurface (slices sample the field "
                     "on fixed layers, not at its crossings); use render.method raycast");
-  // Two channels: their stacks (3 per field) stay resident with the default cache of 4 fields,
-  // and the projection pairs fit one RGBA target.
-  if (p.channels.size() > 2)
+  // The projection pairs of two channels fit one RGBA target; every field a frame draws (each
+  // channel's, a boundary gradient) must stay resident in the stack cache while it draws.
+  const std::size_t most = sample::is_projection(p.mode)
+                               ? 2
+                               : static_cast<std::size_t>(s_->options.cache_fields) -
+                                     (p.mode == Mode::boundary ? 1 : 0);
+  if (p.channels.size() > most)
     throw UserError("unsupported", "channels",
-                    "channels: slices2d mixes at most 2 channels, not " +
+                    "channels: slices2d mixes at most " + std::to_string(most) +
+                        " channels in mode " + to_string(p.mode) + ", not " +
                         std::to_string(p.channels.size()) + "; use render.method raycast");
   State& s = *s_;
   const gl::Api& gl = s.gl;

@@ -663,6 +663,55 @@ TEST_F(Slices2d, LargestImage) {
 // The microscopy sample model (shared GLSL, renderer/sample/glsl.h) against the reference. The
 // slices lie on voxel layers (one per layer, trapezoid ends) against the reference's 0.25-unit
 // steps, so the bounds are the plain path's (tests above: ~40-50 dB on smooth data).
+TEST_F(Slices2d, AClipBoxDrawsOnlyWhatItKeeps) {
+  // The same region as a box and as its six planes: every fragment outside it is discarded
+  // either way, so the images agree but for the fragments on the box's faces, where the rounding
+  // of a position interpolated over another rectangle decides between kept and discarded
+  // (measured 41.0 dB, the differences on the visible x face only); the box's slices and tiles
+  // outside it are not drawn. It keeps 8 of the 28 layers along z: under half the slices.
+  test::TwoChannels t = test::two_channels(128);
+  const Box box{{5, 4, 6}, {25, 22, 14}};
+  RenderParams planes = t.params;
+  planes.clip.planes = {{1, 0, 0, -box.lo.x}, {-1, 0, 0, box.hi.x}, {0, 1, 0, -box.lo.y},
+                        {0, -1, 0, box.hi.y}, {0, 0, 1, -box.lo.z}, {0, 0, -1, box.hi.z}};
+  RenderParams boxed = t.params;
+  boxed.clip.box = box;
+  const Image by_planes = renderer_->render(t.input, planes).image;
+  const int all = renderer_->stats().drawn;
+  const Image by_box = renderer_->render(t.input, boxed).image;
+  const int kept = renderer_->stats().drawn;
+  test::maybe_write("clip_box", "slices2d", by_box, by_planes);
+  std::printf("box against planes: %.1f dB, %d of %d slices\n", metrics::psnr(by_box, by_planes),
+              kept, all);
+  EXPECT_GT(metrics::psnr(by_box, by_planes), 38.0);
+  EXPECT_LT(kept, 0.65 * all) << kept << " of " << all << " slices";
+  EXPECT_GT(kept, 0);
+}
+
+TEST_F(Slices2d, FourChannelsMixAsTheReferenceDoes) {
+  // Green, magenta, cyan and yellow spots that overlap in part: the sample model mixes them per
+  // sample as the reference does (two channels measure 55-60 dB; 40 is the methods' still bar).
+  test::TwoChannels t = test::two_channels();
+  const Dims dims{40, 36, 28};
+  const auto c = test::spots(dims, {1, 1, 1}, SampleType::uint8, {{0.5, 0.3, 0.6, 0.12}});
+  const auto d = test::spots(dims, {1, 1, 1}, SampleType::uint8, {{0.4, 0.6, 0.4, 0.14}});
+  const double top = t.a->range[1];
+  ChannelParams cyan, yellow;
+  cyan.colormap.points = {{0.15 * top, 0, 1, 1, 0}, {top, 0.2, 1, 1, 0.35}};
+  yellow.colormap.points = {{0.15 * top, 1, 1, 0, 0}, {top, 1, 1, 0.2, 0.35}};
+  t.input.channels = {t.a, t.b, c, d};
+  t.params.channels = {t.params.channels[0], t.params.channels[1], cyan, yellow};
+  EXPECT_GT(test::psnr_vs_reference(*renderer_, "channels4", t.input, t.params), 40.0);
+  // Projections pack two channels per target: four are refused, naming the field.
+  t.params.mode = Mode::mip;
+  try {
+    renderer_->render(t.input, t.params);
+    ADD_FAILURE() << "four channels in mip rendered";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.field(), "channels");
+  }
+}
+
 TEST_F(Slices2d, MicroscopyFeaturesAgainstTheReference) {
   test::TwoChannels t = test::two_channels();
   auto vs_reference = [&](const std::string& name, const RenderInput& in, const RenderParams& p) {
