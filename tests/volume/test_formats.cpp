@@ -6,6 +6,7 @@
 #include <bit>
 #include <cmath>
 
+#include "renderer/core/errors.h"
 #include "renderer/volume/load.h"
 #include "tests/volume/files.h"
 
@@ -491,6 +492,36 @@ TEST_P(OmeTiff, PlanesFollowDimensionOrder) {
       const std::uint32_t page = z_fastest ? ch * 3 + z : z * 2 + ch;
       EXPECT_EQ(v.channel(static_cast<int>(ch)).at(5, 4, z), s.value(page, 5, 4)) << c.order;
     }
+}
+
+// An OME-TIFF time series (SizeT 2, each time point 2 channels of 3 slices, XYCZT): every time
+// point loads, each from its own planes, and the probe counts them.
+TEST_F(Formats, OmeTimeSeriesLoadsTheTimePointAskedFor) {
+  test::TiffSpec s;
+  s.pages = 12;
+  s.description =
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+      "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\">"
+      "<Image ID=\"Image:0\" Name=\"t\"><Pixels ID=\"Pixels:0\" DimensionOrder=\"XYCZT\" "
+      "Type=\"uint16\" SizeX=\"8\" SizeY=\"6\" SizeZ=\"3\" SizeC=\"2\" SizeT=\"2\">"
+      "<Channel ID=\"Channel:0:0\" SamplesPerPixel=\"1\"/><TiffData/></Pixels></Image></OME>";
+  test::write_tiff(path("t.ome.tif"), s);
+  EXPECT_EQ(probe_volume(path("t.ome.tif")).times, 2);
+  for (int t = 0; t < 2; ++t) {
+    LoadOptions o;
+    o.time = t;
+    const Volume v = load_volume(path("t.ome.tif"), o);
+    ASSERT_EQ(v.channel_count(), 2);
+    EXPECT_EQ(v.dims(), (Dims{8, 6, 3}));
+    for (std::uint32_t ch = 0; ch < 2; ++ch)
+      for (std::uint32_t z = 0; z < 3; ++z) {
+        const std::uint32_t page = static_cast<std::uint32_t>(t) * 6 + z * 2 + ch;
+        EXPECT_EQ(v.channel(static_cast<int>(ch)).at(5, 4, z), s.value(page, 5, 4)) << t;
+      }
+  }
+  LoadOptions past;
+  past.time = 2;
+  EXPECT_THROW(load_volume(path("t.ome.tif"), past), UserError);
 }
 
 INSTANTIATE_TEST_SUITE_P(
