@@ -22,6 +22,7 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/overlay/overlay.h"
 #include "renderer/sample/sample.h"
+#include "renderer/slice/slice.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 #include "server/store/store.h"
@@ -42,7 +43,10 @@ constexpr const char* kUsage =
     "                   [--frames N [--orbit-deg 360] [--fps 25] [--over-time]]  (an orbit\n"
     "                   movie: --out frames_%04d.png, or .mp4/.webm through ffmpeg; progress on\n"
     "                   stderr; --over-time: the frames step through every time point of the\n"
-    "                   volume, an equal share each, --orbit-deg 0 for the view alone)";
+    "                   volume, an equal share each, --orbit-deg 0 for the view alone)\n"
+    "                   [--slice x|y|z:INDEX]  (the slice view instead: voxel plane INDEX\n"
+    "                   across that axis of the chain output, the channels' colour maps mixed\n"
+    "                   over black, as GET .../slice answers it)";
 
 struct Options {
   std::string scene, out, gl = "auto";
@@ -53,6 +57,7 @@ struct Options {
   int frames = 0;  // 0: one image
   double orbit_deg = 360, fps = 25;
   bool over_time = false;  // the movie's frames step through the volume's time points
+  std::optional<std::pair<int, std::int64_t>> slice;  // --slice: axis (0..2) and plane index
 };
 
 UserError usage_error(const std::string& flag, const std::string& message) {
@@ -99,6 +104,15 @@ Options parse_args(int argc, char** argv) {
       o.orbit_deg = cli::parse_number(flag, value, kUsage);
       if (std::abs(o.orbit_deg) > 36000)
         throw usage_error(flag, "--orbit-deg must be in [-36000, 36000]");
+    } else if (flag == "--slice") {
+      const std::string axes = "xyz";
+      const auto colon = value.find(':');
+      if (value.size() < 3 || colon != 1 || axes.find(value[0]) == std::string::npos)
+        throw usage_error(flag, "--slice must be x:INDEX, y:INDEX or z:INDEX");
+      const double index = cli::parse_number(flag, value.substr(2), kUsage);
+      if (index < 0 || index != std::floor(index) || index > 1e9)
+        throw usage_error(flag, "--slice's INDEX must be a whole number of at least 0");
+      o.slice = {{static_cast<int>(axes.find(value[0])), static_cast<std::int64_t>(index)}};
     } else if (flag == "--fps") {
       o.fps = cli::parse_number(flag, value, kUsage);
       if (!(o.fps > 0 && o.fps <= 240)) throw usage_error(flag, "--fps must be in (0, 240]");
@@ -111,6 +125,8 @@ Options parse_args(int argc, char** argv) {
   if (o.over_time && o.frames == 0) throw usage_error("--over-time", "--over-time needs --frames");
   if (o.over_time && o.point_based)
     throw usage_error("--over-time", "--over-time renders with --chain-integration volume");
+  if (o.slice && (o.frames > 0 || o.point_based))
+    throw usage_error("--slice", "--slice draws one slice view: no --frames or --chain-integration");
   return o;
 }
 
@@ -217,6 +233,35 @@ void classify(const protocol::Scene& scene, const Volume& v, filters::ChainEvalu
   }
 }
 
+// --slice: the slice view of the classified channels (renderer/slice, as the server's
+// GET .../slice draws it) written to --out, and its JSON line.
+int write_slice(const Options& o, const protocol::Scene& scene, const RenderInput& input,
+                const RenderParams& params) {
+  const auto [axis, index] = *o.slice;
+  const std::int64_t n = input.field->dims[static_cast<std::size_t>(axis)];
+  if (index >= n)
+    throw usage_error("--slice", "--slice's INDEX must be below " + std::to_string(n) +
+                                     " (the volume's voxels along " + "xyz"[axis] + ")");
+  std::vector<ChannelView> views;
+  if (params.channels.empty())
+    views.push_back({input.field.get(), &params.colormap, &params.point_map});
+  for (std::size_t c = 0; c < params.channels.size(); ++c)
+    views.push_back({input.channels[c].get(), &params.channels[c].colormap,
+                     &params.channels[c].point_map});
+  int width = 0, height = 0;
+  slice::image_size(slice::plane_axes(*views.front().field, axis), width, height);
+  const Image image = slice::render_slice(views, axis, index, width, height);
+  imageio::write_image(o.out, image, scene.image.quality,
+                       imageio::parse_subsampling(scene.image.subsampling));
+  std::cout << json{{"slice", {{"axis", std::string(1, "xyz"[axis])}, {"index", index}}},
+                    {"width", width},
+                    {"height", height},
+                    {"out", o.out}}
+                   .dump()
+            << std::endl;
+  return 0;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
@@ -254,6 +299,7 @@ int run(const Options& o) {
   }
   if (o.point_based && !params.channels.empty())
     throw usage_error("--chain-integration", "--chain-integration point renders one channel");
+  if (o.slice) return write_slice(o, scene, input, params);
 
   Method method = make_method(scene.render.method, o.gl);
   // auto picks a method that renders what the scene asks for; others say what they cannot.

@@ -15,6 +15,7 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
+#include "renderer/slice/slice.h"
 #include "renderer/volume/demo.h"
 
 using nlohmann::json;
@@ -107,6 +108,34 @@ TEST_F(IvieRender, RendersTheSceneLikeTheLibrary) {
   const ivie::Image got = ivie::imageio::read_image(path("out.png"));
   EXPECT_EQ(got, want);
   EXPECT_GT(std::count_if(got.rgba.begin(), got.rgba.end(), [](std::uint8_t c) { return c > 50 && c < 255; }), 50);
+}
+
+// --slice writes the slice view, the library's render_slice() of the classified plane, pixel for
+// pixel; a plane outside the volume or a bad axis is a usage error.
+TEST_F(IvieRender, SliceViewFromTheCommandLine) {
+  const json scene = small_scene();
+  const Outcome r = run("--scene " + write_scene(scene) + " --out " + path("z.png") + " --slice z:20");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json line = json::parse(r.out);
+  EXPECT_EQ(line["slice"]["axis"], "z");
+  EXPECT_EQ(line["slice"]["index"], 20);
+
+  const ivie::Volume v = ivie::make_demo_volume();
+  const auto s = ivie::protocol::parse_scene(scene);
+  const ivie::RenderParams p = ivie::protocol::render_params(s, v.channels[1]->box());
+  int w = 0, h = 0;
+  ivie::slice::image_size(ivie::slice::plane_axes(*v.channels[1], 2), w, h);
+  const ivie::Image want =
+      ivie::slice::render_slice({{v.channels[1].get(), &p.colormap, &p.point_map}}, 2, 20, w, h);
+  const ivie::Image got = ivie::imageio::read_image(path("z.png"));
+  EXPECT_EQ(line["width"], w);
+  EXPECT_EQ(got, want);
+  EXPECT_GT(std::count_if(got.rgba.begin(), got.rgba.end(), [](std::uint8_t c) { return c > 50 && c < 255; }), 50);
+
+  const std::string base = "--scene " + write_scene(scene) + " --out " + path("bad.png");
+  expect_user_error(run(base + " --slice z:100000"), "--slice");
+  expect_user_error(run(base + " --slice w:3"), "--slice");
+  expect_user_error(run(base + " --slice z:-1"), "--slice");
 }
 
 // --method overrides the scene's; a chain is applied; a .jpg is a JPEG.
