@@ -54,8 +54,14 @@ float* dst_row(float* dst, const Region& r, I y, I z) {
 }
 
 // The innermost loops, compiled twice (AVX2 and baseline x86-64) and picked at load time: the
-// build targets any x86-64, the machines that run it mostly have AVX2.
+// build targets any x86-64, the machines that run it mostly have AVX2. Not under ThreadSanitizer:
+// the clones' resolvers run while the dynamic loader relocates the program, before the TSan
+// runtime is set up, and GCC instruments them, so every program crashed before main().
+#if defined(__SANITIZE_THREAD__)
+#define IVIE_VECTOR_CLONES
+#else
 #define IVIE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
 
 IVIE_VECTOR_CLONES void scaled_copy(float* acc, const float* src, float w, I n) {
   for (I i = 0; i < n; ++i) acc[i] = w * src[i];
