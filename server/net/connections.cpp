@@ -66,7 +66,14 @@ struct Framing {
   bool in_head = true;
   std::string head;  // the current request's head as delivered so far
   std::uint64_t body_left = 0;
+  // Body bytes of an answered request that the library never read (a request refused before its
+  // body, a 401 say): dropped before the next request's head, which they would otherwise start.
+  std::uint64_t skip = 0;
 };
+
+// The most unread body dropped to keep a connection; beyond (an upload refused early) the
+// connection is read as the library reads it, as before.
+constexpr std::uint64_t kMaxSkip = std::uint64_t{1} << 20;
 
 struct Connection {
   Peer peer;
@@ -244,6 +251,13 @@ class Registry {
       if (!(c.peer == p)) continue;
       c.reading = reading;
       c.deadline = deadline_from(Clock::now());
+      // Answered with its body (or some of it) unread: the library reads the next request now.
+      if (Framing& f = c.framing; reading && !f.passthrough && !f.in_head) {
+        f.skip = f.body_left;
+        f.passthrough = f.body_left > kMaxSkip;
+        f.in_head = true;
+        f.body_left = 0;
+      }
       // The answer is out: the library's next read sees the end and closes the connection.
       if (reading && c.close_on_answer) shutdown(fd, SHUT_RDWR);
     }
@@ -310,6 +324,7 @@ class Registry {
       // has since been given its closed descriptor's number.
       if (const auto now = peer_of(fd); !now || !(*now == peer))
         return real_recv()(fd, buf, n, flags);
+      if (f.skip > 0 && !drop_unread_body(fd, f, flags)) return 0;
       // What has arrived of the head (the library reads 4 KiB at a time; a head the size of the
       // peek buffer is past the library's own limits and is left unchecked).
       thread_local std::array<char, 65536> peek;
@@ -374,6 +389,26 @@ class Registry {
                                      : "too many open connections from this address") +
                        "; retry later",
                    "connection", "Retry-After: 1\r\n");
+  }
+
+  // Reads and drops `f.skip` bytes (the library asked for a read: some have come), then waits
+  // for the next request as long as the library would have (its keep-alive and read timeouts,
+  // 5 s). False when the connection ends first; the library then sees its end.
+  bool drop_unread_body(int fd, Framing& f, int flags) {
+    char scratch[16384];
+    while (f.skip > 0) {
+      const ssize_t got = real_recv()(
+          fd, scratch, static_cast<std::size_t>(std::min<std::uint64_t>(f.skip, sizeof scratch)),
+          flags);
+      if (got <= 0) return false;
+      f.skip -= static_cast<std::uint64_t>(got);
+    }
+    {
+      const std::lock_guard lock(mutex_);
+      if (const auto it = by_fd_.find(fd); it != by_fd_.end()) it->second.framing.skip = 0;
+    }
+    pollfd q{fd, POLLIN, 0};
+    return poll(&q, 1, 5000) > 0;
   }
 
   // A head the library would mis-read: read (with what else has arrived, so that closing does

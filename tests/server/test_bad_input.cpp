@@ -1087,6 +1087,30 @@ TEST(RawHttp, PipelinedRequestsAreServedOrRefusedCleanly) {
   EXPECT_TRUE(what.empty()) << what;
 }
 
+// A request answered before its body is read (here a 401: the token is checked first) leaves
+// the body in the connection. The library read it as the start of the next request, which a
+// keep-alive client then saw answered 400 (after the library's 5 s read timeout); the body is
+// dropped instead, and the next request is answered as sent.
+TEST(RawHttp, ARequestAnsweredBeforeItsBodyLeavesTheConnectionUsable) {
+  test::FakeStats stats;
+  test::Running s(options(data_root(), Server::token), services(stats));
+  const std::string body = kSessionScene;
+  const std::string two =
+      "POST /api/v1/sessions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Content-Length: " +
+      std::to_string(body.size()) + "\r\n\r\n" + body +
+      "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  const auto t = Clock::now();
+  const auto a = test::parse_answers(test::exchange(s.port(), two));
+  const double ms = ms_since(t);
+  ASSERT_EQ(a.size(), 2u) << (a.empty() ? "no answer" : test::printable(a[0].body));
+  EXPECT_EQ(a[0].status, 401) << a[0].body;
+  EXPECT_EQ(a[1].status, 200) << a[1].body;
+  EXPECT_NE(a[1].body.find("\"status\""), std::string::npos) << a[1].body;
+  // Both at once (a healthz answer takes milliseconds); the mis-read took the 5 s read timeout.
+  EXPECT_LT(ms, 2500);
+}
+
 TEST(RawHttp, RangeOnAFrameIsServedCorrectlyOrIgnored) {
   test::FakeStats stats;
   test::Running s(options(data_root(), Server::plain), services(stats));
