@@ -206,6 +206,8 @@ paths:
       tags: [sessions]
       operationId: patchSession
       summary: Merges part of a scene and/or settings, all or nothing; the version goes up by one.
+      parameters:
+        - $ref: "#/components/parameters/seq"
       requestBody:
         required: true
         content:
@@ -276,6 +278,7 @@ paths:
       operationId: patchAndFrame
       summary: One round trip per motion frame; the body (optional) is merged as by PATCH, then the frame.
       parameters:
+        - $ref: "#/components/parameters/seq"
         - $ref: "#/components/parameters/motion"
         - $ref: "#/components/parameters/format"
         - $ref: "#/components/parameters/quality"
@@ -399,6 +402,11 @@ components:
       in: query
       description: "Entry N of the scene's channels (its own chain's output); default 0."
       schema: {type: integer, minimum: 0, maximum: 1023, default: 0}
+    seq:
+      name: X-Ivie-Seq
+      in: header
+      description: "The patch's number (1, 2, ... per client): a top-level section that a patch with a higher number has already set is left as that patch set it, so requests that overtake each other on the way cannot undo a newer change."
+      schema: {type: integer, minimum: 1, maximum: 9007199254740992}
     motion:
       name: motion
       in: query

@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -85,6 +86,19 @@ void send_error(httplib::Response& res, const HttpError& e) {
 
 // The request body as a JSON object (UserError otherwise).
 json body_object(const httplib::Request& req) { return parse_json_body(req.body); }
+
+// A patch's X-Ivie-Seq (docs/api.md): nothing when absent, else a whole number 1..2^53.
+std::optional<std::uint64_t> patch_seq(const httplib::Request& req) {
+  if (!req.has_header("X-Ivie-Seq")) return std::nullopt;
+  const std::string v = req.get_header_value("X-Ivie-Seq");
+  const bool digits = !v.empty() && v.size() <= 16 &&
+                      std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; });
+  const std::uint64_t n = digits ? std::stoull(v) : 0;
+  if (n < 1 || n > (std::uint64_t{1} << 53))
+    throw UserError("bad_request", "X-Ivie-Seq",
+                    "X-Ivie-Seq: must be a whole number from 1 to 2^53 (the patch's number)");
+  return n;
+}
 
 // Splits the server's own "session" key off a scene document.
 json take_settings(json& doc) {
@@ -474,9 +488,12 @@ std::string App::metrics_text() {
   return metrics_.text();
 }
 
-session::Snapshot App::patch_session(const std::string& id, json doc) {
-  const json settings = take_settings(doc);
+session::Snapshot App::patch_session(const std::string& id, json doc,
+                                     std::optional<std::uint64_t> seq) {
   return sessions_.update(id, [&](session::Snapshot& s) {
+    // Sections a newer numbered patch has set stay as it set them (one that overtook this one).
+    if (seq) session::keep_newer_sections(doc, s.section_seq, *seq);
+    const json settings = take_settings(doc);
     const protocol::VolumeSpec old = s.scene.volume;
     s.scene = protocol::merge_scene(s.scene, doc);
     s.settings = session::merge_settings(s.settings, settings);
@@ -728,7 +745,7 @@ void App::routes() {
     const session::Settings s = session::merge_settings({}, settings);
     auto volume = store_.acquire(scene.volume.path, scene.volume.time);
     scene = with_default_channels(doc, *volume, std::move(scene));
-    session::Snapshot probe{"", scene, 1, s, volume, ""};
+    session::Snapshot probe{"", scene, 1, s, volume, "", {}};
     pipeline::check_scene(probe);
     const auto snap = sessions_.create(
         std::move(scene), s, std::move(volume),
@@ -747,7 +764,7 @@ void App::routes() {
   });
   add("PATCH", kSessionPath, [this](Req req, Res res) {
     query(req, {});
-    const auto snap = patch_session(req.matches[1], body_object(req));
+    const auto snap = patch_session(req.matches[1], body_object(req), patch_seq(req));
     send_json(res, {{"id", snap.id}, {"version", snap.version}});
   });
   add("DELETE", kSessionPath, [this](Req req, Res res) {
@@ -762,7 +779,8 @@ void App::routes() {
     query(req, kFrameParams);  // checked before the patch is applied
     const std::string id = req.matches[1];
     serve_frame(req, res,
-                req.body.empty() ? sessions_.get(id, owner()) : patch_session(id, body_object(req)));
+                req.body.empty() ? sessions_.get(id, owner())
+                                 : patch_session(id, body_object(req), patch_seq(req)));
   });
   add("GET", std::string(kSessionPath) + "/histogram", [this](Req req, Res res) {
     const Query q = query(req, {"bins", "channel"});

@@ -124,7 +124,9 @@ class App {
   // What each part of the memory budget holds now and may hold (MemoryPlan), as JSON.
   nlohmann::json memory_parts();
   // Merges a partial scene (and "session" settings) into a session: PATCH and POST .../frame.
-  session::Snapshot patch_session(const std::string& id, nlohmann::json doc);
+  // Applies a scene patch to session `id`; `seq`: its X-Ivie-Seq, when numbered.
+  session::Snapshot patch_session(const std::string& id, nlohmann::json doc,
+                                  std::optional<std::uint64_t> seq = std::nullopt);
   // The frame of `snap`'s session now (304, cached or rendered): GET and POST .../frame.
   void serve_frame(const httplib::Request& req, httplib::Response& res,
                    const session::Snapshot& snap);

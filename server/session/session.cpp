@@ -27,6 +27,19 @@ Settings merge_settings(const Settings& base, const nlohmann::json& j) {
 
 nlohmann::json to_json(const Settings& s) { return {{"motion_budget_ms", s.motion_budget_ms}}; }
 
+void keep_newer_sections(nlohmann::json& patch, std::map<std::string, std::uint64_t>& section_seq,
+                         std::uint64_t seq) {
+  for (auto it = patch.begin(); it != patch.end();) {
+    std::uint64_t& last = section_seq[it.key()];
+    if (last > seq) {
+      it = patch.erase(it);
+    } else {
+      last = seq;
+      ++it;
+    }
+  }
+}
+
 std::string random_id() {
   // One random_device per thread: it may be slow to open, and ids are made on request threads.
   thread_local std::random_device rd;
@@ -67,7 +80,7 @@ Snapshot SessionTable::create(protocol::Scene scene, Settings settings,
                               std::string owner) {
   auto e = std::make_shared<Entry>();
   e->state = Snapshot{std::move(id), std::move(scene), 1, settings, std::move(volume),
-                      std::move(owner)};
+                      std::move(owner), {}};
   e->last_used = Clock::now();
   const auto key = slot(e->state.id);
   const std::lock_guard lock(mutex_);

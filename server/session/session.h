@@ -37,7 +37,15 @@ struct Snapshot {
   std::shared_ptr<const Volume> volume;
   // The identity (server/auth's Identity::name) that created it: only it may use the session.
   std::string owner;
+  // Per top-level scene section, the X-Ivie-Seq of the numbered patch that last set it.
+  std::map<std::string, std::uint64_t> section_seq;
 };
+
+// Numbered patches (X-Ivie-Seq, docs/api.md) that may arrive out of order: removes from `patch`
+// each top-level section a patch numbered after `seq` has already set, and records `seq` as the
+// setter of the sections that stay.
+void keep_newer_sections(nlohmann::json& patch, std::map<std::string, std::uint64_t>& section_seq,
+                         std::uint64_t seq);
 
 // A fresh 128-bit id from std::random_device, as 32 lower-case hex digits.
 std::string random_id();

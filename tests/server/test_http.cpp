@@ -130,6 +130,36 @@ TEST_F(Http, SessionLifecycle) {
   EXPECT_EQ(error_field(c.Delete("/api/v1/sessions/" + id), 404), "id");
 }
 
+// Numbered patches (X-Ivie-Seq) that arrive out of order, as two frame requests in flight on two
+// connections can: a section a newer patch has set is not undone by an older one, the older
+// one's other sections still apply, and a bad number is 400 naming the header.
+TEST_F(Http, AnOlderNumberedPatchDoesNotUndoANewerOne) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, {{"volume", {{"path", "sub/b.vol"}}}});
+  const std::string path = "/api/v1/sessions/" + id;
+  auto patch = [&](const std::string& seq, const std::string& doc) {
+    return c.Patch(path, httplib::Headers{{"X-Ivie-Seq", seq}}, doc, "application/json");
+  };
+  ASSERT_EQ(patch("2", R"({"camera": {"azimuth_deg": 20}})")->status, 200);
+  ASSERT_EQ(patch("1", R"({"camera": {"azimuth_deg": 10}, "render": {"slices": 7}})")->status, 200);
+  auto g = c.Get(path);
+  EXPECT_EQ(body(g)["camera"]["azimuth_deg"], 20) << "seq 1 overtaken by seq 2";
+  EXPECT_EQ(body(g)["render"]["slices"], 7) << "a section seq 2 did not set";
+  // The one-round-trip frame takes the number too.
+  auto f = c.Post(path + "/frame?motion=1", httplib::Headers{{"X-Ivie-Seq", "3"}},
+                  R"({"camera": {"azimuth_deg": 30}})", "application/json");
+  ASSERT_EQ(f->status, 200) << f->body;
+  ASSERT_EQ(patch("2", R"({"camera": {"azimuth_deg": 25}})")->status, 200);
+  EXPECT_EQ(body(c.Get(path))["camera"]["azimuth_deg"], 30);
+  // Unnumbered patches apply as they come.
+  ASSERT_EQ(c.Patch(path, R"({"camera": {"azimuth_deg": 5}})", "application/json")->status, 200);
+  EXPECT_EQ(body(c.Get(path))["camera"]["azimuth_deg"], 5);
+  for (const std::string bad : {"0", "-1", "x", "1.5", "99999999999999999999"})
+    EXPECT_EQ(error_field(patch(bad, R"({"camera": {"azimuth_deg": 1}})"), 400), "X-Ivie-Seq") << bad;
+  EXPECT_EQ(body(c.Get(path))["camera"]["azimuth_deg"], 5) << "a refused patch changes nothing";
+}
+
 TEST_F(Http, FrameDecodesToTheRequestedSizeWithHeaders) {
   test::Running s(options(), test::fake_services(stats));
   auto c = s.client();
