@@ -299,9 +299,10 @@ class Registry {
   }
 
   // The library's recv() on a watched connection: at most to the end of the current request's
-  // head or body (see Framing). A head is checked once it is all there, before the library sees
-  // any of it: one the library would mis-read (a header line without a colon, which it skips)
-  // is answered 400 here and the connection ends.
+  // head or body (see Framing). A head is checked before the library sees any of it (once it is
+  // all there, or at once when its start cannot begin a request line): one the library would
+  // mis-read (a header line without a colon, which it skips; a TLS handshake, on which it waits
+  // for a line end) is answered 400 here and the connection ends.
   ssize_t receive(int fd, void* buf, std::size_t n, int flags) {
     Framing f;
     Peer peer;
