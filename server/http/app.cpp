@@ -617,8 +617,9 @@ void App::routes() {
         if (refused->field == "Cookie")
           res.set_header("Set-Cookie", auth::set_cookie(auth::kCookie, "", options_.cookie_ttl,
                                                         options_.behind_tls));
-        // An upload's body is left unread: the connection cannot carry another request.
-        if (req.method == "POST" && req.path == "/api/v1/volumes")
+        // The body (a scene, an upload) is left unread: its bytes would be read as the next
+        // request on this connection, so the connection ends with this answer.
+        if (req.get_header_value<std::uint64_t>("Content-Length") > 0)
           res.set_header("Connection", "close");
         send_error(res, *refused);
         return httplib::Server::HandlerResponse::Handled;

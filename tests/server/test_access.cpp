@@ -156,6 +156,20 @@ TEST_F(Access, MissingOrWrongCredentialsAre401Json) {
   EXPECT_EQ(s.client("editor-token").Get("/api/v1/volumes")->status, 200);
 }
 
+// A refused request's body is not read: the connection must end with the answer, or the body's
+// bytes would be read as the next request (a browser's next call on it was a 400).
+TEST_F(Access, ARefusedBodyDoesNotSpoilTheNextRequestOnItsConnection) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  c.set_keep_alive(true);
+  auto refused = c.Post("/api/v1/sessions", kSmall.dump(), "application/json");
+  EXPECT_EQ(error_of(refused, 401)["field"], "Authorization");
+  EXPECT_EQ(refused->get_header_value("Connection"), "close");
+  auto next = c.Get("/api/v1/volumes", {{"Authorization", "Bearer viewer-token"}});
+  ASSERT_TRUE(next);
+  EXPECT_EQ(next->status, 200) << next->body;
+}
+
 TEST_F(Access, AViewerCannotUploadAnEditorCan) {
   test::Running s(options(), test::fake_services(stats));
   auto viewer = s.client("viewer-token");
