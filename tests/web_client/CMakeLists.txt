@@ -17,4 +17,12 @@ if(IVIE_NODE AND TARGET ivie-server)
   # TIMEOUT: up to 180 s of waiting for "auto"'s first calibration on a loaded machine, then the pages.
   set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS browser)
   ivie_starts_server(web_client)
+  # Access with a token (issue 14): the token page, the cookie exchange, a drag with the cookie.
+  add_test(NAME web_client_auth
+           COMMAND ${IVIE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/auth.test.mjs
+                   --server $<TARGET_FILE:ivie-server>
+                   --web-root ${IVIE_SOURCE_ROOT}/web_client
+                   --shots ${CMAKE_BINARY_DIR}/web_screenshots)
+  set_tests_properties(web_client_auth PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS browser)
+  ivie_starts_server(web_client_auth)
 endif()

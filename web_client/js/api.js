@@ -1,5 +1,6 @@
 // The HTTP API v1 of ivie-server (CONTRACT.md, docs/api.md) as async functions.
-// Depends on: the browser's fetch.
+// Depends on: the browser's fetch; a 401 dispatches "ivie:unauthorized" (auth.js shows the
+// token page).
 
 // An error answer {"error": {"code", "message", "field"}} or a network failure.
 export class ApiError extends Error {
@@ -20,6 +21,10 @@ async function failure(res) {
     // Not JSON (a proxy's page, say): the status line is all there is.
   }
   const e = body && body.error;
+  // No or an expired credential: the page asks for the token (auth.js).
+  if (res.status === 401 && typeof window !== 'undefined') {
+    window.dispatchEvent(new CustomEvent('ivie:unauthorized', { detail: e || {} }));
+  }
   if (e) return new ApiError(res.status, e.code || '', e.message || res.statusText, e.field || '');
   return new ApiError(res.status, 'http_' + res.status, `${res.status} ${res.statusText}`, '');
 }

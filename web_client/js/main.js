@@ -2,6 +2,7 @@
 // panels to it; what is typed is checked here before it is sent. Depends on: every other module
 // in js/.
 import * as api from './api.js';
+import { watchAccess } from './auth.js';
 import { showBoundary } from './boundary.js';
 import { SliceViews } from './slices.js';
 import * as cam from './camera.js';
@@ -913,6 +914,7 @@ function sceneFromLink() {
 }
 
 async function start() {
+  watchAccess();
   wirePanels();
   try {
     app.health = await api.health();

@@ -17,6 +17,7 @@ export function uploadVolume(file, { onProgress = () => {}, signal } = {}) {
       const body = xhr.response;
       if (xhr.status === 201 && body) return resolve(body);
       const e = body && body.error;
+      if (xhr.status === 401) window.dispatchEvent(new CustomEvent('ivie:unauthorized', { detail: e || {} }));
       reject(e ? new ApiError(xhr.status, e.code || '', e.message || '', e.field || 'file')
         : new ApiError(xhr.status, `http_${xhr.status}`, `the server answered ${xhr.status}`, 'file'));
     };
