@@ -16,16 +16,19 @@ x-ivie-server: &ivie-server
     timeout: 5s
     start_period: 30s
 
+# --no-auth: the three replicas sit behind nginx and must accept the same credential; without it
+# each would make its own token (docs/security.md). For a reachable deployment give them one
+# shared --token-file instead (a compose secret) and keep nginx's TLS listener in front.
 services:
   ivie-1:
     <<: *ivie-server
-    command: ["--instance-id", "ivie-1", "--upload-quota", "0"]
+    command: ["--instance-id", "ivie-1", "--upload-quota", "0", "--no-auth"]
   ivie-2:
     <<: *ivie-server
-    command: ["--instance-id", "ivie-2", "--upload-quota", "0"]
+    command: ["--instance-id", "ivie-2", "--upload-quota", "0", "--no-auth"]
   ivie-3:
     <<: *ivie-server
-    command: ["--instance-id", "ivie-3", "--upload-quota", "0"]
+    command: ["--instance-id", "ivie-3", "--upload-quota", "0", "--no-auth"]
   nginx:
     build: {context: .., dockerfile: deploy/Dockerfile, target: nginx}
     image: ivie-nginx:latest

@@ -13,6 +13,16 @@ info:
     JSON `{"error": {"code", "message", "field"}}`; `field` names the JSON field, query parameter,
     header or flag at fault. 4xx: the client's mistake; 5xx: the server's (503: try again later,
     or for `session_lost`: make the session again). Every answer carries `X-Ivie-Server`.
+
+    Access (docs/security.md): a server on loopback without a token is open; one listening on
+    any other address without `--token`/`--upload-token`/`--token-file` makes a random token and
+    prints `http://HOST:PORT/?token=...` (`--no-auth` opts out). Then every `/api/` call needs a
+    credential: `Authorization: Bearer TOKEN` (scripts) or the `ivie_auth` cookie that
+    `GET /?token=TOKEN` sets (HttpOnly, SameSite=Strict, Secure with `--behind-tls`) while it
+    redirects (303) to `/`. No or an unknown credential: 401 (`field`: `Authorization`, `Cookie`
+    or, for `/?token=`, `token`). Viewer tokens (`--token`) render and explore; uploads need an
+    editor token (`--upload-token`): 403 otherwise. A session answers only the credential that
+    created it: any other gets 404, as for an id that does not exist.
   license:
     name: See the repository
 servers:
@@ -20,6 +30,7 @@ servers:
 security:
   - {}
   - bearer: []
+  - cookie: []
 tags:
   - name: server
   - name: volumes
@@ -388,7 +399,17 @@ components:
     bearer:
       type: http
       scheme: bearer
-      description: Needed on every /api/ call when the server runs with --token.
+      description: >-
+        A viewer (--token) or editor (--upload-token) token; needed on every /api/ call of a
+        server with tokens (one off loopback always has one unless --no-auth).
+    cookie:
+      type: apiKey
+      in: cookie
+      name: ivie_auth
+      description: >-
+        The browser's session cookie, set by GET /?token=TOKEN (a 303 to /; HttpOnly,
+        SameSite=Strict, Max-Age --cookie-ttl, Secure with --behind-tls). It stands for the
+        token's identity and role until it expires or the server restarts.
 
   parameters:
     id:
@@ -475,15 +496,15 @@ components:
       description: "invalid_field, bad_json, bad_query, bad_file, bad_request: the field is named."
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Unauthorized:
-      description: "unauthorized: --token is set and Authorization: Bearer <token> is missing or wrong."
+      description: "unauthorized: the server has tokens and the request has none (field Authorization), a wrong one (Authorization) or an unknown or expired cookie (Cookie; the answer clears it)."
       headers:
         WWW-Authenticate: {schema: {type: string, const: Bearer}}
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Forbidden:
-      description: "forbidden: a volume path outside the data root; uploads turned off."
+      description: "forbidden: a volume path outside the data root; uploads turned off; an upload with a viewer token (field Authorization)."
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     NotFound:
-      description: "not_found: no such route, session (ended or expired) or volume."
+      description: "not_found: no such route, session (ended, expired or made with another credential) or volume."
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     MethodNotAllowed:
       description: "method_not_allowed: a known path, another method."
