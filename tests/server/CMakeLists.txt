@@ -11,10 +11,11 @@ ivie_add_test(test_server_render SOURCES test_render.cpp
 add_executable(test_server_bad_input test_bad_input.cpp)
 target_link_libraries(test_server_bad_input PRIVATE ivie_server_http ivie_filters PkgConfig::HTTPLIB
                       GTest::gtest GTest::gtest_main)
+# Strict: a case listed as a known failure (none are now) fails instead of skipping.
 add_test(NAME BadInputCorpus COMMAND test_server_bad_input --gtest_filter=Corpus/*)
-set_tests_properties(BadInputCorpus PROPERTIES TIMEOUT 600)
+set_tests_properties(BadInputCorpus PROPERTIES TIMEOUT 600 ENVIRONMENT IVIE_BAD_INPUT_STRICT=1)
 gtest_discover_tests(test_server_bad_input TEST_FILTER "-Corpus/*" DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 120)
+                     PROPERTIES TIMEOUT 120 ENVIRONMENT IVIE_BAD_INPUT_STRICT=1)
 ivie_add_test(test_server_views SOURCES test_views.cpp LIBS ivie_server_http ivie_imageio ivie_overlay ivie_display PkgConfig::HTTPLIB)
 ivie_add_test(test_server_channels SOURCES test_channels.cpp
               LIBS ivie_server_http ivie_server_methods ivie_imageio ivie_filters PkgConfig::HTTPLIB)
