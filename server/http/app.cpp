@@ -660,7 +660,9 @@ void App::routes() {
         return httplib::Server::HandlerResponse::Handled;
       }));
   svr.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    net::answered(req.remote_addr, req.remote_port);
+    net::answered(req.remote_addr, req.remote_port,
+                  res.get_header_value("Connection") == "close" &&
+                      req.get_header_value("Connection") != "close");
     const double ms =
         t_request_start == Clock::time_point{}
             ? 0.0

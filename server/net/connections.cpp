@@ -469,7 +469,9 @@ void configure(const Limits& limits) { Registry::get().configure(limits); }
 void handling(const std::string& address, int port) {
   Registry::get().set_reading({address, port}, false);
 }
-void answered(const std::string& address, int port) {
+void answered(const std::string& address, int port, bool close) {
+  // Drained while still marked as handling (no deadline), then shut as the answer is out.
+  if (close) Registry::get().close_after({address, port}, kMaxSkip);
   Registry::get().set_reading({address, port}, true);
 }
 bool connected(const std::string& address, int port) {

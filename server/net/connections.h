@@ -26,8 +26,10 @@ struct Limits {
 void configure(const Limits& limits);
 // The request from (address, port) has reached its handler: its read deadline stops.
 void handling(const std::string& address, int port);
-// Its answer has been written: the deadline for the next request starts.
-void answered(const std::string& address, int port);
+// Its answer has been written: the deadline for the next request starts. `close`: the answer
+// says "Connection: close" though the request did not ask for it, which the library does not act
+// on: the connection ends now (what the client has sent since is read and dropped first).
+void answered(const std::string& address, int port, bool close = false);
 // False once the client at (address, port) has closed its side or the connection is gone.
 bool connected(const std::string& address, int port);
 // Ends the connection after the answer being written: the rest of the request is read and

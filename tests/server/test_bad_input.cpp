@@ -1087,11 +1087,34 @@ TEST(RawHttp, PipelinedRequestsAreServedOrRefusedCleanly) {
   EXPECT_TRUE(what.empty()) << what;
 }
 
-// A request answered before its body is read (here a 401: the token is checked first) leaves
-// the body in the connection. The library read it as the start of the next request, which a
-// keep-alive client then saw answered 400 (after the library's 5 s read timeout); the body is
-// dropped instead, and the next request is answered as sent.
+// A request answered before its body is read leaves the body in the connection, and the library
+// read it as the start of the next request: a keep-alive client's next request was answered 400
+// after the library's 5 s read timeout. Here a Range the library cannot parse is answered 416
+// before the body is read; the body is dropped and the next request answered as sent.
 TEST(RawHttp, ARequestAnsweredBeforeItsBodyLeavesTheConnectionUsable) {
+  test::FakeStats stats;
+  test::Running s(options(data_root(), Server::plain), services(stats));
+  const std::string body = kSessionScene;
+  const std::string two =
+      "POST /api/v1/sessions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Range: bytes=x-\r\nContent-Length: " +
+      std::to_string(body.size()) + "\r\n\r\n" + body +
+      "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  const auto t = Clock::now();
+  const auto a = test::parse_answers(test::exchange(s.port(), two));
+  const double ms = ms_since(t);
+  ASSERT_EQ(a.size(), 2u) << (a.empty() ? "no answer" : test::printable(a[0].body));
+  EXPECT_EQ(a[0].status, 416) << a[0].body;
+  EXPECT_EQ(a[1].status, 200) << a[1].body;
+  EXPECT_NE(a[1].body.find("\"status\""), std::string::npos) << a[1].body;
+  // Both at once (a healthz answer takes milliseconds); the mis-read took the 5 s read timeout.
+  EXPECT_LT(ms, 2500);
+}
+
+// An answer that says "Connection: close" (here the token check's 401 on a request with a body,
+// whose body is not read) ends the connection, as RFC 9112 section 9.6 requires of the server:
+// the library kept reading it, and the unread body spoiled the next request (a 400).
+TEST(RawHttp, AnAnswerThatSaysCloseEndsTheConnection) {
   test::FakeStats stats;
   test::Running s(options(data_root(), Server::token), services(stats));
   const std::string body = kSessionScene;
@@ -1099,15 +1122,15 @@ TEST(RawHttp, ARequestAnsweredBeforeItsBodyLeavesTheConnectionUsable) {
       "POST /api/v1/sessions HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
       "Content-Length: " +
       std::to_string(body.size()) + "\r\n\r\n" + body +
-      "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+      "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
   const auto t = Clock::now();
   const auto a = test::parse_answers(test::exchange(s.port(), two));
   const double ms = ms_since(t);
-  ASSERT_EQ(a.size(), 2u) << (a.empty() ? "no answer" : test::printable(a[0].body));
+  ASSERT_EQ(a.size(), 1u) << "one answer, then the end of the connection; got " << a.size()
+                          << (a.size() > 1 ? ", the second " + std::to_string(a[1].status) : "");
   EXPECT_EQ(a[0].status, 401) << a[0].body;
-  EXPECT_EQ(a[1].status, 200) << a[1].body;
-  EXPECT_NE(a[1].body.find("\"status\""), std::string::npos) << a[1].body;
-  // Both at once (a healthz answer takes milliseconds); the mis-read took the 5 s read timeout.
+  EXPECT_EQ(a[0].header("connection"), "close");
+  // Closed at once (100 ms of quiet after the answer); the exchange's own limit is 5 s.
   EXPECT_LT(ms, 2500);
 }
 
