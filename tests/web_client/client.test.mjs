@@ -251,10 +251,16 @@ function hues(p) {
   return { green: green / n, magenta: magenta / n };
 }
 
-// The PATCH bodies the page sends while `fn` runs.
+// The scene patch a request carries (a PATCH, or a POST .../frame with a body), else null.
+function patchOf(r) {
+  const frame = r.method() === 'POST' && /\/frame\?/.test(r.url());
+  return (r.method() === 'PATCH' || frame) && r.postData() ? JSON.parse(r.postData()) : null;
+}
+
+// The scene patches the page sends while `fn` runs.
 async function patchesDuring(page, fn) {
   const bodies = [];
-  const onRequest = (r) => r.method() === 'PATCH' && bodies.push(JSON.parse(r.postData()));
+  const onRequest = (r) => patchOf(r) && bodies.push(patchOf(r));
   page.on('request', onRequest);
   await fn();
   await page.evaluate(() => window.ivie.settled());
@@ -392,12 +398,17 @@ test('a drag asks for motion frames, at most two in flight, then a still frame',
   let inFlight = 0;
   let maxInFlight = 0;
   const kinds = [];
+  let patches = 0;       // PATCHes during the drag
+  let motionPosts = 0;   // motion frames that carried their camera (one round trip)
   const isFrame = (r) => /\/frame\?/.test(r.url());
   const onRequest = (r) => {
+    if (r.method() === 'PATCH') patches++;
     if (!isFrame(r)) return;
     inFlight++;
     maxInFlight = Math.max(maxInFlight, inFlight);
-    kinds.push(new URL(r.url()).searchParams.get('motion'));
+    const motion = new URL(r.url()).searchParams.get('motion');
+    kinds.push(motion);
+    if (motion === '1' && r.method() === 'POST' && patchOf(r)?.camera) motionPosts++;
   };
   const onDone = (r) => isFrame(r) && inFlight--;
   page.on('request', onRequest);
@@ -419,11 +430,13 @@ test('a drag asks for motion frames, at most two in flight, then a still frame',
   assert.ok(maxInFlight <= 2, `${maxInFlight} frame requests in flight at once`);
   console.log(`# drag: ${after.motionFrames - before.motionFrames} motion frames, at most ${maxInFlight} requests in flight`);
   assert.ok(kinds.includes('1'), 'motion=1 was asked');
+  assert.equal(patches, 0, 'no separate PATCH: each view travelled with its frame');
+  assert.equal(motionPosts, kinds.filter((k) => k === '1').length, 'every motion frame was one POST with its camera');
   assert.equal(kinds[kinds.length - 1], '0', 'the last request is a still frame');
   assert.equal(await page.getAttribute('#frame', 'data-kind'), 'still');
   const eye1 = await page.evaluate(() => window.ivie.scene.camera.eye);
   assert.notDeepEqual(eye1, eye0, 'the camera turned');
-  // The server holds the same camera as the client (the last PATCH reached it).
+  // The server holds the same camera as the client (the last patch reached it).
   const h = await held(page);
   h.camera.eye.forEach((x, i) => assert.ok(Math.abs(x - eye1[i]) < 1e-6 * Math.max(1, Math.abs(x)), 'server camera eye'));
   await page.screenshot({ path: path.join(shots, '03-rotated.png') });
@@ -500,7 +513,7 @@ test('a link with the scene restores it in a new page, the preset box included',
 test('a bad value is refused beside its field and a later drag still turns the view', async () => {
   const page = shared;
   const patches = [];
-  const onRequest = (r) => r.method() === 'PATCH' && patches.push(JSON.parse(r.postData()));
+  const onRequest = (r) => patchOf(r) && patches.push(patchOf(r));
   page.on('request', onRequest);
   // A field of view of 500 is answered in the control's words and never sent.
   await page.fill('#fov-num', '500');
@@ -660,10 +673,11 @@ test('undo restores the previous frame (same ETag), redo the next; reset view re
 // A little-endian ImageJ TIFF stack (8-bit, uncompressed, one strip per page) of a bright ball,
 // written here by hand so that the upload is checked with a file made apart from the server;
 // with `frames` > 1 a time-lapse hyperstack whose ball grows by 4 voxels a time point.
-function imagejTiff(nx, ny, nz, frames = 1) {
+function imagejTiff(nx, ny, nz, frames = 1, channels = 1) {
   const time = frames > 1 ? `frames=${frames}\nhyperstack=true\n` : '';
-  const desc = Buffer.from(`ImageJ=1.54f\nimages=${nz * frames}\nslices=${nz}\n${time}unit=micron\nspacing=2.0\n\0`, 'latin1');
-  const pages = nz * frames;
+  const chan = channels > 1 ? `channels=${channels}\nhyperstack=true\nmode=composite\n` : '';
+  const desc = Buffer.from(`ImageJ=1.54f\nimages=${nz * frames * channels}\n${chan}slices=${nz}\n${time}unit=micron\nspacing=2.0\n\0`, 'latin1');
+  const pages = nz * frames * channels;
   const tags = 10;
   const ifd = 2 + tags * 12 + 4;
   const page = ifd + nx * ny;
@@ -674,8 +688,11 @@ function imagejTiff(nx, ny, nz, frames = 1) {
   buf.writeUInt32LE(first, 4);
   desc.copy(buf, 8);
   for (let p = 0; p < pages; p++) {
-    const k = p % nz;
-    const radius = 12 + 4 * Math.floor(p / nz);
+    // ImageJ's page order: channel fastest, then slice, then time point.
+    const c = p % channels;
+    const k = Math.floor(p / channels) % nz;
+    const radius = (c ? 7 : 12) + 4 * Math.floor(p / (nz * channels));
+    const cx = nx / 2 + (c ? nx / 4 : 0);
     const at = first + p * page;
     const data = at + ifd;
     const entries = [[256, 4, nx], [257, 4, ny], [258, 3, 8], [259, 3, 1], [262, 3, 1], [270, 2, desc.length, 8],
@@ -692,8 +709,9 @@ function imagejTiff(nx, ny, nz, frames = 1) {
     buf.writeUInt32LE(p + 1 < pages ? first + (p + 1) * page : 0, at + 2 + tags * 12);
     for (let j = 0; j < ny; j++) {
       for (let i = 0; i < nx; i++) {
-        // A ball of `radius` voxels (z spacing 2) over a dim background of 10.
-        const r2 = (i - nx / 2) ** 2 + (j - ny / 2) ** 2 + (2 * (k - nz / 2)) ** 2;
+        // A ball of `radius` voxels (z spacing 2) over a dim background of 10; channel 1's ball
+        // is smaller and off to the side, so both show in a composite.
+        const r2 = (i - cx) ** 2 + (j - ny / 2) ** 2 + (2 * (k - nz / 2)) ** 2;
         buf[data + j * nx + i] = r2 < radius * radius ? 200 - Math.round((150 * r2) / (radius * radius)) : 10;
       }
     }
@@ -732,6 +750,30 @@ test('a TIFF from this computer uploads, is listed and renders; an unreadable fi
   await page.screenshot({ path: path.join(shots, '14-upload-refused.png') });
   assert.deepEqual(fs.readdirSync(path.join(dataRoot, 'uploads')), ['cell.tif'], 'the unreadable file was deleted');
   assert.equal(await page.evaluate(() => window.ivie.scene.volume.path), 'uploads/cell.tif', 'the view kept its volume');
+  page.errors = withoutRefusals(page.errors);
+  assert.deepEqual(page.errors, []);
+  fs.rmSync(dir, { recursive: true, force: true });
+});
+
+test('a newcomer\'s own two-channel TIFF opens as a green / magenta composite without touching a control', async () => {
+  const page = shared;
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-upload-'));
+  const file = path.join(dir, 'two-stains.tif');
+  fs.writeFileSync(file, imagejTiff(64, 48, 12, 1, 2));
+  const n = (await stats(page)).stillFrames;
+  await page.setInputFiles('#upload-input', file);
+  await page.waitForFunction(() => window.ivie.scene.volume.path === 'uploads/two-stains.tif', null, { timeout: 30000 });
+  await nextStill(page, n);
+  await page.evaluate(() => window.ivie.settled());
+  const p = await pixels(page);
+  await page.screenshot({ path: path.join(shots, '13b-uploaded-two-channels.png') });
+  const h = hues(p);
+  // Channel 0's ball covers ~20% of the view and channel 1's ~5% (in front of it in part): each
+  // shows in its own colour well above the 0.5% a stray edge could give.
+  assert.ok(h.green > 0.005 && h.magenta > 0.005, `green ${h.green}, magenta ${h.magenta}`);
+  const s = await held(page);
+  assert.equal(s.channels.length, 2, 'the server opened both channels');
+  assert.ok(await page.isVisible('#channel-list li[data-channel="1"]'), 'a row per channel');
   page.errors = withoutRefusals(page.errors);
   assert.deepEqual(page.errors, []);
   fs.rmSync(dir, { recursive: true, force: true });

@@ -181,19 +181,32 @@ async function settle(s) {
   await s.idle();
 }
 
-// A stand-in for the server's session routes: PATCH refuses camera.fov_y_deg > 179 and
-// render.slices < 0 (as the server does), frames answer after `frameMs` with the version.
+// A stand-in for the server's session routes: a patch (PATCH, or the body of POST .../frame)
+// refuses camera.fov_y_deg > 179 and render.slices < 0 (as the server does) and skips the sections
+// a newer X-Ivie-Seq has set; frames answer after `frameMs` with the version they show.
 function fakeServer({ frameMs = 20 } = {}) {
-  const server = { scene: {}, version: 1, patches: [], inFlight: 0, maxInFlight: 0, frames: 0 };
+  const server = { scene: {}, version: 1, patches: [], seqs: {}, inFlight: 0, maxInFlight: 0, frames: 0, posts: 0 };
   const answer = (status, body, headers = {}) => new Response(JSON.stringify(body), { status, headers: { 'Content-Type': 'application/json', ...headers } });
+  const apply = (init) => {
+    const patch = JSON.parse(init.body);
+    server.patches.push(patch);
+    if (patch.camera && patch.camera.fov_y_deg > 179) return answer(400, { error: { code: 'invalid_field', field: 'camera.fov_y_deg', message: 'camera.fov_y_deg: must be in (0, 179]' } });
+    if (patch.render && patch.render.slices < 0) return answer(400, { error: { code: 'invalid_field', field: 'render.slices', message: 'render.slices: must be in [0, 16384]' } });
+    const seq = Number(init.headers['X-Ivie-Seq']);
+    for (const [k, v] of Object.entries(patch)) {
+      if ((server.seqs[k] ?? 0) > seq) continue;
+      server.seqs[k] = seq;
+      server.scene[k] = v;
+    }
+    ++server.version;
+    return null;
+  };
   globalThis.fetch = async (url, init = {}) => {
-    if (init.method === 'PATCH') {
-      const patch = JSON.parse(init.body);
-      server.patches.push(patch);
-      if (patch.camera && patch.camera.fov_y_deg > 179) return answer(400, { error: { code: 'invalid_field', field: 'camera.fov_y_deg', message: 'camera.fov_y_deg: must be in (0, 179]' } });
-      if (patch.render && patch.render.slices < 0) return answer(400, { error: { code: 'invalid_field', field: 'render.slices', message: 'render.slices: must be in [0, 16384]' } });
-      Object.assign(server.scene, patch);
-      return answer(200, { version: ++server.version });
+    if (init.method === 'PATCH') return apply(init) || answer(200, { version: server.version });
+    if (init.method === 'POST' && init.body !== undefined) {
+      server.posts++;
+      const refused = apply(init);
+      if (refused) return refused;
     }
     server.inFlight++;
     server.maxInFlight = Math.max(server.maxInFlight, server.inFlight);
@@ -223,7 +236,7 @@ test('scheduler: a refused section goes back to the accepted value and the rest 
   assert.deepEqual(s.accepted.camera, { fov_y_deg: 31 });
 });
 
-test(`scheduler: at most ${MAX_IN_FLIGHT} frame requests in flight, PATCHes in order, idle at the end`, async () => {
+test(`scheduler: one round trip per frame, at most ${MAX_IN_FLIGHT} in flight, patches numbered in order, idle at the end`, async () => {
   const server = fakeServer({ frameMs: 30 });
   let shown = 0;
   const s = new FrameScheduler({ sessionId: 'x', accepted: {}, onFrame: () => shown++, onError: (e) => assert.fail(e.message) });
@@ -234,8 +247,34 @@ test(`scheduler: at most ${MAX_IN_FLIGHT} frame requests in flight, PATCHes in o
   await settle(s);
   assert.equal(server.maxInFlight, MAX_IN_FLIGHT, 'the pipeline was used');
   assert.deepEqual(server.scene.camera, { i: 19 }, 'the newest change reached the server');
-  assert.ok(server.patches.every((p, k) => k === 0 || p.camera.i > server.patches[k - 1].camera.i), 'PATCHes in order');
+  assert.ok(server.patches.every((p, k) => k === 0 || p.camera.i > server.patches[k - 1].camera.i), 'patches in order');
+  assert.equal(server.posts, server.patches.length, 'each motion patch travelled with its frame');
+  assert.deepEqual(s.accepted.camera, { i: 19 });
   assert.ok(shown > 0);
+});
+
+test('scheduler: an older patch that arrives after a newer one does not undo it', async () => {
+  const server = fakeServer({ frameMs: 5 });
+  // The second request overtakes the first on the way (another connection): the server sees
+  // seq 2, then seq 1, and keeps the camera of seq 2.
+  const fetch = globalThis.fetch;
+  let first = null;
+  globalThis.fetch = async (url, init = {}) => {
+    if (init.headers && init.headers['X-Ivie-Seq'] === '1') {
+      await new Promise((r) => (first = r));
+    } else if (first) {
+      const res = await fetch(url, init);
+      first();
+      return res;
+    }
+    return fetch(url, init);
+  };
+  const s = new FrameScheduler({ sessionId: 'x', accepted: {}, onFrame: () => {}, onError: (e) => assert.fail(e.message) });
+  s.change({ camera: { i: 1 } }, { motion: true });
+  s.change({ camera: { i: 2 } }, { motion: true });
+  await settle(s);
+  assert.deepEqual(server.scene.camera, { i: 2 });
+  assert.deepEqual(s.accepted.camera, { i: 2 });
 });
 
 test('a channel window reads the server default map and writes a one-colour ramp; links keep channels', () => {

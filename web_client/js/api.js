@@ -29,8 +29,8 @@ async function failure(res) {
   return new ApiError(res.status, 'http_' + res.status, `${res.status} ${res.statusText}`, '');
 }
 
-async function call(method, path, body, signal) {
-  const init = { method, signal, headers: {} };
+async function call(method, path, body, signal, headers = {}) {
+  const init = { method, signal, headers: { ...headers } };
   if (body !== undefined) {
     init.body = JSON.stringify(body);
     init.headers['Content-Type'] = 'application/json';
@@ -66,8 +66,14 @@ export async function createSession(scene) {
 }
 // GET /api/v1/sessions/{id}: the session's scene as the server holds it.
 export const getSession = (id) => json('GET', session(id));
-// PATCH /api/v1/sessions/{id} with part of a scene; resolves to the server's answer.
-export const patchSession = (id, patch) => json('PATCH', session(id), patch);
+// The header that numbers a page's patches (see patchedFrame).
+const seqHeader = (seq) => (seq === undefined ? {} : { 'X-Ivie-Seq': String(seq) });
+// PATCH /api/v1/sessions/{id} with part of a scene (`seq`: see patchedFrame); resolves to the
+// server's answer.
+export async function patchSession(id, patch, seq) {
+  const res = await call('PATCH', session(id), patch, undefined, seqHeader(seq));
+  return res.status === 204 ? null : res.json();
+}
 // DELETE /api/v1/sessions/{id}, also on page unload (keepalive lets it outlive the page).
 export function deleteSession(id) {
   return fetch(session(id), { method: 'DELETE', keepalive: true }).catch(() => {});
@@ -110,6 +116,17 @@ export async function frame(id, { motion = false, format = '' } = {}) {
   const q = new URLSearchParams({ motion: motion ? '1' : '0' });
   if (format) q.set('format', format);
   const res = await call('GET', `${session(id)}/frame?${q}`);
+  return frameInfo(res, await res.blob(), started);
+}
+
+// POST .../frame?motion=0|1 with a scene patch in the body: one round trip that applies the
+// patch and answers the frame of the patched scene (a refused patch changes nothing). `seq`
+// numbers the patches of this page (X-Ivie-Seq): the server skips each section that a newer patch
+// has already set, so two requests in flight cannot undo each other.
+export async function patchedFrame(id, patch, { motion = false, seq } = {}) {
+  const started = performance.now();
+  const q = new URLSearchParams({ motion: motion ? '1' : '0' });
+  const res = await call('POST', `${session(id)}/frame?${q}`, patch, undefined, seqHeader(seq));
   return frameInfo(res, await res.blob(), started);
 }
 

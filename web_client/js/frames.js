@@ -1,8 +1,9 @@
-// Frame scheduling for one session: scene changes are sent as PATCHes (one at a time, in order),
-// then frames are fetched with up to two requests in flight, so the server renders the next
-// view while the last one travels (its latest-wins queue drops what is overtaken); a still frame
-// follows once the pointer rests. A section the server refuses is put back to the last accepted
-// value and the rest of the change still goes through. Depends on: api.js.
+// Frame scheduling for one session: a frame and the scene change it shows travel together (POST
+// .../frame with the patch: one round trip), with up to two requests in flight, so the server
+// renders the next view while the last one travels (its latest-wins queue drops what is
+// overtaken); a still frame follows once the pointer rests. Changes that ask for no frame go as
+// PATCHes, one at a time. A section the server refuses is put back to the last accepted value and
+// the rest of the change still goes through. Depends on: api.js.
 import * as api from './api.js';
 
 // Two: one frame rendering on the server and one waiting there; a third would only replace the
@@ -28,7 +29,9 @@ export class FrameScheduler {
     this.restMs = restMs;
     this.dirty = {};       // scene sections changed since the last PATCH (newest value of each)
     this.want = null;      // null | 'motion' | 'still' | 'patch' (send, no frame): what is next
-    this.patching = false; // a PATCH is in flight
+    this.patching = false; // a PATCH (a change sent without a frame) is in flight
+    this.seq = 0;          // the number of the last patch sent (X-Ivie-Seq)
+    this.sectionSeq = {};  // the number of the newest answered patch that set each section
     this.inFlight = 0;     // frame requests in flight
     this.restTimer = 0;
     this.resting = false;  // a still frame is due once the motion rests
@@ -90,44 +93,72 @@ export class FrameScheduler {
       if (this.quiet()) for (const w of this.idleWaiters.splice(0)) w();
       return;
     }
-    if (this.inFlight >= MAX_IN_FLIGHT) return;
+    const frame = this.want !== 'patch';
+    if (frame && this.inFlight >= MAX_IN_FLIGHT) return;
     const patch = this.dirty;
     const motion = this.want === 'motion';
-    const frame = this.want !== 'patch';
     this.dirty = {};
     this.want = null;
-    if (Object.keys(patch).length) {
-      this.patching = true;
-      try {
-        await api.patchSession(this.sessionId, patch);
-        Object.assign(this.accepted, structuredClone(patch));
-        this.onPatched(patch);
-      } catch (err) {
-        const section = sectionOf(err.field);
-        if (err.status >= 400 && err.status < 500 && section in patch && this.reject(section, err, this.accepted, false)) {
-          // A PATCH is all or nothing: send the other sections again (unless newer values of
-          // them are already waiting), and the frame that was asked for.
-          delete patch[section];
-          this.dirty = { ...patch, ...this.dirty };
-          if (!this.want) this.want = frame ? (motion ? 'motion' : 'still') : 'patch';
-        } else {
-          this.onError(err);
-        }
-        this.patching = false;
-        this.pump();
-        return;
-      }
-      this.patching = false;
+    if (frame) {
+      this.fetchFrame(motion, patch);
+    } else if (Object.keys(patch).length) {
+      await this.sendPatch(patch);
     }
-    if (frame) this.fetchFrame(motion);
     this.pump();
   }
 
-  async fetchFrame(motion) {
-    this.inFlight++;
-    const sent = structuredClone(this.accepted);
+  // A change that asks for no frame: PATCH, the next request waiting for its answer.
+  async sendPatch(patch) {
+    this.patching = true;
+    const seq = ++this.seq;
     try {
-      const f = await api.frame(this.sessionId, { motion });
+      await api.patchSession(this.sessionId, patch, seq);
+      this.acceptPatch(patch, seq);
+    } catch (err) {
+      if (!this.refused(patch, err, 'patch', false)) this.onError(err);
+    }
+    this.patching = false;
+  }
+
+  // Records the sections of a patch the server applied, except those a newer patch set and
+  // that were answered first (the server skipped them too: X-Ivie-Seq).
+  acceptPatch(patch, seq) {
+    const fresh = {};
+    for (const [section, value] of Object.entries(patch)) {
+      if ((this.sectionSeq[section] ?? 0) > seq) continue;
+      this.sectionSeq[section] = seq;
+      fresh[section] = value;
+    }
+    Object.assign(this.accepted, structuredClone(fresh));
+    this.onPatched(fresh);
+  }
+
+  // A patch is all or nothing: when the server refused one section, that section goes back to
+  // its last accepted value and the other
+  // sections are sent again (unless newer values of them are waiting), with the frame that was
+  // asked for (`want`); `resend`: the server may hold the refused value. Returns false for an
+  // error that is not such a refusal.
+  refused(patch, err, want, resend) {
+    const section = sectionOf(err.field);
+    if (!(err.status >= 400 && err.status < 500 && section in patch)) return false;
+    if (!this.reject(section, err, this.accepted, resend)) return false;
+    delete patch[section];
+    this.dirty = { ...patch, ...this.dirty };
+    if (!this.want) this.want = want;
+    return true;
+  }
+
+  // One frame request: the patch (possibly empty) and the frame of the patched scene.
+  async fetchFrame(motion, patch) {
+    this.inFlight++;
+    const hasPatch = Object.keys(patch).length > 0;
+    const seq = hasPatch ? ++this.seq : this.seq;
+    const sent = { ...structuredClone(this.accepted), ...structuredClone(patch) };
+    try {
+      const f = hasPatch
+        ? await api.patchedFrame(this.sessionId, patch, { motion, seq })
+        : await api.frame(this.sessionId, { motion });
+      if (hasPatch) this.acceptPatch(patch, seq);
       // The server may answer a waiting motion request with the newer still frame (latest wins).
       const drawn = f.motion ?? motion;
       // An answer older than the frame on screen is stale (the server may finish out of order),
@@ -140,11 +171,20 @@ export class FrameScheduler {
         this.onFrame(f, drawn);
       }
     } catch (err) {
-      // A scene the server accepted but cannot render (a method this machine lacks): back to
-      // what rendered last, so that later frames are not refused too.
+      // A refused patch; else a scene the server accepted but cannot render (a method this
+      // machine lacks): back to what rendered last, so that later frames are not refused too.
       const section = sectionOf(err.field);
       const changed = section in sent && JSON.stringify(sent[section]) !== JSON.stringify(this.rendered[section]);
-      if (err.status >= 400 && err.status < 500 && changed && this.reject(section, err, this.rendered, true)) {
+      // A frame's patch is checked whole before it is applied (400: nothing applied); a 4xx of
+      // the render (422: a method that cannot draw it) comes after it was.
+      if (hasPatch && this.refused(patch, err, motion ? 'motion' : 'still', err.status !== 400)) {
+        // the rest is sent again by pump()
+      } else if (hasPatch && !(err.status >= 400 && err.status < 500)) {
+        // A server or network failure: whether the patch was applied is unknown, so it goes
+        // again with the next request (numbered anew; unless newer values are waiting).
+        this.dirty = { ...patch, ...this.dirty };
+        this.onError(err);
+      } else if (err.status >= 400 && err.status < 500 && changed && this.reject(section, err, this.rendered, true)) {
         if (!this.want) this.want = 'still';
       } else {
         this.onError(err);
