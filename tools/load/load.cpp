@@ -228,8 +228,13 @@ class User {
     }
   }
 
-  void patch(const json& part) {
+  // Keeps the scene a lost session is recreated from up to date.
+  void remember(const json& part) {
     for (auto it = part.begin(); it != part.end(); ++it) scene_[it.key()] = *it;
+  }
+
+  void patch(const json& part) {
+    remember(part);
     if (id_.empty() || !spend()) return;
     const auto t0 = Clock::now();
     auto r = client_.Patch(path(), part.dump(), "application/json");
@@ -250,9 +255,9 @@ class User {
              {"colormap", s_.colormap}}}});
   }
 
-  // One frame: a motion frame after a view change (the PATCH a drag sends), a still frame of
-  // the current view, or a script's render of a new view; counted when it completes before
-  // `end`. Latency is the frame request's alone.
+  // One frame: a motion frame of a new view (the web client's one round trip: POST .../frame with
+  // the camera as the body), a still frame of the current view, or a script's render of a new
+  // view; counted when it completes before `end`.
   void step(bool motion, Clock::time_point end) {
     if (s_.config.pattern == Pattern::script) {
       if (!spend()) return;
@@ -261,10 +266,16 @@ class User {
       take(client_.Post("/api/v1/render", scene_.dump(), "application/json"), motion, t0, end);
     } else {
       if (id_.empty()) return recover();
-      if (motion) patch({{"camera", camera(ticks_++)}});
-      if (id_.empty() || !spend()) return;
+      if (!spend()) return;
       const auto t0 = Clock::now();
-      take(client_.Get(path() + "/frame?motion=" + (motion ? "1" : "0")), motion, t0, end);
+      if (motion) {
+        const json part = {{"camera", camera(ticks_++)}};
+        remember(part);
+        take(client_.Post(path() + "/frame?motion=1", part.dump(), "application/json"), true, t0,
+             end);
+      } else {
+        take(client_.Get(path() + "/frame?motion=0"), false, t0, end);
+      }
     }
   }
 
