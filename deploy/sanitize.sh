@@ -5,6 +5,8 @@
 #                                        of every fuzz target (FUZZ_SECONDS to change it); the
 #                                        browser test runs only in the Release stage
 #   deploy/sanitize.sh tsan [build-dir]  GCC ThreadSanitizer build of the server tests, run by ctest
+#                                        (those that assert wall-clock bounds left to the Release
+#                                        stage)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 stage=${1:?usage: deploy/sanitize.sh asan|tsan [build-dir]}
@@ -41,7 +43,15 @@ case "$stage" in
       -DIVIE_BUILD_BENCH=OFF "${launcher[@]}"
     # Only what tests/server needs (its folder's Makefile builds its targets and their libraries).
     make -C "$build/tests/server" -j"$jobs" --no-print-directory
-    ctest --test-dir "$build/tests/server" --output-on-failure -j"$jobs"
+    # Tests that assert wall-clock bounds (healthz within 1 s under slow clients, motion frames
+    # within their budget, a frame stopped by --max-frame-ms in time, bursts of connects, the
+    # 1229-case corpus's per-case deadlines) stay in the Release stage: TSan slows every memory
+    # access 5-15x, so their bounds would measure the sanitizer. Everything else runs, and any
+    # race report aborts its test.
+    timing='^(Hardening\.TricklingClients|Hardening\.HopelessReferenceFrames|ServerRender\.Slices2dMotion'
+    timing+='|ServerRender\.MotionAfterAChainEdit|ServerRender\.AReferenceFrameOverTheLimit'
+    timing+='|ServerRender\.AShearWarpFrameOverTheLimit|RawHttp\.ABurstOf|SlowClients\.|BadInputCorpus)'
+    ctest --test-dir "$build/tests/server" --output-on-failure -j"$jobs" -E "$timing"
     ;;
   *)
     echo "deploy/sanitize.sh: unknown stage '$stage' (asan or tsan)" >&2
