@@ -129,6 +129,29 @@ paths:
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "507": {$ref: "#/components/responses/OverMemoryBudget"}
+  /api/v1/volumes/uploads/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        description: >-
+          An upload's file name, as GET /api/v1/volumes lists it after uploads/; a path (/, \, ..)
+          is refused, never trimmed.
+        schema: {type: string, minLength: 1, maxLength: 200}
+    delete:
+      tags: [volumes]
+      operationId: deleteUpload
+      summary: >-
+        Deletes an upload (editor credential, or an open server); sessions showing it keep their copy
+        until they end.
+      responses:
+        "204":
+          description: Deleted; no longer listed, and its bytes count against no quota.
+          headers: {X-Ivie-Server: {$ref: "#/components/headers/X-Ivie-Server"}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "404": {$ref: "#/components/responses/NotFound"}
   /api/v1/render:
     post:
       tags: [render]

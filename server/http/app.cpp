@@ -34,6 +34,10 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 constexpr const char* kSessionPath = R"(/api/v1/sessions/([^/]+))";
+// Anything after the prefix, slashes included: a name that is a path is refused with a reason
+// (server/upload) rather than answered "no such route".
+constexpr const char* kUploadPath = R"(/api/v1/volumes/uploads/(.+))";
+constexpr const char* kUploadPrefix = "/api/v1/volumes/uploads/";
 
 // When this request-handling thread started on its current request (set before routing).
 thread_local Clock::time_point t_request_start{};
@@ -426,6 +430,12 @@ std::optional<HttpError> App::authenticate(const httplib::Request& req) {
     return HttpError{403, "forbidden",
                      "Authorization: this token may render and explore only; uploading needs an "
                      "editor token (--upload-token)",
+                     "Authorization"};
+  if (req.method == "DELETE" && req.path.rfind(kUploadPrefix, 0) == 0 &&
+      t_who->role != auth::Role::editor)
+    return HttpError{403, "forbidden",
+                     "Authorization: this token may render and explore only; deleting an upload "
+                     "needs an editor token (--upload-token)",
                      "Authorization"};
   return std::nullopt;
 }
@@ -840,15 +850,6 @@ void App::routes() {
                     slice.content_type.c_str());
   });
 
-  // Register the table, then answer 405 (with Allow) for the other methods of each path.
-  std::map<std::string, std::set<std::string>> methods_of;
-  for (auto& r : table) {
-    methods_of[r.pattern].insert(r.method);
-    if (r.method == "GET") svr.Get(r.pattern, r.handler);
-    if (r.method == "POST") svr.Post(r.pattern, r.handler);
-    if (r.method == "PATCH") svr.Patch(r.pattern, r.handler);
-    if (r.method == "DELETE") svr.Delete(r.pattern, r.handler);
-  }
   // Uploads stream to disk (a content-reader route, dispatched before the table's) and are
   // checked by loading them like any other volume.
   auto uploads = std::make_shared<upload::Uploads>(
@@ -860,6 +861,23 @@ void App::routes() {
         return volume_json(info);
       },
       options_.upload_quota_per_token);
+  add("DELETE", kUploadPath, [this, uploads](Req req, Res res) {
+    query(req, {});
+    // The file goes first: forgetting first would let an acquire in between load it again and
+    // keep that copy after the file is gone.
+    store_.forget(uploads->remove(req.matches[1]));
+    res.status = 204;
+  });
+
+  // Register the table, then answer 405 (with Allow) for the other methods of each path.
+  std::map<std::string, std::set<std::string>> methods_of;
+  for (auto& r : table) {
+    methods_of[r.pattern].insert(r.method);
+    if (r.method == "GET") svr.Get(r.pattern, r.handler);
+    if (r.method == "POST") svr.Post(r.pattern, r.handler);
+    if (r.method == "PATCH") svr.Patch(r.pattern, r.handler);
+    if (r.method == "DELETE") svr.Delete(r.pattern, r.handler);
+  }
   svr.Post("/api/v1/volumes", [uploads](Req req, Res res, const httplib::ContentReader& body) {
     uploads->handle(req, res, body, *owner());
   });

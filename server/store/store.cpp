@@ -214,6 +214,37 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const st
   return volume;
 }
 
+void VolumeStore::forget(const std::string& name) {
+  if (root_.empty() || name.empty() || name == kDemo || name.find('\0') != std::string::npos ||
+      fs::path(name).is_absolute())
+    return;
+  std::error_code ec;
+  // The key acquire() used: the file need not exist any more for the path to be the same.
+  const fs::path p = fs::weakly_canonical(root_ / fs::path(name), ec);
+  if (ec || !inside(root_, p)) return;
+  const std::string path = p.string();
+  const std::lock_guard lock(mutex_);
+  for (auto it = entries_.begin(); it != entries_.end();) {
+    const std::string key = it->first;
+    if (key != path && key.rfind(path + " @t", 0) != 0) {
+      ++it;
+      continue;
+    }
+    lru_.remove(key);
+    if (it->second.volume.use_count() == 1) {
+      resident_ -= it->second.bytes;
+    } else {
+      // In use: kept under a key no name resolves to (a path holds no NUL), so make_room()
+      // unloads it once its sessions have ended.
+      const std::string kept =
+          std::string(1, '\0') + "forgotten " + std::to_string(forgotten_++) + " " + key;
+      entries_.emplace(kept, std::move(it->second));
+      lru_.push_back(kept);  // the least recently used end: the first to go
+    }
+    it = entries_.erase(it);
+  }
+}
+
 std::vector<VolumeInfo> VolumeStore::list() {
   std::vector<VolumeInfo> out;
   // The demo is always present: listing it makes it once.

@@ -7,6 +7,7 @@
 #pragma once
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <future>
@@ -47,6 +48,10 @@ class VolumeStore {
   // "over_memory_budget" when it cannot fit even after unloading unused volumes, and one on
   // "volume.time" for a time point the file does not hold.
   std::shared_ptr<const Volume> acquire(const std::string& name, int time = 0);
+  // Forgets the file `name` stands for (every time point; its file may be gone already): the next
+  // acquire reads the file again or finds it missing. A volume that sessions still hold stays
+  // theirs, and counted against the budget, until the last of them lets it go.
+  void forget(const std::string& name);
   // "demo" and every readable volume in the data root (subfolders included), sorted by name.
   std::vector<VolumeInfo> list();
 
@@ -76,6 +81,7 @@ class VolumeStore {
   std::map<std::string, Entry> entries_;
   std::map<std::string, Loading> loading_;  // loads in progress, by the same keys
   std::list<std::string> lru_;              // front = most recently used
+  std::uint64_t forgotten_ = 0;             // numbers the keys of forgotten volumes still in use
   std::size_t resident_ = 0;
   std::size_t reserved_ = 0;  // bytes promised to loads in progress
 };

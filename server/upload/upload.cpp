@@ -1,4 +1,5 @@
-// Volume uploads: name hygiene, the quota, streaming to a temporary file, validation by loading.
+// Volume uploads: name hygiene, the quota, streaming to a temporary file, validation by loading,
+// deletion.
 // Depends on: cpp-httplib, nlohmann-json, renderer/core (errors).
 #include "server/upload/upload.h"
 
@@ -153,6 +154,38 @@ std::size_t Uploads::room_locked(const std::string& owner) const {
   if (owner_quota_ > 0)
     room = std::min(room, owner_quota_ - std::min(owner_quota_, used_by_locked(owner)));
   return room;
+}
+
+std::string Uploads::remove(const std::string& name) {
+  // The same refusals as an upload's: a server that takes no uploads deletes none either (an
+  // operator who turned them off may have put files of their own in the folder).
+  if (root_.empty())
+    throw UserError("forbidden", "--data-root",
+                    "this server has no data folder with uploads (start it with --data-root)");
+  if (quota_ == 0)
+    throw UserError("forbidden", "--upload-quota", "uploads are turned off on this server");
+  // A name that clean_name() would shorten ("../x", "/etc/x", "a/b") is a path, not an upload's
+  // name: refused rather than trimmed, so that a request never deletes another file than it named.
+  if (clean_name(name, "name") != name)
+    throw field_error("name",
+                      "give the upload's file name (uploads/NAME in GET /api/v1/volumes), "
+                      "not a path");
+  const fs::path file = folder() / name;  // folder() refuses an "uploads" that leads out
+  const std::lock_guard lock(mutex_);
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(file, ec);
+  if (fs::is_symlink(st))
+    throw UserError("forbidden", "name",
+                    "name: '" + name + "' is a link, not an upload (uploads are never links)");
+  const auto unknown = [&] {
+    return UserError("not_found", "name", "name: no upload named '" + name + "'");
+  };
+  if (ec || !fs::is_regular_file(st)) throw unknown();
+  const bool removed = fs::remove(file, ec);
+  if (ec) throw std::runtime_error("cannot delete " + file.string() + ": " + ec.message());
+  if (!removed) throw unknown();  // someone else removed it on the server just now
+  for (auto& [who, files] : owned_) files.erase(name);
+  return std::string(kFolder) + "/" + name;
 }
 
 void Uploads::handle(const httplib::Request& req, httplib::Response& res,

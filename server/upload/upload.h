@@ -1,6 +1,6 @@
 // Volume uploads (POST /api/v1/volumes): a raw body named by ?name= or one multipart file part,
 // streamed into <data root>/uploads/ within a per-server quota (and one per uploader's token),
-// then loaded once to validate.
+// then loaded once to validate; DELETE /api/v1/volumes/uploads/NAME removes one again.
 // Depends on: cpp-httplib, nlohmann-json, renderer/core (errors).
 #pragma once
 #include <cstddef>
@@ -50,6 +50,11 @@ class Uploads {
   // names the uploader for the per-owner quota.
   void handle(const httplib::Request& req, httplib::Response& res,
               const httplib::ContentReader& reader, const std::string& owner = "");
+  // The DELETE handler's work: removes the upload `name` (exactly a name clean_name() keeps as
+  // it is: no path) and frees its bytes of the folder's and its uploader's quota; returns its
+  // volume name ("uploads/NAME"). UserError on field "name": not a plain name 400, a link 403
+  // (never followed), nothing of that name 404; uploads turned off 403 as for handle().
+  std::string remove(const std::string& name);
   // Bytes the upload folder holds now plus those reserved by uploads in progress.
   std::size_t used() const;
   // Bytes of `owner`'s uploads still in the folder plus its uploads in progress.

@@ -84,6 +84,7 @@ for src in (ROOT / "server").rglob("*.cpp"):
         path = path.strip()
         path = path.replace('std::string(kSessionPath) + "', session_path).replace("kSessionPath",
                                                                                    session_path)
+        path = path.replace("kUploadPath", "/api/v1/volumes/uploads/{name}")
         registered.add((m, path.strip('"')))
     for m, path in re.findall(r'svr\.(Get|Post|Patch|Delete)\("([^"]+)"', text):
         registered.add((m.upper(), path))

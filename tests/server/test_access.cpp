@@ -1,8 +1,8 @@
 // Who may use the server (issue 14, docs/security.md) over real HTTP: a token generated and
-// required off loopback, the /?token= cookie exchange, 401/403 JSON, roles, sessions owned by
-// their credential, per-token upload quotas, Secure cookies behind TLS, CORS credentials, and the
-// real ivie-server printing its link while its log never holds the token.
-// Depends on: server/http, the built ivie-server, cpp-httplib, GoogleTest.
+// required off loopback, the /?token= cookie exchange, 401/403 JSON, roles (who may upload and
+// delete uploads), sessions owned by their credential, per-token upload quotas, Secure cookies
+// behind TLS, CORS credentials, and the real ivie-server printing its link while its log never
+// holds the token. Depends on: server/http, the built ivie-server, cpp-httplib, GoogleTest.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -205,6 +205,78 @@ TEST_F(Access, UploadsHaveAQuotaPerToken) {
                 .Post("/api/v1/volumes?name=b.vol", vol, "application/octet-stream")
                 ->status,
             201);
+}
+
+TEST_F(Access, AViewerCannotDeleteAnUploadAnEditorCan) {
+  auto o = options();
+  o.upload_quota_per_token = 20;  // one file of 11 bytes, not two
+  test::Running s(o, test::fake_services(stats));
+  auto viewer = s.client("viewer-token");
+  auto editor = s.client("editor-token");
+  const std::string vol = "FAKE 4 4 4\n";
+  ASSERT_EQ(editor.Post("/api/v1/volumes?name=e.vol", vol, "application/octet-stream")->status,
+            201);
+  EXPECT_EQ(error_of(editor.Post("/api/v1/volumes?name=f.vol", vol, "application/octet-stream"),
+                     413)["field"],
+            "file");
+  // A viewer explores it, and may not delete it.
+  const json scene = {{"volume", {{"path", "uploads/e.vol"}}},
+                      {"image", {{"width", 32}, {"height", 32}}}};
+  auto made = viewer.Post("/api/v1/sessions", scene.dump(), "application/json");
+  ASSERT_EQ(made->status, 201) << made->body;
+  const std::string session =
+      "/api/v1/sessions/" + json::parse(made->body)["id"].get<std::string>();
+  const json e = error_of(viewer.Delete("/api/v1/volumes/uploads/e.vol"), 403);
+  EXPECT_EQ(e["code"], "forbidden");
+  EXPECT_EQ(e["field"], "Authorization");
+  EXPECT_TRUE(fs::exists(root / "uploads" / "e.vol"));
+  // Also for a name that would be refused anyway: the role is checked first.
+  EXPECT_EQ(error_of(viewer.Delete("/api/v1/volumes/uploads/..%2Fa.vol"), 403)["field"],
+            "Authorization");
+  EXPECT_TRUE(fs::exists(root / "a.vol"));
+
+  auto gone = editor.Delete("/api/v1/volumes/uploads/e.vol");
+  ASSERT_TRUE(gone);
+  EXPECT_EQ(gone->status, 204) << gone->body;
+  EXPECT_TRUE(gone->body.empty());
+  EXPECT_FALSE(fs::exists(root / "uploads" / "e.vol"));
+  EXPECT_EQ(viewer.Get("/api/v1/volumes")->body.find("uploads/e.vol"), std::string::npos);
+  // The session that shows it keeps its copy until it ends; a new one finds no such volume.
+  EXPECT_EQ(viewer.Get((session + "/frame").c_str())->status, 200);
+  EXPECT_EQ(viewer.Patch(session.c_str(), R"({"camera":{"zoom":2}})", "application/json")->status,
+            200);
+  EXPECT_EQ(
+      error_of(viewer.Post("/api/v1/sessions", scene.dump(), "application/json"), 404)["field"],
+      "volume.path");
+  EXPECT_EQ(viewer.Delete(session.c_str())->status, 204);
+  // The editor's quota share is free again; a name re-used is the new file, not the old copy.
+  ASSERT_EQ(
+      editor.Post("/api/v1/volumes?name=e.vol", "FAKE 2 2 2\n", "application/octet-stream")->status,
+      201);
+  const json again =
+      json::parse(editor.Post("/api/v1/sessions", scene.dump(), "application/json")->body);
+  ASSERT_TRUE(again.contains("id")) << again;
+  // Its histogram counts the new file's 2x2x2 voxels, not the 4x4x4 of the copy forgotten.
+  const json h = json::parse(
+      editor.Get(("/api/v1/sessions/" + again["id"].get<std::string>() + "/histogram").c_str())
+          ->body);
+  ASSERT_TRUE(h.contains("counts")) << h;
+  double voxels = 0;
+  for (const auto& n : h["counts"]) voxels += n.get<double>();
+  EXPECT_EQ(voxels, 8.0) << h;
+  EXPECT_EQ(error_of(editor.Delete("/api/v1/volumes/uploads/none.vol"), 404)["field"], "name");
+}
+
+TEST_F(Access, AnOpenServerLetsAnyoneDeleteUploadsAsItLetsThemUpload) {
+  http::Options o;
+  o.data_root = root;
+  test::Running s(o, test::fake_services(stats));
+  auto c = s.client();
+  ASSERT_EQ(
+      c.Post("/api/v1/volumes?name=o.vol", "FAKE 4 4 4\n", "application/octet-stream")->status,
+      201);
+  EXPECT_EQ(c.Delete("/api/v1/volumes/uploads/o.vol")->status, 204);
+  EXPECT_FALSE(fs::exists(root / "uploads" / "o.vol"));
 }
 
 TEST_F(Access, ASessionIsUsableOnlyWithTheCredentialThatMadeIt) {

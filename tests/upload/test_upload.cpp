@@ -1,5 +1,6 @@
 // Uploads (POST /api/v1/volumes) through a real ivie::http::App on a loopback port with the
-// stand-in volume source of tests/server: names, the quota, validation by loading, listing.
+// stand-in volume source of tests/server: names, the quota, validation by loading, listing, and
+// deletion (DELETE /api/v1/volumes/uploads/NAME; its roles are in tests/server/test_access.cpp).
 // Depends on: server/http, server/upload, cpp-httplib, GoogleTest.
 #include <nlohmann/json.hpp>
 
@@ -186,6 +187,58 @@ TEST_F(Uploads, OtherBodiesKeepTheirSmallerLimit) {
   EXPECT_EQ(r->status, 201) << r->body;
 }
 
+TEST_F(Uploads, DeleteRemovesTheFileTheListingEntryAndItsQuota) {
+  start(/*quota=*/kVolume.size());  // room for one file
+  ASSERT_EQ(raw("?name=a.fake", kVolume)->status, 201);
+  EXPECT_EQ(error_of(raw("?name=b.fake", kVolume), 413)["field"], "file");
+  auto c = server->client();
+  auto r = c.Delete("/api/v1/volumes/uploads/a.fake");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 204) << r->body;
+  EXPECT_EQ(stored(), std::vector<std::string>{});
+  EXPECT_EQ(c.Get("/api/v1/volumes")->body.find("uploads/a.fake"), std::string::npos);
+  EXPECT_EQ(raw("?name=b.fake", kVolume)->status, 201);  // its bytes are free again
+  // A name the server never stored; a second delete of the same file.
+  EXPECT_EQ(error_of(c.Delete("/api/v1/volumes/uploads/a.fake"), 404)["field"], "name");
+  EXPECT_EQ(error_of(c.Delete("/api/v1/volumes/uploads/nothing.fake"), 404)["field"], "name");
+  EXPECT_EQ(error_of(c.Delete("/api/v1/volumes/uploads/b.fake?x=1"), 400)["field"], "x");
+  EXPECT_EQ(stored(), std::vector<std::string>{"b.fake"});
+}
+
+TEST_F(Uploads, DeleteNeverLeavesTheFolderNorFollowsALink) {
+  start();
+  ASSERT_EQ(raw("?name=kept.fake", kVolume)->status, 201);
+  // Files the requests below name by escaping: one in the data root beside uploads/, one outside
+  // the data root, and a link in uploads/ to the latter.
+  std::ofstream(root / "beside.fake") << kVolume;
+  const fs::path outside = fs::temp_directory_path() / ("ivie-outside-" + session::random_id());
+  std::ofstream(outside) << kVolume;
+  fs::create_symlink(outside, root / "uploads" / "link.fake");
+  fs::create_directory(root / "uploads" / "folder");
+  const std::string o = outside.filename().string();
+  auto c = server->client();
+  const auto del = [&](const std::string& name) {
+    return c.Delete(("/api/v1/volumes/uploads/" + name).c_str());
+  };
+  for (const std::string& name : std::vector<std::string>{
+           "..%2Fbeside.fake", "../beside.fake", "..%2F..%2F" + o, "%2E%2E%2Fbeside.fake",
+           "..%5Cbeside.fake", "sub%2F..%2F..%2Fbeside.fake", outside.string(),
+           "%2F" + outside.string().substr(1), "..", ".", "kept.fake%00x", ".incoming-1"}) {
+    const json e = error_of(del(name), 400);
+    EXPECT_EQ(e["field"], "name") << name;
+  }
+  const json link = error_of(del("link.fake"), 403);
+  EXPECT_EQ(link["field"], "name");
+  EXPECT_EQ(error_of(del("folder"), 404)["field"], "name");
+  // Nothing was deleted: not the files named by escape, not the link nor what it points to.
+  EXPECT_TRUE(fs::exists(root / "beside.fake"));
+  EXPECT_TRUE(fs::exists(outside));
+  EXPECT_TRUE(fs::is_symlink(root / "uploads" / "link.fake"));
+  EXPECT_TRUE(fs::is_directory(root / "uploads" / "folder"));
+  EXPECT_EQ(stored(), (std::vector<std::string>{"folder", "kept.fake", "link.fake"}));
+  fs::remove(outside);
+}
+
 TEST_F(Uploads, TurnedOffWithoutQuotaOrDataRoot) {
   start(/*quota=*/0);
   EXPECT_EQ(error_of(raw("?name=a.fake", kVolume), 403)["field"], "--upload-quota");
@@ -193,6 +246,16 @@ TEST_F(Uploads, TurnedOffWithoutQuotaOrDataRoot) {
   http::Options o;
   server = std::make_unique<test::Running>(o, test::fake_services(stats));
   EXPECT_EQ(error_of(raw("?name=a.fake", kVolume), 403)["field"], "--data-root");
+  // Deleting is refused the same way: a server that takes no uploads deletes none.
+  EXPECT_EQ(error_of(server->client().Delete("/api/v1/volumes/uploads/a.fake"), 403)["field"],
+            "--data-root");
+  server.reset();
+  fs::create_directories(root / "uploads");
+  std::ofstream(root / "uploads" / "a.fake") << kVolume;
+  start(/*quota=*/0);
+  EXPECT_EQ(error_of(server->client().Delete("/api/v1/volumes/uploads/a.fake"), 403)["field"],
+            "--upload-quota");
+  EXPECT_TRUE(fs::exists(root / "uploads" / "a.fake"));
 }
 
 }  // namespace
