@@ -521,7 +521,8 @@ void App::serve_frame(const httplib::Request& req, httplib::Response& res,
                       const session::Snapshot& snap) {
   const std::string id = snap.id;
   const Query q = query(req, kFrameParams);
-  const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
+  pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
+  if (opt.motion) opt.budget_share = pool_.share(id);
   const std::string key = frames_.key(snap, opt);
   const std::string etag = frames::etag_for(key);
   if (req.get_header_value("If-None-Match") == etag) {

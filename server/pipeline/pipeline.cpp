@@ -290,7 +290,8 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
                                static_cast<int>(f.dims[static_cast<std::size_t>(p.axis)]));
   if (o.motion) {
     p.quality = models_.choose(p.model_key, format_name(o.image.format),
-                               s.settings.motion_budget_ms, p.full, o.image.width, o.image.height);
+                               s.settings.motion_budget_ms * o.budget_share, p.full,
+                               o.image.width, o.image.height);
     if (s.scene.render.slices > 0)
       p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
   } else {

@@ -32,6 +32,10 @@ struct FrameOptions {
   std::function<bool()> abandoned;
   // The render stops after this long (then UserError "frame_timeout"); 0: no limit.
   std::chrono::milliseconds max_render{0};
+  // Motion frames: the fraction of the session's motion budget the frame may take, below 1
+  // while other sessions wait for the render threads (RenderPool::share): an overloaded server
+  // lowers motion quality rather than each session's frame rate.
+  double budget_share = 1.0;
 };
 
 // The chain's result for one channel: the field to render and its folded point map.

@@ -1,6 +1,7 @@
 // Render threads and their fair, latest-wins scheduling. Depends on: server/frames.
 #include "server/pool/pool.h"
 
+#include <algorithm>
 #include <cassert>
 
 #include "renderer/core/errors.h"
@@ -119,6 +120,14 @@ PoolStats RenderPool::stats() const {
   s.queued = ring_.size();
   for (const std::size_t b : resident_) s.resident_bytes += b;
   return s;
+}
+
+double RenderPool::share(const std::string& key) const {
+  const std::lock_guard lock(mutex_);
+  std::size_t active = 1;  // key's own job
+  for (const auto& [k, lane] : lanes_)
+    if (k != key && (lane.pending || lane.running)) ++active;
+  return std::min(1.0, static_cast<double>(threads_.size()) / static_cast<double>(active));
 }
 
 }  // namespace ivie::pool

@@ -85,6 +85,10 @@ class RenderPool {
   std::string device() const { return device_; }
   int threads() const { return static_cast<int>(threads_.size()); }
   PoolStats stats() const;
+  // The share of its frame time a new job of `key` can have while other keys wait their turns:
+  // threads / the keys that would then have work (`key` included), at most 1. A motion frame
+  // that takes that share of its budget keeps every session at its frame rate.
+  double share(const std::string& key) const;
 
  private:
   struct Job {

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <thread>
 
 #include "renderer/core/errors.h"
@@ -65,6 +66,27 @@ TEST(Pool, ANewerJobReplacesAWaitingOneAndBothGetItsResult) {
   EXPECT_EQ(newer.get().version, 3u);
   EXPECT_EQ(ran, 2);
   EXPECT_EQ(p.stats().superseded, 1u);
+}
+
+TEST(Pool, AJobsShareIsTheThreadsOverTheSessionsWithWork) {
+  pool::RenderPool p(1, [] { return std::make_unique<NoWorkspace>(); });
+  EXPECT_EQ(p.share("a"), 1.0);  // nobody else waits
+  std::promise<void> release;
+  std::shared_future<void> gate = release.get_future().share();
+  auto hold = [gate](pool::Workspace&) {
+    gate.wait();
+    return pool::Result{};
+  };
+  auto a = p.submit("a", hold);  // runs
+  auto b = p.submit("b", hold);  // waits
+  while (p.stats().busy == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_DOUBLE_EQ(p.share("a"), 0.5);      // a's next frame shares the thread with b
+  EXPECT_DOUBLE_EQ(p.share("c"), 1.0 / 3);  // a new session comes after both
+  release.set_value();
+  a.wait();
+  b.wait();
+  while (p.stats().busy > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_EQ(p.share("c"), 1.0);
 }
 
 TEST(Pool, AJobsExceptionReachesItsCaller) {
