@@ -442,6 +442,34 @@ test('a drag asks for motion frames, at most two in flight, then a still frame',
   await page.screenshot({ path: path.join(shots, '03-rotated.png') });
 });
 
+test('a session its server lost is opened again from the scene the page holds, and the view goes on', async () => {
+  const page = shared;
+  const before = await page.evaluate(() => window.ivie.sessionId);
+  // The next frame request is answered as nginx's error page for a dead server answers
+  // (deploy/nginx/ivie.conf, docs/deploy.md: 502 session_lost).
+  let lost = 0;
+  const frames = /\/api\/v1\/sessions\/[0-9a-f]+\/frame/;
+  const handler = (route) =>
+    lost++ === 0
+      ? route.fulfill({ status: 502, contentType: 'application/json', body: JSON.stringify({ error: { code: 'session_lost', field: 'id', message: 'the server that held this session is gone' } }) })
+      : route.continue();
+  await page.route(frames, handler);
+  const n = (await stats(page)).stillFrames;
+  await drag(page, 80, 0);
+  await nextStill(page, n);
+  await page.unroute(frames, handler);
+  assert.ok(lost > 0, 'a frame request was answered session_lost');
+  const after = await page.evaluate(() => window.ivie.sessionId);
+  assert.notEqual(after, before, 'a new session');
+  // The new session holds the page's scene: the camera the drag left and the same channels.
+  const h = await held(page);
+  const eye = await page.evaluate(() => window.ivie.scene.camera.eye);
+  h.camera.eye.forEach((x, i) => assert.ok(Math.abs(x - eye[i]) < 1e-6 * Math.max(1, Math.abs(x)), 'server camera eye'));
+  assert.deepEqual(h.channels, await page.evaluate(() => window.ivie.scene.channels));
+  page.errors = page.errors.filter((e) => !/status of 502/.test(e));
+  assert.deepEqual(page.errors, []);
+});
+
 test('a colour-map preset changes the image colours', async () => {
   const page = shared;
   const grey = await pixels(page);
