@@ -105,4 +105,11 @@ inline std::shared_ptr<const Field> wide_range_spots(Dims dims) {
   return std::make_shared<const Field>(std::move(f));
 }
 
+// The six clip planes (RenderParams::clip.planes) that keep what box `b` keeps: x - lo >= 0 and
+// hi - x >= 0 per axis, which decide exactly as the box's own test.
+inline std::vector<glm::dvec4> box_planes(const Box& b) {
+  return {{1, 0, 0, -b.lo.x}, {-1, 0, 0, b.hi.x}, {0, 1, 0, -b.lo.y},
+          {0, -1, 0, b.hi.y}, {0, 0, 1, -b.lo.z}, {0, 0, -1, b.hi.z}};
+}
+
 }  // namespace ivie::test

@@ -24,39 +24,13 @@
 #include <sstream>
 #include <thread>
 
+#include "loopback.h"
+
 using nlohmann::json;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-bool port_free(int port) {
-  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<std::uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  const bool ok = ::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-  ::close(s);
-  return ok;
-}
-
-// A base port with it and the next three free (nginx, then the servers).
-int free_ports() {
-  for (int base = 20000 + (::getpid() % 200) * 40; base < 60000; base += 40) {
-    bool ok = true;
-    for (int p = base; p < base + 4 && ok; ++p) ok = port_free(p);
-    if (ok) return base;
-  }
-  return 0;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
 
 bool alive(int pid) { return ::kill(pid, 0) == 0; }
 
@@ -67,11 +41,11 @@ class Cluster : public ::testing::Test {
       GTEST_SKIP() << "nginx is not installed (deploy/install-deps.sh installs it)";
     dir_ = fs::temp_directory_path() / ("ivie_cluster_test_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
-    port_ = free_ports();
+    port_ = ivie::test::free_ports(20000, 4);  // nginx, then the servers
     ASSERT_GT(port_, 0);
     const int code = script("up 3 " + std::to_string(port_), dir_ / "up.out");
-    ASSERT_EQ(code, 0) << slurp(dir_ / "up.out") << slurp(dir_ / "up.err");
-    std::istringstream lines(slurp(dir_ / "up.out"));
+    ASSERT_EQ(code, 0) << ivie::test::slurp(dir_ / "up.out") << ivie::test::slurp(dir_ / "up.err");
+    std::istringstream lines(ivie::test::slurp(dir_ / "up.out"));
     for (std::string line; std::getline(lines, line);) {
       const json j = json::parse(line);
       if (j["role"] == "server") servers_[j["id"].get<std::string>()] = j;
@@ -209,7 +183,7 @@ TEST_F(Cluster, AffinityLossAndRecovery) {
                             " --url http://127.0.0.1:" + std::to_string(port_) +
                             " --sessions 6 --duration 6 --size 64x64 --motion-rate 10 --json " +
                             report.string() + " >" + (dir_ / "load.out").string() + " 2>&1";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << slurp(dir_ / "load.out");
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << ivie::test::slurp(dir_ / "load.out");
   });
   // Wait (30 s at most) until its 6 sessions exist, then 1.5 s more: the warm-up frames are
   // drawn and the measured window has begun; only then kill the server holding the most.
@@ -242,7 +216,7 @@ TEST_F(Cluster, AffinityLossAndRecovery) {
   ASSERT_GT(most, 0);
   ASSERT_EQ(::kill(servers_[second]["pid"].get<int>(), SIGKILL), 0);
   load.join();
-  const json j = json::parse(slurp(report));
+  const json j = json::parse(ivie::test::slurp(report));
   int moved = 0;
   for (const json& s : j["sessions"]) {
     const auto& seen = s["servers"];

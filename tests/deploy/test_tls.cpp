@@ -18,37 +18,11 @@
 #include <sstream>
 #include <thread>
 
+#include "loopback.h"
+
 namespace fs = std::filesystem;
 
 namespace {
-
-bool port_free(int port) {
-  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<std::uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  const bool ok = ::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-  ::close(s);
-  return ok;
-}
-
-// A base port with it and the next two free (plain nginx, the server, TLS nginx).
-int free_ports() {
-  for (int base = 30000 + (::getpid() % 200) * 40; base < 60000; base += 40) {
-    bool ok = true;
-    for (int p = base; p < base + 3 && ok; ++p) ok = port_free(p);
-    if (ok) return base;
-  }
-  return 0;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
 
 bool have(const char* tool) {
   return std::system(("command -v " + std::string(tool) + " >/dev/null 2>&1").c_str()) == 0;
@@ -85,8 +59,8 @@ std::vector<std::string> locations(const std::string& conf) {
 }  // namespace
 
 TEST(TlsConfig, HasTheSameRoutesAsThePlainOne) {
-  const std::string plain = slurp(fs::path(IVIE_SOURCE_ROOT) / "deploy/nginx/ivie.conf");
-  const std::string tls = slurp(fs::path(IVIE_SOURCE_ROOT) / "deploy/nginx/ivie-tls.conf");
+  const std::string plain = ivie::test::slurp(fs::path(IVIE_SOURCE_ROOT) / "deploy/nginx/ivie.conf");
+  const std::string tls = ivie::test::slurp(fs::path(IVIE_SOURCE_ROOT) / "deploy/nginx/ivie-tls.conf");
   const auto a = locations(plain), b = locations(tls);
   EXPECT_GE(a.size(), 5u);
   EXPECT_EQ(a, b);
@@ -102,7 +76,7 @@ class Tls : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("ivie_tls_test_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "tmp");
-    port_ = free_ports();
+    port_ = ivie::test::free_ports(30000, 3);  // plain nginx, the server, TLS nginx
     ASSERT_GT(port_, 0);
     // A self-signed certificate for localhost, made now (never committed, valid one day).
     int code = 0;
@@ -110,7 +84,7 @@ class Tls : public ::testing::Test {
         " -addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " +
             (dir_ / "key.pem").string() + " -out " + (dir_ / "cert.pem").string(),
         &code, dir_ / "openssl.err");
-    ASSERT_EQ(code, 0) << slurp(dir_ / "openssl.err");
+    ASSERT_EQ(code, 0) << ivie::test::slurp(dir_ / "openssl.err");
 
     // The server: a token, behind TLS, loopback only.
     server_ = ::fork();
@@ -125,10 +99,10 @@ class Tls : public ::testing::Test {
     }
     // nginx: ivie.conf on port_ (plain), ivie-tls.conf on port_ + 2, the certificate above.
     const std::string root = IVIE_SOURCE_ROOT;
-    std::string plain = slurp(root + "/deploy/nginx/ivie.conf");
+    std::string plain = ivie::test::slurp(root + "/deploy/nginx/ivie.conf");
     plain = std::regex_replace(plain, std::regex(R"(listen 8080;)"),
                                "listen 127.0.0.1:" + std::to_string(port_) + ";");
-    std::string tls = slurp(root + "/deploy/nginx/ivie-tls.conf");
+    std::string tls = ivie::test::slurp(root + "/deploy/nginx/ivie-tls.conf");
     tls = std::regex_replace(tls, std::regex(R"(listen 8443 ssl;)"),
                              "listen 127.0.0.1:" + std::to_string(port_ + 2) + " ssl;");
     tls = std::regex_replace(tls, std::regex(R"(/etc/nginx/ivie/tls/)"), dir_.string() + "/");
@@ -149,19 +123,19 @@ class Tls : public ::testing::Test {
         << "/ivie-tls.conf;\n}\n";
     run("nginx -p " + d + " -c " + d + "/nginx.conf -e " + d + "/nginx-error.log", &code,
         dir_ / "nginx.err");
-    ASSERT_EQ(code, 0) << slurp(dir_ / "nginx.err") << slurp(dir_ / "nginx-error.log");
+    ASSERT_EQ(code, 0) << ivie::test::slurp(dir_ / "nginx.err") << ivie::test::slurp(dir_ / "nginx-error.log");
     nginx_up_ = true;
     // Ready when the server answers /healthz through the TLS listener.
     for (int i = 0; i < 240; ++i) {
       if (curl("-o /dev/null -w '%{http_code}' " + url("/healthz")) == "200") return;
       std::this_thread::sleep_for(std::chrono::milliseconds(250));
     }
-    FAIL() << "not ready through TLS: " << slurp(dir_ / "server.log")
-           << slurp(dir_ / "nginx-error.log");
+    FAIL() << "not ready through TLS: " << ivie::test::slurp(dir_ / "server.log")
+           << ivie::test::slurp(dir_ / "nginx-error.log");
   }
   void TearDown() override {
     if (nginx_up_ && fs::exists(dir_ / "nginx.pid")) {
-      const int pid = std::stoi(slurp(dir_ / "nginx.pid"));
+      const int pid = std::stoi(ivie::test::slurp(dir_ / "nginx.pid"));
       ::kill(pid, SIGTERM);
       for (int i = 0; i < 40 && ::kill(pid, 0) == 0; ++i)
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -194,7 +168,7 @@ class Tls : public ::testing::Test {
 TEST_F(Tls, TheCertificateIsCheckedAndHstsIsSent) {
   int code = 0;
   const std::string head = curl("-D - -o /dev/null " + url("/healthz"), &code);
-  ASSERT_EQ(code, 0) << slurp(dir_ / "curl.err");
+  ASSERT_EQ(code, 0) << ivie::test::slurp(dir_ / "curl.err");
   EXPECT_NE(head.find("HTTP/1.1 200"), std::string::npos) << head;
   EXPECT_NE(head.find("Strict-Transport-Security: max-age=31536000; includeSubDomains"),
             std::string::npos)
@@ -235,8 +209,8 @@ TEST_F(Tls, TheTokenLinkGivesASecureCookieAndTheApiWorksWithIt) {
   EXPECT_EQ(plain.find("Set-Cookie"), std::string::npos) << plain;
   // The token is in neither the server's log nor the TLS listener's access log (its format
   // leaves the query out), which did log the link's request.
-  EXPECT_EQ(slurp(dir_ / "server.log").find(kToken), std::string::npos);
-  const std::string access = slurp(dir_ / "ivie-tls-access.log");
+  EXPECT_EQ(ivie::test::slurp(dir_ / "server.log").find(kToken), std::string::npos);
+  const std::string access = ivie::test::slurp(dir_ / "ivie-tls-access.log");
   EXPECT_NE(access.find("\"GET / HTTP/1.1\" 303"), std::string::npos) << access;
   EXPECT_EQ(access.find(kToken), std::string::npos) << access;
 }

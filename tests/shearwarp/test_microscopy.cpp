@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "../common/method_test.h"
+#include "../common/sample_scenes.h"
 #include "renderer/core/errors.h"
 #include "renderer/reference/synthetic.h"
 #include "renderer/sample/sample.h"
@@ -111,8 +112,7 @@ TEST(ShearWarpMicroscopy, AClipBoxCostsOnlyWhatItKeeps) {
   TwoChannels t = two_channels();
   const Box box{{5, 4, 3}, {25, 22, 17}};
   RenderParams planes = t.params;
-  planes.clip.planes = {{1, 0, 0, -box.lo.x}, {-1, 0, 0, box.hi.x}, {0, 1, 0, -box.lo.y},
-                        {0, -1, 0, box.hi.y}, {0, 0, 1, -box.lo.z}, {0, 0, -1, box.hi.z}};
+  planes.clip.planes = test::box_planes(box);
   RenderParams boxed = t.params;
   boxed.clip.box = box;
   ShearWarpRenderer sw;

@@ -672,8 +672,7 @@ TEST_F(Slices2d, AClipBoxDrawsOnlyWhatItKeeps) {
   test::TwoChannels t = test::two_channels(128);
   const Box box{{5, 4, 6}, {25, 22, 14}};
   RenderParams planes = t.params;
-  planes.clip.planes = {{1, 0, 0, -box.lo.x}, {-1, 0, 0, box.hi.x}, {0, 1, 0, -box.lo.y},
-                        {0, -1, 0, box.hi.y}, {0, 0, 1, -box.lo.z}, {0, 0, -1, box.hi.z}};
+  planes.clip.planes = test::box_planes(box);
   RenderParams boxed = t.params;
   boxed.clip.box = box;
   const Image by_planes = renderer_->render(t.input, planes).image;

@@ -6,47 +6,17 @@
 //
 // node auth.test.mjs --server BIN --web-root DIR --shots DIR
 // Exits 77 (CTest's SKIP_RETURN_CODE) when chromium or node_modules are missing.
-import { spawn } from 'node:child_process';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
-import { fileURLToPath } from 'node:url';
-
-const here = path.dirname(fileURLToPath(import.meta.url));
-const args = Object.fromEntries(process.argv.slice(2).reduce((acc, a, i, all) =>
-  (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []));
-const CHROMIUM = process.env.IVIE_CHROMIUM || '/usr/bin/chromium';
-const PW = path.join(here, 'node_modules', 'playwright-core', 'index.mjs');
-for (const [what, file] of [['chromium', CHROMIUM], ['playwright-core (run deploy/install-deps.sh)', PW]]) {
-  if (!fs.existsSync(file)) {
-    console.log(`SKIP: ${what} not found at ${file}`);
-    process.exit(77);
-  }
-}
-for (const k of ['server', 'shots']) if (!args[k]) throw new Error(`--${k} is required`);
-const { chromium } = await import(PW);
-const shots = args.shots;
-fs.mkdirSync(shots, { recursive: true });
+import { finish, freePort, launchBrowser, newPage as pageOf, shots, startServer } from './harness.mjs';
 
 // A fresh token per run: the test must not pass with a token it already knows from elsewhere.
 const TOKEN = [...crypto.getRandomValues(new Uint8Array(16))].map((b) => b.toString(16).padStart(2, '0')).join('');
 
-async function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer();
-    s.on('error', reject);
-    s.listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
-
 let server;
-let serverLog = '';
 let context;
 let base;
 const dataRoot = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-web-auth-'));
@@ -55,51 +25,16 @@ before(async () => {
   const port = await freePort();
   base = `http://127.0.0.1:${port}`;
   // The request log is kept (not --quiet): the test reads it for the token.
-  const flags = ['--port', String(port), '--data-root', dataRoot, '--token', TOKEN, '--upload-quota', '16M'];
-  if (args['web-root']) flags.push('--web-root', args['web-root']);
-  const env = { ...process.env, XDG_CACHE_HOME: process.env.XDG_CACHE_HOME || path.join(shots, '..', 'web_client_cache') };
-  server = spawn(args.server, flags, { stdio: ['ignore', 'pipe', 'pipe'], env });
-  server.on('error', (e) => (serverLog += `cannot start ${args.server}: ${e.message}\n`));
-  server.stdout.on('data', (d) => (serverLog += d));
-  server.stderr.on('data', (d) => (serverLog += d));
-  const deadline = Date.now() + 30000;
-  for (;;) {
-    if (server.exitCode !== null) throw new Error(`ivie-server exited (${server.exitCode}):\n${serverLog}`);
-    try {
-      if ((await fetch(`${base}/healthz`)).ok) break;
-    } catch {
-      // Not listening yet.
-    }
-    if (Date.now() > deadline) throw new Error(`ivie-server not ready in 30 s:\n${serverLog}`);
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-chromium-'));
-  context = await chromium.launchPersistentContext(profile, {
-    executablePath: CHROMIUM,
-    headless: true,
-    viewport: { width: 1280, height: 800 },
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--disable-quic'],
-  });
+  server = await startServer(base, ['--port', String(port), '--data-root', dataRoot, '--token', TOKEN, '--upload-quota', '16M']);
+  context = await launchBrowser();
 });
 
-after(async () => {
-  await context?.close();
-  server?.kill('SIGTERM');
-  fs.rmSync(dataRoot, { recursive: true, force: true });
-  if (process.env.IVIE_SERVER_LOG) fs.writeFileSync(process.env.IVIE_SERVER_LOG, serverLog);
-});
+after(() => finish(context, server, dataRoot));
 
 // The browser logs each refused request as a console error: expected here.
 const withoutRefusals = (errors) => errors.filter((e) => !/status of 4\d\d/.test(e));
 
-async function newPage() {
-  const page = await context.newPage();
-  page.errors = [];
-  page.on('pageerror', (e) => page.errors.push(e.message));
-  page.on('console', (m) => m.type() === 'error' && page.errors.push(m.text()));
-  return page;
-}
+const newPage = () => pageOf(context);
 
 test('a stranger gets 401 JSON from the API and the token page in the browser', async () => {
   const r = await fetch(`${base}/api/v1/volumes`);
@@ -178,6 +113,6 @@ test('the token link becomes an HttpOnly cookie, then frames and a drag work', a
 });
 
 test('the server log names the role and never the token', async () => {
-  assert.match(serverLog, /GET \/api\/v1\/volumes 200 [\d.]+ms - viewer#1/);
-  assert.ok(!serverLog.includes(TOKEN), 'the token is in the server log');
+  assert.match(server.log(), /GET \/api\/v1\/volumes 200 [\d.]+ms - viewer#1/);
+  assert.ok(!server.log().includes(TOKEN), 'the token is in the server log');
 });

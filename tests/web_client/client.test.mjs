@@ -5,45 +5,14 @@
 //
 // node client.test.mjs --server BIN --port N (0: a free one) --web-root DIR --shots DIR
 // Exits 77 (CTest's SKIP_RETURN_CODE) when chromium or node_modules are missing.
-import { spawn } from 'node:child_process';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { after, before, beforeEach, test } from 'node:test';
 import assert from 'node:assert/strict';
-import { fileURLToPath } from 'node:url';
-
-const here = path.dirname(fileURLToPath(import.meta.url));
-const args = Object.fromEntries(process.argv.slice(2).reduce((acc, a, i, all) =>
-  (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []));
-const CHROMIUM = process.env.IVIE_CHROMIUM || '/usr/bin/chromium';
-const PW = path.join(here, 'node_modules', 'playwright-core', 'index.mjs');
-for (const [what, file] of [['chromium', CHROMIUM], ['playwright-core (run deploy/install-deps.sh)', PW]]) {
-  if (!fs.existsSync(file)) {
-    console.log(`SKIP: ${what} not found at ${file}`);
-    process.exit(77);
-  }
-}
-for (const k of ['server', 'shots']) if (!args[k]) throw new Error(`--${k} is required`);
-const { chromium } = await import(PW);
-const shots = args.shots;
-fs.mkdirSync(shots, { recursive: true });
-
-// A free loopback port when none is given (CTest may run other servers at the same time).
-async function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer();
-    s.on('error', reject);
-    s.listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
+import { args, finish, freePort, launchBrowser, newPage, shots, startServer } from './harness.mjs';
 
 let server;
-let serverLog = '';
 let context;
 let base;
 // The server's data root: empty but for what the upload test sends (the demo volume is built in).
@@ -55,59 +24,25 @@ before(async () => {
   // IVIE_SERVER_LOG=FILE keeps the server's request log there (for slow or failing runs).
   const flags = ['--port', String(port), '--data-root', dataRoot, '--upload-quota', '64M'];
   if (!process.env.IVIE_SERVER_LOG) flags.push('--quiet');
-  if (args['web-root']) flags.push('--web-root', args['web-root']);
-  // auto's calibration: the suite's (ctest sets XDG_CACHE_HOME), else one beside the screenshots,
-  // so that it runs once per build folder.
-  const env = { ...process.env, XDG_CACHE_HOME: process.env.XDG_CACHE_HOME || path.join(shots, '..', 'web_client_cache') };
-  server = spawn(args.server, flags, { stdio: ['ignore', 'pipe', 'pipe'], env });
-  server.on('error', (e) => (serverLog += `cannot start ${args.server}: ${e.message}\n`));
   const stamp = (d) => String(d).replace(/^(?=.)/gm, () => `${(performance.now() / 1000).toFixed(2)} `);
-  server.stdout.on('data', (d) => (serverLog += stamp(d)));
-  server.stderr.on('data', (d) => (serverLog += stamp(d)));
-  const deadline = Date.now() + 30000;
-  for (;;) {
-    if (server.exitCode !== null) throw new Error(`ivie-server exited (${server.exitCode}):\n${serverLog}`);
-    try {
-      if ((await fetch(`${base}/healthz`)).ok) break;
-    } catch {
-      // Not listening yet.
-    }
-    if (Date.now() > deadline) throw new Error(`ivie-server not ready in 30 s:\n${serverLog}`);
-    await new Promise((r) => setTimeout(r, 100));
-  }
+  server = await startServer(base, flags, stamp);
   // "auto" (the page's default method) calibrates once per build folder beside the server, which
   // serves provisional frames meanwhile: the tests compare frames, so they start once it is ready.
   const calibrated = Date.now() + 180000;
   for (;;) {
     const state = (await (await fetch(`${base}/healthz`)).json()).auto?.state;
     if (state !== 'measuring') break;
-    if (Date.now() > calibrated) throw new Error(`auto's calibration not done in 180 s:\n${serverLog}`);
+    if (Date.now() > calibrated) throw new Error(`auto's calibration not done in 180 s:\n${server.log()}`);
     await new Promise((r) => setTimeout(r, 250));
   }
-  // A fresh profile and no network chatter: the machine has no internet.
-  const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'ivie-chromium-'));
-  context = await chromium.launchPersistentContext(profile, {
-    executablePath: CHROMIUM,
-    headless: true,
-    viewport: { width: 1280, height: 800 },
-    args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--disable-quic'],
-  });
+  context = await launchBrowser();
 });
 
-after(async () => {
-  await context?.close();
-  server?.kill('SIGTERM');
-  fs.rmSync(dataRoot, { recursive: true, force: true });
-  if (process.env.IVIE_SERVER_LOG) fs.writeFileSync(process.env.IVIE_SERVER_LOG, serverLog);
-});
+after(() => finish(context, server, dataRoot));
 
-// A page of the client with its console errors collected (any one fails the test using it).
+// A page of the client, its first still frame shown (console errors fail the test using it).
 async function open(url = `${base}/`) {
-  const page = await context.newPage();
-  page.errors = [];
-  page.on('pageerror', (e) => page.errors.push(e.message));
-  page.on('console', (m) => m.type() === 'error' && page.errors.push(m.text()));
+  const page = await newPage(context);
   await page.goto(url);
   await page.waitForFunction(() => window.ivie?.viewer?.stats.stillFrames > 0, null, { timeout: 30000 });
   await page.evaluate(() => window.ivie.settled());
@@ -115,7 +50,7 @@ async function open(url = `${base}/`) {
 }
 
 // Each test's start on the server log's clock (IVIE_SERVER_LOG).
-beforeEach((t) => (serverLog += `${(performance.now() / 1000).toFixed(2)} ---- ${t.name}\n`));
+beforeEach((t) => server.note(`${(performance.now() / 1000).toFixed(2)} ---- ${t.name}\n`));
 
 const stats = (page) => page.evaluate(() => ({ ...window.ivie.viewer.stats }));
 
