@@ -422,7 +422,10 @@ bool Slices2dRenderer::State::opaque(double lo, double hi, const Field& f) const
 int Slices2dRenderer::State::build_instances(const Stack& stack, const SlicePlan& plan,
                                              const Field& f, Skip skip,
                                              const std::optional<Box>& keep) {
-  const auto [u, v] = plane_axes(plan.axis);
+  // Named ints, not a structured binding: the lambdas below use them (clang 14 cannot capture
+  // structured bindings).
+  const std::array<int, 2> axes = plane_axes(plan.axis);
+  const int u = axes[0], v = axes[1];
   // Whether [lo, hi] along axis b meets the clip box (with the shader's in_box() slack).
   auto kept = [&](int b, double lo, double hi) {
     if (!keep) return true;
