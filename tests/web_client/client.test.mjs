@@ -535,7 +535,7 @@ test('each silent change of old now shows a message and sends nothing', async ()
   const size = page.locator('#chain-list li[data-op="median"] input[type=number]').first();
   await size.fill('4');
   await size.dispatchEvent('change');
-  assert.equal(await messageAt(page, 'transfer.chain[1].size'), 'size must be odd: 3 or 5 (not 4).');
+  assert.equal(await messageAt(page, 'transfer.chain[1].size'), 'Median size must be odd: 3 or 5 (not 4).');
   // Iso values that are not numbers.
   await page.fill('#iso-values', '80, 1e999');
   await page.dispatchEvent('#iso-values', 'change');

@@ -204,7 +204,10 @@ export class ChainEditor {
     };
     const v = stage[name] ?? p.value;
     const [lo, hi] = this.range();
-    const check = { ...p.limits, integer: p.kind === 'int', odd: p.kind === 'odd' };
+    // Messages name the stage as well as the parameter ("Median size must be odd ...").
+    const op = (OPERATORS[stage.op] || { label: stage.op }).label;
+    const label = `${op[0].toUpperCase()}${op.slice(1)} ${name}`;
+    const check = { ...p.limits, integer: p.kind === 'int', odd: p.kind === 'odd', label };
     if (p.kind === 'num' || p.kind === 'int' || p.kind === 'odd') {
       const base = p.data === 'span' ? 0 : lo;
       const scaled = p.data ? { min: base + p.min * (hi - lo), max: base + p.max * (hi - lo), step: 'any' } : p;
