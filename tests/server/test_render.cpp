@@ -349,6 +349,21 @@ TEST(ServerRender, AutoIsProvisionalUntilCalibratedThenTheCalibratedChoice) {
   std::filesystem::remove_all(cache);
 }
 
+// A reference frame of the demo's two channels under faint maps (no ray terminates early), lit,
+// size x size: each sample costs far more than the admission estimate assumes.
+namespace {
+json faint_lit_demo(int size) {
+  const json faint = {{0, 0, 0, 0, 0.001}, {4000, 1, 1, 1, 0.01}};
+  return {{"volume", {{"path", "demo"}}},
+          {"camera", {{"azimuth_deg", 35}, {"elevation_deg", 25}, {"zoom", 1.3}}},
+          {"channels", {{{"channel", 0}, {"colormap", faint}}, {{"channel", 1}, {"colormap", faint}}}},
+          {"render",
+           {{"method", "reference"},
+            {"shading", {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}}}}},
+          {"image", {{"width", size}, {"height", size}}}};
+}
+}  // namespace
+
 TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
   http::Options o;
   o.max_frame_ms = std::chrono::milliseconds(500);
@@ -358,15 +373,7 @@ TEST(ServerRender, AReferenceFrameOverTheLimitStopsAndAnswers503) {
   // admitted: under 4 limits). Both channels under faint maps (no ray terminates early) and lit:
   // each sample costs far more than the estimate assumes, 5.5 s on an idle 2-core machine (one
   // opaque channel took 0.34 s there, under the limit), so the limit stops it while rendering.
-  const json faint = {{0, 0, 0, 0, 0.001}, {4000, 1, 1, 1, 0.01}};
-  const json doc = {
-      {"volume", {{"path", "demo"}}},
-      {"camera", {{"azimuth_deg", 35}, {"elevation_deg", 25}, {"zoom", 1.3}}},
-      {"channels", {{{"channel", 0}, {"colormap", faint}}, {{"channel", 1}, {"colormap", faint}}}},
-      {"render",
-       {{"method", "reference"},
-        {"shading", {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}}}}},
-      {"image", {{"width", 256}, {"height", 256}}}};
+  const json doc = faint_lit_demo(256);
   const auto t0 = std::chrono::steady_clock::now();
   auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
   const double ms =
@@ -389,15 +396,7 @@ TEST(ServerRender, AFrameWhoseClientLeftFreesTheRenderThread) {
   auto c = s.client();
   // The faint, lit scene of the test above at 1024^2: 16 times its 5.5 s on an idle machine, so
   // ~90 s of rendering (admitted: its estimate, ~22 s, is far under 4 limits).
-  const json faint = {{0, 0, 0, 0, 0.001}, {4000, 1, 1, 1, 0.01}};
-  const json big = {
-      {"volume", {{"path", "demo"}}},
-      {"camera", {{"azimuth_deg", 35}, {"elevation_deg", 25}, {"zoom", 1.3}}},
-      {"channels", {{{"channel", 0}, {"colormap", faint}}, {{"channel", 1}, {"colormap", faint}}}},
-      {"render",
-       {{"method", "reference"},
-        {"shading", {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}}}}},
-      {"image", {{"width", 1024}, {"height", 1024}}}};
+  const json big = faint_lit_demo(1024);
   // The other session: a 64^2 reference frame (tens of ms), rendered once so that the demo is
   // loaded and the first frame's costs are paid before the measurement.
   const json small = {{"volume", {{"path", "demo"}}},
