@@ -134,10 +134,9 @@ export class FrameScheduler {
   }
 
   // A patch is all or nothing: when the server refused one section, that section goes back to
-  // its last accepted value and the other
-  // sections are sent again (unless newer values of them are waiting), with the frame that was
-  // asked for (`want`); `resend`: the server may hold the refused value. Returns false for an
-  // error that is not such a refusal.
+  // its last accepted value and the other sections are sent again (unless newer values of them
+  // are waiting), with the frame that was asked for (`want`); `resend`: the server may hold the
+  // refused value. Returns false for an error that is not such a refusal.
   refused(patch, err, want, resend) {
     const section = sectionOf(err.field);
     if (!(err.status >= 400 && err.status < 500 && section in patch)) return false;
