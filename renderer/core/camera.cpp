@@ -58,4 +58,30 @@ glm::dmat4 CameraRays::projection_matrix(double near_dist, double far_dist) cons
   return glm::ortho(-half_w_, half_w_, -half_h_, half_h_, near_dist, far_dist);
 }
 
+double pixel_footprint(const Camera& camera, const Box& box, int height) {
+  if (camera.projection == Projection::orthographic) return 2.0 * camera.parallel_scale / height;
+  const glm::dvec3 fwd = CameraRays(camera, height, height).forward();
+  double nearest = HUGE_VAL;
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 corner(c & 1 ? box.hi.x : box.lo.x, c & 2 ? box.hi.y : box.lo.y,
+                            c & 4 ? box.hi.z : box.lo.z);
+    nearest = std::min(nearest, glm::dot(corner - camera.eye, fwd));
+  }
+  nearest = std::max(nearest, 1e-6 * glm::length(box.hi - box.lo));
+  return 2.0 * nearest * std::tan(0.5 * camera.fov_y_deg * kDeg) / height;
+}
+
+int footprint_factor(const Camera& camera, const Box& box, int height, double step, int max_factor) {
+  if (max_factor <= 1) return 1;
+  const double ratio = step / pixel_footprint(camera, box, height);
+  return std::isfinite(ratio) ? std::clamp(static_cast<int>(std::min(ratio, 1e6)), 1, max_factor) : 1;
+}
+
+int layer_planes(const Camera& camera, const Box& box, int height, int axis) {
+  const double c = std::max(std::abs(CameraRays(camera, height, height).forward()[axis]), 1e-6);
+  const double shift = (box.hi[axis] - box.lo[axis]) * std::sqrt(std::max(0.0, 1.0 - c * c)) / c;
+  const double px = shift / pixel_footprint(camera, box, height);
+  return std::isfinite(px) ? static_cast<int>(std::clamp(std::ceil(px), 1.0, 64.0)) : 64;
+}
+
 }  // namespace ivie

@@ -57,4 +57,25 @@ class CameraRays {
   double half_h_, half_w_;  // half extents of the image plane at unit distance (persp.) or world
 };
 
+// Sampling by what the pixel sees (issue 10): the world size of one pixel of an image `height`
+// pixels tall where `box` is nearest the eye (orthographic: the same everywhere). An eye inside
+// the box or at its face gives a floor of 1e-6 of the box's diagonal (the caller's cap decides).
+double pixel_footprint(const Camera& camera, const Box& box, int height);
+
+// The most a full-quality frame refines its samples by for the pixel footprint.
+constexpr int kMaxFootprintFactor = 4;
+
+// How many samples a full-quality frame takes per `step` (world units along the central ray)
+// so that consecutive samples lie about a pixel footprint apart where the image magnifies the
+// volume: floor(step / pixel_footprint), 1 to `max_factor` (an image at 1-2 pixels per step
+// keeps its count).
+int footprint_factor(const Camera& camera, const Box& box, int height, double step,
+                     int max_factor = kMaxFootprintFactor);
+
+// The planes a slice method draws across a box whose `axis` is a single layer (a dimension of
+// 1: one unit thick), all sampling that layer: one per pixel its thickness shifts across the
+// image, 1 (seen face-on) to 64, so that seen obliquely its sides project as the reference's
+// box does rather than as one flat square.
+int layer_planes(const Camera& camera, const Box& box, int height, int axis);
+
 }  // namespace ivie

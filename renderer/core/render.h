@@ -99,6 +99,9 @@ struct RenderParams {
   // samples alone (post); method_default: what the method does best (docs/sample.md).
   Classification classification = Classification::method_default;
   int slices = 0;   // slice-based methods: 0 = full quality (one slice per voxel on the axis)
+  // Slice-based methods at slices 0: at least this many slices per full-quality slice (auto's
+  // still setting); the pixel-footprint rule (footprint_factor) may ask for more. >= 1.
+  double slice_factor = 1.0;
   double step = 0;  // ray casters: sample distance in unit distances; 0 = method default
   glm::dvec3 background{0.0};
   int width = 512;
