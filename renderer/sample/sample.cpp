@@ -259,6 +259,57 @@ ChannelTables make_tables(const ChannelView& ch, const RenderParams& p, int n) {
   return t;
 }
 
+double sharp_fraction(const Field& f, const ColorMap& map, const PointMap& point_map) {
+  struct Entry {
+    std::uint64_t id;
+    ColorMap map;
+    PointMap point_map;
+    double fraction;
+  };
+  static std::mutex mutex;
+  static std::vector<Entry> cache;
+  {
+    const std::lock_guard lock(mutex);
+    for (const Entry& e : cache)
+      if (e.id == f.id && e.map == map && e.point_map == point_map) return e.fraction;
+  }
+  // The classified table of the channel (over the map's active interval: a narrow map on wide
+  // data is resolved), read at each voxel.
+  RenderParams composite;
+  const Table t = make_tables({&f, &map, &point_map}, composite, 1024).classified;
+  const auto opacity = [&](double v) { return std::isnan(v) ? -1.0 : static_cast<double>(t.at(v, 3)); };
+  // A grid of about 2^16 voxels, each paired with its next neighbour along every axis.
+  const double voxels = static_cast<double>(f.voxel_count());
+  const auto stride = static_cast<std::int64_t>(std::max(1.0, std::floor(std::cbrt(voxels / 65536.0))));
+  std::int64_t pairs = 0, sharp = 0;
+  for (std::int64_t z = 0; z < f.dims[2]; z += stride)
+    for (std::int64_t y = 0; y < f.dims[1]; y += stride)
+      for (std::int64_t x = 0; x < f.dims[0]; x += stride) {
+        const double a = opacity(f.at(x, y, z));
+        if (a < 0) continue;
+        const std::int64_t next[3][3] = {{x + 1, y, z}, {x, y + 1, z}, {x, y, z + 1}};
+        for (int k = 0; k < 3; ++k) {
+          if (next[k][k] >= f.dims[static_cast<std::size_t>(k)]) continue;
+          const double b = opacity(f.at(next[k][0], next[k][1], next[k][2]));
+          if (b < 0 || !(std::max(a, b) > 0)) continue;
+          ++pairs;
+          if (std::abs(a - b) > kSharpStep) ++sharp;
+        }
+      }
+  const double fraction = pairs > 0 ? static_cast<double>(sharp) / static_cast<double>(pairs) : 0.0;
+  const std::lock_guard lock(mutex);
+  if (cache.size() >= 32) cache.erase(cache.begin());
+  cache.push_back({f.id, map, point_map, fraction});
+  return fraction;
+}
+
+bool sharp_scene(const RenderInput& input, const RenderParams& p) {
+  if (p.mode != Mode::composite) return false;
+  for (const ChannelView& c : channel_views(input, p))
+    if (sharp_fraction(*c.field, *c.colormap, *c.point_map) > kSharpFraction) return true;
+  return false;
+}
+
 void require_supported(std::string_view method, const RenderParams& p) {
   // raycast: the whole model through renderer/sample/glsl (its own limits: glsl::check_channels,
   // kMaxPlanes, 8 surfaces).

@@ -38,6 +38,25 @@ std::array<double, 2> finite_range(const Field& f);
 // The range of a channel's chain output point_map(field) over the field's finite values.
 std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map);
 
+// How sharply a channel's classification changes between neighbouring voxels: over a grid of
+// about 2^16 voxels, each paired with its next neighbour along every axis, the fraction of the
+// pairs with a visible end whose opacities per unit (point map, then colour map) differ by more
+// than kSharpStep. Measured (bench data, bench_methods' sparse and dense maps): a binary
+// skeleton 0.21, a map over 8% of the range on smooth spots 0.25; noisy confocal data under a
+// sparse map 0.10, the demo's filaments 0.065, the accuracy suite's 60-decade spots 0.068; smooth
+// stacks 0.008 or less, every dense map 0.0001 or less. Cached by field id and maps
+// (thread-safe); about 1 ms.
+double sharp_fraction(const Field& f, const ColorMap& map, const PointMap& point_map);
+constexpr double kSharpStep = 0.25;
+// The fraction above which a scene is sharp: one post-classified sample per voxel then misses
+// what lies between samples (a binary skeleton: 35-38 dB against the reference), so a method's
+// default pre-integrates, and shear-warp's intermediate image samples finer than the output.
+// Below it pre-integration can lose: the demo's filaments (0.065) in slices2d are 42.8 dB
+// pre-integrated against 47.7 post (a fine reference, step 1/16).
+constexpr double kSharpFraction = 0.15;
+// Whether any channel of the frame is sharp in that sense (composite-like modes only).
+bool sharp_scene(const RenderInput& input, const RenderParams& p);
+
 // ---------------------------------------------------------------------------------------------
 // Mixing channels (CONTRACT "channels")
 // ---------------------------------------------------------------------------------------------
