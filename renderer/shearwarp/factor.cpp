@@ -52,11 +52,23 @@ double length_per_w_of(const View& v, const glm::dvec3& d) {
 
 // The planes along w, front to back, with trapezoid-rule thicknesses: a constant slab's optical
 // depth comes out exact, as in the reference's midpoint rule.
-std::vector<Plane> make_planes(const View& v, int slices, double plane_factor, int dir) {
+// `layer_planes`: the planes across a principal axis of dimension 1 (a layer one unit thick).
+std::vector<Plane> make_planes(const View& v, int slices, double plane_factor, int dir,
+                               int layer_planes) {
   const std::int64_t nw = v.n[2];
   std::vector<Plane> planes;
   if (nw == 1) {
-    planes.push_back({0.0, 0, 0.0f, v.hi[2] - v.lo[2]});
+    // The layer's one slice on `layer_planes` planes from face to face (the trapezoid rule, as
+    // below): seen obliquely, its sides then project as the reference's box does, not as one
+    // flat square. One plane (seen face-on) stands for the whole thickness.
+    const double t = v.hi[2] - v.lo[2];
+    if (layer_planes < 2) return {{0.0, 0, 0.0f, t}};
+    const double delta = t / (layer_planes - 1);
+    for (int m = 0; m < layer_planes; ++m) {
+      const int i = dir > 0 ? m : layer_planes - 1 - m;  // front to back
+      const bool end = m == 0 || m == layer_planes - 1;
+      planes.push_back({v.lo[2] + i * delta, 0, 0.0f, end ? 0.5 * delta : delta});
+    }
     return planes;
   }
   // The default is one plane per unit distance along the axis, and at least one per voxel: on
@@ -102,7 +114,8 @@ bool View::to_intermediate(double x, double y, double& xi, double& yi) const {
 }
 
 View factor_view(const Field& field, const Camera& camera, int out_width, int out_height,
-                 int slices, double oversample, double plane_factor, double max_pixels_factor) {
+                 int slices, double oversample, double plane_factor, double pixels_per_output,
+                 double max_pixels_factor) {
   assert(out_width > 0 && out_height > 0 && oversample > 0 &&
          "shearwarp::factor_view(): bad sizes");
   View v;
@@ -162,7 +175,18 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
     }
   }
 
-  v.planes = make_planes(v, slices, plane_factor, dir);
+  // Full quality (not a motion frame's fewer planes): the pixel-footprint rule may ask for more
+  // planes where the image magnifies the volume (slice stripes otherwise).
+  if (slices == 0 && plane_factor >= 1.0 && v.n[2] > 1) {
+    const double per_unit = std::ceil(static_cast<double>(v.n[2] - 1) * v.s[2] / v.unit - 1e-9) + 1;
+    const double base = std::max(static_cast<double>(v.n[2]), per_unit);
+    const double step = static_cast<double>(v.n[2] - 1) * v.s[2] / (base - 1) /
+                        std::max(std::abs(fwd[v.axis]), 1e-6);
+    plane_factor =
+        std::max(plane_factor, static_cast<double>(footprint_factor(camera, render_box(field), out_height, step)));
+  }
+  const int layers = v.n[2] == 1 ? layer_planes(camera, render_box(field), out_height, v.axis) : 1;
+  v.planes = make_planes(v, slices, plane_factor, dir, layers);
   if (v.perspective) {
     // Planes behind (or at) the eye are not seen; the first one left also stands for the part of
     // its slab between it and the eye.
@@ -192,7 +216,7 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
         v.perspective ? 2.0 * std::abs((w_mid - v.eye.z) * v.s[2] / fwd[v.axis]) *
                             std::tan(0.5 * camera.fov_y_deg * 3.14159265358979 / 180.0) / out_height
                       : 2.0 * camera.parallel_scale / out_height;
-    oversample = std::max(std::min(v.s[0], v.s[1]) / world_per_pixel, 1.0);
+    oversample = std::max(pixels_per_output * std::min(v.s[0], v.s[1]) / world_per_pixel, 1.0);
   }
   v.p = 1.0 / (oversample * sigma(w_mid));
   // A slice axis of dimension 1 is a layer one unit thick seen edge-on: a few pixels across it

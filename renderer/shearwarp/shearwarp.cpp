@@ -112,7 +112,8 @@ struct Frame {
   // seg_lo (or both above seg_hi) is transparent along its whole length.
   float seg_lo = 0, seg_hi = 0;
   std::vector<const float*> seg_table, seg_half;
-  const float* seg_log = nullptr;
+  const float* seg_log = nullptr;  // log2 transmittance per unit (segments cut at the ends)
+  float seg_kappa = 0;               // orthographic: ray length per voxel of w
   std::vector<float> seg_length;
 };
 
@@ -140,6 +141,20 @@ inline void composite_segment(const float* t, int n, float pf, float pb, float u
   if (!(a > 0.0f)) return;
   const float wgt = (1.0f - px[3]) * a;
   px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
+}
+
+// Composites the segment from entry position pf to pb when one or both lie outside the table's
+// [0, n - 1] on different sides or one inside (the value crosses an end of the table's interval:
+// its map's first or last control point): the pieces outside are constant at that end's entry,
+// each composited front to back for its share of the segment's `units` through the log2 table.
+inline void composite_cut_segment(const float* log_t, int n, float pf, float pb, float units,
+                                  float* px) {
+  const float top = static_cast<float>(n - 1);
+  const float c0 = std::clamp(pf, 0.0f, top), c1 = std::clamp(pb, 0.0f, top);
+  const float span = std::abs(pb - pf);
+  const float pieces[3][3] = {{c0, c0, std::abs(c0 - pf)}, {c0, c1, std::abs(c1 - c0)}, {c1, c1, std::abs(pb - c1)}};
+  for (const auto& piece : pieces)
+    if (piece[2] > 0.0f) composite_segment(log_t, n, piece[0], piece[1], units * piece[2] / span, px);
 }
 
 // Bilinear (tw = 0) or trilinear sample values of slice rows along one intermediate row.
@@ -230,9 +245,12 @@ void sample_span(const Rows<T>& rows, const Plane& pl, bool unit_step, int x0, i
   }
 }
 
+// The table entry of sample v, clamped at both ends before the conversion (a value far beyond
+// a narrow table's interval overflows the product).
 int table_index(float v, float qs, float qo, int nmax) {
-  const int i = static_cast<int>(v * qs + qo);
-  return std::clamp(i, 0, nmax);
+  const float x = v * qs + qo;
+  if (!(x > 0.0f)) return 0;
+  return x >= static_cast<float>(nmax) ? nmax : static_cast<int>(x);
 }
 
 // Composites one band of intermediate rows through every plane, front to back.
@@ -252,7 +270,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
   // was taken on (a segment is composited only between samples of consecutive planes).
   std::vector<float> prev(f.seg_n > 0 ? static_cast<std::size_t>((y1 - y0) * w) : 0);
   std::vector<int> prev_plane(prev.size(), -2);
-  const float seg_max = static_cast<float>(f.seg_n - 1);
+  const float seg_max = static_cast<float>(f.seg_n - 1), seg_far = 1e6f * std::max(seg_max, 1.0f);
   // Perspective and boundary mode: ray length per voxel of w, per pixel of the band (boundary
   // corrects opacity per sample since its factor comes before the correction).
   std::vector<float> kappa;
@@ -366,7 +384,9 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
               pp[x] = -2;
               continue;
             }
-            const float back = std::clamp(val * f.seg_scale + f.seg_offset, 0.0f, seg_max);
+            // The entry position, unclamped but finite (a segment that crosses an end of the
+            // table is cut there).
+            const float back = std::clamp(val * f.seg_scale + f.seg_offset, -seg_far, seg_far);
             // The first plane: the constant stretch before it, if any. Later planes: the segment
             // from the previous plane's sample, or, where the ray entered the box since (or left
             // skipped space, where the segment is transparent anyway), half a constant segment.
@@ -374,14 +394,20 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
             const float front = whole ? pv[x] : back;
             pv[x] = back;
             pp[x] = mi;
-            if (std::max(front, back) < f.seg_lo || std::min(front, back) > f.seg_hi) continue;
+            const float cf = std::clamp(front, 0.0f, seg_max), cb = std::clamp(back, 0.0f, seg_max);
+            if (std::max(cf, cb) < f.seg_lo || std::min(cf, cb) > f.seg_hi) continue;
+            const float l = mi == 0 || whole ? len : 0.5f * len;
+            if (!(l > 0)) continue;
+            const float units = v.perspective ? kap[x] * l : f.seg_kappa * l;
+            if ((cf != front || cb != back) &&
+                !((front < 0 && back < 0) || (front > seg_max && back > seg_max))) {
+              composite_cut_segment(f.seg_log, f.seg_n, front, back, units, irow + 4 * x);
+              continue;
+            }
             const float* t = v.perspective      ? f.seg_log
                              : mi == 0 || whole ? f.seg_table[m]
                                                 : f.seg_half[m];
-            const float l = mi == 0 || whole ? len : 0.5f * len;
-            if (l > 0)
-              composite_segment(t, f.seg_n, front, back, v.perspective ? kap[x] * l : -1.0f,
-                                irow + 4 * x);
+            composite_segment(t, f.seg_n, cf, cb, v.perspective ? units : -1.0f, irow + 4 * x);
           }
         } else if (v.perspective) {
           const float* kap = kappa.data() + static_cast<std::size_t>((y - y0) * w);
@@ -456,10 +482,10 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
         if (m < 0 || m >= last) continue;
         const auto next = static_cast<std::size_t>(m + 1);
         const float l = 0.5f * f.seg_length[next];
-        composite_segment(
-            v.perspective ? f.seg_log : f.seg_half[next], f.seg_n,
-            prev[row + static_cast<std::size_t>(x)], prev[row + static_cast<std::size_t>(x)],
-            v.perspective ? kappa[row + static_cast<std::size_t>(x)] * l : -1.0f, irow + 4 * x);
+        const float at = std::clamp(prev[row + static_cast<std::size_t>(x)], 0.0f, seg_max);
+        composite_segment(v.perspective ? f.seg_log : f.seg_half[next], f.seg_n, at, at,
+                          v.perspective ? kappa[row + static_cast<std::size_t>(x)] * l : -1.0f,
+                          irow + 4 * x);
       }
     }
   }
@@ -835,15 +861,15 @@ class PlainSegments {
     const double per_entry = q.n > 1 ? (n - 1) / static_cast<double>(q.n - 1) : 0.0;
     f.seg_lo = static_cast<float>(first * per_entry - 1.0);
     f.seg_hi = static_cast<float>(last < 0 ? -2.0 : last * per_entry + 1.0);
-    if (view.perspective) {
-      if (log_.empty()) {
-        log_ = segments_.values;
-        for (std::size_t i = 3; i < log_.size(); i += 4)
-          log_[i] = static_cast<float>(-segments_.values[i] / std::log(2.0));
-      }
-      f.seg_log = log_.data();
-    } else {
+    if (log_.empty()) {
+      log_ = segments_.values;
+      for (std::size_t i = 3; i < log_.size(); i += 4)
+        log_[i] = static_cast<float>(-segments_.values[i] / std::log(2.0));
+    }
+    f.seg_log = log_.data();
+    if (!view.perspective) {
       const double kappa = view.length_per_w(0, 0);
+      f.seg_kappa = static_cast<float>(kappa);
       if (alpha_.size() > 24) alpha_.clear();
       auto find = [&](double d) {
         return std::find_if(alpha_.begin(), alpha_.end(),
@@ -900,6 +926,7 @@ struct ShearWarpRenderer::Cache {
   Mode mode = Mode::composite;
   IsoParams iso;
   Table table;
+  std::vector<std::uint8_t> skip_visible;  // table.visible per index of the block ranges
   std::vector<std::pair<double, std::vector<float>>> corrected;  // by ray length per sample
   PlainSegments segments;
   std::vector<float> image;  // the intermediate image
@@ -953,26 +980,36 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   stats_ = {};
 
+  // A sharp scene (sample::sharp_scene) at full quality: two intermediate pixels per output
+  // pixel, so that the slices' bilinear resampling and the warp's do not blur one-voxel
+  // structures twice (a binary skeleton: 38.5 -> 43.5 dB, at 4x the intermediate pixels).
+  const bool fine = p.slices == 0 && options_.plane_factor >= 1.0 && sample::sharp_scene(input, p);
   const View view = shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices,
-                                           options_.oversample, options_.plane_factor);
+                                           options_.oversample,
+                                           options_.plane_factor * std::max(p.slice_factor, 1.0),
+                                           fine ? 2.0 : 1.0);
   stats_.axis = view.axis;
   stats_.planes = static_cast<int>(view.planes.size());
   stats_.intermediate_width = view.width;
   stats_.intermediate_height = view.height;
-  if (needs_general(p)) return render_general(input, p, view, threads, start);
+  // Non-finite voxels: the general path clamps ±Inf before interpolating and leaves NaN clear.
+  if (needs_general(p) || field.nonfinite.total() > 0) return render_general(input, p, view, threads, start);
 
   // Classification table: rebuilt only when what it depends on changes.
   const auto prep = Clock::now();
   Cache& c = *cache_;
-  const shearwarp::Quantizer q = shearwarp::make_quantizer(field, options_.table_size);
-  if (c.table_field != field.id || c.table_n != q.n || !(c.colormap == p.colormap) ||
+  // Skipping's block ranges quantise the field's range; the table spans the map's.
+  const shearwarp::Quantizer sq = shearwarp::make_quantizer(field, options_.table_size);
+  if (c.table_field != field.id || c.table_n != options_.table_size || !(c.colormap == p.colormap) ||
       !(c.point_map == p.point_map) || c.mode != p.mode || !(c.iso == p.iso)) {
-    c.table = shearwarp::make_table(field, p, q);
+    c.table = shearwarp::make_table(field, p, options_.table_size);
+    c.skip_visible = shearwarp::visible_per_index(c.table, sq);
     c.corrected.clear();
     c.segments = {};  // made from the table
-    c.table_field = field.id, c.table_n = q.n, c.colormap = p.colormap, c.point_map = p.point_map;
-    c.mode = p.mode, c.iso = p.iso;
+    c.table_field = field.id, c.table_n = options_.table_size, c.colormap = p.colormap;
+    c.point_map = p.point_map, c.mode = p.mode, c.iso = p.iso;
   }
+  const shearwarp::Quantizer& q = c.table.q;
 
   // The intermediate image lives in the cache: a fresh allocation each frame costs page faults.
   std::vector<float>& img = c.image;
@@ -1020,24 +1057,24 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     }
     const bool skip = options_.skip_empty && p.mode != Mode::mip && skippable;
     if (skip) {
-      if (ax.ranges_n != q.n) {
-        ax.ranges = shearwarp::block_ranges(samples, field.type, view.n, q);
-        ax.ranges_n = q.n;
+      if (ax.ranges_n != sq.n) {
+        ax.ranges = shearwarp::block_ranges(samples, field.type, view.n, sq);
+        ax.ranges_n = sq.n;
         ax.runs_visible.clear();
         ax.dilation = {-1, -1, -1};
       }
-      if (!preintegrate && ax.runs_visible != c.table.visible) {
-        ax.runs = shearwarp::build_runs(ax.ranges, c.table.visible);
-        ax.runs_visible = c.table.visible;
+      if (!preintegrate && ax.runs_visible != c.skip_visible) {
+        ax.runs = shearwarp::build_runs(ax.ranges, c.skip_visible);
+        ax.runs_visible = c.skip_visible;
       }
       if (preintegrate && ax.dilation != dilation) {
         ax.dilated = shearwarp::dilate(ax.ranges, dilation[0], dilation[1], dilation[2]);
         ax.dilation = dilation;
         ax.dilated_visible.clear();
       }
-      if (preintegrate && ax.dilated_visible != c.table.visible) {
-        ax.dilated_runs = shearwarp::build_runs(ax.dilated, c.table.visible);
-        ax.dilated_visible = c.table.visible;
+      if (preintegrate && ax.dilated_visible != c.skip_visible) {
+        ax.dilated_runs = shearwarp::build_runs(ax.dilated, c.skip_visible);
+        ax.dilated_visible = c.skip_visible;
       }
     }
 

@@ -108,6 +108,12 @@ std::vector<float> permute_as_float(const Field& field, const std::array<int, 3>
       permute_typed<float>(field, perm, std::span<float>(out));
       break;
   }
+  // IVIE's rule for infinite voxels: saturated at the finite range before interpolation.
+  if (field.nonfinite.pos_inf + field.nonfinite.neg_inf > 0) {
+    const auto lo = static_cast<float>(field.range[0]), hi = static_cast<float>(field.range[1]);
+    for (float& v : out)
+      if (std::isinf(v)) v = v > 0 ? hi : lo;
+  }
   return out;
 }
 

@@ -26,7 +26,8 @@ Quantizer make_quantizer(const Field& field, int n);
 // The field's samples reordered so that volume axis perm[0] is fastest and perm[2] slowest,
 // in the field's own sample type (raw bytes).
 std::vector<std::byte> permute_samples(const Field& field, const std::array<int, 3>& perm);
-// The same reordering with the samples converted to float (the gradient of boundary mode).
+// The same reordering with the samples converted to float (the general path's channels, the
+// gradient of boundary mode), ±Inf clamped to the field's finite range (NaN kept).
 std::vector<float> permute_as_float(const Field& field, const std::array<int, 3>& perm);
 
 // For slice k, row j and block b, the lowest and highest table index of the voxels

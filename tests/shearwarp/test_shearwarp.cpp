@@ -314,13 +314,45 @@ TEST(ShearWarp, ZoomAndTinyImages) {
   auto field = spots({48, 40, 32}, {1, 1, 1});
   RenderParams p = params_for(*field, 30, 20, Projection::perspective);
   p.camera = orbit_camera(field->box(), 30, 20, 8.0, Projection::perspective);
-  // 8x zoom magnifies the intermediate image 8x in the warp while the reference samples every
-  // pixel trilinearly: bilinear-of-bilinear costs more there, hence 28 dB.
-  EXPECT_GT(psnr_vs_reference("zoom8", {field, nullptr}, p), 28.0);
+  // 8x zoom: the intermediate image follows the output's pixels (no cap) and the planes the
+  // pixel footprint (4 per voxel), so little of the warp's magnification is left: measured
+  // 65.3 dB (28 dB with the intermediate image capped at 2 px per voxel and one plane per voxel).
+  EXPECT_GT(psnr_vs_reference("zoom8", {field, nullptr}, p), 55.0);
   p.camera = orbit_camera(field->box(), 30, 20, 0.05, Projection::orthographic);
   p.width = p.height = 7;
   // At 1/20 zoom the volume covers under a pixel: the image is nearly all background.
   EXPECT_GT(psnr_vs_reference("zoom_tiny", {field, nullptr}, p), 30.0);
+}
+
+TEST(ShearWarp, ZoomedInStillsShowNoPlaneStripes) {
+  // Smooth spots on 24 layers seen obliquely at zoom 4 under a sharp map: a step between planes
+  // spans several pixels, and one plane per layer shows each as a band (the Golgi stack in the
+  // browser, issue 10). Full quality steps about a pixel along the ray (footprint_factor, up to
+  // 4 planes per layer). Measured at 128²: 57.8 dB against 49.2 with one plane per layer.
+  const auto f = test::spots({48, 48, 24}, {1, 1, 1}, SampleType::uint8,
+                             {{0.4, 0.45, 0.5, 0.2}, {0.65, 0.6, 0.45, 0.12}});
+  RenderParams p = params_for(*f, 35, 25, Projection::perspective, 128);
+  p.camera = orbit_camera(f->box(), 35, 25, 4.0, Projection::perspective);
+  p.colormap.points = {{100, 1, 1, 1, 0}, {130, 1, 0.8, 0.6, 0.9}};
+  const double full = psnr_vs_reference("zoom4_full", {f, nullptr}, p);
+  p.slices = 24;
+  const double per_layer = psnr_vs_reference("zoom4_per_layer", {f, nullptr}, p);
+  EXPECT_GT(full, 52.0);
+  EXPECT_GT(full, per_layer + 6.0);
+}
+
+TEST(ShearWarp, AMapOverATinyPartOfTheRangeIsResolved) {
+  // Data over 1e-30 .. 1e30, a map over [1e-12, 1e-10]: the plain loops' table spans the map's
+  // points (the sample model's tables), not the data (one entry per 2e26: 9.9 dB before), and
+  // segments that cross its ends are cut there. Measured 38.1 dB (post 37.8) at 96² against the
+  // reference at its default step, which is itself not converged on this data (the map's ramp
+  // is one voxel thick; tests/accuracy's suite compares with a finer reference: 43.6 dB).
+  const auto w = test::wide_range_spots({40, 36, 28});
+  RenderParams p = params_for(*w, 30, 20, Projection::perspective);
+  p.colormap.points = {{1e-12, 0, 0, 0, 0}, {5e-11, 0.2, 0.5, 1, 0.1}, {1e-10, 1, 0.9, 0.5, 0.3}};
+  EXPECT_GT(psnr_vs_reference("wide_range", {w, nullptr}, p), 34.0);
+  p.classification = Classification::post;
+  EXPECT_GT(psnr_vs_reference("wide_range_post", {w, nullptr}, p), 34.0);
 }
 
 }  // namespace
