@@ -407,10 +407,11 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
       shading && o.gradient_textures &&
       std::all_of(channels.begin(), channels.end(),
                   [](const ChannelView& ch) { return ch.point_map->identity(); });
-  // Pre-integrated on request: it wins on maps sharper than the step (a sharp map on smooth cells
-  // 56.5-58.2 against 40.3 dB) but loses on smooth ones (the embryo at 512²: 68.5 against 75.9
-  // dB, the value between samples taken linear) at twice the cost (1034 against 536 ms).
-  const bool preintegrated = preintegrates(p, false);
+  // Pre-integrated on request and on sharp scenes (sample::sharp_scene): it wins on maps sharper
+  // than the step (a sharp map on smooth cells 56.5-58.2 against 40.3 dB) but loses on smooth
+  // ones (the embryo at 512²: 68.5 against 75.9 dB, the value between samples taken linear) at
+  // twice the cost (1034 against 536 ms).
+  const bool preintegrated = preintegrates(p, sample::sharp_scene(input, p));
   const sample::glsl::Variant variant{static_cast<int>(channels.size()),
                                       p.mode,
                                       shading,

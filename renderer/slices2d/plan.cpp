@@ -67,33 +67,6 @@ void clip_and_footprint(SlicePlan& p, const CameraRays& rays, int width, int hei
   p.y0 = clamp_to(std::floor(ymin) - 1, height), p.y1 = clamp_to(std::ceil(ymax) + 1, height);
 }
 
-// Where the image magnifies the volume (issue 10: slice stripes at zoom 2-4), how many slices per
-// full-quality slice keep the step along the central ray within about one pixel at the box's
-// nearest point: floor(step / pixel), 1 to max_factor (an image at 1-2 pixels per step keeps
-// its count).
-int footprint_factor(const SlicePlan& p, const Camera& camera, const CameraRays& rays, int height,
-                     int full, int max_factor) {
-  if (full < 2 || max_factor <= 1) return 1;
-  const glm::dvec3 fwd = rays.forward();
-  double pixel = 2.0 * camera.parallel_scale / height;  // world size of a pixel
-  if (camera.projection == Projection::perspective) {
-    double nearest = HUGE_VAL;
-    for (int c = 0; c < 8; ++c) {
-      const glm::dvec3 corner(c & 1 ? p.box.hi.x : p.box.lo.x, c & 2 ? p.box.hi.y : p.box.lo.y,
-                              c & 4 ? p.box.hi.z : p.box.lo.z);
-      nearest = std::min(nearest, glm::dot(corner - camera.eye, fwd));
-    }
-    // An eye inside the box, or at its face: the pixel there is tiny; the cap decides.
-    nearest = std::max(nearest, 1e-6 * glm::length(p.box.hi - p.box.lo));
-    pixel = 2.0 * nearest * std::tan(0.5 * camera.fov_y_deg * 3.14159265358979 / 180.0) / height;
-  }
-  const int a = p.axis;
-  const double step = (p.box.hi[a] - p.box.lo[a]) / (full - 1) / std::max(std::abs(fwd[a]), 1e-6);
-  const double ratio = step / pixel;
-  return std::isfinite(ratio) ? std::clamp(static_cast<int>(std::min(ratio, 1e6)), 1, max_factor)
-                              : 1;
-}
-
 }  // namespace
 
 int full_quality_slices(const Field& field, int axis) {
@@ -108,7 +81,7 @@ int full_quality_slices(const Field& field, int axis) {
 }
 
 SlicePlan plan_slices(const Field& field, const Camera& camera, int width, int height, int slices,
-                      int max_footprint) {
+                      int max_footprint, int min_factor) {
   assert(slices >= 0 && "slices2d::plan_slices(): negative slice count");
   assert(field.voxel_count() > 0 && "slices2d::plan_slices(): empty field");
   SlicePlan p;
@@ -121,8 +94,14 @@ SlicePlan plan_slices(const Field& field, const Camera& camera, int width, int h
     p.count = std::clamp(slices, 1, kMaxSlices);
   } else {
     const int full = full_quality_slices(field, a);
-    const int factor = footprint_factor(p, camera, rays, height, full, max_footprint);
-    p.count = std::clamp((full - 1) * factor + 1, 1, kMaxSlices);  // the full slices kept
+    // A single layer along the axis: drawn on layer_planes() slices across its thickness.
+    // The step along the central ray between full-quality slices, refined by the footprint rule
+    // (and at least `min_factor`).
+    const double step = full < 2 ? 0.0 : (hi - lo) / (full - 1) / std::max(std::abs(rays.forward()[a]), 1e-6);
+    const int factor = full < 2 ? 1
+                                : std::max(min_factor, footprint_factor(camera, p.box, height, step, max_footprint));
+    p.count = full < 2 ? layer_planes(camera, p.box, height, a)
+                       : std::clamp((full - 1) * factor + 1, 1, kMaxSlices);  // the full slices kept
   }
   if (p.count == 1) {
     p.first = 0.5 * (lo + hi);

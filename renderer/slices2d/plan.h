@@ -45,14 +45,11 @@ struct SlicePlan {
 // the axis's spacing is coarser than the unit, whichever is more (at most kMaxSlices).
 int full_quality_slices(const Field& field, int axis);
 
-// The most slices per full-quality slice a zoomed-in frame draws (plan_slices).
-constexpr int kMaxFootprint = 4;
-
 // Plans a frame of `width` x `height` of `field` seen by `camera` with `slices` slices (0:
-// full_quality_slices(), times up to `max_footprint` where the image magnifies the volume so
-// that the step along the central ray stays within about a pixel; more than the layers
-// interpolates between them), clamped to kMaxSlices.
+// full_quality_slices(), times footprint_factor() up to `max_footprint` where the image magnifies
+// the volume, and times at least `min_factor`; more than the layers interpolates between them),
+// clamped to kMaxSlices.
 SlicePlan plan_slices(const Field& field, const Camera& camera, int width, int height, int slices,
-                      int max_footprint = kMaxFootprint);
+                      int max_footprint = kMaxFootprintFactor, int min_factor = 1);
 
 }  // namespace ivie::slices2d

@@ -32,6 +32,10 @@ using Clock = std::chrono::steady_clock;
 // ln(1 - a) stands for a = 1 as this (finite, so linear filtering between LUT entries never
 // makes inf - inf): times any slice weight it still gives a' = 1 to float precision.
 constexpr double kOpaqueLog = -1e9;
+// The most slices x covered pixels x channels a sample-model frame refines by the footprint rule
+// (the accuracy suite's zoomed-in float volume: 160² x 28 slices x 4; the lit demo at the
+// browser's size is 30 times more).
+constexpr double kModelFootprintFragments = 3.2e7;
 
 // Everything a look-up table depends on: a frame with an equal key reuses the uploaded one.
 struct LutKey {
@@ -590,9 +594,10 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
   const bool mip = p.mode == Mode::mip;
   const bool perspective = p.camera.projection == Projection::perspective;
   SliceVariant variant;
-  // Pre-integrated on request only: on llvmpipe it costs 3.5-6 times the samples alone and loses
-  // 1-2 dB on smooth 16-bit data, while it gains 9-13 dB on binary skeletons (docs/sample.md).
-  const bool segments = preintegrates(p, false) && !gradient;
+  // Pre-integrated on request, and by default on sharp scenes (sample::sharp_scene): on llvmpipe
+  // it costs 3.5-6 times the samples alone and loses 1-2 dB on smooth 16-bit data, while it gains
+  // 9-13 dB on binary skeletons (docs/sample.md).
+  const bool segments = preintegrates(p, sample::sharp_scene(in, p)) && !gradient;
   variant.kind = mip        ? (lut.point_map.empty() ? SliceKind::mip : SliceKind::mip_mapped)
                  : gradient ? SliceKind::boundary
                  : segments ? SliceKind::segments
@@ -693,9 +698,9 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
     scales.push_back(texel_scale(ch.field->type));
   }
   for (const sample::ChannelTables& t : tables) model_visibility.emplace_back(t.classified);
-  // Pre-integrated on request only, like the look-up-table path (its segments cost 6-7 times its
-  // samples on llvmpipe).
-  const bool preintegrated = preintegrates(p, false);
+  // Pre-integrated on request and on sharp scenes, like the look-up-table path (its segments
+  // cost 6-7 times its samples on llvmpipe).
+  const bool preintegrated = preintegrates(p, sample::sharp_scene(in, p));
   model_variant = {static_cast<int>(channels.size()), p.mode, p.shading.enabled,
                    sample::glsl::Fetch::stack2d,      false,  preintegrated};
   auto it = model_programs.find(model_variant.key());
@@ -839,10 +844,16 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   const bool model = needs_model(input, p);
   s.ensure_targets(p.width, p.height);
   if (!model) s.ensure_lut(f, p);
-  // The sample model's frames (channels, shading, clip, float data) keep one slice per layer
-  // when zoomed in: on llvmpipe they cost 5-10 times the look-up-table path's already.
-  const SlicePlan plan =
-      plan_slices(f, p.camera, p.width, p.height, p.slices, model ? 1 : kMaxFootprint);
+  // The sample model's frames (channels, shading, clip, float data) cost 5-10 times the
+  // look-up-table path's on llvmpipe: the footprint rule refines them only while the frame stays
+  // within kModelFootprintFragments fragments per channel (a small volume zoomed in), else they
+  // keep one slice per layer (the lit two-channel demo's browser stills would take > 30 s).
+  const int min_factor = static_cast<int>(std::ceil(p.slice_factor - 1e-9));
+  SlicePlan plan = plan_slices(f, p.camera, p.width, p.height, p.slices, kMaxFootprintFactor, min_factor);
+  if (model && static_cast<double>(plan.count) * (plan.x1 - plan.x0) * (plan.y1 - plan.y0) *
+                       static_cast<double>(std::max<std::size_t>(input.channels.size(), 1)) >
+                   kModelFootprintFragments)
+    plan = plan_slices(f, p.camera, p.width, p.height, p.slices, 1, min_factor);
 
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.accumulation_fb.id());
   gl.Viewport(0, 0, p.width, p.height);

@@ -282,7 +282,17 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
     zmin = std::min(zmin, z), zmax = std::max(zmax, z);
   }
   const double extent = zmax - zmin;
-  const double spacing = p.slices > 0 ? extent / p.slices : f.unit();
+  // Full quality: one plane per unit distance, refined by the pixel-footprint rule where the
+  // image magnifies the volume (and at least render's slice factor), and at least 16 planes
+  // through the box's thinnest side: a layer one or two units thick crossed by one or two planes
+  // per ray shows their intersections as bands (1 x 64 x 64 at 60 degrees: 38.7 dB).
+  const Box whole = render_box(f);
+  const glm::dvec3 sides = whole.hi - whole.lo;
+  const double footprint =
+      std::max(p.slice_factor, static_cast<double>(footprint_factor(p.camera, whole, p.height, f.unit())));
+  const double spacing = p.slices > 0 ? extent / p.slices
+                                      : std::min(f.unit() / footprint,
+                                                 std::min({sides.x, sides.y, sides.z}) / 16.0);
   const double z_first = std::max(zmin, 0.0);
   const int planes =
       !empty && zmax > z_first
