@@ -170,10 +170,14 @@ void apply_setting(const Setting& s, int full_slices, RenderParams& p) {
     p.step = step / s.slice_factor;
     return;
   }
-  p.slices =
-      s.slice_factor == 1.0
-          ? 0
-          : std::max(1, static_cast<int>(std::lround(s.slice_factor * std::max(full_slices, 1))));
+  // A still's factor (>= 1) is the method's own full quality refined at least that much (the
+  // pixel-footprint and sharp-scene rules may ask for more); a motion frame's is a count.
+  if (s.slice_factor >= 1.0) {
+    p.slices = 0;
+    p.slice_factor = s.slice_factor;
+    return;
+  }
+  p.slices = std::max(1, static_cast<int>(std::lround(s.slice_factor * std::max(full_slices, 1))));
 }
 
 bool needs_gl(const std::string& method) {

@@ -24,8 +24,9 @@ struct Targets {
 };
 
 // A method at a quality: `slice_factor` times the method's full-quality slice count (1 = the
-// scene's `slices: 0`; 2 = twice the planes for a still frame, below 1 for motion frames); for
-// the ray casters (reference, raycast), their default step divided by it.
+// scene's `slices: 0`; 2 = at least twice the planes for a still frame, RenderParams::slice_factor;
+// below 1 a count for motion frames); for the ray casters (reference, raycast), their default
+// step divided by it.
 struct Setting {
   std::string method;
   double slice_factor = 1.0;

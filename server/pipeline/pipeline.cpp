@@ -296,8 +296,14 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
       p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
   } else {
     p.quality = {s.scene.render.slices, 1.0};
-    if (p.quality.slices == 0 && slice_factor != 1.0)
-      p.quality.slices = std::max(1, static_cast<int>(std::lround(p.full * slice_factor)));
+    // auto's still factor: a slice method refines its own full quality by at least that much
+    // (autoselect::apply_setting); the ray casters' step is set from a count.
+    if (p.quality.slices == 0 && slice_factor != 1.0) {
+      if (slice_factor > 1.0 && method != "reference" && method != "raycast")
+        p.params.slice_factor = slice_factor;
+      else
+        p.quality.slices = std::max(1, static_cast<int>(std::lround(p.full * slice_factor)));
+    }
   }
   apply_slices(method, p.params, p.quality.slices, p.full);
   protocol::Scene shown = s.scene;
