@@ -1,14 +1,15 @@
 # Tests mirror the module layout; each folder adds its GoogleTest executables.
 # ivie_add_test(NAME SOURCES... LIBS ... [STARTS_SERVER]) makes one test executable and registers
-# its cases; STARTS_SERVER: they run ivie-server processes (ivie_starts_server below).
+# its cases; STARTS_SERVER: they run ivie-server processes (ivie_starts_server below); USES_AUTO:
+# they render with render.method "auto" (both read the suite's calibration).
 function(ivie_add_test name)
-  cmake_parse_arguments(T "STARTS_SERVER" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "STARTS_SERVER;USES_AUTO" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}"
                                              IVIE_SOURCE_ROOT="${IVIE_SOURCE_ROOT}")
   set(server_properties)
-  if(T_STARTS_SERVER)
+  if(T_STARTS_SERVER OR T_USES_AUTO)
     set(server_properties FIXTURES_REQUIRED auto_calibration
                           ENVIRONMENT XDG_CACHE_HOME=${IVIE_TEST_CACHE})
   endif()
