@@ -115,7 +115,7 @@ bool View::to_intermediate(double x, double y, double& xi, double& yi) const {
 
 View factor_view(const Field& field, const Camera& camera, int out_width, int out_height,
                  int slices, double oversample, double plane_factor, double pixels_per_output,
-                 double max_pixels_factor) {
+                 int max_footprint, double min_oversample, double max_pixels_factor) {
   assert(out_width > 0 && out_height > 0 && oversample > 0 &&
          "shearwarp::factor_view(): bad sizes");
   View v;
@@ -183,7 +183,7 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
     const double step = static_cast<double>(v.n[2] - 1) * v.s[2] / (base - 1) /
                         std::max(std::abs(fwd[v.axis]), 1e-6);
     plane_factor =
-        std::max(plane_factor, static_cast<double>(footprint_factor(camera, render_box(field), out_height, step)));
+        std::max(plane_factor, static_cast<double>(footprint_factor(camera, render_box(field), out_height, step, max_footprint)));
   }
   const int layers = v.n[2] == 1 ? layer_planes(camera, render_box(field), out_height, v.axis) : 1;
   v.planes = make_planes(v, slices, plane_factor, dir, layers);
@@ -208,15 +208,16 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
   // orthographic).
   const double w_mid = 0.5 * (v.planes.front().w + v.planes.back().w);
   if (oversample <= 0) {
-    // Auto: as many intermediate pixels per voxel as the output has there, at least 1 and with
-    // no upper bound (a zoomed-in view samples every slice at the output's resolution: no
-    // magnified, blurred intermediate image); the image is clipped to what the output sees and
-    // capped at max_pixels_factor times its pixels below.
+    // Auto: as many intermediate pixels per voxel as the output has there, with no upper bound
+    // (a zoomed-in view samples every slice at the output's resolution: no magnified, blurred
+    // intermediate image) and down to `min_oversample` where the output minifies the volume; the
+    // image is clipped to what the output sees and capped at max_pixels_factor times its pixels
+    // below.
     const double world_per_pixel =
         v.perspective ? 2.0 * std::abs((w_mid - v.eye.z) * v.s[2] / fwd[v.axis]) *
                             std::tan(0.5 * camera.fov_y_deg * 3.14159265358979 / 180.0) / out_height
                       : 2.0 * camera.parallel_scale / out_height;
-    oversample = std::max(pixels_per_output * std::min(v.s[0], v.s[1]) / world_per_pixel, 1.0);
+    oversample = std::max(pixels_per_output * std::min(v.s[0], v.s[1]) / world_per_pixel, min_oversample);
   }
   v.p = 1.0 / (oversample * sigma(w_mid));
   // A slice axis of dimension 1 is a layer one unit thick seen edge-on: a few pixels across it

@@ -62,13 +62,14 @@ struct View {
 
 // Factorises `camera` (an image of out_width x out_height) for `field`. `slices` is
 // RenderParams::slices (0: one plane per unit distance along the principal axis, at least one per
-// voxel, times `plane_factor`, or times footprint_factor() where that is more and plane_factor is
-// at least 1); `oversample` is the number of intermediate pixels per voxel
+// voxel, times `plane_factor`, or times footprint_factor() up to `max_footprint` where that is
+// more and plane_factor is at least 1); `oversample` is the number of intermediate pixels per voxel
 // (1 = Lacroute–Levoy's volume resolution; 0 = `pixels_per_output` times the output's, at least
-// 1), capped so that the intermediate image has at most `max_pixels_factor` times the output's
-// pixels.
+// `min_oversample`), capped so that the intermediate image has at most `max_pixels_factor` times
+// the output's pixels.
 View factor_view(const Field& field, const Camera& camera, int out_width, int out_height,
                  int slices, double oversample, double plane_factor = 1.0,
-                 double pixels_per_output = 1.0, double max_pixels_factor = 4.0);
+                 double pixels_per_output = 1.0, int max_footprint = kMaxFootprintFactor,
+                 double min_oversample = 1.0, double max_pixels_factor = 4.0);
 
 }  // namespace ivie::shearwarp

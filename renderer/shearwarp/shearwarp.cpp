@@ -41,6 +41,12 @@ constexpr int kBandRows = 8;
 constexpr int kSpanRefresh = 4;
 // Slack (in pixels) when mapping a run's voxel interval to pixels: the sampler clamps anyway.
 constexpr double kPixelSlack = 1e-6;
+// The most planes x intermediate pixels x channels a general-path frame refines by the footprint
+// rule (the accuracy suite's float volumes at 160²: about 2e6; the lit demo at 512²: 1.5e8
+// unrefined).
+constexpr double kGeneralFootprintSamples = 3.2e7;
+// The fewest intermediate pixels per voxel of a frame below full quality.
+constexpr double kMotionMinOversample = 0.125;
 
 struct Span {
   int x0, x1;  // [x0, x1)
@@ -984,16 +990,34 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   // pixel, so that the slices' bilinear resampling and the warp's do not blur one-voxel
   // structures twice (a binary skeleton: 38.5 -> 43.5 dB, at 4x the intermediate pixels).
   const bool fine = p.slices == 0 && options_.plane_factor >= 1.0 && sample::sharp_scene(input, p);
-  const View view = shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices,
-                                           options_.oversample,
-                                           options_.plane_factor * std::max(p.slice_factor, 1.0),
-                                           fine ? 2.0 : 1.0);
+  // The general path classifies every sample (about 10x the tabled loops' cost): the footprint
+  // rule and a sharp scene's finer image refine it only while the frame stays within
+  // kGeneralFootprintSamples samples (a small volume zoomed in), else it keeps its default
+  // planes and resolution (the lit two-channel demo's browser stills took 4-10 s refined, past
+  // the server's frame limit under load).
+  const bool general = needs_general(p) || field.nonfinite.total() > 0;
+  // A frame of fewer planes than full quality (a motion frame's count) may also composite a
+  // minified volume at the output's resolution, down to 8 voxels an intermediate pixel: a frame
+  // at render scale 0.2 then costs what its pixels sample rather than every voxel of every slice.
+  // Full quality keeps at least a pixel per voxel: the warp's second bilinear resampling at the
+  // output's resolution blurs one-pixel filaments (the demo at 128²: 29 dB against 45+).
+  const double min_oversample = p.slices > 0 || options_.plane_factor < 1.0 ? kMotionMinOversample : 1.0;
+  const auto factor = [&](bool finer, int max_footprint) {
+    return shearwarp::factor_view(field, p.camera, p.width, p.height, p.slices, options_.oversample,
+                                  options_.plane_factor * std::max(p.slice_factor, 1.0), finer ? 2.0 : 1.0,
+                                  max_footprint, min_oversample);
+  };
+  View view = factor(fine, kMaxFootprintFactor);
+  if (general && static_cast<double>(view.planes.size()) * view.width * view.height *
+                         static_cast<double>(std::max<std::size_t>(p.channels.size(), 1)) >
+                     kGeneralFootprintSamples)
+    view = factor(false, 1);
   stats_.axis = view.axis;
   stats_.planes = static_cast<int>(view.planes.size());
   stats_.intermediate_width = view.width;
   stats_.intermediate_height = view.height;
   // Non-finite voxels: the general path clamps ±Inf before interpolating and leaves NaN clear.
-  if (needs_general(p) || field.nonfinite.total() > 0) return render_general(input, p, view, threads, start);
+  if (general) return render_general(input, p, view, threads, start);
 
   // Classification table: rebuilt only when what it depends on changes.
   const auto prep = Clock::now();

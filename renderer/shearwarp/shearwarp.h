@@ -16,7 +16,8 @@ namespace ivie {
 struct ShearWarpOptions {
   // Intermediate pixels per voxel on the middle plane: 1 is Lacroute–Levoy's volume resolution;
   // more is sharper when the output magnifies the volume (and costs the square of it); 0 = auto:
-  // the output's pixels per voxel there, clamped to [1, 2].
+  // the output's pixels per voxel there (twice that on sharp scenes), at least 1 at full quality
+  // and 1/8 for fewer planes (motion frames).
   double oversample = 0.0;
   // Planes per default plane (one per unit distance along the principal axis) when
   // RenderParams::slices is 0: below 1 for motion frames.
