@@ -2,7 +2,7 @@
 // fluorescence scenes, median render and frame (render + JPEG) times against the error to the
 // cached reference image; a table on stdout and a CSV for bench/plot_methods.py; --export-peer
 // writes each scene for bench/vtk_peer.py; --stability sweeps issue 6's stress cases against
-// each method's stated bound. Depends on: renderer/{reference,shearwarp,slices2d,slices3d,raycast,gl,
+// each method's stated bound; --suite renders issue 10's accuracy suite. Depends on: renderer/{reference,shearwarp,slices2d,slices3d,raycast,gl,
 // metrics,imageio,volume}, nlohmann-json.
 #include <algorithm>
 #include <chrono>
@@ -30,10 +30,12 @@
 #include "renderer/slices3d/slices3d.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
+#include "renderer/sample/sample.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
+#include "tests/common/accuracy_suite.h"
 
 namespace fs = std::filesystem;
 using namespace ivie;
@@ -62,6 +64,7 @@ struct Options {
   bool skipping = false;   // --skipping: each skipping technique on and off, sparse map
   bool stability = false;  // --stability: the stress cases of issue 6 against each method's bound
   bool features = false;   // --features: cost and accuracy per added channel and with shading
+  bool suite = false;      // --suite: issue 10's accuracy suite, every method, against a fine reference
   std::string png_dir;     // --png DIR (with --stability): each case's reference and renders
 };
 
@@ -716,6 +719,80 @@ int print_stability(const Options& o, gl::Context* gl) {
   return 0;
 }
 
+// Issue 10's accuracy suite (tests/common/accuracy_suite.h) at o.size: every method's default,
+// with pre-integration on and off where the method has both, and auto's still setting, against
+// the reference at a sixteenth of a unit; rows in the main CSV's columns (view and look "suite").
+int print_suite(const Options& o, gl::Context* gl) {
+  struct Variant {
+    std::string method, quality;
+    Classification classification;
+  };
+  const std::vector<Variant> variants{
+      {"shearwarp", "default", Classification::method_default}, {"shearwarp", "post", Classification::post},
+      {"slices2d", "default", Classification::method_default},  {"slices2d", "preintegrated", Classification::preintegrated},
+      {"slices2d", "post", Classification::post},               {"slices3d", "default", Classification::method_default},
+      {"raycast", "default", Classification::method_default},   {"raycast", "preintegrated", Classification::preintegrated},
+      {"raycast", "post", Classification::post},                {"reference", "step0.25", Classification::method_default},
+      {"auto", "still", Classification::method_default}};
+  std::map<std::string, std::unique_ptr<Renderer>> renderers;
+  const auto renderer = [&](const std::string& m) -> Renderer* {
+    auto& r = renderers[m];
+    if (!r) r = autoselect::make_renderer(m, gl);
+    return r.get();
+  };
+  std::ofstream csv(o.csv);
+  csv << "scene,dims,type,view,look,method,quality,motion,render_ms,frame_ms,rmse,psnr,ssim,max_abs,"
+         "slices,reference_ms\n";
+  std::printf("# accuracy suite: GL renderer %s, image %dx%d, median of %d renders after a warm-up,\n"
+              "# PSNR against the reference at step 1/16\n",
+              gl ? gl->renderer().c_str() : "none", o.size, o.size, o.reps);
+  std::printf("%-12s %-10s %-14s %-10s %9s %7s %4s %6s\n", "case", "method", "quality", "ran as", "render_ms", "psnr",
+              "max", "slices");
+  for (const std::string& name : test::kSuiteCases) {
+    if (!o.only_scene.empty() && name.find(o.only_scene) == std::string::npos) continue;
+    const test::SuiteCase c = test::suite_case(name, o.size);
+    const Field& f = *c.input.field;
+    const std::string dims =
+        std::to_string(f.dims[0]) + "x" + std::to_string(f.dims[1]) + "x" + std::to_string(f.dims[2]);
+    RenderParams fine = c.params;
+    fine.step = 1.0 / 16;
+    double ref_ms = 0;
+    const Image truth = reference_image(o, "suite1 " + name + " " + std::to_string(o.size), c.truth, fine, ref_ms);
+    for (const Variant& v : variants) {
+      if (!o.only_method.empty() && v.method != o.only_method) continue;
+      RenderParams p = c.params;
+      p.classification = v.classification;
+      std::string method = v.method;
+      autoselect::Setting setting{v.method, 1.0};
+      if (v.method == "auto") {
+        setting = autoselect::choose_setting(false, gl);
+        if (!sample::supported(setting.method, p)) setting = {sample::fallback_method(p), 1.0};
+        method = setting.method;
+      }
+      Renderer* r = renderer(method);
+      if (!r) continue;
+      RenderResult res;
+      try {
+        if (v.method == "auto") autoselect::apply_setting(setting, r->render(c.input, p).slices, p);
+        const double ms = median_ms(o, [&] { res = r->render(c.input, p); });
+        const double psnr = metrics::psnr(res.image, truth);
+        const int maxabs = metrics::max_abs_error(res.image, truth);
+        std::printf("%-12s %-10s %-14s %-10s %9.2f %7.2f %4d %6d\n", name.c_str(), v.method.c_str(),
+                    v.quality.c_str(), method.c_str(), ms, psnr, maxabs, res.slices);
+        csv << name << "," << dims << "," << to_string(f.type) << ",suite,suite," << v.method << "," << v.quality
+            << ",0," << ms << "," << ms << "," << metrics::rmse(res.image, truth) << "," << psnr << ","
+            << metrics::ssim(res.image, truth) << "," << maxabs << "," << res.slices << "," << ref_ms << "\n";
+      } catch (const UserError& e) {
+        std::printf("%-12s %-10s %-14s %-10s refused: %s\n", name.c_str(), v.method.c_str(), v.quality.c_str(),
+                    method.c_str(), e.what());
+      }
+      std::fflush(stdout);
+    }
+  }
+  std::printf("# CSV: %s\n", o.csv.c_str());
+  return 0;
+}
+
 Options parse(int argc, char** argv) {
   Options o;
   const char* home = std::getenv("HOME");
@@ -741,13 +818,14 @@ Options parse(int argc, char** argv) {
     else if (a == "--skipping") o.skipping = true;
     else if (a == "--stability") o.stability = true;
     else if (a == "--features") o.features = true;
+    else if (a == "--suite") o.suite = true;
     else if (a == "--png") o.png_dir = next();
     else {
       std::printf(
           "usage: bench_methods [--quick] [--size N] [--reps N] [--scene SUBSTR] [--method NAME]\n"
           "                     [--look sparse|dense] [--data DIR] [--cache DIR] [--csv FILE] [--no-gl]\n"
           "                     [--export-peer DIR] [--calibrate] [--skipping] [--stability [--png DIR]]\n"
-          "                     [--features]\n");
+          "                     [--features] [--suite]\n");
       std::exit(a == "--help" ? 0 : 2);
     }
   }
@@ -770,6 +848,7 @@ int main(int argc, char** argv) {
   if (o.skipping) return print_skipping(o, gl ? &*gl : nullptr);
   if (o.stability) return print_stability(o, gl ? &*gl : nullptr);
   if (o.features) return print_features(o, gl ? &*gl : nullptr);
+  if (o.suite) return print_suite(o, gl ? &*gl : nullptr);
   std::unique_ptr<Slices2dRenderer> s2d;
   std::unique_ptr<RaycastRenderer> rc;
   std::unique_ptr<Slices3dRenderer> s3d;
