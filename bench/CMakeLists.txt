@@ -17,7 +17,8 @@ target_compile_definitions(bench_slices2d PRIVATE IVIE_SHARED_DATA="${IVIE_SHARE
                                                   IVIE_BENCH_CACHE="${CMAKE_CURRENT_BINARY_DIR}/reference_cache")
 target_link_libraries(bench_methods PRIVATE nlohmann_json::nlohmann_json)
 add_executable(bench_server bench_server.cpp)
-target_link_libraries(bench_server PRIVATE ivie_server_http ivie_server_methods ivie_reference ivie_filters PkgConfig::HTTPLIB)
+target_link_libraries(bench_server PRIVATE ivie_server_http ivie_server_methods ivie_reference ivie_filters ivie_imageio
+                      ivie_metrics PkgConfig::HTTPLIB)
 target_compile_definitions(bench_server PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
 target_link_libraries(bench_methods PRIVATE ivie_autoselect)
 target_link_libraries(bench_methods PRIVATE ivie_raycast ivie_slices3d)

@@ -1,19 +1,27 @@
 // Frames per second of one session over HTTP (a real ivie-server in this process, a real
 // client), motion and still, with each frame's time split into render (readback included),
 // readback, encode and the rest (HTTP, queueing, chain look-up); then the aggregate rate of two
-// sessions with 1 and 2 render threads. Prints a table and CSV.
+// sessions with 1 and 2 render threads. Prints a table and CSV. `--window [frames]`: issue 10's
+// window-size targets (1280x800 and 512x512, drags as the web client sends them, then release).
 // Depends on: server/{http,methods,store,pipeline}, renderer/{reference (synthetic volume),filters}.
 #include <httplib.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <mutex>
+#include <span>
+#include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "renderer/filters/evaluator.h"
+#include "renderer/imageio/imageio.h"
+#include "renderer/metrics/metrics.h"
 #include "renderer/reference/synthetic.h"
 #include "server/http/app.h"
 #include "server/methods/methods.h"
@@ -115,9 +123,130 @@ double two_sessions(int threads, const std::string& volume, const json& colormap
   return 2.0 * (frames + 3) / s;
 }
 
+// Issue 10's window-size targets: one session dragging as the web client does (one round trip per
+// motion frame, POST .../frame with the camera patch, two requests in flight), then releasing.
+struct WindowRow {
+  std::string volume, method;
+  int width, height;
+  double budget, fps, scale, motion_ms, psnr_vs_still, still_ms;
+};
+
+WindowRow drag_and_release(int port, const std::string& volume, const json& colormap, const std::string& method,
+                           int width, int height, double budget, int frames) {
+  httplib::Client c("127.0.0.1", port);
+  c.set_keep_alive(true);
+  c.set_read_timeout(120, 0);
+  json doc = {{"volume", {{"path", volume}}},
+              {"transfer", {{"colormap", colormap}}},
+              {"render", {{"method", method}}},
+              {"image", {{"width", width}, {"height", height}, {"quality", 85}}},
+              {"session", {{"motion_budget_ms", budget}}}};
+  auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
+  if (!r || r->status != 201) throw std::runtime_error("session: " + (r ? r->body : std::string("no answer")));
+  const std::string sess = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>();
+  std::atomic<int> next{0};
+  std::mutex mutex;
+  std::vector<double> scale, motion_ms, still_ms, psnr;
+  std::string last_motion;
+  double fps_sum = 0;
+  const int drags = 3;
+  for (int d = 0; d < drags; ++d) {
+    // Two requests in flight, each thread posting the next camera as soon as its frame is back.
+    const int first = next.load();
+    const auto t0 = Clock::now();
+    std::vector<std::thread> flight;
+    for (int k = 0; k < 2; ++k)
+      flight.emplace_back([&] {
+        httplib::Client cc("127.0.0.1", port);
+        cc.set_keep_alive(true);
+        cc.set_read_timeout(120, 0);
+        for (int i; (i = next.fetch_add(1) + 1) <= first + frames + 2;) {
+          const json patch = {{"camera", {{"azimuth_deg", 30 + 1.5 * i}, {"elevation_deg", 20}}}};
+          const httplib::Headers h = {{"X-Ivie-Seq", std::to_string(i)}};
+          const auto s0 = Clock::now();
+          auto f = cc.Post(sess + "/frame?motion=1", h, patch.dump(), "application/json");
+          const double ms = std::chrono::duration<double, std::milli>(Clock::now() - s0).count();
+          if (!f || f->status != 200) continue;
+          const std::lock_guard lock(mutex);
+          scale.push_back(std::stod(f->get_header_value("X-Ivie-Scale")));
+          motion_ms.push_back(ms);
+          if (i == first + frames + 2) last_motion = f->body;
+        }
+      });
+    for (auto& t : flight) t.join();
+    fps_sum += (frames + 2) / std::chrono::duration<double>(Clock::now() - t0).count();
+    // Release: the still of the last view (as the client asks when motion stops).
+    const auto s0 = Clock::now();
+    auto still = c.Get(sess + "/frame?motion=0");
+    still_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - s0).count());
+    if (!still || still->status != 200) throw std::runtime_error("still: " + (still ? still->body : std::string("none")));
+    if (!last_motion.empty()) {
+      const auto bytes = [](const std::string& b) {
+        return std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(b.data()), b.size());
+      };
+      psnr.push_back(metrics::psnr(imageio::decode_jpeg(bytes(last_motion)), imageio::decode_jpeg(bytes(still->body))));
+    }
+    next += 10;  // the next drag starts from another view (nothing cached)
+  }
+  c.Delete(sess);
+  return {volume, method, width, height, budget, fps_sum / drags, median(scale), median(motion_ms), median(psnr),
+          median(still_ms)};
+}
+
+int window_benchmark(int frames) {
+  http::Options o;
+  o.port = 0;
+  o.log_requests = false;
+  o.data_root = IVIE_SHARED_DATA;
+  http::App app(o, services());
+  const int port = app.bind();
+  std::thread server([&] { app.serve(); });
+  {
+    httplib::Client c("127.0.0.1", port);  // auto's calibration first: it would share the cores
+    for (int i = 0; i < 600; ++i) {
+      auto h = c.Get("/healthz");
+      if (h && json::parse(h->body).value("auto", json::object()).value("state", "") == "ready") break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  }
+  struct Volume {
+    std::string path, name;
+    json map;
+  };
+  const std::vector<Volume> volumes{
+      {"embryo.nrrd", "embryo 256^3", {{20, 0, 0, 0, 0}, {80, 0.9, 0.6, 0.4, 0.05}, {197, 1, 1, 1, 0.5}}},
+      // The Golgi stack (147 x 137 x 25, 16-bit, values 0..14421): from its 95th percentile (166)
+      // up, as bench_methods' sparse map.
+      {"xyz_calibrated_16bit__golgi_bfa.tif", "golgi", {{166, 0, 0, 0, 0}, {2000, 1, 0.7, 0.2, 0.3}, {14421, 1, 1, 0.8, 0.8}}}};
+  std::vector<WindowRow> rows;
+  for (const Volume& v : volumes) {
+    if (!std::filesystem::exists(std::filesystem::path(IVIE_SHARED_DATA) / v.path)) continue;
+    for (const std::string method : {"auto", "shearwarp", "slices2d"})
+      for (const auto& [w, h, budget] : {std::tuple{1280, 800, 16.0}, std::tuple{512, 512, 10.0}}) {
+        WindowRow r = drag_and_release(port, v.path, v.map, method, w, h, budget, frames);
+        r.volume = v.name;
+        rows.push_back(r);
+        std::fprintf(stderr, "%s %s %dx%d done\n", v.name.c_str(), method.c_str(), w, h);
+      }
+  }
+  app.stop();
+  server.join();
+  std::printf("ivie-server over HTTP, one session, JPEG q85, motion as the web client sends it (POST .../frame\n"
+              "with the camera patch, two in flight), %d frames per drag, 3 drags (medians; fps the mean)\n"
+              "targets (issue 10): 1280x800 16 ms: >= 45 fps at scale >= 0.5, >= 33 dB vs the still, still <= 150 ms;\n"
+              "512x512 10 ms: >= 100 fps\n", frames);
+  std::printf("%-13s %-10s %9s %6s %7s %6s %9s %10s %8s\n", "volume", "method", "image", "budget", "fps", "scale",
+              "motion_ms", "dB_v_still", "still_ms");
+  for (const auto& r : rows)
+    std::printf("%-13s %-10s %4dx%-4d %6.0f %7.1f %6.3f %9.1f %10.2f %8.1f\n", r.volume.c_str(), r.method.c_str(),
+                r.width, r.height, r.budget, r.fps, r.scale, r.motion_ms, r.psnr_vs_still, r.still_ms);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--window") return window_benchmark(argc > 2 ? std::atoi(argv[2]) : 40);
   const int frames = argc > 1 ? std::atoi(argv[1]) : 30;
   const json embryo_map = {{20, 0, 0, 0, 0}, {80, 0.9, 0.6, 0.4, 0.05}, {197, 1, 1, 1, 0.5}};
   const json synth_map = {{300, 0, 0, 0, 0}, {1500, 0.3, 0.9, 0.4, 0.05}, {4000, 1, 1, 1, 0.5}};
