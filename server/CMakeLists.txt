@@ -26,7 +26,7 @@ target_link_libraries(ivie_server_pool PUBLIC ivie_server_frames ivie_core Threa
 
 add_library(ivie_server_pipeline pipeline/pipeline.cpp pipeline/slice.cpp)
 target_link_libraries(ivie_server_pipeline PUBLIC ivie_server_session ivie_server_pool ivie_server_frames
-                      ivie_server_adaptive ivie_server_metrics ivie_protocol ivie_filters
+                      ivie_server_adaptive ivie_server_metrics ivie_protocol ivie_filters ivie_autoselect
                       PRIVATE ivie_imageio ivie_reference ivie_overlay ivie_slice)
 
 add_library(ivie_server_methods methods/methods.cpp)

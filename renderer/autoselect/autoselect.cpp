@@ -180,6 +180,31 @@ void apply_setting(const Setting& s, int full_slices, RenderParams& p) {
   p.slices = std::max(1, static_cast<int>(std::lround(s.slice_factor * std::max(full_slices, 1))));
 }
 
+SceneChooser::SceneChooser(std::vector<std::string> candidates) : candidates_(std::move(candidates)) {}
+
+std::string SceneChooser::choose(const std::string& key, const std::string& preferred,
+                                 const std::function<bool(const std::string&)>& usable,
+                                 double explore_ms) const {
+  const std::lock_guard lock(mutex_);
+  const auto it = ms_.find(key);
+  if (it == ms_.end() || !it->second.contains(preferred)) return preferred;
+  const std::map<std::string, double>& measured = it->second;
+  std::string best = preferred;
+  for (const auto& [method, ms] : measured)
+    if (ms < measured.at(best)) best = method;
+  if (measured.at(best) <= explore_ms)
+    for (const std::string& m : candidates_)
+      if (!measured.contains(m) && usable(m)) return m;
+  return best;
+}
+
+void SceneChooser::observe(const std::string& key, const std::string& method, double ms) {
+  const std::lock_guard lock(mutex_);
+  if (!ms_.contains(key) && ms_.size() >= 256) ms_.clear();  // classes of long-gone sessions
+  auto [it, fresh] = ms_[key].try_emplace(method, ms);
+  if (!fresh) it->second = 0.5 * (it->second + ms);
+}
+
 bool needs_gl(const std::string& method) {
   return method == "slices2d" || method == "raycast" || method == "slices3d";
 }

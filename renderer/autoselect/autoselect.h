@@ -2,6 +2,8 @@
 // this machine, from a short calibration against the reference, cached per machine in a JSON file.
 // Depends on: renderer/{core,reference,shearwarp,slices2d,raycast,gl,metrics}, nlohmann-json.
 #pragma once
+#include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -142,6 +144,32 @@ std::string choose_method(const Calibration& c, bool motion);
 Setting choose_setting(bool motion, gl::Context* gl);
 // choose_setting(motion, gl).method.
 std::string choose_method(bool motion, gl::Context* gl);
+
+// "auto" per scene (issue 10, item 5). Every method's default full quality meets the still target
+// on the accuracy suite (tests/accuracy/test_suite.cpp: 45 dB or more on each scene), so a still's
+// choice is the fastest method for *this* scene, and which one that is depends on the scene (the
+// suite at 256²: shear-warp 1.8 ms on a 2x2x53 stack where slices2d takes 8.6; raycast 29 ms on
+// non-finite data where slices2d takes 53). The chooser learns it as stills are drawn: for a
+// scene class (volume, channels, mode, image size, zoom), the calibration's choice first, then
+// each other candidate once, then the fastest measured. Thread-safe.
+class SceneChooser {
+ public:
+  explicit SceneChooser(std::vector<std::string> candidates = {"slices2d", "shearwarp", "raycast",
+                                                                "slices3d"});
+  // The method for a still of class `key`: `preferred` until it is measured, then each other
+  // candidate that `usable` accepts, one still each, while the fastest measured for the key took
+  // at most `explore_ms` (a scene too costly to try methods on keeps the measured ones); then the
+  // fastest measured.
+  std::string choose(const std::string& key, const std::string& preferred,
+                     const std::function<bool(const std::string&)>& usable, double explore_ms) const;
+  // A still of class `key` by `method` took `ms` (a running mean of the last few).
+  void observe(const std::string& key, const std::string& method, double ms);
+
+ private:
+  const std::vector<std::string> candidates_;
+  mutable std::mutex mutex_;
+  std::map<std::string, std::map<std::string, double>> ms_;  // key -> method -> ms
+};
 
 nlohmann::json to_json(const Calibration& c);
 // Throws std::runtime_error on a malformed document.

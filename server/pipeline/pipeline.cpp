@@ -49,6 +49,20 @@ std::vector<std::uint8_t> encode(const Image& image, const protocol::ImageSpec& 
 const char* format_name(protocol::ImageFormat f) {
   return f == protocol::ImageFormat::png ? "png" : "jpeg";
 }
+
+// What decides which method draws a still fastest, for SceneChooser: the volume and its shown
+// channels, the mode and what reaches every sample (shading, clipping, classification), the image
+// and how magnified it is (the pixel footprint in half octaves); not the view's direction, the
+// colour map's points or the chain's parameters, which each still may change.
+std::string scene_class(const session::Snapshot& s, const RenderParams& p) {
+  const Field& f = *s.volume->channels.at(0);
+  const double footprint = pixel_footprint(p.camera, f.box(), p.height) / f.unit();
+  return s.volume->name + "|t" + std::to_string(s.scene.volume.time) + "|c" +
+         std::to_string(s.scene.volume.channel) + "x" + std::to_string(std::max<std::size_t>(p.channels.size(), 1)) +
+         "|" + to_string(p.mode) + (p.shading.enabled ? "|lit" : "") + (p.clip.active() ? "|clip" : "") + "|k" +
+         std::to_string(static_cast<int>(p.classification)) + "|" + std::to_string(p.width) + "x" +
+         std::to_string(p.height) + "|z" + std::to_string(std::lround(2 * std::log2(footprint)));
+}
 }  // namespace
 
 std::vector<std::int64_t> slice_indices(std::int64_t n, int slices) {
@@ -365,7 +379,32 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     method = a.method, slice_factor = a.slice_factor, calibrated = a.calibrated;
   }
   Plan p = plan(s, o, method, slice_factor, calibrated);
-  if (s.scene.render.method == "auto" && !sample::supported(method, p.params)) {
+  const bool auto_still = s.scene.render.method == "auto" && !o.motion;
+  std::string still_class;
+  if (auto_still) {
+    // A still: the fastest method measured for this scene class (autoselect::SceneChooser),
+    // trying the others while the scene is cheap enough, each only where it can run and render
+    // what the scene asks for.
+    still_class = scene_class(s, p.params);
+    const auto usable = [&](const std::string& m) {
+      if (!sample::supported(m, p.params)) return false;
+      try {
+        ws.renderer(m);
+        return true;
+      } catch (const UserError&) {
+        return false;
+      }
+    };
+    const double explore_ms =
+        o.max_render.count() > 0 ? static_cast<double>(o.max_render.count()) / 8 : 1000.0;
+    const std::string preferred = usable(method) ? method : sample::fallback_method(p.params);
+    const std::string chosen = still_chooser_.choose(still_class, preferred, usable, explore_ms);
+    if (chosen != method) {
+      slice_factor = 1.0;  // the calibration's factor is its own method's
+      method = chosen;
+      p = plan(s, o, method, slice_factor, calibrated);
+    }
+  } else if (s.scene.render.method == "auto" && !sample::supported(method, p.params)) {
     // auto picks a method that renders what the scene asks for.
     method = sample::fallback_method(p.params), slice_factor = 1.0;
     p = plan(s, o, method, slice_factor, calibrated);
@@ -468,6 +507,8 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->chain_ms = chain_ms;
   frame->partial = in.partial;
 
+  // Stills of a calibrated auto only: the calibration's choice draws a class's first still.
+  if (auto_still && calibrated && !in.partial) still_chooser_.observe(still_class, method, r.render_ms);
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
   // `auto` may draw full x slice_factor slices: the model learns the full count, not the drawn
   // one (recording the drawn count doubled every still frame's slices under auto: 96, 192, ...).

@@ -1,7 +1,7 @@
 // A frame from a session's state: plan the quality (full for still frames, the cost model's
 // choice for motion frames), evaluate the chain, render on the calling render thread's
 // workspace, scale up, encode, cache and count. Depends on: server/{session,pool,frames,
-// adaptive,metrics}, protocol, renderer/{imageio,reference,filters}.
+// adaptive,metrics}, protocol, renderer/{imageio,reference,filters,autoselect}.
 #pragma once
 #include <chrono>
 #include <deque>
@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "protocol/scene.h"
+#include "renderer/autoselect/autoselect.h"
 #include "renderer/filters/boundary.h"
 #include "renderer/filters/evaluator.h"
 #include "server/adaptive/adaptive.h"
@@ -156,6 +157,7 @@ class FrameService {
   Recent<std::vector<std::uint64_t>> histograms_;
   Recent<nlohmann::json> boundary_;
   adaptive::CostModels models_;
+  autoselect::SceneChooser still_chooser_;  // "auto"'s stills: the fastest method per scene class
   prometheus::Registry& metrics_;
 };
 

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <map>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -214,6 +215,35 @@ TEST(AutoSelectJson, RoundTrip) {
   EXPECT_EQ(d.measurements[0].setting, c.measurements[0].setting);
   EXPECT_DOUBLE_EQ(d.measurements[0].psnr_db, 38.25);
   EXPECT_THROW(calibration_from_json(nlohmann::json{{"machine", 3}}), std::runtime_error);
+}
+
+// "auto"'s per-scene still choice: the calibration's method first, each other usable candidate
+// once, then the fastest measured; no trying where the scene is costly.
+TEST(SceneChooser, TriesEachUsableMethodOnceThenKeepsTheFastest) {
+  SceneChooser chooser({"slices2d", "shearwarp", "raycast", "slices3d"});
+  const auto usable = [](const std::string& m) { return m != "slices3d"; };  // e.g. refuses the mode
+  std::map<std::string, double> cost{{"slices2d", 50}, {"shearwarp", 12}, {"raycast", 30}};
+  std::vector<std::string> drawn;
+  for (int i = 0; i < 6; ++i) {
+    const std::string m = chooser.choose("scene A", "slices2d", usable, 1000);
+    drawn.push_back(m);
+    chooser.observe("scene A", m, cost.at(m));
+  }
+  EXPECT_EQ(drawn, (std::vector<std::string>{"slices2d", "shearwarp", "raycast", "shearwarp", "shearwarp",
+                                             "shearwarp"}));
+  // Another class starts again from the calibration's choice.
+  EXPECT_EQ(chooser.choose("scene B", "slices2d", usable, 1000), "slices2d");
+  // A method that turns slow for the class (a running mean) gives way to the next fastest.
+  for (int i = 0; i < 4; ++i) chooser.observe("scene A", "shearwarp", 200);
+  EXPECT_EQ(chooser.choose("scene A", "slices2d", usable, 1000), "raycast");
+}
+
+TEST(SceneChooser, ACostlySceneKeepsWhatIsMeasured) {
+  SceneChooser chooser({"slices2d", "shearwarp"});
+  const auto usable = [](const std::string&) { return true; };
+  chooser.observe("big", "slices2d", 4000);  // over explore_ms: trying another could take longer
+  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 1250), "slices2d");
+  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 5000), "shearwarp");
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // the library's render of the same scene, motion frames are cheaper, real volumes are listed.
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -345,6 +346,15 @@ TEST(ServerRender, AutoIsProvisionalUntilCalibratedThenTheCalibratedChoice) {
   EXPECT_FALSE(state["from_cache"].get<bool>()) << "measured here, in a fresh cache";
   EXPECT_EQ(frame_method("0"), state["still"]["method"]);
   EXPECT_EQ(frame_method("1"), state["motion"]["method"]);
+  // Later stills of this scene try the other methods once each, then keep the fastest measured
+  // (autoselect::SceneChooser): every answer is a method that renders the scene.
+  std::map<std::string, int> drawn;
+  for (int i = 0; i < 8; ++i) {
+    c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", 40 + 7 * i}}}}.dump(), "application/json");
+    ++drawn[frame_method("0")];
+  }
+  EXPECT_GE(drawn.size(), gl ? 2u : 1u) << "the other methods were tried";
+  EXPECT_TRUE(drawn.contains("shearwarp"));
   EXPECT_TRUE(std::filesystem::exists(cache / "ivie" / "auto.json")) << "the calibration is cached";
   std::filesystem::remove_all(cache);
 }
