@@ -765,9 +765,22 @@ int print_suite(const Options& o, gl::Context* gl) {
       std::string method = v.method;
       autoselect::Setting setting{v.method, 1.0};
       if (v.method == "auto") {
+        // As the server's stills: the calibrated choice (or the fallback), then each other
+        // method once (autoselect::SceneChooser), until the choice settles on the fastest.
         setting = autoselect::choose_setting(false, gl);
         if (!sample::supported(setting.method, p)) setting = {sample::fallback_method(p), 1.0};
-        method = setting.method;
+        autoselect::SceneChooser chooser;
+        const auto usable = [&](const std::string& m) { return sample::supported(m, p) && renderer(m); };
+        for (std::string last;;) {
+          method = chooser.choose(name, setting.method, usable, 1e9);
+          if (method == last) break;
+          RenderParams q = p;
+          if (method == setting.method) autoselect::apply_setting(setting, renderer(method)->render(c.input, q).slices, q);
+          RenderResult probe;
+          chooser.observe(name, method, median_ms(o, [&] { probe = renderer(method)->render(c.input, q); }));
+          last = method;
+        }
+        if (method != setting.method) setting = {method, 1.0};
       }
       Renderer* r = renderer(method);
       if (!r) continue;
