@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
 #include <thread>
@@ -51,6 +52,28 @@ http::Services services() {
           pipeline::evaluator_runner(std::make_shared<filters::ChainEvaluator>(std::size_t{512} << 20)),
           calibration};
 }
+
+// An ivie-server serving on a free loopback port until it goes out of scope.
+struct LocalServer {
+  http::App app;
+  int port;
+  std::thread thread;
+  explicit LocalServer(int render_threads = 0) : app(options(render_threads), services()), port(app.bind()) {
+    thread = std::thread([this] { app.serve(); });
+  }
+  ~LocalServer() {
+    app.stop();
+    thread.join();
+  }
+  static http::Options options(int render_threads) {
+    http::Options o;
+    o.port = 0;
+    o.log_requests = false;
+    o.data_root = IVIE_SHARED_DATA;
+    if (render_threads > 0) o.render_threads = render_threads;
+    return o;
+  }
+};
 
 struct Row {
   std::string volume, mode;
@@ -94,14 +117,8 @@ Row run_session(httplib::Client& c, const std::string& volume, const json& color
 
 // Frames per second of two sessions dragging at once (each its own client thread).
 double two_sessions(int threads, const std::string& volume, const json& colormap, int frames) {
-  http::Options o;
-  o.port = 0;
-  o.log_requests = false;
-  o.data_root = IVIE_SHARED_DATA;
-  o.render_threads = threads;
-  http::App app(o, services());
-  const int port = app.bind();
-  std::thread server([&] { app.serve(); });
+  LocalServer server(threads);
+  const int port = server.port;
   {
     // Load the volume before the clock starts: the rate is of frames, not of a load.
     httplib::Client c("127.0.0.1", port);
@@ -118,8 +135,6 @@ double two_sessions(int threads, const std::string& volume, const json& colormap
     });
   for (auto& t : users) t.join();
   const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  app.stop();
-  server.join();
   return 2.0 * (frames + 3) / s;
 }
 
@@ -128,7 +143,7 @@ double two_sessions(int threads, const std::string& volume, const json& colormap
 struct WindowRow {
   std::string volume, method;
   int width, height;
-  double budget, fps, scale, motion_ms, psnr_vs_still, still_ms;
+  double budget, fps, scale, motion_ms, render_ms, encode_ms, psnr_vs_still, still_ms;
 };
 
 WindowRow drag_and_release(int port, const std::string& volume, const json& colormap, const std::string& method,
@@ -146,7 +161,7 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
   const std::string sess = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>();
   std::atomic<int> next{0};
   std::mutex mutex;
-  std::vector<double> scale, motion_ms, still_ms, psnr;
+  std::vector<double> scale, motion_ms, render_ms, encode_ms, still_ms, psnr;
   std::string last_motion;
   double fps_sum = 0;
   const int drags = 3;
@@ -159,6 +174,7 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
       flight.emplace_back([&] {
         httplib::Client cc("127.0.0.1", port);
         cc.set_keep_alive(true);
+        cc.set_tcp_nodelay(true);  // a POST is headers then body: no 40 ms Nagle/delayed-ACK stall
         cc.set_read_timeout(120, 0);
         for (int i; (i = next.fetch_add(1) + 1) <= first + frames + 2;) {
           const json patch = {{"camera", {{"azimuth_deg", 30 + 1.5 * i}, {"elevation_deg", 20}}}};
@@ -169,6 +185,8 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
           if (!f || f->status != 200) continue;
           const std::lock_guard lock(mutex);
           scale.push_back(std::stod(f->get_header_value("X-Ivie-Scale")));
+          render_ms.push_back(std::stod(f->get_header_value("X-Ivie-Render-Ms")));
+          encode_ms.push_back(std::stod(f->get_header_value("X-Ivie-Encode-Ms")));
           motion_ms.push_back(ms);
           if (i == first + frames + 2) last_motion = f->body;
         }
@@ -189,18 +207,14 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
     next += 10;  // the next drag starts from another view (nothing cached)
   }
   c.Delete(sess);
-  return {volume, method, width, height, budget, fps_sum / drags, median(scale), median(motion_ms), median(psnr),
-          median(still_ms)};
+  return {volume,           method,           width,           height,       budget,
+          fps_sum / drags,  median(scale),    median(motion_ms), median(render_ms), median(encode_ms),
+          median(psnr),     median(still_ms)};
 }
 
 int window_benchmark(int frames) {
-  http::Options o;
-  o.port = 0;
-  o.log_requests = false;
-  o.data_root = IVIE_SHARED_DATA;
-  http::App app(o, services());
-  const int port = app.bind();
-  std::thread server([&] { app.serve(); });
+  std::optional<LocalServer> server(std::in_place);
+  const int port = server->port;
   {
     httplib::Client c("127.0.0.1", port);  // auto's calibration first: it would share the cores
     for (int i = 0; i < 600; ++i) {
@@ -229,17 +243,18 @@ int window_benchmark(int frames) {
         std::fprintf(stderr, "%s %s %dx%d done\n", v.name.c_str(), method.c_str(), w, h);
       }
   }
-  app.stop();
-  server.join();
+  server.reset();
   std::printf("ivie-server over HTTP, one session, JPEG q85, motion as the web client sends it (POST .../frame\n"
               "with the camera patch, two in flight), %d frames per drag, 3 drags (medians; fps the mean)\n"
               "targets (issue 10): 1280x800 16 ms: >= 45 fps at scale >= 0.5, >= 33 dB vs the still, still <= 150 ms;\n"
               "512x512 10 ms: >= 100 fps\n", frames);
-  std::printf("%-13s %-10s %9s %6s %7s %6s %9s %10s %8s\n", "volume", "method", "image", "budget", "fps", "scale",
-              "motion_ms", "dB_v_still", "still_ms");
+  std::printf("# motion_ms: request to answer (two in flight); render_ms, encode_ms: the server's share of it\n");
+  std::printf("%-13s %-10s %9s %6s %7s %6s %9s %9s %9s %10s %8s\n", "volume", "method", "image", "budget", "fps",
+              "scale", "motion_ms", "render_ms", "encode_ms", "dB_v_still", "still_ms");
   for (const auto& r : rows)
-    std::printf("%-13s %-10s %4dx%-4d %6.0f %7.1f %6.3f %9.1f %10.2f %8.1f\n", r.volume.c_str(), r.method.c_str(),
-                r.width, r.height, r.budget, r.fps, r.scale, r.motion_ms, r.psnr_vs_still, r.still_ms);
+    std::printf("%-13s %-10s %4dx%-4d %6.0f %7.1f %6.3f %9.1f %9.1f %9.1f %10.2f %8.1f\n", r.volume.c_str(),
+                r.method.c_str(), r.width, r.height, r.budget, r.fps, r.scale, r.motion_ms, r.render_ms, r.encode_ms,
+                r.psnr_vs_still, r.still_ms);
   return 0;
 }
 
@@ -252,14 +267,8 @@ int main(int argc, char** argv) {
   const json synth_map = {{300, 0, 0, 0, 0}, {1500, 0.3, 0.9, 0.4, 0.05}, {4000, 1, 1, 1, 0.5}};
   const bool have_data = std::filesystem::exists(std::filesystem::path(IVIE_SHARED_DATA) / "embryo.nrrd");
 
-  http::Options o;
-  o.port = 0;
-  o.log_requests = false;
-  o.data_root = IVIE_SHARED_DATA;
-  http::App app(o, services());
-  const int port = app.bind();
-  std::thread server([&] { app.serve(); });
-  httplib::Client c("127.0.0.1", port);
+  std::optional<LocalServer> server(std::in_place);
+  httplib::Client c("127.0.0.1", server->port);
   c.set_keep_alive(true);
   c.set_read_timeout(120, 0);
   std::vector<Row> rows;
@@ -267,8 +276,7 @@ int main(int argc, char** argv) {
     if (have_data) rows.push_back(run_session(c, "embryo.nrrd", embryo_map, motion, frames));
     rows.push_back(run_session(c, "demo", synth_map, motion, frames));
   }
-  app.stop();
-  server.join();
+  server.reset();
   for (auto& r : rows)
     if (r.volume == "demo") r.volume = "synthetic 256x256x64";
 
