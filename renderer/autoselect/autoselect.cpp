@@ -182,26 +182,28 @@ void apply_setting(const Setting& s, int full_slices, RenderParams& p) {
 
 SceneChooser::SceneChooser(std::vector<std::string> candidates) : candidates_(std::move(candidates)) {}
 
-std::string SceneChooser::choose(const std::string& key, const std::string& preferred,
-                                 const std::function<bool(const std::string&)>& usable,
-                                 double explore_ms) const {
+SceneChooser::Choice SceneChooser::choose(const std::string& key, const std::string& preferred,
+                                          const std::function<bool(const std::string&)>& usable,
+                                          double explore_ms) {
   const std::lock_guard lock(mutex_);
-  const auto it = ms_.find(key);
-  if (it == ms_.end() || !it->second.contains(preferred)) return preferred;
-  const std::map<std::string, double>& measured = it->second;
+  const auto it = classes_.find(key);
+  if (it == classes_.end() || !it->second.ms.contains(preferred)) return {preferred};
+  Class& c = it->second;
   std::string best = preferred;
-  for (const auto& [method, ms] : measured)
-    if (ms < measured.at(best)) best = method;
-  if (measured.at(best) <= explore_ms)
+  for (const auto& [method, ms] : c.ms)
+    if (ms < c.ms.at(best)) best = method;
+  const double best_ms = c.ms.at(best);
+  if (best_ms <= explore_ms)
     for (const std::string& m : candidates_)
-      if (!measured.contains(m) && usable(m)) return m;
-  return best;
+      if (!c.ms.contains(m) && usable(m)) return {m, true, best_ms};
+  if (c.current.empty() || !c.ms.contains(c.current) || best_ms < kSwitch * c.ms.at(c.current)) c.current = best;
+  return {c.current, false, best_ms};
 }
 
 void SceneChooser::observe(const std::string& key, const std::string& method, double ms) {
   const std::lock_guard lock(mutex_);
-  if (!ms_.contains(key) && ms_.size() >= 256) ms_.clear();  // classes of long-gone sessions
-  auto [it, fresh] = ms_[key].try_emplace(method, ms);
+  if (!classes_.contains(key) && classes_.size() >= 256) classes_.clear();  // long-gone sessions
+  auto [it, fresh] = classes_[key].ms.try_emplace(method, ms);
   if (!fresh) it->second = 0.5 * (it->second + ms);
 }
 

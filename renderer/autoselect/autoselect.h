@@ -156,19 +156,35 @@ class SceneChooser {
  public:
   explicit SceneChooser(std::vector<std::string> candidates = {"slices2d", "shearwarp", "raycast",
                                                                 "slices3d"});
+  struct Choice {
+    std::string method;
+    // A trial of a method not measured for the class yet: the caller should stop it once it
+    // takes longer than twice `best_ms` (the fastest measured), observe(kTooSlow) and ask again.
+    bool trial = false;
+    double best_ms = 0;
+  };
   // The method for a still of class `key`: `preferred` until it is measured, then each other
   // candidate that `usable` accepts, one still each, while the fastest measured for the key took
   // at most `explore_ms` (a scene too costly to try methods on keeps the measured ones); then the
-  // fastest measured.
-  std::string choose(const std::string& key, const std::string& preferred,
-                     const std::function<bool(const std::string&)>& usable, double explore_ms) const;
+  // fastest measured, kept until another is measured at least kSwitch faster (no flapping
+  // between methods of about equal cost, whose timings jitter).
+  Choice choose(const std::string& key, const std::string& preferred,
+                const std::function<bool(const std::string&)>& usable, double explore_ms);
   // A still of class `key` by `method` took `ms` (a running mean of the last few).
   void observe(const std::string& key, const std::string& method, double ms);
+  // What a trial stopped for taking too long is observed as.
+  static constexpr double kTooSlow = 1e9;
+  // How much faster another method must be measured to replace the one in use.
+  static constexpr double kSwitch = 0.8;
 
  private:
+  struct Class {
+    std::map<std::string, double> ms;  // method -> ms
+    std::string current;               // the method in use once the trials are done
+  };
   const std::vector<std::string> candidates_;
-  mutable std::mutex mutex_;
-  std::map<std::string, std::map<std::string, double>> ms_;  // key -> method -> ms
+  std::mutex mutex_;
+  std::map<std::string, Class> classes_;
 };
 
 nlohmann::json to_json(const Calibration& c);

@@ -381,6 +381,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   Plan p = plan(s, o, method, slice_factor, calibrated);
   const bool auto_still = s.scene.render.method == "auto" && !o.motion;
   std::string still_class;
+  autoselect::SceneChooser::Choice choice;
   if (auto_still) {
     // A still: the fastest method measured for this scene class (autoselect::SceneChooser),
     // trying the others while the scene is cheap enough, each only where it can run and render
@@ -398,10 +399,10 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     const double explore_ms =
         o.max_render.count() > 0 ? static_cast<double>(o.max_render.count()) / 8 : 1000.0;
     const std::string preferred = usable(method) ? method : sample::fallback_method(p.params);
-    const std::string chosen = still_chooser_.choose(still_class, preferred, usable, explore_ms);
-    if (chosen != method) {
+    choice = still_chooser_.choose(still_class, preferred, usable, explore_ms);
+    if (choice.method != method) {
       slice_factor = 1.0;  // the calibration's factor is its own method's
-      method = chosen;
+      method = choice.method;
       p = plan(s, o, method, slice_factor, calibrated);
     }
   } else if (s.scene.render.method == "auto" && !sample::supported(method, p.params)) {
@@ -469,14 +470,27 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   p.params.height = std::max(1, static_cast<int>(std::lround(h * p.quality.scale)));
   const auto deadline =
       o.max_render.count() > 0 ? Clock::now() + o.max_render : Clock::time_point::max();
+  // A trial of another method for auto's still gets twice the fastest measured (at least 50 ms):
+  // one far slower (shear-warp's per-sample path on a lit two-channel scene: 10 s where slices2d
+  // takes 0.3) is stopped, remembered as too slow, and the still drawn by the next choice.
+  const auto trial_deadline =
+      choice.trial ? Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(
+                                        1000 * std::max(2 * choice.best_ms, 50.0)))
+                   : Clock::time_point::max();
   // Polled by the renderer's threads at once (the reference's rows, shear-warp's bands).
-  std::atomic<bool> abandoned = false, late = false;
+  std::atomic<bool> abandoned = false, late = false, cut = false;
   p.params.cancelled = [&] {
     if (o.abandoned && o.abandoned()) abandoned = true;
-    if (Clock::now() > deadline) late = true;
-    return abandoned || late;
+    const auto now = Clock::now();
+    if (now > deadline) late = true;
+    if (now > trial_deadline) cut = true;
+    return abandoned || late || cut;
   };
   RenderResult r = renderer.render(input, p.params);
+  if (cut && !late && !abandoned) {
+    still_chooser_.observe(still_class, method, autoselect::SceneChooser::kTooSlow);
+    return render(ws, s, o);
+  }
   if (late)
     throw UserError("frame_timeout", "render",
                     "the frame took longer than the server's limit (--max-frame-ms " +

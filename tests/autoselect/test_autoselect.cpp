@@ -225,25 +225,45 @@ TEST(SceneChooser, TriesEachUsableMethodOnceThenKeepsTheFastest) {
   std::map<std::string, double> cost{{"slices2d", 50}, {"shearwarp", 12}, {"raycast", 30}};
   std::vector<std::string> drawn;
   for (int i = 0; i < 6; ++i) {
-    const std::string m = chooser.choose("scene A", "slices2d", usable, 1000);
+    const SceneChooser::Choice c = chooser.choose("scene A", "slices2d", usable, 1000);
+    const std::string& m = c.method;
+    EXPECT_EQ(c.trial, i == 1 || i == 2) << i << ": only the methods not yet measured are trials";
     drawn.push_back(m);
     chooser.observe("scene A", m, cost.at(m));
   }
   EXPECT_EQ(drawn, (std::vector<std::string>{"slices2d", "shearwarp", "raycast", "shearwarp", "shearwarp",
                                              "shearwarp"}));
   // Another class starts again from the calibration's choice.
-  EXPECT_EQ(chooser.choose("scene B", "slices2d", usable, 1000), "slices2d");
+  EXPECT_EQ(chooser.choose("scene B", "slices2d", usable, 1000).method, "slices2d");
   // A method that turns slow for the class (a running mean) gives way to the next fastest.
   for (int i = 0; i < 4; ++i) chooser.observe("scene A", "shearwarp", 200);
-  EXPECT_EQ(chooser.choose("scene A", "slices2d", usable, 1000), "raycast");
+  EXPECT_EQ(chooser.choose("scene A", "slices2d", usable, 1000).method, "raycast");
+}
+
+TEST(SceneChooser, MethodsOfAboutEqualCostDoNotFlap) {
+  SceneChooser chooser({"slices2d", "shearwarp"});
+  const auto usable = [](const std::string&) { return true; };
+  chooser.observe("s", "slices2d", 10);
+  chooser.observe("s", "shearwarp", 11);
+  EXPECT_EQ(chooser.choose("s", "slices2d", usable, 1000).method, "slices2d");
+  chooser.observe("s", "slices2d", 13);  // jitter: its mean 11.5, shearwarp 11 is within kSwitch
+  EXPECT_EQ(chooser.choose("s", "slices2d", usable, 1000).method, "slices2d");
+  chooser.observe("s", "slices2d", 40);  // really slower now: 25.75
+  EXPECT_EQ(chooser.choose("s", "slices2d", usable, 1000).method, "shearwarp");
 }
 
 TEST(SceneChooser, ACostlySceneKeepsWhatIsMeasured) {
   SceneChooser chooser({"slices2d", "shearwarp"});
   const auto usable = [](const std::string&) { return true; };
   chooser.observe("big", "slices2d", 4000);  // over explore_ms: trying another could take longer
-  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 1250), "slices2d");
-  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 5000), "shearwarp");
+  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 1250).method, "slices2d");
+  const SceneChooser::Choice trial = chooser.choose("big", "slices2d", usable, 5000);
+  EXPECT_EQ(trial.method, "shearwarp");
+  EXPECT_TRUE(trial.trial);
+  EXPECT_EQ(trial.best_ms, 4000);
+  // A trial stopped for taking too long is not tried again.
+  chooser.observe("big", "shearwarp", SceneChooser::kTooSlow);
+  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 5000).method, "slices2d");
 }
 
 }  // namespace

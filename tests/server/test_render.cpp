@@ -2,7 +2,6 @@
 // the library's render of the same scene, motion frames are cheaper, real volumes are listed.
 #include <algorithm>
 #include <chrono>
-#include <map>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -346,15 +345,19 @@ TEST(ServerRender, AutoIsProvisionalUntilCalibratedThenTheCalibratedChoice) {
   EXPECT_FALSE(state["from_cache"].get<bool>()) << "measured here, in a fresh cache";
   EXPECT_EQ(frame_method("0"), state["still"]["method"]);
   EXPECT_EQ(frame_method("1"), state["motion"]["method"]);
-  // Later stills of this scene try the other methods once each, then keep the fastest measured
-  // (autoselect::SceneChooser): every answer is a method that renders the scene.
-  std::map<std::string, int> drawn;
+  // Later stills of this scene try the other methods once each (a trial far slower than the
+  // fastest measured is stopped and drawn by another), then keep the fastest measured
+  // (autoselect::SceneChooser, tested there): every answer is a 200 from a candidate, and the
+  // choice settles.
+  std::vector<std::string> drawn;
   for (int i = 0; i < 8; ++i) {
     c.Patch("/api/v1/sessions/" + id, json{{"camera", {{"azimuth_deg", 40 + 7 * i}}}}.dump(), "application/json");
-    ++drawn[frame_method("0")];
+    drawn.push_back(frame_method("0"));
   }
-  EXPECT_GE(drawn.size(), gl ? 2u : 1u) << "the other methods were tried";
-  EXPECT_TRUE(drawn.contains("shearwarp"));
+  for (const std::string& m : drawn)
+    EXPECT_TRUE(m == "slices2d" || m == "shearwarp" || m == "raycast" || m == "slices3d") << m;
+  EXPECT_EQ(drawn[5], drawn[7]) << "settled after the trials";
+  EXPECT_EQ(drawn[6], drawn[7]) << "settled after the trials";
   EXPECT_TRUE(std::filesystem::exists(cache / "ivie" / "auto.json")) << "the calibration is cached";
   std::filesystem::remove_all(cache);
 }
