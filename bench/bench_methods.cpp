@@ -772,7 +772,7 @@ int print_suite(const Options& o, gl::Context* gl) {
         autoselect::SceneChooser chooser;
         const auto usable = [&](const std::string& m) { return sample::supported(m, p) && renderer(m); };
         for (std::string last;;) {
-          method = chooser.choose(name, setting.method, usable, 1e9).method;
+          method = chooser.choose(name, setting.method, usable, [](const std::string&) { return 1e9; }).method;
           if (method == last) break;
           RenderParams q = p;
           if (method == setting.method) autoselect::apply_setting(setting, renderer(method)->render(c.input, q).slices, q);

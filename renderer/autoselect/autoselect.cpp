@@ -184,7 +184,7 @@ SceneChooser::SceneChooser(std::vector<std::string> candidates) : candidates_(st
 
 SceneChooser::Choice SceneChooser::choose(const std::string& key, const std::string& preferred,
                                           const std::function<bool(const std::string&)>& usable,
-                                          double explore_ms) {
+                                          const std::function<double(const std::string&)>& explore_ms) {
   const std::lock_guard lock(mutex_);
   const auto it = classes_.find(key);
   if (it == classes_.end() || !it->second.ms.contains(preferred)) return {preferred};
@@ -193,9 +193,8 @@ SceneChooser::Choice SceneChooser::choose(const std::string& key, const std::str
   for (const auto& [method, ms] : c.ms)
     if (ms < c.ms.at(best)) best = method;
   const double best_ms = c.ms.at(best);
-  if (best_ms <= explore_ms)
-    for (const std::string& m : candidates_)
-      if (!c.ms.contains(m) && usable(m)) return {m, true, best_ms};
+  for (const std::string& m : candidates_)
+    if (!c.ms.contains(m) && best_ms <= explore_ms(m) && usable(m)) return {m, true, best_ms};
   if (c.current.empty() || !c.ms.contains(c.current) || best_ms < kSwitch * c.ms.at(c.current)) c.current = best;
   return {c.current, false, best_ms};
 }

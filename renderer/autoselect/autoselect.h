@@ -165,11 +165,13 @@ class SceneChooser {
   };
   // The method for a still of class `key`: `preferred` until it is measured, then each other
   // candidate that `usable` accepts, one still each, while the fastest measured for the key took
-  // at most `explore_ms` (a scene too costly to try methods on keeps the measured ones); then the
+  // at most explore_ms(candidate) (a scene too costly to try a method on keeps the measured ones;
+  // a method that cannot be stopped early, as the GL ones, gets a smaller bound); then the
   // fastest measured, kept until another is measured at least kSwitch faster (no flapping
   // between methods of about equal cost, whose timings jitter).
   Choice choose(const std::string& key, const std::string& preferred,
-                const std::function<bool(const std::string&)>& usable, double explore_ms);
+                const std::function<bool(const std::string&)>& usable,
+                const std::function<double(const std::string&)>& explore_ms);
   // A still of class `key` by `method` took `ms` (a running mean of the last few).
   void observe(const std::string& key, const std::string& method, double ms);
   // What a trial stopped for taking too long is observed as.

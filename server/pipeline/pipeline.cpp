@@ -396,8 +396,14 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
         return false;
       }
     };
-    const double explore_ms =
-        o.max_render.count() > 0 ? static_cast<double>(o.max_render.count()) / 8 : 1000.0;
+    // A trial of shear-warp is stopped at twice the fastest (below), so it is tried while the
+    // class's stills take up to an eighth of the frame limit; the GL methods do not poll
+    // RenderParams::cancelled, and one can take 40x another (raycast 61 ms where shear-warp takes
+    // 1.6, the accuracy suite's 2x2x53 stack): they are tried only below a hundredth.
+    const double limit = o.max_render.count() > 0 ? static_cast<double>(o.max_render.count()) : 8000.0;
+    const auto explore_ms = [&](const std::string& m) {
+      return autoselect::needs_gl(m) ? limit / 100 : limit / 8;
+    };
     const std::string preferred = usable(method) ? method : sample::fallback_method(p.params);
     choice = still_chooser_.choose(still_class, preferred, usable, explore_ms);
     if (choice.method != method) {

@@ -219,13 +219,16 @@ TEST(AutoSelectJson, RoundTrip) {
 
 // "auto"'s per-scene still choice: the calibration's method first, each other usable candidate
 // once, then the fastest measured; no trying where the scene is costly.
+std::function<double(const std::string&)> within(double ms) {
+  return [ms](const std::string&) { return ms; };
+}
 TEST(SceneChooser, TriesEachUsableMethodOnceThenKeepsTheFastest) {
   SceneChooser chooser({"slices2d", "shearwarp", "raycast", "slices3d"});
   const auto usable = [](const std::string& m) { return m != "slices3d"; };  // e.g. refuses the mode
   std::map<std::string, double> cost{{"slices2d", 50}, {"shearwarp", 12}, {"raycast", 30}};
   std::vector<std::string> drawn;
   for (int i = 0; i < 6; ++i) {
-    const SceneChooser::Choice c = chooser.choose("scene A", "slices2d", usable, 1000);
+    const SceneChooser::Choice c = chooser.choose("scene A", "slices2d", usable, within(1000));
     const std::string& m = c.method;
     EXPECT_EQ(c.trial, i == 1 || i == 2) << i << ": only the methods not yet measured are trials";
     drawn.push_back(m);
@@ -234,10 +237,10 @@ TEST(SceneChooser, TriesEachUsableMethodOnceThenKeepsTheFastest) {
   EXPECT_EQ(drawn, (std::vector<std::string>{"slices2d", "shearwarp", "raycast", "shearwarp", "shearwarp",
                                              "shearwarp"}));
   // Another class starts again from the calibration's choice.
-  EXPECT_EQ(chooser.choose("scene B", "slices2d", usable, 1000).method, "slices2d");
+  EXPECT_EQ(chooser.choose("scene B", "slices2d", usable, within(1000)).method, "slices2d");
   // A method that turns slow for the class (a running mean) gives way to the next fastest.
   for (int i = 0; i < 4; ++i) chooser.observe("scene A", "shearwarp", 200);
-  EXPECT_EQ(chooser.choose("scene A", "slices2d", usable, 1000).method, "raycast");
+  EXPECT_EQ(chooser.choose("scene A", "slices2d", usable, within(1000)).method, "raycast");
 }
 
 TEST(SceneChooser, MethodsOfAboutEqualCostDoNotFlap) {
@@ -245,25 +248,25 @@ TEST(SceneChooser, MethodsOfAboutEqualCostDoNotFlap) {
   const auto usable = [](const std::string&) { return true; };
   chooser.observe("s", "slices2d", 10);
   chooser.observe("s", "shearwarp", 11);
-  EXPECT_EQ(chooser.choose("s", "slices2d", usable, 1000).method, "slices2d");
+  EXPECT_EQ(chooser.choose("s", "slices2d", usable, within(1000)).method, "slices2d");
   chooser.observe("s", "slices2d", 13);  // jitter: its mean 11.5, shearwarp 11 is within kSwitch
-  EXPECT_EQ(chooser.choose("s", "slices2d", usable, 1000).method, "slices2d");
+  EXPECT_EQ(chooser.choose("s", "slices2d", usable, within(1000)).method, "slices2d");
   chooser.observe("s", "slices2d", 40);  // really slower now: 25.75
-  EXPECT_EQ(chooser.choose("s", "slices2d", usable, 1000).method, "shearwarp");
+  EXPECT_EQ(chooser.choose("s", "slices2d", usable, within(1000)).method, "shearwarp");
 }
 
 TEST(SceneChooser, ACostlySceneKeepsWhatIsMeasured) {
   SceneChooser chooser({"slices2d", "shearwarp"});
   const auto usable = [](const std::string&) { return true; };
   chooser.observe("big", "slices2d", 4000);  // over explore_ms: trying another could take longer
-  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 1250).method, "slices2d");
-  const SceneChooser::Choice trial = chooser.choose("big", "slices2d", usable, 5000);
+  EXPECT_EQ(chooser.choose("big", "slices2d", usable, within(1250)).method, "slices2d");
+  const SceneChooser::Choice trial = chooser.choose("big", "slices2d", usable, within(5000));
   EXPECT_EQ(trial.method, "shearwarp");
   EXPECT_TRUE(trial.trial);
   EXPECT_EQ(trial.best_ms, 4000);
   // A trial stopped for taking too long is not tried again.
   chooser.observe("big", "shearwarp", SceneChooser::kTooSlow);
-  EXPECT_EQ(chooser.choose("big", "slices2d", usable, 5000).method, "slices2d");
+  EXPECT_EQ(chooser.choose("big", "slices2d", usable, within(5000)).method, "slices2d");
 }
 
 }  // namespace
