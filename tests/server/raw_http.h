@@ -195,6 +195,38 @@ inline std::vector<Answer> parse_answers(std::string_view raw) {
   return out;
 }
 
+// Sends `bytes` as exchange() does and reads until the server closes the connection or `timeout`
+// passes. `ms_after_first`: from the arrival of the whole first answer (by its Content-Length) to
+// the end of the read, so that how long the server kept the connection is measured apart from how
+// long the first answer took (a sanitizer build is slow at the second, not at the first).
+struct TimedExchange {
+  std::string raw;
+  double ms_after_first = -1;  // -1: no whole first answer came
+};
+inline TimedExchange exchange_timed(int port, std::string_view bytes,
+                                    Millis timeout = Millis(5000)) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  Socket s = start_connect(port);
+  if (!s.valid() || !wait_writable(s, deadline)) return {};
+  send_all(s, bytes, deadline);
+  const auto first_whole = [](const std::string& raw) {
+    const auto head_end = raw.find("\r\n\r\n");
+    if (head_end == std::string::npos) return false;
+    const auto a = parse_answers(raw);
+    if (a.empty() || !a[0].headers.count("content-length")) return false;
+    return raw.size() >= head_end + 4 + std::strtoul(a[0].header("content-length").c_str(),
+                                                     nullptr, 10);
+  };
+  TimedExchange out;
+  out.raw = read_until(s, deadline, first_whole);
+  if (!first_whole(out.raw)) return out;
+  const auto t = std::chrono::steady_clock::now();
+  out.raw += read_until(s, deadline, [](const std::string&) { return false; });
+  out.ms_after_first =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+  return out;
+}
+
 // A request: `Host`, `Connection: close` and, with a body or for POST/PATCH, `Content-Length`
 // and a JSON `Content-Type`; `extra` header lines are added as given.
 inline std::string http_request(const std::string& method, const std::string& target,

@@ -1100,15 +1100,15 @@ TEST(RawHttp, ARequestAnsweredBeforeItsBodyLeavesTheConnectionUsable) {
       "Range: bytes=x-\r\nContent-Length: " +
       std::to_string(body.size()) + "\r\n\r\n" + body +
       "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
-  const auto t = Clock::now();
-  const auto a = test::parse_answers(test::exchange(s.port(), two));
-  const double ms = ms_since(t);
+  const auto x = test::exchange_timed(s.port(), two);
+  const auto a = test::parse_answers(x.raw);
   ASSERT_EQ(a.size(), 2u) << (a.empty() ? "no answer" : test::printable(a[0].body));
   EXPECT_EQ(a[0].status, 416) << a[0].body;
   EXPECT_EQ(a[1].status, 200) << a[1].body;
   EXPECT_NE(a[1].body.find("\"status\""), std::string::npos) << a[1].body;
-  // Both at once (a healthz answer takes milliseconds); the mis-read took the 5 s read timeout.
-  EXPECT_LT(ms, 2500);
+  // The second answer follows the first at once (a healthz answer takes milliseconds, hundreds
+  // under TSan on a loaded machine); the mis-read waited for the library's 5 s read timeout.
+  EXPECT_LT(x.ms_after_first, 2500);
 }
 
 // An answer that says "Connection: close" (here the token check's 401 on a request with a body,
@@ -1123,15 +1123,16 @@ TEST(RawHttp, AnAnswerThatSaysCloseEndsTheConnection) {
       "Content-Length: " +
       std::to_string(body.size()) + "\r\n\r\n" + body +
       "GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
-  const auto t = Clock::now();
-  const auto a = test::parse_answers(test::exchange(s.port(), two));
-  const double ms = ms_since(t);
+  const auto x = test::exchange_timed(s.port(), two);
+  const auto a = test::parse_answers(x.raw);
   ASSERT_EQ(a.size(), 1u) << "one answer, then the end of the connection; got " << a.size()
                           << (a.size() > 1 ? ", the second " + std::to_string(a[1].status) : "");
   EXPECT_EQ(a[0].status, 401) << a[0].body;
   EXPECT_EQ(a[0].header("connection"), "close");
-  // Closed at once (100 ms of quiet after the answer); the exchange's own limit is 5 s.
-  EXPECT_LT(ms, 2500);
+  // Closed at once after the answer (100 ms of quiet); kept open, the read would have lasted
+  // until the exchange's own limit, 5 s from the start. A CI run under TSan took 2.5 s from the
+  // start, most of it before the answer: the bound is on the time after it.
+  EXPECT_LT(x.ms_after_first, 2500);
 }
 
 TEST(RawHttp, RangeOnAFrameIsServedCorrectlyOrIgnored) {

@@ -424,10 +424,11 @@ TEST_F(Hardening, ALoadInProgressBlocksNeitherOtherLoadsNorFrames) {
   ASSERT_TRUE(r) << "a load of another file waited for the one in progress";
   EXPECT_EQ(r->status, 201) << r->body;
   EXPECT_EQ(big_status, 0) << "big.vol's load finished before the gate opened";
-  // A stand-in frame of 64^2 costs ~1 ms and an 8^3 stand-in load microseconds: 2 s is ample
-  // slack for a loaded 2-core machine and far below the gate's wait (until the test ends).
-  EXPECT_LT(frame_ms, 2000);
-  EXPECT_LT(load_ms, 2000);
+  // A stand-in frame of 64^2 costs ~1 ms and an 8^3 stand-in load microseconds: 4 s is ample
+  // slack for a loaded 2-core machine under TSan (this test runs in that stage); the gate's
+  // wait (until the test ends) shows as the probes' 5 s read timeout.
+  EXPECT_LT(frame_ms, 4000);
+  EXPECT_LT(load_ms, 4000);
   std::printf("while a load waits: frame %.0f ms, another load %.0f ms\n", frame_ms, load_ms);
   release.now();
   EXPECT_EQ(big_status, 201) << "the big load, once let through";
