@@ -54,12 +54,19 @@ glm::dvec4 SegmentTable::segment(double f, double b, double d) const {
   return {alpha > 0 ? color / alpha : fallback, alpha};
 }
 
-std::shared_ptr<const SegmentTable> SegmentCache::get(const Table& classified, double length) {
-  for (auto it = entries_.begin(); it != entries_.end(); ++it)
-    if (it->second->length == length && it->first == classified) {
-      std::rotate(it, it + 1, entries_.end());  // most recent last
-      return entries_.back().second;
-    }
+std::shared_ptr<const SegmentTable> SegmentCache::get(const Table& classified, double length,
+                                                      double tolerance) {
+  auto best = entries_.end();
+  double best_ratio = HUGE_VAL;
+  for (auto it = entries_.begin(); it != entries_.end(); ++it) {
+    const double ratio = std::max(it->second->length / length, length / it->second->length);
+    if (ratio <= tolerance * (1 + 1e-12) && ratio < best_ratio && it->first == classified)
+      best = it, best_ratio = ratio;
+  }
+  if (best != entries_.end()) {
+    std::rotate(best, best + 1, entries_.end());  // most recent last
+    return entries_.back().second;
+  }
   if (entries_.size() >= capacity_) entries_.erase(entries_.begin());
   entries_.emplace_back(classified,
                         std::make_shared<const SegmentTable>(pre_integrate(classified, length)));

@@ -57,7 +57,10 @@ SegmentTable pre_integrate(const Table& classified, double length, int n = kSegm
 class SegmentCache {
  public:
   explicit SegmentCache(std::size_t capacity = 8) : capacity_(capacity) {}
-  std::shared_ptr<const SegmentTable> get(const Table& classified, double length);
+  // The table for `length`; with `tolerance` > 1, a kept table whose length is within that
+  // ratio of it serves instead (the nearest), and only when none is a table built.
+  std::shared_ptr<const SegmentTable> get(const Table& classified, double length,
+                                          double tolerance = 1.0);
 
  private:
   std::size_t capacity_;
@@ -90,5 +93,14 @@ constexpr double kMaxExtinction = 1e4;
 // Opacities stay exact for every d; only the weighting of colours inside a segment is that of
 // the rounded length.
 double segment_table_length(double d);
+
+// The tolerance (SegmentCache::get) for the frame of `p`: a motion frame (p.slices > 0) takes
+// any kept table within 2^(1/2) of its length, so that a drag, whose segment length changes
+// every frame, builds almost none (one costs 25-35 ms on 2 cores, ten motion frames); its
+// opacities stay exact, only the weighting of colours inside a segment is that of the kept
+// length. A still takes its own rounded length's.
+inline double segment_tolerance(const RenderParams& p) {
+  return p.slices > 0 ? std::sqrt(2.0) : 1.0;
+}
 
 }  // namespace ivie::sample

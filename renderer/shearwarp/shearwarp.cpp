@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cassert>
 #include <chrono>
 #include <cmath>
@@ -841,24 +842,28 @@ void warp_image(const View& view, int threads, Image& out, F&& pixel) {
 class PlainSegments {
  public:
   // Fills f's seg_* fields for `view`, whose planes' segments are `lengths` voxels of w.
+  // `tolerance`: sample::SegmentCache::get's.
   void prepare(const Table& table, const shearwarp::Quantizer& q, const View& view,
-               std::vector<float> lengths, Frame& f) {
-    const double length = segment_table_length(view, lengths);
-    if (segments_.n == 0 || segments_.length != length) {
-      sample::Table t;
-      t.n = q.n, t.components = 4, t.lo = q.lo;
-      t.hi = q.scale > 0 ? q.lo + (q.n - 1) / q.scale : q.lo;
-      t.values = table.rgba;
-      segments_ = sample::pre_integrate(t, length);
+               std::vector<float> lengths, double tolerance, Frame& f) {
+    sample::Table t;
+    t.n = q.n, t.components = 4, t.lo = q.lo;
+    t.hi = q.scale > 0 ? q.lo + (q.n - 1) / q.scale : q.lo;
+    t.values = table.rgba;
+    // A rotating camera's segment length moves between rounded lengths: their tables are kept
+    // (one kept alone was rebuilt, 26 ms, every other motion frame of a drag at 256^3).
+    const auto got = cache_.get(t, segment_table_length(view, lengths), tolerance);
+    if (got != held_) {
+      held_ = got;
       alpha_.clear();
       log_.clear();
     }
-    const int n = segments_.n;
+    const sample::SegmentTable& seg = *held_;
+    const int n = seg.n;
     f.seg_n = n;
-    f.seg_scale = segments_.hi > segments_.lo
-                      ? static_cast<float>((n - 1) / (segments_.hi - segments_.lo))
+    f.seg_scale = seg.hi > seg.lo
+                      ? static_cast<float>((n - 1) / (seg.hi - seg.lo))
                       : 0.0f;
-    f.seg_offset = static_cast<float>(-segments_.lo * f.seg_scale);
+    f.seg_offset = static_cast<float>(-seg.lo * f.seg_scale);
     // The visible entries of the classification table, as segment table positions (widened by
     // one entry: the segment table interpolates).
     int first = q.n, last = -1;
@@ -868,9 +873,9 @@ class PlainSegments {
     f.seg_lo = static_cast<float>(first * per_entry - 1.0);
     f.seg_hi = static_cast<float>(last < 0 ? -2.0 : last * per_entry + 1.0);
     if (log_.empty()) {
-      log_ = segments_.values;
+      log_ = seg.values;
       for (std::size_t i = 3; i < log_.size(); i += 4)
-        log_[i] = static_cast<float>(-segments_.values[i] / std::log(2.0));
+        log_[i] = static_cast<float>(-seg.values[i] / std::log(2.0));
     }
     f.seg_log = log_.data();
     if (!view.perspective) {
@@ -884,9 +889,9 @@ class PlainSegments {
       for (const float len : lengths)
         for (const double d : {len * kappa, 0.5 * len * kappa}) {
           if (!(d > 0) || find(d) != alpha_.end()) continue;
-          std::vector<float> a = segments_.values;
+          std::vector<float> a = seg.values;
           for (std::size_t i = 3; i < a.size(); i += 4)
-            a[i] = static_cast<float>(sample::segment_opacity(segments_.values[i], d));
+            a[i] = static_cast<float>(sample::segment_opacity(seg.values[i], d));
           alpha_.emplace_back(d, std::move(a));
         }
       // Pointers only once the cache stops growing.
@@ -899,7 +904,8 @@ class PlainSegments {
   }
 
  private:
-  sample::SegmentTable segments_;
+  sample::SegmentCache cache_;
+  std::shared_ptr<const sample::SegmentTable> held_;  // the one alpha_ and log_ are made from
   std::vector<std::pair<double, std::vector<float>>> alpha_;
   std::vector<float> log_;
 };
@@ -917,12 +923,18 @@ struct ShearWarpRenderer::Cache {
     shearwarp::BlockRanges ranges;
     std::vector<std::uint8_t> runs_visible;  // the classification the runs were built for
     shearwarp::Runs runs;
-    // Pre-integration: the ranges dilated by (dk, dj, db) and their runs.
-    std::array<int, 3> dilation{-1, -1, -1};
-    shearwarp::BlockRanges dilated;
-    std::vector<std::uint8_t> dilated_visible;
-    shearwarp::Runs dilated_runs;
+    // Pre-integration: the ranges dilated by (dk, dj, db) and their runs, the most recently
+    // used first. Two, so that a drag's motion frames (planes several voxels apart) and the
+    // still after it (one apart) each find theirs.
+    struct Dilated {
+      std::array<int, 3> dilation{-1, -1, -1};
+      shearwarp::BlockRanges ranges;
+      std::vector<std::uint8_t> visible;
+      shearwarp::Runs runs;
+    };
+    std::vector<Dilated> dilated;
   };
+  static constexpr std::size_t kDilations = 2;
   Axis axes[3];
   // The last classification table and what it was made from.
   std::uint64_t table_field = 0;
@@ -1075,9 +1087,18 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       // Rays that fan out this far (an eye close to the volume) would widen the blocks to
       // nearly everything: no skipping then.
       skippable = std::isfinite(dj) && std::isfinite(db) && dj <= 64 && db <= 8;
+      // A wider window only skips less, so the radii are rounded up to what depends on the
+      // plane spacing alone: each to a power of two, and the row and block radii to at least
+      // what a ray of slope 1 reaches (a principal axis' rays seldom slope more). A drag, whose
+      // slope changes every frame, then keeps one dilation (rebuilt, 150 ms of a frame whose
+      // compositing took 2 at 256^3).
+      const auto pow2 = [](double r) {
+        return r <= 0 ? 0 : static_cast<int>(std::bit_ceil(static_cast<unsigned>(r)));
+      };
+      const double dk = std::ceil(delta - 1e-9);
       if (skippable)
-        dilation = {static_cast<int>(std::ceil(delta - 1e-9)), static_cast<int>(dj),
-                    static_cast<int>(db)};
+        dilation = {pow2(dk), pow2(std::max(dj, dk)),
+                    pow2(std::max(db, std::ceil(dk / shearwarp::kBlock)))};
     }
     const bool skip = options_.skip_empty && p.mode != Mode::mip && skippable;
     if (skip) {
@@ -1085,26 +1106,39 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
         ax.ranges = shearwarp::block_ranges(samples, field.type, view.n, sq);
         ax.ranges_n = sq.n;
         ax.runs_visible.clear();
-        ax.dilation = {-1, -1, -1};
+        ax.dilated.clear();
+        ++stats_.skip_builds;
       }
       if (!preintegrate && ax.runs_visible != c.skip_visible) {
         ax.runs = shearwarp::build_runs(ax.ranges, c.skip_visible);
         ax.runs_visible = c.skip_visible;
+        ++stats_.skip_builds;
       }
-      if (preintegrate && ax.dilation != dilation) {
-        ax.dilated = shearwarp::dilate(ax.ranges, dilation[0], dilation[1], dilation[2]);
-        ax.dilation = dilation;
-        ax.dilated_visible.clear();
-      }
-      if (preintegrate && ax.dilated_visible != c.skip_visible) {
-        ax.dilated_runs = shearwarp::build_runs(ax.dilated, c.skip_visible);
-        ax.dilated_visible = c.skip_visible;
+      if (preintegrate) {
+        auto it = std::find_if(ax.dilated.begin(), ax.dilated.end(),
+                               [&](const auto& d) { return d.dilation == dilation; });
+        if (it == ax.dilated.end()) {
+          // A new one, or the least recently used one's storage reused.
+          if (ax.dilated.size() < Cache::kDilations) ax.dilated.emplace_back();
+          it = std::prev(ax.dilated.end());
+          it->dilation = dilation;
+          it->visible.clear();
+          shearwarp::dilate(ax.ranges, dilation[0], dilation[1], dilation[2], it->ranges);
+          ++stats_.skip_builds;
+        }
+        std::rotate(ax.dilated.begin(), it, std::next(it));  // now the most recently used
+        it = ax.dilated.begin();
+        if (it->visible != c.skip_visible) {
+          it->runs = shearwarp::build_runs(it->ranges, c.skip_visible);
+          it->visible = c.skip_visible;
+          ++stats_.skip_builds;
+        }
       }
     }
 
     Frame f;
     f.view = &view;
-    f.runs = skip ? (preintegrate ? &ax.dilated_runs : &ax.runs) : nullptr;
+    f.runs = skip ? (preintegrate ? &ax.dilated.front().runs : &ax.runs) : nullptr;
     f.q = q;
     f.mode = p.mode;
     f.threshold = options_.early_termination && p.mode != Mode::mip
@@ -1128,7 +1162,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       f.g_threshold = static_cast<float>(p.boundary.threshold);
       f.g_inv_scale = scale > 0 ? static_cast<float>(1.0 / scale) : 0.0f;
     } else if (preintegrate) {
-      c.segments.prepare(c.table, q, view, std::move(seg_length), f);
+      c.segments.prepare(c.table, q, view, std::move(seg_length), sample::segment_tolerance(p), f);
     } else if (view.perspective) {
       logs = log_table(c.table);
       f.log_rgba = logs.data();
@@ -1237,7 +1271,8 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
     g.seg_length = segment_lengths(view);
     const double length = segment_table_length(view, g.seg_length);
     for (const sample::ChannelTables& t : tables)
-      segment_tables.push_back(c.general_segments.get(t.classified, length));
+      segment_tables.push_back(
+          c.general_segments.get(t.classified, length, sample::segment_tolerance(p)));
     for (const auto& t : segment_tables) g.segments.push_back(t.get());
   }
   if (p.mode == Mode::boundary) {

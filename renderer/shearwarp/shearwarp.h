@@ -38,6 +38,7 @@ struct ShearWarpStats {
   int intermediate_width = 0, intermediate_height = 0;
   std::int64_t samples = 0;  // samples visited (classified and composited, or clipped)
   double prepare_ms = 0;     // permutation, min-max and runs rebuilt (0 when cached)
+  int skip_builds = 0;       // skipping structures (min-max, dilations, runs) built this frame
   double composite_ms = 0, warp_ms = 0;
 };
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <functional>
 
 namespace ivie::shearwarp {
 
@@ -135,29 +136,80 @@ BlockRanges block_ranges(std::span<const std::byte> samples, SampleType type,
   return {};
 }
 
-BlockRanges dilate(const BlockRanges& r, int dk, int dj, int db) {
-  BlockRanges out = r;
-  // Separable: a running min and max along b, then j, then k (each pass reads the last one).
-  auto pass = [&](std::int64_t count, std::int64_t stride, int radius) {
-    if (radius <= 0 || count <= 1) return;
-    const std::vector<std::uint16_t> lo = out.lo, hi = out.hi;
-    const auto cells = static_cast<std::int64_t>(lo.size());
-    for (std::int64_t c = 0; c < cells; ++c) {
-      const std::int64_t i = (c / stride) % count;
-      const std::int64_t a = std::max<std::int64_t>(0, i - radius),
-                         b = std::min(count - 1, i + radius);
-      std::uint16_t mn = lo[static_cast<std::size_t>(c)], mx = hi[static_cast<std::size_t>(c)];
-      for (std::int64_t t = a; t <= b; ++t) {
-        const auto o = static_cast<std::size_t>(c + (t - i) * stride);
-        mn = std::min(mn, lo[o]), mx = std::max(mx, hi[o]);
-      }
-      out.lo[static_cast<std::size_t>(c)] = mn, out.hi[static_cast<std::size_t>(c)] = mx;
+namespace {
+
+// `v` seen as [outer][count][inner]: each value replaced by the min (Op = less) or max of the
+// window [i - radius, i + radius] along the middle axis, cut to the axis' ends. Van Herk and
+// Gil-Werman's two passes over blocks of the window's length (three reads a value whatever the
+// radius), on kLanes lines at a time copied side by side into scratch padded with `neutral`:
+// the slowest axis' lines lie a slice apart (read one value at a time, every read missed the
+// cache), and scratch for whole slices cost more in page faults than the passes themselves.
+template <class Op>
+void dilate_axis(std::vector<std::uint16_t>& v, std::int64_t outer, std::int64_t count,
+                 std::int64_t inner, std::int64_t radius, std::uint16_t neutral, Op op) {
+  constexpr std::int64_t kLanes = 256;
+  const std::int64_t w = 2 * radius + 1, n = count + 2 * radius, lanes = outer * inner;
+  std::vector<std::size_t> first(kLanes);  // each line's first value in v
+  std::vector<std::uint16_t> p(static_cast<std::size_t>(n * kLanes)), g(p.size()), h(p.size());
+  for (std::int64_t l0 = 0; l0 < lanes; l0 += kLanes) {
+    const auto m = static_cast<std::size_t>(std::min(kLanes, lanes - l0));
+    for (std::size_t l = 0; l < m; ++l) {
+      const std::int64_t line = l0 + static_cast<std::int64_t>(l);
+      first[l] = static_cast<std::size_t>(line / inner * count * inner + line % inner);
     }
+    // Row t of each array: lane l's value t (padded: value t - radius of its line).
+    const auto row = [m](std::vector<std::uint16_t>& a, std::int64_t t) {
+      return a.data() + static_cast<std::size_t>(t) * m;
+    };
+    for (std::int64_t t = 0; t < n; ++t) {
+      const std::int64_t i = t - radius;
+      std::uint16_t* pt = row(p, t);
+      if (i < 0 || i >= count) {
+        std::fill(pt, pt + m, neutral);
+        continue;
+      }
+      const auto at = static_cast<std::size_t>(i * inner);
+      for (std::size_t l = 0; l < m; ++l) pt[l] = v[first[l] + at];
+    }
+    for (std::int64_t b0 = 0; b0 < n; b0 += w) {
+      const std::int64_t b1 = std::min(n, b0 + w) - 1;    // the block [b0, b1]
+      std::copy(row(p, b0), row(p, b0) + m, row(g, b0));  // from its start
+      for (std::int64_t t = b0 + 1; t <= b1; ++t) {
+        const std::uint16_t *prev = row(g, t - 1), *pt = row(p, t);
+        std::uint16_t* gt = row(g, t);
+        for (std::size_t l = 0; l < m; ++l) gt[l] = std::min(prev[l], pt[l], op);
+      }
+      std::copy(row(p, b1), row(p, b1) + m, row(h, b1));  // to its end
+      for (std::int64_t t = b1 - 1; t >= b0; --t) {
+        const std::uint16_t *next = row(h, t + 1), *pt = row(p, t);
+        std::uint16_t* ht = row(h, t);
+        for (std::size_t l = 0; l < m; ++l) ht[l] = std::min(next[l], pt[l], op);
+      }
+    }
+    // Window i of the padded line is [i, i + w - 1]: one block's end, the next's start.
+    for (std::int64_t i = 0; i < count; ++i) {
+      const std::uint16_t *hi = row(h, i), *gi = row(g, i + w - 1);
+      const auto at = static_cast<std::size_t>(i * inner);
+      for (std::size_t l = 0; l < m; ++l) v[first[l] + at] = std::min(hi[l], gi[l], op);
+    }
+  }
+}
+
+}  // namespace
+
+void dilate(const BlockRanges& r, int dk, int dj, int db, BlockRanges& out) {
+  out.nu = r.nu, out.nv = r.nv, out.nw = r.nw, out.nb = r.nb;
+  out.lo.assign(r.lo.begin(), r.lo.end());  // into out's own storage: no fresh pages
+  out.hi.assign(r.hi.begin(), r.hi.end());
+  // Separable: along b, then j, then k (each pass reads the last one's result).
+  const auto pass = [&](std::int64_t outer, std::int64_t count, std::int64_t inner, int radius) {
+    if (radius <= 0 || count <= 1) return;
+    dilate_axis(out.lo, outer, count, inner, radius, 0xFFFF, std::less<>{});
+    dilate_axis(out.hi, outer, count, inner, radius, 0, std::greater<>{});
   };
-  pass(r.nb, 1, db);
-  pass(r.nv, r.nb, dj);
-  pass(r.nw, r.nb * r.nv, dk);
-  return out;
+  pass(r.nw * r.nv, r.nb, 1, db);
+  pass(r.nw, r.nv, r.nb, dj);
+  pass(1, r.nw, r.nv * r.nb, dk);
 }
 
 Runs build_runs(const BlockRanges& r, const std::vector<std::uint8_t>& visible) {

@@ -44,8 +44,9 @@ BlockRanges block_ranges(std::span<const std::byte> samples, SampleType type,
 // The ranges widened over every cell within dk slices, dj rows and db blocks of each: all a ray
 // segment between two planes up to dk slices apart (and dj rows, db blocks across) can meet, so
 // that pre-integrated classification, which classifies whole segments, finds both ends of every
-// segment that can be visible inside the runs.
-BlockRanges dilate(const BlockRanges& ranges, int dk, int dj, int db);
+// segment that can be visible inside the runs. Written into `out`, whose storage is reused (fresh
+// pages for a 256^3 volume's ranges cost more than the dilation).
+void dilate(const BlockRanges& ranges, int dk, int dj, int db, BlockRanges& out);
 
 // Runs of blocks that may be visible, per (slice k, row j): blocks [first, last).
 struct Runs {

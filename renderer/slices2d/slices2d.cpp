@@ -569,7 +569,8 @@ void Slices2dRenderer::State::bind_segments(GLuint prog, const RenderInput& in,
   // The sample model's segment table of this channel (over its colour map's interval).
   const Field& f = *in.field;
   const sample::ChannelTables tables = sample::make_tables(channel_views(in, p).front(), p);
-  auto table = segments.get(tables.classified, segment_length(p, plan, f));
+  auto table =
+      segments.get(tables.classified, segment_length(p, plan, f), sample::segment_tolerance(p));
   gl.ActiveTexture(GL_TEXTURE4);  // unit 0 holds the stack
   if (table != segment_held) {
     gl::upload_segments(gl, segment_texture, table->values, table->n);
@@ -733,7 +734,8 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
   std::vector<const sample::SegmentTable*> segment_tables;
   if (preintegrated)
     for (const sample::ChannelTables& t : tables) {
-      held.push_back(segments.get(t.classified, segment_length(p, plan, *in.field)));
+      held.push_back(segments.get(t.classified, segment_length(p, plan, *in.field),
+                                  sample::segment_tolerance(p)));
       segment_tables.push_back(held.back().get());
     }
   model_tables = sample::glsl::table_image(tables, segment_tables);

@@ -141,3 +141,26 @@ TEST(PreIntegrate, SegmentsReachingBeyondTheTableAreCutWhereTheyLeaveIt) {
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(got[k], want[k], 0.06) << f << " -> " << b << " " << k;
   }
 }
+
+// A still takes its own length's table; a motion frame takes the nearest kept table within
+// 2^(1/2) (a drag's segment length changes every frame and a table costs tens of ms), and a
+// different classification never shares one.
+TEST(PreIntegrate, MotionFramesTakeANearbyKeptTable) {
+  sample::SegmentCache cache;
+  const Table t = table(64, 0, 1, [](double v) { return glm::dvec4(v, 0.5, 1 - v, 0.2 * v); });
+  RenderParams still, motion;
+  motion.slices = 16;
+  const auto at1 = cache.get(t, 1.0, sample::segment_tolerance(still));
+  EXPECT_EQ(at1->length, 1.0);
+  const double l = sample::segment_table_length(1.2);
+  const auto own = cache.get(t, l, sample::segment_tolerance(still));
+  EXPECT_EQ(own->length, l) << "a still builds its own length's";
+  EXPECT_EQ(cache.get(t, sample::segment_table_length(1.3), sample::segment_tolerance(motion)), own)
+      << "the nearest kept";
+  EXPECT_EQ(cache.get(t, 0.75, sample::segment_tolerance(motion)), at1);
+  const auto far = cache.get(t, 2.0, sample::segment_tolerance(motion));
+  EXPECT_EQ(far->length, 2.0) << "nothing kept within 2^(1/2): built";
+  Table other = t;
+  other.values[3] = 0.9f;
+  EXPECT_NE(cache.get(other, 1.0, sample::segment_tolerance(motion)), at1);
+}

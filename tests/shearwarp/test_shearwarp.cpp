@@ -278,6 +278,37 @@ TEST(ShearWarp, SkippingChangesNothing) {
   EXPECT_LE(metrics::max_abs_error(c, d), 1);
 }
 
+// A drag's motion frames (fewer planes, a camera that moves every frame) and the stills between
+// them reuse the skipping structures: pre-integration's dilated ranges used to be rebuilt
+// whenever the ray slope moved them, 150 ms of a 2 ms frame at 256^3. Skipping with the coarser
+// dilation still changes nothing.
+TEST(ShearWarp, ADragRebuildsNoSkippingStructures) {
+  auto field = spots({64, 56, 48}, {1, 1, 1});
+  ShearWarpRenderer sw;
+  ShearWarpOptions none;
+  none.skip_empty = false;
+  none.early_termination = false;
+  ShearWarpRenderer slow(none);
+  const auto frame = [&](double az, int slices) {
+    RenderParams p = params_for(*field, az, 20, Projection::orthographic);
+    p.slices = slices;
+    const Image a = sw.render({field, nullptr}, p).image;
+    EXPECT_LE(metrics::max_abs_error(a, slow.render({field, nullptr}, p).image), 1)
+        << "az " << az << " slices " << slices;
+    return sw.last_stats().skip_builds;
+  };
+  // The first motion frame and the first still build theirs.
+  EXPECT_GT(frame(20, 12), 0);
+  EXPECT_GT(frame(20, 0), 0);
+  const int axis = sw.last_stats().axis;
+  int builds = 0;
+  for (double az = 22; az <= 36; az += 2) builds += frame(az, 12);
+  builds += frame(36, 0);
+  for (double az = 34; az >= 24; az -= 2) builds += frame(az, 12);
+  EXPECT_EQ(sw.last_stats().axis, axis) << "the drag must stay on one principal axis";
+  EXPECT_EQ(builds, 0);
+}
+
 // The fraction of pixels where any channel differs by more than `tol` 8-bit steps.
 double fraction_off(const Image& a, const Image& b, int tol) {
   int off = 0;
