@@ -50,6 +50,14 @@ double length_per_w_of(const View& v, const glm::dvec3& d) {
   return glm::length(world) / std::abs(d.z) / v.unit;
 }
 
+// The full-quality plane count along w before any refinement: one plane per unit distance along
+// the axis, and at least one per voxel (on anisotropic stacks, z spacing > x, y, one per voxel
+// would sample the ray coarser than the opacity's own unit).
+double default_planes(const View& v) {
+  const double per_unit = std::ceil(static_cast<double>(v.n[2] - 1) * v.s[2] / v.unit - 1e-9) + 1;
+  return std::max(static_cast<double>(v.n[2]), per_unit);
+}
+
 // The planes along w, front to back, with trapezoid-rule thicknesses: a constant slab's optical
 // depth comes out exact, as in the reference's midpoint rule.
 // `layer_planes`: the planes across a principal axis of dimension 1 (a layer one unit thick).
@@ -71,14 +79,9 @@ std::vector<Plane> make_planes(const View& v, int slices, double plane_factor, i
     }
     return planes;
   }
-  // The default is one plane per unit distance along the axis, and at least one per voxel: on
-  // anisotropic stacks (z spacing > x, y) one per voxel would sample the ray coarser than the
-  // opacity's own unit.
-  const double per_unit = std::ceil(static_cast<double>(nw - 1) * v.s[2] / v.unit - 1e-9) + 1;
   const int count =
       slices > 0 ? std::max(2, slices)
-                 : std::max(2, static_cast<int>(std::lround(
-                                   plane_factor * std::max(static_cast<double>(nw), per_unit))));
+                 : std::max(2, static_cast<int>(std::lround(plane_factor * default_planes(v))));
   const double last = static_cast<double>(nw - 1), delta = last / (count - 1);
   for (int m = 0; m < count; ++m) {
     const double w = std::clamp(dir > 0 ? m * delta : last - m * delta, 0.0, last);
@@ -177,15 +180,14 @@ View factor_view(const Field& field, const Camera& camera, int out_width, int ou
 
   // Full quality (not a motion frame's fewer planes): the pixel-footprint rule may ask for more
   // planes where the image magnifies the volume (slice stripes otherwise).
+  const Box box = render_box(field);
   if (slices == 0 && plane_factor >= 1.0 && v.n[2] > 1) {
-    const double per_unit = std::ceil(static_cast<double>(v.n[2] - 1) * v.s[2] / v.unit - 1e-9) + 1;
-    const double base = std::max(static_cast<double>(v.n[2]), per_unit);
-    const double step = static_cast<double>(v.n[2] - 1) * v.s[2] / (base - 1) /
+    const double step = static_cast<double>(v.n[2] - 1) * v.s[2] / (default_planes(v) - 1) /
                         std::max(std::abs(fwd[v.axis]), 1e-6);
-    plane_factor =
-        std::max(plane_factor, static_cast<double>(footprint_factor(camera, render_box(field), out_height, step, max_footprint)));
+    plane_factor = std::max(plane_factor, static_cast<double>(footprint_factor(
+                                              camera, box, out_height, step, max_footprint)));
   }
-  const int layers = v.n[2] == 1 ? layer_planes(camera, render_box(field), out_height, v.axis) : 1;
+  const int layers = v.n[2] == 1 ? layer_planes(camera, box, out_height, v.axis) : 1;
   v.planes = make_planes(v, slices, plane_factor, dir, layers);
   if (v.perspective) {
     // Planes behind (or at) the eye are not seen; the first one left also stands for the part of
