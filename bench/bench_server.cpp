@@ -26,6 +26,7 @@
 #include "renderer/reference/synthetic.h"
 #include "server/http/app.h"
 #include "server/methods/methods.h"
+#include "server/pipeline/pipeline.h"
 
 using namespace ivie;
 using nlohmann::json;
@@ -143,11 +144,12 @@ double two_sessions(int threads, const std::string& volume, const json& colormap
 struct WindowRow {
   std::string volume, method;
   int width, height;
-  double budget, fps, scale, motion_ms, render_ms, encode_ms, psnr_vs_still, still_ms;
+  bool render_size;  // motion frames asked with upscale=0, as the web client asks them
+  double budget, fps, scale, motion_ms, render_ms, encode_ms, psnr_vs_still, still_ms, last_still_ms;
 };
 
 WindowRow drag_and_release(int port, const std::string& volume, const json& colormap, const std::string& method,
-                           int width, int height, double budget, int frames) {
+                           int width, int height, double budget, int frames, bool render_size) {
   httplib::Client c("127.0.0.1", port);
   c.set_keep_alive(true);
   c.set_read_timeout(120, 0);
@@ -159,12 +161,17 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
   auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
   if (!r || r->status != 201) throw std::runtime_error("session: " + (r ? r->body : std::string("no answer")));
   const std::string sess = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>();
-  std::atomic<int> next{0};
+  // Each run starts from views no earlier run drew: the frame cache is shared by sessions, and a
+  // still it holds is no measurement.
+  static std::atomic<int> runs{0};
+  std::atomic<int> next{1000 * runs++};
   std::mutex mutex;
   std::vector<double> scale, motion_ms, render_ms, encode_ms, still_ms, psnr;
   std::string last_motion;
   double fps_sum = 0;
-  const int drags = 3;
+  // Five: auto's first stills of a scene try the other methods (autoselect::SceneChooser), the
+  // last shows its settled choice.
+  const int drags = 5;
   for (int d = 0; d < drags; ++d) {
     // Two requests in flight, each thread posting the next camera as soon as its frame is back.
     const int first = next.load();
@@ -177,10 +184,12 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
         cc.set_tcp_nodelay(true);  // a POST is headers then body: no 40 ms Nagle/delayed-ACK stall
         cc.set_read_timeout(120, 0);
         for (int i; (i = next.fetch_add(1) + 1) <= first + frames + 2;) {
-          const json patch = {{"camera", {{"azimuth_deg", 30 + 1.5 * i}, {"elevation_deg", 20}}}};
+          const json patch = {{"camera", {{"azimuth_deg", 30 + 1.5 * (i % 1000) + 0.1 * (i / 1000)},
+                                           {"elevation_deg", 20}}}};
           const httplib::Headers h = {{"X-Ivie-Seq", std::to_string(i)}};
           const auto s0 = Clock::now();
-          auto f = cc.Post(sess + "/frame?motion=1", h, patch.dump(), "application/json");
+          auto f = cc.Post(sess + (render_size ? "/frame?motion=1&upscale=0" : "/frame?motion=1"), h, patch.dump(),
+                           "application/json");
           const double ms = std::chrono::duration<double, std::milli>(Clock::now() - s0).count();
           if (!f || f->status != 200) continue;
           const std::lock_guard lock(mutex);
@@ -202,14 +211,19 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
       const auto bytes = [](const std::string& b) {
         return std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(b.data()), b.size());
       };
-      psnr.push_back(metrics::psnr(imageio::decode_jpeg(bytes(last_motion)), imageio::decode_jpeg(bytes(still->body))));
+      // A frame at its render size compared as the browser shows it: scaled up (bilinear).
+      const Image shown = imageio::decode_jpeg(bytes(last_motion)), full = imageio::decode_jpeg(bytes(still->body));
+      psnr.push_back(metrics::psnr(shown.width == full.width && shown.height == full.height
+                                       ? shown
+                                       : pipeline::resize_bilinear(shown, full.width, full.height),
+                                   full));
     }
     next += 10;  // the next drag starts from another view (nothing cached)
   }
   c.Delete(sess);
-  return {volume,           method,           width,           height,       budget,
+  return {volume,           method,           width,           height,       render_size, budget,
           fps_sum / drags,  median(scale),    median(motion_ms), median(render_ms), median(encode_ms),
-          median(psnr),     median(still_ms)};
+          median(psnr),     median(still_ms),    still_ms.back()};
 }
 
 int window_benchmark(int frames) {
@@ -236,25 +250,30 @@ int window_benchmark(int frames) {
   for (const Volume& v : volumes) {
     if (!std::filesystem::exists(std::filesystem::path(IVIE_SHARED_DATA) / v.path)) continue;
     for (const std::string method : {"auto", "shearwarp", "slices2d"})
-      for (const auto& [w, h, budget] : {std::tuple{1280, 800, 16.0}, std::tuple{512, 512, 10.0}}) {
-        WindowRow r = drag_and_release(port, v.path, v.map, method, w, h, budget, frames);
-        r.volume = v.name;
-        rows.push_back(r);
-        std::fprintf(stderr, "%s %s %dx%d done\n", v.name.c_str(), method.c_str(), w, h);
-      }
+      for (const auto& [w, h, budget] : {std::tuple{1280, 800, 16.0}, std::tuple{512, 512, 10.0}})
+        for (const bool render_size : {true, false}) {
+          WindowRow r = drag_and_release(port, v.path, v.map, method, w, h, budget, frames, render_size);
+          r.volume = v.name;
+          rows.push_back(r);
+          std::fprintf(stderr, "%s %s %dx%d %s done\n", v.name.c_str(), method.c_str(), w, h,
+                       render_size ? "render size" : "upscaled");
+        }
   }
   server.reset();
   std::printf("ivie-server over HTTP, one session, JPEG q85, motion as the web client sends it (POST .../frame\n"
-              "with the camera patch, two in flight), %d frames per drag, 3 drags (medians; fps the mean)\n"
+              "with the camera patch, two in flight), %d frames per drag, 5 drags (medians; fps the mean;\n"
+              "last_still: the fifth drag's, after auto's trials)\n"
               "targets (issue 10): 1280x800 16 ms: >= 45 fps at scale >= 0.5, >= 33 dB vs the still, still <= 150 ms;\n"
               "512x512 10 ms: >= 100 fps\n", frames);
-  std::printf("# motion_ms: request to answer (two in flight); render_ms, encode_ms: the server's share of it\n");
-  std::printf("%-13s %-10s %9s %6s %7s %6s %9s %9s %9s %10s %8s\n", "volume", "method", "image", "budget", "fps",
-              "scale", "motion_ms", "render_ms", "encode_ms", "dB_v_still", "still_ms");
+  std::printf("# sent: motion frames at their render size (upscale=0, the web client's way; dB_v_still after a\n"
+              "# bilinear scale-up, as the browser shows them) or scaled up by the server (upscale=1)\n"
+              "# motion_ms: request to answer (two in flight); render_ms, encode_ms: the server's share of it\n");
+  std::printf("%-13s %-10s %9s %-8s %6s %7s %6s %9s %9s %9s %10s %8s %10s\n", "volume", "method", "image", "sent", "budget",
+              "fps", "scale", "motion_ms", "render_ms", "encode_ms", "dB_v_still", "still_ms", "last_still");
   for (const auto& r : rows)
-    std::printf("%-13s %-10s %4dx%-4d %6.0f %7.1f %6.3f %9.1f %9.1f %9.1f %10.2f %8.1f\n", r.volume.c_str(),
-                r.method.c_str(), r.width, r.height, r.budget, r.fps, r.scale, r.motion_ms, r.render_ms, r.encode_ms,
-                r.psnr_vs_still, r.still_ms);
+    std::printf("%-13s %-10s %4dx%-4d %-8s %6.0f %7.1f %6.3f %9.1f %9.1f %9.1f %10.2f %8.1f %10.1f\n", r.volume.c_str(),
+                r.method.c_str(), r.width, r.height, r.render_size ? "render" : "upscaled", r.budget, r.fps, r.scale,
+                r.motion_ms, r.render_ms, r.encode_ms, r.psnr_vs_still, r.still_ms, r.last_still_ms);
   return 0;
 }
 

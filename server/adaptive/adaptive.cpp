@@ -49,6 +49,7 @@ std::optional<double> CostModel::predict(double slices, double megapixels) const
 double FrameCost::predict(int slices, double scale) const {
   const double mp = megapixels * scale * scale;
   const double d = draw.predict(slices, mp).value_or(0.0);
+  if (!upscaled) return d + readback_per_mp * mp + encode_ms * scale * scale;
   return d + readback_per_mp * mp + encode_ms + (scale < 1 ? upscale_ms : 0.0);
 }
 
@@ -106,9 +107,10 @@ int CostModels::full_slices(const std::string& key, int axis, int estimate) cons
 }
 
 Quality CostModels::choose(const std::string& key, const std::string& format, double budget_ms,
-                           int full_slices, int width, int height) const {
+                           int full_slices, int width, int height, bool upscaled) const {
   const std::lock_guard lock(mutex_);
   FrameCost cost;
+  cost.upscaled = upscaled;
   cost.megapixels = static_cast<double>(width) * height * 1e-6;
   if (const auto it = draw_.find(key); it != draw_.end()) cost.draw = it->second;
   cost.readback_per_mp = get(per_mp_, "readback|" + key);

@@ -47,6 +47,9 @@ struct FrameCost {
   double encode_ms = 0;        // encode of the requested size
   double upscale_ms = 0;       // bilinear scale-up to the requested size (scale < 1 only)
   double megapixels = 0;       // requested size
+  // False: the frame is sent at its render size (FrameOptions::upscale), so it is encoded at that
+  // size and never scaled up.
+  bool upscaled = true;
   // The whole frame's predicted ms (0 for the draw before its first observation).
   double predict(int slices, double scale) const;
 };
@@ -65,7 +68,7 @@ int min_slices(int full_slices);
 // encode (per format) and upscale, and the full slice count the renderer reported per view axis.
 class CostModels {
  public:
-  // A frame's measured times; `render_mp` is the render size, `out_mp` the requested size.
+  // A frame's measured times; `render_mp` is the render size, `out_mp` the size encoded.
   struct Measured {
     int slices = 0;
     double render_mp = 0, out_mp = 0;
@@ -76,9 +79,10 @@ class CostModels {
   void observe_full(const std::string& key, int axis, int slices);
   // The full slice count reported for (key, axis), else `estimate`.
   int full_slices(const std::string& key, int axis, int estimate) const;
-  // The quality for a motion frame of `budget_ms` in total, with 10% kept for HTTP and jitter.
+  // The quality for a motion frame of `budget_ms` in total, with 10% kept for HTTP and jitter;
+  // `upscaled`: FrameCost's.
   Quality choose(const std::string& key, const std::string& format, double budget_ms,
-                 int full_slices, int width, int height) const;
+                 int full_slices, int width, int height, bool upscaled = true) const;
 
  private:
   mutable std::mutex mutex_;

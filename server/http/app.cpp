@@ -181,8 +181,8 @@ std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Qu
   return {o, sigmas};
 }
 
-constexpr std::initializer_list<const char*> kFrameParams = {"motion", "format", "quality",
-                                                             "subsampling", "t"};
+constexpr std::initializer_list<const char*> kFrameParams = {"motion",      "format", "quality",
+                                                             "subsampling", "t",      "upscale"};
 
 // A frame's options: the query's, the render limit, and how to tell that its client has left.
 pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene,
@@ -193,6 +193,7 @@ pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scen
     return !net::connected(address, port);
   };
   o.motion = int_param(q, "motion", 0, 0, 1) == 1;
+  o.upscale = int_param(q, "upscale", 1, 0, 1) == 1;
   o.image = scene.image;
   if (auto it = q.find("format"); it != q.end()) {
     const std::string& f = it->second;

@@ -305,7 +305,7 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
   if (o.motion) {
     p.quality = models_.choose(p.model_key, format_name(o.image.format),
                                s.settings.motion_budget_ms * o.budget_share, p.full,
-                               o.image.width, o.image.height);
+                               o.image.width, o.image.height, o.upscale);
     if (s.scene.render.slices > 0)
       p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
   } else {
@@ -324,7 +324,7 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
   shown.image = o.image;
   p.key = protocol::to_json(shown).dump() + "|field " + std::to_string(f.id) + "|" +
           (o.motion ? "motion " + std::to_string(p.quality.slices) + " " +
-                          std::to_string(p.quality.scale)
+                          std::to_string(p.quality.scale) + (o.upscale ? "" : " render size")
                     : "still") +
           (s.scene.render.method == "auto" ? auto_calibrated ? "|auto" : "|auto provisional" : "");
   return p;
@@ -506,7 +506,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
 
   auto frame = std::make_shared<frames::Frame>();
   const auto t0 = Clock::now();
-  const bool scaled = p.params.width != w || p.params.height != h;
+  const bool scaled = o.upscale && (p.params.width != w || p.params.height != h);
   Image image = scaled ? resize_bilinear(r.image, w, h) : std::move(r.image);
   const double upscale_ms = ms_since(t0);
   // Scale bar, axes and box at the output size (part of the key: the scene's image spec).
@@ -518,8 +518,8 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->etag = frames::etag_for(in.partial ? p.key + "|partial" : p.key);
   frame->method = method;
   frame->motion = o.motion;
-  frame->width = w;
-  frame->height = h;
+  frame->width = image.width;
+  frame->height = image.height;
   frame->slices = r.slices;
   frame->scale = p.quality.scale;
   frame->render_ms = r.render_ms;
@@ -539,7 +539,8 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   if (!in.partial)
     models_.observe(
         p.model_key, format_name(o.image.format),
-        {r.slices, render_mp, w * static_cast<double>(h) * 1e-6, r.render_ms - r.readback_ms,
+        {r.slices, render_mp, image.width * static_cast<double>(image.height) * 1e-6,
+         r.render_ms - r.readback_ms,
          r.readback_ms, upscale_ms, frame->encode_ms - upscale_ms});
   const prometheus::Labels labels = {{"method", method}, {"mode", o.motion ? "motion" : "still"}};
   metrics_.add("ivie_frames_total", labels);

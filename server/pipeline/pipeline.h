@@ -37,6 +37,10 @@ struct FrameOptions {
   // while other sessions wait for the render threads (RenderPool::share): an overloaded server
   // lowers motion quality rather than each session's frame rate.
   double budget_share = 1.0;
+  // False (query upscale=0): a motion frame is sent at its render size, X-Ivie-Scale of the
+  // requested one, for the client to scale up: its encode then costs the render size's (at
+  // 1280x800 the full size's JPEG encode took half a 16 ms budget).
+  bool upscale = true;
 };
 
 // The chain's result for one channel: the field to render and its folded point map.

@@ -1,6 +1,8 @@
 // The server over real HTTP with stand-in renderers: every route, errors, sessions, frames,
 // caching, latest-wins, TTL, limits, token, CORS and data-root escapes.
+#include <cmath>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "harness.h"
 #include "renderer/filters/boundary.h"
@@ -217,6 +219,44 @@ TEST_F(Http, ETagGives304AndTheCacheSkipsRendering) {
   auto changed = c.Get(url, {{"If-None-Match", etag}});
   EXPECT_EQ(changed->status, 200);
   EXPECT_EQ(changed->get_header_value("X-Ivie-Scene-Version"), "2");
+}
+
+// upscale=0: a motion frame comes at its render size (the client scales it up) and its cost
+// model counts that size's encode; the full-size frame of the same view is another frame (ETag).
+// Stills are at the requested size either way; a bad value is 400 naming the parameter.
+TEST_F(Http, AMotionFrameAtItsRenderSizeIsThatSize) {
+  test::Running s(options(), test::fake_services(stats, 200.0));
+  auto c = s.client();
+  const std::string id = create(
+      c, {{"image", {{"width", 160}, {"height", 120}}}, {"session", {{"motion_budget_ms", 20}}}});
+  const std::string url = "/api/v1/sessions/" + id + "/frame";
+  const auto size = [](const httplib::Result& r) {
+    const Image img = imageio::decode_jpeg(
+        {reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+    return std::pair{img.width, img.height};
+  };
+  ASSERT_EQ(c.Get(url)->status, 200);
+  bool smaller = false;
+  for (int i = 0; i < 5; ++i) {
+    const std::string patch = json{{"camera", {{"azimuth_deg", 10 * i}}}}.dump();
+    auto m = c.Post(url + "?motion=1&upscale=0", patch, "application/json");
+    ASSERT_EQ(m->status, 200) << m->body;
+    const double scale = std::stod(m->get_header_value("X-Ivie-Scale"));
+    EXPECT_EQ(size(m), (std::pair{static_cast<int>(std::lround(160 * scale)),
+                                  static_cast<int>(std::lround(120 * scale))}))
+        << "scale " << scale;
+    smaller = smaller || scale < 1;
+    auto full = c.Get(url + "?motion=1");
+    ASSERT_EQ(full->status, 200);
+    EXPECT_EQ(size(full), (std::pair{160, 120}));
+    if (full->get_header_value("X-Ivie-Scale") == m->get_header_value("X-Ivie-Scale") &&
+        scale < 1) {
+      EXPECT_NE(full->get_header_value("ETag"), m->get_header_value("ETag"));
+    }
+  }
+  EXPECT_TRUE(smaller) << "the budget never lowered the scale: nothing was tested";
+  EXPECT_EQ(size(c.Get(url + "?upscale=0")), (std::pair{160, 120}));
+  EXPECT_EQ(error_field(c.Get(url + "?motion=1&upscale=2"), 400), "upscale");
 }
 
 TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {

@@ -133,6 +133,17 @@ TEST(CostModel, ChoosesTheMostSlicesThatFitThenLowersTheResolution) {
   q = adaptive::choose(cost, 163, 128);
   EXPECT_EQ(q.scale, 0.707);
   EXPECT_EQ(q.slices, 30);
+  // 90 ms, scaled up: at 0.707, (90 - 3 - 4 - 3 - 1) / 5 = 15.8 slices, too few; at 0.5
+  // (90 - 3 - 2 - 3 - 1) / 2.5 = 32.4. Sent at the render size (upscaled = false), the encode is
+  // that size's (3 x 0.5 at 0.707) and nothing is scaled up: (90 - 3 - 4 - 1.5) / 5 = 16.3 fit at
+  // 0.707.
+  q = adaptive::choose(cost, 90, 128);
+  EXPECT_EQ(q.scale, 0.5);
+  EXPECT_EQ(q.slices, 32);
+  cost.upscaled = false;
+  q = adaptive::choose(cost, 90, 128);
+  EXPECT_EQ(q.scale, 0.707);
+  EXPECT_EQ(q.slices, 16);
 }
 
 TEST(CostModel, ConvergesToTheBestSettingWithinBudgetAfterASlowFirstFrame) {

@@ -335,15 +335,18 @@ test('a drag asks for motion frames, at most two in flight, then a still frame',
   const kinds = [];
   let patches = 0;       // PATCHes during the drag
   let motionPosts = 0;   // motion frames that carried their camera (one round trip)
+  let renderSize = 0;    // motion frames asked at their render size (the <img> scales them up)
   const isFrame = (r) => /\/frame\?/.test(r.url());
   const onRequest = (r) => {
     if (r.method() === 'PATCH') patches++;
     if (!isFrame(r)) return;
     inFlight++;
     maxInFlight = Math.max(maxInFlight, inFlight);
-    const motion = new URL(r.url()).searchParams.get('motion');
+    const q = new URL(r.url()).searchParams;
+    const motion = q.get('motion');
     kinds.push(motion);
     if (motion === '1' && r.method() === 'POST' && patchOf(r)?.camera) motionPosts++;
+    if (motion === '1' && q.get('upscale') === '0') renderSize++;
   };
   const onDone = (r) => isFrame(r) && inFlight--;
   page.on('request', onRequest);
@@ -367,6 +370,7 @@ test('a drag asks for motion frames, at most two in flight, then a still frame',
   assert.ok(kinds.includes('1'), 'motion=1 was asked');
   assert.equal(patches, 0, 'no separate PATCH: each view travelled with its frame');
   assert.equal(motionPosts, kinds.filter((k) => k === '1').length, 'every motion frame was one POST with its camera');
+  assert.equal(renderSize, motionPosts, 'every motion frame was asked at its render size (upscale=0)');
   assert.equal(kinds[kinds.length - 1], '0', 'the last request is a still frame');
   assert.equal(await page.getAttribute('#frame', 'data-kind'), 'still');
   const eye1 = await page.evaluate(() => window.ivie.scene.camera.eye);

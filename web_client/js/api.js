@@ -110,10 +110,17 @@ function frameInfo(res, blob, started) {
   };
 }
 
+// The frame query: a motion frame at its render size (upscale=0), which the page's <img>
+// scales up, so that the server's budget goes to rendering rather than to encoding pixels that
+// a scale-up made.
+function frameQuery(motion) {
+  return new URLSearchParams(motion ? { motion: '1', upscale: '0' } : { motion: '0' });
+}
+
 // GET .../frame?motion=0|1 (format optional): the image and its headers.
 export async function frame(id, { motion = false, format = '' } = {}) {
   const started = performance.now();
-  const q = new URLSearchParams({ motion: motion ? '1' : '0' });
+  const q = frameQuery(motion);
   if (format) q.set('format', format);
   const res = await call('GET', `${session(id)}/frame?${q}`);
   return frameInfo(res, await res.blob(), started);
@@ -125,7 +132,7 @@ export async function frame(id, { motion = false, format = '' } = {}) {
 // has already set, so two requests in flight cannot undo each other.
 export async function patchedFrame(id, patch, { motion = false, seq } = {}) {
   const started = performance.now();
-  const q = new URLSearchParams({ motion: motion ? '1' : '0' });
+  const q = frameQuery(motion);
   const res = await call('POST', `${session(id)}/frame?${q}`, patch, undefined, seqHeader(seq));
   return frameInfo(res, await res.blob(), started);
 }
