@@ -162,6 +162,7 @@ paths:
         - $ref: "#/components/parameters/format"
         - $ref: "#/components/parameters/quality"
         - $ref: "#/components/parameters/subsampling"
+        - $ref: "#/components/parameters/upscale"
         - $ref: "#/components/parameters/t"
       requestBody:
         required: true
@@ -288,6 +289,7 @@ paths:
         - $ref: "#/components/parameters/format"
         - $ref: "#/components/parameters/quality"
         - $ref: "#/components/parameters/subsampling"
+        - $ref: "#/components/parameters/upscale"
         - $ref: "#/components/parameters/t"
         - name: If-None-Match
           in: header
@@ -317,6 +319,7 @@ paths:
         - $ref: "#/components/parameters/format"
         - $ref: "#/components/parameters/quality"
         - $ref: "#/components/parameters/subsampling"
+        - $ref: "#/components/parameters/upscale"
         - $ref: "#/components/parameters/t"
       requestBody:
         required: false
@@ -471,6 +474,14 @@ components:
       in: query
       description: Overrides the scene's image.subsampling (JPEG chroma).
       schema: {type: string, enum: ["444", "422", "420", gray]}
+    upscale:
+      name: upscale
+      in: query
+      description: >-
+        0: a motion frame comes at its render size (X-Ivie-Scale times the requested one, rounded)
+        for the client to scale up, and its cost model counts that size's encode; 1 (default): scaled
+        up to the requested size. Stills are at the requested size either way.
+      schema: {type: integer, enum: [0, 1], default: 1}
     t:
       name: t
       in: query
@@ -485,7 +496,7 @@ components:
       description: The scene version the answer shows.
       schema: {type: integer, minimum: 1}
     ETag:
-      description: Hash of the frame's cache key (scene, volume, motion quality, format, quality, subsampling).
+      description: Hash of the frame's cache key (scene, volume, motion quality and upscale, format, quality, subsampling).
       schema: {type: string}
     Retry-After:
       description: Seconds to wait before trying again.
