@@ -452,8 +452,9 @@ TEST(ServerRender, AFrameWhoseClientLeftFreesTheRenderThread) {
 }
 
 // Shear-warp polls the limit too, once per band of intermediate rows: a shaded frame (its
-// general path, ~100 ms at 256^2 here) under a 5 ms limit stops and answers 503; the same frame
-// without a limit renders.
+// general path, its planes refined at this size) under a 5 ms limit stops and answers 503; the
+// same frame without a limit renders (under the server's default 10 s limit, a CI run's ASan
+// build on a loaded machine ran past it).
 TEST(ServerRender, AShearWarpFrameOverTheLimitStopsAndAnswers503) {
   json doc = scene("shearwarp");
   doc["render"]["shading"] = {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}};
@@ -467,8 +468,13 @@ TEST(ServerRender, AShearWarpFrameOverTheLimitStopsAndAnswers503) {
     EXPECT_EQ(r->status, 503) << r->body;
     EXPECT_EQ(json::parse(r->body)["error"]["code"], "frame_timeout");
   }
-  test::Running s({}, test::real_services());
-  EXPECT_EQ(s.client().Post("/api/v1/render", doc.dump(), "application/json")->status, 200);
+  o.max_frame_ms = std::chrono::milliseconds(0);  // no limit
+  test::Running s(o, test::real_services());
+  auto c = s.client();
+  c.set_read_timeout(300, 0);
+  const auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
 }
 
 // volume.time: each time point of a 4-D stack is a volume of its own. The listing says how many
