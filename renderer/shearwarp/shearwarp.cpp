@@ -845,13 +845,14 @@ class PlainSegments {
   // `tolerance`: sample::SegmentCache::get's.
   void prepare(const Table& table, const shearwarp::Quantizer& q, const View& view,
                std::vector<float> lengths, double tolerance, Frame& f) {
-    sample::Table t;
-    t.n = q.n, t.components = 4, t.lo = q.lo;
-    t.hi = q.scale > 0 ? q.lo + (q.n - 1) / q.scale : q.lo;
-    t.values = table.rgba;
+    if (classified_.n == 0) {  // once: a new classification table makes a new PlainSegments
+      classified_.n = q.n, classified_.components = 4, classified_.lo = q.lo;
+      classified_.hi = q.scale > 0 ? q.lo + (q.n - 1) / q.scale : q.lo;
+      classified_.values = table.rgba;
+    }
     // A rotating camera's segment length moves between rounded lengths: their tables are kept
     // (one kept alone was rebuilt, 26 ms, every other motion frame of a drag at 256^3).
-    const auto got = cache_.get(t, segment_table_length(view, lengths), tolerance);
+    const auto got = cache_.get(classified_, segment_table_length(view, lengths), tolerance);
     if (got != held_) {
       held_ = got;
       alpha_.clear();
@@ -904,6 +905,7 @@ class PlainSegments {
   }
 
  private:
+  sample::Table classified_;  // `table` as the sample model's, the segment tables' input
   sample::SegmentCache cache_;
   std::shared_ptr<const sample::SegmentTable> held_;  // the one alpha_ and log_ are made from
   std::vector<std::pair<double, std::vector<float>>> alpha_;
