@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "renderer/core/errors.h"
+#include "renderer/imageio/imageio.h"
 #include "server/http/app.h"
 
 namespace ivie::test {
@@ -153,6 +154,12 @@ class Running {
   std::thread thread_;
   int port_ = 0;
 };
+
+// The JPEG image an answer carries.
+inline Image decode_frame(const httplib::Result& r) {
+  return imageio::decode_jpeg(
+      {reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+}
 
 // Services with the fake renderer.
 inline http::Services fake_services(FakeStats& stats, double cost = 20.0) {

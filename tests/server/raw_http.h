@@ -117,14 +117,23 @@ std::string read_until(const Socket& s, std::chrono::steady_clock::time_point de
   return out;
 }
 
-// Connects, sends `bytes` and returns everything read until the server closes the connection
-// or `timeout` (from the start) passes. A server that closes while we still send (a refused
-// huge header) is fine: its answer is read all the same.
-inline std::string exchange(int port, std::string_view bytes, Millis timeout = Millis(5000)) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+// Connects and sends `bytes` by `deadline`; an invalid socket when it could not connect. A server
+// that closes while we still send (a refused huge header) is fine: its answer is read all the
+// same.
+inline Socket connect_and_send(int port, std::string_view bytes,
+                               std::chrono::steady_clock::time_point deadline) {
   Socket s = start_connect(port);
   if (!s.valid() || !wait_writable(s, deadline)) return {};
   send_all(s, bytes, deadline);
+  return s;
+}
+
+// Connects, sends `bytes` and returns everything read until the server closes the connection
+// or `timeout` (from the start) passes.
+inline std::string exchange(int port, std::string_view bytes, Millis timeout = Millis(5000)) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const Socket s = connect_and_send(port, bytes, deadline);
+  if (!s.valid()) return {};
   return read_until(s, deadline, [](const std::string&) { return false; });
 }
 
@@ -206,9 +215,8 @@ struct TimedExchange {
 inline TimedExchange exchange_timed(int port, std::string_view bytes,
                                     Millis timeout = Millis(5000)) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
-  Socket s = start_connect(port);
-  if (!s.valid() || !wait_writable(s, deadline)) return {};
-  send_all(s, bytes, deadline);
+  const Socket s = connect_and_send(port, bytes, deadline);
+  if (!s.valid()) return {};
   const auto first_whole = [](const std::string& raw) {
     const auto head_end = raw.find("\r\n\r\n");
     if (head_end == std::string::npos) return false;

@@ -169,8 +169,7 @@ TEST_F(Http, FrameDecodesToTheRequestedSizeWithHeaders) {
   auto r = c.Get("/api/v1/sessions/" + id + "/frame");
   ASSERT_EQ(r->status, 200);
   EXPECT_EQ(r->get_header_value("Content-Type"), "image/jpeg");
-  const Image jpg =
-      imageio::decode_jpeg({reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+  const Image jpg = test::decode_frame(r);
   EXPECT_EQ(jpg.width, 96);
   EXPECT_EQ(jpg.height, 64);
   EXPECT_EQ(r->get_header_value("X-Ivie-Slices"), "64");  // the fake's full quality: nz
@@ -231,8 +230,7 @@ TEST_F(Http, AMotionFrameAtItsRenderSizeIsThatSize) {
       c, {{"image", {{"width", 160}, {"height", 120}}}, {"session", {{"motion_budget_ms", 20}}}});
   const std::string url = "/api/v1/sessions/" + id + "/frame";
   const auto size = [](const httplib::Result& r) {
-    const Image img = imageio::decode_jpeg(
-        {reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+    const Image img = test::decode_frame(r);
     return std::pair{img.width, img.height};
   };
   ASSERT_EQ(c.Get(url)->status, 200);
@@ -284,8 +282,7 @@ TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {
     const double scale = std::stod(m->get_header_value("X-Ivie-Scale"));
     EXPECT_LT(slices, still_slices);
     EXPECT_LT(ms, still_ms);
-    const Image img = imageio::decode_jpeg(
-        {reinterpret_cast<const std::uint8_t*>(m->body.data()), m->body.size()});
+    const Image img = test::decode_frame(m);
     EXPECT_EQ(img.width, 128);  // scaled back up to the requested size
     if (i >= 2) {
       EXPECT_LE(ms, 20.0) << "frame " << i << " slices " << slices << " scale " << scale;

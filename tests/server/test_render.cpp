@@ -34,11 +34,6 @@ bool have_gl() {
   }
 }
 
-Image decode(const httplib::Result& r) {
-  return imageio::decode_jpeg(
-      {reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
-}
-
 // The mean of R, G and B over the image (0..255).
 double brightness(const Image& img) {
   double sum = 0;
@@ -81,7 +76,7 @@ TEST(ServerRender, Slices2dFrameMatchesTheLibraryRender) {
   const std::string id = json::parse(r->body)["id"];
   auto f = c.Get("/api/v1/sessions/" + id + "/frame");
   ASSERT_EQ(f->status, 200) << f->body;
-  const Image served = decode(f);
+  const Image served = test::decode_frame(f);
   ASSERT_EQ(served.width, 128);
   ASSERT_EQ(served.height, 128);
   auto ctx = gl::Context::create();
@@ -101,7 +96,7 @@ TEST(ServerRender, ReferenceFrameMatchesTheLibraryRender) {
   auto f = c.Post("/api/v1/render", doc.dump(), "application/json");
   ASSERT_EQ(f->status, 200) << f->body;
   ReferenceRenderer direct;
-  EXPECT_GE(metrics::psnr(decode(f), library_render(doc, direct)),
+  EXPECT_GE(metrics::psnr(test::decode_frame(f), library_render(doc, direct)),
             40.0);  // as above: JPEG q95 4:4:4 only
 }
 
@@ -128,7 +123,7 @@ TEST(ServerRender, Slices2dMotionFramesUseFewerSlicesAndLessTime) {
     ASSERT_EQ(m->status, 200);
     EXPECT_LT(std::stoi(m->get_header_value("X-Ivie-Slices")), still_slices);
     motion_ms.push_back(std::stod(m->get_header_value("X-Ivie-Render-Ms")));
-    EXPECT_EQ(decode(m).width, 256);
+    EXPECT_EQ(test::decode_frame(m).width, 256);
   }
   std::sort(motion_ms.begin(), motion_ms.end());
   EXPECT_LT(motion_ms[2], still_ms);  // the median motion frame is cheaper than the still one
@@ -178,7 +173,7 @@ TEST(ServerRender, EmbryoWithTheDefaultSceneThroughThePool) {
     auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
     ASSERT_TRUE(r) << "no answer: the server died";
     ASSERT_EQ(r->status, 200) << r->body;
-    const Image img = decode(r);
+    const Image img = test::decode_frame(r);
     EXPECT_EQ(img.width, 128);
     EXPECT_EQ(img.height, 128);
   }
@@ -304,7 +299,7 @@ TEST(ServerRender, EveryGlMethodOfTheRegistryRenders) {
     auto f = c.Post("/api/v1/render", doc.dump(), "application/json");
     ASSERT_EQ(f->status, 200) << method << ": " << f->body;
     EXPECT_EQ(f->get_header_value("X-Ivie-Method"), method);
-    EXPECT_EQ(decode(f).width, 64);
+    EXPECT_EQ(test::decode_frame(f).width, 64);
   }
 }
 
@@ -328,7 +323,7 @@ TEST(ServerRender, AutoIsProvisionalUntilCalibratedThenTheCalibratedChoice) {
   const auto frame_method = [&](const char* motion) {
     auto f = c.Get("/api/v1/sessions/" + id + "/frame?motion=" + motion);
     EXPECT_EQ(f->status, 200) << f->body;
-    EXPECT_EQ(decode(f).width, 64);
+    EXPECT_EQ(test::decode_frame(f).width, 64);
     return f->get_header_value("X-Ivie-Method");
   };
   const bool gl = have_gl();
@@ -530,7 +525,7 @@ TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
     EXPECT_EQ(held["channels"], channels) << "the channels stay as they were";
     auto f = c.Get(at + "/frame");
     ASSERT_EQ(f->status, 200) << f->body;
-    const Image img = decode(f);
+    const Image img = test::decode_frame(f);
     lit[static_cast<std::size_t>(time)] = brightness(img);
     if (time == 2) at_two = img;
   }
@@ -545,7 +540,7 @@ TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
   doc["channels"] = channels;
   auto rendered = c.Post("/api/v1/render", doc.dump(), "application/json");
   ASSERT_EQ(rendered->status, 200) << rendered->body;
-  EXPECT_EQ(decode(rendered), at_two);
+  EXPECT_EQ(test::decode_frame(rendered), at_two);
 
   auto bad = c.Patch(at, R"({"volume":{"time":3}})", "application/json");
   ASSERT_EQ(bad->status, 400) << bad->body;
