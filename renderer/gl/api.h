@@ -13,6 +13,9 @@ namespace ivie::gl {
   X(PFNGLGETINTEGERVPROC, GetIntegerv)                         \
   X(PFNGLFINISHPROC, Finish)                                   \
   X(PFNGLFLUSHPROC, Flush)                                     \
+  X(PFNGLFENCESYNCPROC, FenceSync)                             \
+  X(PFNGLCLIENTWAITSYNCPROC, ClientWaitSync)                   \
+  X(PFNGLDELETESYNCPROC, DeleteSync)                           \
   X(PFNGLENABLEPROC, Enable)                                   \
   X(PFNGLDISABLEPROC, Disable)                                 \
   X(PFNGLVIEWPORTPROC, Viewport)                               \

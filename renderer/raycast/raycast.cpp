@@ -17,6 +17,7 @@
 #include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
+#include "renderer/gl/pieces.h"
 #include "renderer/gl/sample_binding.h"
 #include "renderer/gl/volume_texture.h"
 #include "renderer/sample/glsl.h"
@@ -486,14 +487,30 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.fb.id());
   gl.Viewport(0, 0, p.width, p.height);
   gl.BindVertexArray(s.vao.id());
-  gl.DrawArrays(GL_TRIANGLES, 0, 3);
-  gl.Finish();
-
   RenderResult result;
-  result.readback_ms =
-      gl::read_rgba8(gl, p.width, p.height, result.image, "RaycastRenderer::render()");
   result.slices =
       static_cast<int>(std::ceil(2.0 * box.radius() / step));  // samples on the longest ray
+  // Pieces of image rows (scissored bands of the full-screen pass), each ray in one of them.
+  const double samples = static_cast<double>(p.width) * p.height * result.slices *
+                         static_cast<double>(std::max<std::size_t>(channels.size(), 1));
+  const auto rows = static_cast<std::size_t>(p.height);
+  gl.Enable(GL_SCISSOR_TEST);
+  const bool done = gl::draw_in_pieces(gl, rows, gl::piece_count(samples, rows), 1, p.cancelled,
+                                       [&](std::size_t first, std::size_t count) {
+                                         gl.Scissor(0, static_cast<GLint>(first), p.width,
+                                                    static_cast<GLsizei>(count));
+                                         gl.DrawArrays(GL_TRIANGLES, 0, 3);
+                                       });
+  gl.Disable(GL_SCISSOR_TEST);
+  gl.Finish();
+  if (!done) {  // cancelled: the caller discards the image, so nothing is read back
+    gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+    result.image = Image(p.width, p.height);
+    result.render_ms = ms_since(start);
+    return result;
+  }
+  result.readback_ms =
+      gl::read_rgba8(gl, p.width, p.height, result.image, "RaycastRenderer::render()");
   result.render_ms = ms_since(start);
   return result;
 }

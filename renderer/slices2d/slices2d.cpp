@@ -15,6 +15,7 @@
 #include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
+#include "renderer/gl/pieces.h"
 #include "renderer/gl/sample_binding.h"
 #include "renderer/sample/glsl.h"
 #include "renderer/slices2d/plan.h"
@@ -327,6 +328,10 @@ struct Slices2dRenderer::State {
   // The look-up-table path's segment table (the sample model's) on texture unit 4.
   void bind_segments(GLuint prog, const RenderInput& in, const RenderParams& p,
                      const SlicePlan& plan);
+  // Uploads `instances` and draws them in pieces that poll p.cancelled (gl::draw_in_pieces);
+  // `stopped` says whether the frame was cancelled before its last piece.
+  void draw_instances(const RenderParams& p, const SlicePlan& plan, std::size_t channels);
+  bool stopped = false;
   int draw_slices(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
   void draw_final(const RenderParams& p, const SlicePlan& plan);
   // The sample model's slice pass and last pass.
@@ -653,14 +658,32 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
                                     : !mip                  ? Skip::transparent
                                     : lut.point_map.empty() ? Skip::below_opaque
                                                             : Skip::nothing);
+  draw_instances(p, plan, 1);
+  gl.Disable(GL_BLEND);
+  return drawn;
+}
+
+void Slices2dRenderer::State::draw_instances(const RenderParams& p, const SlicePlan& plan,
+                                             std::size_t channels) {
   gl.BindVertexArray(vao.id());
   gl.BindBuffer(GL_ARRAY_BUFFER, instance_buffer.id());
   gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(instances.size() * sizeof(Instance)),
                 instances.data(), GL_STREAM_DRAW);
-  gl.DrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(instances.size()));
+  // GL 3.3 has no base instance: a piece's first rectangle is where its attributes start.
+  const double fragments = static_cast<double>(plan.count) * (plan.x1 - plan.x0) *
+                           (plan.y1 - plan.y0) *
+                           static_cast<double>(std::max<std::size_t>(channels, 1));
+  constexpr auto stride = static_cast<GLsizei>(sizeof(Instance));
+  stopped = !gl::draw_in_pieces(
+      gl, instances.size(), gl::piece_count(fragments, instances.size()), 1, p.cancelled,
+      [&](std::size_t first, std::size_t count) {
+        const std::size_t at = first * sizeof(Instance);
+        gl.VertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(at));
+        gl.VertexAttribIPointer(1, 1, GL_INT, stride,
+                                reinterpret_cast<const void*>(at + offsetof(Instance, slice)));
+        gl.DrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(count));
+      });
   gl.BindBuffer(GL_ARRAY_BUFFER, 0);
-  gl.Disable(GL_BLEND);
-  return drawn;
 }
 
 void Slices2dRenderer::State::draw_final(const RenderParams& p, const SlicePlan& plan) {
@@ -763,12 +786,7 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
                     });
   const int drawn = build_instances(*model_ranges.front(), plan, *in.field,
                                     skip ? Skip::channels : Skip::nothing, p.clip.box);
-  gl.BindVertexArray(vao.id());
-  gl.BindBuffer(GL_ARRAY_BUFFER, instance_buffer.id());
-  gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(instances.size() * sizeof(Instance)),
-                instances.data(), GL_STREAM_DRAW);
-  gl.DrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(instances.size()));
-  gl.BindBuffer(GL_ARRAY_BUFFER, 0);
+  draw_instances(p, plan, channels.size());
   gl.Disable(GL_BLEND);
   gl.BlendEquation(GL_FUNC_ADD);
   return drawn;
@@ -866,9 +884,19 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   const float clear[4] = {projection ? none : 0.0f, 0.0f, model && projection ? none : 0.0f, 0.0f};
   gl.ClearBufferfv(GL_COLOR, 0, clear);
   gl.Disable(GL_SCISSOR_TEST);
+  s.stopped = false;
   const int drawn =
       plan.visible ? (model ? s.draw_model(input, p, plan) : s.draw_slices(input, p, plan)) : 0;
 
+  RenderResult result;
+  result.slices = plan.count;
+  if (s.stopped) {  // cancelled: the caller discards the image, so nothing more is drawn or read
+    gl.Finish();
+    gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+    result.image = Image(p.width, p.height);
+    result.render_ms = ms_since(start);
+    return result;
+  }
   gl.BindFramebuffer(GL_FRAMEBUFFER, s.output_fb.id());
   gl.ClearColor(static_cast<float>(p.background.r), static_cast<float>(p.background.g),
                 static_cast<float>(p.background.b), 1.0f);
@@ -876,7 +904,6 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   if (plan.visible) model ? s.draw_model_final(p, plan) : s.draw_final(p, plan);
   gl.Finish();
 
-  RenderResult result;
   result.readback_ms =
       gl::read_rgba8(gl, p.width, p.height, result.image, "Slices2dRenderer::render()");
 
@@ -885,7 +912,6 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   s.stats.drawn = drawn;
   s.stats.rectangles = plan.visible ? static_cast<int>(s.instances.size()) : 0;
   s.stats.texture_uploads = s.stacks.uploads();
-  result.slices = plan.count;
   result.render_ms = ms_since(start);
   return result;
 }

@@ -18,6 +18,7 @@
 #include "renderer/core/clock.h"
 #include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
+#include "renderer/gl/pieces.h"
 #include "renderer/gl/sample_binding.h"
 #include "renderer/gl/volume_texture.h"
 #include "renderer/sample/glsl.h"
@@ -334,15 +335,33 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
     gl.BlendEquation(GL_FUNC_ADD);
     gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
   }
+  bool done = true;
   if (!triangles.empty()) {
     gl.BindBuffer(GL_ARRAY_BUFFER, s.plane_vbo.id());
     gl.BufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(triangles.size() * sizeof(float)),
                   triangles.data(), GL_STREAM_DRAW);
     gl.BindVertexArray(s.plane_vao.id());
-    gl.DrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(triangles.size() / 3));
+    // Pieces of whole triangles, in order (a plane's triangles do not overlap each other).
+    const double fragments = static_cast<double>(planes) * p.width * p.height *
+                             static_cast<double>(std::max<std::size_t>(channels.size(), 1));
+    const std::size_t vertices = triangles.size() / 3;
+    done = gl::draw_in_pieces(gl, vertices, gl::piece_count(fragments, vertices / 3), 3,
+                              p.cancelled, [&](std::size_t first, std::size_t count) {
+                                gl.DrawArrays(GL_TRIANGLES, static_cast<GLint>(first),
+                                              static_cast<GLsizei>(count));
+                              });
   }
   gl.Disable(GL_BLEND);
   gl.BlendEquation(GL_FUNC_ADD);
+  RenderResult result;
+  result.slices = planes;
+  if (!done) {  // cancelled: the caller discards the image, so nothing more is drawn or read
+    gl.Finish();
+    gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+    result.image = Image(p.width, p.height);
+    result.render_ms = ms_since(start);
+    return result;
+  }
 
   const GLuint fin = finish_prog.id();
   const int unit =
@@ -357,10 +376,8 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   gl.DrawArrays(GL_TRIANGLES, 0, 3);
   gl.Finish();
 
-  RenderResult result;
   result.readback_ms =
       gl::read_rgba8(gl, p.width, p.height, result.image, "Slices3dRenderer::render()");
-  result.slices = planes;
   result.render_ms = ms_since(start);
   return result;
 }

@@ -64,4 +64,27 @@ inline double psnr_vs_reference(Renderer& method, const std::string& name, const
   return db;
 }
 
+// A GL frame big enough for several pieces (gl::draw_in_pieces) polls p.cancelled between them
+// and draws the same image as in one piece (the blend order is kept); one whose `cancelled`
+// answers true stops at its first poll; and the next frame after a stopped one is whole.
+inline void expect_stops_between_pieces(Renderer& method, const RenderInput& in, RenderParams p) {
+  p.cancelled = {};
+  const Image whole = method.render(in, p).image;
+  int polls = 0;
+  p.cancelled = [&] { return ++polls, false; };
+  const Image pieces = method.render(in, p).image;
+  ASSERT_GE(polls, 1) << "the frame was drawn in one piece: make it bigger";
+  EXPECT_EQ(metrics::max_abs_error(pieces, whole), 0) << "pieces draw what one draw does";
+  int asked = 0;
+  p.cancelled = [&] { return ++asked, true; };
+  const RenderResult stopped = method.render(in, p);
+  EXPECT_EQ(asked, 1) << "it went on after the frame was cancelled";
+  EXPECT_EQ(stopped.image.width, p.width);
+  EXPECT_EQ(stopped.image.height, p.height);
+  p.cancelled = {};
+  EXPECT_EQ(metrics::max_abs_error(method.render(in, p).image, whole), 0)
+      << "a frame after a stopped one is whole";
+  std::printf("%s: %d pieces\n", method.method().c_str(), polls + 1);
+}
+
 }  // namespace ivie::test

@@ -658,6 +658,18 @@ TEST_F(Slices2d, LargestImage) {
   EXPECT_THROW(render(f, p), UserError);
 }
 
+// Issue 23: a 4096² slices2d frame answered after 29.5 s against a 10 s limit. Both paths draw
+// their rectangles in pieces (about 1e8 fragments at 1024² here) and stop at the first poll
+// that finds the frame cancelled: the look-up-table path (one channel) and the sample model's
+// (two channels).
+TEST_F(Slices2d, StopsBetweenPiecesWhenCancelled) {
+  const test::TwoChannels t = test::two_channels(1024);
+  test::expect_stops_between_pieces(*renderer_, t.input, t.params);
+  RenderParams one = t.params;
+  one.channels.clear();
+  test::expect_stops_between_pieces(*renderer_, RenderInput(t.a), one);
+}
+
 }  // namespace
 
 // The microscopy sample model (shared GLSL, renderer/sample/glsl.h) against the reference. The

@@ -210,5 +210,13 @@ TEST_F(Slices3d, OneUploadAcrossColourMaps) {
   EXPECT_GT(metrics::psnr(second, ReferenceRenderer().render({field, nullptr}, p).image), 60.0);
 }
 
+// Issue 23: a GL frame over --max-frame-ms ran to its end. Two channels at 512² (the footprint
+// rule's planes: several pieces of whole plane triangles) poll between pieces and stop at once.
+TEST_F(Slices3d, StopsBetweenPiecesWhenCancelled) {
+  const test::TwoChannels t = test::two_channels(512);
+  Slices3dRenderer r(*context_);
+  test::expect_stops_between_pieces(r, t.input, t.params);
+}
+
 }  // namespace
 }  // namespace ivie
