@@ -189,6 +189,7 @@ pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scen
                                      const httplib::Request& req, const Options& server) {
   pipeline::FrameOptions o;
   o.max_render = server.max_frame_ms;
+  o.max_samples = server.max_frame_samples;
   o.abandoned = [address = req.remote_addr, port = req.remote_port] {
     return !net::connected(address, port);
   };
@@ -533,12 +534,16 @@ void App::serve_frame(const httplib::Request& req, httplib::Response& res,
     return;
   }
   if (auto hit = frames_.cached(key)) return send_frame(res, {hit, snap.version}, "cache");
+  pipeline::check_cost(snap, opt);
   // The job reads the session when it starts, so it shows the newest scene even when PATCHes
   // arrived while it waited.
-  auto future = pool_.submit(id, [this, id, opt](pool::Workspace& ws) {
-    const auto now = sessions_.get(id);
-    return pool::Result{frames_.render(ws, now, opt), now.version};
-  });
+  auto future = pool_.submit(
+      id,
+      [this, id, opt](pool::Workspace& ws) {
+        const auto now = sessions_.get(id);
+        return pool::Result{frames_.render(ws, now, opt), now.version};
+      },
+      pipeline::heavy_frame(snap, opt));
   send_frame(res, future.get(), "render");
 }
 
@@ -745,11 +750,14 @@ void App::routes() {
     snap.scene = with_default_channels(doc, *snap.volume, std::move(snap.scene));
     pipeline::check_scene(snap);
     const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
+    pipeline::check_cost(snap, opt);
     static std::atomic<std::uint64_t> counter{0};
-    auto future =
-        pool_.submit("render:" + std::to_string(counter++), [this, snap, opt](pool::Workspace& ws) {
+    auto future = pool_.submit(
+        "render:" + std::to_string(counter++),
+        [this, snap, opt](pool::Workspace& ws) {
           return pool::Result{frames_.render(ws, snap, opt), snap.version};
-        });
+        },
+        pipeline::heavy_frame(snap, opt));
     send_frame(res, future.get(), "render");
   });
   add("POST", "/api/v1/sessions", [this](Req req, Res res) {

@@ -45,7 +45,7 @@ struct Options {
   std::chrono::seconds cookie_ttl{12 * 3600};  // a browser's session cookie lasts this long
   std::string cors_origin;  // non-empty: CORS answers for this origin ("*" allowed; credentials
                             // only for an exact origin)
-  int render_threads = 1;
+  int render_threads = 2;   // heavy stills use at most all but one (pool::RenderPool::submit)
   std::size_t memory_budget = std::size_t{2} << 30;  // bytes of data in all (see MemoryPlan)
   std::chrono::milliseconds session_ttl{30 * 60 * 1000};
   std::size_t max_sessions = 64;
@@ -58,6 +58,7 @@ struct Options {
   std::size_t max_connections_per_client = 256;      // from one client address
   std::chrono::milliseconds request_timeout{30000};  // to send a whole request (headers + body)
   std::chrono::milliseconds max_frame_ms{10000};     // a frame's render time at most (then 503)
+  double max_frame_samples = 0x1p34;  // a frame's pixels x samples per ray at most (then 422)
   bool log_requests = true;                          // one line per request on stderr
   std::string instance_id;  // X-Ivie-Server of every answer; empty: <hostname>-<pid>
 };

@@ -49,7 +49,8 @@ std::string usage() {
   --port N               port (8080; 0 = any free port)
   --data-root DIR        folder of volumes; names resolve inside it (none: only "demo")
   --web-root DIR         folder served at / (default: web_client next to the binary or in the source tree)
-  --render-threads N     render threads, one GL context each (1: the fastest on a 2-core machine)
+  --render-threads N     render threads, one GL context each (2: a heavy still on one, such as a
+                         4096² frame, never holds up the small frames other sessions draw on the other)
   --memory-budget SIZE   bytes of data held in all, e.g. 512M, 2G (2G): volumes, chain
                          outputs (1/4), GL textures (1/8), encoded frames (--frame-cache, <= 1/8)
   --session-ttl SECONDS  idle time after which a session ends (1800)
@@ -62,6 +63,8 @@ std::string usage() {
   --max-connections-per-client N   open connections from one address at most (256)
   --request-timeout S    seconds a client has to send a whole request (30)
   --max-frame-ms MS      a frame that renders longer is stopped: 503 (10000)
+  --max-frame-samples N  a frame of more samples (pixels x samples per ray) is refused: 422
+                         (1.7e10, a 4096² image through 1024 samples a ray; 0 = no limit)
   --token T              a viewer token: /api/ calls need it (Authorization: Bearer T, or the
                          cookie a browser gets from /?token=T); viewers render and explore
   --upload-token T       an editor token: also uploads volumes
@@ -120,6 +123,8 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
        [&](auto& f, auto& v) {
          o.max_frame_ms = std::chrono::milliseconds(std::llround(number_flag(f, v, 10, 3.6e6)));
        }},
+      {"--max-frame-samples",
+       [&](auto& f, auto& v) { o.max_frame_samples = number_flag(f, v, 0, 1e18); }},
       {"--token", [&](auto&, auto& v) { o.token = v; }},
       {"--upload-token", [&](auto&, auto& v) { o.upload_token = v; }},
       {"--token-file", [&](auto&, auto& v) { o.token_file = v; }},

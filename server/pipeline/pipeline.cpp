@@ -260,6 +260,32 @@ const Field& scene_channel(const session::Snapshot& s) {
   return s.volume->channel(c);
 }
 
+double frame_samples(const session::Snapshot& s, const FrameOptions& o) {
+  const Field& f = scene_channel(s);
+  const protocol::RenderSpec& r = s.scene.render;
+  const double diagonal = 2 * f.box().radius() / f.unit();
+  const double per_ray = r.slices > 0 ? r.slices : r.step > 0 ? diagonal / r.step : diagonal;
+  return o.image.width * static_cast<double>(o.image.height) * std::max(1.0, per_ray);
+}
+
+bool heavy_frame(const session::Snapshot& s, const FrameOptions& o) {
+  if (s.scene.render.method == "reference") return true;
+  return !o.motion && frame_samples(s, o) > kHeavySamples;
+}
+
+void check_cost(const session::Snapshot& s, const FrameOptions& o) {
+  if (o.max_samples <= 0) return;
+  const double samples = frame_samples(s, o);
+  if (samples <= o.max_samples) return;
+  char what[256];
+  std::snprintf(what, sizeof what,
+                "image.width: a %dx%d frame of this scene takes about %.3g samples, over the "
+                "server's limit of %.3g (--max-frame-samples): lower image.width/height or "
+                "render.slices, or raise render.step",
+                o.image.width, o.image.height, samples, o.max_samples);
+  throw UserError("too_costly", "image.width", what);
+}
+
 void check_scene(const session::Snapshot& s) {
   scene_channel(s);
   const Volume& v = *s.volume;
@@ -396,14 +422,11 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
         return false;
       }
     };
-    // A trial of shear-warp is stopped at twice the fastest (below), so it is tried while the
-    // class's stills take up to an eighth of the frame limit; the GL methods do not poll
-    // RenderParams::cancelled, and one can take 40x another (raycast 61 ms where shear-warp takes
-    // 1.6, the accuracy suite's 2x2x53 stack): they are tried only below a hundredth.
+    // A trial is stopped at twice the fastest (below: every method polls RenderParams::cancelled,
+    // the GL ones between pieces of their draws), so each is tried while the class's stills take
+    // up to an eighth of the frame limit.
     const double limit = o.max_render.count() > 0 ? static_cast<double>(o.max_render.count()) : 8000.0;
-    const auto explore_ms = [&](const std::string& m) {
-      return autoselect::needs_gl(m) ? limit / 100 : limit / 8;
-    };
+    const auto explore_ms = [&](const std::string&) { return limit / 8; };
     const std::string preferred = usable(method) ? method : sample::fallback_method(p.params);
     choice = still_chooser_.choose(still_class, preferred, usable, explore_ms);
     if (choice.method != method) {
@@ -483,7 +506,8 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
       choice.trial ? Clock::now() + std::chrono::microseconds(static_cast<std::int64_t>(
                                         1000 * std::max(2 * choice.best_ms, 50.0)))
                    : Clock::time_point::max();
-  // Polled by the renderer's threads at once (the reference's rows, shear-warp's bands).
+  // Polled by the renderer's threads at once (the reference's rows, shear-warp's bands), and by
+  // the GL methods between the pieces of their draws (gl::draw_in_pieces).
   std::atomic<bool> abandoned = false, late = false, cut = false;
   p.params.cancelled = [&] {
     if (o.abandoned && o.abandoned()) abandoned = true;

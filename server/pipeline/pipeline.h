@@ -41,6 +41,9 @@ struct FrameOptions {
   // requested one, for the client to scale up: its encode then costs the render size's (at
   // 1280x800 the full size's JPEG encode took half a 16 ms budget).
   bool upscale = true;
+  // The most samples a frame may take (frame_samples; the server's --max-frame-samples): a
+  // request for more is refused before it takes a render thread. 0: no limit.
+  double max_samples = 0;
 };
 
 // The chain's result for one channel: the field to render and its folded point map.
@@ -87,6 +90,18 @@ const Field& scene_channel(const session::Snapshot& s);
 // stateless render) rather than failing every frame later: the channels exist and every chain
 // stage's parameters fit the volume (a physical sigma of too many voxels). UserError otherwise.
 void check_scene(const session::Snapshot& s);
+
+// About how many samples a frame of the scene takes: its pixels times the samples along a ray
+// (render.slices; else the box's diagonal in unit distances over render.step, or once a unit:
+// about a slice per voxel layer).
+double frame_samples(const session::Snapshot& s, const FrameOptions& o);
+// A still over this many samples may take seconds (a 4096² frame of a 256³ volume: 7e9).
+inline constexpr double kHeavySamples = 1 << 30;
+// Whether a frame is a heavy job for the render pool (pool::RenderPool::submit): a still over
+// kHeavySamples, or any frame of the CPU reference. Motion frames are sized to their budget.
+bool heavy_frame(const session::Snapshot& s, const FrameOptions& o);
+// UserError "too_costly" (naming image.width) when frame_samples passes o.max_samples.
+void check_cost(const session::Snapshot& s, const FrameOptions& o);
 
 class FrameService {
  public:

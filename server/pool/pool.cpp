@@ -17,6 +17,7 @@ RenderPool::RenderPool(int threads, WorkspaceFactory factory) {
   assert(threads >= 1 && "pool::RenderPool(): needs at least one thread");
   std::vector<std::future<std::string>> ready;
   resident_.assign(static_cast<std::size_t>(threads), 0);
+  thread_count_ = threads;  // before any thread reads it
   for (int i = 0; i < threads; ++i) {
     std::promise<std::string> p;
     ready.push_back(p.get_future());
@@ -36,22 +37,34 @@ RenderPool::RenderPool(int threads, WorkspaceFactory factory) {
 
 RenderPool::~RenderPool() { stop(); }
 
-std::shared_future<Result> RenderPool::submit(const std::string& key, Work work) {
+std::shared_future<Result> RenderPool::submit(const std::string& key, Work work, bool heavy) {
   const std::lock_guard lock(mutex_);
   if (stopping_) throw UserError("unavailable", "", "the server is shutting down");
   Lane& lane = lanes_[key];
   if (lane.pending) {
     lane.pending->work = std::move(work);
+    lane.pending->heavy = heavy;
     ++stats_.superseded;
+    wake_.notify_all();  // a light job in place of a heavy one may start now
     return lane.pending->future;
   }
   lane.pending = std::make_unique<Job>();
   lane.pending->work = std::move(work);
+  lane.pending->heavy = heavy;
   lane.pending->future = lane.pending->promise.get_future().share();
   // A running key rejoins the ring when its job ends: one job of a key at a time.
   if (!lane.running) ring_.push_back(key);
-  wake_.notify_one();
+  // Every waiting thread looks: the one woken by notify_one might only see heavy jobs it may
+  // not start while this light one could run.
+  wake_.notify_all();
   return lane.pending->future;
+}
+
+std::deque<std::string>::iterator RenderPool::next_job() {
+  const bool heavy_allowed = thread_count_ <= 1 || heavy_running_ + 1 < thread_count_;
+  return std::find_if(ring_.begin(), ring_.end(), [&](const std::string& key) {
+    return heavy_allowed || !lanes_.at(key).pending->heavy;
+  });
 }
 
 void RenderPool::run(std::size_t index, WorkspaceFactory factory, std::promise<std::string> ready) {
@@ -65,15 +78,20 @@ void RenderPool::run(std::size_t index, WorkspaceFactory factory, std::promise<s
   }
   std::unique_lock lock(mutex_);
   for (;;) {
-    wake_.wait(lock, [&] { return stopping_ || !ring_.empty(); });
-    if (ring_.empty()) return;  // stopping, and nothing left that was started before stop()
-    const std::string key = ring_.front();
-    ring_.pop_front();
+    auto turn = ring_.end();
+    wake_.wait(lock, [&] {
+      turn = next_job();
+      return stopping_ || turn != ring_.end();
+    });
+    if (turn == ring_.end()) return;  // stopping, and nothing left that was started before stop()
+    const std::string key = *turn;
+    ring_.erase(turn);
     Lane& lane = lanes_.at(key);
     std::unique_ptr<Job> job = std::move(lane.pending);
     assert(job && !lane.running && "pool::run(): a ring key without a pending job");
     lane.running = true;
     ++stats_.busy;
+    heavy_running_ += job->heavy ? 1 : 0;
     lock.unlock();
     try {
       job->promise.set_value(job->work(*ws));
@@ -85,6 +103,10 @@ void RenderPool::run(std::size_t index, WorkspaceFactory factory, std::promise<s
     lock.lock();
     resident_[index] = resident;
     --stats_.busy;
+    if (job->heavy) {
+      --heavy_running_;
+      wake_.notify_all();  // a waiting heavy job may start now
+    }
     ++stats_.done;
     Lane& after = lanes_.at(key);
     after.running = false;
@@ -118,6 +140,7 @@ PoolStats RenderPool::stats() const {
   const std::lock_guard lock(mutex_);
   PoolStats s = stats_;
   s.queued = ring_.size();
+  s.heavy = static_cast<std::size_t>(heavy_running_);
   for (const std::size_t b : resident_) s.resident_bytes += b;
   return s;
 }

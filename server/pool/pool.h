@@ -64,6 +64,7 @@ struct PoolStats {
   std::uint64_t superseded = 0;    // jobs replaced by a newer one before they ran
   std::size_t queued = 0;          // sessions with a pending job
   std::size_t busy = 0;            // jobs running now
+  std::size_t heavy = 0;           // heavy jobs running now
   std::size_t resident_bytes = 0;  // the workspaces' renderers' bytes after their last job
 };
 
@@ -77,8 +78,11 @@ class RenderPool {
 
   // Queues `work` for `key` (a session id; a unique key for one-off jobs). If `key` already has
   // a job waiting (not running), that job's work is replaced and the same future is returned,
-  // so both requests get the newer frame. A job's exception reaches its future.
-  std::shared_future<Result> submit(const std::string& key, Work work);
+  // so both requests get the newer frame. A job's exception reaches its future. A heavy job
+  // (one that may take seconds: a huge image, the CPU reference) runs only while another thread
+  // stays free of heavy jobs, so small frames of other sessions never wait behind it (with one
+  // thread there is nothing to keep free).
+  std::shared_future<Result> submit(const std::string& key, Work work, bool heavy = false);
   // Stops taking jobs, lets running ones finish, fails waiting ones; joins the threads.
   void stop();
 
@@ -93,6 +97,7 @@ class RenderPool {
  private:
   struct Job {
     Work work;
+    bool heavy = false;
     std::promise<Result> promise;
     std::shared_future<Result> future;
   };
@@ -100,6 +105,8 @@ class RenderPool {
     std::unique_ptr<Job> pending;
     bool running = false;
   };
+  // The oldest turn in the ring whose job may start now (ring_.end(): none may).
+  std::deque<std::string>::iterator next_job();
   void run(std::size_t index, WorkspaceFactory factory, std::promise<std::string> ready);
 
   mutable std::mutex mutex_;
@@ -107,6 +114,8 @@ class RenderPool {
   std::map<std::string, Lane> lanes_;
   std::deque<std::string> ring_;  // keys with a pending job and none running, oldest turn first
   bool stopping_ = false;
+  int thread_count_ = 0;
+  int heavy_running_ = 0;
   PoolStats stats_;
   std::vector<std::size_t> resident_;  // per thread, updated after each job
   std::string device_;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -444,6 +445,79 @@ TEST(ServerRender, AFrameWhoseClientLeftFreesTheRenderThread) {
   // is ample for a loaded 2-core machine and far below the ~90 s the abandoned frame would
   // hold the render thread.
   EXPECT_LT(ms, 5000);
+}
+
+// Issue 23 item 1: a 4096² slices2d frame answered 200 after 29.5 s against the 10 s limit,
+// and two of them held another session's 128² frame for 51.7 s. Now the GL methods draw in
+// pieces that poll the limit, and a heavy still never takes the last render thread: the big
+// frame answers 503 at its limit while the other session's small frames keep coming.
+TEST(ServerRender, AHugeGlFrameStopsAtTheLimitWhileOtherSessionsFramesKeepComing) {
+  http::Options o;  // two render threads, the default
+  o.max_frame_ms = std::chrono::milliseconds(1000);
+  test::Running s(o, test::real_services());
+  auto c = s.client();
+  // The lit two-channel demo through the sample model's slice pass: at 4096² minutes of
+  // llvmpipe work (1280x800 takes seconds), so the limit, not the end, stops it.
+  const json big = {{"volume", {{"path", "demo"}}},
+                    {"render",
+                     {{"method", "slices2d"},
+                      {"shading", {{"ambient", 0.3}, {"diffuse", 0.7}, {"specular", 0.2}}}}},
+                    {"image", {{"width", 4096}, {"height", 4096}}}};
+  const json small = {{"volume", {{"path", "demo"}}},
+                      {"render", {{"method", "slices2d"}}},
+                      {"image", {{"width", 64}, {"height", 64}}}};
+  auto r = c.Post("/api/v1/sessions", small.dump(), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string frame =
+      "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>() + "/frame";
+  ASSERT_EQ(c.Get(frame)->status, 200);  // the demo loaded, its textures made
+
+  auto answer = std::async(std::launch::async, [&] {
+    auto bc = s.client();
+    bc.set_read_timeout(300, 0);
+    auto br = bc.Post("/api/v1/render", big.dump(), "application/json");
+    return std::pair{br ? br->status : -1, br ? br->body : std::string()};
+  });
+  // Small frames of new views (none cached) while the big one renders.
+  int small_frames = 0;
+  for (int az = 0; answer.wait_for(std::chrono::milliseconds(0)) != std::future_status::ready;
+       az += 3) {
+    auto f = c.Post(frame, json{{"camera", {{"azimuth_deg", az}}}}.dump(), "application/json");
+    ASSERT_TRUE(f);
+    ASSERT_EQ(f->status, 200) << f->body;
+    ++small_frames;
+  }
+  const auto [status, body] = answer.get();
+  if (status == 200)
+    GTEST_SKIP() << "this device drew a 4096² lit frame under 1 s: nothing to stop";
+  EXPECT_EQ(status, 503) << body;
+  EXPECT_EQ(json::parse(body)["error"]["code"], "frame_timeout");
+  // Behind a single render thread, or two taken by heavy frames, none would have come.
+  std::printf("small frames while the big one rendered: %d\n", small_frames);
+  EXPECT_GE(small_frames, 3);
+}
+
+// A frame of more samples than --max-frame-samples is refused before it takes a render thread,
+// naming the limit and the field to lower.
+TEST(ServerRender, AFrameOverTheSampleLimitIsRefusedUpFront) {
+  http::Options o;
+  o.max_frame_samples = 1e8;
+  test::Running s(o, test::real_services());
+  auto c = s.client();
+  json doc = {{"volume", {{"path", "demo"}}}, {"image", {{"width", 2048}, {"height", 2048}}}};
+  auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  const json e = json::parse(r->body)["error"];
+  EXPECT_EQ(e["code"], "too_costly");
+  EXPECT_EQ(e["field"], "image.width");
+  EXPECT_NE(e["message"].get<std::string>().find("--max-frame-samples"), std::string::npos);
+  doc["image"] = {{"width", 128}, {"height", 128}};  // 1.6e4 pixels x the demo's diagonal
+  r = c.Post("/api/v1/render", doc.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(c.Get("/metrics")->status, 200);
 }
 
 // Shear-warp polls the limit too, once per band of intermediate rows: a shaded frame (its

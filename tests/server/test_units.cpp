@@ -89,6 +89,47 @@ TEST(Pool, AJobsShareIsTheThreadsOverTheSessionsWithWork) {
   EXPECT_EQ(p.share("c"), 1.0);
 }
 
+// Issue 23 item 1: two heavy frames (4096² stills) in flight held every render thread, and
+// another session's 128² frame waited 51.7 s. A heavy job runs only while another thread stays
+// free of heavy jobs: with two threads the second heavy one waits, a light one behind it in the
+// ring does not, and the waiting heavy one starts when the first ends.
+TEST(Pool, HeavyJobsLeaveAThreadForLightOnes) {
+  pool::RenderPool p(2, [] { return std::make_unique<NoWorkspace>(); });
+  std::promise<void> release;
+  std::shared_future<void> gate = release.get_future().share();
+  std::atomic<int> heavy_started{0};
+  auto heavy = [&, gate](pool::Workspace&) {
+    ++heavy_started;
+    gate.wait();
+    return pool::Result{};
+  };
+  auto h1 = p.submit("big1", heavy, true);
+  while (heavy_started == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  auto h2 = p.submit("big2", heavy, true);  // first in the ring, but may not take the last thread
+  auto light = p.submit("small", [](pool::Workspace&) { return pool::Result{nullptr, 7}; });
+  // The light job ends while both heavy ones are held (it would wait forever behind them if it
+  // could not run: the gate opens only after it answered).
+  EXPECT_EQ(light.get().version, 7u);
+  EXPECT_EQ(heavy_started, 1) << "the second heavy job started on the thread kept for light ones";
+  EXPECT_EQ(p.stats().heavy, 1u);
+  release.set_value();
+  h1.wait();
+  h2.wait();
+  EXPECT_EQ(heavy_started, 2) << "the waiting heavy job ran once the first ended";
+}
+
+// With one thread there is nothing to keep free: a heavy job runs.
+TEST(Pool, OneThreadRunsHeavyJobs) {
+  pool::RenderPool p(1, [] { return std::make_unique<NoWorkspace>(); });
+  auto h = p.submit(
+      "big",
+      [](pool::Workspace&) {
+        return pool::Result{nullptr, 3};
+      },
+      true);
+  EXPECT_EQ(h.get().version, 3u);
+}
+
 TEST(Pool, AJobsExceptionReachesItsCaller) {
   pool::RenderPool p(2, [] { return std::make_unique<NoWorkspace>(); });
   auto f = p.submit("x", [](pool::Workspace& ws) {
