@@ -539,7 +539,11 @@ json to_json(const Scene& s) {
 RenderParams render_params(const Scene& s, const Box& box) {
   RenderParams p;
   p.camera = s.camera.resolve(box);
-  p.colormap = s.colormap;
+  // The one-channel fields are the first shown channel's, as the callers' field and point map
+  // are: a method that draws one channel from them (slices2d's look-up tables, shear-warp's
+  // plain loops) then classifies with that channel's map, not the hidden `transfer` map.
+  const std::vector<ChannelSpec> shown = shown_channels(s);
+  p.colormap = shown.front().colormap;
   p.mode = s.render.mode;
   p.classification = s.render.classification;
   p.slices = s.render.slices;
@@ -553,7 +557,7 @@ RenderParams render_params(const Scene& s, const Box& box) {
   p.surfaces = s.render.surfaces;
   p.clip = s.clip;
   if (!s.channels.empty())
-    for (const ChannelSpec& c : shown_channels(s)) p.channels.push_back({c.colormap, {}});
+    for (const ChannelSpec& c : shown) p.channels.push_back({c.colormap, {}});
   return p;
 }
 

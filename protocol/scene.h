@@ -99,10 +99,11 @@ Scene parse_scene(const nlohmann::json& j);
 Scene merge_scene(const Scene& base, const nlohmann::json& patch);
 nlohmann::json to_json(const Scene& s);
 
-// The renderer's parameters for a scene on a field with the given box (camera resolved,
-// colour map copied, image size, mode, shading, surfaces, clip; RenderParams::channels parallel
-// to shown_channels() when `channels` is given). The chains' point maps are filled in by the
-// caller from the filters module.
+// The renderer's parameters for a scene on a field with the given box (camera resolved, the
+// first shown channel's colour map, image size, mode, shading, surfaces, clip;
+// RenderParams::channels parallel to shown_channels() when `channels` is given). The chains'
+// point maps are filled in by the caller from the filters module, RenderParams::point_map and
+// RenderInput::field from the first shown channel.
 RenderParams render_params(const Scene& s, const Box& box);
 
 }  // namespace ivie::protocol

@@ -112,7 +112,10 @@ struct RenderParams {
   IsoParams iso;
   BoundaryParams boundary;
   // Several channels mixed per sample (CONTRACT "channels"), parallel to RenderInput::channels.
-  // Empty: one channel, `colormap` and `point_map` above on RenderInput::field.
+  // Empty: one channel, `colormap` and `point_map` above on RenderInput::field. Given:
+  // `colormap` and `point_map` are channels[0]'s, as RenderInput::field is its channels[0]
+  // (protocol::render_params and its callers keep them so), so a method may draw one channel
+  // from either.
   std::vector<ChannelParams> channels;
   Shading shading;
   std::vector<IsoSurface> surfaces;  // isosurface mode, on the first channel

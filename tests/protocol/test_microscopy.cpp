@@ -138,6 +138,8 @@ TEST(Microscopy, RenderParamsCarryEverything) {
   const RenderParams p = protocol::render_params(s, Box{{0, 0, 0}, {10, 10, 10}});
   ASSERT_EQ(p.channels.size(), 1u);  // the hidden channel is left out
   EXPECT_EQ(p.channels[0].colormap, s.channels[1].colormap);
+  // The one-channel fields are the shown channel's too, not the `transfer` map's.
+  EXPECT_EQ(p.colormap, s.channels[1].colormap);
   EXPECT_TRUE(p.shading.enabled);
   EXPECT_EQ(p.surfaces, s.render.surfaces);
   EXPECT_EQ(p.clip, s.clip);
