@@ -36,7 +36,7 @@ struct PointMap {
 // opacity is the colour map's times max_k max(0, 1 - |v - values[k]| / width).
 struct IsoParams {
   std::vector<double> values;
-  double width = 0;  // 0: 2% of the field's range
+  double width = 0;  // 0: 2% of each channel's chain output range (sample::iso_width)
   bool operator==(const IsoParams&) const = default;
 };
 

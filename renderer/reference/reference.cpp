@@ -101,7 +101,8 @@ struct Channel {
   const ColorMap* colormap;
   const PointMap* point_map;
   Spacing spacing;
-  double floor;  // sample::gradient_floor
+  double floor;      // sample::gradient_floor
+  double iso_width;  // sample::iso_width (iso mode)
   // The chain output point_map(trilinear field) at x.
   double value(const glm::dvec3& x) const { return (*point_map)((*grid)(x)); }
   glm::dvec3 gradient(const glm::dvec3& x) const {
@@ -117,7 +118,6 @@ struct RayCaster {
   Box box;
   double unit;
   double dt;                // world step
-  double iso_width;         // iso mode
   double boundary_scale;    // boundary mode
   Shading surface_shading;  // isosurface mode
 
@@ -125,10 +125,7 @@ struct RayCaster {
   glm::dvec4 classify(const Channel& ch, double raw, const glm::dvec3& x) const {
     glm::dvec4 c = sample::classify(*ch.colormap, *ch.point_map, raw);
     if (p.mode == Mode::iso) {
-      const double v = (*ch.point_map)(raw);
-      double band = 0.0;
-      for (double iso : p.iso.values) band = std::max(band, 1.0 - std::abs(v - iso) / iso_width);
-      c.a *= band;
+      c.a *= sample::iso_band(p.iso, ch.iso_width, (*ch.point_map)(raw));
     } else if (p.mode == Mode::boundary) {
       const double g = (*gradient)(x);
       c.a *= boundary_scale > 0 ? std::clamp((g - p.boundary.threshold) / boundary_scale, 0.0, 1.0)
@@ -256,21 +253,19 @@ ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input,
     // Point-based evaluation (RenderInput::voxels) reads the first channel's samples.
     channels.push_back({std::make_unique<Grid>(*v.field, channels.empty() ? &input : nullptr),
                         v.colormap, v.point_map, v.field->spacing,
-                        sample::gradient_floor(*v.field, *v.point_map)});
+                        sample::gradient_floor(*v.field, *v.point_map),
+                        sample::iso_width(p.iso, *v.field, *v.point_map)});
   }
   std::unique_ptr<Grid> gradient;
   if (p.mode == Mode::boundary) gradient = std::make_unique<Grid>(*input.gradient);
 
-  const auto range = sample::mapped_range(f, p.point_map);
-  const double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (range[1] - range[0]);
   const double step = p.step > 0 ? p.step : kReferenceDefaultStep;
-  const RayCaster caster{p, channels, gradient.get(), render_box(f), f.unit(), step * f.unit(),
-                         // A constant field has no range: any positive width shows exact matches.
-                         iso_width > 0 ? iso_width : 1.0,
-                         p.boundary.scale > 0 || !gradient
-                             ? p.boundary.scale
-                             : input.gradient->range[1] - p.boundary.threshold,
-                         sample::surface_shading(p.shading)};
+  const double boundary_scale = p.boundary.scale > 0 || !gradient
+                                    ? p.boundary.scale
+                                    : input.gradient->range[1] - p.boundary.threshold;
+  const RayCaster caster{
+      p,        channels,        gradient.get(), render_box(f),
+      f.unit(), step * f.unit(), boundary_scale, sample::surface_shading(p.shading)};
   const CameraRays rays(p.camera, p.width, p.height);
 
   ReferenceImage out{ImageF(p.width, p.height), 0};

@@ -63,6 +63,19 @@ std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map) {
   return {lo, hi};
 }
 
+double iso_width(const IsoParams& iso, const Field& f, const PointMap& point_map) {
+  if (iso.width > 0) return iso.width;
+  const auto r = mapped_range(f, point_map);
+  const double width = 0.02 * (r[1] - r[0]);
+  return width > 0 ? width : 1.0;
+}
+
+double iso_band(const IsoParams& iso, double width, double v) {
+  double band = 0.0;
+  for (const double value : iso.values) band = std::max(band, 1.0 - std::abs(v - value) / width);
+  return band;
+}
+
 bool is_projection(Mode m) { return m == Mode::mip || m == Mode::minip || m == Mode::average; }
 
 void RayValue::add(double v, double d) {
@@ -221,18 +234,15 @@ ChannelTables make_tables(const ChannelView& ch, const RenderParams& p, int n) {
   // The map's control points bound where it changes; clamped beyond.
   const double c0 = map.points.empty() ? 0.0 : map.points.front()[0];
   const double c1 = map.points.empty() ? 0.0 : map.points.back()[0];
-  // iso mode: the reference's default band, 2% of the mapped range (any width when constant).
-  double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (mrange[1] - mrange[0]);
-  if (!(iso_width > 0)) iso_width = 1.0;
   const bool band = p.mode == Mode::iso;
+  const double width = iso_width(p.iso, f, pm);
 
   ChannelTables t;
   std::array<double, 2> span;
   if (pm.identity()) {
     double a0 = c0, a1 = c1;
     if (band)
-      for (double v : p.iso.values)
-        a0 = std::min(a0, v - iso_width), a1 = std::max(a1, v + iso_width);
+      for (double v : p.iso.values) a0 = std::min(a0, v - width), a1 = std::max(a1, v + width);
     span = intersect(a0, a1, range[0], range[1]);
   } else {
     span = intersect(pm.lo, pm.hi, range[0], range[1]);
@@ -241,12 +251,7 @@ ChannelTables make_tables(const ChannelView& ch, const RenderParams& p, int n) {
   }
   t.classified = tabulate(n, 4, span[0], span[1], [&](double v, float* out) {
     glm::dvec4 c = classify(map, pm, v);
-    if (band) {
-      const double m = pm(v);
-      double b = 0.0;
-      for (double iso : p.iso.values) b = std::max(b, 1.0 - std::abs(m - iso) / iso_width);
-      c.a *= b;
-    }
+    if (band) c.a *= iso_band(p.iso, width, pm(v));
     for (int k = 0; k < 4; ++k) out[k] = static_cast<float>(c[k]);
   });
   const auto cspan = intersect(c0, c1, mrange[0], mrange[1]);

@@ -38,6 +38,14 @@ std::array<double, 2> finite_range(const Field& f);
 // The range of a channel's chain output point_map(field) over the field's finite values.
 std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map);
 
+// iso mode (IsoParams): a channel's band half-width in its chain output's units, render.iso's
+// width when given, else 2% of that channel's own mapped_range(), so each channel's band follows
+// its own values; 1 where the range is empty (a constant field: exact matches still show).
+double iso_width(const IsoParams& iso, const Field& f, const PointMap& point_map);
+// The factor iso mode multiplies a channel's opacity by at chain output `v`, with the channel's
+// iso_width(): max over the values of max(0, 1 − |v − value| / width).
+double iso_band(const IsoParams& iso, double width, double v);
+
 // How sharply a channel's classification changes between neighbouring voxels: over a grid of
 // about 2^16 voxels, each paired with its next neighbour along every axis, the fraction of the
 // pairs with a visible end whose opacities per unit (point map, then colour map) differ by more

@@ -18,6 +18,7 @@
 #include "renderer/gl/pieces.h"
 #include "renderer/gl/sample_binding.h"
 #include "renderer/sample/glsl.h"
+#include "renderer/sample/sample.h"
 #include "renderer/slices2d/plan.h"
 #include "renderer/slices2d/shaders.h"
 #include "renderer/slices2d/stacks.h"
@@ -102,19 +103,12 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
     }
     return d;
   }
-  // The iso band's default width, as the reference defines it: 2% of the mapped range.
-  const auto mr = mapped_range(f, p.point_map);
-  double iso_width = p.iso.width > 0 ? p.iso.width : 0.02 * (mr[1] - mr[0]);
-  if (!(iso_width > 0)) iso_width = 1.0;
+  const double iso_width = sample::iso_width(p.iso, f, p.point_map);
   for (int i = 0; i < n; ++i) {
     const double m = p.point_map(value_at(in, i));
     const glm::dvec4 c = p.colormap.at(m);
     double a = std::clamp(c.a, 0.0, 1.0);
-    if (p.mode == Mode::iso) {
-      double band = 0.0;
-      for (double v : p.iso.values) band = std::max(band, 1.0 - std::abs(m - v) / iso_width);
-      a *= band;
-    }
+    if (p.mode == Mode::iso) a *= sample::iso_band(p.iso, iso_width, m);
     const double stored = p.mode == Mode::boundary
                               ? a
                               : (a >= 1.0 ? kOpaqueLog : std::max(std::log1p(-a), kOpaqueLog));

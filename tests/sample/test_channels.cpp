@@ -1,10 +1,12 @@
 // Every method against the reference on the channels a scene's filter hands it
 // (protocol::render_params, as the server and ivie-render call it): 1, 2 and 3 channels with
-// every subset shown (`visible: false` on the others). GL methods skip with a message where no
-// context can be made; failing cases leave PNGs in $IVIE_TEST_OUT.
+// every subset shown (`visible: false` on the others), and iso mode over channels of different
+// ranges. GL methods skip with a message where no context can be made; failing cases leave PNGs
+// in $IVIE_TEST_OUT.
 // Depends on: protocol, renderer/{autoselect,reference,metrics}, tests/common, tests/gl.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -120,6 +122,37 @@ TEST_P(Methods, HiddenChannelsRenderAsTheReference) {
       else
         expect_as_reference(name, all, s, 40.0, 24);
     }
+}
+
+TEST_P(Methods, IsoModeBandsEachChannelByItsOwnRange) {
+  // render.iso.values [500] on a channel over 0..1000 and one over 0..60000, each radial about
+  // its own centre inside the box: each channel's band is 2% of its own range wide
+  // (sample::iso_width), a shell 5.4 voxels thick in the first (500 + 500 s^3, s = (r - 8) / 8)
+  // and a ball of radius 5 in the second (60000 (r / 30)^2), so every method can resolve both.
+  // Measured 46-66 dB, at most 21 of 255 apart (shear-warp's, on the ball's edge: one slice per
+  // voxel); the bar is 40 dB and 48, while the reference taking the first channel's width for
+  // both (the ball then a shell 0.05 voxels thin) was 24.7 dB and 155 apart from every method.
+  Channels c;
+  const auto radial = [](glm::dvec3 centre, auto profile) {
+    return sampled_field(kDims, {1, 1, 1}, SampleType::uint16,
+                         [=](const glm::dvec3& x) { return profile(glm::length(x - centre)); });
+  };
+  c.fields = {
+      radial({19.5, 17.5, 13.5},
+             [](double r) { return 500 + 500 * std::pow(std::clamp((r - 8) / 8, -1.0, 1.0), 3); }),
+      radial({28, 17.5, 13.5}, [](double r) { return 60000 * std::min(1.0, r * r / 900); })};
+  for (int i = 0; i < 2; ++i) {
+    protocol::ChannelSpec spec;
+    spec.channel = i;
+    const double top = c.fields[static_cast<std::size_t>(i)]->range[1];
+    spec.colormap.points = {{0, 1.0 * i, 1.0 - i, 1, 0.15}, {top, 1.0 * i, 1.0 - i, 1, 0.15}};
+    c.scene.channels.push_back(spec);
+  }
+  c.scene.render.mode = Mode::iso;
+  c.scene.render.iso.values = {500};
+  c.scene.camera.zoom = 1.5;
+  c.scene.image.width = c.scene.image.height = 64;
+  expect_as_reference("iso_two_ranges", c, c.scene, 40.0, 48);
 }
 
 INSTANTIATE_TEST_SUITE_P(Channels, Methods, ::testing::ValuesIn(kMethods),
