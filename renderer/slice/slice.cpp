@@ -1,10 +1,13 @@
 // Slice extraction, nearest-neighbour resampling with the physical aspect ratio, per-channel
-// classification and additive mixing. Depends on: renderer/core (colormap, render.h).
+// classification and additive mixing. Depends on: renderer/core (render.h), renderer/sample
+// (classify: the renderers' classification, NaN transparent).
 #include "renderer/slice/slice.h"
 
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+
+#include "renderer/sample/sample.h"
 
 namespace ivie::slice {
 
@@ -74,7 +77,8 @@ Image render_slice(const std::vector<ChannelView>& channels, int axis, std::int6
       at[static_cast<std::size_t>(p.up)] = p.n_up - 1 - from_top;  // row 0 is the top: +up
       glm::dvec3 sum(0.0);
       for (const ChannelView& ch : channels) {
-        const glm::dvec4 rgba = ch.colormap->at((*ch.point_map)(ch.field->at(at[0], at[1], at[2])));
+        const glm::dvec4 rgba =
+            sample::classify(*ch.colormap, *ch.point_map, ch.field->at(at[0], at[1], at[2]));
         sum += glm::dvec3(rgba) * rgba.a;
       }
       for (int k = 0; k < 3; ++k) px[k] = to_byte(sum[k]);

@@ -1,6 +1,7 @@
 // Orthogonal slice views (CONTRACT "GET .../slice"): one voxel plane of the chain output,
 // classified by each channel's colour map over black and mixed additively, nearest-neighbour,
-// with the plane's physical aspect ratio. Depends on: renderer/core (render.h: ChannelView, Image).
+// with the plane's physical aspect ratio.
+// Depends on: renderer/core (render.h: ChannelView, Image), renderer/sample (classification).
 #pragma once
 #include <cstdint>
 
@@ -29,8 +30,9 @@ void image_size(const PlaneAxes& plane, int& width, int& height, int max_side = 
 
 // Plane `index` along `axis` (0..2) of the channels' fields (same grid), width x height pixels
 // (both > 0, as image_size() gives). A pixel shows the voxel under its centre; its colour is
-// clamp(sum over channels of a * rgb) with (rgb, a) = colormap(point_map(value)): each channel's
-// plane as a slab one unit distance thick over black (opacity a per unit distance, so a' = a).
+// clamp(sum over channels of a * rgb) with (rgb, a) = sample::classify(colormap, point_map,
+// value): each channel's plane as a slab one unit distance thick over black (opacity a per unit
+// distance, so a' = a); a NaN voxel is transparent, ±Inf clamp to the maps' ends, as in renders.
 Image render_slice(const std::vector<ChannelView>& channels, int axis, std::int64_t index,
                    int width, int height);
 

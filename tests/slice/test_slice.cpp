@@ -1,7 +1,11 @@
 // Slice views against an expectation built here the numpy way (the plane as an index formula,
-// np.repeat for the anisotropic axis, the classification written out per pixel).
+// np.repeat for the anisotropic axis, the classification written out per pixel, NaN and ±Inf).
 // Depends on: renderer/slice, GoogleTest.
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "renderer/slice/slice.h"
 
@@ -103,4 +107,28 @@ TEST(Slice, GivenSizeKeepsTheAspectRatioWithBlackAround) {
   w = 0, h = 9;
   slice::image_size(slice::plane_axes(s.f0, 1), w, h);
   EXPECT_EQ(w, 9);
+}
+
+TEST(Slice, NanIsTransparentAndInfinitiesClampToTheMapsEnds) {
+  // As sample::classify in every renderer: NaN voxels are transparent (their pixel shows the
+  // other channel alone), +Inf and -Inf take the maps' last and first points, through a point
+  // map (red) and without one (cyan).
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = HUGE_VALF;
+  auto row = [](std::array<float, 4> v) {
+    Field f = make_field({4, 1, 1}, {1, 1, 1}, SampleType::float32);
+    std::copy(v.begin(), v.end(), f.samples_mut<float>().begin());
+    finish_field(f);
+    return f;
+  };
+  const Field red_field = row({nan, inf, -inf, 100}), cyan_field = row({50, nan, -inf, inf});
+  const ColorMap red{{{0, 1, 0, 0, 0.25}, {400, 1, 0, 0, 1}}};
+  const ColorMap cyan{{{0, 0, 1, 1, 0.5}, {300, 0, 1, 1, 1}}};
+  const PointMap doubled{{0, 800}, 0, 400}, identity;
+  const Image im = slice::render_slice(
+      {{&red_field, &red, &doubled}, {&cyan_field, &cyan, &identity}}, 2, 0, 4, 1);
+  const double cyan_at_50 = 0.5 + 0.5 * 50 / 300.0, red_at_200 = 0.25 + 0.75 * 200 / 400.0;
+  EXPECT_EQ(at(im, 0, 0), (std::array<int, 3>{0, to_byte(cyan_at_50), to_byte(cyan_at_50)}));
+  EXPECT_EQ(at(im, 1, 0), (std::array<int, 3>{255, 0, 0}));
+  EXPECT_EQ(at(im, 2, 0), (std::array<int, 3>{to_byte(0.25), to_byte(0.5), to_byte(0.5)}));
+  EXPECT_EQ(at(im, 3, 0), (std::array<int, 3>{to_byte(red_at_200), 255, 255}));
 }
