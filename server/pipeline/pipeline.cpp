@@ -277,13 +277,17 @@ void check_cost(const session::Snapshot& s, const FrameOptions& o) {
   if (o.max_samples <= 0) return;
   const double samples = frame_samples(s, o);
   if (samples <= o.max_samples) return;
-  char what[256];
+  // The field named is the one the scene set that asks for the samples along each ray, else
+  // the image's size.
+  const protocol::RenderSpec& r = s.scene.render;
+  const char* field = r.slices > 0 ? "render.slices" : r.step > 0 ? "render.step" : "image.width";
+  char what[320];
   std::snprintf(what, sizeof what,
-                "image.width: a %dx%d frame of this scene takes about %.3g samples, over the "
-                "server's limit of %.3g (--max-frame-samples): lower image.width/height or "
-                "render.slices, or raise render.step",
-                o.image.width, o.image.height, samples, o.max_samples);
-  throw UserError("too_costly", "image.width", what);
+                "%s: a %dx%d frame of this scene takes about %.3g samples, over the server's "
+                "limit of %.3g (--max-frame-samples): lower image.width/height or render.slices, "
+                "or raise render.step",
+                field, o.image.width, o.image.height, samples, o.max_samples);
+  throw UserError("too_costly", field, what);
 }
 
 void check_scene(const session::Snapshot& s) {

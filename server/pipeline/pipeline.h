@@ -100,7 +100,8 @@ inline constexpr double kHeavySamples = 1 << 30;
 // Whether a frame is a heavy job for the render pool (pool::RenderPool::submit): a still over
 // kHeavySamples, or any frame of the CPU reference. Motion frames are sized to their budget.
 bool heavy_frame(const session::Snapshot& s, const FrameOptions& o);
-// UserError "too_costly" (naming image.width) when frame_samples passes o.max_samples.
+// UserError "too_costly" when frame_samples passes o.max_samples, naming render.slices or
+// render.step where the scene sets them, else image.width.
 void check_cost(const session::Snapshot& s, const FrameOptions& o);
 
 class FrameService {
