@@ -7,7 +7,9 @@
 namespace ivie {
 
 glm::dvec4 ColorMap::at(double value) const {
-  if (points.empty()) return glm::dvec4(0.0);
+  // NaN compares false with every point: upper_bound would answer end() and read past it.
+  // Transparent, as the sample model classifies it (renderer/sample).
+  if (points.empty() || std::isnan(value)) return glm::dvec4(0.0);
   auto rgba = [](const std::array<double, 5>& p) { return glm::dvec4(p[1], p[2], p[3], p[4]); };
   if (value <= points.front()[0]) return rgba(points.front());
   if (value >= points.back()[0]) return rgba(points.back());

@@ -12,7 +12,7 @@ struct ColorMap {
   std::vector<std::array<double, 5>> points;
   bool operator==(const ColorMap&) const = default;
 
-  // Colour and opacity (per unit distance) at a value.
+  // Colour and opacity (per unit distance) at a value; all zero (transparent) for NaN.
   glm::dvec4 at(double value) const;
   // Lowest and highest value where opacity can be non-zero (empty when it is zero everywhere).
   bool opaque_range(double& lo, double& hi) const;

@@ -21,7 +21,8 @@ const char* to_string(Mode m) {
 }
 
 double PointMap::operator()(double v) const {
-  if (table.empty()) return v;
+  // NaN stays NaN (the colour map makes it transparent): it would index the table as any size.
+  if (table.empty() || std::isnan(v)) return v;
   if (table.size() == 1 || hi <= lo) return table.front();
   const double x = std::clamp((v - lo) / (hi - lo), 0.0, 1.0) * static_cast<double>(table.size() - 1);
   const auto i = std::min(static_cast<std::size_t>(x), table.size() - 2);

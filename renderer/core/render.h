@@ -23,7 +23,7 @@ const char* to_string(Mode m);
 
 // The chain's folded point operations (intensity tables), applied after interpolation and before
 // the colour map: `table` samples the map at n points evenly over [lo, hi], linear between,
-// clamped. Empty table = identity.
+// clamped; NaN maps to NaN. Empty table = identity.
 struct PointMap {
   std::vector<double> table;
   double lo = 0, hi = 1;

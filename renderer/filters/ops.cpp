@@ -56,7 +56,11 @@ namespace {
 PointStats point_stats(const Stage& stage, std::span<const float> values, std::span<const double> weights) {
   PointStats st;
   if (!needs_input_statistics(stage.op)) return st;
-  auto weight = [&](std::size_t i) { return weights.empty() ? 1.0 : weights[i]; };
+  // NaN samples are left out, as the histogram leaves them out (renderer/sample): one would make
+  // the range NaN and fall in no bin.
+  auto weight = [&](std::size_t i) {
+    return std::isnan(values[i]) ? 0.0 : weights.empty() ? 1.0 : weights[i];
+  };
   bool any = false;
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (weight(i) <= 0) continue;
@@ -70,6 +74,7 @@ PointStats point_stats(const Stage& stage, std::span<const float> values, std::s
     const double scale = bins / (st.hi - st.lo);
     double total = 0;
     for (std::size_t i = 0; i < values.size(); ++i) {
+      if (weight(i) <= 0) continue;
       const auto b = std::clamp<I>(static_cast<I>((values[i] - st.lo) * scale), 0, bins - 1);
       hist[static_cast<std::size_t>(b)] += weight(i);
       total += weight(i);
@@ -91,6 +96,7 @@ void map_point(const Stage& stage, const PointStats& st, std::span<float> values
       ys.push_back(pt[1].get<double>());
     }
     for (float& v : values) {
+      if (std::isnan(v)) continue;  // NaN stays NaN (transparent), as through every point map
       const auto it = std::upper_bound(xs.begin(), xs.end(), static_cast<double>(v));
       if (it == xs.begin()) v = static_cast<float>(ys.front());
       else if (it == xs.end()) v = static_cast<float>(ys.back());
@@ -111,6 +117,7 @@ void map_point(const Stage& stage, const PointStats& st, std::span<float> values
     if (st.hi <= st.lo) return;
     const auto bins = static_cast<double>(st.cdf.size() - 1), span = st.hi - st.lo;
     for (float& v : values) {
+      if (std::isnan(v)) continue;  // no entry of the table: it would index any
       const double x = std::clamp((v - st.lo) / span, 0.0, 1.0) * bins;
       const auto b = std::min(static_cast<std::size_t>(x), st.cdf.size() - 2);
       const double t = x - static_cast<double>(b);

@@ -205,6 +205,40 @@ TEST(Ops, EqualizeFlattensTheHistogram) {
   EXPECT_LT(worst, 0.01);
 }
 
+// NaN samples (a float volume may hold them: transparent) index no table: a point map keeps
+// them NaN, and equalize's statistics leave them out. A NaN first sample made the range NaN, so
+// equalize did nothing; the intensity table gave NaN its last entry (opaque where mapped).
+TEST(Ops, NaNSamplesStayNaNAndLeavePointStatisticsAlone) {
+  // Squared uniform values: far from equalized, so doing nothing cannot pass.
+  Field in = random_field({20, 20, 10}, {1, 1, 1}, SampleType::float32, 0, 10, 3);
+  for (float& v : in.samples_mut<float>()) v *= v;
+  const std::size_t kNan[] = {0, 777, 3999};
+  for (const std::size_t i : kNan) in.samples_mut<float>()[i] = std::nanf("");
+  finish_field(in);
+  std::vector<double> sorted;
+  for (const float v : in.samples<float>())
+    if (!std::isnan(v)) sorted.push_back(v);
+  std::sort(sorted.begin(), sorted.end());
+  const auto out = filters::apply_stage(stage({{"op", "equalize"}, {"bins", 4096}}), in);
+  const auto table = filters::apply_stage(
+      stage({{"op", "intensity_table"}, {"points", {{10, 0}, {50, 200}}}}), in);
+  const double lo = sorted.front(), hi = sorted.back(), n = static_cast<double>(sorted.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < sorted.size() + std::size(kNan); ++i) {
+    const double v = in.samples<float>()[i], e = out->samples<float>()[i];
+    if (std::isnan(v)) {
+      EXPECT_TRUE(std::isnan(e)) << "equalize of NaN at " << i << ": " << e;
+      EXPECT_TRUE(std::isnan(table->samples<float>()[i])) << "table of NaN at " << i;
+      continue;
+    }
+    const double rank =
+        static_cast<double>(std::upper_bound(sorted.begin(), sorted.end(), v) - sorted.begin());
+    worst = std::max(worst, std::abs((e - lo) / (hi - lo) - rank / n));
+  }
+  // As EqualizeFlattensTheHistogram: a bin's share of 4000 voxels (< 0.01); undone, ~0.25.
+  EXPECT_LT(worst, 0.01);
+}
+
 TEST(Ops, BordersReplicate) {
   // A 1-voxel-thick slab: every window sees only copies of the slab along z, so a z-only
   // Gaussian is the identity and the z gradient is 0.
