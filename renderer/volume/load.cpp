@@ -24,6 +24,16 @@ std::size_t VolumeInfo::bytes() const {
   return n;
 }
 
+std::size_t VolumeInfo::load_bytes() const {
+  // finish_volume() converts one channel at a time: the last one's integers live beside all the
+  // floats. A file with no negative sample needs less (it stays at its width).
+  for (const auto t : {volume::FileType::int8, volume::FileType::int16})
+    if (type == SampleType::float32 && file_type == volume::to_string(t))
+      return bytes() + bytes() / sample_size(type) / static_cast<std::size_t>(channels) *
+                           volume::file_type_size(t);
+  return bytes();
+}
+
 namespace volume {
 
 void check_path(const std::string& path, const std::string& field) {

@@ -36,8 +36,11 @@ struct VolumeInfo {
   // header resolves them: a server checks they stay inside its data root.
   std::vector<std::string> data_files;
 
-  // Bytes load_volume() needs for the samples (an upper bound for signed files).
+  // Bytes of the loaded samples (for signed files of their float32 outcome: an upper bound).
   std::size_t bytes() const;
+  // The most load_volume() holds at once, the budget it needs: bytes(), and for a signed file
+  // one channel of its integer samples beside the float32 copies it converts them to.
+  std::size_t load_bytes() const;
 };
 
 // How a headerless raw file is laid out. Channels follow one another, each a whole x-y-z block.

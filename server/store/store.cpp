@@ -172,7 +172,7 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const st
   if (!demo) {
     const VolumeInfo info = source_.probe(path);
     check_data_files(root_, info, name);
-    need = info.bytes();
+    need = info.load_bytes();  // a signed file's conversion needs more than it keeps
     const std::lock_guard lock(mutex_);
     if (!make_room(need))
       throw UserError("over_memory_budget", kField,

@@ -764,6 +764,22 @@ void add_upload_cases(Corpus& c) {
          "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: "
          "../../../etc/passwd\n",
          {{400, 403}, {"bad_file", "forbidden"}, "*"});
+  // A signed 16-bit NRRD with negatives (issue 23: 413, its conversion to float32 over the
+  // budget the store gave it); a contrast of 33x41x25, big-endian as the report's.
+  upload(
+      "nrrd_int16_negative", "?name=anat_be.nrrd",
+      [] {
+        std::string b =
+            "NRRD0004\ntype: short\ndimension: 3\nsizes: 33 41 25\nendian: big\n"
+            "encoding: raw\n\n";
+        for (int i = 0; i < 33 * 41 * 25; ++i) {
+          const auto v = static_cast<std::uint16_t>(static_cast<std::int16_t>(i % 2000 - 1000));
+          b += static_cast<char>(v >> 8);
+          b += static_cast<char>(v & 0xFF);
+        }
+        return b;
+      }(),
+      success(201));
   upload("tiff_magic_then_random", "?name=noise.tif", "II*\0" + noise.substr(9),
          error(400, "bad_file", "file"));
   // A path in the name keeps only its last component (a browser's C:\\...\\cell.tif).

@@ -201,6 +201,42 @@ TEST_F(BadFiles, SignedToFloatConversionCountsAgainstTheBudget) {
   EXPECT_EQ(load_volume(path("s.nrrd"), {400 << 10}).type(), SampleType::float32);
 }
 
+// The store gives a load the probe's load_bytes() (issue 23: a 33x41x25 `short` NRRD with
+// negatives was refused on upload, its budget being bytes(), the float32 outcome, while the
+// conversion holds one channel's integers beside the floats). Every signed layout fits it, and
+// bytes() alone does not where a sample is negative.
+TEST_F(BadFiles, TheProbesLoadBytesAreTheBudgetASignedLoadNeeds) {
+  std::vector<std::int16_t> shorts(33 * 41 * 25, 7);
+  shorts[100] = -5;
+  write_bytes(path("s.nrrd"), nrrd("short", "33 41 25") + as_bytes(shorts));
+  write_bytes(path("p.nrrd"), nrrd("signed short int", "33 41 25") +
+                                  as_bytes(std::vector<std::int16_t>(33 * 41 * 25, 7)));
+  std::vector<std::int8_t> bytes(2 * 8 * 8 * 8, 3);
+  bytes[1] = -1;
+  write_bytes(path("c.nrrd"), nrrd("int8_t", "2 8 8 8", "", 4) + as_bytes(bytes));
+  test::TiffSpec t;  // large enough that libtiff's own structures fit its allocation limit
+  t.width = 64;
+  t.height = 32;
+  t.rows_per_strip = 32;
+  t.format = SAMPLEFORMAT_INT;
+  t.value = [](std::uint32_t p, std::uint32_t x, std::uint32_t) { return p * 10.0 - x; };
+  test::write_tiff(path("s.tif"), t);
+  t.bits = 8;
+  test::write_tiff(path("b.tif"), t);
+  const std::size_t voxels = 33 * 41 * 25;
+  EXPECT_EQ(probe_volume(path("s.nrrd")).load_bytes(), voxels * (4 + 2));
+  EXPECT_EQ(probe_volume(path("c.nrrd")).load_bytes(), 2 * 512 * 4 + 512 * 1);
+  for (const char* name : {"s.nrrd", "p.nrrd", "c.nrrd", "s.tif", "b.tif"}) {
+    const VolumeInfo info = probe_volume(path(name));
+    Volume v;
+    ASSERT_NO_THROW(v = load_volume(path(name), {info.load_bytes()})) << name;
+    EXPECT_EQ(v.type(), name == std::string("p.nrrd") ? SampleType::uint16 : SampleType::float32)
+        << name;
+    if (name != std::string("p.nrrd"))
+      expect_load_error(name, "memory budget", {info.bytes()}, "too_large");
+  }
+}
+
 TEST_F(BadFiles, ZeroDims) {
   write_bytes(path("z.nrrd"), nrrd("uchar", "4 0 4"));
   expect_load_error("z.nrrd", "dimension y is 0");
