@@ -303,7 +303,7 @@ protocol::Scene with_default_channels(const json& doc, const Volume& v, protocol
 App::App(Options options, Services services)
     : options_(std::move(options)),
       services_(std::move(services)),
-      store_(options_.data_root, plan_memory(options_).volumes, services_.volumes),
+      store_(options_.data_root, plan_memory(options_).volumes, services_.volumes, upload::kFolder),
       sessions_(options_.max_sessions, options_.session_ttl),
       frames_(services_.chain, plan_memory(options_).frames, metrics_,
               services_.calibration

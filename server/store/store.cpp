@@ -37,19 +37,28 @@ std::size_t volume_bytes(const Volume& v) {
   return n;
 }
 
-// Refuses a volume whose header reads its samples from a file outside the root (a detached
-// NRRD header with "data file: ../../etc/x" or an absolute path).
-void check_data_files(const fs::path& root, const VolumeInfo& info, const std::string& name) {
+}  // namespace
+
+void VolumeStore::check_data_files(const fs::path& path, const VolumeInfo& info,
+                                   const std::string& name) const {
+  std::error_code ec;
+  // Uploads: whoever may upload must not read other files through a header that names them
+  // (the root's other volumes, someone else's upload).
+  if (!one_file_.empty() && !info.data_files.empty() &&
+      inside(fs::weakly_canonical(root_ / one_file_, ec), path))
+    throw UserError("forbidden", kField,
+                    std::string(kField) + ": '" + name + "' is in " + one_file_ +
+                        "/, where a volume is one file, and reads its samples from another (a "
+                        "detached NRRD header): upload an attached NRRD or a TIFF");
+  // A detached NRRD header with "data file: ../../etc/x" or an absolute path.
   for (const std::string& f : info.data_files) {
-    std::error_code ec;
     const fs::path p = fs::weakly_canonical(fs::absolute(f), ec);
-    if (ec || !inside(root, p))
+    if (ec || !inside(root_, p))
       throw UserError("forbidden", kField,
                       std::string(kField) + ": '" + name +
                           "' reads its samples from a file outside the data root");
   }
 }
-}  // namespace
 
 VolumeSource default_source() {
   return {[](const fs::path& p, std::size_t budget, int time) {
@@ -59,8 +68,9 @@ VolumeSource default_source() {
           [] { return make_demo_volume(); }};
 }
 
-VolumeStore::VolumeStore(fs::path data_root, std::size_t memory_budget, VolumeSource source)
-    : budget_(memory_budget), source_(std::move(source)) {
+VolumeStore::VolumeStore(fs::path data_root, std::size_t memory_budget, VolumeSource source,
+                         std::string one_file_folder)
+    : budget_(memory_budget), source_(std::move(source)), one_file_(std::move(one_file_folder)) {
   if (!data_root.empty()) {
     std::error_code ec;
     root_ = fs::weakly_canonical(fs::absolute(data_root), ec);
@@ -171,7 +181,7 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const st
   std::size_t need = 0, allow = budget_;
   if (!demo) {
     const VolumeInfo info = source_.probe(path);
-    check_data_files(root_, info, name);
+    check_data_files(path, info, name);
     need = info.load_bytes();  // a signed file's conversion needs more than it keeps
     const std::lock_guard lock(mutex_);
     if (!make_room(need))
@@ -260,8 +270,9 @@ std::vector<VolumeInfo> VolumeStore::list() {
     // Lexical: fs::relative would follow a symlink and list it under its target's name.
     const std::string name = it->path().lexically_relative(root_).generic_string();
     try {
-      VolumeInfo info = source_.probe(resolve(name));
-      check_data_files(root_, info, name);
+      const fs::path path = resolve(name);
+      VolumeInfo info = source_.probe(path);
+      check_data_files(path, info, name);
       info.name = name;
       out.push_back(std::move(info));
     } catch (const UserError&) {

@@ -2,7 +2,8 @@
 // once whatever the spelling of its name (keyed by canonical path), shares it between sessions
 // (reference-counted by shared_ptr) and keeps the resident volumes within a memory budget,
 // unloading unused ones least recently used first. Loads of different files run side by side;
-// requests for a file being loaded wait for that one load.
+// requests for a file being loaded wait for that one load. Volumes of one folder (the uploads)
+// may be made to read no other file.
 // Depends on: renderer/volume (loaders, VolumeInfo), renderer/core (errors).
 #pragma once
 #include <chrono>
@@ -38,7 +39,10 @@ VolumeSource default_source();
 class VolumeStore {
  public:
   // `data_root` empty: only "demo" exists. `memory_budget` bytes bounds resident volumes.
-  VolumeStore(std::filesystem::path data_root, std::size_t memory_budget, VolumeSource source);
+  // `one_file_folder` (a folder below the root: the uploads): its volumes read no file but their
+  // own, so a detached header there is refused (403) and not listed.
+  VolumeStore(std::filesystem::path data_root, std::size_t memory_budget, VolumeSource source,
+              std::string one_file_folder = "");
 
   // The file a name stands for, inside the data root. Throws UserError (field "volume.path")
   // for absolute names, names that leave the root (.., symlinks) and missing files.
@@ -72,10 +76,15 @@ class VolumeStore {
   std::shared_ptr<const Volume> load(const std::string& key, const std::string& name,
                                      const std::filesystem::path& path, int time);
   void touch(const std::string& key);
+  // Refuses (403) the volume `name` at `path` when its header reads samples from a file outside
+  // the root, or from any other file for a volume in the one-file folder.
+  void check_data_files(const std::filesystem::path& path, const VolumeInfo& info,
+                        const std::string& name) const;
 
   std::filesystem::path root_;  // weakly canonical; empty when there is no data root
   std::size_t budget_;
   VolumeSource source_;
+  std::string one_file_;      // relative to root_; empty: none
   mutable std::mutex mutex_;  // guards everything below
   // By canonical path ("demo" for the demo), with " @t<time>" after it for later time points.
   std::map<std::string, Entry> entries_;

@@ -438,6 +438,9 @@ void add_volume_path_cases(Corpus& c, const fs::path& outside) {
            {"dot", ".", {{400, 404}, {"bad_file", "not_found"}, "volume.path"}},
            {"nrrd_magic_then_random", "bomb.nrrd", bad_file},
            {"nrrd_header_only", "header-only.nrrd", bad_file},
+           // An upload reads only itself (issue 23): a detached header already in uploads/ (put
+           // there before uploads were refused it) opens nothing; one of the operator's may.
+           {"upload_detached", "uploads/peek.nhdr", forbidden},
            {"empty", "", invalid("volume.path")},
            {"newline", "fine.nrrd\nx", missing},
            {"long_component", std::string(300, 'a') + ".nrrd", kTooLong},
@@ -459,6 +462,8 @@ void add_volume_path_cases(Corpus& c, const fs::path& outside) {
   }
   // Positive controls: the same routes accept a good volume.
   c.body(Corpus::kCreate, "ok_create", R"({"volume":{"path":"sub/b.nrrd"}})", success(201));
+  c.body(Corpus::kCreate, "ok_create_detached", R"({"volume":{"path":"sub/detached.nhdr"}})",
+         success(201));
   c.body(Corpus::kCreate, "ok_create_dotdot_inside", R"({"volume":{"path":"sub/../fine.nrrd"}})",
          success(201));
   c.body(Corpus::kRender, "ok_render",
@@ -764,6 +769,11 @@ void add_upload_cases(Corpus& c) {
          "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: "
          "../../../etc/passwd\n",
          {{400, 403}, {"bad_file", "forbidden"}, "*"});
+  // Uploads are one file (issue 23): a detached header would read any file in the data root.
+  upload("nrrd_detached_inside_root", "?name=peek.nhdr",
+         "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 7 1 1\nencoding: raw\ndata file: "
+         "../secret.raw\n\n",
+         error(403, "forbidden", "file"));
   // A signed 16-bit NRRD with negatives (issue 23: 413, its conversion to float32 over the
   // budget the store gave it); a contrast of 33x41x25, big-endian as the report's.
   upload(
@@ -884,6 +894,14 @@ struct DataRoot {
     std::ofstream(root / "bomb.nrrd", std::ios::binary) << noise;
     std::ofstream(root / "header-only.nrrd", std::ios::binary)
         << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 16 16 16\nencoding: raw\n\n";
+    // Detached headers: the operator's, and one in uploads/ (as if uploaded before the fix).
+    std::ofstream(root / "secret.raw", std::ios::binary) << "secret!";
+    const std::string detached = "NRRD0004\ntype: uint8\ndimension: 3\nencoding: raw\n";
+    std::ofstream(root / "sub" / "detached.nhdr", std::ios::binary)
+        << detached << "sizes: 7 1 1\ndata file: ../secret.raw\n\n";
+    fs::create_directories(root / "uploads");
+    std::ofstream(root / "uploads" / "peek.nhdr", std::ios::binary)
+        << detached << "sizes: 7 1 1\ndata file: ../secret.raw\n\n";
   }
   ~DataRoot() { fs::remove_all(base); }
   static void nrrd(const fs::path& p, double spacing) {
