@@ -607,6 +607,18 @@ void App::routes() {
     t_request_start = Clock::now();
     t_who.reset();
     ignore_ranges(req);
+    // Outside /api/ a path names a static file: the library opened "/index.html%00.js" up to the
+    // NUL (index.html) and typed it by what follows (text/javascript). No file name the client
+    // can mean holds a control byte.
+    if (req.path.rfind("/api/", 0) != 0 &&
+        std::any_of(req.path.begin(), req.path.end(),
+                    [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; })) {
+      if (req.get_header_value<std::uint64_t>("Content-Length") > 0)
+        res.set_header("Connection", "close");  // the body is left unread
+      send_error(res, {400, "bad_request",
+                       "path: a NUL or control character cannot be part of a file name", "path"});
+      return httplib::Server::HandlerResponse::Handled;
+    }
     // The library reads a chunked body without --max-body: refused before it is read, and the
     // connection ends after the answer (its body is not read).
     if (req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {

@@ -667,6 +667,20 @@ void add_path_cases(Corpus& c) {
           not_allowed);
 }
 
+// Static files (--web-root): a NUL or control byte in the path is no file name. "%00.js" served
+// index.html as text/javascript (the file opened up to the NUL, the type taken after it).
+void add_static_cases(Corpus& c) {
+  const Expect bad_path = error(400, "bad_request", "path");
+  for (const auto& [name, target] :
+       std::vector<std::pair<std::string, std::string>>{{"nul_js", "/index.html%00.js"},
+                                                        {"nul_end", "/index.html%00"},
+                                                        {"newline", "/index.html%0a"},
+                                                        {"escape", "/%1bindex.html"},
+                                                        {"del", "/index.html%7f"}})
+    c.get("static_" + name, target, bad_path);
+  c.get("static_index", "/index.html", success(200));
+}
+
 // What only a raw socket can send: broken request lines, headers and chunking.
 void add_protocol_cases(Corpus& c) {
   const Expect bad_request = {{400}, {"bad_request"}, "*"};
@@ -863,6 +877,7 @@ const std::vector<Case>& corpus(const fs::path& outside) {
     add_volume_path_cases(c, outside);
     add_query_cases(c);
     add_path_cases(c);
+    add_static_cases(c);
     add_protocol_cases(c);
     add_token_cases(c);
     add_upload_cases(c);
@@ -902,6 +917,8 @@ struct DataRoot {
     fs::create_directories(root / "uploads");
     std::ofstream(root / "uploads" / "peek.nhdr", std::ios::binary)
         << detached << "sizes: 7 1 1\ndata file: ../secret.raw\n\n";
+    fs::create_directories(base / "web");
+    std::ofstream(base / "web" / "index.html") << "<!doctype html><title>ivie</title>";
   }
   ~DataRoot() { fs::remove_all(base); }
   static void nrrd(const fs::path& p, double spacing) {
@@ -925,6 +942,7 @@ http::Services services(test::FakeStats& stats) {
 http::Options options(const DataRoot& data, Server kind) {
   http::Options o;
   o.data_root = data.root;
+  o.web_root = data.base / "web";
   o.max_body_bytes = kMaxBody;
   o.max_sessions = kind == Server::full ? 1 : 8;
   if (kind == Server::token) o.token = kToken;
