@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <fstream>
 #include <optional>
@@ -27,8 +28,16 @@ std::string mib(std::size_t bytes) {
   return buf;
 }
 
+// Code points that change how the text around them is shown, not shown themselves: the
+// bidirectional controls (U+202E makes "\u202eexe.tif" read "fit.exe") and the line and
+// paragraph separators.
+bool invisible_control(std::uint32_t cp) {
+  return cp == 0x061c || cp == 0x200e || cp == 0x200f || (cp >= 0x2028 && cp <= 0x202e) ||
+         (cp >= 0x2066 && cp <= 0x2069);
+}
+
 // True when `s` is well-formed UTF-8 (no overlong forms, surrogates or code points > U+10FFFF)
-// without control characters.
+// without control characters, C0, C1 or invisible_control().
 bool plain_utf8(const std::string& s) {
   for (std::size_t i = 0; i < s.size();) {
     const auto c = static_cast<unsigned char>(s[i]);
@@ -46,11 +55,23 @@ bool plain_utf8(const std::string& s) {
       cp = (cp << 6) | (d & 0x3fu);
     }
     const std::uint32_t min = n == 1 ? 0x80 : n == 2 ? 0x800 : 0x10000;
-    if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff) || (cp >= 0x80 && cp < 0xa0))
+    if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff) || (cp >= 0x80 && cp < 0xa0) ||
+        invisible_control(cp))
       return false;
     i += static_cast<std::size_t>(n) + 1;
   }
   return true;
+}
+
+// CON, PRN, AUX, NUL, COM1-9 and LPT1-9, whatever the case, alone or before an extension: Windows
+// opens the device for such a name, so a copy of the folder there (a share, a backup) cannot
+// hold the file.
+bool windows_device(const std::string& name) {
+  std::string stem = name.substr(0, name.find('.'));
+  for (char& c : stem) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (stem == "con" || stem == "prn" || stem == "aux" || stem == "nul") return true;
+  return stem.size() == 4 && (stem.rfind("com", 0) == 0 || stem.rfind("lpt", 0) == 0) &&
+         stem[3] >= '1' && stem[3] <= '9';
 }
 
 bool partial(const fs::path& p) { return p.filename().string().rfind(kPartial, 0) == 0; }
@@ -80,8 +101,16 @@ std::string clean_name(const std::string& raw, const std::string& field) {
   const std::string name = slash == std::string::npos ? raw : raw.substr(slash + 1);
   if (name.empty()) throw field_error(field, "the file needs a name, e.g. cell.tif");
   if (name.find('\0') != std::string::npos || !plain_utf8(name))
-    throw field_error(field, "a file name must be UTF-8 text without control characters");
+    throw field_error(field,
+                      "a file name must be UTF-8 text without control characters (bidirectional "
+                      "controls included)");
   if (name.front() == '.') throw field_error(field, "a file name must not start with '.'");
+  if (name.front() == ' ' || name.back() == ' ')
+    throw field_error(field, "a file name must not start or end with a space");
+  if (windows_device(name))
+    throw field_error(field, "'" + name +
+                                 "' is a device name on Windows (CON, PRN, AUX, NUL, "
+                                 "COM1-9, LPT1-9): choose another name");
   if (name.size() > kMaxNameBytes)
     throw field_error(
         field, "a file name must be at most " + std::to_string(kMaxNameBytes) + " bytes long");

@@ -28,8 +28,9 @@ inline constexpr const char* kFolder = "uploads";
 using Validate = std::function<nlohmann::json(const std::string& name)>;
 
 // The name an upload is stored under: the last component of `raw` (browsers may send a full
-// path), which must be valid UTF-8 without control characters, not start with '.' and be at
-// most 200 bytes. UserError "invalid_field" naming `field` otherwise.
+// path), which must be valid UTF-8 without control characters (bidirectional controls
+// included), not start with '.', start or end with a space or be a Windows device name
+// (CON.tif), and be at most 200 bytes. UserError "invalid_field" naming `field` otherwise.
 std::string clean_name(const std::string& raw, const std::string& field);
 
 // `name`, or "stem-2.ext", "stem-3.ext", ... (the extension is everything from the first '.',

@@ -771,6 +771,19 @@ void add_upload_cases(Corpus& c) {
   upload("name_hidden", "?name=.hidden.nrrd", garbage, bad_name);
   upload("name_dotdot", "?name=..", garbage, bad_name);
   upload("name_300_bytes", "?name=" + std::string(300, 'a') + ".nrrd", garbage, bad_name);
+  // Printable names only (issue 23): not blank, no bidirectional controls (U+202E shows
+  // "exe.tif" reversed), no Windows device names (a copy of the folder there cannot hold them).
+  for (const auto& [name, query] :
+       std::vector<std::pair<std::string, std::string>>{{"space", "%20"},
+                                                        {"spaces_around", "%20cell.tif%20"},
+                                                        {"rlo", "%E2%80%AEexe.tif"},
+                                                        {"lri", "a%E2%81%A6b.tif"},
+                                                        {"lrm", "a%E2%80%8Eb.tif"},
+                                                        {"con", "CON.tif"},
+                                                        {"con_lower", "con"},
+                                                        {"lpt1", "lpt1.ome.tif"},
+                                                        {"nul_device", "Nul.nrrd"}})
+    upload("name_" + name, "?name=" + query, garbage, bad_name);
   upload("name_twice", "?name=a.nrrd&name=b.nrrd", garbage, {{400}, {"bad_query"}, "name"});
   upload("unknown_param", "?name=a.nrrd&x=1", garbage, error(400, "bad_query", "x"));
   upload("garbage_body", "?name=garbage.nrrd", garbage, error(400, "bad_file", "file"));

@@ -60,13 +60,29 @@ TEST(UploadNames, KeepTheLastComponentAndRefuseWhatIsNotPlainText) {
   EXPECT_EQ(upload::clean_name("Zelle_\xc3\xa4 1.ome.tif", "name"), "Zelle_\xc3\xa4 1.ome.tif");
   EXPECT_EQ(upload::clean_name("C:\\Users\\me\\cell.tif", "name"), "cell.tif");
   EXPECT_EQ(upload::clean_name("../../etc/passwd", "name"), "passwd");
+  // Names that only start like a device are names.
+  for (const char* ok : {"CONSOLE.tif", "icon.tif", "com10.tif", "a con.tif", "lpt.tif"})
+    EXPECT_EQ(upload::clean_name(ok, "name"), ok);
   for (const std::string bad :
        {std::string(""), std::string("a/"), std::string(".."), std::string(".hidden.tif"),
         std::string("a\0b.tif", 7), std::string("a\x01.tif"), std::string("\xff.tif"),
         std::string("\xc0\xaf.tif"),      // overlong '/'
         std::string("\xed\xa0\x80.tif"),  // a UTF-16 surrogate
         std::string("\xe2\x82.tif"),      // cut off
-        std::string(201, 'a')}) {
+        std::string(201, 'a'),
+        // Not printable as a name (issue 23): blank, spaces around it, bidirectional controls
+        // (U+202E shows "\u202eexe.tif" as "fit.exe"; U+2066, U+200F, U+061C), U+2028.
+        std::string(" "), std::string(" cell.tif"), std::string("cell.tif "),
+        std::string("\xe2\x80\xae"
+                    "exe.tif"),
+        std::string("a\xe2\x81\xa6"
+                    "b.tif"),
+        std::string("a\xe2\x80\x8f.tif"), std::string("a\xd8\x9c.tif"),
+        std::string("a\xe2\x80\xa8.tif"),
+        // Windows device names, whatever the case and extension.
+        std::string("CON.tif"), std::string("con"), std::string("Aux.nrrd"),
+        std::string("lpt1.ome.tif"), std::string("COM9.tif"), std::string("nul.tar.gz"),
+        std::string("PRN")}) {
     try {
       upload::clean_name(bad, "name");
       ADD_FAILURE() << "accepted '" << bad << "'";
