@@ -256,10 +256,17 @@ void Uploads::handle(const httplib::Request& req, httplib::Response& res,
       refuse(e);
     }
   }
+  // The folder's refusal (a symlinked uploads/ that leads out) is a refusal like the others: the
+  // body is read before the answer.
+  fs::path dir;
+  if (!error) try {
+      dir = folder();
+    } catch (const UserError& e) {
+      refuse(e);
+    }
   const auto length = req.get_header_value<std::uint64_t>("Content-Length");
   if (error) drain_and_throw();
 
-  const fs::path dir = folder();
   std::uint64_t id = 0;
   std::size_t room = 0;  // bytes this upload may take
   // The quota that binds: the server's, or this uploader's own (--upload-quota-per-token).

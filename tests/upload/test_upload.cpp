@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../server/harness.h"
+#include "../server/raw_http.h"
 #include "server/session/session.h"
 #include "server/upload/upload.h"
 
@@ -253,6 +254,36 @@ TEST_F(Uploads, DeleteNeverLeavesTheFolderNorFollowsALink) {
   EXPECT_TRUE(fs::is_directory(root / "uploads" / "folder"));
   EXPECT_EQ(stored(), (std::vector<std::string>{"folder", "kept.fake", "link.fake"}));
   fs::remove(outside);
+}
+
+// A refusal after the name's checks (here the folder's: a symlinked uploads/ that leads out of
+// the data root) still reads the body before it answers: the server closed with 5 MB unread,
+// and the client's send failed (EPIPE) before it could read the 403 (issue 23).
+TEST_F(Uploads, ARefusedUploadIsReadWholeBeforeItsAnswer) {
+  const fs::path outside = root.string() + "-outside";
+  fs::create_directories(outside);
+  fs::create_directory_symlink(outside, root / "uploads");
+  start(/*quota=*/8 << 20);
+  const std::string body(5 << 20, 'x');
+  const auto deadline = std::chrono::steady_clock::now() + test::Millis(20000);
+  const test::Socket s = test::start_connect(server->port());
+  ASSERT_TRUE(test::wait_writable(s, deadline));
+  // What curl saw: the send fails once the server has closed with the body unread (Linux still
+  // hands over the answer that came before the reset, so the answer alone proves nothing).
+  EXPECT_TRUE(test::send_all(
+      s,
+      "POST /api/v1/volumes?name=big.fake HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+      "Connection: close\r\nContent-Type: application/octet-stream\r\nContent-Length: " +
+          std::to_string(body.size()) + "\r\n\r\n" + body,
+      deadline))
+      << "the server closed before it read the body";
+  const auto a =
+      test::parse_answers(test::read_until(s, deadline, [](const std::string&) { return false; }));
+  ASSERT_EQ(a.size(), 1u) << "no answer";
+  EXPECT_EQ(a[0].status, 403) << a[0].body;
+  EXPECT_EQ(json::parse(a[0].body)["error"]["field"], "--data-root");
+  EXPECT_TRUE(fs::is_empty(outside));
+  fs::remove_all(outside);
 }
 
 TEST_F(Uploads, TurnedOffWithoutQuotaOrDataRoot) {
