@@ -158,6 +158,11 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int 
     for (auto at = message.find(path.string()); !path.empty() && at != std::string::npos;
          at = message.find(path.string()))
       message.replace(at, path.string().size(), "'" + name + "'");
+    // Other files (a detached header's data file) by their path from the data root.
+    const std::string root = root_.string() + "/";
+    for (auto at = message.find(root); !root_.empty() && at != std::string::npos;
+         at = message.find(root, at))
+      message.erase(at, root.size());
     // A time point the file does not hold stays an error of volume.time.
     const bool of_time = e.field() == kTimeField;
     const UserError named(

@@ -140,8 +140,8 @@ fs::path Uploads::folder() const {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec)
-    throw std::runtime_error("cannot create the upload folder " + dir.string() + ": " +
-                             ec.message());
+    throw std::runtime_error(std::string("cannot create the upload folder ") + kFolder +
+                             " in the data root: " + ec.message());
   // A symlinked "uploads" that leads out of the data root would write outside it.
   const fs::path real = fs::weakly_canonical(dir, ec);
   if (ec || real.parent_path() != root_)
@@ -211,7 +211,9 @@ std::string Uploads::remove(const std::string& name) {
   };
   if (ec || !fs::is_regular_file(st)) throw unknown();
   const bool removed = fs::remove(file, ec);
-  if (ec) throw std::runtime_error("cannot delete " + file.string() + ": " + ec.message());
+  if (ec)
+    throw std::runtime_error("cannot delete " + std::string(kFolder) + "/" + name + ": " +
+                             ec.message());
   if (!removed) throw unknown();  // someone else removed it on the server just now
   for (auto& [who, files] : owned_) files.erase(name);
   return std::string(kFolder) + "/" + name;
@@ -301,7 +303,9 @@ void Uploads::handle(const httplib::Request& req, httplib::Response& res,
   if (error) drain_and_throw();
 
   std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot write " + temp.string());
+  // The server's own folders stay out of answers: named from the data root.
+  const std::string temp_name = std::string(kFolder) + "/" + temp.filename().string();
+  if (!out) throw std::runtime_error("cannot write " + temp_name);
   std::size_t written = 0;
   bool in_file = !multipart, file_seen = !multipart;
   const auto sink = [&](const char* data, std::size_t n) {
@@ -349,7 +353,7 @@ void Uploads::handle(const httplib::Request& req, httplib::Response& res,
   }
   if (!file_seen) throw field_error("file", "the form has no file part");
   out.close();
-  if (!out) throw std::runtime_error("cannot write " + temp.string() + " (disk full?)");
+  if (!out) throw std::runtime_error("cannot write " + temp_name + " (disk full?)");
   if (written == 0) throw field_error("file", "the file is empty");
 
   std::string stored;

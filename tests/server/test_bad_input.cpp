@@ -441,6 +441,7 @@ void add_volume_path_cases(Corpus& c, const fs::path& outside) {
            // An upload reads only itself (issue 23): a detached header already in uploads/ (put
            // there before uploads were refused it) opens nothing; one of the operator's may.
            {"upload_detached", "uploads/peek.nhdr", forbidden},
+           {"detached_truncated_data", "sub/truncated.nhdr", bad_file},
            {"empty", "", invalid("volume.path")},
            {"newline", "fine.nrrd\nx", missing},
            {"long_component", std::string(300, 'a') + ".nrrd", kTooLong},
@@ -922,11 +923,13 @@ struct DataRoot {
     std::ofstream(root / "bomb.nrrd", std::ios::binary) << noise;
     std::ofstream(root / "header-only.nrrd", std::ios::binary)
         << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 16 16 16\nencoding: raw\n\n";
-    // Detached headers: the operator's, and one in uploads/ (as if uploaded before the fix).
+    // Detached headers: the operator's (one whose data file is short), and one in uploads/.
     std::ofstream(root / "secret.raw", std::ios::binary) << "secret!";
     const std::string detached = "NRRD0004\ntype: uint8\ndimension: 3\nencoding: raw\n";
     std::ofstream(root / "sub" / "detached.nhdr", std::ios::binary)
         << detached << "sizes: 7 1 1\ndata file: ../secret.raw\n\n";
+    std::ofstream(root / "sub" / "truncated.nhdr", std::ios::binary)
+        << detached << "sizes: 8 8 8\ndata file: ../secret.raw\n\n";
     fs::create_directories(root / "uploads");
     std::ofstream(root / "uploads" / "peek.nhdr", std::ios::binary)
         << detached << "sizes: 7 1 1\ndata file: ../secret.raw\n\n";
@@ -1068,6 +1071,11 @@ TEST_P(BadInput, AnswersAsExpectedAndKeepsServing) {
 
   const auto answers = test::parse_answers(test::exchange(port, request));
   std::string what = mismatch(answers, c.expect);
+  // No answer names the server's own folders (issue 23: "/.../root/uploads/../x.raw: truncated"):
+  // paths are given relative to the data root.
+  if (!answers.empty() && answers[0].body.find(data_root().base.string()) != std::string::npos)
+    what += (what.empty() ? "" : "; ") + std::string("the answer names the server's folder: ") +
+            test::printable(answers[0].body);
   if (!answers.empty() && answers[0].status == 201) try {
       delete_session(port, c.server, json::parse(answers[0].body)["id"]);
     } catch (const std::exception&) {
