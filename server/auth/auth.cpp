@@ -3,6 +3,7 @@
 #include "server/auth/auth.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -126,6 +127,17 @@ bool loopback(const std::string& host) {
       return false;
   }
   return parts == 4;
+}
+
+std::optional<std::string_view> bearer_token(std::string_view header) {
+  constexpr std::string_view kScheme = "bearer";
+  if (header.size() <= kScheme.size() || header[kScheme.size()] != ' ') return std::nullopt;
+  for (std::size_t i = 0; i < kScheme.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(header[i])) != kScheme[i]) return std::nullopt;
+  header.remove_prefix(kScheme.size());
+  while (!header.empty() && header.front() == ' ') header.remove_prefix(1);
+  if (header.empty()) return std::nullopt;
+  return header;
 }
 
 std::string cookie_value(std::string_view header, std::string_view name) {

@@ -44,6 +44,9 @@ inline std::string random_token() { return random_hex(16); }
 std::uint64_t keyed_hash(std::string_view data, const std::uint64_t key[2]);
 // True for an address that only this machine can reach: 127.0.0.0/8, ::1, "localhost".
 bool loopback(const std::string& host);
+// The token of an Authorization header "Bearer TOKEN": the scheme in any case, one or more
+// spaces before the token (RFC 7235 section 2.1); nothing for another scheme or no token.
+std::optional<std::string_view> bearer_token(std::string_view header);
 // The value of cookie `name` in a Cookie header ("a=1; ivie_auth=..."), or "".
 std::string cookie_value(std::string_view header, std::string_view name);
 // The Set-Cookie value for a session cookie: HttpOnly, SameSite=Strict, Path=/, Max-Age; with

@@ -403,13 +403,15 @@ void App::exchange_token(const httplib::Request& req, httplib::Response& res) {
 }
 
 std::optional<HttpError> App::authenticate(const httplib::Request& req) {
+  // Which of two would count is anyone's guess (a proxy may add one): neither does.
+  if (req.get_header_value_count("Authorization") > 1)
+    return HttpError{400, "bad_request", "Authorization: given more than once (send one)",
+                     "Authorization"};
   if (gate_->open()) {
     t_who = auth::Identity{"open", auth::Role::editor};
   } else if (req.has_header("Authorization")) {
-    const std::string header = req.get_header_value("Authorization");
-    const std::string scheme = "Bearer ";
-    if (header.size() > scheme.size() && header.compare(0, scheme.size(), scheme) == 0)
-      t_who = gate_->check_token(std::string_view(header).substr(scheme.size()));
+    const std::string header = req.get_header_value("Authorization");  // the token views it
+    if (const auto token = auth::bearer_token(header)) t_who = gate_->check_token(*token);
     if (!t_who)
       return HttpError{401, "unauthorized",
                        "Authorization: not a token this server accepts (Bearer TOKEN)",

@@ -86,6 +86,16 @@ TEST(Loopback, OnlyAddressesThisMachineAloneReaches) {
     EXPECT_FALSE(auth::loopback(h)) << h;
 }
 
+// RFC 7235 section 2.1: the scheme is case-insensitive and 1*SP precedes the token (issue 23:
+// "bearer TOKEN" was refused).
+TEST(BearerToken, SchemeInAnyCaseThenSpacesThenTheToken) {
+  for (const char* h : {"Bearer s3cret", "bearer s3cret", "BEARER s3cret", "Bearer   s3cret"})
+    EXPECT_EQ(auth::bearer_token(h), std::optional<std::string_view>("s3cret")) << h;
+  for (const char* h : {"", "Bearer", "Bearer ", "Bearer   ", "Bearers3cret", "Basic czNjcmV0",
+                        "s3cret", "Bearerx s3cret"})
+    EXPECT_FALSE(auth::bearer_token(h).has_value()) << h;
+}
+
 TEST(Cookies, ParsedByNameAndSetHttpOnlyStrict) {
   EXPECT_EQ(auth::cookie_value("a=1; ivie_auth=abc; b=2", "ivie_auth"), "abc");
   EXPECT_EQ(auth::cookie_value("ivie_auth=abc", "ivie_auth"), "abc");

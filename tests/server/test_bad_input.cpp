@@ -873,6 +873,20 @@ void add_token_cases(Corpus& c) {
   c.add("token_right", "GET /api/v1/volumes",
         test::http_request("GET", "/api/v1/volumes", "", {"Authorization: Bearer s3cret"}),
         success(200), Server::token);
+  // RFC 7235 section 2.1: the scheme is case-insensitive, one or more spaces before the token.
+  for (const auto& [name, header] : std::vector<std::pair<std::string, std::string>>{
+           {"lower_case", "Authorization: bearer s3cret"},
+           {"upper_case", "Authorization: BEARER s3cret"},
+           {"two_spaces", "Authorization: Bearer  s3cret"}})
+    c.add("token_scheme_" + name, "GET /api/v1/volumes",
+          test::http_request("GET", "/api/v1/volumes", "", {header}), success(200), Server::token);
+  // Two credentials are one too many (the first won, whatever the second said).
+  for (const auto& [name, second] : std::vector<std::pair<std::string, std::string>>{
+           {"same", "Authorization: Bearer s3cret"}, {"wrong", "Authorization: Bearer nope"}})
+    c.add(
+        "token_two_headers_" + name, "GET /api/v1/volumes",
+        test::http_request("GET", "/api/v1/volumes", "", {"Authorization: Bearer s3cret", second}),
+        error(400, "bad_request", "Authorization"), Server::token);
 }
 
 void add_limit_cases(Corpus& c) {
