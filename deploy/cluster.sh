@@ -96,8 +96,8 @@ up() {
   local upstream_servers=""
   for i in $(seq 1 "$n"); do
     local p=$((port + i)) name="server-$i"
-    "$server" --host 127.0.0.1 --port "$p" --instance-id "ivie-$i" --quiet "${extra[@]}" \
-      >"$state/$name.log" 2>&1 &
+    "$server" --host 127.0.0.1 --port "$p" --instance-id "ivie-$i" --behind-balancer --quiet \
+      "${extra[@]}" >"$state/$name.log" 2>&1 &
     echo $! >"$state/$name.pid"
     upstream_servers+="  server 127.0.0.1:$p max_fails=1 fail_timeout=10s;"$'\n'
   done

@@ -22,13 +22,13 @@ x-ivie-server: &ivie-server
 services:
   ivie-1:
     <<: *ivie-server
-    command: ["--instance-id", "ivie-1", "--upload-quota", "0", "--no-auth"]
+    command: ["--instance-id", "ivie-1", "--behind-balancer", "--upload-quota", "0", "--no-auth"]
   ivie-2:
     <<: *ivie-server
-    command: ["--instance-id", "ivie-2", "--upload-quota", "0", "--no-auth"]
+    command: ["--instance-id", "ivie-2", "--behind-balancer", "--upload-quota", "0", "--no-auth"]
   ivie-3:
     <<: *ivie-server
-    command: ["--instance-id", "ivie-3", "--upload-quota", "0", "--no-auth"]
+    command: ["--instance-id", "ivie-3", "--behind-balancer", "--upload-quota", "0", "--no-auth"]
   nginx:
     build: {context: .., dockerfile: deploy/Dockerfile, target: nginx}
     image: ivie-nginx:latest

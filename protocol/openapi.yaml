@@ -564,7 +564,7 @@ components:
       description: "session_lost (from a balancer): no server holding the session can be reached; make it again."
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     SessionLostOrUnavailable:
-      description: "session_lost: the session's owner process is gone (make it again from its scene); unavailable: shutting down."
+      description: "session_lost (a server started with --behind-balancer): the session's owner process is gone (make it again from its scene); unavailable: shutting down."
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     OverMemoryBudget:
       description: "over_memory_budget: the volume does not fit in --memory-budget."

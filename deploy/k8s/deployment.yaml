@@ -31,8 +31,8 @@ spec:
           # The image's entrypoint is ivie-server --host 0.0.0.0 --port 8080 --data-root /data.
           # --no-auth: replicas behind the ingress must share a credential, or each would make its
           # own token (docs/security.md); for a reachable cluster mount one Secret as --token-file.
-          args: ["--instance-id", "$(POD_NAME)", "--memory-budget", "2G", "--upload-quota", "0",
-                 "--no-auth"]
+          args: ["--instance-id", "$(POD_NAME)", "--behind-balancer", "--memory-budget", "2G",
+                 "--upload-quota", "0", "--no-auth"]
           env:
             - name: POD_NAME
               valueFrom: {fieldRef: {fieldPath: metadata.name}}

@@ -253,12 +253,13 @@ std::string session_of(const std::string& path) {
   return std::regex_match(path, m, re) ? m[1].str() : "-";
 }
 
-// Affinity (server/affinity, docs/deploy.md): an unknown session whose id another process
-// made was lost with that process (503 session_lost: make it again); a create whose routing key
-// is taken is a conflict.
-HttpError affinity_error(HttpError e, const std::string& path, const std::string& tag) {
+// Affinity (server/affinity, docs/deploy.md): behind a balancer (`peers`), an unknown session
+// whose id another process made was lost with that process (503 session_lost: make it again);
+// a server alone has no peer that could have made it, so it is unknown (404), a typo more likely
+// than a fault. A create whose routing key is taken is a conflict.
+HttpError affinity_error(HttpError e, const std::string& path, const std::string& tag, bool peers) {
   const std::string id = session_of(path);
-  if (e.code == "not_found" && e.field == "id" && affinity::made_elsewhere(id, tag))
+  if (peers && e.code == "not_found" && e.field == "id" && affinity::made_elsewhere(id, tag))
     return {503, "session_lost",
             "id: session " + id +
                 " was made by another server process, which is gone; create it "
@@ -670,7 +671,8 @@ void App::routes() {
   svr.set_exception_handler(
       [this](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
         try {
-          const HttpError e = affinity_error(to_http_error(ep), req.path, session_tag_);
+          const HttpError e =
+              affinity_error(to_http_error(ep), req.path, session_tag_, options_.behind_balancer);
           if (e.status >= 500)
             std::cerr << "ivie-server: " << utf8_safe(req.method) << " " << utf8_safe(req.path)
                       << ": " << utf8_safe(e.message) << "\n";

@@ -61,6 +61,9 @@ struct Options {
   double max_frame_samples = 0x1p34;  // a frame's pixels x samples per ray at most (then 422)
   bool log_requests = true;                          // one line per request on stderr
   std::string instance_id;  // X-Ivie-Server of every answer; empty: <hostname>-<pid>
+  // Behind a balancer with peers (docs/deploy.md): an unknown session another process made is
+  // 503 session_lost (its server is gone); alone, it is 404 like any unknown id.
+  bool behind_balancer = false;
 };
 
 // How --memory-budget is shared out, so that everything the server holds for its clients is

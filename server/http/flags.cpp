@@ -76,6 +76,8 @@ std::string usage() {
   --cookie-ttl SECONDS   how long a browser's session cookie lasts (43200)
   --cors-origin ORIGIN   answer CORS requests from ORIGIN (off; credentials for an exact origin only)
   --instance-id NAME     names this server in X-Ivie-Server on every answer (<hostname>-<pid>)
+  --behind-balancer      one of several servers behind a session-affine balancer: an unknown
+                         session made by another process is 503 session_lost, not 404
   --quiet                no per-request log lines
 )";
 }
@@ -137,6 +139,10 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
       {"--cors-origin", [&](auto&, auto& v) { o.cors_origin = v; }},
       {"--instance-id", [&](auto&, auto& v) { o.instance_id = v; }},
   };
+  // Switches: no value follows.
+  const std::map<std::string, bool*> switches = {{"--no-auth", &o.no_auth},
+                                                 {"--behind-tls", &o.behind_tls},
+                                                 {"--behind-balancer", &o.behind_balancer}};
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string flag = args[i], value;
     if (flag == "--help" || flag == "-h") {
@@ -147,8 +153,8 @@ Options parse_options(const std::vector<std::string>& args, bool* help) {
       o.log_requests = false;
       continue;
     }
-    if (flag == "--no-auth" || flag == "--behind-tls") {
-      (flag == "--no-auth" ? o.no_auth : o.behind_tls) = true;
+    if (const auto sw = switches.find(flag); sw != switches.end()) {
+      *sw->second = true;
       continue;
     }
     if (const auto eq = flag.find('='); eq != std::string::npos) {

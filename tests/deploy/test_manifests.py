@@ -150,6 +150,12 @@ cluster = (DEPLOY / "cluster.sh").read_text()
 line = next(l for l in cluster.splitlines() if l.strip().startswith('"$server"'))
 used["cluster.sh"] = flags_of(shlex.split(line.replace("\\", "")))
 
+# Replicas behind a balancer say so: an unknown session of another replica is session_lost there
+# (the image and the unit may run alone: they do not).
+for where, flags in used.items():
+    if where.startswith(("compose ", "k8s ", "cluster.sh")):
+        check("--behind-balancer" in flags, f"{where} runs behind a balancer: --behind-balancer")
+
 for where, flags in used.items():
     for f in flags:
         check(f in server_flags, f"{where} passes {f}, which ivie-server --help does not list")

@@ -44,12 +44,16 @@ TEST(Affinity, InstanceIdFlag) {
   EXPECT_EQ(http::parse_options({"--instance-id", "ivie-7"}).instance_id, "ivie-7");
   EXPECT_EQ(http::parse_options({}).instance_id, "");  // the App fills in <hostname>-<pid>
   EXPECT_NE(http::usage().find("--instance-id"), std::string::npos);
+  EXPECT_TRUE(http::parse_options({"--behind-balancer"}).behind_balancer);
+  EXPECT_FALSE(http::parse_options({}).behind_balancer);
+  EXPECT_NE(http::usage().find("--behind-balancer"), std::string::npos);
 }
 
 TEST(Affinity, OverHttp) {
   test::FakeStats stats;
   http::Options o;
   o.instance_id = "ivie-test";
+  o.behind_balancer = true;  // a peer may have made a session: session_lost is possible
   test::Running server(o, test::fake_services(stats));
   auto c = server.client();
   // Every answer names the instance: JSON, errors, a route that does not exist.
@@ -76,8 +80,9 @@ TEST(Affinity, OverHttp) {
   EXPECT_EQ(bad->status, 400);
   EXPECT_EQ(json::parse(bad->body)["error"]["field"], "X-Ivie-Session-Key");
 
-  // Unknown sessions: this process's tag is 404 (ended); another's is 503 session_lost (its
-  // owner is gone), for every session route.
+  // Unknown sessions: this process's tag is 404 (ended); behind a balancer another's is 503
+  // session_lost (its owner is gone), for every session route (404 on a server alone:
+  // tests/server/test_bad_input.cpp).
   const std::string tag = id.substr(0, 8);
   const std::string other = (tag == "00000000" ? "11111111" : "00000000") + id.substr(8);
   EXPECT_EQ(c.Delete("/api/v1/sessions/" + id)->status, 204);

@@ -623,14 +623,17 @@ void add_path_cases(Corpus& c) {
     c.add("id_" + name + "_patch", "PATCH /api/v1/sessions/{bad}",
           test::http_request("PATCH", "/api/v1/sessions/" + id, "{}"), bad_id);
   }
-  // "{unknown}": the fixture's id with another routing key (this server's tag, docs/api.md);
-  // an id with a tag of no running process is a session lost with its server.
-  const Expect lost = error(503, "session_lost", "id");
+  // "{unknown}": the fixture's id with another routing key (this server's tag, docs/api.md).
+  // An id with another process's tag is unknown too on a server that is not behind a balancer
+  // (no peer could have made it: a typo, not a lost server; tests/server/test_affinity.cpp has
+  // the 503 session_lost of --behind-balancer).
   const std::string foreign = "ffffffff0123456789abcdef01234567";
   for (const std::string sub : {"", "/frame", "/histogram", "/boundary-histogram"}) {
     c.get("id_unknown_get" + sub, "/api/v1/sessions/{unknown}" + sub, unknown_id);
-    c.get("id_foreign_get" + sub, "/api/v1/sessions/" + foreign + sub, lost);
+    c.get("id_foreign_get" + sub, "/api/v1/sessions/" + foreign + sub, unknown_id);
   }
+  c.add("id_foreign_delete", "DELETE /api/v1/sessions/{foreign}",
+        test::http_request("DELETE", "/api/v1/sessions/" + foreign), unknown_id);
   c.add("id_unknown_delete", "DELETE /api/v1/sessions/{unknown}",
         test::http_request("DELETE", "/api/v1/sessions/{unknown}"), unknown_id);
   c.add("id_unknown_patch", "PATCH /api/v1/sessions/{unknown}",
