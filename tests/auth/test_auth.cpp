@@ -3,6 +3,7 @@
 // Depends on: server/auth, GoogleTest.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -29,28 +30,28 @@ TEST(SameSecret, EqualOnlyForTheSameBytes) {
 }
 
 // The comparison's time must not depend on where two equal-length strings first differ: a
-// difference in the first byte and one in the last take the same time (within noise). The bound
-// is loose (a factor of 3 on medians of many runs) because a shared 2-core machine is noisy; an
-// early-exit memcmp over 1 MiB differs by the whole string's length (a factor of ~100 and more).
+// difference in the first byte and one in the last take the same time (within noise). An
+// early-exit memcmp over 1 MiB differs by the whole string's length (a factor of ~100 and more),
+// so a factor of 3 is loose. A busy machine only adds time, and to whichever run it interrupts:
+// the two are measured in turns and each keeps its fastest run, which no interruption can raise.
 TEST(SameSecret, TimeDoesNotDependOnWhereTheyDiffer) {
   const std::string a(1 << 20, 'x');
   std::string first = a, last = a;
   first.front() = 'y';
   last.back() = 'y';
-  const auto median_ns = [&](const std::string& b) {
-    std::vector<double> t;
-    for (int i = 0; i < 31; ++i) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const bool eq = auth::same_secret(a, b);
-      const auto t1 = std::chrono::steady_clock::now();
-      EXPECT_FALSE(eq);
-      t.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
-    }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
+  const auto ns = [&](const std::string& b) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool eq = auth::same_secret(a, b);
+    const auto t1 = std::chrono::steady_clock::now();
+    EXPECT_FALSE(eq);
+    return std::chrono::duration<double, std::nano>(t1 - t0).count();
   };
-  median_ns(first);  // warm up
-  const double early = median_ns(first), late = median_ns(last);
+  ns(first);  // warm up
+  double early = 1e300, late = 1e300;
+  for (int i = 0; i < 31; ++i) {
+    early = std::min(early, ns(first));
+    late = std::min(late, ns(last));
+  }
   EXPECT_LT(late / early, 3.0) << early << " ns vs " << late << " ns";
   EXPECT_LT(early / late, 3.0) << early << " ns vs " << late << " ns";
 }

@@ -297,14 +297,16 @@ TEST_F(Cluster, HostileClientsThroughNginx) {
   raw_exchange(port_,
                {"POST /api/v1/sessions HTTP/1.1\r\nHost: a\r\nContent-Length: 500\r\n\r\n{\"vol"},
                ms, std::chrono::seconds(1));
-  // Eight clients trickling a request a byte every 200 ms while /healthz is asked through nginx.
+  // Eight clients trickling a request a byte every 200 ms (40 bytes: 8 s) while /healthz is asked
+  // through nginx. 4 s per answer: ninety times the slowest seen (0.044 s), and a probe held
+  // behind the tricklers would wait for the rest of their 8 s.
   std::vector<std::thread> slow;
   for (int i = 0; i < 8; ++i)
     slow.emplace_back([&] {
       std::vector<std::string> bytes;
       for (char ch : std::string("GET /healthz HTTP/1.1\r\nHost: a\r\nConnection: close\r\n\r\n"))
         bytes.emplace_back(1, ch);
-      raw_exchange(port_, {bytes.begin(), bytes.begin() + 20}, std::chrono::milliseconds(200),
+      raw_exchange(port_, {bytes.begin(), bytes.begin() + 40}, std::chrono::milliseconds(200),
                    std::chrono::seconds(1));
     });
   httplib::Client c = client();
@@ -313,7 +315,7 @@ TEST_F(Cluster, HostileClientsThroughNginx) {
     auto h = c.Get("/healthz");
     ASSERT_TRUE(h) << httplib::to_string(h.error());
     EXPECT_EQ(h->status, 200);
-    EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 1.0);
+    EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 4.0);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
   for (std::thread& t : slow) t.join();

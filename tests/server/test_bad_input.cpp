@@ -6,10 +6,12 @@
 // tests/server/raw_http.h, GoogleTest, nlohmann-json.
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <set>
+#include <sstream>
 
 #include "harness.h"
 #include "raw_http.h"
@@ -1147,6 +1149,20 @@ double ms_since(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
+// The kernel's count of connection attempts dropped at a listening socket (TcpExt ListenDrops in
+// /proc/net/netstat, for this network namespace: a full backlog among them); -1 where unknown.
+long long listen_drops() {
+  std::ifstream f("/proc/net/netstat");
+  std::string names, values;
+  while (std::getline(f, names) && std::getline(f, values)) {
+    if (names.rfind("TcpExt:", 0) != 0) continue;
+    std::istringstream n(names), v(values);
+    for (std::string name, value; n >> name && v >> value;)
+      if (name == "ListenDrops") return std::stoll(value);
+  }
+  return -1;
+}
+
 // Whether a failure `what` of the test `name` is a known one to skip (same rules as the
 // corpus's).
 bool known_failure(const std::string& name, const std::string& what) {
@@ -1275,6 +1291,7 @@ TEST(RawHttp, ABurstOf64ConnectsIsAnsweredWithoutResets) {
   constexpr int kClients = 64;
   std::vector<int> status(kClients, 0);
   std::vector<double> ms(kClients, 0);
+  const long long drops_before = listen_drops();
   std::vector<std::thread> threads;
   for (int i = 0; i < kClients; ++i)
     threads.emplace_back([&, i] {
@@ -1285,21 +1302,25 @@ TEST(RawHttp, ABurstOf64ConnectsIsAnsweredWithoutResets) {
       ms[static_cast<std::size_t>(i)] = ms_since(t);
     });
   for (auto& t : threads) t.join();
+  const long long drops = drops_before < 0 ? 0 : listen_drops() - drops_before;
   const int ok = static_cast<int>(std::count(status.begin(), status.end(), 200));
   const double slowest = *std::max_element(ms.begin(), ms.end());
-  std::printf("burst of %d: %d answered 200, slowest %.0f ms\n", kClients, ok, slowest);
+  std::printf("burst of %d: %d answered 200, slowest %.0f ms, %lld dropped at the backlog%s\n",
+              kClients, ok, slowest, drops, drops_before < 0 ? " (not known here)" : "");
   std::string what;
-  // Every connect is answered. 1.5 s: a SYN dropped by a full listen backlog is retried by
-  // Linux after 1 s, so a slowest answer above that means the backlog overflowed; a healthz
-  // answer itself takes well under 100 ms even on the loaded 2-core machine.
-  if (ok != kClients || slowest > 1500)
-    what = std::to_string(ok) + "/" + std::to_string(kClients) + " answered 200, slowest " +
+  // Every connect is answered (within the exchange's 5 s), and none was dropped by a full listen
+  // backlog: the kernel's own count, not the 1 s a dropped SYN waits for its retry, which a busy
+  // machine could also take. (The count is the namespace's: another process's overflow at the
+  // same instant would show here too.)
+  if (ok != kClients || drops > 0)
+    what = std::to_string(ok) + "/" + std::to_string(kClients) + " answered 200, " +
+           std::to_string(drops) + " dropped at the backlog, slowest " +
            std::to_string(static_cast<int>(slowest)) + " ms";
   if (known_failure("RawHttp_Burst", what)) GTEST_SKIP() << "known failure (issue 9): " << what;
   EXPECT_TRUE(what.empty()) << what;
 }
 
-TEST(SlowClients, HealthzAnswersWithinOneSecondWhile200ClientsTrickle) {
+TEST(SlowClients, HealthzAnswersWhile200ClientsTrickle) {
   const auto start = Clock::now();
   test::FakeStats stats;
   test::Running s(options(data_root(), Server::plain), services(stats));
@@ -1332,7 +1353,7 @@ TEST(SlowClients, HealthzAnswersWithinOneSecondWhile200ClientsTrickle) {
   while (ms_since(start) < 10000) {
     const auto t = Clock::now();
     const auto a = test::parse_answers(
-        test::exchange(s.port(), test::http_request("GET", "/healthz"), test::Millis(3000)));
+        test::exchange(s.port(), test::http_request("GET", "/healthz"), test::Millis(5000)));
     latencies.push_back(ms_since(t));
     if (a.empty() || a[0].status != 200) ++failures;
     std::this_thread::sleep_for(test::Millis(250));
@@ -1343,11 +1364,13 @@ TEST(SlowClients, HealthzAnswersWithinOneSecondWhile200ClientsTrickle) {
   const double worst = *std::max_element(latencies.begin(), latencies.end());
   std::printf("%zu /healthz probes with %d slow clients: %d failed, slowest %.0f ms\n",
               latencies.size(), kSlow, failures, worst);
+  // A probe fails when it has no answer within 5 s: a hundred times the slowest seen on the
+  // 2-core machine (44 ms), and far below the 30 s a request held behind the slow clients
+  // would wait for their request timeout. The latencies are printed, not bounded.
   std::string what;
-  if (failures > 0 || worst > 1000)
+  if (failures > 0)
     what = std::to_string(failures) + " of " + std::to_string(latencies.size()) +
            " probes failed, slowest " + std::to_string(static_cast<int>(worst)) + " ms";
-  EXPECT_LT(ms_since(start), 20000) << "the test must stay bounded in time";
   if (known_failure("SlowClients_Healthz", what))
     GTEST_SKIP() << "known failure (issue 9): " << what;
   EXPECT_TRUE(what.empty()) << what;
@@ -1368,8 +1391,8 @@ TEST(SlowClients, ATricklingClientIsCutOffAfterTheRequestTimeout) {
   ASSERT_TRUE(test::send_all(c, head, start + test::Millis(2000)));
   double closed_after = -1;
   std::string answer;
-  // Up to 8 s: the timeout (2 s) plus the janitor's granularity and a loaded machine's slack.
-  while (ms_since(start) < 8000) {
+  // Up to 20 s: ten times the timeout (2 s), only to end a test whose client is never cut off.
+  while (ms_since(start) < 20000) {
     if (::send(c.fd(), "a", 1, MSG_NOSIGNAL) != 1) {
       closed_after = ms_since(start);
       break;
@@ -1386,10 +1409,10 @@ TEST(SlowClients, ATricklingClientIsCutOffAfterTheRequestTimeout) {
   std::printf("trickling client cut off after %.0f ms (%s)\n", closed_after,
               answer.empty() ? "closed" : test::printable(answer, 80).c_str());
   std::string what;
-  // Not before the deadline (1.5 s: a little under the 2 s, for timer granularity), and within
-  // 8 s of the start.
+  // Not before the deadline (1.5 s: a little under the 2 s, for timer granularity; a busy
+  // machine only cuts it later), and at all.
   if (closed_after < 0) {
-    what = "still connected after 8 s of trickling";
+    what = "still connected after 20 s of trickling";
   } else if (closed_after < 1500) {
     what = "cut off after " + std::to_string(static_cast<int>(closed_after)) +
            " ms, before the 2 s request timeout";

@@ -59,6 +59,11 @@ class Raw {
     }
     return out;
   }
+  // True if the server has answered or closed the connection: something to read now.
+  bool heard_from() const {
+    pollfd p{fd_, POLLIN, 0};
+    return poll(&p, 1, 0) > 0;
+  }
   // True once the server has closed the connection (within `timeout`).
   bool closed_within(std::chrono::milliseconds timeout) {
     const auto end = Clock::now() + timeout;
@@ -203,7 +208,7 @@ TEST_F(Hardening, MemoryPartsAreReported) {
 
 TEST_F(Hardening, TricklingClientsAreCutOffAndHealthzStaysQuick) {
   auto o = options();
-  o.request_timeout = std::chrono::milliseconds(1500);
+  o.request_timeout = std::chrono::milliseconds(3000);
   test::Running s(o, test::fake_services(stats));
   std::vector<std::unique_ptr<Raw>> slow;
   for (int i = 0; i < 64; ++i) {
@@ -211,20 +216,20 @@ TEST_F(Hardening, TricklingClientsAreCutOffAndHealthzStaysQuick) {
     slow.back()->send_text("GET /healthz HTTP/1.1\r\n");  // and never the rest
   }
   auto c = s.client();
-  const auto t0 = Clock::now();
   EXPECT_EQ(c.Get("/healthz")->status, 200);
-  EXPECT_LT(Clock::now() - t0, std::chrono::seconds(1));
+  // Answered while every slow client still holds its connection: /healthz did not wait for them
+  // to be cut off (3 s, a hundred times what the answer takes; no clock is compared).
+  for (auto& r : slow) EXPECT_FALSE(r->heard_from());
   // A client sending a header byte every 200 ms never hits the 5 s per-read timeout; the total
-  // request time cuts it off (1.5 s, watched every 250 ms; generous bound for a loaded machine).
+  // request time cuts it off (3 s, watched every 250 ms). The loop gives up after 60 bytes
+  // (12 s and more): a client never cut off fails, however busy the machine.
   Raw trickle(s.port());
-  const auto start = Clock::now();
   bool cut = false;
   for (int i = 0; i < 60 && !cut; ++i) {
     trickle.send_text("X");
     cut = trickle.closed_within(std::chrono::milliseconds(200));
   }
   EXPECT_TRUE(cut);
-  EXPECT_LT(Clock::now() - start, std::chrono::seconds(8));
   for (auto& r : slow) EXPECT_TRUE(r->closed_within(std::chrono::seconds(5)));
 }
 
@@ -408,28 +413,17 @@ TEST_F(Hardening, ALoadInProgressBlocksNeitherOtherLoadsNorFrames) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_TRUE(*big_started) << "the big load never started";
 
-  const auto ms_since = [](Clock::time_point t) {
-    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-  };
-  // A new view (not in the frame cache): rendered while big.vol loads.
-  auto t = Clock::now();
+  // A new view (not in the frame cache): rendered while big.vol loads. The gate stays shut
+  // until release.now(): a probe that waited for big.vol would wait for ever and fail on the
+  // client's read timeout, so no clock is needed.
   r = c.Post("/api/v1/sessions/" + id + "/frame", R"({"camera":{"azimuth_deg":40}})",
              "application/json");
-  const double frame_ms = ms_since(t);
   ASSERT_TRUE(r) << "no frame while another load was in progress";
   EXPECT_EQ(r->status, 200) << r->body;
-  t = Clock::now();
   r = c.Post("/api/v1/sessions", R"({"volume":{"path":"b.vol"}})", "application/json");
-  const double load_ms = ms_since(t);
   ASSERT_TRUE(r) << "a load of another file waited for the one in progress";
   EXPECT_EQ(r->status, 201) << r->body;
   EXPECT_EQ(big_status, 0) << "big.vol's load finished before the gate opened";
-  // A stand-in frame of 64^2 costs ~1 ms and an 8^3 stand-in load microseconds: 4 s is ample
-  // slack for a loaded 2-core machine under TSan (this test runs in that stage); the gate's
-  // wait (until the test ends) shows as the probes' 5 s read timeout.
-  EXPECT_LT(frame_ms, 4000);
-  EXPECT_LT(load_ms, 4000);
-  std::printf("while a load waits: frame %.0f ms, another load %.0f ms\n", frame_ms, load_ms);
   release.now();
   EXPECT_EQ(big_status, 201) << "the big load, once let through";
 }

@@ -278,6 +278,9 @@ TEST_F(Http, MotionFramesUseFewerSlicesAndLessTime) {
     auto m = c.Get(url + "?motion=1");
     ASSERT_EQ(m->status, 200);
     const int slices = std::stoi(m->get_header_value("X-Ivie-Slices"));
+    // The fake renderer reports its modelled cost (1 + 200 ms per slice-megapixel), not a
+    // clock: these bounds test the model's choice, which a busy machine only makes cheaper (a
+    // slower encode leaves less of the budget to draw).
     const double ms = std::stod(m->get_header_value("X-Ivie-Render-Ms"));
     const double scale = std::stod(m->get_header_value("X-Ivie-Scale"));
     EXPECT_LT(slices, still_slices);

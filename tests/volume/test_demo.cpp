@@ -1,10 +1,10 @@
-// The embedded demo volume: shape, spacing, determinism, the photobleaching decay along z and
-// that it is fast enough to make at start-up. Depends on: renderer/volume (demo.h), GoogleTest.
+// The embedded demo volume: shape, spacing, determinism and the photobleaching decay along z (its
+// cost at start-up is bench_volume_load's volume_load/make_demo_volume). Depends on:
+// renderer/volume (demo.h), GoogleTest.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
-#include <ctime>
 
 #include "renderer/volume/demo.h"
 
@@ -122,15 +122,6 @@ TEST(Demo, BleachingIsMeasurableInTheNoisyData) {
     EXPECT_GE(measured, 5) << "ch " << ch;
     EXPECT_GE(deepest, 12) << "ch " << ch;
   }
-}
-
-TEST(Demo, FastEnoughForStartUp) {
-  // CPU time, not wall time: the CI machine is shared; the budget is 0.3 s.
-  const std::clock_t start = std::clock();
-  const Volume v = make_demo_volume();
-  const double seconds = static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
-  EXPECT_LT(seconds, 0.3);
-  EXPECT_EQ(v.channel_count(), 2);
 }
 
 }  // namespace
