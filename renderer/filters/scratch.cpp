@@ -1,5 +1,5 @@
 // The recycling pool: a mutex-guarded free list of byte vectors, capped so idle buffers never
-// hold more than kPoolBytes. Depends on: renderer/filters (parallel), renderer/volume.
+// hold more than its capacity. Depends on: renderer/filters (parallel), renderer/volume.
 #include "renderer/filters/scratch.h"
 
 #include <algorithm>
@@ -11,12 +11,25 @@ namespace ivie::filters {
 
 namespace {
 
-constexpr std::size_t kPoolBytes = std::size_t{512} << 20;
-
 struct Pool {
   std::mutex mutex;
   std::vector<std::vector<std::byte>> free;
   std::size_t bytes = 0;
+  std::size_t capacity = std::size_t{512} << 20;
+
+  // Frees idle buffers, the largest first, until they hold at most `keep` bytes. The caller
+  // holds the mutex; the buffers are freed after it lets go.
+  std::vector<std::vector<std::byte>> shed(std::size_t keep) {
+    std::sort(free.begin(), free.end(),
+              [](const auto& a, const auto& b) { return a.capacity() < b.capacity(); });
+    std::vector<std::vector<std::byte>> gone;
+    while (bytes > keep) {
+      bytes -= free.back().capacity();
+      gone.push_back(std::move(free.back()));
+      free.pop_back();
+    }
+    return gone;
+  }
 };
 
 Pool& pool() {
@@ -51,9 +64,38 @@ void recycle_bytes(std::vector<std::byte>&& bytes) {
   if (bytes.capacity() == 0) return;
   Pool& p = pool();
   const std::lock_guard lock(p.mutex);
-  if (p.bytes + bytes.capacity() > kPoolBytes) return;  // the caller's vector frees it
+  if (p.bytes + bytes.capacity() > p.capacity) return;  // the caller's vector frees it
   p.bytes += bytes.capacity();
   p.free.push_back(std::move(bytes));
+}
+
+std::size_t pooled_bytes() {
+  Pool& p = pool();
+  const std::lock_guard lock(p.mutex);
+  return p.bytes;
+}
+
+void set_pool_capacity(std::size_t bytes) {
+  Pool& p = pool();
+  std::vector<std::vector<std::byte>> gone;  // declared first: freed once the lock is let go
+  const std::lock_guard lock(p.mutex);
+  p.capacity = bytes;
+  gone = p.shed(bytes);
+}
+
+std::size_t pool_capacity() {
+  Pool& p = pool();
+  const std::lock_guard lock(p.mutex);
+  return p.capacity;
+}
+
+std::size_t release_pooled() {
+  Pool& p = pool();
+  std::vector<std::vector<std::byte>> gone;  // declared first: freed once the lock is let go
+  const std::lock_guard lock(p.mutex);
+  const std::size_t freed = p.bytes;
+  gone = p.shed(0);
+  return freed;
 }
 
 Field make_float_field(const Dims& dims, const Spacing& spacing) {

@@ -15,6 +15,14 @@ namespace ivie::filters {
 std::vector<std::byte> take_bytes(std::size_t bytes);
 // Gives a buffer back to the pool (freed instead when the pool is full).
 void recycle_bytes(std::vector<std::byte>&& bytes);
+// Bytes the pool's idle buffers hold: memory of the process that no field owns.
+std::size_t pooled_bytes();
+// The most the idle buffers may hold (512 MiB unless set); a smaller one frees buffers now.
+void set_pool_capacity(std::size_t bytes);
+std::size_t pool_capacity();
+// Frees every idle buffer (a server with nothing to compute gives the memory back); answers the
+// bytes freed.
+std::size_t release_pooled();
 
 // An uninitialised float32 field of this shape with a fresh id (samples from take_bytes()).
 Field make_float_field(const Dims& dims, const Spacing& spacing);

@@ -6,3 +6,4 @@ ivie_add_test(test_filters_export SOURCES test_export.cpp LIBS ivie_filters ivie
 target_compile_definitions(test_filters_export PRIVATE IVIE_FILTER_EXE="$<TARGET_FILE:ivie-filter>")
 add_dependencies(test_filters_export ivie-filter)
 ivie_add_test(test_filters_boundary_shared SOURCES test_boundary_shared.cpp LIBS ivie_filters ivie_volume)
+ivie_add_test(test_filters_scratch SOURCES test_scratch.cpp LIBS ivie_filters)
