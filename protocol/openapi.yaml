@@ -612,7 +612,7 @@ components:
         render_threads: {type: integer, minimum: 1}
         methods: {type: array, items: {$ref: "#/components/schemas/Method"}}
         sessions: {type: integer, minimum: 0}
-        memory: {type: object, description: "budget, process_resident and the MemoryPlan parts (bytes)"}
+        memory: {type: object, description: "budget, process_resident, allocator (malloc's in_use, free, heap, mapped) and the MemoryPlan parts (bytes)"}
         auto:
           type: object
           description: >-

@@ -41,9 +41,14 @@ add_library(ivie_server_net net/connections.cpp)
 target_include_directories(ivie_server_net PUBLIC ${IVIE_SOURCE_ROOT})
 target_link_libraries(ivie_server_net PUBLIC Threads::Threads ${CMAKE_DL_LIBS})
 
+# What the process holds as the system and malloc see it; giving freed memory back.
+add_library(ivie_server_memory memory/memory.cpp)
+target_include_directories(ivie_server_memory PUBLIC ${IVIE_SOURCE_ROOT})
+target_link_libraries(ivie_server_memory PRIVATE ivie_filters)
+
 add_library(ivie_server_http http/errors.cpp http/query.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
-                      ivie_server_pool ivie_server_net ivie_server_upload ivie_server_auth ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+                      ivie_server_pool ivie_server_net ivie_server_upload ivie_server_auth ivie_server_memory ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(ivie-server main.cpp)
 target_link_libraries(ivie-server PRIVATE ivie_server_http ivie_server_methods ivie_filters)

@@ -3,7 +3,6 @@
 #include "server/http/app.h"
 
 #include <httplib.h>
-#include <malloc.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -11,7 +10,6 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -20,9 +18,11 @@
 
 #include "renderer/core/text.h"
 #include "renderer/display/defaults.h"
+#include "renderer/filters/scratch.h"
 #include "server/apidoc/apidoc.h"
 #include "server/http/errors.h"
 #include "server/http/query.h"
+#include "server/memory/memory.h"
 #include "server/net/connections.h"
 #include "server/upload/upload.h"
 
@@ -269,11 +269,9 @@ HttpError affinity_error(HttpError e, const std::string& path, const std::string
   return e;
 }
 
-double resident_set_bytes() {
-  std::ifstream statm("/proc/self/statm");
-  double pages = 0, resident = 0;
-  statm >> pages >> resident;
-  return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
+// malloc's own figures: where resident memory that no part accounts for may sit.
+json allocator_json(const memory::ProcessMemory& m) {
+  return {{"in_use", m.in_use}, {"free", m.free}, {"heap", m.heap}, {"mapped", m.mapped}};
 }
 
 json volume_json(const VolumeInfo& v) {
@@ -312,6 +310,8 @@ App::App(Options options, Services services)
                   : std::function<bool()>()),
       pool_(options_.render_threads, services_.workspace),
       http_(std::make_unique<httplib::Server>()) {
+  // The filters' idle buffers are the process's, held within this server's share for them.
+  filters::set_pool_capacity(plan_memory(options_).scratch);
   metrics_.counter("ivie_http_requests_total", "HTTP requests answered, by method and status");
   metrics_.histogram("ivie_http_request_seconds", "Time to answer an HTTP request",
                      {0.001, 0.005, 0.01, 0.033, 0.1, 0.2, 0.5, 1, 5});
@@ -328,6 +328,9 @@ App::App(Options options, Services services)
   metrics_.gauge("ivie_render_queue", "Sessions waiting for a render thread");
   metrics_.gauge("ivie_render_busy", "Render threads rendering now");
   metrics_.gauge("ivie_process_resident_bytes", "Resident set size of the server process");
+  metrics_.gauge("ivie_allocator_bytes",
+                 "malloc's figures: in_use, free (kept in its arenas), heap (its arenas), mapped "
+                 "(large blocks)");
   metrics_.gauge("ivie_memory_bytes",
                  "Bytes held, by part of the memory budget (volumes, chain, gl, frames, sessions)");
   metrics_.gauge("ivie_memory_part_budget_bytes", "The memory budget's share of each part");
@@ -471,9 +474,13 @@ void App::janitor() {
     if (!gone.empty())
       metrics_.add("ivie_sessions_expired_total", {}, static_cast<double>(gone.size()));
     // Memory freed by ended sessions, evicted frames and chain outputs goes back to the system:
-    // glibc keeps freed pages of its arenas otherwise, and resident memory only grows.
+    // glibc keeps freed pages of its arenas otherwise, and resident memory only grows. With no
+    // session open, what was kept for their next frames goes too: the chain runner's state
+    // beside its cache, and the filters' idle buffers (held for no one).
     if (Clock::now() - trimmed > std::chrono::seconds(5)) {
-      malloc_trim(0);
+      const bool idle = sessions_.size() == 0;
+      if (idle) frames_.release_chain_state();
+      memory::give_back(idle);
       trimmed = Clock::now();
     }
   }
@@ -492,7 +499,11 @@ std::string App::metrics_text() {
   metrics_.set("ivie_frame_cache_bytes", {}, static_cast<double>(cache));
   metrics_.set("ivie_render_queue", {}, static_cast<double>(pool.queued));
   metrics_.set("ivie_render_busy", {}, static_cast<double>(pool.busy));
-  metrics_.set("ivie_process_resident_bytes", {}, resident_set_bytes());
+  const memory::ProcessMemory process = memory::process_memory();
+  metrics_.set("ivie_process_resident_bytes", {}, static_cast<double>(process.resident));
+  const json allocator = allocator_json(process);
+  for (const auto& [kind, bytes] : allocator.items())
+    metrics_.set("ivie_allocator_bytes", {{"kind", kind}}, bytes.get<double>());
   const json parts = memory_parts();
   for (const auto& [part, bytes] : parts.items()) {
     metrics_.set("ivie_memory_bytes", {{"part", part}}, bytes["bytes"].get<double>());
@@ -555,8 +566,9 @@ json App::memory_parts() {
   const auto part = [](std::size_t bytes, std::size_t budget) {
     return json{{"bytes", bytes}, {"budget", budget}};
   };
-  return {{"volumes", part(store_.resident_bytes(), plan.volumes)},
+  return {{"volumes", part(store_.resident_bytes() + store_.loading_bytes(), plan.volumes)},
           {"chain", part(frames_.chain_bytes(), plan.chain)},
+          {"scratch", part(filters::pooled_bytes(), plan.scratch)},
           {"gl", part(pool_.stats().resident_bytes, plan.gl)},
           {"frames", part(frames_.cache().bytes(), plan.frames)},
           {"sessions", {{"bytes", sessions_.bytes()}}}};
@@ -731,6 +743,7 @@ void App::routes() {
   };
 
   add("GET", "/healthz", [this](Req, Res res) {
+    const memory::ProcessMemory process = memory::process_memory();
     json health = {{"status", "ok"},
                    {"instance", options_.instance_id},
                    {"gl_renderer", pool_.device()},
@@ -739,7 +752,8 @@ void App::routes() {
                    {"sessions", sessions_.size()},
                    {"memory",
                     {{"budget", options_.memory_budget},
-                     {"process_resident", resident_set_bytes()},
+                     {"process_resident", process.resident},
+                     {"allocator", allocator_json(process)},
                      {"parts", memory_parts()}}}};
     if (services_.calibration) health["auto"] = services_.calibration->status();
     send_json(res, health);

@@ -68,10 +68,11 @@ struct Options {
 
 // How --memory-budget is shared out, so that everything the server holds for its clients is
 // counted inside it: encoded frames (--frame-cache, at most an eighth), chain outputs and their
-// gradients (a quarter), GL textures (an eighth, estimated from what the renderers upload; with
-// Mesa's llvmpipe they live in this process's memory) and resident volumes (the rest).
+// gradients with the filters' idle buffers (a quarter: three sixteenths and one), GL textures
+// (an eighth, estimated from what the renderers upload; with Mesa's llvmpipe they live in this
+// process's memory) and resident volumes, loads in progress included (the rest).
 struct MemoryPlan {
-  std::size_t volumes = 0, chain = 0, gl = 0, frames = 0;
+  std::size_t volumes = 0, chain = 0, scratch = 0, gl = 0, frames = 0;
 };
 MemoryPlan plan_memory(const Options& o);
 

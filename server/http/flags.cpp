@@ -37,9 +37,10 @@ std::size_t bytes_flag(const std::string& flag, std::string v) {
 MemoryPlan plan_memory(const Options& o) {
   MemoryPlan p;
   p.frames = std::min(o.frame_cache_bytes, o.memory_budget / 8);
-  p.chain = o.memory_budget / 4;
+  p.scratch = o.memory_budget / 16;  // the filters' recycled buffers (renderer/filters/scratch.h)
+  p.chain = o.memory_budget / 4 - p.scratch;
   p.gl = o.memory_budget / 8;
-  p.volumes = o.memory_budget - p.frames - p.chain - p.gl;
+  p.volumes = o.memory_budget - p.frames - p.chain - p.scratch - p.gl;
   return p;
 }
 
@@ -52,7 +53,8 @@ std::string usage() {
   --render-threads N     render threads, one GL context each (2: a heavy still on one, such as a
                          4096² frame, never holds up the small frames other sessions draw on the other)
   --memory-budget SIZE   bytes of data held in all, e.g. 512M, 2G (2G): volumes, chain
-                         outputs (1/4), GL textures (1/8), encoded frames (--frame-cache, <= 1/8)
+                         outputs (3/16) and the filters' idle buffers (1/16), GL textures (1/8),
+                         encoded frames (--frame-cache, <= 1/8)
   --session-ttl SECONDS  idle time after which a session ends (1800)
   --max-sessions N       open sessions at most; beyond: 503 (64)
   --max-body SIZE        largest request body (1M); uploads are bounded by the quota instead

@@ -170,9 +170,16 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     }
     return f;
   };
-  runner.partial = [evaluator, state](const Volume& volume, int channel,
-                                      const filters::Chain& chain, int axis,
-                                      int slices) -> std::optional<Filtered> {
+  // Finished background outputs live on in the evaluator's cache (within its budget): their
+  // futures would otherwise keep every chain edit's whole output alive.
+  const auto drop_finished = [](auto& background) {
+    std::erase_if(background, [](const auto& b) {
+      return b.second.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+    });
+  };
+  runner.partial = [evaluator, state, drop_finished](const Volume& volume, int channel,
+                                                     const filters::Chain& chain, int axis,
+                                                     int slices) -> std::optional<Filtered> {
     if (filters::voxel_stages(chain).empty() || slices < 2) return std::nullopt;
     const auto& input = volume.channels.at(static_cast<std::size_t>(channel));
     const std::string key = chain_key(*input, chain, chain.size());
@@ -180,11 +187,7 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     {
       const std::lock_guard lock(state->mutex);
       if (state->done.count(key)) return std::nullopt;
-      // Finished background outputs live on in the evaluator's cache (within its budget): the
-      // futures here would otherwise keep every chain edit's whole output alive.
-      std::erase_if(state->background, [](const auto& b) {
-        return b.second.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
-      });
+      drop_finished(state->background);
       auto bg = state->background.find(key);
       if (bg == state->background.end()) {
         // The whole output for the next still frame; evaluate() joins it instead of starting
@@ -247,6 +250,14 @@ ChainRunner evaluator_runner(std::shared_ptr<filters::ChainEvaluator> evaluator)
     for (const auto& g : state->gradients) n += g.second->bytes.capacity();
     for (const auto& p : state->partial) n += p.second.field->bytes.capacity();
     return n;
+  };
+  // A finished background output not in the evaluator's cache any more lives on in its future:
+  // memory that `bytes` cannot see. Running ones finish into the cache.
+  runner.release = [state, drop_finished] {
+    const std::lock_guard lock(state->mutex);
+    drop_finished(state->background);
+    state->gradients.clear();
+    state->partial.clear();
   };
   return runner;
 }

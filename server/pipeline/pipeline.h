@@ -74,6 +74,9 @@ struct ChainRunner {
       partial;
   // Bytes the runner holds (cached chain outputs, gradients, motion slices). Empty: 0.
   std::function<std::size_t()> bytes;
+  // Drops what it keeps for the sessions' next frames beyond its cache (finished background
+  // outputs, gradients, motion slices): no session is open. Empty: nothing to drop.
+  std::function<void()> release;
 };
 
 // The filters module's evaluator as a ChainRunner; gradients for boundary mode are kept for the
@@ -148,6 +151,10 @@ class FrameService {
   const frames::FrameCache& cache() const { return cache_; }
   // Bytes the chain runner holds (0 when it cannot say).
   std::size_t chain_bytes() const { return chain_.bytes ? chain_.bytes() : 0; }
+  // Lets the chain runner drop what it keeps for the next frames (ChainRunner::release).
+  void release_chain_state() const {
+    if (chain_.release) chain_.release();
+  }
 
  private:
   struct Plan {

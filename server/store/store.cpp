@@ -294,6 +294,11 @@ std::size_t VolumeStore::resident_bytes() const {
   return resident_;
 }
 
+std::size_t VolumeStore::loading_bytes() const {
+  const std::lock_guard lock(mutex_);
+  return reserved_;
+}
+
 std::size_t VolumeStore::resident_count() const {
   const std::lock_guard lock(mutex_);
   return entries_.size();

@@ -60,6 +60,8 @@ class VolumeStore {
   std::vector<VolumeInfo> list();
 
   std::size_t resident_bytes() const;
+  // Bytes reserved for loads in progress (their samples fill in as they are read or inflated).
+  std::size_t loading_bytes() const;
   std::size_t resident_count() const;
   std::size_t memory_budget() const { return budget_; }
 

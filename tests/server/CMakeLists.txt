@@ -1,5 +1,6 @@
 ivie_add_test(test_server_query SOURCES test_query.cpp LIBS ivie_server_http)
-ivie_add_test(test_server_hardening SOURCES test_hardening.cpp LIBS ivie_server_http ivie_filters PkgConfig::HTTPLIB)
+ivie_add_test(test_server_hardening SOURCES test_hardening.cpp LIBS ivie_server_http ivie_filters PkgConfig::HTTPLIB
+              TIFF::TIFF ZLIB::ZLIB)
 ivie_add_test(test_server_units SOURCES test_units.cpp LIBS ivie_server_http ivie_server_pool ivie_server_adaptive)
 ivie_add_test(test_server_http SOURCES test_http.cpp LIBS ivie_server_http ivie_imageio ivie_filters PkgConfig::HTTPLIB)
 ivie_add_test(test_server_render SOURCES test_render.cpp

@@ -12,8 +12,11 @@
 #include <future>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <thread>
 
+#include "../volume/files.h"
 #include "harness.h"
+#include "renderer/filters/scratch.h"
 #include "server/store/store.h"
 
 using namespace ivie;
@@ -201,9 +204,42 @@ TEST_F(Hardening, MemoryPartsAreReported) {
   const auto plan = http::plan_memory(options());
   EXPECT_EQ(h["memory"]["parts"]["volumes"]["budget"], plan.volumes);
   EXPECT_EQ(h["memory"]["parts"]["chain"]["budget"], plan.chain);
-  EXPECT_EQ(plan.volumes + plan.chain + plan.gl + plan.frames, options().memory_budget);
+  EXPECT_EQ(h["memory"]["parts"]["scratch"]["budget"], plan.scratch);
+  EXPECT_EQ(plan.volumes + plan.chain + plan.scratch + plan.gl + plan.frames,
+            options().memory_budget);
+  // malloc's own figures beside the parts: what resident memory no part accounts for is made of.
+  for (const char* kind : {"in_use", "free", "heap", "mapped"})
+    EXPECT_TRUE(h["memory"]["allocator"][kind].is_number_unsigned()) << kind << " " << h.dump();
+  EXPECT_GT(h["memory"]["allocator"]["in_use"].get<double>(), 0);
   const std::string m = c.Get("/metrics")->body;
   EXPECT_NE(m.find("ivie_memory_bytes{part=\"frames\"}"), std::string::npos) << m;
+  EXPECT_NE(m.find("ivie_allocator_bytes{kind=\"in_use\"}"), std::string::npos) << m;
+}
+
+// The filters' recycled buffers were resident memory that no part counted (the ~450 MB of issue
+// 23's soak, at 0 sessions): they are a part of their own, within its share, and once no session
+// is open the janitor gives them back to the system.
+TEST_F(Hardening, IdleFilterBuffersAreCountedAndGivenBackWhenNoSessionIsOpen) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const auto scratch = [&] {
+    return json::parse(c.Get("/healthz")->body)["memory"]["parts"]["scratch"]["bytes"];
+  };
+  auto r = c.Post("/api/v1/sessions", R"({"volume":{"path":"a.vol"}})", "application/json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::size_t bytes = std::size_t{32} << 20;
+  ASSERT_LE(bytes, http::plan_memory(options()).scratch);
+  filters::recycle_bytes(std::vector<std::byte>(bytes));  // what a chain's temporaries leave
+  EXPECT_EQ(scratch(), bytes);
+  EXPECT_EQ(filters::pool_capacity(), http::plan_memory(options()).scratch);
+  ASSERT_EQ(c.Delete("/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>())->status,
+            204);
+  // The janitor gives memory back every 5 s; 30 s only ends a test whose janitor never does.
+  const auto until = Clock::now() + std::chrono::seconds(30);
+  while (scratch() != 0 && Clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(scratch(), 0u);
+  EXPECT_EQ(filters::pooled_bytes(), 0u);
 }
 
 TEST_F(Hardening, TricklingClientsAreCutOffAndHealthzStaysQuick) {
@@ -306,6 +342,35 @@ TEST_F(Hardening, HopelessReferenceFramesAreRefusedByTheirCost) {
             "unsupported");
 }
 
+// Issue 23's gzip bomb (1 MB on disk, 1 GiB inflated) through the server: under a 1 GiB budget
+// (576 MiB of it for volumes) it is refused from its header, naming the budget, before the
+// loader runs. Had it been inflated, the peak resident set would have grown by 1 GiB.
+TEST_F(Hardening, AGzipBombIsRefusedAtTheVolumeBudgetBeforeItIsRead) {
+  std::ofstream(data.root / "bomb.nrrd", std::ios::binary)
+      << "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 1024 1024 1024\nencoding: gzip\n\n"
+      << test::gzip_zeros(std::size_t{1} << 30);
+  http::Services services = test::fake_services(stats);
+  services.volumes = store::default_source();
+  auto loads = std::make_shared<std::atomic<int>>(0);
+  services.volumes.load = [load = services.volumes.load, loads](const fs::path& p,
+                                                                std::size_t budget, int time) {
+    ++*loads;
+    return load(p, budget, time);
+  };
+  auto o = options();
+  o.memory_budget = std::size_t{1} << 30;
+  test::Running s(o, std::move(services));
+  auto c = s.client();
+  const std::size_t peak = test::peak_resident_bytes();
+  const json e = error_of(
+      c.Post("/api/v1/sessions", R"({"volume":{"path":"bomb.nrrd"}})", "application/json"), 507);
+  EXPECT_EQ(e["code"], "over_memory_budget");
+  EXPECT_NE(e["message"].get<std::string>().find("memory budget"), std::string::npos) << e;
+  EXPECT_EQ(*loads, 0) << "the loader ran";
+  EXPECT_LT(test::peak_resident_bytes(), peak + (std::size_t{64} << 20));
+  EXPECT_EQ(json::parse(c.Get("/healthz")->body)["memory"]["parts"]["volumes"]["bytes"], 0u);
+}
+
 TEST_F(Hardening, ATimePointTheVolumeLacksIsRefusedNotReplaced) {
   test::Running s(options(), test::fake_services(stats));
   auto c = s.client();
@@ -389,6 +454,9 @@ TEST_F(Hardening, ALoadInProgressBlocksNeitherOtherLoadsNorFrames) {
   ASSERT_EQ(r->status, 201) << r->body;
   const std::string id = json::parse(r->body)["id"];
   ASSERT_EQ(c.Get("/api/v1/sessions/" + id + "/frame")->status, 200);
+  const std::size_t held_before =
+      json::parse(c.Get("/healthz")->body)["memory"]["parts"]["volumes"]["bytes"];
+  ASSERT_GT(held_before, 0u);
 
   std::atomic<int> big_status{0};
   std::thread big([&] {
@@ -412,6 +480,10 @@ TEST_F(Hardening, ALoadInProgressBlocksNeitherOtherLoadsNorFrames) {
   while (!*big_started && Clock::now() < until)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_TRUE(*big_started) << "the big load never started";
+  // The load in progress is counted: its reservation (big.vol's declared samples, as many as
+  // a.vol's) beside the resident a.vol, before a byte of it has been read or inflated.
+  EXPECT_EQ(json::parse(c.Get("/healthz")->body)["memory"]["parts"]["volumes"]["bytes"],
+            2 * held_before);
 
   // A new view (not in the frame cache): rendered while big.vol loads. The gate stays shut
   // until release.now(): a probe that waited for big.vol would wait for ever and fail on the

@@ -74,6 +74,42 @@ inline std::string gzip(const std::string& data) {
   return out;
 }
 
+// `n` zero bytes, gzip-framed, deflated a MiB at a time: a bomb (1 GiB is ~1 MB on disk)
+// without the inflated bytes in memory.
+inline std::string gzip_zeros(std::size_t n) {
+  z_stream z{};
+  EXPECT_EQ(deflateInit2(&z, 9, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY), Z_OK);
+  const std::string zeros(std::size_t{1} << 20, '\0');
+  std::string out, chunk(1 << 16, '\0');
+  for (std::size_t left = n;;) {
+    const std::size_t step = std::min(left, zeros.size());
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(zeros.data()));
+    z.avail_in = static_cast<uInt>(step);
+    left -= step;
+    const int flush = left == 0 ? Z_FINISH : Z_NO_FLUSH;
+    int rc = Z_OK;
+    do {
+      z.next_out = reinterpret_cast<Bytef*>(chunk.data());
+      z.avail_out = static_cast<uInt>(chunk.size());
+      rc = deflate(&z, flush);
+      out.append(chunk.data(), chunk.size() - z.avail_out);
+    } while (z.avail_out == 0 || (flush == Z_FINISH && rc != Z_STREAM_END));
+    if (left == 0) break;
+  }
+  deflateEnd(&z);
+  return out;
+}
+
+// The process's peak resident set so far (VmHWM): a load that inflated a bomb raises it by the
+// bomb's size, whatever the machine's speed.
+inline std::size_t peak_resident_bytes() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024;  // in kB
+  ADD_FAILURE() << "no VmHWM in /proc/self/status";
+  return 0;
+}
+
 // What a test TIFF looks like; value(page, x, y) gives every sample.
 struct TiffSpec {
   std::uint32_t width = 8, height = 6, pages = 4;

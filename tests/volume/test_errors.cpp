@@ -455,6 +455,29 @@ TEST_F(BadFiles, GzipTooShortForItsHeaderIsRefusedBeforeAllocating) {
   expect_load_error("b.nrrd", "can inflate to");
 }
 
+TEST_F(BadFiles, AGzipBombOverTheBudgetIsRefusedBeforeInflating) {
+  // 1 GiB of zeros in ~1 MB of gzip, declared as what it is: under a 256 MiB budget the header's
+  // size is refused before a buffer is allocated or a byte inflated. Had it been inflated, the
+  // peak resident set would have grown by 1 GiB; 64 MiB is all the test may add.
+  write_bytes(path("bomb.nrrd"),
+              "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 1024 1024 1024\n"
+              "encoding: gzip\n\n" +
+                  test::gzip_zeros(std::size_t{1} << 30));
+  ASSERT_LT(std::filesystem::file_size(path("bomb.nrrd")), std::uintmax_t{2} << 20);
+  const std::size_t peak = test::peak_resident_bytes();
+  LoadOptions o;
+  o.memory_budget = std::size_t{256} << 20;
+  try {
+    load_volume(path("bomb.nrrd"), o);
+    ADD_FAILURE() << "the bomb was loaded";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.code(), "too_large");
+    EXPECT_NE(std::string(e.what()).find("more than the memory budget"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_LT(test::peak_resident_bytes(), peak + (std::size_t{64} << 20));
+}
+
 TEST_F(BadFiles, HeaderWithoutLineBreaksCostsNoMoreThanOneMegabyte) {
   // 8 MiB after the magic with no line break: the header reader stops at 1 MiB.
   write_bytes(path("h.nrrd"), "NRRD0004\n" + std::string(8 << 20, 'x'));
