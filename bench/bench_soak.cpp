@@ -1,9 +1,10 @@
 // Soak of a real ivie-server process (issue 9): for N minutes, clients repeat the cycle "create a
 // session -> 20 frames with changing views and Gaussian-sigma edits -> delete" while the server's
 // resident memory (/proc/PID/statm, every second), each budgeted part of /metrics and the frame
-// rate are sampled (a row every 10 s). Writes the table to --out; with --check, exits 1 when
-// resident memory after the first 30 s grows beyond 1.5x its level at 30 s, or exceeds
-// --memory-budget + 300 MB at any time (the issue's bounds).
+// rate are sampled (a row every 10 s), then for a minute after the sessions end. Writes the table
+// to --out; with --check, exits 1 when resident memory after the first 30 s grows beyond 1.5x its
+// level at 30 s, exceeds --memory-budget + 300 MB at any time (issue 9's bounds), or a minute
+// after the last session ended is more than 150 MB above the server's accounted parts (issue 23).
 // Depends on: cpp-httplib, nlohmann-json, the ivie-server binary (IVIE_SERVER_EXE), POSIX.
 #include <fcntl.h>
 #include <httplib.h>
@@ -101,6 +102,10 @@ double bytes_of(const std::string& s) {
 int column(const std::string& part) {
   return static_cast<int>(std::max<std::size_t>(9, part.size() + 3));
 }
+
+// How far resident memory may stay above the server's accounted parts once every session has
+// ended (issue 23).
+constexpr double kGapBound = 150.0 * 1048576;
 
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
@@ -278,6 +283,9 @@ int main(int argc, char** argv) {
       utc_now().c_str(), f.seconds, f.clients, f.volume.c_str(), f.size, f.size, f.budget.c_str(),
       std::thread::hardware_concurrency(), load_average().c_str());
   emit(line);
+  std::string command = "# command:";
+  for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
+  emit(command + "\n");
 
   httplib::Client probe("127.0.0.1", server.port());
   probe.set_read_timeout(30, 0);
@@ -292,10 +300,32 @@ int main(int argc, char** argv) {
     std::snprintf(line, sizeof line, " %*s", column(p), (p + "_MB").c_str());
     header += line;
   }
-  header += "  frames/s  cycles  errors\n";
+  header += " accounted_MB  gap_MB  frames/s  cycles  errors\n";
   emit(header);
 
   Totals totals;
+  // One row of the table; answers the accounted bytes (the parts' sum).
+  const auto row = [&](double t, double rss, double fps) {
+    auto m = probe.Get("/metrics");
+    const auto parts = m ? memory_parts(m->body) : std::map<std::string, double>{};
+    std::snprintf(line, sizeof line, "%7.0f %7.1f", t, rss / 1048576);
+    std::string text = line;
+    double accounted = 0;
+    for (const auto& p : part_names) {
+      const auto it = parts.find(p);
+      const double bytes = it == parts.end() ? 0.0 : it->second;
+      accounted += bytes;
+      std::snprintf(line, sizeof line, " %*.1f", column(p), bytes / 1048576);
+      text += line;
+    }
+    std::snprintf(line, sizeof line, " %12.1f %7.1f %9.1f %7ld %7ld\n", accounted / 1048576,
+                  (rss - accounted) / 1048576, fps, totals.cycles.load(), totals.errors.load());
+    emit(text + line);
+    return accounted;
+  };
+  const double rss_start = server.resident();
+  row(0, rss_start, 0);
+
   std::atomic<bool> stop{false};
   const auto start = Clock::now();
   std::vector<std::thread> users;
@@ -320,41 +350,42 @@ int main(int argc, char** argv) {
       fps_rows.push_back(fps);
       frames_before = frames;
       last_row = t;
-      auto m = probe.Get("/metrics");
-      const auto parts = m ? memory_parts(m->body) : std::map<std::string, double>{};
-      std::snprintf(line, sizeof line, "%7.0f %7.1f", t, rss / 1048576);
-      std::string row = line;
-      for (const auto& p : part_names) {
-        const auto it = parts.find(p);
-        std::snprintf(line, sizeof line, " %*.1f", column(p),
-                      it == parts.end() ? 0.0 : it->second / 1048576);
-        row += line;
-      }
-      std::snprintf(line, sizeof line, " %9.1f %7ld %7ld\n", fps, totals.cycles.load(),
-                    totals.errors.load());
-      emit(row + line);
+      row(t, rss, fps);
     }
   }
   stop = true;
   for (auto& u : users) u.join();
-  // The sessions have ended: what the server gives back (it trims freed memory every 5 s).
-  std::this_thread::sleep_for(std::chrono::seconds(7));
-  const double rss_after = server.resident();
+  // The sessions have ended: within a minute resident memory must come back to what the server
+  // accounts for (issue 23: within 150 MB). A row every 10 s shows how fast it does.
+  emit("# all sessions ended\n");
+  const auto ended = Clock::now();
+  double rss_after = 0, accounted_after = 0, back_after = -1;
+  while (seconds_since(ended) < 60) {
+    std::this_thread::sleep_for(std::chrono::seconds(10));
+    rss_after = server.resident();
+    accounted_after = row(seconds_since(start), rss_after, 0);
+    if (back_after < 0 && rss_after - accounted_after <= kGapBound)
+      back_after = seconds_since(ended);
+  }
   const bool alive = server.alive();
 
   std::sort(fps_rows.begin(), fps_rows.end());
   const double fps_median = fps_rows.empty() ? 0 : fps_rows[fps_rows.size() / 2];
   const bool growth_ok = rss_at_30 == 0 || peak_after_30 <= 1.5 * rss_at_30;
   const bool budget_ok = peak <= budget + 300.0 * 1048576;
+  const bool back_ok = rss_after - accounted_after <= kGapBound;
   std::snprintf(line, sizeof line,
                 "# resident at 30 s %.1f MB, peak after 30 s %.1f MB (%.2fx; bound 1.5x: %s), peak "
                 "%.1f MB (bound budget + 300 MB = %.0f MB: %s)\n"
-                "# 7 s after the last session ended: %.1f MB; frames %ld (median %.1f frames/s), "
-                "cycles %ld, errors %ld\n",
+                "# resident at the start %.1f MB; 60 s after the last session ended %.1f MB, "
+                "accounted %.1f MB (gap %.1f MB; bound %.0f MB: %s; within it after %.0f s)\n"
+                "# frames %ld (median %.1f frames/s), cycles %ld, errors %ld\n",
                 rss_at_30 / 1048576, peak_after_30 / 1048576,
                 rss_at_30 > 0 ? peak_after_30 / rss_at_30 : 0.0, growth_ok ? "holds" : "BROKEN",
                 peak / 1048576, (budget + 300.0 * 1048576) / 1048576,
-                budget_ok ? "holds" : "BROKEN", rss_after / 1048576, totals.frames.load(),
+                budget_ok ? "holds" : "BROKEN", rss_start / 1048576, rss_after / 1048576,
+                accounted_after / 1048576, (rss_after - accounted_after) / 1048576,
+                kGapBound / 1048576, back_ok ? "holds" : "BROKEN", back_after, totals.frames.load(),
                 fps_median, totals.cycles.load(), totals.errors.load());
   emit(line);
   emit("# load average at the end " + load_average() + "\n");
@@ -366,6 +397,8 @@ int main(int argc, char** argv) {
   // A frame that fails is a bug unless it is rare (a 503 of --max-frame-ms on a machine busy
   // with other work): more than 1% fails the check.
   const bool errors_ok = totals.errors * 100 <= totals.frames;
-  if (f.check && (!alive || !growth_ok || !budget_ok || !errors_ok || totals.frames == 0)) return 1;
+  if (f.check &&
+      (!alive || !growth_ok || !budget_ok || !back_ok || !errors_ok || totals.frames == 0))
+    return 1;
   return 0;
 }
