@@ -1,15 +1,18 @@
-// Frames drawn in pieces that poll RenderParams::cancelled between them. Depends on: GL fences.
+// Frames drawn in pieces that poll RenderParams::cancelled between them, each piece sized from
+// the time the one before it took. Depends on: GL fences.
 #include "renderer/gl/pieces.h"
 
 #include <algorithm>
 #include <cassert>
+#include <chrono>
 #include <cmath>
-#include <cstdint>
 #include <memory>
 
 namespace ivie::gl {
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
 
 // A fence sync object, deleted when it goes (GL 3.2 core).
 class Fence {
@@ -32,34 +35,44 @@ class Fence {
 
 }  // namespace
 
-int piece_count(double samples, std::size_t items) {
-  if (!(samples > kPieceSamples) || items <= 1) return 1;
-  const double pieces = std::ceil(samples / kPieceSamples);
-  return static_cast<int>(std::min({pieces, static_cast<double>(items), 1e6}));
-}
-
-bool draw_in_pieces(const Api& gl, std::size_t n, int pieces, std::size_t granule,
+bool draw_in_pieces(const Api& gl, std::size_t n, double samples, std::size_t granule,
                     const std::function<bool()>& cancelled,
                     const std::function<void(std::size_t first, std::size_t count)>& draw) {
   assert(granule >= 1 && "gl::draw_in_pieces(): a granule of at least one item");
   if (n == 0) return true;
-  if (!cancelled || pieces <= 1) {
+  if (!cancelled || !(samples > kFirstPieceSamples) || n <= granule) {
     draw(0, n);
     return true;
   }
-  const std::size_t granules = (n + granule - 1) / granule;
-  const auto runs = std::min(static_cast<std::size_t>(pieces), granules);
+  const double per_item = samples / static_cast<double>(n);
+  // `s` samples' worth of items, whole granules, at least one.
+  const auto items_for = [&](double s) {
+    const double granules = std::ceil(s / per_item / static_cast<double>(granule));
+    return static_cast<std::size_t>(std::clamp(granules, 1.0, static_cast<double>(n))) * granule;
+  };
+  std::size_t size = items_for(kFirstPieceSamples);
   std::unique_ptr<Fence> previous;
-  for (std::size_t r = 0; r < runs; ++r) {
-    // Run r holds granules [r * granules / runs, (r + 1) * granules / runs).
-    const std::size_t first = r * granules / runs * granule;
-    const std::size_t end = std::min(n, (r + 1) * granules / runs * granule);
-    draw(first, end - first);
-    if (r + 1 == runs) break;
+  std::size_t previous_count = 0;
+  auto previous_done = Clock::now();
+  for (std::size_t first = 0; first < n;) {
+    const std::size_t count = std::min(size, n - first);
+    draw(first, count);
+    first += count;
+    if (first >= n) break;
     auto fence = std::make_unique<Fence>(gl);
     gl.Flush();
-    if (previous) previous->wait();
+    if (previous) {
+      previous->wait();
+      // The device worked on the previous run from the end of the one before it (or the start).
+      const auto now = Clock::now();
+      const double ms =
+          std::max(std::chrono::duration<double, std::milli>(now - previous_done).count(), 0.01);
+      previous_done = now;
+      const double scale = std::clamp(kPieceMs / ms, 0.25, 4.0);
+      size = items_for(static_cast<double>(previous_count) * per_item * scale);
+    }
     previous = std::move(fence);
+    previous_count = count;
     if (cancelled()) return false;
   }
   return true;

@@ -8,22 +8,22 @@
 
 namespace ivie::gl {
 
-// About how many fragment (or ray) samples one piece holds: on llvmpipe (2 cores) tens of
-// milliseconds, so a frame stops within about one piece of being cancelled; a GPU draws one in
-// well under a millisecond, and a frame of fewer samples is a single piece (no flush added).
-inline constexpr double kPieceSamples = 1 << 25;
+// A frame's first piece holds about this many samples (fragments or ray steps): a third of a
+// second of llvmpipe's costliest shader (the lit two-channel sample model, ~1.3e7 fragments/s
+// on 2 cores), well under a millisecond on a GPU. A frame of fewer samples is one draw.
+inline constexpr double kFirstPieceSamples = 1 << 22;
+// Each later piece is sized from the time the one before it took, to take about this long: a
+// frame stops within about this of being cancelled, and a flush between pieces (llvmpipe writes
+// its tiles back) costs a few percent of it.
+inline constexpr double kPieceMs = 100;
 
-// How many pieces `samples` of work are cut into: about kPieceSamples each, at least one, and at
-// most `items` (a piece holds at least one item).
-int piece_count(double samples, std::size_t items);
-
-// Draws items [0, n) as `pieces` consecutive runs, each a multiple of `granule` items (but the
-// last), by draw(first, count), in order: a blend that depends on the order stays the same.
-// After each run is flushed the run before it is waited for (one run keeps the device busy
-// while the CPU asks), then `cancelled` is asked; true stops it. Returns false when it stopped
-// before the last run (the frame is then incomplete and is discarded). An empty `cancelled`
-// draws everything as one run.
-bool draw_in_pieces(const Api& gl, std::size_t n, int pieces, std::size_t granule,
+// Draws items [0, n), about `samples` samples in all, as consecutive runs, each a multiple of
+// `granule` items (but the last), by draw(first, count), in order: a blend that depends on the
+// order stays the same. After each run is flushed the run before it is waited for (one run keeps
+// the device busy while the CPU asks), its time sizes the next, and `cancelled` is asked; true
+// stops it. Returns false when it stopped before the last run (the frame is then incomplete and
+// is discarded). An empty `cancelled` draws everything as one run.
+bool draw_in_pieces(const Api& gl, std::size_t n, double samples, std::size_t granule,
                     const std::function<bool()>& cancelled,
                     const std::function<void(std::size_t first, std::size_t count)>& draw);
 

@@ -495,7 +495,7 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
                          static_cast<double>(std::max<std::size_t>(channels.size(), 1));
   const auto rows = static_cast<std::size_t>(p.height);
   gl.Enable(GL_SCISSOR_TEST);
-  const bool done = gl::draw_in_pieces(gl, rows, gl::piece_count(samples, rows), 1, p.cancelled,
+  const bool done = gl::draw_in_pieces(gl, rows, samples, 1, p.cancelled,
                                        [&](std::size_t first, std::size_t count) {
                                          gl.Scissor(0, static_cast<GLint>(first), p.width,
                                                     static_cast<GLsizei>(count));

@@ -669,8 +669,7 @@ void Slices2dRenderer::State::draw_instances(const RenderParams& p, const SliceP
                            static_cast<double>(std::max<std::size_t>(channels, 1));
   constexpr auto stride = static_cast<GLsizei>(sizeof(Instance));
   stopped = !gl::draw_in_pieces(
-      gl, instances.size(), gl::piece_count(fragments, instances.size()), 1, p.cancelled,
-      [&](std::size_t first, std::size_t count) {
+      gl, instances.size(), fragments, 1, p.cancelled, [&](std::size_t first, std::size_t count) {
         const std::size_t at = first * sizeof(Instance);
         gl.VertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<const void*>(at));
         gl.VertexAttribIPointer(1, 1, GL_INT, stride,

@@ -345,8 +345,8 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
     const double fragments = static_cast<double>(planes) * p.width * p.height *
                              static_cast<double>(std::max<std::size_t>(channels.size(), 1));
     const std::size_t vertices = triangles.size() / 3;
-    done = gl::draw_in_pieces(gl, vertices, gl::piece_count(fragments, vertices / 3), 3,
-                              p.cancelled, [&](std::size_t first, std::size_t count) {
+    done = gl::draw_in_pieces(gl, vertices, fragments, 3, p.cancelled,
+                              [&](std::size_t first, std::size_t count) {
                                 gl.DrawArrays(GL_TRIANGLES, static_cast<GLint>(first),
                                               static_cast<GLsizei>(count));
                               });

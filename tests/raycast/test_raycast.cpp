@@ -381,13 +381,13 @@ TEST_F(Raycast, NonFiniteAndWideRange) {
 }
 
 // Issue 23: a GL frame over --max-frame-ms ran to its end (29.5 s against a 10 s limit). A
-// 1024² frame (about 1.5e8 samples: several gl::kPieceSamples pieces of rows) polls between its
-// pieces and stops at the first that finds it cancelled.
+// 512² frame (about 4e7 samples, ten times gl::kFirstPieceSamples: several pieces of rows)
+// polls between its pieces and stops at the first that finds it cancelled.
 TEST_F(Raycast, StopsBetweenPiecesWhenCancelled) {
   auto field = cells({48, 40, 32}, {1, 1, 1});
   RaycastRenderer rc(*context_);
   test::expect_stops_between_pieces(rc, {field, nullptr},
-                                    params_for(*field, 30, 20, Projection::perspective, 1024));
+                                    params_for(*field, 30, 20, Projection::perspective, 512));
 }
 
 }  // namespace

@@ -659,11 +659,11 @@ TEST_F(Slices2d, LargestImage) {
 }
 
 // Issue 23: a 4096² slices2d frame answered after 29.5 s against a 10 s limit. Both paths draw
-// their rectangles in pieces (about 1e8 fragments at 1024² here) and stop at the first poll
+// their rectangles in pieces (about 3e7 fragments at 512² here) and stop at the first poll
 // that finds the frame cancelled: the look-up-table path (one channel) and the sample model's
 // (two channels).
 TEST_F(Slices2d, StopsBetweenPiecesWhenCancelled) {
-  const test::TwoChannels t = test::two_channels(1024);
+  const test::TwoChannels t = test::two_channels(512);
   test::expect_stops_between_pieces(*renderer_, t.input, t.params);
   RenderParams one = t.params;
   one.channels.clear();

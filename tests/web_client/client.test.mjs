@@ -22,7 +22,11 @@ before(async () => {
   const port = Number(args.port) || (await freePort());
   base = `http://127.0.0.1:${port}`;
   // IVIE_SERVER_LOG=FILE keeps the server's request log there (for slow or failing runs).
-  const flags = ['--port', String(port), '--data-root', dataRoot, '--upload-quota', '64M'];
+  // --max-frame-ms: the GL methods now stop at the frame limit too, and a lit still or an
+  // iso-surface on a 2-core machine shared with ctest -j2 took over 10 s; these tests check the
+  // page (which waits 30 s for a still), the limit has its own (tests/server/test_render.cpp).
+  const flags = ['--port', String(port), '--data-root', dataRoot, '--upload-quota', '64M',
+    '--max-frame-ms', '30000'];
   if (!process.env.IVIE_SERVER_LOG) flags.push('--quiet');
   const stamp = (d) => String(d).replace(/^(?=.)/gm, () => `${(performance.now() / 1000).toFixed(2)} `);
   server = await startServer(base, flags, stamp);
