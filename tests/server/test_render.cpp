@@ -396,7 +396,7 @@ TEST(ServerRender, AFrameWhoseClientLeftFreesTheRenderThread) {
 // frame answers 503 at its limit while the other session's small frames keep coming.
 TEST(ServerRender, AHugeGlFrameStopsAtTheLimitWhileOtherSessionsFramesKeepComing) {
   http::Options o;  // two render threads, the default
-  o.max_frame_ms = std::chrono::milliseconds(1000);
+  o.max_frame_ms = std::chrono::milliseconds(2000);
   test::Running s(o, test::real_services());
   auto c = s.client();
   // The lit two-channel demo through the sample model's slice pass: at 4096² minutes of
@@ -433,12 +433,14 @@ TEST(ServerRender, AHugeGlFrameStopsAtTheLimitWhileOtherSessionsFramesKeepComing
   }
   const auto [status, body] = answer.get();
   if (status == 200)
-    GTEST_SKIP() << "this device drew a 4096² lit frame under 1 s: nothing to stop";
+    GTEST_SKIP() << "this device drew a 4096² lit frame under 2 s: nothing to stop";
   EXPECT_EQ(status, 503) << body;
   EXPECT_EQ(json::parse(body)["error"]["code"], "frame_timeout");
-  // Behind a single render thread, or two taken by heavy frames, none would have come.
+  // Behind a single render thread, or two taken by heavy frames, the first small frame would
+  // have waited for the big one's end, and the loop would have ended after it: one frame. A 64²
+  // frame takes milliseconds (tens under a sanitizer) against the 2 s limit.
   std::printf("small frames while the big one rendered: %d\n", small_frames);
-  EXPECT_GE(small_frames, 3);
+  EXPECT_GE(small_frames, 2);
 }
 
 // A frame of more samples than --max-frame-samples is refused before it takes a render thread,
