@@ -15,6 +15,7 @@
 
 #include "renderer/core/render.h"
 #include "renderer/gl/context.h"
+#include "renderer/volume/volume.h"
 
 namespace ivie::autoselect {
 

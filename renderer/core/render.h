@@ -1,5 +1,6 @@
 // What a renderer is asked (a view, a transfer function, a mode, an image size) and what it
-// answers; the interface every rendering method implements. Depends on: core, volume.
+// answers; the interface every rendering method implements. Depends on: core (a Field is only
+// named here: renderer/volume, which builds on core, defines it).
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -12,9 +13,10 @@
 #include "renderer/core/camera.h"
 #include "renderer/core/colormap.h"
 #include "renderer/core/image.h"
-#include "renderer/volume/volume.h"
 
 namespace ivie {
+
+struct Field;  // renderer/volume/volume.h
 
 // composite/mip/iso/boundary: the original modes; minip, average and isosurface: CONTRACT.md
 // "Microscopy scene fields".

@@ -1,5 +1,6 @@
 // What the rendering-method tests share: the analytic constant slab and the comparison of a
-// method's image with the reference renderer's. Depends on: renderer/{reference,metrics,imageio}.
+// method's image with the reference renderer's. Depends on: renderer/{reference,metrics,imageio},
+// renderer/volume.
 #pragma once
 #include <cmath>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
+#include "renderer/volume/volume.h"
 
 namespace ivie::test {
 
