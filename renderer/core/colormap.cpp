@@ -43,14 +43,4 @@ double corrected_opacity(double a, double step_over_unit) {
   return -std::expm1(step_over_unit * std::log1p(-a));
 }
 
-std::vector<float> sample_colormap(const ColorMap& map, double lo, double hi, int n) {
-  std::vector<float> out(static_cast<std::size_t>(n) * 4);
-  for (int i = 0; i < n; ++i) {
-    const double v = n > 1 ? lo + (hi - lo) * i / (n - 1) : lo;
-    const glm::dvec4 c = map.at(v);
-    for (int k = 0; k < 4; ++k) out[static_cast<std::size_t>(i) * 4 + k] = static_cast<float>(c[k]);
-  }
-  return out;
-}
-
 }  // namespace ivie

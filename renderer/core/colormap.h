@@ -21,8 +21,4 @@ struct ColorMap {
 // The contract's opacity correction: a' = 1 - (1 - a)^(step / unit).
 double corrected_opacity(double a_per_unit, double step_over_unit);
 
-// `n` RGBA samples of the map over [lo, hi] (sample i at lo + i*(hi-lo)/(n-1)), as floats:
-// what a GL renderer uploads as its look-up texture.
-std::vector<float> sample_colormap(const ColorMap& map, double lo, double hi, int n);
-
 }  // namespace ivie
