@@ -35,6 +35,10 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(sample)
+# Each library #includes only the modules it links (tools/check_includes.py).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME check_includes
+         COMMAND Python3::Interpreter ${IVIE_SOURCE_ROOT}/tools/check_includes.py ${IVIE_SOURCE_ROOT})
 add_subdirectory(protocol)
 add_subdirectory(reference)
 add_subdirectory(imageio)
