@@ -20,7 +20,7 @@ add_executable(bench_server bench_server.cpp)
 target_link_libraries(bench_server PRIVATE ivie_server_http ivie_server_methods ivie_reference ivie_filters ivie_imageio
                       ivie_metrics PkgConfig::HTTPLIB)
 target_compile_definitions(bench_server PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
-target_link_libraries(bench_methods PRIVATE ivie_autoselect)
+target_link_libraries(bench_methods PRIVATE ivie_autoselect ivie_methods)
 target_link_libraries(bench_methods PRIVATE ivie_raycast ivie_slices3d)
 add_executable(bench_slices3d bench_slices3d.cpp)
 target_link_libraries(bench_slices3d PRIVATE ivie_slices3d ivie_slices2d ivie_reference ivie_metrics ivie_gl ivie_volume)

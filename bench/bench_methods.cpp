@@ -25,14 +25,14 @@
 #include "renderer/core/errors.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
-#include "renderer/slices3d/slices3d.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
-#include "renderer/sample/sample.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "renderer/slices2d/slices2d.h"
+#include "renderer/slices3d/slices3d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 #include "tests/common/accuracy_suite.h"
@@ -768,9 +768,11 @@ int print_suite(const Options& o, gl::Context* gl) {
         // As the server's stills: the calibrated choice (or the fallback), then each other
         // method once (autoselect::SceneChooser), until the choice settles on the fastest.
         setting = autoselect::choose_setting(false, gl);
-        if (!sample::supported(setting.method, p)) setting = {sample::fallback_method(p), 1.0};
+        if (!methods::supported(setting.method, p)) setting = {methods::fallback_method(p), 1.0};
         autoselect::SceneChooser chooser;
-        const auto usable = [&](const std::string& m) { return sample::supported(m, p) && renderer(m); };
+        const auto usable = [&](const std::string& m) {
+          return methods::supported(m, p) && renderer(m);
+        };
         for (std::string last;;) {
           method = chooser.choose(name, setting.method, usable, [](const std::string&) { return 1e9; }).method;
           if (method == last) break;

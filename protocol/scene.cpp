@@ -6,6 +6,7 @@
 #include <set>
 
 #include "renderer/core/errors.h"
+#include "renderer/methods/methods.h"
 
 namespace ivie::protocol {
 
@@ -421,9 +422,12 @@ const char* projection_name(Projection p) {
 }  // namespace
 
 const std::vector<std::string>& known_methods() {
-  static const std::vector<std::string> methods = {"slices2d", "reference", "shearwarp",
-                                                   "raycast",  "slices3d",  "auto"};
-  return methods;
+  static const std::vector<std::string> known = [] {
+    std::vector<std::string> names = methods::names();
+    names.emplace_back("auto");
+    return names;
+  }();
+  return known;
 }
 
 Camera CameraSpec::resolve(const Box& box) const {

@@ -87,7 +87,7 @@ struct Scene {
 // Every entry hidden: the first one with a fully transparent colour map (the background shows).
 std::vector<ChannelSpec> shown_channels(const Scene& s);
 
-// The method names a scene may ask for.
+// The method names a scene may ask for: the registry's (renderer/methods) and "auto".
 const std::vector<std::string>& known_methods();
 
 // The default scene: demo volume, the contract's example view, a grey ramp.

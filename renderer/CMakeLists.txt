@@ -2,6 +2,7 @@
 add_subdirectory(core)
 add_subdirectory(volume)
 add_subdirectory(sample)
+add_subdirectory(methods)
 add_subdirectory(gl)
 add_subdirectory(filters)
 add_subdirectory(reference)

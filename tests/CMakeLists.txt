@@ -35,6 +35,7 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(sample)
+add_subdirectory(methods)
 # Each library #includes only the modules it links (tools/check_includes.py).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME check_includes

@@ -20,8 +20,8 @@
 #include "renderer/filters/point_evaluator.h"
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/methods/methods.h"
 #include "renderer/overlay/overlay.h"
-#include "renderer/sample/sample.h"
 #include "renderer/slice/slice.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
@@ -204,8 +204,7 @@ Method make_method(const std::string& method, const std::string& gl_name) {
     m.renderer = autoselect::make_renderer(m.setting->method, m.context.get());
     return m;
   }
-  if (autoselect::needs_gl(method))
-    m.context = std::make_unique<gl::Context>(make_context(gl_name));
+  if (methods::needs_gl(method)) m.context = std::make_unique<gl::Context>(make_context(gl_name));
   m.renderer = autoselect::make_renderer(method, m.context.get());
   if (!m.renderer)
     throw field_error("render.method", "method " + method + " is not available in ivie-render");
@@ -303,11 +302,11 @@ int run(const Options& o) {
 
   Method method = make_method(scene.render.method, o.gl);
   // auto picks a method that renders what the scene asks for; others say what they cannot.
-  if (method.setting && !sample::supported(method.setting->method, params)) {
-    method.setting = autoselect::Setting{sample::fallback_method(params), 1.0};
+  if (method.setting && !methods::supported(method.setting->method, params)) {
+    method.setting = autoselect::Setting{methods::fallback_method(params), 1.0};
     method.renderer = autoselect::make_renderer(method.setting->method, nullptr);
   }
-  sample::require_supported(method.setting ? method.setting->method : scene.render.method, params);
+  methods::require_supported(method.setting ? method.setting->method : scene.render.method, params);
   Renderer* renderer = method.renderer.get();
   if (method.setting && method.setting->slice_factor != 1.0)
     autoselect::apply_setting(*method.setting, renderer->render(input, params).slices, params);

@@ -19,6 +19,7 @@
 #include <tuple>
 
 #include "renderer/core/errors.h"
+#include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
 #include "renderer/reference/reference.h"
@@ -206,16 +207,21 @@ void SceneChooser::observe(const std::string& key, const std::string& method, do
   if (!fresh) it->second = 0.5 * (it->second + ms);
 }
 
-bool needs_gl(const std::string& method) {
-  return method == "slices2d" || method == "raycast" || method == "slices3d";
-}
-
 std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl) {
-  if (method == "reference") return std::make_unique<ReferenceRenderer>();
-  if (method == "shearwarp") return std::make_unique<ShearWarpRenderer>();
-  if (method == "slices2d" && gl) return std::make_unique<Slices2dRenderer>(*gl);
-  if (method == "raycast" && gl) return std::make_unique<RaycastRenderer>(*gl);
-  if (method == "slices3d" && gl) return std::make_unique<Slices3dRenderer>(*gl);
+  const methods::Method* m = methods::find(method);
+  if (!m || (m->needs_gl && !gl)) return nullptr;
+  switch (m->id) {  // no default: a method added to the registry without a renderer is a warning
+    case methods::Id::reference:
+      return std::make_unique<ReferenceRenderer>();
+    case methods::Id::shearwarp:
+      return std::make_unique<ShearWarpRenderer>();
+    case methods::Id::slices2d:
+      return std::make_unique<Slices2dRenderer>(*gl);
+    case methods::Id::raycast:
+      return std::make_unique<RaycastRenderer>(*gl);
+    case methods::Id::slices3d:
+      return std::make_unique<Slices3dRenderer>(*gl);
+  }
   return nullptr;
 }
 
@@ -341,7 +347,7 @@ Setting BackgroundCalibration::setting(bool motion, bool gl) {
   const std::lock_guard lock(mutex_);
   if (calibration_) {
     const Setting& s = motion ? calibration_->motion : calibration_->still;
-    if (gl || !needs_gl(s.method)) return s;
+    if (gl || !methods::needs_gl(s.method)) return s;
   }
   return provisional_setting(motion, gl);
 }

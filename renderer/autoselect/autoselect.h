@@ -1,6 +1,7 @@
 // render.method "auto": the fastest method (and slice factor) that meets an error target on
 // this machine, from a short calibration against the reference, cached per machine in a JSON file.
-// Depends on: renderer/{core,reference,shearwarp,slices2d,raycast,gl,metrics}, nlohmann-json.
+// Depends on: renderer/{core,volume,methods,reference,shearwarp,slices2d,slices3d,raycast,gl,
+// metrics}, nlohmann-json.
 #pragma once
 #include <functional>
 #include <map>
@@ -79,11 +80,9 @@ CalibrationScene calibration_scene(const CalibrationOptions& options);
 
 // Sets `p` for `s`; `full_slices` is what the method drew at slices 0 (RenderResult::slices).
 void apply_setting(const Setting& s, int full_slices, RenderParams& p);
-// The renderer of a method ("reference", "shearwarp", "slices2d", "raycast"; GL methods need
-// `gl`), or null when it cannot run here.
+// The renderer of a method of the registry (renderer/methods; GL methods need `gl`), or null
+// when it cannot run here or `method` is not one.
 std::unique_ptr<Renderer> make_renderer(const std::string& method, gl::Context* gl);
-// Whether a method renders through OpenGL and so needs a context (slices2d, raycast).
-bool needs_gl(const std::string& method);
 
 // What calibrate() throws when its stop token asks it to stop (not a std::exception, so that no
 // handler on the way takes it for a method that cannot run).

@@ -15,11 +15,11 @@
 #include <vector>
 
 #include "renderer/core/clock.h"
-#include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
 #include "renderer/gl/pieces.h"
 #include "renderer/gl/sample_binding.h"
 #include "renderer/gl/volume_texture.h"
+#include "renderer/methods/methods.h"
 #include "renderer/sample/glsl.h"
 
 namespace ivie {
@@ -209,8 +209,9 @@ void main() {
 }
 )";
 
-// The most iso-surfaces one program composites (u_surface's length).
-constexpr int kMaxSurfaces = 8;
+constexpr const methods::Method& kMethod = methods::get(methods::Id::raycast);
+// The most iso-surfaces one program composites (u_surface's length): the registry's limit.
+constexpr int kMaxSurfaces = methods::get(methods::Id::raycast).max_surfaces;
 
 // The lowest and highest finite sample of the voxels each brick's samples can touch: voxels
 // [b B, (b + 1) B] per axis, clamped to the grid (NaN voxels are transparent, so left out; a
@@ -379,10 +380,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   const gl::Api& gl = s.gl;
   const std::vector<ChannelView> channels = channel_views(input, p);
   sample::glsl::check_channels(channels.size());
-  if (p.mode == Mode::isosurface && p.surfaces.size() > static_cast<std::size_t>(kMaxSurfaces))
-    throw UserError("unsupported", "render.iso",
-                    "render.iso: raycast composites at most " + std::to_string(kMaxSurfaces) +
-                        " surfaces, not " + std::to_string(p.surfaces.size()));
+  assert(methods::supported("raycast", p) &&
+         "RaycastRenderer::render(): methods::require_supported() refuses these parameters");
   s.context.make_current();
   const Field& f = *channels.front().field;
   s.ensure_target(p.width, p.height);
@@ -412,7 +411,7 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   // than the step (a sharp map on smooth cells 56.5-58.2 against 40.3 dB) but loses on smooth
   // ones (the embryo at 512²: 68.5 against 75.9 dB, the value between samples taken linear) at
   // twice the cost (1034 against 536 ms).
-  const bool preintegrated = preintegrates(p, sample::sharp_scene(input, p));
+  const bool preintegrated = methods::preintegrates(kMethod, input, p);
   const sample::glsl::Variant variant{static_cast<int>(channels.size()),
                                       p.mode,
                                       shading,

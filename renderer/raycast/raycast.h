@@ -38,9 +38,9 @@ class RaycastRenderer : public Renderer {
   RaycastRenderer(const RaycastRenderer&) = delete;
   RaycastRenderer& operator=(const RaycastRenderer&) = delete;
 
-  // Renders every mode and option (boundary needs RenderInput::gradient). UserError "too_large"
-  // when a field or the image exceeds the GL's limits, "unsupported" beyond
-  // sample::glsl::kMaxChannels channels, kMaxPlanes planes or 8 iso-surfaces.
+  // Renders every mode and option (boundary needs RenderInput::gradient) within the method
+  // registry's limits for raycast (renderer/methods: channels, clip planes, iso-surfaces), which
+  // callers check first. UserError "too_large" when a field or the image exceeds the GL's limits.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   std::string method() const override { return "raycast"; }
   // The GL renderer string of the context.

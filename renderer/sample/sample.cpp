@@ -7,9 +7,6 @@
 #include <limits>
 #include <map>
 #include <mutex>
-#include <string>
-
-#include "renderer/core/errors.h"
 
 namespace ivie::sample {
 
@@ -313,46 +310,6 @@ bool sharp_scene(const RenderInput& input, const RenderParams& p) {
   for (const ChannelView& c : channel_views(input, p))
     if (sharp_fraction(*c.field, *c.colormap, *c.point_map) > kSharpFraction) return true;
   return false;
-}
-
-void require_supported(std::string_view method, const RenderParams& p) {
-  // raycast: the whole model through renderer/sample/glsl (its own limits: glsl::check_channels,
-  // kMaxPlanes, 8 surfaces).
-  const bool all = method == "reference" || method == "raycast" || method == "shearwarp";
-  if (all) return;
-  const std::string m(method);
-  auto fail = [&](const std::string& field, const std::string& what) {
-    throw UserError("unsupported", field,
-                    field + ": method " + m + " does not render " + what +
-                        " yet (docs/sample.md lists what each method renders)");
-  };
-  if (method == "slices3d" || method == "slices2d") {
-    // Planes at fixed depths find no crossings; projections keep two channels per target, and
-    // slices2d's stack cache holds the fields of 4 channels (Slices2dOptions::cache_fields).
-    if (p.mode == Mode::isosurface) fail("render.mode", "mode isosurface");
-    if (is_projection(p.mode) && p.channels.size() > 2)
-      fail("channels", "more than 2 channels in mode " + std::string(to_string(p.mode)));
-    if (method == "slices2d" && p.channels.size() > 4) fail("channels", "more than 4 channels");
-    return;
-  }
-  if (p.channels.size() > 1) fail("channels", "several channels");
-  if (p.shading.enabled) fail("render.shading", "shading");
-  if (p.mode == Mode::minip || p.mode == Mode::average || p.mode == Mode::isosurface)
-    fail("render.mode", std::string("mode ") + to_string(p.mode));
-  if (p.clip.active()) fail("clip", "clipping");
-}
-
-const char* fallback_method(const RenderParams& p) {
-  return supported("shearwarp", p) ? "shearwarp" : "reference";
-}
-
-bool supported(std::string_view method, const RenderParams& p) {
-  try {
-    require_supported(method, p);
-    return true;
-  } catch (const UserError&) {
-    return false;
-  }
 }
 
 }  // namespace ivie::sample

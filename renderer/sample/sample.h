@@ -7,7 +7,6 @@
 #include <array>
 #include <glm/glm.hpp>
 #include <span>
-#include <string_view>
 #include <vector>
 
 #include "renderer/core/camera.h"
@@ -221,19 +220,5 @@ struct ChannelTables {
 
 // The tables of one channel for the mode (and iso band) of `p`; n entries each.
 ChannelTables make_tables(const ChannelView& channel, const RenderParams& p, int n = kTableSize);
-
-// ---------------------------------------------------------------------------------------------
-// What each method can render
-// ---------------------------------------------------------------------------------------------
-
-// Throws UserError("unsupported", field, message) when `method` ("slices2d", "raycast", ...,
-// after "auto" is resolved) cannot yet render something `p` asks for (the field names it:
-// "channels", "render.shading", "render.mode", "clip"); the one place that knows each method's
-// features, relaxed as methods gain them.
-void require_supported(std::string_view method, const RenderParams& p);
-// Whether require_supported() would accept (for "auto", which then picks a method that can).
-bool supported(std::string_view method, const RenderParams& p);
-// The CPU method "auto" takes when its choice cannot render `p`: shearwarp, else reference.
-const char* fallback_method(const RenderParams& p);
 
 }  // namespace ivie::sample

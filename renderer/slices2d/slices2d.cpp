@@ -17,6 +17,7 @@
 #include "renderer/gl/objects.h"
 #include "renderer/gl/pieces.h"
 #include "renderer/gl/sample_binding.h"
+#include "renderer/methods/methods.h"
 #include "renderer/sample/glsl.h"
 #include "renderer/sample/sample.h"
 #include "renderer/slices2d/plan.h"
@@ -240,6 +241,14 @@ double segment_length(const RenderParams& p, const SlicePlan& plan, const Field&
       std::max(std::abs(CameraRays(p.camera, p.width, p.height).forward()[plan.axis]), 1e-6);
   return sample::segment_table_length(slice_gap(plan, f) / along / f.unit());
 }
+
+constexpr const methods::Method& kMethod = methods::get(methods::Id::slices2d);
+// The fields the registry lets a frame draw: its channels, or a boundary frame's channels and
+// their gradient.
+constexpr int kCacheFields = methods::get(methods::Id::slices2d).max_channels;
+static_assert(kCacheFields == Slices2dOptions{}.cache_fields &&
+                  methods::get(methods::Id::slices2d).max_boundary_channels == kCacheFields - 1,
+              "slices2d: the registry's channel limits are what the default stack cache holds");
 
 // Whether a frame needs the shared sample model (the look-up-table path renders the rest): float
 // data too, whose NaN, ±Inf and wide ranges the model handles (its tables span the colour map,
@@ -597,7 +606,7 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
   // Pre-integrated on request, and by default on sharp scenes (sample::sharp_scene): on llvmpipe
   // it costs 3.5-6 times the samples alone and loses 1-2 dB on smooth 16-bit data, while it gains
   // 9-13 dB on binary skeletons (docs/sample.md).
-  const bool segments = preintegrates(p, sample::sharp_scene(in, p)) && !gradient;
+  const bool segments = methods::preintegrates(kMethod, in, p) && !gradient;
   variant.kind = mip        ? (lut.point_map.empty() ? SliceKind::mip : SliceKind::mip_mapped)
                  : gradient ? SliceKind::boundary
                  : segments ? SliceKind::segments
@@ -717,7 +726,7 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
   for (const sample::ChannelTables& t : tables) model_visibility.emplace_back(t.classified);
   // Pre-integrated on request and on sharp scenes, like the look-up-table path (its segments
   // cost 6-7 times its samples on llvmpipe).
-  const bool preintegrated = preintegrates(p, sample::sharp_scene(in, p));
+  const bool preintegrated = methods::preintegrates(kMethod, in, p);
   model_variant = {static_cast<int>(channels.size()), p.mode, p.shading.enabled,
                    sample::glsl::Fetch::stack2d,      false,  preintegrated};
   auto it = model_programs.find(model_variant.key());
@@ -835,21 +844,13 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   assert(
       (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
       "Slices2dRenderer::render(): boundary mode needs a gradient of the field's dims");
-  if (p.mode == Mode::isosurface)
-    throw UserError("unsupported", "render.mode",
-                    "render.mode: slices2d does not render isosurface (slices sample the field "
-                    "on fixed layers, not at its crossings); use render.method raycast");
-  // The projection pairs of two channels fit one RGBA target; every field a frame draws (each
-  // channel's, a boundary gradient) must stay resident in the stack cache while it draws.
-  const std::size_t most = sample::is_projection(p.mode)
-                               ? 2
-                               : static_cast<std::size_t>(s_->options.cache_fields) -
-                                     (p.mode == Mode::boundary ? 1 : 0);
-  if (p.channels.size() > most)
-    throw UserError("unsupported", "channels",
-                    "channels: slices2d mixes at most " + std::to_string(most) +
-                        " channels in mode " + to_string(p.mode) + ", not " +
-                        std::to_string(p.channels.size()) + "; use render.method raycast");
+  // Slices on fixed layers find no iso-surface crossings; the projection pairs of two channels
+  // fit one RGBA target; every field a frame draws (each channel's, a boundary gradient) must
+  // stay resident in the stack cache while it draws (the registry's limits, kCacheFields).
+  assert(methods::supported("slices2d", p) &&
+         "Slices2dRenderer::render(): methods::require_supported() refuses these parameters");
+  assert(s_->options.cache_fields >= kCacheFields &&
+         "Slices2dRenderer::render(): a stack cache smaller than the registry's channel limit");
   State& s = *s_;
   const gl::Api& gl = s.gl;
   s.context.make_current();

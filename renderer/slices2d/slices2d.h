@@ -36,11 +36,11 @@ class Slices2dRenderer : public Renderer {
   Slices2dRenderer(const Slices2dRenderer&) = delete;
   Slices2dRenderer& operator=(const Slices2dRenderer&) = delete;
 
-  // Renders every Mode but isosurface, at most 2 channels in mip, minip and average and as many
-  // as the stack cache holds otherwise (4 by default, less a boundary gradient; UserError
-  // "unsupported" naming
-  // render.mode / channels): the paper's look-up tables for plain frames, the shared GLSL sample
-  // model (renderer/sample/glsl.h) for channels, shading, clipping, minip, average and float data.
+  // Renders what the method registry (renderer/methods) lists for slices2d, which callers check
+  // first (methods::require_supported): every Mode but isosurface, at most 2 channels in mip,
+  // minip and average and as many as the default stack cache holds otherwise (4, less a boundary
+  // gradient): the paper's look-up tables for plain frames, the shared GLSL sample model
+  // (renderer/sample/glsl.h) for channels, shading, clipping, minip, average and float data.
   // Throws UserError "too_large" for an image or volume beyond the GL's limits.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   std::string method() const override { return "slices2d"; }

@@ -16,11 +16,11 @@
 #include <vector>
 
 #include "renderer/core/clock.h"
-#include "renderer/core/errors.h"
 #include "renderer/gl/objects.h"
 #include "renderer/gl/pieces.h"
 #include "renderer/gl/sample_binding.h"
 #include "renderer/gl/volume_texture.h"
+#include "renderer/methods/methods.h"
 #include "renderer/sample/glsl.h"
 
 namespace ivie {
@@ -216,17 +216,12 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   assert(
       (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
       "Slices3dRenderer::render(): boundary mode needs a gradient of the field's dims");
-  if (p.mode == Mode::isosurface)
-    throw UserError("unsupported", "render.mode",
-                    "render.mode: slices3d does not render isosurface (planes sample the field "
-                    "at fixed depths, not at its crossings); use render.method raycast");
+  // Planes at fixed depths find no iso-surface crossings; the projection modes keep (value,
+  // flag) of two channels in one RGBA32F target.
+  assert(methods::supported("slices3d", p) &&
+         "Slices3dRenderer::render(): methods::require_supported() refuses these parameters");
   const std::vector<ChannelView> channels = channel_views(input, p);
   const bool projection = sample::is_projection(p.mode);
-  // The projection modes keep (value, flag) of two channels in one RGBA32F target.
-  if (projection && channels.size() > 2)
-    throw UserError("unsupported", "channels",
-                    std::string("channels: slices3d projects at most 2 channels in ") +
-                        to_string(p.mode) + " mode; use render.method raycast");
   sample::glsl::check_channels(channels.size());
   State& s = *s_;
   const gl::Api& gl = s.gl;

@@ -28,8 +28,9 @@ class Slices3dRenderer : public Renderer {
   Slices3dRenderer(const Slices3dRenderer&) = delete;
   Slices3dRenderer& operator=(const Slices3dRenderer&) = delete;
 
-  // Renders every mode but isosurface (UserError "unsupported"), with channels, shading and
-  // clipping (mip, minip and average: at most 2 channels); RenderParams::slices > 0 sets the plane
+  // Renders what the method registry (renderer/methods) lists for slices3d, which callers check
+  // first: every mode but isosurface, with channels, shading and clipping (mip, minip and
+  // average: at most 2 channels); RenderParams::slices > 0 sets the plane
   // count across the (clipped) box's depth, 0 spaces planes one unit distance apart. UserError
   // "too_large" when a field or the image exceeds the GL's limits.
   RenderResult render(const RenderInput& input, const RenderParams& params) override;

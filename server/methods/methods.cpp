@@ -1,5 +1,6 @@
 // The GL workspace of a render thread: one context, each method's renderer made once.
-// Depends on: renderer/gl, renderer/autoselect (the method registry and "auto").
+// Depends on: renderer/gl, renderer/methods (the registry), renderer/autoselect (the factory,
+// "auto").
 #include "server/methods/methods.h"
 
 #include <map>
@@ -7,6 +8,7 @@
 
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
+#include "renderer/methods/methods.h"
 
 namespace ivie::methods {
 
@@ -29,7 +31,7 @@ class GlWorkspace : public pool::Workspace {
 
   Renderer& renderer(const std::string& name) override {
     if (auto it = renderers_.find(name); it != renderers_.end()) return *it->second;
-    if (autoselect::needs_gl(name) && !context_)
+    if (methods::needs_gl(name) && !context_)
       throw UserError("no_gl", "render.method",
                       "render.method: " + name + " needs OpenGL: " + gl_error_);
     std::unique_ptr<Renderer> made =

@@ -1,6 +1,6 @@
 // The render-thread workspace that owns one GL context and makes each method's renderer once
-// (the methods are autoselect::make_renderer's, by protocol::known_methods() names).
-// Depends on: server/pool (Workspace), renderer/gl, renderer/autoselect.
+// (the registry's methods, renderer/methods, made by autoselect::make_renderer).
+// Depends on: server/pool (Workspace), renderer/gl, renderer/methods, renderer/autoselect.
 #pragma once
 #include <cstddef>
 #include <functional>

@@ -1,5 +1,5 @@
 // Frame planning, rendering, encoding and caching. Depends on: server modules, protocol,
-// renderer/{imageio,reference}.
+// renderer/{imageio,reference,methods}.
 #include "server/pipeline/pipeline.h"
 
 #include <algorithm>
@@ -14,9 +14,9 @@
 #include "renderer/core/errors.h"
 #include "renderer/filters/ops.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/methods/methods.h"
 #include "renderer/overlay/overlay.h"
 #include "renderer/reference/reference.h"
-#include "renderer/sample/sample.h"
 
 namespace ivie::pipeline {
 
@@ -429,7 +429,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     // what the scene asks for.
     still_class = scene_class(s, p.params);
     const auto usable = [&](const std::string& m) {
-      if (!sample::supported(m, p.params)) return false;
+      if (!methods::supported(m, p.params)) return false;
       try {
         ws.renderer(m);
         return true;
@@ -442,19 +442,19 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     // up to an eighth of the frame limit.
     const double limit = o.max_render.count() > 0 ? static_cast<double>(o.max_render.count()) : 8000.0;
     const auto explore_ms = [&](const std::string&) { return limit / 8; };
-    const std::string preferred = usable(method) ? method : sample::fallback_method(p.params);
+    const std::string preferred = usable(method) ? method : methods::fallback_method(p.params);
     choice = still_chooser_.choose(still_class, preferred, usable, explore_ms);
     if (choice.method != method) {
       slice_factor = 1.0;  // the calibration's factor is its own method's
       method = choice.method;
       p = plan(s, o, method, slice_factor, calibrated);
     }
-  } else if (s.scene.render.method == "auto" && !sample::supported(method, p.params)) {
+  } else if (s.scene.render.method == "auto" && !methods::supported(method, p.params)) {
     // auto picks a method that renders what the scene asks for.
-    method = sample::fallback_method(p.params), slice_factor = 1.0;
+    method = methods::fallback_method(p.params), slice_factor = 1.0;
     p = plan(s, o, method, slice_factor, calibrated);
   }
-  sample::require_supported(method, p.params);
+  methods::require_supported(method, p.params);
   if (auto hit = cache_.find(p.key)) return hit;
   // A frame nobody waits for any more (its client left while it queued) is not started.
   if (o.abandoned && o.abandoned())

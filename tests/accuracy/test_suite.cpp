@@ -14,10 +14,10 @@
 
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
+#include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
-#include "renderer/sample/sample.h"
 #include "tests/common/accuracy_suite.h"
 #include "tests/common/method_test.h"
 
@@ -76,7 +76,7 @@ std::map<std::string, std::pair<test::SuiteCase, Image>> Suite::scenes_;
 
 TEST_P(Suite, StillIsWithin40dBOfTheReference) {
   const auto& [name, method] = GetParam();
-  if (autoselect::needs_gl(method) && !gl_) GTEST_SKIP() << "no GL context: " << skip_reason_;
+  if (methods::needs_gl(method) && !gl_) GTEST_SKIP() << "no GL context: " << skip_reason_;
   const auto& [c, truth] = scene(name);
   RenderParams p = c.params;
   std::string chosen = method;
@@ -85,15 +85,14 @@ TEST_P(Suite, StillIsWithin40dBOfTheReference) {
     // As the server and ivie-render resolve it: the calibrated still choice, or the fallback
     // when that method cannot render the scene (an iso-surface in slices2d).
     setting = autoselect::choose_setting(false, gl_.get());
-    if (!sample::supported(setting.method, p)) setting = {sample::fallback_method(p), 1.0};
+    if (!methods::supported(setting.method, p)) setting = {methods::fallback_method(p), 1.0};
     chosen = setting.method;
   }
   std::unique_ptr<Renderer> r = autoselect::make_renderer(chosen, gl_.get());
   ASSERT_TRUE(r) << chosen;
   if (method == "auto") autoselect::apply_setting(setting, r->render(c.input, p).slices, p);
-  Image image;
   try {
-    image = r->render(c.input, p).image;
+    methods::require_supported(chosen, p);  // as every caller checks before render()
   } catch (const UserError& e) {
     // The slice methods sample the field at fixed planes, not at its crossings: they refuse
     // iso-surfaces, naming the field (the contract lets a method refuse; auto never picks them).
@@ -103,6 +102,7 @@ TEST_P(Suite, StillIsWithin40dBOfTheReference) {
     }
     FAIL() << method << " refused " << name << ": " << e.what();
   }
+  const Image image = r->render(c.input, p).image;
   test::maybe_write(name, method, image, truth);
   const double db = metrics::psnr(image, truth);
   std::printf("%-12s %-10s (%s) PSNR %6.2f dB  max error %d\n", name.c_str(), method.c_str(), chosen.c_str(), db,

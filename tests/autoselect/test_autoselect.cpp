@@ -6,15 +6,16 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <map>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <stop_token>
 #include <thread>
 
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
+#include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
 
@@ -167,8 +168,8 @@ TEST_F(AutoSelect, BackgroundCalibrationIsProvisionalThenCalibrated) {
     EXPECT_EQ(b.setting(false, gl), loaded.still);
     EXPECT_EQ(b.setting(true, gl), loaded.motion);
     EXPECT_EQ(st["still"]["method"], loaded.still.method);
-    EXPECT_FALSE(needs_gl(b.setting(false, false).method));
-    EXPECT_FALSE(needs_gl(b.setting(true, false).method));
+    EXPECT_FALSE(methods::needs_gl(b.setting(false, false).method));
+    EXPECT_FALSE(methods::needs_gl(b.setting(true, false).method));
   }
   EXPECT_EQ(provisional_still, provisional_setting(false, gl));
   EXPECT_EQ(provisional_motion, provisional_setting(true, gl));

@@ -15,6 +15,7 @@
 
 #include "protocol/scene.h"
 #include "renderer/autoselect/autoselect.h"
+#include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
@@ -72,7 +73,7 @@ class Methods : public ::testing::TestWithParam<std::string> {
   static void SetUpTestSuite() { gl_ = gl::test::try_context(gl::Backend::automatic, why_); }
   static void TearDownTestSuite() { gl_.reset(); }
   void SetUp() override {
-    if (autoselect::needs_gl(GetParam()) && !gl_)
+    if (methods::needs_gl(GetParam()) && !gl_)
       GTEST_SKIP() << "no GL context can be made: " << why_;
     renderer_ = autoselect::make_renderer(GetParam(), gl_ ? &*gl_ : nullptr);
     ASSERT_TRUE(renderer_) << GetParam();

@@ -9,6 +9,7 @@
 #include <functional>
 
 #include "renderer/imageio/imageio.h"
+#include "renderer/methods/methods.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
 #include "renderer/slices2d/slices2d.h"
@@ -716,9 +717,10 @@ TEST_F(Slices2d, FourChannelsMixAsTheReferenceDoes) {
   // Projections pack two channels per target: four are refused, naming the field.
   t.params.mode = Mode::mip;
   try {
-    renderer_->render(t.input, t.params);
-    ADD_FAILURE() << "four channels in mip rendered";
+    methods::require_supported("slices2d", t.params);
+    ADD_FAILURE() << "four channels in mip accepted";
   } catch (const UserError& e) {
+    EXPECT_EQ(e.code(), "unsupported");
     EXPECT_EQ(e.field(), "channels");
   }
 }
@@ -772,8 +774,8 @@ TEST_F(Slices2d, MicroscopyFeaturesAgainstTheReference) {
   p.mode = Mode::isosurface;  // slices on fixed layers cannot find crossings: a clear refusal
   p.surfaces = {{30000, {1, 1, 1}, 1}};
   try {
-    renderer_->render({f, nullptr}, p);
-    ADD_FAILURE() << "isosurface rendered";
+    methods::require_supported("slices2d", p);
+    ADD_FAILURE() << "isosurface accepted";
   } catch (const UserError& e) {
     EXPECT_EQ(e.code(), "unsupported");
     EXPECT_EQ(e.field(), "render.mode");

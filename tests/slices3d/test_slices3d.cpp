@@ -11,6 +11,7 @@
 
 #include "renderer/core/errors.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
 #include "renderer/reference/synthetic.h"
@@ -139,10 +140,9 @@ TEST_F(Slices3d, MipAndCameraInside) {
   EXPECT_GT(psnr_vs_reference("inside", {field, nullptr}, p), 50.0);
   p.mode = Mode::isosurface;  // planes at fixed depths cannot find crossings: a clear refusal
   p.surfaces = {{1000, {1, 1, 1}, 1}};
-  Slices3dRenderer r(*context_);
   try {
-    r.render({field, nullptr}, p);
-    ADD_FAILURE() << "isosurface rendered";
+    methods::require_supported("slices3d", p);
+    ADD_FAILURE() << "isosurface accepted";
   } catch (const UserError& e) {
     EXPECT_EQ(e.code(), "unsupported");
     EXPECT_EQ(e.field(), "render.mode");
