@@ -59,8 +59,8 @@ struct CalibrationOptions {
   int size = 256;           // image width and height
   int reps = 3;             // timed renders per setting and view (after one warm-up)
   std::string cache_file;   // empty: default_cache_file()
-  // The candidates: the methods the caller can run ("raycast" is not in the default list while
-  // the server's method registry lacks it; a GPU server that has it should add it).
+  // The candidates: the methods the caller can run ("raycast" is left to the caller to add, as
+  // bench_methods does with a GL context; the server's calibration leaves it out).
   std::vector<std::string> methods{"shearwarp", "slices2d", "reference"};
 };
 
