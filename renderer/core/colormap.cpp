@@ -1,4 +1,4 @@
-// Piecewise-linear colour map and opacity correction. Depends on: GLM.
+// Piecewise-linear colour map. Depends on: GLM.
 #include "renderer/core/colormap.h"
 
 #include <algorithm>
@@ -34,13 +34,6 @@ bool ColorMap::opaque_range(double& lo, double& hi) const {
     any = true;
   }
   return any;
-}
-
-double corrected_opacity(double a, double step_over_unit) {
-  a = std::clamp(a, 0.0, 1.0);
-  if (a >= 1.0) return 1.0;
-  // 1 - (1-a)^k computed as -expm1(k * log1p(-a)): accurate for tiny a and tiny k.
-  return -std::expm1(step_over_unit * std::log1p(-a));
 }
 
 }  // namespace ivie

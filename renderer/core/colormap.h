@@ -1,5 +1,6 @@
 // The colour/opacity look-up of the contract: control points [value, r, g, b, a], piecewise linear
-// in value, clamped outside; opacity per unit distance and its correction for a step. Depends on: GLM.
+// in value, clamped outside; opacity per unit distance (its correction for a step is the sample
+// model's, renderer/sample). Depends on: GLM.
 #pragma once
 #include <array>
 #include <glm/glm.hpp>
@@ -18,7 +19,5 @@ struct ColorMap {
   bool opaque_range(double& lo, double& hi) const;
 };
 
-// The contract's opacity correction: a' = 1 - (1 - a)^(step / unit).
-double corrected_opacity(double a_per_unit, double step_over_unit);
 
 }  // namespace ivie

@@ -216,7 +216,7 @@ struct RayCaster {
                                    ? sample::shade(glm::dvec3(c), ch.gradient(x),
                                                    sample::to_eye(p.camera, x), p.shading, ch.floor)
                                    : glm::dvec3(c);
-        mix.add(rgb, corrected_opacity(c.a, (b - a) / unit));
+        mix.add(rgb, sample::corrected_opacity(c.a, (b - a) / unit));
       }
       const glm::dvec4 m = mix.result();
       if (!(m.a > 0.0)) continue;

@@ -95,6 +95,21 @@ float exact2(sampler2DArray s, vec2 w, float layer) {
 }
 )";
 
+// sample::transmittance_log, opacity_of_log and corrected_opacity: log1p and expm1 as series
+// where float would cancel (1e-4 per unit over thousands of slices stays accurate).
+constexpr const char* kOpacity = R"(
+float transmittance_log(float a) {
+  a = clamp(a, 0.0, 1.0);
+  return a < 0.01 ? -a * (1.0 + a * (0.5 + a * (1.0 / 3.0))) : log(1.0 - a);
+}
+float opacity_of_log(float e) {
+  return e > -0.01 ? -e * (1.0 + e * (0.5 + e * (1.0 / 6.0))) : 1.0 - exp(e);
+}
+float corrected(float a, float len) {
+  return a >= 1.0 ? 1.0 : opacity_of_log(len * transmittance_log(a));
+}
+)";
+
 constexpr const char* kCommon = R"(
 uniform sampler2D s_tables;  // three rows per channel: classified, mapped, colours
 uniform vec4 s_class[CHANNELS], s_mapped[CHANNELS], s_colors[CHANNELS];  // lo, hi, n - 1, scale
@@ -117,14 +132,6 @@ vec4 table_at(int row, vec4 t, float v) {
   vec4 a = texelFetch(s_tables, ivec2(i, row), 0);
   vec4 b = texelFetch(s_tables, ivec2(min(i + 1, int(t.z)), row), 0);
   return mix(a, b, x - float(i));
-}
-
-// 1 - (1 - a)^len = -expm1(len log1p(-a)), with series where float would cancel.
-float corrected(float a, float len) {
-  if (a >= 1.0) return 1.0;
-  float l = a < 0.01 ? -a * (1.0 + a * (0.5 + a * (1.0 / 3.0))) : log(1.0 - a);
-  float e = len * l;
-  return e > -0.01 ? -e * (1.0 + e * (0.5 + e * (1.0 / 6.0))) : 1.0 - exp(e);
 }
 
 vec3 to_eye(vec3 x) {
@@ -221,11 +228,8 @@ vec4 segment_entry(int c, float f, float b) {
   vec2 p = clamp((clamp(vec2(f, b), t.x, t.y) - t.x) * t.z, 0.0, t.w - 1.0);
   return texture(s_segments, vec3((p + 0.5) / t.w, float(c)));
 }
-// 1 - exp(-x), accurate for tiny x.
-float segment_opacity(float e, float len) {
-  float x = e * len;
-  return x < 1e-3 ? x * (1.0 - 0.5 * x) : 1.0 - exp(-x);
-}
+// sample::segment_opacity: 1 - exp(-e len).
+float segment_opacity(float e, float len) { return opacity_of_log(-e * len); }
 vec4 segment_piece(int c, float f, float b, float len) {
   vec4 e = segment_entry(c, f, b);
   return vec4(e.rgb, segment_opacity(e.a, len));
@@ -358,6 +362,8 @@ void project_unpack(vec4 acc, out vec2 ray[CHANNELS]) {
 
 }  // namespace
 
+std::string opacity_source() { return kOpacity; }
+
 std::string segment_source() { return kSegments; }
 
 std::array<float, 4> segment_uniform(const Table& c) {
@@ -411,6 +417,7 @@ std::string source(const Variant& v) {
     s += kExact;
   else
     s += kExact2;
+  s += kOpacity;
   s += kCommon;
   const bool boundary = v.mode == Mode::boundary;
   for (int c = 0; c < n; ++c) {

@@ -49,7 +49,8 @@ struct Variant {
 //                              mode's factor is applied by sample_composite()
 //   vec3  gradient_<c>(vec3 x)  central differences of mapped_<c>(raw_<c>(x)), one voxel apart
 //   vec3  to_eye(vec3 x), vec3 shade(vec3 c, vec3 g, vec3 l, float floor)  (sample::shade)
-//   float corrected(float a, float len)  1 - (1 - a)^len, accurate for tiny a and len
+//   float corrected(float a, float len)  1 - (1 - a)^len, accurate for tiny a and len, with
+//                              transmittance_log(a) and opacity_of_log(e) (opacity_source())
 //   vec4  sample_composite(vec3 x, float len)  every channel classified, corrected for a step of
 //                              `len` unit distances, shaded, mixed: (colour, a')
 //   bool  clip_keeps(vec3 x); bool clip_interval(vec3 o, vec3 d, inout float t0, inout float t1)
@@ -67,9 +68,16 @@ struct Variant {
 // mip/minip/average and SHADING; every name it declares starts with s_ or is one of the above.
 std::string source(const Variant& v);
 
+// The opacity correction alone (sample::transmittance_log, opacity_of_log, corrected_opacity as
+// float transmittance_log(float a), float opacity_of_log(float e), float corrected(float a,
+// float len)), for a program outside the sample model (slices2d's look-up-table path); source()
+// includes it.
+std::string opacity_source();
+
 // The pre-integrated segment functions alone (segment_entry, segment_opacity, segment_of), for a
-// program outside the sample model (slices2d's look-up-table path): it #defines CHANNELS and binds
-// s_segments and s_seg[] as uniforms() and samplers() do for a pre-integrated variant.
+// program outside the sample model (slices2d's look-up-table path), after opacity_source(): it
+// #defines CHANNELS and binds s_segments and s_seg[] as uniforms() and samplers() do for a
+// pre-integrated variant.
 std::string segment_source();
 // s_seg[c] of the segment table of classification table `classified` (sample::pre_integrate()
 // with its default size): lo, hi, entries per data unit, entries.

@@ -102,8 +102,7 @@ class Integrals {
     sc_.resize(n_);
     for (std::size_t i = 0; i < n_; ++i) {
       const float* e = t.values.data() + i * 4;
-      const double a = std::clamp(static_cast<double>(e[3]), 0.0, 1.0);
-      const double s = a < 1.0 ? std::min(-std::log1p(-a), kMaxExtinction) : kMaxExtinction;
+      const double s = std::min(-transmittance_log(static_cast<double>(e[3])), kMaxExtinction);
       s_[i] = s;
       sc_[i] = glm::dvec3(e[0], e[1], e[2]);
     }

@@ -44,7 +44,7 @@ struct SegmentTable {
 };
 
 // A segment's opacity from its mean extinction per unit `e` and its length `d` in units.
-inline double segment_opacity(double e, double d) { return -std::expm1(-e * d); }
+inline double segment_opacity(double e, double d) { return opacity_of_log(-e * d); }
 
 // The segment table of a classification table (`classified`: raw value -> (r, g, b, opacity per
 // unit distance), as make_tables() gives it) for segments of `length` units. Extinction is

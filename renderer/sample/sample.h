@@ -4,7 +4,9 @@
 // methods look samples up in (the CPU form here; the GLSL form in renderer/sample/glsl.h).
 // Depends on: renderer/core (render parameters, colour map, camera, errors), renderer/volume.
 #pragma once
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <glm/glm.hpp>
 #include <span>
 #include <vector>
@@ -25,9 +27,27 @@ namespace ivie::sample {
 // ±Inf is clamped by the maps like any value beyond their ends.
 glm::dvec4 classify(const ColorMap& map, const PointMap& point_map, double v);
 
-// The contract's opacity correction a' = 1 − (1 − a)^(d / unit) (core's, named here so every
-// renderer finds the whole sample in one header).
-using ivie::corrected_opacity;
+// The contract's opacity correction a' = 1 − (1 − a)^k for a step of k = d / unit, as
+// a' = −expm1(k·log1p(−a)) (accurate for tiny a and tiny k), in two halves so a fast path can
+// tabulate the first: transmittance_log(a) = ln(1 − a) for a clamped to [0, 1] (−Inf at 1), and
+// opacity_of_log(e) = 1 − e^e. float or double; NaN stays NaN (classify() makes NaN voxels
+// transparent first). The GLSL form is glsl::opacity_source().
+template <class T>
+T transmittance_log(T a) {
+  return std::log1p(-std::clamp(a, T(0), T(1)));
+}
+template <class T>
+T opacity_of_log(T e) {
+  return -std::expm1(e);
+}
+// An opaque sample (a ≥ 1) stays opaque for any step, zero-length ones included.
+template <class T>
+T corrected_opacity(T a, T k) {
+  return a >= T(1) ? T(1) : opacity_of_log(k * transmittance_log(a));
+}
+// The floor a table of transmittance_log() values takes for opaque entries (−Inf would make
+// linear interpolation between entries NaN); e^−1e9 is 0 in any float.
+constexpr double kOpaqueLog = -1e9;
 
 // The lowest and highest finite sample of a field (Field::range when both ends are finite and
 // the type is an integer; float fields with NaN or ±Inf are scanned once and cached by id).

@@ -57,15 +57,17 @@ struct Span {
 std::vector<float> corrected_table(const Table& t, double k) {
   std::vector<float> out = t.rgba;
   for (std::size_t i = 3; i < out.size(); i += 4)
-    out[i] = static_cast<float>(corrected_opacity(t.rgba[i], k));
+    out[i] = static_cast<float>(sample::corrected_opacity<double>(t.rgba[i], k));
   return out;
 }
 
-// The table with log2(1 - opacity) in place of opacity: perspective rays correct per pixel.
+// The table with ln(1 - opacity) (sample::transmittance_log) in place of opacity: perspective
+// rays correct per pixel (sample::opacity_of_log).
 std::vector<float> log_table(const Table& t) {
   std::vector<float> out = t.rgba;
   for (std::size_t i = 3; i < out.size(); i += 4)
-    out[i] = t.rgba[i] >= 1.0f ? -1e30f : static_cast<float>(std::log2(1.0 - t.rgba[i]));
+    out[i] = static_cast<float>(
+        std::max(sample::transmittance_log<double>(t.rgba[i]), sample::kOpaqueLog));
   return out;
 }
 
@@ -109,7 +111,7 @@ struct Frame {
   // Pre-integrated composite (seg_n > 0): the segment between a pixel's samples on consecutive
   // planes is classified whole from a segment table of seg_n x seg_n entries, read at (previous
   // sample, this sample). Orthographic: per plane, (r, g, b, opacity) for the length of the
-  // segment ending there (null: none ends there). Perspective: one table of (r, g, b, log2
+  // segment ending there (null: none ends there). Perspective: one table of (r, g, b, ln
   // transmittance per unit) and per plane the segment's length in voxels of w. Where a ray enters
   // or leaves the box between two planes (through a side), the sample inside stands for half its
   // segment, as in the trapezoid rule: seg_half holds the tables for half of each plane's length.
@@ -119,7 +121,7 @@ struct Frame {
   // seg_lo (or both above seg_hi) is transparent along its whole length.
   float seg_lo = 0, seg_hi = 0;
   std::vector<const float*> seg_table, seg_half;
-  const float* seg_log = nullptr;  // log2 transmittance per unit (segments cut at the ends)
+  const float* seg_log = nullptr;    // ln transmittance per unit (segments cut at the ends)
   float seg_kappa = 0;               // orthographic: ray length per voxel of w
   std::vector<float> seg_length;
 };
@@ -139,12 +141,12 @@ inline void segment_entry(const float* t, int n, float pf, float pb, float* out)
 }
 
 // Composites segment (pf -> pb) of table t over intermediate pixel px, front to back. `units` < 0:
-// t holds opacities; else t holds log2 transmittance per unit and the segment is `units` long.
+// t holds opacities; else t holds ln transmittance per unit and the segment is `units` long.
 inline void composite_segment(const float* t, int n, float pf, float pb, float units, float* px) {
   float e[4];
   segment_entry(t, n, pf, pb, e);
   if (!(e[3] != 0.0f)) return;  // transparent (both forms hold 0 there)
-  const float a = units >= 0 ? 1.0f - std::exp2(units * e[3]) : e[3];
+  const float a = units >= 0 ? sample::opacity_of_log(units * e[3]) : e[3];
   if (!(a > 0.0f)) return;
   const float wgt = (1.0f - px[3]) * a;
   px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
@@ -153,7 +155,7 @@ inline void composite_segment(const float* t, int n, float pf, float pb, float u
 // Composites the segment from entry position pf to pb when one or both lie outside the table's
 // [0, n - 1] on different sides or one inside (the value crosses an end of the table's interval:
 // its map's first or last control point): the pieces outside are constant at that end's entry,
-// each composited front to back for its share of the segment's `units` through the log2 table.
+// each composited front to back for its share of the segment's `units` through the ln table.
 inline void composite_cut_segment(const float* log_t, int n, float pf, float pb, float units,
                                   float* px) {
   const float top = static_cast<float>(n - 1);
@@ -372,8 +374,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
                                               : (g > 0 ? 1.0f : 0.0f);
             const float a0 = e[3] * b;
             if (!(a0 > 0.0f)) continue;
-            const float a =
-                a0 >= 1.0f ? 1.0f : 1.0f - std::exp2(kap[x] * thick * std::log2(1.0f - a0));
+            const float a = sample::corrected_opacity(a0, kap[x] * thick);
             float* px = irow + 4 * x;
             const float wgt = (1.0f - px[3]) * a;
             px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
@@ -423,7 +424,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
             const float* e = f.log_rgba + 4 * table_index(vals[static_cast<std::size_t>(x - s.x0)],
                                                           qs, qo, nmax);
             if (e[3] == 0.0f) continue;
-            const float a = 1.0f - std::exp2(kap[x] * thick * e[3]);
+            const float a = sample::opacity_of_log(kap[x] * thick * e[3]);
             float* px = irow + 4 * x;
             const float wgt = (1.0f - px[3]) * a;
             px[0] += wgt * e[0], px[1] += wgt * e[1], px[2] += wgt * e[2], px[3] += wgt;
@@ -727,7 +728,7 @@ std::int64_t general_band(const General& g, int y0, int y1) {
           if (p.shading.enabled)
             rgb = sample::shade(rgb, gradient(c, q), sample::to_eye(p.camera, world), p.shading,
                                 g.tables[c]->gradient_floor);
-          mix.add(rgb, corrected_opacity(e.a, d));
+          mix.add(rgb, sample::corrected_opacity(e.a, d));
         }
         const glm::dvec4 m = mix.result();
         if (!(m.a > 0)) continue;
@@ -838,7 +839,7 @@ void warp_image(const View& view, int threads, Image& out, F&& pixel) {
 
 // The pre-integrated forms of one classification table: its segment table, built for a
 // rounded segment length (sample::segment_table_length), and what the loops read: (r, g, b,
-// opacity) per segment length (orthographic) or (r, g, b, log2 transmittance per unit).
+// opacity) per segment length (orthographic) or (r, g, b, ln transmittance per unit).
 class PlainSegments {
  public:
   // Fills f's seg_* fields for `view`, whose planes' segments are `lengths` voxels of w.
@@ -875,8 +876,7 @@ class PlainSegments {
     f.seg_hi = static_cast<float>(last < 0 ? -2.0 : last * per_entry + 1.0);
     if (log_.empty()) {
       log_ = seg.values;
-      for (std::size_t i = 3; i < log_.size(); i += 4)
-        log_[i] = static_cast<float>(-seg.values[i] / std::log(2.0));
+      for (std::size_t i = 3; i < log_.size(); i += 4) log_[i] = -seg.values[i];
     }
     f.seg_log = log_.data();
     if (!view.perspective) {

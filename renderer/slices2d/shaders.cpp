@@ -157,15 +157,14 @@ void main() {
   vec3 r = v_world - u_eye;
   k *= length(r) / max(abs(dot(r, u_axis)), 1e-6 * length(r));
 #endif
+  // a' = 1 - (1 - a)^k, the sample model's (sample::glsl::opacity_source()).
 #ifdef BOUNDARY
   float g = fetch(u_gradient) * u_gradient_scale;
-  float e = k * log(1.0 - c.a * clamp((g - u_threshold) * u_inv_scale, 0.0, 1.0));
+  float alpha = corrected(c.a * clamp((g - u_threshold) * u_inv_scale, 0.0, 1.0), k);
 #else
-  float e = k * c.a;
+  // The table holds ln(1 - a) (sample::transmittance_log), interpolated between entries.
+  float alpha = opacity_of_log(k * c.a);
 #endif
-  // a' = 1 - (1 - a)^k = -expm1(e) with e = k ln(1 - a); the series keeps tiny opacities
-  // (1e-4 per unit over thousands of slices) accurate where 1 - exp(e) would cancel.
-  float alpha = e > -0.01 ? -e * (1.0 + e * (0.5 + e * (1.0 / 6.0))) : 1.0 - exp(e);
   out_color = vec4(c.rgb * alpha, alpha);
 #endif
 }
@@ -252,7 +251,8 @@ std::string slice_fragment_source(const SliceVariant& v) {
   const std::size_t at = body.find("#ifdef SEGMENTS\n// The data value");
   if (v.kind == SliceKind::segments)
     segments += "#define SEGMENT_KEEPS(p) true\n" + std::string(kSegmentPlan);
-  return header(v) + body.substr(0, at) + segments + body.substr(at);
+  return header(v) + sample::glsl::opacity_source() + body.substr(0, at) + segments +
+         body.substr(at);
 }
 std::string final_vertex_source() { return kFinalVertex; }
 std::string final_fragment_source(bool mip) {

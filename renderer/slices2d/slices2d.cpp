@@ -32,9 +32,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// ln(1 - a) stands for a = 1 as this (finite, so linear filtering between LUT entries never
-// makes inf - inf): times any slice weight it still gives a' = 1 to float precision.
-constexpr double kOpaqueLog = -1e9;
 // The most slices x covered pixels x channels a sample-model frame refines by the footprint rule
 // (the accuracy suite's zoomed-in float volume: 160² x 28 slices x 4; the lit demo at the
 // browser's size is 30 times more).
@@ -110,9 +107,8 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
     const glm::dvec4 c = p.colormap.at(m);
     double a = std::clamp(c.a, 0.0, 1.0);
     if (p.mode == Mode::iso) a *= sample::iso_band(p.iso, iso_width, m);
-    const double stored = p.mode == Mode::boundary
-                              ? a
-                              : (a >= 1.0 ? kOpaqueLog : std::max(std::log1p(-a), kOpaqueLog));
+    const double stored =
+        p.mode == Mode::boundary ? a : std::max(sample::transmittance_log(a), sample::kOpaqueLog);
     put(i, c, stored);
     count_opaque(i, a);
   }
