@@ -78,24 +78,6 @@ int last_in_brick(vec3 o, vec3 d, vec3 x, float t0) {
   return te < 0.0 ? -1 : int(floor((te - t0) / u_dt));
 }
 
-#ifdef MODE_ISOSURFACE
-// The crossing of iso_field() = value in [ta, tb] (opposite signs at the ends): bisection to
-// 1/256 of the step, then the linear root of the last bracket.
-float refine(vec3 o, vec3 d, float ta, float fa, float tb, float value) {
-  for (int k = 0; k < 8; ++k) {
-    float tm = 0.5 * (ta + tb), fm = iso_field(o + tm * d) - value;
-    if ((fm >= 0.0) == (fa >= 0.0)) {
-      ta = tm;
-      fa = fm;
-    } else {
-      tb = tm;
-    }
-  }
-  float fb = iso_field(o + tb * d) - value;
-  return fa == fb ? ta : ta + (tb - ta) * fa / (fa - fb);
-}
-#endif
-
 void main() {
   vec2 px = gl_FragCoord.xy - 0.5;  // target row 0 is the image's top row
   vec3 o = s_perspective ? u_o00 : u_o00 + px.x * u_ox + px.y * u_oy;
@@ -126,7 +108,8 @@ void main() {
   out_color = vec4(project_color(ray, u_background), 1.0);
 #elif defined(MODE_ISOSURFACE)
   // Samples at the step ends t0, t0 + dt, ..., t1; each surface's first sign change of
-  // iso_field() - value, refined; the surfaces composited front to back in the order hit.
+  // iso_field() - value, at its iso_crossing(); the surfaces composited front to back in the
+  // order hit (sample::iso_crossings).
   vec3 color = vec3(0.0);
   float alpha = 0.0;
   int found = 0;  // bit k: surface k hit
@@ -138,14 +121,14 @@ void main() {
       float tbest = 1e30;
       for (int k = 0; k < u_surface_count; ++k) {
         float v = u_surface[k].x;
-        if ((found & (1 << k)) != 0 || isnan(fa) || isnan(fb) || ((fa >= v) == (fb >= v)))
+        if ((found & (1 << k)) != 0 || isnan(fa) || isnan(fb) || ((fa < v) == (fb < v)))
           continue;
-        float t = refine(o, d, ta, fa - v, tb, v);
+        float t = iso_crossing(o, d, ta, fa, tb, fb, v);
         if (t < tbest) best = k, tbest = t;
       }
       if (best < 0) break;
       found |= 1 << best;
-      float a = clamp(u_surface[best].y, 0.0, 1.0);
+      float a = iso_opacity(u_surface[best].y);
       color += (1.0 - alpha) * a * iso_shade(u_surface_color[best], o + tbest * d);
       alpha += (1.0 - alpha) * a;
     }

@@ -149,7 +149,7 @@ struct RayCaster {
   }
 
   // isosurface mode: the first crossing of each surface along [t0, t1] (sampled every dt, then
-  // bisected on the trilinear field to the exact crossing), shaded there, composited in ray order.
+  // sample::iso_crossings on the trilinear field), shaded there, composited in ray order.
   glm::dvec3 surfaces(const Ray& r, double t0, double t1, std::int64_t n) const {
     const Channel& ch = channels.front();
     auto f = [&](double t) { return ch.value(r.origin + t * r.dir); };
@@ -160,29 +160,16 @@ struct RayCaster {
     std::vector<std::pair<double, std::size_t>> found;
     for (std::int64_t i = 1; i <= n && transmit >= kReferenceTermination; ++i) {
       const double tb = std::min(t0 + static_cast<double>(i) * dt, t1), fb = f(tb);
-      found.clear();
-      for (std::size_t k = 0; k < p.surfaces.size(); ++k) {
-        const double v = p.surfaces[k].value;
-        if (hit[k] || std::isnan(fa) || std::isnan(fb) || ((fa < v) == (fb < v))) continue;
-        // Bisection keeps f(lo) and f(hi) on either side of v: 50 halvings take the interval
-        // far below double precision of any step.
-        double lo = ta, hi = tb;
-        const bool below = fa < v;
-        for (int it = 0; it < 50; ++it) {
-          const double mid = 0.5 * (lo + hi);
-          ((f(mid) < v) == below ? lo : hi) = mid;
-        }
-        found.emplace_back(0.5 * (lo + hi), k);
-        hit[k] = 1;
-      }
-      std::sort(found.begin(), found.end());
-      for (const auto& [t, k] : found) {
+      sample::iso_crossings([&](double u) { return f(ta + u * (tb - ta)); }, fa, fb, p.surfaces,
+                            hit, found);
+      for (const auto& [u, k] : found) {
         const IsoSurface& s = p.surfaces[k];
-        const glm::dvec3 x = r.origin + t * r.dir;
+        const glm::dvec3 x = r.origin + (ta + u * (tb - ta)) * r.dir;
         const glm::dvec3 c = sample::shade(s.color, ch.gradient(x), sample::to_eye(p.camera, x),
                                            surface_shading, ch.floor);
-        color += transmit * s.opacity * c;
-        transmit *= 1.0 - s.opacity;
+        const double a = sample::iso_opacity(s);
+        color += transmit * a * c;
+        transmit *= 1.0 - a;
       }
       ta = tb, fa = fb;
     }

@@ -413,6 +413,7 @@ std::string source(const Variant& v) {
   for (char& ch : mode) ch = static_cast<char>(ch - 'a' + 'A');
   s += "#define MODE_" + mode + "\n";
   if (is_projection(v.mode)) s += "#define PROJECTION\n";
+  s += "#define ISO_BISECTIONS " + std::to_string(kIsoBisections) + "\n";
   if (v.fetch == Fetch::texture3d)
     s += kExact;
   else
@@ -467,6 +468,24 @@ float iso_field(vec3 x) { return field_0(x); }
 vec3 iso_shade(vec3 color, vec3 x) {
   return shade_with(color, gradient_0(x), to_eye(x), s_floor[0], s_surface_shading);
 }
+// sample::iso_crossing on iso_field() along o + t d, t in [ta, tb] (fa, fb: its ends).
+float iso_crossing(vec3 o, vec3 d, float ta, float fa, float tb, float fb, float value) {
+  bool below = fa < value;
+  for (int i = 0; i < ISO_BISECTIONS; ++i) {
+    float tm = 0.5 * (ta + tb), fm = iso_field(o + tm * d);
+    if ((fm < value) == below) {
+      ta = tm;
+      fa = fm;
+    } else {
+      tb = tm;
+      fb = fm;
+    }
+  }
+  float r = (fa - value) / (fa - fb);
+  return r >= 0.0 && r <= 1.0 ? ta + (tb - ta) * r : 0.5 * (ta + tb);
+}
+// sample::iso_opacity.
+float iso_opacity(float a) { return clamp(a, 0.0, 1.0); }
 )";
   return s;
 }

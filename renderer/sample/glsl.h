@@ -18,6 +18,11 @@ namespace ivie::sample::glsl {
 constexpr int kMaxChannels = 8;
 constexpr int kMaxPlanes = 8;
 
+// sample::iso_crossing's halvings in the GLSL form (its precision parameter): float's 24 bits
+// of a ray parameter resolve about 2^-16 of a step on rays of a few hundred steps, which the
+// linear root of a bracket of 2^-8 of a step reaches (its error is about (2^-8)^2 of a step).
+constexpr int kIsoBisections = 8;
+
 // How a program reads channel c's raw value at world point x.
 enum class Fetch {
   texture3d,  // sampler3D u_volume<c>: trilinear by the texture unit
@@ -58,7 +63,9 @@ struct Variant {
 //   project_add(ray, x, len) and vec3 project_color(ray, vec3 background)
 //   slice methods' projections: vec4 project_pack(vec3 x, float len) (channels 0 and 1 as two
 //   blendable (value, flag) pairs) and project_unpack(vec4 acc, ray)
-//   isosurface mode: float iso_field(vec3 x) and vec3 iso_shade(vec3 color, vec3 x)
+//   isosurface mode: float iso_field(vec3 x), vec3 iso_shade(vec3 color, vec3 x), float
+//                              iso_crossing(o, d, ta, fa, tb, fb, value) (sample::iso_crossing
+//                              with kIsoBisections halvings) and float iso_opacity(float)
 //   pre-integrated (Variant::preintegrated): void segment_start(vec3 x) takes every channel's
 //                              value (and gradient) at the segment's front; vec4
 //                              segment_composite(vec3 x, float len) classifies the segment from

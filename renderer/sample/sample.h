@@ -7,8 +7,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <glm/glm.hpp>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "renderer/core/camera.h"
@@ -170,6 +172,59 @@ glm::dvec3 shade(const glm::dvec3& c, const glm::dvec3& g, const glm::dvec3& l,
 // The shading of isosurface mode: render.shading when given, else the contract's defaults
 // (ambient 0.3, diffuse 0.7, specular 0.2, shininess 16), enabled either way.
 Shading surface_shading(const Shading& s);
+
+// ---------------------------------------------------------------------------------------------
+// Iso-surfaces (isosurface mode, CONTRACT render.iso): the first crossing of each surface
+// ---------------------------------------------------------------------------------------------
+
+// Halvings of a crossing's bracket before its linear root (iso_crossing). A step's bracket
+// shrinks to 2^-20 of it, where the linear root of the trilinear field (a cubic along a ray)
+// is off by about (2^-20)^2 of a step: below double's precision for any step, so the reference
+// is converged, for 21 field values per surface per ray. The GLSL form's float needs fewer
+// (glsl::kIsoBisections).
+constexpr int kIsoBisections = 20;
+
+// Where f(u) = value for u in [0, 1], given fa = f(0) and fb = f(1) on opposite sides of value
+// (f < value at one end and not at the other): the bracket halved `bisections` times, each
+// half kept by that side, then the linear root of the last bracket (its midpoint where that
+// root is not inside it, e.g. a NaN end). The GLSL form is glsl `iso_crossing`.
+template <class F>
+double iso_crossing(F&& f, double fa, double fb, double value, int bisections = kIsoBisections) {
+  double lo = 0, hi = 1;
+  const bool below = fa < value;
+  for (int i = 0; i < bisections; ++i) {
+    const double mid = 0.5 * (lo + hi), fm = f(mid);
+    if ((fm < value) == below)
+      lo = mid, fa = fm;
+    else
+      hi = mid, fb = fm;
+  }
+  const double r = (fa - value) / (fa - fb);
+  return r >= 0 && r <= 1 ? lo + (hi - lo) * r : 0.5 * (lo + hi);
+}
+
+// The surfaces one ray segment between two samples crosses, f(u) the field along it (u in
+// [0, 1]), fa and fb at its ends: each surface k with hit[k] == 0 whose value lies between fa
+// and fb (nothing when either end is NaN), at its iso_crossing(), appended to `found` as
+// (u, k) and marked in `hit`; `found` is then sorted in ray order. A surface is drawn at its
+// first crossing only (the contract's), composited with iso_opacity().
+template <class F>
+void iso_crossings(F&& f, double fa, double fb, std::span<const IsoSurface> surfaces,
+                   std::span<std::uint8_t> hit,
+                   std::vector<std::pair<double, std::size_t>>& found) {
+  found.clear();
+  if (std::isnan(fa) || std::isnan(fb)) return;
+  for (std::size_t k = 0; k < surfaces.size(); ++k) {
+    const double v = surfaces[k].value;
+    if (hit[k] || (fa < v) == (fb < v)) continue;
+    found.emplace_back(iso_crossing(f, fa, fb, v), k);
+    hit[k] = 1;
+  }
+  std::sort(found.begin(), found.end());
+}
+
+// A surface's opacity as it is composited: render.iso's, clamped to [0, 1].
+inline double iso_opacity(const IsoSurface& s) { return std::clamp(s.opacity, 0.0, 1.0); }
 
 // ---------------------------------------------------------------------------------------------
 // Clipping (CONTRACT clip.box, clip.planes)

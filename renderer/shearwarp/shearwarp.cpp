@@ -578,7 +578,7 @@ std::int64_t general_band(const General& g, int y0, int y1) {
   const auto band_px = static_cast<std::size_t>(surfaces ? (y1 - y0) * w : 0);
   std::vector<double> prev_f(band_px, std::nan(""));
   std::vector<glm::dvec3> prev_q(band_px);
-  std::vector<std::uint32_t> hit(band_px, 0);
+  std::vector<std::uint8_t> hit(band_px * p.surfaces.size(), 0);
   const Shading lit = sample::surface_shading(p.shading);
   std::vector<std::pair<double, std::size_t>> found;
   // Pre-integration: per pixel of the band, each channel's last raw sample, where it was taken
@@ -648,31 +648,20 @@ std::int64_t general_band(const General& g, int y0, int y1) {
         }
         if (surfaces) {
           // The first crossing of each surface between this pixel's previous sample and this
-          // one, bisected on the trilinear field along the segment, shaded, in ray order.
+          // one on the trilinear field (sample::iso_crossings), shaded, in ray order.
           const double fb = value(0, q), fa = prev_f[bp];
           const glm::dvec3 qa = prev_q[bp];
           prev_f[bp] = fb, prev_q[bp] = q;
-          if (std::isnan(fa) || std::isnan(fb)) continue;
-          found.clear();
-          for (std::size_t k = 0; k < p.surfaces.size() && k < 32; ++k) {
-            const double iso = p.surfaces[k].value;
-            if ((hit[bp] >> k & 1u) || (fa < iso) == (fb < iso)) continue;
-            double lo = 0, hi = 1;
-            const bool below = fa < iso;
-            for (int it = 0; it < 24; ++it) {
-              const double mid = 0.5 * (lo + hi);
-              ((value(0, qa + mid * (q - qa)) < iso) == below ? lo : hi) = mid;
-            }
-            found.emplace_back(0.5 * (lo + hi), k);
-            hit[bp] |= 1u << k;
-          }
-          std::sort(found.begin(), found.end());
+          const std::size_t ns = p.surfaces.size();
+          sample::iso_crossings([&](double u) { return value(0, qa + u * (q - qa)); }, fa, fb,
+                                p.surfaces, std::span(hit).subspan(bp * ns, ns), found);
           for (const auto& [t, k] : found) {
             const glm::dvec3 qs = qa + t * (q - qa);
             const glm::dvec3 col = sample::shade(p.surfaces[k].color, gradient(0, qs),
                                                  sample::to_eye(p.camera, to_world(qs)), lit,
                                                  g.tables[0]->gradient_floor);
-            const auto wgt = static_cast<float>((1.0 - out[3]) * p.surfaces[k].opacity);
+            const auto wgt =
+                static_cast<float>((1.0 - out[3]) * sample::iso_opacity(p.surfaces[k]));
             out[0] += wgt * static_cast<float>(col.r), out[1] += wgt * static_cast<float>(col.g);
             out[2] += wgt * static_cast<float>(col.b), out[3] += wgt;
           }
