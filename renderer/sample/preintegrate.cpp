@@ -2,6 +2,7 @@
 #include "renderer/sample/preintegrate.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 
 namespace ivie::sample {
@@ -14,41 +15,30 @@ double SegmentTable::position(double v) const {
 }
 
 glm::vec4 SegmentTable::entry(double f, double b) const {
-  const double x = position(f), y = position(b);
-  const int i = std::min(static_cast<int>(x), std::max(n - 2, 0));
-  const int j = std::min(static_cast<int>(y), std::max(n - 2, 0));
-  const int di = n > 1 ? 1 : 0;
-  auto at = [&](int a, int c) {
-    const float* e = values.data() + (static_cast<std::size_t>(c) * n + a) * 4;
-    return glm::vec4(e[0], e[1], e[2], e[3]);
-  };
-  const auto tx = static_cast<float>(x - i), ty = static_cast<float>(y - j);
-  return glm::mix(glm::mix(at(i, j), at(i + di, j), tx),
-                  glm::mix(at(i, j + di), at(i + di, j + di), tx), ty);
+  assert(n >= 2 && "sample::SegmentTable::entry(): the table is not built");
+  glm::vec4 e;
+  segment_entry(values.data(), n, position(f), position(b), &e[0]);
+  return e;
 }
 
 glm::dvec4 SegmentTable::segment(double f, double b, double d) const {
   if (std::isnan(f) || std::isnan(b) || n == 0) return glm::dvec4(0.0);
-  auto piece = [&](double pf, double pb, double len) {
-    const glm::vec4 e = entry(pf, pb);
-    return glm::dvec4(glm::dvec3(e), segment_opacity(e.a, len));
-  };
-  if (!(hi > lo) || f == b || (std::min(f, b) >= lo && std::max(f, b) <= hi)) return piece(f, b, d);
-  // Cut where the linear path crosses lo and hi: at most three pieces, front to back.
-  const double ta = (lo - f) / (b - f), tb = (hi - f) / (b - f);
-  const double cuts[4] = {0.0, std::clamp(std::min(ta, tb), 0.0, 1.0),
-                          std::clamp(std::max(ta, tb), 0.0, 1.0), 1.0};
+  // Entry positions, unclamped (the cut needs where the segment leaves the table) but finite:
+  // ±Inf and huge values stay far beyond the ends.
+  const double top = n - 1, far = 1e30;
+  const double scale = hi > lo ? top / (hi - lo) : 0.0;
+  auto at = [&](double v) { return std::clamp((v - lo) * scale, -far, far); };
+  double pieces[3][3];
+  const int count = cut_segment(at(f), at(b), top, pieces);
   glm::dvec3 color(0.0), fallback(0.0);
   double transmit = 1.0;
-  bool first = true;
-  for (int k = 0; k < 3; ++k) {
-    const double u0 = cuts[k], u1 = cuts[k + 1];
-    if (!(u1 > u0)) continue;
-    const glm::dvec4 p = piece(f + (b - f) * u0, f + (b - f) * u1, (u1 - u0) * d);
-    color += transmit * p.a * glm::dvec3(p);
-    transmit *= 1.0 - p.a;
-    if (first || p.a > 0) fallback = glm::dvec3(p);
-    first = false;
+  for (int k = 0; k < count; ++k) {
+    glm::vec4 e;
+    segment_entry(values.data(), n, pieces[k][0], pieces[k][1], &e[0]);
+    const double a = segment_opacity(e.a, pieces[k][2] * d);
+    color += transmit * a * glm::dvec3(e);
+    transmit *= 1.0 - a;
+    if (k == 0 || a > 0) fallback = glm::dvec3(e);
   }
   const double alpha = 1.0 - transmit;
   return {alpha > 0 ? color / alpha : fallback, alpha};

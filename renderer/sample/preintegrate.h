@@ -5,6 +5,7 @@
 // (shear-warp on the CPU, the GL methods through a 2-D texture of the same table).
 // Depends on: renderer/sample (Table, Mixer, shade).
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <glm/glm.hpp>
 #include <memory>
@@ -45,6 +46,48 @@ struct SegmentTable {
 
 // A segment's opacity from its mean extinction per unit `e` and its length `d` in units.
 inline double segment_opacity(double e, double d) { return opacity_of_log(-e * d); }
+
+// The lookup of a segment table, for SegmentTable and for the fast paths' tables derived from
+// one (shear-warp's per-length opacities): entry (pf, pb) of an n x n table of 4 floats per
+// entry (entry (f, b) at (b * n + f) * 4), bilinear; n >= 2, positions within [0, n − 1].
+template <class T>
+inline void segment_entry(const float* t, int n, T pf, T pb, float* out) {
+  const int i = std::min(static_cast<int>(pf), n - 2), j = std::min(static_cast<int>(pb), n - 2);
+  const auto tx = static_cast<float>(pf - static_cast<T>(i));
+  const auto ty = static_cast<float>(pb - static_cast<T>(j));
+  const float* a =
+      t +
+      (static_cast<std::size_t>(j) * static_cast<std::size_t>(n) + static_cast<std::size_t>(i)) * 4;
+  const float* b = a + static_cast<std::size_t>(n) * 4;
+  for (int k = 0; k < 4; ++k) {
+    const float front = a[k] + tx * (a[4 + k] - a[k]), back = b[k] + tx * (b[4 + k] - b[k]);
+    out[k] = front + ty * (back - front);
+  }
+}
+
+// The rule at a table's ends: a segment from entry position pf to pb (unclamped, finite) cut
+// where it crosses 0 and `top` (= n − 1, the ends of the table's interval), the pieces outside
+// constant at the nearer end's entry. Fills `pieces` front to back with (front, back, share of
+// the segment's length), positions within [0, top]; returns how many (1 to 3). A segment
+// wholly beyond one end (or of zero span) is one piece at that end.
+template <class T>
+inline int cut_segment(T pf, T pb, T top, T (&pieces)[3][3]) {
+  const T c0 = std::clamp(pf, T(0), top), c1 = std::clamp(pb, T(0), top);
+  const T span = std::abs(pb - pf);
+  if (!(span > 0) || (c0 == c1 && (c0 == pf || c1 == pb || (pf < 0) == (pb < 0)))) {
+    pieces[0][0] = c0, pieces[0][1] = c1, pieces[0][2] = T(1);
+    return 1;
+  }
+  const T parts[3][3] = {
+      {c0, c0, std::abs(c0 - pf)}, {c0, c1, std::abs(c1 - c0)}, {c1, c1, std::abs(pb - c1)}};
+  int count = 0;
+  for (const auto& part : parts)
+    if (part[2] > 0) {
+      pieces[count][0] = part[0], pieces[count][1] = part[1], pieces[count][2] = part[2] / span;
+      ++count;
+    }
+  return count;
+}
 
 // The segment table of a classification table (`classified`: raw value -> (r, g, b, opacity per
 // unit distance), as make_tables() gives it) for segments of `length` units. Extinction is

@@ -126,25 +126,11 @@ struct Frame {
   std::vector<float> seg_length;
 };
 
-// Entry (pf, pb) of an n x n segment table (n >= 2), bilinear; positions within [0, n - 1].
-inline void segment_entry(const float* t, int n, float pf, float pb, float* out) {
-  const int i = std::min(static_cast<int>(pf), n - 2), j = std::min(static_cast<int>(pb), n - 2);
-  const float tx = pf - static_cast<float>(i), ty = pb - static_cast<float>(j);
-  const float* a =
-      t +
-      (static_cast<std::size_t>(j) * static_cast<std::size_t>(n) + static_cast<std::size_t>(i)) * 4;
-  const float* b = a + static_cast<std::size_t>(n) * 4;
-  for (int k = 0; k < 4; ++k) {
-    const float front = a[k] + tx * (a[4 + k] - a[k]), back = b[k] + tx * (b[4 + k] - b[k]);
-    out[k] = front + ty * (back - front);
-  }
-}
-
 // Composites segment (pf -> pb) of table t over intermediate pixel px, front to back. `units` < 0:
 // t holds opacities; else t holds ln transmittance per unit and the segment is `units` long.
 inline void composite_segment(const float* t, int n, float pf, float pb, float units, float* px) {
   float e[4];
-  segment_entry(t, n, pf, pb, e);
+  sample::segment_entry(t, n, pf, pb, e);
   if (!(e[3] != 0.0f)) return;  // transparent (both forms hold 0 there)
   const float a = units >= 0 ? sample::opacity_of_log(units * e[3]) : e[3];
   if (!(a > 0.0f)) return;
@@ -153,17 +139,15 @@ inline void composite_segment(const float* t, int n, float pf, float pb, float u
 }
 
 // Composites the segment from entry position pf to pb when one or both lie outside the table's
-// [0, n - 1] on different sides or one inside (the value crosses an end of the table's interval:
-// its map's first or last control point): the pieces outside are constant at that end's entry,
-// each composited front to back for its share of the segment's `units` through the ln table.
+// [0, n - 1] (the value crosses an end of the table's interval: its map's first or last control
+// point) by sample::cut_segment, each piece front to back for its share of the segment's
+// `units` through the ln table.
 inline void composite_cut_segment(const float* log_t, int n, float pf, float pb, float units,
                                   float* px) {
-  const float top = static_cast<float>(n - 1);
-  const float c0 = std::clamp(pf, 0.0f, top), c1 = std::clamp(pb, 0.0f, top);
-  const float span = std::abs(pb - pf);
-  const float pieces[3][3] = {{c0, c0, std::abs(c0 - pf)}, {c0, c1, std::abs(c1 - c0)}, {c1, c1, std::abs(pb - c1)}};
-  for (const auto& piece : pieces)
-    if (piece[2] > 0.0f) composite_segment(log_t, n, piece[0], piece[1], units * piece[2] / span, px);
+  float pieces[3][3];
+  const int count = sample::cut_segment(pf, pb, static_cast<float>(n - 1), pieces);
+  for (int k = 0; k < count; ++k)
+    composite_segment(log_t, n, pieces[k][0], pieces[k][1], units * pieces[k][2], px);
 }
 
 // Bilinear (tw = 0) or trilinear sample values of slice rows along one intermediate row.
