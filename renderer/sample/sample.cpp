@@ -75,16 +75,7 @@ double iso_band(const IsoParams& iso, double width, double v) {
 
 bool is_projection(Mode m) { return m == Mode::mip || m == Mode::minip || m == Mode::average; }
 
-void RayValue::add(double v, double d) {
-  if (std::isnan(v)) return;
-  if (mode == Mode::average)
-    value = (empty() ? 0.0 : value) + v * d;
-  else if (empty())
-    value = v;
-  else
-    value = mode == Mode::minip ? std::min(value, v) : std::max(value, v);
-  length += d;
-}
+void RayValue::add(double v, double d) { ray_value_add(mode, value, length, v, d); }
 
 glm::dvec3 combine_projection(std::span<const glm::dvec4> rgba_per_channel,
                               const glm::dvec3& background) {

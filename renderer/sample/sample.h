@@ -119,11 +119,25 @@ struct RayValue {
   Mode mode = Mode::mip;
   double value = 0;   // max or min so far; average: Σ v·d
   double length = 0;  // Σ d over the samples taken (0: none yet)
-  // Adds the point-mapped sample `v` taken over a step of length `d` (> 0).
+  // Adds the point-mapped sample `v` taken over a step of length `d` (> 0): ray_value_add().
   void add(double v, double d);
   bool empty() const { return !(length > 0); }
   double result() const { return mode == Mode::average ? value / length : value; }
 };
+
+// RayValue::add on a (value, length) state of either float type, for the fast paths that keep
+// one per pixel of a float image (shear-warp's intermediate images).
+template <class T>
+void ray_value_add(Mode mode, T& value, T& length, T v, T d) {
+  if (std::isnan(v)) return;
+  if (mode == Mode::average)
+    value = (length > 0 ? value : T(0)) + v * d;
+  else if (!(length > 0))
+    value = v;
+  else
+    value = mode == Mode::minip ? std::min(value, v) : std::max(value, v);
+  length += d;
+}
 
 // A projection mode's pixel: each channel's colour map at its ray value gives (c_c, a_c), a_c
 // clamped to [0, 1] and not step-corrected; the pixel is Σ a_c c_c + Π(1 − a_c)·background, each

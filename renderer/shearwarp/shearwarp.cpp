@@ -107,7 +107,7 @@ struct Frame {
   const float* rgba = nullptr;
   float g_threshold = 0, g_inv_scale = 0;
   float threshold = 1.0f;               // early termination (> 1: never)
-  std::vector<float>* image = nullptr;  // intermediate RGBA (mip: max value, -, -, hit)
+  std::vector<float>* image = nullptr;  // intermediate RGBA (mip: max value, length, -, hit)
   // Pre-integrated composite (seg_n > 0): the segment between a pixel's samples on consecutive
   // planes is classified whole from a segment table of seg_n x seg_n entries, read at (previous
   // sample, this sample). Orthographic: per plane, (r, g, b, opacity) for the length of the
@@ -342,7 +342,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
             float val = vals[static_cast<std::size_t>(x - s.x0)];
             if (f.mapped) val = f.mapped[table_index(val, qs, qo, nmax)];
             float* px = irow + 4 * x;
-            px[0] = px[3] > 0 ? std::max(px[0], val) : val;
+            sample::ray_value_add(Mode::mip, px[0], px[1], val, 1.0f);
             px[3] = 1.0f;
           }
         } else if (f.gradient) {
@@ -677,13 +677,8 @@ std::int64_t general_band(const General& g, int y0, int y1) {
             const double m = value(c, q);
             if (std::isnan(m)) continue;
             float* acc = (*g.images)[c].data() + 4 * px;
-            if (p.mode == Mode::average)
-              acc[0] += static_cast<float>(m * d), acc[1] += static_cast<float>(d);
-            else if (acc[3] == 0)
-              acc[0] = static_cast<float>(m);
-            else
-              acc[0] = p.mode == Mode::minip ? std::min(acc[0], static_cast<float>(m))
-                                             : std::max(acc[0], static_cast<float>(m));
+            sample::ray_value_add(p.mode, acc[0], acc[1], static_cast<float>(m),
+                                  static_cast<float>(d));
             acc[3] = 1.0f;
           }
           continue;
