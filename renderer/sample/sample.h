@@ -192,11 +192,11 @@ Shading surface_shading(const Shading& s);
 // ---------------------------------------------------------------------------------------------
 
 // Halvings of a crossing's bracket before its linear root (iso_crossing). A step's bracket
-// shrinks to 2^-20 of it, where the linear root of the trilinear field (a cubic along a ray)
-// is off by about (2^-20)^2 of a step: below double's precision for any step, so the reference
-// is converged, for 21 field values per surface per ray. The GLSL form's float needs fewer
-// (glsl::kIsoBisections).
-constexpr int kIsoBisections = 20;
+// shrinks to 2^-26 of it, where the linear root of the trilinear field (a cubic along a ray)
+// is off by about (2^-26)^2 = 3e-16 of a step: double's precision, so the reference is
+// converged (tests/sample/test_glsl: 20 halvings left 5e-13 of a step), for 27 field values per
+// surface per ray. The GLSL form's float needs fewer (glsl::kIsoBisections).
+constexpr int kIsoBisections = 26;
 
 // Where f(u) = value for u in [0, 1], given fa = f(0) and fb = f(1) on opposite sides of value
 // (f < value at one end and not at the other): the bracket halved `bisections` times, each
