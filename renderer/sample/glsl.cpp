@@ -140,10 +140,13 @@ vec3 to_eye(vec3 x) {
 }
 
 // sample::shade: c (ambient + diffuse |n.l|) + specular |n.l|^shininess, clamped.
+// |g| is taken of g over its largest component: length(g) in float overflows past 1.8e19.
 vec3 shade_with(vec3 c, vec3 g, vec3 l, float floor_, vec4 k) {
-  float len = length(g);
+  float m = max(max(abs(g.x), abs(g.y)), abs(g.z));
+  vec3 u = g / m;
+  float lu = length(u), len = lu * m;
   if (!(len >= floor_) || isinf(len) || isnan(len)) return c;
-  float nl = min(abs(dot(g, l)) / len, 1.0);
+  float nl = min(abs(dot(u, l)) / lu, 1.0);
   return clamp(c * (k.x + k.y * nl) + k.z * pow(nl, k.w), 0.0, 1.0);
 }
 vec3 shade(vec3 c, vec3 g, vec3 l, float floor_) { return shade_with(c, g, l, floor_, s_shading); }

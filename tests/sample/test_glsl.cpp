@@ -161,7 +161,7 @@ TEST(SampleGlsl, ShadeMatchesTheCpuForm) {
       {{0.2, 0.5, 1.0}, {0, 0, 0}, l, 1e-3, lit},            // no gradient: unshaded
       {{0.2, 0.5, 1.0}, {kInf, 0, 0}, l, 1e-3, lit},         // infinite: unshaded
       {{0.2, 0.5, 1.0}, {kNaN, 1, 0}, l, 1e-3, lit},         // NaN: unshaded
-      {{0.2, 0.5, 1.0}, {1e15, 2e15, -1e15}, l, 1e-3, lit},  // huge but finite
+      {{0.2, 0.5, 1.0}, {1e30, 2e30, -1e30}, l, 1e-3, lit},  // |g|² beyond float
       {{0.6, 0.6, 0.6}, {2, 1, 0.5}, glm::normalize(glm::dvec3(1, 1, 1)), 1e-6, glossy},
   };
   const int n = static_cast<int>(cases.size());
