@@ -315,6 +315,19 @@ constexpr const char* kProjectAdd = R"(
   }
 )";
 
+// sample::combine_projection: a channel's term (colour k at its ray value, a clamped to
+// [0, 1], not step-corrected) and the pixel, clamped to 1.
+constexpr const char* kProjectCombine = R"(
+void project_term(vec4 k, inout vec3 sum, inout float transmit) {
+  float a = clamp(k.a, 0.0, 1.0);
+  sum += a * k.rgb;
+  transmit *= 1.0 - a;
+}
+vec3 project_pixel(vec3 sum, float transmit, vec3 background) {
+  return min(sum + transmit * background, vec3(1.0));
+}
+)";
+
 constexpr const char* kProjectColor = R"(
   if (ray[$c].y > 0.0) {
 #ifdef MODE_AVERAGE
@@ -322,9 +335,7 @@ constexpr const char* kProjectColor = R"(
 #else
     vec4 k = color_$c(ray[$c].x);
 #endif
-    float a = clamp(k.a, 0.0, 1.0);
-    sum += a * k.rgb;
-    transmit *= 1.0 - a;
+    project_term(k, sum, transmit);
   }
 )";
 
@@ -366,6 +377,8 @@ void project_unpack(vec4 acc, out vec2 ray[CHANNELS]) {
 }  // namespace
 
 std::string opacity_source() { return kOpacity; }
+
+std::string projection_source() { return kProjectCombine; }
 
 std::string segment_source() { return kSegments; }
 
@@ -459,10 +472,12 @@ std::string source(const Variant& v) {
        "  for (int c = 0; c < CHANNELS; ++c) ray[c] = vec2(0.0);\n}\n";
   s += "void project_add(inout vec2 ray[CHANNELS], vec3 x, float len) {\n";
   for (int c = 0; c < n; ++c) s += per_channel(kProjectAdd, c);
-  s += "}\nvec3 project_color(vec2 ray[CHANNELS], vec3 background) {\n"
+  s += "}\n";
+  s += kProjectCombine;
+  s += "vec3 project_color(vec2 ray[CHANNELS], vec3 background) {\n"
        "  vec3 sum = vec3(0.0);\n  float transmit = 1.0;\n";
   for (int c = 0; c < n; ++c) s += per_channel(kProjectColor, c);
-  s += "  return min(sum + transmit * background, vec3(1.0));\n}\n";
+  s += "  return project_pixel(sum, transmit, background);\n}\n";
   s += kProjectPack;
 
   s += R"(

@@ -81,6 +81,11 @@ std::string source(const Variant& v);
 // includes it.
 std::string opacity_source();
 
+// sample::combine_projection alone (void project_term(vec4 k, inout vec3 sum, inout float
+// transmit) per channel, then vec3 project_pixel(sum, transmit, background)), for a program
+// outside the sample model (slices2d's look-up-table mip); source() includes it.
+std::string projection_source();
+
 // The pre-integrated segment functions alone (segment_entry, segment_opacity, segment_of), for a
 // program outside the sample model (slices2d's look-up-table path), after opacity_source(): it
 // #defines CHANNELS and binds s_segments and s_seg[] as uniforms() and samplers() do for a

@@ -189,10 +189,13 @@ void main() {
   // Output row j holds accumulation row height-1-j: glReadPixels then returns the top row first.
   vec4 acc = texelFetch(u_acc, ivec2(int(gl_FragCoord.x), u_height - 1 - int(gl_FragCoord.y)), 0);
 #ifdef MIP
-  vec4 c = texture(u_lut, acc.r);
-  float a = clamp(c.a, 0.0, 1.0);
-  // Cleared to -1: no slice covered this pixel.
-  vec3 rgb = acc.r < 0.0 ? u_background : c.rgb * a + (1.0 - a) * u_background;
+  // The ray's maximum (GL_MAX blending: RayValue's mip), its colour combined as the sample
+  // model's projections are (sample::glsl::projection_source()). Cleared to -1: no slice
+  // covered this pixel.
+  vec3 sum = vec3(0.0);
+  float transmit = 1.0;
+  if (acc.r >= 0.0) project_term(texture(u_lut, acc.r), sum, transmit);
+  vec3 rgb = project_pixel(sum, transmit, u_background);
 #else
   vec3 rgb = acc.rgb + (1.0 - acc.a) * u_background;
 #endif
@@ -256,7 +259,8 @@ std::string slice_fragment_source(const SliceVariant& v) {
 }
 std::string final_vertex_source() { return kFinalVertex; }
 std::string final_fragment_source(bool mip) {
-  return std::string("#version 330 core\n") + (mip ? "#define MIP\n" : "") + kFinalFragment;
+  return std::string("#version 330 core\n") +
+         (mip ? "#define MIP\n" + sample::glsl::projection_source() : "") + kFinalFragment;
 }
 
 }  // namespace ivie::slices2d
