@@ -107,7 +107,7 @@ struct Frame {
   const float* rgba = nullptr;
   float g_threshold = 0, g_inv_scale = 0;
   float threshold = 1.0f;               // early termination (> 1: never)
-  std::vector<float>* image = nullptr;  // intermediate RGBA (mip: max value, length, -, hit)
+  std::vector<float>* image = nullptr;  // intermediate RGBA (mip: max value, -, -, hit)
   // Pre-integrated composite (seg_n > 0): the segment between a pixel's samples on consecutive
   // planes is classified whole from a segment table of seg_n x seg_n entries, read at (previous
   // sample, this sample). Orthographic: per plane, (r, g, b, opacity) for the length of the
@@ -342,8 +342,8 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
             float val = vals[static_cast<std::size_t>(x - s.x0)];
             if (f.mapped) val = f.mapped[table_index(val, qs, qo, nmax)];
             float* px = irow + 4 * x;
-            sample::ray_value_add(Mode::mip, px[0], px[1], val, 1.0f);
-            px[3] = 1.0f;
+            // px[3], the hit flag the warp weighs by, is the state's length: 1 once hit.
+            sample::ray_value_add(Mode::mip, px[0], px[3], val, 1.0f - px[3]);
           }
         } else if (f.gradient) {
           sample_span(rows_at(f.gradient, pl, j, nu, nv, tv), pl, unit_step, s.x0, s.x1,
