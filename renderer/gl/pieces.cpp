@@ -8,6 +8,8 @@
 #include <cmath>
 #include <memory>
 
+#include "renderer/gl/objects.h"
+
 namespace ivie::gl {
 
 namespace {
@@ -76,6 +78,15 @@ bool draw_in_pieces(const Api& gl, std::size_t n, double samples, std::size_t gr
     if (cancelled()) return false;
   }
   return true;
+}
+
+double end_frame(const Api& gl, bool whole, int width, int height, Image& image,
+                 const char* where) {
+  gl.Finish();
+  if (whole) return read_rgba8(gl, width, height, image, where);
+  image = Image(width, height);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+  return 0;
 }
 
 }  // namespace ivie::gl

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <functional>
 
+#include "renderer/core/image.h"
 #include "renderer/gl/api.h"
 
 namespace ivie::gl {
@@ -26,5 +27,12 @@ inline constexpr double kPieceMs = 100;
 bool draw_in_pieces(const Api& gl, std::size_t n, double samples, std::size_t granule,
                     const std::function<bool()>& cancelled,
                     const std::function<void(std::size_t first, std::size_t count)>& draw);
+
+// The end of a frame drawn in pieces: waits for the device, then reads a whole frame (`whole`)
+// back into `image` and returns the readback's milliseconds; a frame cut short reads nothing
+// and gets a blank image of its size, which the caller discards (0 ms). Binds the default
+// framebuffer after.
+double end_frame(const Api& gl, bool whole, int width, int height, Image& image,
+                 const char* where);
 
 }  // namespace ivie::gl

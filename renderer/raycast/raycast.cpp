@@ -484,15 +484,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
                                          gl.DrawArrays(GL_TRIANGLES, 0, 3);
                                        });
   gl.Disable(GL_SCISSOR_TEST);
-  gl.Finish();
-  if (!done) {  // cancelled: the caller discards the image, so nothing is read back
-    gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
-    result.image = Image(p.width, p.height);
-    result.render_ms = ms_since(start);
-    return result;
-  }
   result.readback_ms =
-      gl::read_rgba8(gl, p.width, p.height, result.image, "RaycastRenderer::render()");
+      gl::end_frame(gl, done, p.width, p.height, result.image, "RaycastRenderer::render()");
   result.render_ms = ms_since(start);
   return result;
 }

@@ -878,24 +878,17 @@ RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderPara
   const int drawn =
       plan.visible ? (model ? s.draw_model(input, p, plan) : s.draw_slices(input, p, plan)) : 0;
 
+  if (!s.stopped) {  // a frame cancelled between pieces is discarded: no last pass
+    gl.BindFramebuffer(GL_FRAMEBUFFER, s.output_fb.id());
+    gl.ClearColor(static_cast<float>(p.background.r), static_cast<float>(p.background.g),
+                  static_cast<float>(p.background.b), 1.0f);
+    gl.Clear(GL_COLOR_BUFFER_BIT);
+    if (plan.visible) model ? s.draw_model_final(p, plan) : s.draw_final(p, plan);
+  }
   RenderResult result;
   result.slices = plan.count;
-  if (s.stopped) {  // cancelled: the caller discards the image, so nothing more is drawn or read
-    gl.Finish();
-    gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
-    result.image = Image(p.width, p.height);
-    result.render_ms = ms_since(start);
-    return result;
-  }
-  gl.BindFramebuffer(GL_FRAMEBUFFER, s.output_fb.id());
-  gl.ClearColor(static_cast<float>(p.background.r), static_cast<float>(p.background.g),
-                static_cast<float>(p.background.b), 1.0f);
-  gl.Clear(GL_COLOR_BUFFER_BIT);
-  if (plan.visible) model ? s.draw_model_final(p, plan) : s.draw_final(p, plan);
-  gl.Finish();
-
-  result.readback_ms =
-      gl::read_rgba8(gl, p.width, p.height, result.image, "Slices2dRenderer::render()");
+  result.readback_ms = gl::end_frame(gl, !s.stopped, p.width, p.height, result.image,
+                                     "Slices2dRenderer::render()");
 
   s.stats.axis = plan.axis;
   s.stats.slices = plan.count;

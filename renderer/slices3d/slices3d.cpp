@@ -348,31 +348,23 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   }
   gl.Disable(GL_BLEND);
   gl.BlendEquation(GL_FUNC_ADD);
+  if (done) {  // a frame cancelled between pieces is discarded: no last pass
+    const GLuint fin = finish_prog.id();
+    const int unit =
+        s.binding.bind(gl, fin, variant, uniforms, table_image, volumes, gradients, gradient, 0);
+    gl.Uniform1i(loc(fin, "u_accum"), unit);
+    vec3(fin, "u_background", p.background);
+    gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + unit));
+    gl.BindTexture(GL_TEXTURE_2D, s.accum.tex.id());
+    gl.ActiveTexture(GL_TEXTURE0);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, s.out.fb.id());
+    gl.BindVertexArray(s.fullscreen_vao.id());
+    gl.DrawArrays(GL_TRIANGLES, 0, 3);
+  }
   RenderResult result;
   result.slices = planes;
-  if (!done) {  // cancelled: the caller discards the image, so nothing more is drawn or read
-    gl.Finish();
-    gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
-    result.image = Image(p.width, p.height);
-    result.render_ms = ms_since(start);
-    return result;
-  }
-
-  const GLuint fin = finish_prog.id();
-  const int unit =
-      s.binding.bind(gl, fin, variant, uniforms, table_image, volumes, gradients, gradient, 0);
-  gl.Uniform1i(loc(fin, "u_accum"), unit);
-  vec3(fin, "u_background", p.background);
-  gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + unit));
-  gl.BindTexture(GL_TEXTURE_2D, s.accum.tex.id());
-  gl.ActiveTexture(GL_TEXTURE0);
-  gl.BindFramebuffer(GL_FRAMEBUFFER, s.out.fb.id());
-  gl.BindVertexArray(s.fullscreen_vao.id());
-  gl.DrawArrays(GL_TRIANGLES, 0, 3);
-  gl.Finish();
-
-  result.readback_ms =
-      gl::read_rgba8(gl, p.width, p.height, result.image, "Slices3dRenderer::render()");
+  result.readback_ms = gl::end_frame(gl, done, p.width, p.height, result.image,
+                                     "Slices3dRenderer::render()");
   result.render_ms = ms_since(start);
   return result;
 }
