@@ -197,6 +197,20 @@ TEST_F(Hardening, ChunkedBodiesAreRefusedAndRangeIsIgnored) {
   EXPECT_EQ(json::parse(bad->body)["error"]["field"], "Range");
 }
 
+// AddressSanitizer and ThreadSanitizer bring their own malloc: glibc's mallinfo2 then counts
+// nothing (CI's ASan stage: in_use 0).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define IVIE_SANITIZER_MALLOC 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define IVIE_SANITIZER_MALLOC 1
+#endif
+#endif
+#ifndef IVIE_SANITIZER_MALLOC
+#define IVIE_SANITIZER_MALLOC 0
+#endif
+constexpr bool kSanitizerMalloc = IVIE_SANITIZER_MALLOC;
+
 TEST_F(Hardening, MemoryPartsAreReported) {
   test::Running s(options(), test::fake_services(stats));
   auto c = s.client();
@@ -210,7 +224,7 @@ TEST_F(Hardening, MemoryPartsAreReported) {
   // malloc's own figures beside the parts: what resident memory no part accounts for is made of.
   for (const char* kind : {"in_use", "free", "heap", "mapped"})
     EXPECT_TRUE(h["memory"]["allocator"][kind].is_number_unsigned()) << kind << " " << h.dump();
-  EXPECT_GT(h["memory"]["allocator"]["in_use"].get<double>(), 0);
+  if (!kSanitizerMalloc) EXPECT_GT(h["memory"]["allocator"]["in_use"].get<double>(), 0);
   const std::string m = c.Get("/metrics")->body;
   EXPECT_NE(m.find("ivie_memory_bytes{part=\"frames\"}"), std::string::npos) << m;
   EXPECT_NE(m.find("ivie_allocator_bytes{kind=\"in_use\"}"), std::string::npos) << m;
