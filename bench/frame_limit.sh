@@ -38,7 +38,7 @@ while kill -0 $pending 2>/dev/null; do
 done
 wait $pending || true
 read -r code seconds <"$work/big.txt"
-echo "# bench/frame_limit.sh $volume ($method) $(date -u '+%Y-%m-%d %H:%M UTC'), commit $(git -C "$root" rev-parse --short HEAD), $(nproc) cores, load average $(cut -d' ' -f1 /proc/loadavg)"
+echo "# bench/frame_limit.sh $volume ($method) $(date -u '+%Y-%m-%d %H:%M UTC'), server built at $(git -C "$build" rev-parse --short HEAD 2>/dev/null || echo '?') ($build), $(nproc) cores, load average $(cut -d' ' -f1 /proc/loadavg)"
 echo "4096² still: HTTP $code after $seconds s: $(head -c 160 "$work/big.body" | tr -d '\n' | tr -c '[:print:]' '.')"
 python3 - "$work/small.txt" <<'PY'
 import sys
