@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Issue 23's frame-limit check behind docs/bench/frame_limit.txt: one ivie-server with its
-# defaults (two render threads, --max-frame-ms 10000), a 4096² slices2d still of a volume while
+# Issue 23's frame-limit check behind docs/bench/frame_limit.txt: one ivie-server with two render
+# threads (THREADS) and the default --max-frame-ms 10000, a 4096² slices2d still of a volume while
 # another session draws 128² frames of new views; prints the big frame's status and time and the
 # small frames' count and latencies (median, 90th percentile, max).
 #   bench/frame_limit.sh [VOLUME]     (default: embryo.nrrd)
-# Environment: IVIE_BUILD (build), PORT (18090), DATA (../shared/data), METHOD (slices2d).
+# Environment: IVIE_BUILD (build), PORT (18090), DATA (../shared/data), METHOD (slices2d),
+# THREADS (2: --render-threads).
 # Depends on: ivie-server, curl, python3.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -16,6 +17,7 @@ data=${DATA:-$root/../shared/data}
 method=${METHOD:-slices2d}
 work=$(mktemp -d)
 "$build/server/ivie-server" --host 127.0.0.1 --port "$port" --data-root "$data" --quiet \
+  --render-threads "${THREADS:-2}" \
   >"$work/server.log" 2>&1 &
 server=$!
 trap 'kill $server 2>/dev/null; rm -rf "$work"' EXIT

@@ -45,7 +45,9 @@ struct Options {
   std::chrono::seconds cookie_ttl{12 * 3600};  // a browser's session cookie lasts this long
   std::string cors_origin;  // non-empty: CORS answers for this origin ("*" allowed; credentials
                             // only for an exact origin)
-  int render_threads = 2;   // heavy stills use at most all but one (pool::RenderPool::submit)
+  // Heavy stills use at most all but one (pool::RenderPool::submit). One by default: each more
+  // llvmpipe context kept ~75 MB that no part accounts (its shaders' code; issue 23's soak).
+  int render_threads = 1;
   std::size_t memory_budget = std::size_t{2} << 30;  // bytes of data in all (see MemoryPlan)
   std::chrono::milliseconds session_ttl{30 * 60 * 1000};
   std::size_t max_sessions = 64;

@@ -50,8 +50,8 @@ std::string usage() {
   --port N               port (8080; 0 = any free port)
   --data-root DIR        folder of volumes; names resolve inside it (none: only "demo")
   --web-root DIR         folder served at / (default: web_client next to the binary or in the source tree)
-  --render-threads N     render threads, one GL context each (2: a heavy still on one, such as a
-                         4096² frame, never holds up the small frames other sessions draw on the other)
+  --render-threads N     render threads, one GL context each (1); with 2 or more a heavy still,
+                         such as a 4096² frame, never holds up the small frames of other sessions
   --memory-budget SIZE   bytes of data held in all, e.g. 512M, 2G (2G): volumes, chain
                          outputs (3/16) and the filters' idle buffers (1/16), GL textures (1/8),
                          encoded frames (--frame-cache, <= 1/8)

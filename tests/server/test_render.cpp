@@ -395,7 +395,8 @@ TEST(ServerRender, AFrameWhoseClientLeftFreesTheRenderThread) {
 // pieces that poll the limit, and a heavy still never takes the last render thread: the big
 // frame answers 503 at its limit while the other session's small frames keep coming.
 TEST(ServerRender, AHugeGlFrameStopsAtTheLimitWhileOtherSessionsFramesKeepComing) {
-  http::Options o;  // two render threads, the default
+  http::Options o;
+  o.render_threads = 2;  // a heavy still keeps one free
   o.max_frame_ms = std::chrono::milliseconds(2000);
   test::Running s(o, test::real_services());
   auto c = s.client();
