@@ -186,11 +186,13 @@ TEST_F(Hardening, ChunkedBodiesAreRefusedAndRangeIsIgnored) {
     EXPECT_NE(answer.find("\"field\":\"Transfer-Encoding\""), std::string::npos) << answer;
   }
   auto c = s.client();
-  const auto whole = c.Get("/healthz");
+  // The whole document, not its first 11 bytes (/healthz's malloc figures change between two
+  // calls, so its size is no reference).
   const auto ranged = c.Get("/healthz", {{"Range", "bytes=0-10"}});
   ASSERT_TRUE(ranged);
   EXPECT_EQ(ranged->status, 200);
-  EXPECT_EQ(ranged->body.size(), whole->body.size());
+  EXPECT_GT(ranged->body.size(), 11u);
+  EXPECT_TRUE(json::parse(ranged->body).contains("memory")) << ranged->body;
   const auto bad = c.Get("/healthz", {{"Range", "bytes=x-"}});
   ASSERT_TRUE(bad);
   EXPECT_EQ(bad->status, 416);
