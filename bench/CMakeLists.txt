@@ -31,7 +31,11 @@ target_link_libraries(bench_soak PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohm
 target_compile_definitions(bench_soak PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}"
                                               IVIE_SERVER_EXE="$<TARGET_FILE:ivie-server>")
 add_dependencies(bench_soak ivie-server)
-add_test(NAME soak_60s COMMAND bench_soak --seconds 60 --memory-budget 1G --check)
+# --max-gap 300: the test catches memory that never comes back (the filters' idle buffers, 416 MB
+# above the parts before issue 23); the 150 MB target is the 5-minute benchmark's
+# (docs/bench/soak.txt), since what is left varies with the run: alone 121 MB, beside ctest -j2
+# in CI 194 MB.
+add_test(NAME soak_60s COMMAND bench_soak --seconds 60 --memory-budget 1G --check --max-gap 300)
 set_tests_properties(soak_60s PROPERTIES LABELS soak TIMEOUT 300)
 # Issue 11's views: overlay, slice view, default channels, boundary-histogram proposals.
 add_executable(bench_views bench_views.cpp)

@@ -4,7 +4,8 @@
 // rate are sampled (a row every 10 s), then for a minute after the sessions end. Writes the table
 // to --out; with --check, exits 1 when resident memory after the first 30 s grows beyond 1.5x its
 // level at 30 s, exceeds --memory-budget + 300 MB at any time (issue 9's bounds), or a minute
-// after the last session ended is more than 150 MB above the server's accounted parts (issue 23).
+// after the last session ended is more than --max-gap MB (150, issue 23's target) above the
+// server's accounted parts.
 // Depends on: cpp-httplib, nlohmann-json, the ivie-server binary (IVIE_SERVER_EXE), POSIX.
 #include <fcntl.h>
 #include <httplib.h>
@@ -42,12 +43,15 @@ struct Flags {
   std::string budget = "1G";
   std::string out;  // empty: stdout only
   bool check = false;
+  // How far resident memory may stay above the server's accounted parts once every session has
+  // ended: issue 23's target, 150 MB.
+  double max_gap = 150.0 * 1048576;
   double interval = 10;  // seconds between rows
 };
 
 const char* kUsage =
     "bench_soak [--minutes M | --seconds S] [--clients N] [--size PX] [--volume NAME]\n"
-    "           [--memory-budget BYTES(K|M|G)] [--out FILE] [--check]\n";
+    "           [--memory-budget BYTES(K|M|G)] [--out FILE] [--check] [--max-gap MB]\n";
 
 Flags parse(int argc, char** argv) {
   Flags f;
@@ -76,6 +80,8 @@ Flags parse(int argc, char** argv) {
       f.out = value();
     } else if (a == "--check") {
       f.check = true;
+    } else if (a == "--max-gap") {
+      f.max_gap = std::stod(value()) * 1048576;
     } else {
       std::fprintf(stderr, "unknown flag %s\n%s", a.c_str(), kUsage);
       std::exit(2);
@@ -102,10 +108,6 @@ double bytes_of(const std::string& s) {
 int column(const std::string& part) {
   return static_cast<int>(std::max<std::size_t>(9, part.size() + 3));
 }
-
-// How far resident memory may stay above the server's accounted parts once every session has
-// ended (issue 23).
-constexpr double kGapBound = 150.0 * 1048576;
 
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
@@ -364,7 +366,7 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::seconds(10));
     rss_after = server.resident();
     accounted_after = row(seconds_since(start), rss_after, 0);
-    if (back_after < 0 && rss_after - accounted_after <= kGapBound)
+    if (back_after < 0 && rss_after - accounted_after <= f.max_gap)
       back_after = seconds_since(ended);
   }
   const bool alive = server.alive();
@@ -373,7 +375,7 @@ int main(int argc, char** argv) {
   const double fps_median = fps_rows.empty() ? 0 : fps_rows[fps_rows.size() / 2];
   const bool growth_ok = rss_at_30 == 0 || peak_after_30 <= 1.5 * rss_at_30;
   const bool budget_ok = peak <= budget + 300.0 * 1048576;
-  const bool back_ok = rss_after - accounted_after <= kGapBound;
+  const bool back_ok = rss_after - accounted_after <= f.max_gap;
   std::snprintf(line, sizeof line,
                 "# resident at 30 s %.1f MB, peak after 30 s %.1f MB (%.2fx; bound 1.5x: %s), peak "
                 "%.1f MB (bound budget + 300 MB = %.0f MB: %s)\n"
@@ -385,7 +387,7 @@ int main(int argc, char** argv) {
                 peak / 1048576, (budget + 300.0 * 1048576) / 1048576,
                 budget_ok ? "holds" : "BROKEN", rss_start / 1048576, rss_after / 1048576,
                 accounted_after / 1048576, (rss_after - accounted_after) / 1048576,
-                kGapBound / 1048576, back_ok ? "holds" : "BROKEN", back_after, totals.frames.load(),
+                f.max_gap / 1048576, back_ok ? "holds" : "BROKEN", back_after, totals.frames.load(),
                 fps_median, totals.cycles.load(), totals.errors.load());
   emit(line);
   emit("# load average at the end " + load_average() + "\n");
