@@ -383,7 +383,8 @@ TEST_F(Hardening, AGzipBombIsRefusedAtTheVolumeBudgetBeforeItIsRead) {
   EXPECT_EQ(e["code"], "over_memory_budget");
   EXPECT_NE(e["message"].get<std::string>().find("memory budget"), std::string::npos) << e;
   EXPECT_EQ(*loads, 0) << "the loader ran";
-  EXPECT_LT(test::peak_resident_bytes(), peak + (std::size_t{64} << 20));
+  // A sanitizer's own allocator and shadow memory move the peak by hundreds of MB (TSan: 230).
+  if (!kSanitizerMalloc) EXPECT_LT(test::peak_resident_bytes(), peak + (std::size_t{64} << 20));
   EXPECT_EQ(json::parse(c.Get("/healthz")->body)["memory"]["parts"]["volumes"]["bytes"], 0u);
 }
 
