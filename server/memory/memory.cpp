@@ -21,6 +21,7 @@ std::size_t resident_bytes() {
 }  // namespace
 
 ProcessMemory process_memory() {
+  if constexpr (kSanitizerMalloc) return {resident_bytes()};
   const struct mallinfo2 m = mallinfo2();
   return {resident_bytes(), m.arena, m.hblkhd, m.uordblks + m.hblkhd, m.fordblks};
 }
@@ -28,7 +29,7 @@ ProcessMemory process_memory() {
 std::size_t give_back(bool idle) {
   const std::size_t before = resident_bytes();
   if (idle) filters::release_pooled();
-  malloc_trim(0);
+  if constexpr (!kSanitizerMalloc) malloc_trim(0);
   const std::size_t after = resident_bytes();
   return before > after ? before - after : 0;
 }

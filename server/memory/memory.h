@@ -4,7 +4,23 @@
 #pragma once
 #include <cstddef>
 
+// AddressSanitizer and ThreadSanitizer bring their own malloc: glibc's arenas then hold nothing,
+// and walking them from several threads at once crashes (CI's TSan stage: mallinfo2 read address
+// 8). The allocator's figures are then zero and malloc_trim is not called.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define IVIE_SANITIZER_MALLOC 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define IVIE_SANITIZER_MALLOC 1
+#endif
+#endif
+#ifndef IVIE_SANITIZER_MALLOC
+#define IVIE_SANITIZER_MALLOC 0
+#endif
+
 namespace ivie::memory {
+
+inline constexpr bool kSanitizerMalloc = IVIE_SANITIZER_MALLOC;
 
 struct ProcessMemory {
   std::size_t resident = 0;  // the resident set (/proc/self/statm)
@@ -14,7 +30,8 @@ struct ProcessMemory {
   std::size_t free = 0;      // freed, kept in the arenas for reuse (malloc_trim returns its pages)
 };
 
-// The figures now (a walk over malloc's arenas: cheap, but takes their locks).
+// The figures now (a walk over malloc's arenas: cheap, but takes their locks; the allocator's
+// figures are zero under a sanitizer's malloc).
 ProcessMemory process_memory();
 
 // Gives memory back to the system: the filters' idle buffers when `idle` (no session is open, so

@@ -17,6 +17,7 @@
 #include "../volume/files.h"
 #include "harness.h"
 #include "renderer/filters/scratch.h"
+#include "server/memory/memory.h"
 #include "server/store/store.h"
 
 using namespace ivie;
@@ -199,19 +200,7 @@ TEST_F(Hardening, ChunkedBodiesAreRefusedAndRangeIsIgnored) {
   EXPECT_EQ(json::parse(bad->body)["error"]["field"], "Range");
 }
 
-// AddressSanitizer and ThreadSanitizer bring their own malloc: glibc's mallinfo2 then counts
-// nothing (CI's ASan stage: in_use 0).
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define IVIE_SANITIZER_MALLOC 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define IVIE_SANITIZER_MALLOC 1
-#endif
-#endif
-#ifndef IVIE_SANITIZER_MALLOC
-#define IVIE_SANITIZER_MALLOC 0
-#endif
-constexpr bool kSanitizerMalloc = IVIE_SANITIZER_MALLOC;
+using memory::kSanitizerMalloc;
 
 TEST_F(Hardening, MemoryPartsAreReported) {
   test::Running s(options(), test::fake_services(stats));
