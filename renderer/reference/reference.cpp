@@ -11,6 +11,7 @@
 #include <functional>
 #include <span>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "renderer/sample/sample.h"
@@ -19,40 +20,25 @@ namespace ivie {
 
 namespace {
 
-// A field's samples as floats (exact for uint8, uint16 and float32) with trilinear lookup in world
-// coordinates; positions outside the grid clamp to its faces, which is what makes a dimension of 1
-// a constant slab.
+// A field's samples read where they lie (uint8, uint16 and float32 are exact as doubles) with
+// trilinear lookup in world coordinates; positions outside the grid clamp to its faces, which is
+// what makes a dimension of 1 a constant slab. Nothing is copied, so a few rays (target::estimate)
+// cost only their samples.
 class Grid {
  public:
   // `voxels`, when set, gives the samples on demand (point-based chain evaluation); `f` then
   // gives only the grid.
-  explicit Grid(const Field& f, const RenderInput* lazy = nullptr) {
+  explicit Grid(const Field& f, const RenderInput* lazy = nullptr)
+      : type_(f.type), raw_(f.bytes.data()) {
     for (int a = 0; a < 3; ++a) {
       n_[a] = f.dims[a];
       inv_spacing_[a] = 1.0 / f.spacing[a];
     }
-    if (lazy && lazy->voxels) {
-      voxels_ = &lazy->voxels;
-    } else if (f.type == SampleType::float32 && f.nonfinite.pos_inf + f.nonfinite.neg_inf > 0) {
-      // The contract for any data (issue 10): +-Inf voxels are clamped to the finite range
-      // before interpolation, as every method uploads them (Inf * 0 would spread NaN).
-      const auto lo = static_cast<float>(f.range[0]), hi = static_cast<float>(f.range[1]);
-      copy_.assign(f.samples<float>().begin(), f.samples<float>().end());
-      for (float& v : copy_)
-        if (std::isinf(v)) v = v > 0 ? hi : lo;
-      data_ = copy_;
-    } else if (f.type == SampleType::float32) {
-      data_ = f.samples<float>();
-    } else {
-      copy_.resize(static_cast<std::size_t>(f.voxel_count()));
-      if (f.type == SampleType::uint8)
-        std::copy(f.samples<std::uint8_t>().begin(), f.samples<std::uint8_t>().end(),
-                  copy_.begin());
-      else
-        std::copy(f.samples<std::uint16_t>().begin(), f.samples<std::uint16_t>().end(),
-                  copy_.begin());
-      data_ = copy_;
-    }
+    if (lazy && lazy->voxels) voxels_ = &lazy->voxels;
+    // The contract for any data (issue 10): +-Inf voxels are clamped to the finite range
+    // before interpolation, as every method uploads them (Inf * 0 would spread NaN).
+    clamp_inf_ = f.type == SampleType::float32 && f.nonfinite.pos_inf + f.nonfinite.neg_inf > 0;
+    lo_ = f.range[0], hi_ = f.range[1];
   }
   Grid(const Grid&) = delete;
   Grid& operator=(const Grid&) = delete;
@@ -68,11 +54,16 @@ class Grid {
       step[a] = n_[a] > 1 ? stride[a] : 0;
     }
     if (voxels_) return on_demand(i0, f);
-    const float* c = data_.data() + i0[0] + i0[1] * stride[1] + i0[2] * stride[2];
-    auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
-    auto row = [&](const float* r) { return lerp(r[0], r[step[0]], f[0]); };
-    auto plane = [&](const float* q) { return lerp(row(q), row(q + step[1]), f[1]); };
-    return lerp(plane(c), plane(c + step[2]), f[2]);
+    const std::int64_t first = i0[0] + i0[1] * stride[1] + i0[2] * stride[2];
+    switch (type_) {
+      case SampleType::uint8:
+        return blend(static_cast<const std::uint8_t*>(raw_) + first, step, f);
+      case SampleType::uint16:
+        return blend(static_cast<const std::uint16_t*>(raw_) + first, step, f);
+      case SampleType::float32:
+        break;
+    }
+    return blend(static_cast<const float*>(raw_) + first, step, f);
   }
 
  private:
@@ -88,10 +79,26 @@ class Grid {
     return lerp(plane(0), plane(1), f[2]);
   }
 
+  template <class T>
+  double blend(const T* c, const std::int64_t step[3], const double f[3]) const {
+    auto at = [&](const T* q) {
+      const double v = *q;
+      if constexpr (std::is_floating_point_v<T>)
+        if (clamp_inf_ && std::isinf(v)) return v > 0 ? hi_ : lo_;
+      return v;
+    };
+    auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
+    auto row = [&](const T* r) { return lerp(at(r), at(r + step[0]), f[0]); };
+    auto plane = [&](const T* q) { return lerp(row(q), row(q + step[1]), f[1]); };
+    return lerp(plane(c), plane(c + step[2]), f[2]);
+  }
+
   std::int64_t n_[3];
   double inv_spacing_[3];
-  std::vector<float> copy_;
-  std::span<const float> data_;
+  SampleType type_;
+  const void* raw_;
+  bool clamp_inf_ = false;
+  double lo_ = 0, hi_ = 0;
   const std::function<float(std::int64_t, std::int64_t, std::int64_t)>* voxels_ = nullptr;
 };
 
@@ -224,37 +231,46 @@ std::string ReferenceRenderer::device() const {
   return "CPU (" + std::to_string(threads_) + " threads)";
 }
 
+namespace {
+// What the rays of one frame share: the channels' grids, the gradient's, the caster and the
+// camera's rays.
+struct Frame {
+  std::vector<Channel> channels;
+  std::unique_ptr<Grid> gradient;
+  std::unique_ptr<RayCaster> caster;
+  std::unique_ptr<CameraRays> rays;
+
+  Frame(const RenderInput& input, const RenderParams& p) {
+    assert(input.field && input.field->voxel_count() > 0 && "ReferenceRenderer: no field");
+    assert(p.width > 0 && p.height > 0 && "ReferenceRenderer: empty image");
+    assert((p.mode != Mode::boundary ||
+            (input.gradient && input.gradient->dims == input.field->dims)) &&
+           "ReferenceRenderer: boundary mode needs a gradient of the field's dims");
+    const Field& f = *input.field;
+    for (const ChannelView& v : channel_views(input, p)) {
+      assert(v.field->dims == f.dims && "ReferenceRenderer: channels differ in dims");
+      // Point-based evaluation (RenderInput::voxels) reads the first channel's samples.
+      channels.push_back({std::make_unique<Grid>(*v.field, channels.empty() ? &input : nullptr),
+                          v.colormap, v.point_map, v.field->spacing,
+                          sample::gradient_floor(*v.field, *v.point_map),
+                          sample::iso_width(p.iso, *v.field, *v.point_map)});
+    }
+    if (p.mode == Mode::boundary) gradient = std::make_unique<Grid>(*input.gradient);
+    const double step = p.step > 0 ? p.step : kReferenceDefaultStep;
+    const double boundary_scale = p.boundary.scale > 0 || !gradient
+                                      ? p.boundary.scale
+                                      : input.gradient->range[1] - p.boundary.threshold;
+    caster = std::make_unique<RayCaster>(RayCaster{
+        p, channels, gradient.get(), render_box(f), f.unit(), step * f.unit(), boundary_scale,
+        sample::surface_shading(p.shading)});
+    rays = std::make_unique<CameraRays>(p.camera, p.width, p.height);
+  }
+};
+}  // namespace
+
 ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input,
                                                 const RenderParams& p) const {
-  assert(input.field && input.field->voxel_count() > 0 &&
-         "ReferenceRenderer::render_linear(): no field");
-  assert(p.width > 0 && p.height > 0 && "ReferenceRenderer::render_linear(): empty image");
-  assert(
-      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
-      "ReferenceRenderer::render_linear(): boundary mode needs a gradient of the field's dims");
-  const Field& f = *input.field;
-  std::vector<Channel> channels;
-  for (const ChannelView& v : channel_views(input, p)) {
-    assert(v.field->dims == f.dims &&
-           "ReferenceRenderer::render_linear(): channels differ in dims");
-    // Point-based evaluation (RenderInput::voxels) reads the first channel's samples.
-    channels.push_back({std::make_unique<Grid>(*v.field, channels.empty() ? &input : nullptr),
-                        v.colormap, v.point_map, v.field->spacing,
-                        sample::gradient_floor(*v.field, *v.point_map),
-                        sample::iso_width(p.iso, *v.field, *v.point_map)});
-  }
-  std::unique_ptr<Grid> gradient;
-  if (p.mode == Mode::boundary) gradient = std::make_unique<Grid>(*input.gradient);
-
-  const double step = p.step > 0 ? p.step : kReferenceDefaultStep;
-  const double boundary_scale = p.boundary.scale > 0 || !gradient
-                                    ? p.boundary.scale
-                                    : input.gradient->range[1] - p.boundary.threshold;
-  const RayCaster caster{
-      p,        channels,        gradient.get(), render_box(f),
-      f.unit(), step * f.unit(), boundary_scale, sample::surface_shading(p.shading)};
-  const CameraRays rays(p.camera, p.width, p.height);
-
+  const Frame frame(input, p);
   ReferenceImage out{ImageF(p.width, p.height), 0};
   std::atomic<int> next_row{0};
   std::vector<int> longest(static_cast<std::size_t>(threads_), 0);
@@ -263,7 +279,7 @@ ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input,
       if (p.cancelled && p.cancelled()) return;
       for (int x = 0; x < p.width; ++x) {
         int samples = 0;
-        const glm::dvec3 c = caster.shade(rays.ray(x, y), samples);
+        const glm::dvec3 c = frame.caster->shade(frame.rays->ray(x, y), samples);
         longest[static_cast<std::size_t>(t)] =
             std::max(longest[static_cast<std::size_t>(t)], samples);
         float* px = out.linear.pixel(x, y);
@@ -277,6 +293,32 @@ ReferenceImage ReferenceRenderer::render_linear(const RenderInput& input,
     for (int t = 0; t < threads_; ++t) pool.emplace_back(work, t);
   }
   out.samples_longest = *std::max_element(longest.begin(), longest.end());
+  return out;
+}
+
+std::vector<glm::dvec3> ReferenceRenderer::render_pixels(const RenderInput& input,
+                                                         const RenderParams& p,
+                                                         std::span<const Pixel> pixels) const {
+  const Frame frame(input, p);
+  std::vector<glm::dvec3> out(pixels.size());
+  std::atomic<std::size_t> next{0};
+  constexpr std::size_t kChunk = 16;
+  auto work = [&] {
+    for (std::size_t i = next.fetch_add(kChunk); i < pixels.size(); i = next.fetch_add(kChunk)) {
+      if (p.cancelled && p.cancelled()) return;
+      for (std::size_t j = i; j < std::min(i + kChunk, pixels.size()); ++j) {
+        int samples = 0;
+        out[j] = frame.caster->shade(frame.rays->ray(pixels[j].x, pixels[j].y), samples);
+      }
+    }
+  };
+  const int threads =
+      std::min(threads_, static_cast<int>((pixels.size() + kChunk - 1) / kChunk));
+  {
+    std::vector<std::jthread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+  }
   return out;
 }
 

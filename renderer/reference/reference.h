@@ -1,7 +1,10 @@
 // The reference renderer: a CPU ray caster in double precision that follows CONTRACT.md to the
 // letter; the ground truth of every accuracy test and benchmark. Depends on: renderer/core, volume.
 #pragma once
+#include <glm/glm.hpp>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "renderer/core/image.h"
 #include "renderer/core/render.h"
@@ -30,6 +33,15 @@ class ReferenceRenderer : public Renderer {
   RenderResult render(const RenderInput& input, const RenderParams& params) override;
   // The render in linear floating point, for comparisons finer than 8 bits.
   ReferenceImage render_linear(const RenderInput& input, const RenderParams& params) const;
+  // A pixel of the image: column x, row y (0, 0 top-left).
+  struct Pixel {
+    int x = 0, y = 0;
+  };
+  // The linear RGB render_linear() gives at each of `pixels` (the same rays), costing only
+  // their samples: what target::estimate checks a frame against. Stops early (the rest black)
+  // when params.cancelled says so.
+  std::vector<glm::dvec3> render_pixels(const RenderInput& input, const RenderParams& params,
+                                        std::span<const Pixel> pixels) const;
 
   std::string method() const override { return "reference"; }
   std::string device() const override;
