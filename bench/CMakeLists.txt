@@ -41,3 +41,8 @@ set_tests_properties(soak_60s PROPERTIES LABELS soak TIMEOUT 300)
 add_executable(bench_views bench_views.cpp)
 target_link_libraries(bench_views PRIVATE ivie_overlay ivie_slice ivie_display ivie_filters ivie_volume benchmark::benchmark)
 target_compile_definitions(bench_views PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
+# Issue 19: stills to an error target against the oracle (grid search against the reference).
+add_executable(bench_target bench_target.cpp)
+target_link_libraries(bench_target PRIVATE ivie_target ivie_autoselect ivie_methods ivie_reference ivie_metrics
+                      ivie_imageio ivie_volume ivie_gl)
+target_compile_definitions(bench_target PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")

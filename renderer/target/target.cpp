@@ -1,0 +1,291 @@
+// The error target: the sparse-ray estimate, the ladder of rungs and the search along it.
+// Depends on: renderer/core, renderer/volume, renderer/methods, renderer/reference.
+#include "renderer/target/target.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "renderer/core/clock.h"
+#include "renderer/core/errors.h"
+#include "renderer/methods/methods.h"
+#include "renderer/sample/sample.h"
+
+namespace ivie::target {
+
+namespace {
+
+double db_of(double mse) {
+  return mse > 0 ? std::min(kExactDb, 10.0 * std::log10(255.0 * 255.0 / mse)) : kExactDb;
+}
+
+// The pixels [x0, x1) x [y0, y1) outside which the volume's box cannot be seen (its corners'
+// projection, a pixel of margin); the whole image where a corner lies behind a perspective eye.
+struct Rect {
+  int x0, y0, x1, y1;
+  bool contains(int x, int y) const { return x >= x0 && x < x1 && y >= y0 && y < y1; }
+  std::int64_t area() const { return static_cast<std::int64_t>(x1 - x0) * (y1 - y0); }
+};
+Rect footprint(const Box& box, const RenderParams& p) {
+  const Rect whole{0, 0, p.width, p.height};
+  const CameraRays rays(p.camera, p.width, p.height);
+  const glm::dmat4 m = rays.projection_matrix(1e-3, 1e9) * rays.view_matrix();
+  double x0 = HUGE_VAL, y0 = HUGE_VAL, x1 = -HUGE_VAL, y1 = -HUGE_VAL;
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec4 q = m * glm::dvec4(c & 1 ? box.hi.x : box.lo.x, c & 2 ? box.hi.y : box.lo.y,
+                                        c & 4 ? box.hi.z : box.lo.z, 1.0);
+    if (!(q.w > 1e-9)) return whole;
+    const double px = (q.x / q.w + 1) * 0.5 * p.width, py = (1 - q.y / q.w) * 0.5 * p.height;
+    x0 = std::min(x0, px), x1 = std::max(x1, px), y0 = std::min(y0, py), y1 = std::max(y1, py);
+  }
+  auto clampi = [](double v, int hi) {
+    return static_cast<int>(std::clamp(v, 0.0, static_cast<double>(hi)));
+  };
+  Rect r{clampi(std::floor(x0) - 1, p.width), clampi(std::floor(y0) - 1, p.height),
+         clampi(std::ceil(x1) + 1, p.width), clampi(std::ceil(y1) + 1, p.height)};
+  return r.area() > 0 ? r : Rect{0, 0, 0, 0};
+}
+
+// Squared difference of a pixel's RGB to `ref` (8-bit values), averaged over the channels.
+double squared_error(const std::uint8_t* px, const int ref[3]) {
+  double s = 0;
+  for (int k = 0; k < 3; ++k) s += (px[k] - ref[k]) * static_cast<double>(px[k] - ref[k]);
+  return s / 3;
+}
+int to8(double v) { return static_cast<int>(std::lround(std::clamp(v, 0.0, 1.0) * 255)); }
+
+// `p` with cancelled() recorded in `cut`: whether the work it was polled by was cut short. A
+// render that was never told to stop is whole, however late it ended (a 64² GL frame is one
+// draw that polls nothing; it may wait seconds behind another context's in llvmpipe).
+RenderParams watched(const RenderParams& p, bool& cut) {
+  RenderParams q = p;
+  if (p.cancelled) q.cancelled = [&p, &cut] { return cut = cut || p.cancelled(); };
+  return q;
+}
+
+}  // namespace
+
+Estimate estimate(const ReferenceRenderer& reference, const RenderInput& input,
+                  const RenderParams& p, const Image& frame, int rays, std::uint64_t seed) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (frame.width != p.width || frame.height != p.height)
+    throw UserError("bad_image", "image", "target::estimate(): the frame is not the scene's size");
+  const Rect rect = footprint(render_box(*input.field), p);
+  // Outside the footprint every method draws the background: compared exactly.
+  const int bg[3] = {to8(p.background.x), to8(p.background.y), to8(p.background.z)};
+  double outside = 0;
+  for (int y = 0; y < p.height; ++y)
+    for (int x = 0; x < p.width; ++x)
+      if (!rect.contains(x, y)) outside += squared_error(frame.pixel(x, y), bg);
+
+  // Inside: a jittered grid of about `rays` cells over the footprint, one pixel each (every
+  // pixel where the footprint has fewer).
+  std::vector<ReferenceRenderer::Pixel> pixels;
+  const int w = rect.x1 - rect.x0, h = rect.y1 - rect.y0;
+  if (rect.area() <= rays) {
+    for (int y = rect.y0; y < rect.y1; ++y)
+      for (int x = rect.x0; x < rect.x1; ++x) pixels.push_back({x, y});
+  } else if (rect.area() > 0) {
+    const double cell = std::sqrt(static_cast<double>(rect.area()) / rays);
+    const int gx = std::clamp(static_cast<int>(std::lround(w / cell)), 1, w);
+    const int gy = std::clamp(static_cast<int>(std::lround(h / cell)), 1, h);
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int j = 0; j < gy; ++j)
+      for (int i = 0; i < gx; ++i) {
+        const int x0 = rect.x0 + i * w / gx, x1 = rect.x0 + (i + 1) * w / gx;
+        const int y0 = rect.y0 + j * h / gy, y1 = rect.y0 + (j + 1) * h / gy;
+        pixels.push_back({std::min(x1 - 1, x0 + static_cast<int>(u(rng) * (x1 - x0))),
+                          std::min(y1 - 1, y0 + static_cast<int>(u(rng) * (y1 - y0)))});
+      }
+  }
+  RenderParams q = p;
+  q.slices = 0, q.step = 0;  // the reference's own sampling
+  const std::vector<glm::dvec3> ref = reference.render_pixels(input, q, pixels);
+  double sum = 0, sum2 = 0;
+  for (std::size_t i = 0; i < pixels.size(); ++i) {
+    const int r8[3] = {to8(ref[i].x), to8(ref[i].y), to8(ref[i].z)};
+    const double e = squared_error(frame.pixel(pixels[i].x, pixels[i].y), r8);
+    sum += e, sum2 += e * e;
+  }
+  Estimate out;
+  out.rays = static_cast<int>(pixels.size());
+  const double total = static_cast<double>(p.width) * p.height;
+  const double n = static_cast<double>(pixels.size());
+  const double mean = n > 0 ? sum / n : 0.0;
+  // Every pixel checked: exact; else the mean's standard error (sampling without replacement
+  // from the footprint's pixels).
+  const double exact = n >= static_cast<double>(rect.area());
+  const double var = n > 1 ? std::max(0.0, (sum2 - n * mean * mean) / (n - 1)) : 0.0;
+  const double se = exact ? 0.0 : std::sqrt(var / std::max(n, 1.0));
+  const double area = static_cast<double>(rect.area());
+  out.db = db_of((outside + area * mean) / total);
+  out.db_low = db_of((outside + area * (mean + se)) / total);
+  out.ms = ms_since(t0);
+  return out;
+}
+
+int samples(int level) {
+  return static_cast<int>(std::lround(8.0 * std::pow(2.0, level / 2.0)));
+}
+
+int highest_level(const std::string& method, const Field& field, const RenderParams& p) {
+  std::int64_t most = 2 * std::max({field.dims[0], field.dims[1], field.dims[2]});
+  const methods::Method* m = methods::find(method);
+  if (m && (m->id == methods::Id::slices2d || m->id == methods::Id::slices3d ||
+            m->id == methods::Id::shearwarp)) {
+    const glm::dvec3 f = glm::abs(CameraRays(p.camera, p.width, p.height).forward());
+    const int axis = f.x >= f.y && f.x >= f.z ? 0 : f.y >= f.z ? 1 : 2;
+    most = field.dims[static_cast<std::size_t>(axis)];
+  }
+  int level = 0;
+  while (samples(level + 1) <= most) ++level;
+  return level;
+}
+
+void apply_level(const std::string& method, int level, const RenderInput& input,
+                 RenderParams& p) {
+  if (level == kTop) return;
+  const methods::Method* m = methods::find(method);
+  if (!m) return;
+  const Field& field = *input.field;
+  // A rung classifies as slices2d's and raycast's default does, whatever the method's own: post
+  // unless the scene is sharp (sample::sharp_scene). Shear-warp's pre-integration (its default,
+  // for its full quality) needed twice post's planes on the embryo at 40 dB (bench_target: 91
+  // planes, 199 ms, against 45 post, 68 ms).
+  if (p.classification == Classification::method_default && p.mode == Mode::composite)
+    p.classification =
+        sample::sharp_scene(input, p) ? Classification::preintegrated : Classification::post;
+  switch (m->id) {
+    case methods::Id::slices2d:
+    case methods::Id::slices3d:
+    case methods::Id::shearwarp:
+      p.slices = samples(level);
+      break;
+    case methods::Id::raycast: {
+      const Box b = render_box(field);
+      const double extent =
+          std::max({b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z}) / field.unit();
+      p.step = extent / samples(level);
+      break;
+    }
+    case methods::Id::reference:
+      break;
+  }
+}
+
+Search::Start Search::start(const std::string& key) {
+  const std::lock_guard lock(mutex_);
+  const Class& c = classes_[key];
+  const int level = c.level == kTop ? kTop : std::max(c.level, c.failed + 1);
+  const int below = level == kTop ? c.highest : level - 1;
+  return {level, c.met && level == c.met_level && (level == 0 || c.failed == below)};
+}
+
+int Search::rays(const std::string& key, double render_ms, bool settled) {
+  const std::lock_guard lock(mutex_);
+  const Class& c = classes_[key];
+  const int most = settled ? kSettledRays : kRays;
+  if (c.ms_per_ray <= 0) return most;
+  const double afford = kEstimateShare * render_ms / c.ms_per_ray;
+  return static_cast<int>(std::clamp(afford, static_cast<double>(kMinRays), static_cast<double>(most)));
+}
+
+void Search::observe_rays(const std::string& key, int rays, double ms) {
+  if (rays <= 0) return;
+  const std::lock_guard lock(mutex_);
+  Class& c = classes_[key];
+  const double per = ms / rays;
+  c.ms_per_ray = c.ms_per_ray > 0 ? 0.5 * (c.ms_per_ray + per) : per;
+}
+
+std::optional<int> Search::next(const std::string& key, int level, double db,
+                                double target_db, int highest) {
+  const std::lock_guard lock(mutex_);
+  Class& c = classes_[key];
+  c.met = db >= target_db;
+  c.met_level = level;
+  c.highest = highest;
+  if (c.met) {
+    if (++c.since_failed >= kForget) c.failed = -1;
+    // One rung lower next time for every two rungs' worth of margin (at least one where it
+    // met the target by a rung's worth), never down to a rung that failed lately.
+    const double margin = db - target_db;
+    const int drop = margin < kDbPerLevel ? 0 : std::max(1, static_cast<int>(margin / (2 * kDbPerLevel)));
+    const int from = level == kTop ? highest + 1 : level;
+    c.level = std::max({from - drop, c.failed + 1, 0});
+    if (c.level > highest) c.level = kTop;
+    return std::nullopt;
+  }
+  c.since_failed = 0;
+  c.failed = std::max(c.failed, std::min(level, highest));
+  if (level == kTop) {
+    c.level = kTop;
+    return std::nullopt;  // the method's own full quality does not meet it
+  }
+  const int jump = std::max(1, static_cast<int>(std::ceil((target_db - db) / kDbPerLevel)));
+  c.level = level + jump > highest ? kTop : level + jump;
+  return c.level;
+}
+
+Drawn draw(const Methods& methods, const std::string& method, const ReferenceRenderer& reference,
+           const RenderInput& input, const RenderParams& p, double target_db, Search& search) {
+  Drawn d;
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool as_asked = p.slices > 0 || p.step > 0;
+  std::vector<std::string> order{method};
+  if (const std::string f = methods::fallback_method(p); f != method) order.push_back(f);
+  for (const std::string& m : order) {
+    if (m == "reference") break;
+    Renderer* r = nullptr;
+    try {
+      r = &methods.renderer(m);
+    } catch (const UserError&) {
+      continue;  // cannot run here: the next one draws it
+    }
+    const std::string key = methods.class_key(m);
+    const int highest = highest_level(m, *input.field, p);
+    const Search::Start start = search.start(key);
+    int level = as_asked ? kTop : start.level;
+    d.method = m;
+    for (bool settled = start.settled && !as_asked;; settled = false) {
+      // A rung after a failed one starts only while the still may go on.
+      bool cut = d.attempts > 0 && p.cancelled && p.cancelled();
+      RenderParams q = watched(p, cut);
+      apply_level(m, level, input, q);
+      if (!cut) d.result = r->render(input, q);
+      d.stopped = cut;
+      if (cut) return d;
+      ++d.attempts;
+      d.level = level;
+      d.estimate = estimate(reference, input, q, d.result.image,
+                            search.rays(key, d.result.render_ms, settled));
+      search.observe_rays(key, d.estimate.rays, d.estimate.ms);
+      d.total_ms = ms_since(t0);
+      // Stopped while checked: the whole render is shown unchecked.
+      d.checked = !cut;
+      if (cut || as_asked) return d;
+      const double judged = settled ? d.estimate.db : d.estimate.db_low;
+      const std::optional<int> next = search.next(key, level, judged, target_db, highest);
+      if (judged >= target_db) return d;
+      if (!next) break;
+      level = *next;
+    }
+  }
+  // The reference is what the estimate measures against: exact by definition.
+  bool cut = p.cancelled && p.cancelled();
+  RenderParams q = watched(p, cut);
+  q.slices = 0, q.step = 0;
+  if (!cut) d.result = methods.renderer("reference").render(input, q);
+  ++d.attempts;
+  d.stopped = cut;
+  d.checked = true;
+  d.estimate = Estimate{};
+  d.method = "reference", d.level = kTop;
+  d.total_ms = ms_since(t0);
+  return d;
+}
+
+}  // namespace ivie::target

@@ -1,0 +1,1 @@
+ivie_add_test(test_target SOURCES test_target.cpp LIBS ivie_target ivie_shearwarp ivie_reference ivie_metrics ivie_methods)
