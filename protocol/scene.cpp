@@ -216,8 +216,8 @@ void read_transfer(const json& j, Scene& s) {
 
 void read_render(const json& j, RenderSpec& rs) {
   ObjectReader r(j, "render");
-  r.allow({"method", "slices", "step", "mode", "classification", "background", "iso", "boundary",
-           "shading"});
+  r.allow({"method", "slices", "step", "target_db", "mode", "classification", "background", "iso",
+           "boundary", "shading"});
   if (r.has("method")) {
     std::string m;
     r.string("method", m);
@@ -231,6 +231,7 @@ void read_render(const json& j, RenderSpec& rs) {
   }
   r.integer("slices", rs.slices, 0, 16384);
   r.number("step", rs.step, 0, 64);
+  r.number("target_db", rs.target_db, 20, 80);
   r.choice("mode", rs.mode,
            {{"composite", Mode::composite},
             {"mip", Mode::mip},
@@ -496,6 +497,7 @@ json to_json(const Scene& s) {
   j["render"] = {{"method", r.method},
                  {"slices", r.slices},
                  {"step", r.step},
+                 {"target_db", r.target_db},
                  {"mode", to_string(r.mode)},
                  {"background", {r.background.x, r.background.y, r.background.z}},
                  {"iso", {{"values", r.iso.values}, {"width", r.iso.width}}},

@@ -50,6 +50,9 @@ struct RenderSpec {
   std::string method = "slices2d";
   int slices = 0;
   double step = 0;
+  // render.target_db (CONTRACT "Accuracy target"): the PSNR against the reference a still at
+  // slices 0 keeps, with the least work that meets it (renderer/target).
+  double target_db = 40;
   Mode mode = Mode::composite;
   Classification classification = Classification::method_default;  // render.classification
   glm::dvec3 background{0.0};

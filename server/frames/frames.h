@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,9 @@ struct Frame {
   double scale = 1;           // render resolution / requested resolution
   double render_ms = 0, readback_ms = 0, encode_ms = 0, chain_ms = 0;
   bool partial = false;  // a motion frame of a chain output evaluated on its drawn slices only
+  // A still's PSNR against the reference as target::estimate judged it (X-Ivie-Estimated-Db);
+  // motion frames have none.
+  std::optional<double> estimated_db;
 };
 
 // What a cached frame holds in memory under `key`: its buffers' capacity, not just their size

@@ -233,6 +233,7 @@ void send_frame(httplib::Response& res, const pool::Result& r, const char* sourc
   res.set_header("X-Ivie-Partial", f.partial ? "1" : "0");
   res.set_header("X-Ivie-Method", f.method);
   res.set_header("X-Ivie-Motion", f.motion ? "1" : "0");
+  if (f.estimated_db) res.set_header("X-Ivie-Estimated-Db", fixed(*f.estimated_db, 1));
   res.set_header("X-Ivie-Frame-Source", source);
   // One copy into the response: httplib's content providers stop mid-body once stop() is
   // called, which would cut the frames a graceful shutdown promises to finish.
@@ -607,7 +608,7 @@ void App::routes() {
     defaults.emplace("Vary", "Origin");
     defaults.emplace(
         "Access-Control-Expose-Headers",
-        "ETag, X-Ivie-Slices, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
+        "ETag, X-Ivie-Slices, X-Ivie-Estimated-Db, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
         "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Chain-Ms, X-Ivie-Partial, X-Ivie-Method, "
         "X-Ivie-Motion, X-Ivie-Frame-Source");
   }

@@ -9,6 +9,7 @@
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
 #include "renderer/methods/methods.h"
+#include "renderer/reference/reference.h"
 
 namespace ivie::methods {
 
@@ -40,6 +41,9 @@ class GlWorkspace : public pool::Workspace {
       throw UserError("unsupported", "render.method",
                       "render.method: " + name + " is not built into this server");
     return *(renderers_[name] = std::move(made));
+  }
+  const ReferenceRenderer* reference() override {
+    return &dynamic_cast<const ReferenceRenderer&>(renderer("reference"));
   }
 
   // The calibrated choice (measured once per machine on the calibration's own thread and cached

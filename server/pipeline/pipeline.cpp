@@ -330,8 +330,7 @@ FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes,
 }
 
 FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOptions& o,
-                                      const std::string& method, double slice_factor,
-                                      bool auto_calibrated) const {
+                                      const std::string& method, bool auto_calibrated) const {
   const Field& f = scene_channel(s);
   Plan p;
   // The box ivie-render gives render_params(): a session's frame is ivie-render's image.
@@ -350,15 +349,9 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
     if (s.scene.render.slices > 0)
       p.quality.slices = std::min(p.quality.slices, s.scene.render.slices);
   } else {
+    // A still's work is the error target's choice (render.target_db, renderer/target), not the
+    // calibration's slice factor.
     p.quality = {s.scene.render.slices, 1.0};
-    // auto's still factor: a slice method refines its own full quality by at least that much
-    // (autoselect::apply_setting); the ray casters' step is set from a count.
-    if (p.quality.slices == 0 && slice_factor != 1.0) {
-      if (slice_factor > 1.0 && method != "reference" && method != "raycast")
-        p.params.slice_factor = slice_factor;
-      else
-        p.quality.slices = std::max(1, static_cast<int>(std::lround(p.full * slice_factor)));
-    }
   }
   apply_slices(method, p.params, p.quality.slices, p.full);
   protocol::Scene shown = s.scene;
@@ -372,7 +365,7 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
 }
 
 std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o) const {
-  return plan(s, o, s.scene.render.method, 1.0, auto_calibrated_ && auto_calibrated_()).key;
+  return plan(s, o, s.scene.render.method, auto_calibrated_ && auto_calibrated_()).key;
 }
 
 pool::FramePtr FrameService::cached(const std::string& key) { return cache_.find(key); }
@@ -413,13 +406,12 @@ std::vector<Filtered> FrameService::shown(const session::Snapshot& s) const {
 pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot& s,
                                     const FrameOptions& o) {
   std::string method = s.scene.render.method;
-  double slice_factor = 1.0;
   bool calibrated = false;
   if (method == "auto") {
     const pool::AutoChoice a = ws.resolve_auto(o.motion);
-    method = a.method, slice_factor = a.slice_factor, calibrated = a.calibrated;
+    method = a.method, calibrated = a.calibrated;
   }
-  Plan p = plan(s, o, method, slice_factor, calibrated);
+  Plan p = plan(s, o, method, calibrated);
   const bool auto_still = s.scene.render.method == "auto" && !o.motion;
   std::string still_class;
   autoselect::SceneChooser::Choice choice;
@@ -445,14 +437,13 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     const std::string preferred = usable(method) ? method : methods::fallback_method(p.params);
     choice = still_chooser_.choose(still_class, preferred, usable, explore_ms);
     if (choice.method != method) {
-      slice_factor = 1.0;  // the calibration's factor is its own method's
       method = choice.method;
-      p = plan(s, o, method, slice_factor, calibrated);
+      p = plan(s, o, method, calibrated);
     }
   } else if (s.scene.render.method == "auto" && !methods::supported(method, p.params)) {
     // auto picks a method that renders what the scene asks for.
-    method = methods::fallback_method(p.params), slice_factor = 1.0;
-    p = plan(s, o, method, slice_factor, calibrated);
+    method = methods::fallback_method(p.params);
+    p = plan(s, o, method, calibrated);
   }
   methods::require_supported(method, p.params);
   if (auto hit = cache_.find(p.key)) return hit;
@@ -531,7 +522,38 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     if (now > trial_deadline) cut = true;
     return abandoned || late || cut;
   };
-  RenderResult r = renderer.render(input, p.params);
+  // A still is drawn to the scene's error target, checked by reference rays (a method whose
+  // picture fails it is not shown: the next one draws it); a motion frame to its budget. A heavy
+  // still is drawn at its method's own full quality, unchecked: a lit two-channel 4096² slices2d
+  // still drawn on a rung took 6.5 s to stop at a 2 s limit (against 2.5 s at full quality), and
+  // llvmpipe's one rasterizer held another session's 64² frames behind it.
+  RenderResult r;
+  std::optional<target::Estimate> estimate;
+  int level = target::kTop;
+  double still_ms = 0;
+  const ReferenceRenderer* reference = ws.reference();
+  if (reference && !o.motion && !in.partial && method != "reference" && !heavy_frame(s, o)) {
+    const target::Methods methods{
+        [&](const std::string& m) -> Renderer& { return ws.renderer(m); },
+        [&](const std::string& m) {
+          return scene_class(s, p.params) + "|" + m + "|" + std::to_string(s.scene.render.target_db);
+        }};
+    target::Drawn d = target::draw(methods, method, *reference, input, p.params,
+                                   s.scene.render.target_db, search_);
+    r = std::move(d.result);
+    still_ms = r.render_ms + d.estimate.ms;
+    r.render_ms = d.total_ms;
+    // A still stopped early keeps its method's name: a cut trial is observed as that method's.
+    // One drawn whole is shown even where the limit passed meanwhile (its estimate unmade).
+    if (!d.stopped) {
+      if (d.checked) estimate = d.estimate;
+      level = d.level, method = d.method;
+      late = cut = abandoned = false;
+    }
+  } else {
+    r = renderer.render(input, p.params);
+    still_ms = r.render_ms;
+  }
   if (cut && !late && !abandoned) {
     still_chooser_.observe(still_class, method, autoselect::SceneChooser::kTooSlow);
     return render(ws, s, o);
@@ -565,15 +587,16 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->readback_ms = r.readback_ms;
   frame->chain_ms = chain_ms;
   frame->partial = in.partial;
+  if (estimate) frame->estimated_db = estimate->db;
 
   // Stills of a calibrated auto only: the calibration's choice draws a class's first still.
-  if (auto_still && calibrated && !in.partial) still_chooser_.observe(still_class, method, r.render_ms);
+  // (what its shown render and estimate took: the first still of a class also climbs the ladder)
+  if (auto_still && calibrated && !in.partial) still_chooser_.observe(still_class, method, still_ms);
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
-  // `auto` may draw full x slice_factor slices: the model learns the full count, not the drawn
-  // one (recording the drawn count doubled every still frame's slices under auto: 96, 192, ...).
-  if (!o.motion && s.scene.render.slices == 0 && !in.partial)
-    models_.observe_full(p.model_key, p.axis,
-                         static_cast<int>(std::lround(r.slices / slice_factor)));
+  // Only a still at the method's own full quality says what that is (not a rung below it).
+  if (!o.motion && s.scene.render.slices == 0 && !in.partial && level == target::kTop &&
+      method != "reference")
+    models_.observe_full(p.model_key, p.axis, r.slices);
   // A partial frame's draw includes uploading its new field: not the cost of the view.
   if (!in.partial)
     models_.observe(

@@ -17,6 +17,7 @@
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/filters/boundary.h"
 #include "renderer/filters/evaluator.h"
+#include "renderer/target/target.h"
 #include "server/adaptive/adaptive.h"
 #include "server/frames/frames.h"
 #include "server/metrics/metrics.h"
@@ -164,10 +165,10 @@ class FrameService {
     int axis = 2;  // the axis the view looks down most (slices2d's stack)
     int full = 0;  // the renderer's full slice count along it
   };
-  // The frame's plan for `method` (the scene's, or what "auto" resolved to) at `slice_factor`
-  // times the full-quality slice count for still frames; `auto_calibrated`: how "auto" resolved.
+  // The frame's plan for `method` (the scene's, or what "auto" resolved to); `auto_calibrated`:
+  // how "auto" resolved.
   Plan plan(const session::Snapshot& s, const FrameOptions& o, const std::string& method,
-            double slice_factor = 1.0, bool auto_calibrated = false) const;
+            bool auto_calibrated = false) const;
 
   // The last few answers of a histogram kind, newest first (a request thread asking again for
   // an unchanged field gets the answer without recomputing it).
@@ -184,7 +185,8 @@ class FrameService {
   Recent<std::vector<std::uint64_t>> histograms_;
   Recent<nlohmann::json> boundary_;
   adaptive::CostModels models_;
-  autoselect::SceneChooser still_chooser_;  // "auto"'s stills: the fastest method per scene class
+  autoselect::SceneChooser still_chooser_;
+  target::Search search_;  // where each class of stills starts on the error target's ladder  // "auto"'s stills: the fastest method per scene class
   prometheus::Registry& metrics_;
 };
 

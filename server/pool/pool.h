@@ -18,6 +18,10 @@
 #include "renderer/core/render.h"
 #include "server/frames/frames.h"
 
+namespace ivie {
+class ReferenceRenderer;  // renderer/reference: a workspace's, named only here
+}
+
 namespace ivie::pool {
 
 // What render.method "auto" stands for at one moment: a method, a slice factor (times its
@@ -39,6 +43,9 @@ class Workspace {
   virtual Renderer& renderer(const std::string& method) = 0;
   // What renders here (GL renderer string, "CPU").
   virtual std::string device() const = 0;
+  // The reference stills are checked against (renderer/target); null: this workspace has none,
+  // and its stills are drawn as asked, unchecked (the tests' fake renderers).
+  virtual const ReferenceRenderer* reference() { return nullptr; }
   // What render.method "auto" stands for here, for a motion or a still frame. Throws UserError
   // where unsupported.
   virtual AutoChoice resolve_auto(bool motion);

@@ -68,6 +68,8 @@ TEST(Scene, ErrorsNameTheField) {
   EXPECT_EQ(rejected_field({{"render", {{"method", "magic"}}}}), "render.method");
   EXPECT_EQ(rejected_field({{"render", {{"background", {0, 2, 0}}}}}), "render.background[1]");
   EXPECT_EQ(rejected_field({{"camera", {{"zoom", 0}}}}), "camera.zoom");
+  EXPECT_EQ(rejected_field({{"render", {{"target_db", 10}}}}), "render.target_db");
+  EXPECT_EQ(rejected_field({{"render", {{"target_db", "high"}}}}), "render.target_db");
   EXPECT_EQ(rejected_field({{"camera", {{"elevation_deg", 91}}}}), "camera.elevation_deg");
   EXPECT_EQ(rejected_field({{"transfer", {{"colormap", {{0, 0, 0, 0, 2}}}}}}),
             "transfer.colormap[0][4]");
@@ -85,6 +87,8 @@ TEST(Scene, MergeAppliesASubsetAndSwitchesCameraKinds) {
   auto s = protocol::merge_scene(base, {{"camera", {{"azimuth_deg", 90}}}});
   EXPECT_EQ(s.camera.azimuth_deg, 90);
   EXPECT_EQ(s.image, base.image);
+  EXPECT_EQ(base.render.target_db, 40);  // CONTRACT "Accuracy target": the default
+  EXPECT_EQ(protocol::merge_scene(base, {{"render", {{"target_db", 30}}}}).render.target_db, 30);
   s = protocol::merge_scene(
       s, {{"camera", {{"eye", {0, 0, 5}}, {"center", {0, 0, 0}}, {"up", {0, 1, 0}}}}});
   EXPECT_FALSE(s.camera.orbit);

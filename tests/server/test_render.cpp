@@ -188,15 +188,19 @@ TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole)
   o.data_root = IVIE_SHARED_DATA;
   test::Running s(o, test::real_services());
   auto c = s.client();
+  // One slice per layer, as asked (not the error target's choice): the still compared below is
+  // the direct render of the same scene.
+  const int full_slices = static_cast<int>(embryo.dims()[2]);
   json doc = {{"volume", {{"path", "embryo.nrrd"}}},
               {"transfer", {{"colormap", {{40, 0, 0, 0, 0}, {150, 1, 0.9, 0.7, 0.1}}}}},
+              {"render", {{"slices", full_slices}}},
               {"image", {{"width", 128}, {"height", 128}}}};
   auto r = c.Post("/api/v1/sessions", doc.dump(), "application/json");
   ASSERT_EQ(r->status, 201) << r->body;
   const std::string sess = "/api/v1/sessions/" + std::string(json::parse(r->body)["id"]);
   const auto first = c.Get(sess + "/frame");
   ASSERT_EQ(first->status, 200);
-  const int full_slices = std::stoi(first->get_header_value("X-Ivie-Slices"));
+  ASSERT_EQ(std::stoi(first->get_header_value("X-Ivie-Slices")), full_slices);
   for (int i = 0; i < 4; ++i) {  // the model learns this view's cost
     c.Patch(sess, json{{"camera", {{"azimuth_deg", i}}}}.dump(), "application/json");
     c.Get(sess + "/frame?motion=1");
@@ -225,6 +229,44 @@ TEST(ServerRender, MotionAfterAChainEditUsesOnlyItsSlicesAndTheNextStillIsWhole)
   Slices2dRenderer direct(ctx);
   // PNG is lossless and the renderer deterministic: the same pixels (PSNR is infinite then).
   EXPECT_GE(metrics::psnr(served, direct.render({out.field, nullptr}, p).image), 60.0);
+}
+
+// render.target_db (CONTRACT "Accuracy target"): a still says its estimate; a lower target
+// draws fewer slices; a motion frame has no estimate; explicit slices are drawn as asked.
+TEST(ServerRender, StillsAreDrawnToTheTargetAndSayTheirEstimate) {
+  if (!have_gl()) GTEST_SKIP() << "no GL context can be made here";
+  test::Running s({}, test::real_services());
+  auto c = s.client();
+  // A stateless still's X-Ivie-Estimated-Db ("" when absent) and X-Ivie-Slices.
+  auto still = [&](const json& render) {
+    const json doc = {{"volume", {{"path", "demo"}}},
+                      {"camera", {{"azimuth_deg", 25}, {"elevation_deg", 15}}},
+                      {"render", render},
+                      {"image", {{"width", 160}, {"height", 160}}}};
+    auto r = c.Post("/api/v1/render", doc.dump(), "application/json");
+    EXPECT_EQ(r->status, 200) << r->body;
+    return std::pair{r->get_header_value("X-Ivie-Estimated-Db"),
+                     std::stoi(r->get_header_value("X-Ivie-Slices"))};
+  };
+  std::map<int, int> slices;
+  for (int t : {30, 50}) {
+    // The class learns its rung over a few stills of the same view.
+    std::pair<std::string, int> r;
+    for (int k = 0; k < 3; ++k) r = still({{"method", "slices2d"}, {"target_db", t}});
+    ASSERT_FALSE(r.first.empty()) << t;
+    EXPECT_GE(std::stod(r.first), t - 1.0);
+    slices[t] = r.second;
+  }
+  EXPECT_LT(slices[30], slices[50]);
+  const auto asked = still({{"method", "slices2d"}, {"slices", 37}});
+  EXPECT_EQ(asked.second, 37);
+  EXPECT_FALSE(asked.first.empty());
+  auto sess = c.Post("/api/v1/sessions", json{{"volume", {{"path", "demo"}}}}.dump(), "application/json");
+  ASSERT_EQ(sess->status, 201);
+  auto m = c.Get("/api/v1/sessions/" + json::parse(sess->body)["id"].get<std::string>() +
+                 "/frame?motion=1");
+  ASSERT_EQ(m->status, 200);
+  EXPECT_FALSE(m->has_header("X-Ivie-Estimated-Db"));
 }
 
 TEST(ServerRender, EveryGlMethodOfTheRegistryRenders) {
