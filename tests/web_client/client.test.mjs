@@ -246,6 +246,55 @@ test('the two-channel demo opens as a green / magenta composite; channel edits s
   assert.deepEqual(page.errors, []);
 });
 
+test('a channel contrast error blames the field typed in, keeps both fields wide and clears once corrected', async () => {
+  const page = shared;
+  const row = '#channel-list li[data-channel="0"]';
+  const field = 'channels[0].colormap';
+  const message = () => page.locator(`${row} > .field-error`);
+  const type = async (which, value) => {
+    await page.fill(`${row} .ch-${which}`, value);
+    await page.dispatchEvent(`${row} .ch-${which}`, 'change');
+  };
+  const widths = () => page.locator(`${row} input[type=number]`).evaluateAll((is) => is.map((i) => i.getBoundingClientRect().width));
+  const red = () => page.locator(`${row} input[type=number]`).evaluateAll((is) => is.map((i) => getComputedStyle(i).borderTopColor));
+  const wide = await widths();
+  const plain = await red();
+  const before = JSON.stringify((await held(page)).channels);
+  const lo = Number(await page.inputValue(`${row} .ch-lo`));
+  const hi = Number(await page.inputValue(`${row} .ch-hi`));
+  const bodies = await patchesDuring(page, async () => {
+    // Low typed above high: the message is about low, in low's words, and only low turns red.
+    await type('lo', String(hi + 1000));
+    assert.equal(await message().textContent(), `Contrast low must be less than contrast high, ${hi} (not ${hi + 1000}).`);
+    const [loRed, hiRed] = await red();
+    assert.notEqual(loRed, plain[0], 'low is marked');
+    assert.equal(hiRed, plain[1], 'high is not marked');
+    // The message takes its own line: the fields keep their width (they shrank to ~38 px).
+    assert.deepEqual(await widths(), wide, 'the fields keep their width beside a message');
+    await page.locator(row).screenshot({ path: path.join(shots, '01a-channel-contrast-error.png') });
+    // 4e9 on a 16-bit channel: refused, naming the values it may take; low put back, high is
+    // still the one at fault.
+    await type('hi', '4e9');
+    const huge = 'Contrast high must be between 0 and 65535 (not 4.00e+9). This channel holds 16-bit values.';
+    assert.equal(await message().textContent(), huge);
+    await type('lo', String(lo));
+    assert.equal(await message().textContent(), huge);
+    const [loRed2, hiRed2] = await red();
+    assert.deepEqual([loRed2 === plain[0], hiRed2 === plain[1]], [true, false], 'only high is marked now');
+  });
+  assert.deepEqual(bodies, [], 'nothing refused was sent');
+  assert.equal(JSON.stringify((await held(page)).channels), before);
+  // Corrected: the message and the red borders go, and the window is sent.
+  await afterStill(page, () => type('hi', String(hi)));
+  await message().waitFor({ state: 'detached' });
+  assert.equal(await page.locator(`${row}.has-error`).count(), 0, 'the row is no longer marked');
+  assert.deepEqual(await red(), plain, 'no red border left');
+  const map = (await held(page)).channels[0].colormap;
+  // The fields show 6 significant digits: the window sent back is the first one to 1e-5.
+  assert.ok(Math.abs(map[0][0] - lo) <= 1e-5 * hi && Math.abs(map.at(-1)[0] - hi) <= 1e-5 * hi, JSON.stringify(map));
+  assert.deepEqual(page.errors, []);
+});
+
 test('lighting, scale bar, clip box and a one-click iso-surface reach the server and the frame', async () => {
   const page = shared;
   const plain = await pixels(page);

@@ -19,7 +19,7 @@ const { checkNumber, checkList } = await import(new URL('validate.js', js));
 const { plainReason, plainMessage, fieldLabel } = await import(new URL('errors.js', js));
 const { History } = await import(new URL('history.js', js));
 const { FrameScheduler, MAX_IN_FLIGHT } = await import(new URL('frames.js', js));
-const { rewindow, windowOf, windowMap } = await import(new URL('channels.js', js));
+const { checkWindow, rewindow, windowOf, windowMap } = await import(new URL('channels.js', js));
 const { withDefaults } = await import(new URL('scene.js', js));
 const { timeSteps } = await import(new URL('movie.js', js));
 
@@ -291,6 +291,23 @@ test('a channel window reads the server default map and writes a one-colour ramp
   const back = withDefaults(sceneFromHash(sceneToHash({ ...defaultScene(), channels, clip: { box: null } })));
   assert.deepEqual(back.channels, channels);
   assert.deepEqual(back.clip, { box: null });
+});
+
+test('a channel window blames the field typed in and refuses values the channel cannot hold', () => {
+  const u16 = { min: 0, max: 65535, bits: 16 };
+  assert.deepEqual(checkWindow('100', '900', { changed: 'lo', allowed: u16 }), { lo: 100, hi: 900 });
+  // Low typed above high: low is at fault; high typed below low: high is.
+  assert.deepEqual(checkWindow('50000', '38378', { changed: 'lo', allowed: u16 }),
+    { error: 'Contrast low must be less than contrast high, 38378 (not 50000).', which: 'lo' });
+  assert.deepEqual(checkWindow('50000', '38378', { changed: 'hi', allowed: u16 }),
+    { error: 'Contrast high must be more than contrast low, 50000 (not 38378).', which: 'hi' });
+  // Beyond the type: the one out of range is at fault, whichever was typed last.
+  const huge = { error: 'Contrast high must be between 0 and 65535 (not 4.00e+9). This channel holds 16-bit values.', which: 'hi' };
+  assert.deepEqual(checkWindow('100', '4e9', { changed: 'hi', allowed: u16 }), huge);
+  assert.deepEqual(checkWindow('100', '4e9', { changed: 'lo', allowed: u16 }), huge);
+  // Float data (or a channel with its own chain): any finite window.
+  assert.deepEqual(checkWindow('-1', '4e9', { changed: 'hi' }), { lo: -1, hi: 4e9 });
+  assert.equal(checkWindow('', '4', { changed: 'lo', badLo: true }).which, 'lo');
 });
 
 test('a movie over time gives each time point an equal, ordered share of the frames', () => {

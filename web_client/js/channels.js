@@ -30,14 +30,41 @@ export function rewindow(colormap, part) {
   return colormap.map(([v, , , , a]) => [+(w.lo + (v - old.lo) * k).toPrecision(7), r, g, b, a]);
 }
 
+// The values a channel's contrast window may take: its samples' range as stored (`allowed`:
+// {min, max, bits} from the volume's type; null for float data or a channel with its own chain,
+// whose output range the page does not know), low below high. `changed` ('lo' or 'hi') is the
+// field just edited: an order conflict is blamed on it, since the other one was accepted before.
+// Returns {lo, hi} or {error, which} (which: the field to mark).
+export function checkWindow(loText, hiText, { changed = 'hi', allowed = null, badLo = false, badHi = false } = {}) {
+  const own = allowed ? { min: allowed.min, max: allowed.max } : {};
+  const of = allowed?.bits ? ` This channel holds ${allowed.bits}-bit values.` : '';
+  const spec = { lo: { label: 'Contrast low', ...own }, hi: { label: 'Contrast high', ...own } };
+  const text = { lo: loText, hi: hiText };
+  const bad = { lo: badLo, hi: badHi };
+  const value = {};
+  // Each field against its own range first, the edited one before the other.
+  for (const which of changed === 'lo' ? ['lo', 'hi'] : ['hi', 'lo']) {
+    const r = checkNumber(text[which], spec[which], bad[which]);
+    if (r.error) return { error: r.error + of, which };
+    value[which] = r.value;
+  }
+  if (value.lo < value.hi) return { lo: value.lo, hi: value.hi };
+  const error = changed === 'lo'
+    ? `Contrast low must be less than contrast high, ${show(value.hi)} (not ${show(value.lo)}).`
+    : `Contrast high must be more than contrast low, ${show(value.lo)} (not ${show(value.hi)}).`;
+  return { error, which: changed };
+}
+
 export class ChannelsPanel {
   // list: the element that holds the rows; onChange(channels, field) runs after every edit that
-  // passes its checks; onError(field, message) when one does not (nothing is sent then).
-  constructor(list, { onChange, onError, onClear }) {
+  // passes its checks; onError(field, message) when one does not (nothing is sent then);
+  // allowed(channel entry) gives checkWindow's `allowed` for it.
+  constructor(list, { onChange, onError, onClear, allowed = () => null }) {
     this.list = list;
     this.onChange = onChange;
     this.onError = onError;
     this.onClear = onClear;
+    this.allowed = allowed;
     this.channels = [];
   }
 
@@ -67,16 +94,21 @@ export class ChannelsPanel {
       this.onChange(this.channels, `channels[${i}].visible`);
     });
     color.addEventListener('input', () => this.edit(i, { color: fromHex(color.value) }));
-    const contrast = () => {
+    const inputs = { lo, hi };
+    const contrast = (changed) => {
       const field = `channels[${i}].colormap`;
-      const a = checkNumber(lo.value, { label: 'Contrast low' }, lo.validity.badInput);
-      const b = a.error ? a : checkNumber(hi.value, { label: 'Contrast high', min: a.value, minOpen: true }, hi.validity.badInput);
-      if (a.error || b.error) return this.onError(field, (a.error || b.error));
+      const r = checkWindow(lo.value, hi.value, {
+        changed, allowed: this.allowed(this.channels[i]), badLo: lo.validity.badInput, badHi: hi.validity.badInput });
+      for (const [k, input] of Object.entries(inputs)) {
+        if (r.error && r.which === k) input.setAttribute('aria-invalid', 'true');
+        else input.removeAttribute('aria-invalid');
+      }
+      if (r.error) return this.onError(field, r.error);
       this.onClear(field);
-      this.edit(i, { lo: a.value, hi: b.value });
+      this.edit(i, { lo: r.lo, hi: r.hi });
     };
-    lo.addEventListener('change', contrast);
-    hi.addEventListener('change', contrast);
+    lo.addEventListener('change', () => contrast('lo'));
+    hi.addEventListener('change', () => contrast('hi'));
     li.append(visible, color, name, lo, Object.assign(document.createElement('span'), { textContent: '…' }), hi);
     li.title = `window ${show(w.lo)} … ${show(w.hi)}, opacity up to ${show(w.opacity)}`;
     return li;

@@ -56,11 +56,12 @@ export function plainMessage(err) {
   return /^(must|is|has|needs|cannot|does|should|was)\b/.test(reason) ? `${label} ${reason}` : `${label}: ${reason}`;
 }
 
-// The container whose data-field is the longest prefix of `field` (at a "." or "[" boundary).
+// The container whose data-field is the longest prefix of `field` (at a "." or "[" boundary);
+// a message itself (its data-field: the field it is about) holds nothing.
 function holderFor(field) {
   let best = null;
   let bestLen = -1;
-  for (const el of document.querySelectorAll('[data-field]')) {
+  for (const el of document.querySelectorAll('[data-field]:not(.field-error)')) {
     const f = el.dataset.field;
     const boundary = field.length === f.length || '.['.includes(field[f.length]);
     if (field.startsWith(f) && boundary && f.length > bestLen) {
@@ -103,12 +104,14 @@ export function showError(err) {
   showMessage(field, plainMessage(err), field ? `${field}: ${err.message}` : err.message);
 }
 
-// Removes the message shown for exactly this field (its value has been corrected).
+// Removes the message shown for exactly this field (its value has been corrected): the holder's
+// own, or one shown there for this field (a channel row holds its colour map's messages).
 export function clearField(field) {
   const holder = holderFor(field);
-  if (!holder || holder.dataset.field !== field) return;
+  const msg = holder?.querySelector(':scope > .field-error');
+  if (!holder || (holder.dataset.field !== field && msg?.dataset.field !== field)) return;
   holder.classList.remove('has-error');
-  holder.querySelector(':scope > .field-error')?.remove();
+  msg?.remove();
 }
 
 // Clears the server's errors of the given top-level scene sections (all, local ones included,

@@ -282,10 +282,15 @@ const chain = new ChainEditor($('chain-list'), {
   range: dataRange,
 });
 
+// The values a stored integer sample can take, for a volume of that type (float: unknown).
+const STORED = { uint8: { min: 0, max: 255, bits: 8 }, uint16: { min: 0, max: 65535, bits: 16 } };
+
 const channelsPanel = new ChannelsPanel($('channel-list'), {
   onChange: (channels) => change({ channels: clone(channels) }),
   onError: (field, message) => showMessage(field, message, '', { local: true }),
   onClear: clearField,
+  // A channel's own chain may move its values anywhere (window / level maps them onto [0, 1]).
+  allowed: (c) => (c.chain?.length ? null : STORED[volumeEntry(app.scene.volume.path)?.type] || null),
 });
 
 // The composite's channels for a volume that shows one channel now: the ones shown before, else
