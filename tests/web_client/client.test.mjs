@@ -833,6 +833,58 @@ test('a time-lapse stack offers a time-point slider; another time point shows it
   fs.rmSync(dir, { recursive: true, force: true });
 });
 
+test('another volume starts from its own defaults: no chain, iso value or message of the one before', async () => {
+  const page = shared;
+  // The time-lapse test left uploads/cell.tif, opened from the list: the message about the upload
+  // of growth.tif went with the volume it was about.
+  assert.equal(await page.evaluate(() => window.ivie.scene.volume.path), 'uploads/cell.tif');
+  assert.equal(await page.textContent('#upload-status'), '');
+  // A chain and iso-surfaces on this volume.
+  await page.selectOption('#op-select', 'gaussian');
+  await page.click('#op-add');
+  await page.locator('#chain-list li[data-op="gaussian"]').waitFor();
+  await page.evaluate(() => window.ivie.settled());
+  await page.fill('#iso-values', '120');
+  await page.dispatchEvent('#iso-values', 'change');
+  await afterStill(page, () => page.selectOption('#mode-select', 'isosurface'));
+  const chained = await held(page);
+  assert.equal(chained.transfer.chain.length, 1, 'the Gaussian is on the server');
+  assert.deepEqual(chained.render.iso.map((i) => i.value), [120]);
+  // A composite, then a single-channel volume: the chain is never sent with either, and neither
+  // the iso value nor its mode comes along.
+  const bodies = await patchesDuring(page, async () => {
+    await page.selectOption('#volume-select', 'uploads/two-stains.tif');
+    await page.evaluate(() => window.ivie.settled());
+    const two = await held(page);
+    assert.equal(two.channels.length, 2, 'the composite of the file');
+    assert.deepEqual(two.transfer.chain, [], 'no hidden chain under the composite');
+    await page.selectOption('#volume-select', 'uploads/growth.tif');
+    await page.evaluate(() => window.ivie.settled());
+  });
+  assert.ok(bodies.every((b) => !(b.transfer?.chain?.length)), `a chain was sent: ${JSON.stringify(bodies)}`);
+  const next = await held(page);
+  assert.deepEqual(next.transfer.chain, [], 'no stage on the new volume');
+  assert.equal(next.render.mode, 'composite', 'the iso-surface mode stayed with its values');
+  assert.deepEqual(next.render.iso.values, [], 'no iso value carried');
+  // The server ran no stage for the new volume's histogram, and the page shows none.
+  const h = await page.evaluate(async () => (await fetch(`/api/v1/sessions/${window.ivie.sessionId}/histogram`)).json());
+  assert.deepEqual(h.stage_ms, []);
+  assert.equal(await page.locator('#chain-list li').count(), 0, 'the chain editor is empty');
+  assert.equal(await page.inputValue('#iso-values'), '');
+  assert.equal(await page.inputValue('#mode-select'), 'composite');
+  assert.ok((await pixels(page)).differ > 0.02, 'auto-contrast shows the new volume');
+  // Channel 0 of the composite shown alone gets no chain either.
+  await page.selectOption('#volume-select', 'uploads/two-stains.tif');
+  await page.evaluate(() => window.ivie.settled());
+  await afterStill(page, () => page.selectOption('#channel-select', '0'));
+  assert.deepEqual((await held(page)).transfer.chain, [], 'one channel of the composite: no chain');
+  // The tests after this one go on with the one-time-point upload.
+  await page.selectOption('#volume-select', 'uploads/cell.tif');
+  await page.evaluate(() => window.ivie.settled());
+  page.errors = withoutRefusals(page.errors);
+  assert.deepEqual(page.errors, []);
+});
+
 // Reads a download link's blob in the page as bytes.
 async function downloadBytes(page, selector) {
   return page.evaluate(async (sel) => {

@@ -487,20 +487,36 @@ function syncControls() {
   chain.setChain(s.transfer.chain || []);
 }
 
-// Switches to another volume: the view resets and auto-contrast follows its first histogram.
-// A volume of several channels opens as the server's default composite (its answer is read back).
+// The rendering a newly opened volume starts from: the method, background, lighting and a mode
+// such as MIP stay (they are the user's way of looking); iso values, chosen in the previous
+// volume's data units, go, and with them a mode drawn from them.
+function freshRender(render) {
+  const { iso, ...rest } = render;
+  const byValue = ['isosurface', 'iso', 'boundary'].includes(render.mode);
+  return { ...rest, mode: byValue ? 'composite' : render.mode, iso: { values: [] } };
+}
+
+// Switches to another volume: it starts from its own defaults (no chain, colour map, iso value,
+// clip box or message of the previous one), the view resets and auto-contrast follows its first
+// histogram. A volume of several channels opens as the server's default composite (its answer is
+// read back; sending `transfer` with it would keep the server from choosing the channels, so the
+// previous chain is dropped once they are in: adoptServerChannels).
 function selectVolume(path) {
   const many = (volumeEntry(path)?.channels || 1) > 1;
   app.scene.volume = many ? { path, time: 0 } : { path, channel: 0, time: 0 };
   app.scene.channels = [];
+  app.scene.transfer = defaultScene().transfer;
+  app.scene.render = freshRender(app.scene.render);
   app.lastChannels = null;
   app.scene.clip = { ...(app.scene.clip || {}), box: null };
+  $('upload-status').textContent = '';
+  $('chain-ms').textContent = '';
   updateBox();
   app.pendingAutoContrast = !many;
   app.serverChannels = many;
+  const { volume, render, clip, transfer } = app.scene;
   const camera = cam.rounded(homeCamera());
-  change(many ? { volume: app.scene.volume, camera, clip: app.scene.clip }
-    : { volume: app.scene.volume, camera, channels: [], clip: app.scene.clip }, { frame: false });
+  change(many ? { volume, camera, clip, render } : { volume, camera, channels: [], clip, render, transfer }, { frame: false });
   syncControls();
 }
 
@@ -511,6 +527,9 @@ async function adoptServerChannels() {
   app.scene.channels = held.channels || [];
   app.scheduler.accepted.channels = clone(app.scene.channels);
   app.scheduler.rendered.channels = clone(app.scene.channels);
+  // The previous volume's chain, unused under the channels, must not come back with a channel
+  // shown alone: the server drops it too.
+  if (held.transfer?.chain?.length) change({ transfer: app.scene.transfer }, { frame: false });
   syncControls();
 }
 
