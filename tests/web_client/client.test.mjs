@@ -885,6 +885,51 @@ test('another volume starts from its own defaults: no chain, iso value or messag
   assert.deepEqual(page.errors, []);
 });
 
+test('a reloaded link holds the whole view: overlays, mode, lighting, clip box, channel colours and time', async () => {
+  const page = await open();
+  const views = [];
+  for (const [vol, setUp] of [
+    ['uploads/two-stains.tif', async () => {
+      await page.selectOption('#mode-select', 'mip');
+      await page.check('#shading');
+      for (const id of ['#ov-scale-bar', '#ov-axes', '#ov-box']) await page.check(id);
+      await page.locator('summary', { hasText: 'Clipping' }).click();
+      await page.check('#clip-on');
+      const box = await page.evaluate(() => window.ivie.box);
+      await page.locator('#clip-x-max').fill(String(box.hi[0] * 0.6));
+      await page.dispatchEvent('#clip-x-max', 'change');
+      await page.locator('#channel-list li[data-channel="1"] input[type=color]').fill('#00ffff');
+    }],
+    ['uploads/growth.tif', () => page.locator('#time').fill('2')],
+  ]) {
+    await page.selectOption('#volume-select', vol);
+    await page.evaluate(() => window.ivie.settled());
+    await afterStill(page, setUp);
+    await page.waitForTimeout(100); // the URL follows a change after 50 ms
+    views.push([page.url(), await held(page), await pixels(page)]);
+  }
+  await page.close();
+  for (const [url, want, first] of views) {
+    const copy = await open(url);
+    const got = await held(copy);
+    for (const k of ['volume', 'render', 'clip', 'channels', 'transfer']) assert.deepEqual(got[k], want[k], `${want.volume.path}: scene.${k}`);
+    for (const k of ['scale_bar', 'axes', 'box']) assert.equal(got.image[k], want.image[k], `${want.volume.path}: image.${k}`);
+    const second = await pixels(copy);
+    const diff = meanAbsDiff(first, second, { foreground: true });
+    assert.ok(diff < SAME, `${want.volume.path}: the reloaded frame differs by ${diff.toFixed(2)} levels`);
+    if (want.volume.time) {
+      assert.equal(await copy.inputValue('#time'), String(want.volume.time), 'the time slider');
+    } else {
+      await copy.screenshot({ path: path.join(shots, '15b-link-restored.png') });
+      for (const id of ['#ov-scale-bar', '#ov-axes', '#ov-box', '#shading', '#clip-on']) assert.ok(await copy.isChecked(id), `${id} ticked`);
+      assert.equal(await copy.inputValue('#mode-select'), 'mip');
+      assert.equal(await copy.inputValue('#channel-list li[data-channel="1"] input[type=color]'), '#00ffff');
+    }
+    assert.deepEqual(copy.errors, []);
+    await copy.close();
+  }
+});
+
 // Reads a download link's blob in the page as bytes.
 async function downloadBytes(page, selector) {
   return page.evaluate(async (sel) => {

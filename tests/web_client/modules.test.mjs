@@ -88,7 +88,11 @@ test('a scene survives the #scene= link, non-ASCII included, and a damaged link 
   s.transfer.chain = [{ op: 'gaussian', sigma: [1, 1, 0.5], enabled: true }];
   const back = sceneFromHash(sceneToHash(s));
   for (const k of ['volume', 'camera', 'transfer', 'render']) assert.deepEqual(back[k], s[k]);
-  assert.equal(back.image, undefined, 'the image size is not part of a link');
+  assert.equal(back.image.quality, 90);
+  assert.deepEqual(Object.keys(back.image), ['quality'], 'the image size is not part of a link');
+  // The overlays are (issue 22: a reloaded link lost the scale bar, axes and box).
+  const drawn = sceneFromHash(sceneToHash({ ...s, image: { ...s.image, scale_bar: true, axes: true, box: false } }));
+  assert.deepEqual(drawn.image, { scale_bar: true, axes: true, box: false, quality: 90 });
   assert.match(sceneToHash(s), /^#scene=[A-Za-z0-9_-]+$/, 'base64url, no padding');
   assert.equal(sceneFromHash('#other=1'), null);
   assert.throws(() => sceneFromHash('#scene=AAAA'), /cannot be read/);

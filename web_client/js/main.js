@@ -928,12 +928,14 @@ const viewer = new Viewer($('viewer'), {
   },
 });
 
-// Applies the scene part of a link (#scene=...) over the defaults.
+// Applies the scene part of a link (#scene=...) over the defaults; the image keeps this window's
+// size.
 function sceneFromLink() {
   const part = sceneFromHash(location.hash);
   if (!part) return null;
   const s = withDefaults(part);
-  s.image = { ...s.image, ...app.scene.image };
+  const { width, height, format } = app.scene.image;
+  s.image = { ...s.image, width, height, format };
   return s;
 }
 

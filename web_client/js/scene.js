@@ -1,8 +1,18 @@
 // The client's copy of the scene (CONTRACT.md "Scene JSON") and its form in the URL
 // (#scene=<base64url JSON>). Depends on: nothing.
 
-// The parts of a scene that a link carries: the image size belongs to the window that opens it.
-const LINK_KEYS = ['volume', 'camera', 'transfer', 'render', 'channels', 'clip'];
+// The parts of a scene that a link carries; of `image`, what is drawn into it (the overlays and
+// the JPEG quality): its size and format belong to the window that opens it.
+const LINK_KEYS = ['volume', 'camera', 'transfer', 'render', 'channels', 'clip', 'image'];
+const LINK_IMAGE_KEYS = ['scale_bar', 'axes', 'box', 'quality'];
+
+// The scene section `k` as a link holds it (undefined: not held).
+function linkPart(k, v) {
+  if (k !== 'image' || !v || typeof v !== 'object') return v;
+  const out = {};
+  for (const i of LINK_IMAGE_KEYS) if (v[i] !== undefined) out[i] = v[i];
+  return Object.keys(out).length ? out : undefined;
+}
 
 // The contract's example scene on the demo volume with a grey ramp, drawn by the method the
 // server finds fastest at good accuracy (`auto`). Zoom 1.6 rather than 1:
@@ -34,10 +44,11 @@ function fromBase64url(s) {
   return new TextDecoder().decode(Uint8Array.from(bin, (c) => c.charCodeAt(0)));
 }
 
-// The URL fragment that restores the scene's volume, view, transfer function and rendering.
+// The URL fragment that restores the scene's volume, view, transfer function, rendering, channels,
+// clip box and overlays.
 export function sceneToHash(scene) {
   const part = {};
-  for (const k of LINK_KEYS) if (scene[k] !== undefined) part[k] = scene[k];
+  for (const k of LINK_KEYS) if (linkPart(k, scene[k]) !== undefined) part[k] = linkPart(k, scene[k]);
   return '#scene=' + toBase64url(JSON.stringify(part));
 }
 
@@ -54,7 +65,7 @@ export function sceneFromHash(hash) {
   }
   if (!part || typeof part !== 'object' || Array.isArray(part)) throw new Error('the link’s scene is not an object');
   const out = {};
-  for (const k of LINK_KEYS) if (part[k] !== undefined) out[k] = part[k];
+  for (const k of LINK_KEYS) if (linkPart(k, part[k]) !== undefined) out[k] = linkPart(k, part[k]);
   return out;
 }
 
