@@ -788,6 +788,14 @@ components:
         path: {type: string, description: "A name in the data root (as /api/v1/volumes lists it) or demo."}
         channel: {type: integer, minimum: 0, maximum: 1023, default: 0}
         time: {type: integer, minimum: 0, maximum: 1000000, default: 0, description: the time point of a 4-D/5-D stack}
+        spacing:
+          description: >-
+            The voxel size [sx, sy, sz] to use instead of the one the file stores (or lacks); the
+            world box follows it. null: the file's again. Another path drops it unless given again.
+          type: [array, "null"]
+          items: {type: number, exclusiveMinimum: 0, maximum: 1.0e+30}
+          minItems: 3
+          maxItems: 3
 
     Camera:
       description: >-

@@ -135,14 +135,31 @@ std::vector<double> read_numbers(const json& j, const std::string& field, std::s
 
 void read_volume(const json& j, VolumeSpec& v) {
   ObjectReader r(j, "volume");
-  r.allow({"path", "channel", "time"});
+  r.allow({"path", "channel", "time", "spacing"});
+  const std::string before = v.path;
   r.string("path", v.path);
+  // A spacing given for one file means nothing for another: it goes unless given again.
+  if (v.path != before) v.spacing.reset();
   if (v.path.empty()) throw field_error("volume.path", "must not be empty");
   // The operating system would open what comes before a NUL: "a.tif\0x" is not a file name.
   if (v.path.find('\0') != std::string::npos)
     throw field_error("volume.path", "must not contain a NUL byte");
   r.integer("channel", v.channel, 0, 1023);
   r.integer("time", v.time, 0, 1000000);
+  if (r.has("spacing")) {
+    // null: the file's spacing again.
+    const json& sp = r.at("spacing");
+    if (sp.is_null()) {
+      v.spacing.reset();
+    } else {
+      const auto s = read_numbers(sp, "volume.spacing", 3);
+      for (std::size_t a = 0; a < 3; ++a)
+        if (!(s[a] > 0))
+          throw field_error("volume.spacing[" + std::to_string(a) + "]",
+                            "must be more than 0 (a voxel size in the volume's unit, e.g. µm)");
+      v.spacing = std::array<double, 3>{s[0], s[1], s[2]};
+    }
+  }
 }
 
 void read_camera(const json& j, CameraSpec& c) {
@@ -476,6 +493,7 @@ Scene merge_scene(const Scene& base, const json& patch) {
 json to_json(const Scene& s) {
   json j;
   j["volume"] = {{"path", s.volume.path}, {"channel", s.volume.channel}, {"time", s.volume.time}};
+  if (s.volume.spacing) j["volume"]["spacing"] = *s.volume.spacing;
   json cam;
   cam["projection"] = projection_name(s.camera.projection);
   if (s.camera.orbit) {

@@ -2,6 +2,7 @@
 // one place for ivie-render, the stateless render endpoint and sessions. Depends on: renderer/core,
 // renderer/filters (chain), nlohmann-json.
 #pragma once
+#include <array>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -17,6 +18,9 @@ struct VolumeSpec {
   std::string path = "demo";  // name in the data root; "demo" is the embedded demo volume
   int channel = 0;
   int time = 0;  // the time point of a 4-D/5-D stack
+  // volume.spacing: the voxel size [sx, sy, sz] to use instead of the file's (CONTRACT
+  // "Accuracy target and large volumes"); another path drops it unless the patch gives it again.
+  std::optional<std::array<double, 3>> spacing;
   bool operator==(const VolumeSpec&) const = default;
 };
 

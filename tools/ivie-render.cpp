@@ -138,12 +138,14 @@ std::shared_ptr<const Volume> load_scene_volume(const protocol::VolumeSpec& v,
   if (data_root || v.path == "demo")
     return store::VolumeStore(data_root.value_or(""), LoadOptions{}.memory_budget,
                               store::default_source())
-        .acquire(v.path, v.time);
+        .acquire(v.path, v.time, v.spacing);
   if (v.path.find('\0') != std::string::npos)
     throw field_error("volume.path", "must not contain a NUL character");
   LoadOptions o;
   o.time = v.time;
-  return std::make_shared<const Volume>(load_volume(v.path, o));
+  Volume loaded = load_volume(v.path, o);
+  return std::make_shared<const Volume>(v.spacing ? store::respaced(loaded, *v.spacing)
+                                                  : std::move(loaded));
 }
 
 // The time points the scene's volume holds (probed; the demo has one).

@@ -525,8 +525,8 @@ session::Snapshot App::patch_session(const std::string& id, json doc,
     s.scene = protocol::merge_scene(s.scene, doc);
     s.settings = session::merge_settings(s.settings, settings);
     const bool other_file = s.scene.volume.path != old.path;
-    if (other_file || s.scene.volume.time != old.time)
-      s.volume = store_.acquire(s.scene.volume.path, s.scene.volume.time);
+    if (other_file || s.scene.volume.time != old.time || s.scene.volume.spacing != old.spacing)
+      s.volume = store_.acquire(s.scene.volume.path, s.scene.volume.time, s.scene.volume.spacing);
     // Another volume opens as a new session would (the old one's channels mean nothing); another
     // time point of the same file keeps its channels, colour maps and chains.
     if (other_file) s.scene = with_default_channels(doc, *s.volume, std::move(s.scene));
@@ -777,7 +777,8 @@ void App::routes() {
     if (doc.contains("session")) throw field_error("session", "unknown key (sessions only)");
     session::Snapshot snap;
     snap.scene = protocol::parse_scene(doc);
-    snap.volume = store_.acquire(snap.scene.volume.path, snap.scene.volume.time);
+    snap.volume =
+        store_.acquire(snap.scene.volume.path, snap.scene.volume.time, snap.scene.volume.spacing);
     snap.scene = with_default_channels(doc, *snap.volume, std::move(snap.scene));
     pipeline::check_scene(snap);
     const pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
@@ -797,7 +798,7 @@ void App::routes() {
     const json settings = take_settings(doc);
     protocol::Scene scene = protocol::parse_scene(doc);
     const session::Settings s = session::merge_settings({}, settings);
-    auto volume = store_.acquire(scene.volume.path, scene.volume.time);
+    auto volume = store_.acquire(scene.volume.path, scene.volume.time, scene.volume.spacing);
     scene = with_default_channels(doc, *volume, std::move(scene));
     session::Snapshot probe{"", scene, 1, s, volume, "", {}};
     pipeline::check_scene(probe);

@@ -39,6 +39,17 @@ std::size_t volume_bytes(const Volume& v) {
 
 }  // namespace
 
+Volume respaced(const Volume& v, const Spacing& spacing) {
+  Volume out = v;
+  for (auto& c : out.channels) {
+    Field f = *c;
+    f.spacing = spacing;
+    f.id = next_field_id();
+    c = std::make_shared<const Field>(std::move(f));
+  }
+  return out;
+}
+
 void VolumeStore::check_data_files(const fs::path& path, const VolumeInfo& info,
                                    const std::string& name) const {
   std::error_code ec;
@@ -121,6 +132,43 @@ bool VolumeStore::make_room(std::size_t need) {
     it = lru_.erase(it);
   }
   return resident_ + reserved_ + need <= budget_;
+}
+
+std::string VolumeStore::key_of(const std::string& name, int time) const {
+  const std::string base = name == kDemo ? std::string(kDemo) : resolve(name).string();
+  return base + (time ? " @t" + std::to_string(time) : "");  // as acquire(name, time) keys it
+}
+
+std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int time,
+                                                   const std::optional<Spacing>& spacing) {
+  auto base = acquire(name, time);
+  if (!spacing || *spacing == base->spacing()) return base;
+  char suffix[96];
+  std::snprintf(suffix, sizeof suffix, " @s%.17g %.17g %.17g", (*spacing)[0], (*spacing)[1],
+                (*spacing)[2]);
+  const std::string key = key_of(name, time) + suffix;
+  const std::size_t bytes = volume_bytes(*base);
+  {
+    const std::lock_guard lock(mutex_);
+    if (auto it = entries_.find(key); it != entries_.end()) {
+      touch(key);
+      return it->second.volume;
+    }
+    if (!make_room(bytes))
+      throw UserError("over_memory_budget", "volume.spacing",
+                      "volume.spacing: '" + name + "' with another voxel size is a copy of " +
+                          mib(bytes) + " that does not fit the " + mib(budget_) +
+                          " memory budget beside the volumes in use");
+    reserved_ += bytes;
+  }
+  // The copy is made outside the lock; a request that made the same copy meanwhile wins.
+  auto copy = std::make_shared<const Volume>(respaced(*base, *spacing));
+  const std::lock_guard lock(mutex_);
+  reserved_ -= bytes;
+  auto [it, made] = entries_.try_emplace(key, Entry{copy, bytes});
+  if (made) resident_ += bytes;
+  touch(key);
+  return it->second.volume;
 }
 
 std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int time) {
@@ -241,7 +289,7 @@ void VolumeStore::forget(const std::string& name) {
   const std::lock_guard lock(mutex_);
   for (auto it = entries_.begin(); it != entries_.end();) {
     const std::string key = it->first;
-    if (key != path && key.rfind(path + " @t", 0) != 0) {
+    if (key != path && key.rfind(path + " @t", 0) != 0 && key.rfind(path + " @s", 0) != 0) {
       ++it;
       continue;
     }

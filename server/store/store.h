@@ -36,6 +36,10 @@ struct VolumeSource {
 // The volume module's loaders (load_volume, probe_volume, make_demo_volume).
 VolumeSource default_source();
 
+// A copy of `v` whose channels have the voxel spacing `spacing` (fresh field ids: filter results
+// and frames of the file's spacing do not apply to it).
+Volume respaced(const Volume& v, const Spacing& spacing);
+
 class VolumeStore {
  public:
   // `data_root` empty: only "demo" exists. `memory_budget` bytes bounds resident volumes.
@@ -52,6 +56,12 @@ class VolumeStore {
   // "over_memory_budget" when it cannot fit even after unloading unused volumes, and one on
   // "volume.time" for a time point the file does not hold.
   std::shared_ptr<const Volume> acquire(const std::string& name, int time = 0);
+  // The same volume with its voxel spacing replaced (scene volume.spacing) when `spacing` is
+  // given and differs from the file's: a copy of its samples (fields own their samples), made
+  // once and shared by every scene that asks for the same spacing, counted against the budget
+  // and unloaded like any volume.
+  std::shared_ptr<const Volume> acquire(const std::string& name, int time,
+                                        const std::optional<Spacing>& spacing);
   // Forgets the file `name` stands for (every time point; its file may be gone already): the next
   // acquire reads the file again or finds it missing. A volume that sessions still hold stays
   // theirs, and counted against the budget, until the last of them lets it go.
@@ -78,6 +88,9 @@ class VolumeStore {
   std::shared_ptr<const Volume> load(const std::string& key, const std::string& name,
                                      const std::filesystem::path& path, int time);
   void touch(const std::string& key);
+  // The entries_ key of a name's time point: canonical path (or "demo"), " @t<time>" after it
+  // for later time points.
+  std::string key_of(const std::string& name, int time) const;
   // Refuses (403) the volume `name` at `path` when its header reads samples from a file outside
   // the root, or from any other file for a volume in the one-file folder.
   void check_data_files(const std::filesystem::path& path, const VolumeInfo& info,
@@ -88,7 +101,8 @@ class VolumeStore {
   VolumeSource source_;
   std::string one_file_;      // relative to root_; empty: none
   mutable std::mutex mutex_;  // guards everything below
-  // By canonical path ("demo" for the demo), with " @t<time>" after it for later time points.
+  // By canonical path ("demo" for the demo), with " @t<time>" after it for later time points and
+  // " @s<sx> <sy> <sz>" after that for a copy with another spacing.
   std::map<std::string, Entry> entries_;
   std::map<std::string, Loading> loading_;  // loads in progress, by the same keys
   std::list<std::string> lru_;              // front = most recently used

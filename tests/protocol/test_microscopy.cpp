@@ -123,6 +123,34 @@ TEST(Microscopy, PatchesMergeAnySubset) {
       UserError);
 }
 
+TEST(Microscopy, VolumeSpacingOverridesTheFilesAndGoesWithItsFile) {
+  // CONTRACT "Accuracy target and large volumes": volume.spacing, positive and finite.
+  auto s = protocol::parse_scene(
+      json::parse(R"({"volume": {"path": "a.tif", "spacing": [0.2, 0.2, 1.5]}})"));
+  ASSERT_TRUE(s.volume.spacing.has_value());
+  EXPECT_EQ(*s.volume.spacing, (std::array<double, 3>{0.2, 0.2, 1.5}));
+  EXPECT_EQ(protocol::parse_scene(protocol::to_json(s)), s);
+  EXPECT_FALSE(protocol::to_json(protocol::default_scene())["volume"].contains("spacing"));
+  // The same file keeps it; null gives the file's back; another file drops it unless given.
+  EXPECT_EQ(protocol::merge_scene(s, {{"volume", {{"time", 1}}}}).volume.spacing, s.volume.spacing);
+  EXPECT_EQ(protocol::merge_scene(s, {{"volume", {{"path", "a.tif"}}}}).volume.spacing,
+            s.volume.spacing);
+  EXPECT_FALSE(
+      protocol::merge_scene(s, json::parse(R"({"volume": {"spacing": null}})")).volume.spacing);
+  EXPECT_FALSE(protocol::merge_scene(s, {{"volume", {{"path", "b.tif"}}}}).volume.spacing);
+  EXPECT_TRUE(protocol::merge_scene(
+                  s, json::parse(R"({"volume": {"path": "b.tif", "spacing": [1, 1, 2]}})"))
+                  .volume.spacing);
+  EXPECT_EQ(rejected_field(json::parse(R"({"volume": {"spacing": [1, 0, 1]}})")),
+            "volume.spacing[1]");
+  EXPECT_EQ(rejected_field(json::parse(R"({"volume": {"spacing": [1, 1, -1]}})")),
+            "volume.spacing[2]");
+  EXPECT_EQ(rejected_field(json::parse(R"({"volume": {"spacing": [1, 1]}})")), "volume.spacing");
+  EXPECT_EQ(rejected_field(json::parse(R"({"volume": {"spacing": 2}})")), "volume.spacing");
+  EXPECT_EQ(rejected_field(json::parse(R"({"volume": {"spacing": [1, 1e31, 1]}})")),
+            "volume.spacing[1]");
+}
+
 TEST(Microscopy, NewChannelsGetDistinctColours) {
   const auto s = protocol::parse_scene(json::parse(R"({"channels": [{}, {}]})"));
   EXPECT_EQ(s.channels[0].channel, 0);

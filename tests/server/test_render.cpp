@@ -613,3 +613,79 @@ TEST_F(ServerTimePoints, APatchOfVolumeTimeShowsThatTimePoint) {
       << "the server's folders stay private";
   EXPECT_EQ(json::parse(c.Get(at)->body)["volume"]["time"], 1) << "the session did not move";
 }
+
+// volume.spacing (CONTRACT "Accuracy target and large volumes"): a scene's voxel size replaces
+// the file's, and the world box follows. The independent reference is the same samples in a file
+// that stores that spacing: the frames must be the same pixels. The listing keeps the file's.
+class ServerVolumeSpacing : public test::TempDir {};
+
+TEST_F(ServerVolumeSpacing, TheScenesSpacingDrawsWhatAFileWithThatSpacingDraws) {
+  // A 16x12x8 ball off the centre, so that a taller box moves and stretches it in the view.
+  std::string samples;
+  for (int k = 0; k < 8; ++k)
+    for (int j = 0; j < 12; ++j)
+      for (int i = 0; i < 16; ++i)
+        samples += static_cast<char>(
+            (i - 6) * (i - 6) + (j - 6) * (j - 6) + (k - 4) * (k - 4) < 16 ? 200 : 10);
+  const auto nrrd = [&](const std::string& name, const std::string& spacings) {
+    test::write_bytes(path(name),
+                      "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 16 12 8\nspacings: " + spacings +
+                          "\nendian: little\nencoding: raw\n\n" + samples);
+  };
+  nrrd("flat.nrrd", "1 1 1");
+  nrrd("tall.nrrd", "1 1 3");
+  http::Options o;
+  o.data_root = std::filesystem::path(path("flat.nrrd")).parent_path();
+  test::Running s(o, test::real_services());
+  auto c = s.client();
+  const auto scene = [](const std::string& file) {
+    return json{{"volume", {{"path", file}}},
+                {"camera", {{"azimuth_deg", 40}, {"elevation_deg", 20}}},
+                {"transfer", {{"colormap", {{10, 0, 0, 0, 0}, {200, 1, 1, 1, 0.5}}}}},
+                {"render", {{"method", "shearwarp"}}},
+                {"image", {{"width", 64}, {"height", 64}, {"format", "png"}}}};
+  };
+  const auto png = [](const httplib::Result& r) {
+    EXPECT_EQ(r->status, 200) << r->body;
+    return imageio::decode_png(
+        {reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+  };
+  const auto render = [&](const json& doc) {
+    return png(c.Post("/api/v1/render", doc.dump(), "application/json"));
+  };
+  const Image tall = render(scene("tall.nrrd"));
+  const Image flat = render(scene("flat.nrrd"));
+  ASSERT_NE(tall, flat) << "the two spacings draw different pictures";
+  json respaced = scene("flat.nrrd");
+  respaced["volume"]["spacing"] = {1, 1, 3};
+  EXPECT_EQ(render(respaced), tall);
+  // The file's own spacing given again is the file as it is.
+  respaced["volume"]["spacing"] = {1, 1, 1};
+  EXPECT_EQ(render(respaced), flat);
+
+  // A session: a PATCH of the spacing alone, held and drawn; another file drops it.
+  auto r = c.Post("/api/v1/sessions", scene("flat.nrrd").dump(), "application/json");
+  ASSERT_EQ(r->status, 201) << r->body;
+  const std::string at = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>();
+  auto p = c.Patch(at, R"({"volume":{"spacing":[1,1,3]}})", "application/json");
+  ASSERT_EQ(p->status, 200) << p->body;
+  EXPECT_EQ(json::parse(c.Get(at)->body)["volume"]["spacing"], json({1, 1, 3}));
+  EXPECT_EQ(png(c.Get(at + "/frame?format=png")), tall);
+  p = c.Patch(at, R"({"volume":{"path":"tall.nrrd"}})", "application/json");
+  ASSERT_EQ(p->status, 200) << p->body;
+  EXPECT_FALSE(json::parse(c.Get(at)->body)["volume"].contains("spacing"));
+  for (const json& v : json::parse(c.Get("/api/v1/volumes")->body)["volumes"])
+    if (v["name"] == "flat.nrrd") EXPECT_EQ(v["spacing"], json({1, 1, 1})) << "the file's";
+
+  // Bad values: 400, naming volume.spacing (and the entry at fault).
+  for (const auto& [bad, field] :
+       std::vector<std::pair<json, std::string>>{{{1, 0, 1}, "volume.spacing[1]"},
+                                                 {{1, 1, -2}, "volume.spacing[2]"},
+                                                 {{1, 1}, "volume.spacing"},
+                                                 {"1 1 1", "volume.spacing"},
+                                                 {{1, "x", 1}, "volume.spacing[1]"}}) {
+    auto e = c.Patch(at, json{{"volume", {{"spacing", bad}}}}.dump(), "application/json");
+    ASSERT_EQ(e->status, 400) << bad.dump() << ": " << e->body;
+    EXPECT_EQ(json::parse(e->body)["error"]["field"], field) << bad.dump();
+  }
+}

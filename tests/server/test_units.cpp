@@ -1,5 +1,6 @@
 // The server's parts without HTTP: the pool's fair, latest-wins scheduling, the cost model's
-// fit and choice, the frame cache's bound, the Prometheus text, the flags.
+// fit and choice, the frame cache's bound, the Prometheus text, the flags, the store's respaced
+// copies.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -13,6 +14,7 @@
 #include "server/http/app.h"
 #include "server/metrics/metrics.h"
 #include "server/pool/pool.h"
+#include "server/store/store.h"
 
 using namespace ivie;
 
@@ -326,4 +328,36 @@ TEST(Flags, ParseAndReject) {
   EXPECT_EQ(field({"--memory-budget", "lots"}), "--memory-budget");
   EXPECT_EQ(field({"--colour"}), "--colour");
   EXPECT_EQ(field({"--token"}), "--token");
+}
+
+// volume.spacing: the store's copy with another spacing has the same samples under fresh field
+// ids, is made once per spacing, counts against the budget and is refused beyond it.
+TEST(Store, ARespacedCopyIsSharedCountedAndRefusedBeyondTheBudget) {
+  Volume demo;
+  {
+    Field f = make_field({4, 3, 2}, {1, 1, 1}, SampleType::uint8);
+    f.samples_mut<std::uint8_t>()[5] = 7;
+    finish_field(f);
+    demo.channels.push_back(std::make_shared<const Field>(std::move(f)));
+  }
+  store::VolumeSource src;
+  src.demo = [demo] { return demo; };
+  store::VolumeStore st("", 3 * 24, src);  // room for the volume and two copies (24 bytes each)
+  const auto file = st.acquire("demo", 0, std::nullopt);
+  EXPECT_EQ(st.acquire("demo", 0, Spacing{1, 1, 1}), file) << "the file's own spacing: the file";
+  const auto tall = st.acquire("demo", 0, Spacing{1, 1, 3});
+  ASSERT_NE(tall, file);
+  EXPECT_EQ(tall->spacing(), (Spacing{1, 1, 3}));
+  EXPECT_EQ(tall->channel(0).bytes, file->channel(0).bytes);
+  EXPECT_NE(tall->channel(0).id, file->channel(0).id) << "filter results of the file do not apply";
+  EXPECT_EQ(st.acquire("demo", 0, Spacing{1, 1, 3}), tall) << "made once";
+  EXPECT_EQ(st.resident_bytes(), 2u * 24);
+  const auto wide = st.acquire("demo", 0, Spacing{2, 1, 1});
+  EXPECT_EQ(st.resident_bytes(), 3u * 24);
+  try {
+    st.acquire("demo", 0, Spacing{5, 1, 1});  // all three are in use: no room
+    ADD_FAILURE() << "a fourth copy fitted a budget of three";
+  } catch (const UserError& e) {
+    EXPECT_EQ(e.field(), "volume.spacing");
+  }
 }
