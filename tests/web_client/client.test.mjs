@@ -885,6 +885,39 @@ test('another volume starts from its own defaults: no chain, iso value or messag
   assert.deepEqual(page.errors, []);
 });
 
+test('the voxel size typed in the Volume panel is the scene\'s volume.spacing: the box follows, the file\'s comes back', async () => {
+  const page = shared;
+  assert.equal(await page.evaluate(() => window.ivie.scene.volume.path), 'uploads/cell.tif');
+  // ImageJ stored z = 2 µm and no x/y size (1 assumed).
+  assert.deepEqual(await Promise.all(['x', 'y', 'z'].map((a) => page.inputValue(`#spacing-${a}`))), ['1', '1', '2']);
+  const before = await pixels(page);
+  // 0 is refused beside the fields, and nothing is sent.
+  const refused = await patchesDuring(page, async () => {
+    await page.fill('#spacing-z', '0');
+    await page.dispatchEvent('#spacing-z', 'change');
+  });
+  assert.equal(await messageAt(page, 'volume.spacing'), 'Voxel size along z must be more than 0 (not 0).');
+  assert.deepEqual(refused, []);
+  // The real z-step, 6 µm: three times as tall a box, and another picture.
+  const tall = await afterStill(page, async () => {
+    await page.fill('#spacing-z', '6');
+    await page.dispatchEvent('#spacing-z', 'change');
+  });
+  await page.locator('[data-field="volume.spacing"] > .field-error').waitFor({ state: 'detached' });
+  assert.deepEqual((await held(page)).volume.spacing, [1, 1, 6]);
+  assert.equal((await page.evaluate(() => window.ivie.box)).hi[2], 11 * 6, 'the box is 11 steps of 6 µm tall');
+  assert.ok(meanAbsDiff(before, tall) > 2 * SAME, 'the taller box draws another picture');
+  await page.locator('div[data-field="volume.spacing"]').screenshot({ path: path.join(shots, '15a-voxel-size.png') });
+  assert.ok(await page.isVisible('#spacing-file'), 'a way back to the file\'s size');
+  // Back to the file's: the same picture as before.
+  const back = await afterStill(page, () => page.click('#spacing-file'));
+  assert.equal((await held(page)).volume.spacing, undefined);
+  assert.equal(await page.inputValue('#spacing-z'), '2');
+  assert.ok(meanAbsDiff(before, back) < SAME, 'the file\'s voxel size draws the first picture again');
+  page.errors = withoutRefusals(page.errors);
+  assert.deepEqual(page.errors, []);
+});
+
 test('a reloaded link holds the whole view: overlays, mode, lighting, clip box, channel colours and time', async () => {
   const page = await open();
   const views = [];

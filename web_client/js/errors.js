@@ -5,7 +5,8 @@ import { show } from './validate.js';
 
 // What each scene field is called on the page.
 const LABELS = {
-  volume: 'Volume', 'volume.path': 'Volume', 'volume.channel': 'Channel',
+  volume: 'Volume', 'volume.path': 'Volume', 'volume.channel': 'Channel', 'volume.time': 'Time point',
+  'volume.spacing': 'Voxel size',
   camera: 'View', 'camera.fov_y_deg': 'Field of view', 'camera.parallel_scale': 'Zoom', 'camera.zoom': 'Zoom',
   render: 'Rendering', 'render.method': 'Method', 'render.mode': 'Mode', 'render.slices': 'Still quality',
   'render.iso': 'Iso values', 'render.background': 'Background',

@@ -46,10 +46,13 @@ window.ivie = app;
 // The listing entry of a volume path (the demo volume included when the server lists it).
 const volumeEntry = (path) => app.volumes.find((v) => (v.path ?? v.name) === path);
 
+// The voxel size in force: the scene's (volume.spacing), else the file's.
+const spacingOf = (v) => app.scene.volume.spacing || v?.spacing || [1, 1, 1];
+
 function updateBox() {
   const v = volumeEntry(app.scene.volume.path);
   if (v && v.dims) {
-    app.box = cam.volumeBox(v.dims, v.spacing || [1, 1, 1]);
+    app.box = cam.volumeBox(v.dims, spacingOf(v));
     slices.setVolume(v.dims);
   }
 }
@@ -443,6 +446,10 @@ function syncControls() {
     for (const [k, val] of rows) info.append(Object.assign(document.createElement('dt'), { textContent: k }),
       Object.assign(document.createElement('dd'), { textContent: val }));
   }
+  const spacing = spacingOf(v);
+  for (const [k, axis] of ['x', 'y', 'z'].entries()) $(`spacing-${axis}`).value = String(+spacing[k].toPrecision(6));
+  $('spacing-label').textContent = `Voxel size${v?.unit ? ` (${v.unit})` : ''}`;
+  $('spacing-file').hidden = !s.volume.spacing;
   const times = (v && v.times) || 1;
   $('time-row').hidden = times <= 1;
   $('time').max = String(times - 1);
@@ -520,6 +527,29 @@ function selectVolume(path) {
   syncControls();
 }
 
+// Sends the voxel size of the three fields (volume.spacing; the file's own: none), or `null` for
+// the file's; the box, so the view and the clip box, follow it.
+function sendSpacing(own) {
+  let spacing = null;
+  if (!own) {
+    spacing = [];
+    for (const axis of ['x', 'y', 'z']) {
+      const value = readNumber($(`spacing-${axis}`), 'volume.spacing', { label: `Voxel size along ${axis}`, min: 0, minOpen: true });
+      if (value === null) return;
+      spacing.push(value);
+    }
+    const file = volumeEntry(app.scene.volume.path)?.spacing;
+    if (file && spacing.every((x, k) => x === file[k])) spacing = null;
+  }
+  const { spacing: old, ...volume } = app.scene.volume;
+  if (JSON.stringify(old ?? null) === JSON.stringify(spacing)) return;
+  app.scene.volume = spacing ? { ...volume, spacing } : volume;
+  app.scene.clip = { ...(app.scene.clip || {}), box: null };
+  updateBox();
+  change({ volume: { ...volume, spacing }, camera: cam.rounded(homeCamera()), clip: app.scene.clip });
+  syncControls();
+}
+
 // Takes the channels the server chose (a new session or volume) into the scene and the panel.
 async function adoptServerChannels() {
   app.serverChannels = false;
@@ -588,6 +618,8 @@ function wirePanels() {
   });
   $('time').addEventListener('change', () => change({ volume: { ...app.scene.volume, time: Number($('time').value) } }));
   $('channel-select').addEventListener('change', () => selectChannel($('channel-select').value));
+  for (const axis of ['x', 'y', 'z']) $(`spacing-${axis}`).addEventListener('change', () => sendSpacing(false));
+  $('spacing-file').addEventListener('click', () => sendSpacing(true));
   const sendShading = () => {
     setRender({ shading: shadingOfControls() });
     $('shading-params').disabled = !$('shading').checked;
