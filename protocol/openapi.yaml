@@ -23,6 +23,14 @@ info:
     or, for `/?token=`, `token`). Viewer tokens (`--token`) render and explore; uploads need an
     editor token (`--upload-token`): 403 otherwise. A session answers only the credential that
     created it: any other gets 404, as for an id that does not exist.
+
+    Statuses of the request itself, on any operation: 405 `method_not_allowed` for a method the
+    path does not list (with `Allow`), 414 `uri_too_long` for a request line past the HTTP
+    library's limit, 416 `bad_range` for a `Range` header that cannot be read (a readable one is
+    ignored: answers are whole), 411 `length_required` for a chunked body. A scene body is JSON:
+    `Content-Type: application/json` (or a `+json` type, none at all, or curl -d's default
+    `application/x-www-form-urlencoded`); any other declared type, `text/plain` included, is 415
+    `unsupported_media_type` on `Content-Type`.
   license:
     name: See the repository
 servers:
@@ -51,6 +59,8 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Health"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /metrics:
     get:
       tags: [server]
@@ -64,6 +74,8 @@ paths:
           content:
             text/plain:
               schema: {type: string}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/openapi.yaml:
     get:
       tags: [server]
@@ -77,6 +89,8 @@ paths:
             application/yaml:
               schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/volumes:
     get:
       tags: [volumes]
@@ -97,6 +111,8 @@ paths:
                     items: {$ref: "#/components/schemas/VolumeInfo"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
     post:
       tags: [volumes]
       operationId: uploadVolume
@@ -129,6 +145,8 @@ paths:
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "507": {$ref: "#/components/responses/OverMemoryBudget"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/volumes/uploads/{name}:
     parameters:
       - name: name
@@ -152,6 +170,8 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/render:
     post:
       tags: [render]
@@ -179,6 +199,10 @@ paths:
         "422": {$ref: "#/components/responses/Unsupported"}
         "503": {$ref: "#/components/responses/Unavailable"}
         "507": {$ref: "#/components/responses/OverMemoryBudget"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/sessions:
     post:
       tags: [sessions]
@@ -216,6 +240,10 @@ paths:
         "422": {$ref: "#/components/responses/Unsupported"}
         "503": {$ref: "#/components/responses/Unavailable"}
         "507": {$ref: "#/components/responses/OverMemoryBudget"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/sessions/{id}:
     parameters:
       - $ref: "#/components/parameters/id"
@@ -237,6 +265,8 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
     patch:
       tags: [sessions]
       operationId: patchSession
@@ -264,6 +294,10 @@ paths:
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
         "507": {$ref: "#/components/responses/OverMemoryBudget"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "416": {$ref: "#/components/responses/BadRange"}
     delete:
       tags: [sessions]
       operationId: deleteSession
@@ -277,6 +311,8 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/sessions/{id}/frame:
     parameters:
       - $ref: "#/components/parameters/id"
@@ -309,6 +345,8 @@ paths:
         "422": {$ref: "#/components/responses/Unsupported"}
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
     post:
       tags: [sessions]
       operationId: patchAndFrame
@@ -337,6 +375,10 @@ paths:
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
         "507": {$ref: "#/components/responses/OverMemoryBudget"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/sessions/{id}/histogram:
     parameters:
       - $ref: "#/components/parameters/id"
@@ -361,6 +403,8 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/sessions/{id}/boundary-histogram:
     parameters:
       - $ref: "#/components/parameters/id"
@@ -369,7 +413,7 @@ paths:
       operationId: boundaryHistogram
       summary: Histogram of boundary voxels of the chain's output and the iso-values found.
       parameters:
-        - {name: threshold, in: query, description: "percentile 0..100 of |grad g| (default 90), or absolute with percentile=false", schema: {type: number, minimum: 0}}
+        - {name: threshold, in: query, description: "percentile 0..100 of |grad g| (default 0: the relative floor alone decides), or absolute (data units per unit length) with percentile=false", schema: {type: number, minimum: 0}}
         - {name: percentile, in: query, schema: {type: string, enum: ["true", "false", "1", "0"]}}
         - {name: bins, in: query, schema: {type: integer, minimum: 2, maximum: 65536}}
         - {name: smoothing, in: query, description: histogram Gaussian in bins, schema: {type: number, minimum: 0, maximum: 64}}
@@ -392,6 +436,8 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
   /api/v1/sessions/{id}/slice:
     parameters:
       - $ref: "#/components/parameters/id"
@@ -419,6 +465,8 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "502": {$ref: "#/components/responses/SessionLost"}
         "503": {$ref: "#/components/responses/SessionLostOrUnavailable"}
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "416": {$ref: "#/components/responses/BadRange"}
 
 components:
   securitySchemes:
@@ -514,9 +562,9 @@ components:
         X-Ivie-Scene-Version: {$ref: "#/components/headers/X-Ivie-Scene-Version"}
         X-Ivie-Slices: {description: slices the renderer drew, schema: {type: integer}}
         X-Ivie-Scale: {description: render resolution / requested, schema: {type: number}}
-        X-Ivie-Render-Ms: {description: draw time, readback included, schema: {type: number}}
+        X-Ivie-Render-Ms: {description: "draw time, readback included", schema: {type: number}}
         X-Ivie-Readback-Ms: {schema: {type: number}}
-        X-Ivie-Encode-Ms: {description: encode time, scale-up included, schema: {type: number}}
+        X-Ivie-Encode-Ms: {description: "encode time, scale-up included", schema: {type: number}}
         X-Ivie-Chain-Ms: {description: chain evaluation this frame spent (0 when cached), schema: {type: number}}
         X-Ivie-Partial: {description: "1: a slice-based motion frame", schema: {type: integer, enum: [0, 1]}}
         X-Ivie-Method: {description: the method that drew the frame, schema: {type: string}}
@@ -543,6 +591,15 @@ components:
     MethodNotAllowed:
       description: "method_not_allowed: a known path, another method."
       headers: {Allow: {$ref: "#/components/headers/Allow"}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    UriTooLong:
+      description: "uri_too_long: the request line is longer than the HTTP library reads."
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    BadRange:
+      description: "bad_range: a Range header that cannot be read (a readable one is ignored)."
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    UnsupportedMediaType:
+      description: "unsupported_media_type: a body declared as another type than JSON (text/plain, ...)."
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Conflict:
       description: "session_exists: the X-Ivie-Session-Key is in use on this server."

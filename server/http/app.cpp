@@ -88,8 +88,21 @@ void send_error(httplib::Response& res, const HttpError& e) {
   res.set_content(error_body(e), "application/json");
 }
 
-// The request body as a JSON object (UserError otherwise).
-json body_object(const httplib::Request& req) { return parse_json_body(req.body); }
+// The request body as a JSON object (UserError otherwise). A body declared as another type
+// (text/plain: what a cross-site form or a mistaken script sends) is refused with 415; no type,
+// and curl -d's default form type (the README's examples), are read as JSON.
+json body_object(const httplib::Request& req) {
+  std::string type = req.get_header_value("Content-Type");
+  type = type.substr(0, type.find(';'));
+  type.erase(std::remove(type.begin(), type.end(), ' '), type.end());
+  std::transform(type.begin(), type.end(), type.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (!type.empty() && type != "application/json" && !type.ends_with("+json") &&
+      type != "application/x-www-form-urlencoded")
+    throw UserError("unsupported_media_type", "Content-Type",
+                    "Content-Type: a scene is JSON: send application/json (not " + type + ")");
+  return parse_json_body(req.body);
+}
 
 // A patch's X-Ivie-Seq (docs/api.md): nothing when absent, else a whole number 1..2^53.
 std::optional<std::uint64_t> patch_seq(const httplib::Request& req) {

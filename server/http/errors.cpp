@@ -18,7 +18,7 @@ int status_for_code(const std::string& code) {
       {"unsupported", 422},        {"too_many_sessions", 503}, {"unavailable", 503},
       {"over_memory_budget", 507}, {"length_required", 411},  {"bad_range", 416},
       {"too_costly", 422},         {"frame_timeout", 503},    {"too_many_connections", 503},
-      {"cancelled", 499},
+      {"cancelled", 499},          {"unsupported_media_type", 415},
   };
   const auto it = statuses.find(code);
   return it == statuses.end() ? 400 : it->second;

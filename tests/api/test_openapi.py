@@ -73,6 +73,32 @@ for ref in set(refs(DOC)):
         node = node.get(part) if isinstance(node, dict) else None
     check(node is not None, f"$ref {ref} resolves")
 
+
+
+def null_phrases(node, at=""):
+    """Keys of several words with no value: what an unquoted comma in a flow mapping makes
+    ({description: draw time, readback included} has a key 'readback included')."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            if v is None and isinstance(k, str) and " " in k:
+                yield f"{at}/{k}"
+            yield from null_phrases(v, f"{at}/{k}")
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from null_phrases(v, f"{at}/{i}")
+
+
+for where in null_phrases(DOC):
+    check(False, f"{where}: a phrase read as a key (quote the text that holds a comma)")
+
+# Query defaults said in the document are the code's: the boundary histogram's threshold.
+code_default = re.search(r"struct BoundaryOptions \{[^}]*?double threshold = ([\d.]+);",
+                         (ROOT / "renderer/filters/boundary.h").read_text()).group(1)
+bh = DOC["paths"]["/api/v1/sessions/{id}/boundary-histogram"]["get"]["parameters"]
+said = next(p for p in bh if p.get("name") == "threshold")["description"]
+check(re.search(r"default ([\d.]+)", said).group(1) == code_default,
+      f"boundary-histogram threshold: the document says {said!r}, the code's default is {code_default}")
+
 documented = {(m.upper(), p) for p, item in DOC["paths"].items() for m in METHODS if m in item}
 
 # --- The code: every route it registers is documented. ---------------------------------------
@@ -148,6 +174,26 @@ try:
         if "{id}" in path:  # the DELETE above ended it
             status, _, raw = call("POST", "/api/v1/sessions", {"volume": {"path": "demo"}})
             sid = json.loads(raw)["id"]
+
+    # The statuses of the request itself are documented on every operation that can send them,
+    # and the server sends them: an unreadable Range (416), a request line past the library's
+    # limit (414), a JSON body declared as text/plain (415, operations with a JSON body).
+    for path, item in DOC["paths"].items():
+        concrete = path.replace("{id}", sid).replace("{name}", "x.tif")
+        for m in METHODS:
+            if m not in item or m == "delete":  # a DELETE would end the session
+                continue
+            statuses = set(item[m]["responses"])
+            status, _, raw = call(m.upper(), concrete, headers={"Range": "bytes=oops"})
+            check(status == 416 and "416" in statuses, f"{m.upper()} {path} with Range: oops: {status}, documented {sorted(statuses)}")
+            status, _, raw = call(m.upper(), concrete + "?" + "x" * 20000)
+            check(status == 414 and "414" in statuses, f"{m.upper()} {path} with a 20 kB query: {status}, documented {sorted(statuses)}")
+            body = item[m].get("requestBody", {}).get("content", {})
+            if "application/json" in body:
+                status, _, raw = call(m.upper(), concrete, {"camera": {"zoom": 2}}, {"Content-Type": "text/plain"})
+                err = (as_json(raw) or {}).get("error", {})
+                check(status == 415 and "415" in statuses and err.get("field") == "Content-Type",
+                      f"{m.upper()} {path} with a JSON body as text/plain: {status} {raw[:120]}, documented {sorted(statuses)}")
 
     # The answers validate against their schemas.
     answers = {

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "harness.h"
+#include "raw_http.h"
 #include "renderer/filters/boundary.h"
 #include "renderer/imageio/imageio.h"
 
@@ -479,6 +480,33 @@ TEST_F(Http, MalformedRequestsGet4xxJsonNamingTheFieldAndTheServerKeepsServing) 
   ASSERT_TRUE(h);
   EXPECT_EQ(h->status, 200);
   EXPECT_EQ(c.Get(sess + "/frame")->status, 200);
+}
+
+// A scene is JSON (issue 22): a body declared as another type is 415 on Content-Type, before it
+// is read; no type, a JSON type with parameters or suffix, and curl -d's default form type (the
+// README's examples) are read as JSON.
+TEST_F(Http, AJsonBodyUnderAnotherDeclaredTypeIs415) {
+  test::Running s(options(), test::fake_services(stats));
+  auto c = s.client();
+  const std::string id = create(c, kSmall);
+  const std::string sess = "/api/v1/sessions/" + id;
+  const std::string small = kSmall.dump();
+  for (const char* type : {"text/plain", "text/plain; charset=utf-8", "application/xml"}) {
+    EXPECT_EQ(error_field(c.Post("/api/v1/sessions", small, type), 415), "Content-Type") << type;
+    EXPECT_EQ(error_field(c.Patch(sess, R"({"camera": {"zoom": 2}})", type), 415), "Content-Type")
+        << type;
+    EXPECT_EQ(error_field(c.Post("/api/v1/render", small, type), 415), "Content-Type") << type;
+  }
+  EXPECT_EQ(body(c.Get(sess))["camera"]["zoom"], 1) << "nothing of a refused PATCH was applied";
+  for (const char* type : {"application/json", "Application/JSON; charset=utf-8",
+                           "application/merge-patch+json", "application/x-www-form-urlencoded"})
+    EXPECT_EQ(c.Post("/api/v1/sessions", small, type)->status, 201) << type;
+  // No Content-Type at all (httplib's client would send text/plain): a raw request.
+  const std::string bare =
+      "POST /api/v1/sessions HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n"
+      "Content-Length: " +
+      std::to_string(small.size()) + "\r\n\r\n" + small;
+  EXPECT_EQ(test::exchange(s.port(), bare).rfind("HTTP/1.1 201", 0), 0u) << "no type";
 }
 
 TEST_F(Http, HistogramCountsEveryVoxel) {
