@@ -592,7 +592,16 @@ test('each silent change of old now shows a message and sends nothing', async ()
   const size = page.locator('#chain-list li[data-op="median"] input[type=number]').first();
   await size.fill('4');
   await size.dispatchEvent('change');
-  assert.equal(await messageAt(page, 'transfer.chain[1].size'), 'Median size must be odd: 3 or 5 (not 4).');
+  assert.equal(await messageAt(page, 'transfer.chain[1].size'), 'Median size must be 3, 5 or 7 (not 4).');
+  // Letters in the Gaussian's sigma: a message, and its slider stays (it jumped to mid-range).
+  const sigma = page.locator('[data-field="transfer.chain[0].sigma[0]"]');
+  const slid = await sigma.locator('input[type=range]').inputValue();
+  await sigma.locator('input[type=number]').fill('');
+  await sigma.locator('input[type=number]').focus();
+  await page.keyboard.type('1e');
+  await sigma.locator('input[type=number]').dispatchEvent('change');
+  assert.match(await messageAt(page, 'transfer.chain[0].sigma[0]'), /^Gaussian sigma needs a number/);
+  assert.equal(await sigma.locator('input[type=range]').inputValue(), slid, 'the slider stayed');
   // Iso values that are not numbers.
   await page.fill('#iso-values', '80, 1e999');
   await page.dispatchEvent('#iso-values', 'change');
@@ -765,7 +774,8 @@ test('a TIFF from this computer uploads, is listed and renders; an unreadable fi
     v.dispatchEvent(new DragEvent('drop', { dataTransfer: dt, bubbles: true, cancelable: true }));
   });
   const text = await messageAt(page, 'file');
-  assert.match(text, /^“notes\.tif” cannot be opened as a volume: /, text);
+  assert.match(text, /^“notes\.tif” cannot be opened as a volume: this is not a TIFF image, although its name says so .*save it from Fiji as TIFF/, text);
+  assert.doesNotMatch(text, /magic|II\*/, 'no file-format jargon');
   await page.locator('div[data-field="file"]').scrollIntoViewIfNeeded();
   await page.screenshot({ path: path.join(shots, '14-upload-refused.png') });
   assert.deepEqual(fs.readdirSync(path.join(dataRoot, 'uploads')), ['cell.tif'], 'the unreadable file was deleted');
@@ -811,6 +821,10 @@ test('a time-lapse stack offers a time-point slider; another time point shows it
   assert.ok(await page.isVisible('#time'), 'the slider is shown for a stack of 3 time points');
   assert.equal(await page.getAttribute('#time', 'max'), '2');
   assert.equal(await page.textContent('#time-out'), '1 of 3');
+  // The loader's note in the page's words: the slider, not a scene field, picks the time point.
+  const notes = await page.textContent('#volume-info');
+  assert.match(notes, /3 time points: the Time point slider picks one/, notes);
+  assert.doesNotMatch(notes, /volume\.time/);
   const first = await pixels(page);
   const before = await held(page);
   n = (await stats(page)).stillFrames;
@@ -890,6 +904,7 @@ test('the voxel size typed in the Volume panel is the scene\'s volume.spacing: t
   assert.equal(await page.evaluate(() => window.ivie.scene.volume.path), 'uploads/cell.tif');
   // ImageJ stored z = 2 µm and no x/y size (1 assumed).
   assert.deepEqual(await Promise.all(['x', 'y', 'z'].map((a) => page.inputValue(`#spacing-${a}`))), ['1', '1', '2']);
+  assert.match(await page.textContent('#volume-info'), /no x\/y voxel size: 1 is assumed; type the real one under Voxel size/);
   const before = await pixels(page);
   // 0 is refused beside the fields, and nothing is sent.
   const refused = await patchesDuring(page, async () => {

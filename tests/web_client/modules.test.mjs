@@ -16,7 +16,7 @@ const { makeZip, crc32 } = await import(new URL('zip.js', js));
 const { sceneToHash, sceneFromHash, defaultScene } = await import(new URL('scene.js', js));
 const cm = await import(new URL('colormaps.js', js));
 const { checkNumber, checkList } = await import(new URL('validate.js', js));
-const { plainReason, plainMessage, fieldLabel } = await import(new URL('errors.js', js));
+const { plainReason, plainMessage, plainWords, fieldLabel } = await import(new URL('errors.js', js));
 const { History } = await import(new URL('history.js', js));
 const { FrameScheduler, MAX_IN_FLIGHT } = await import(new URL('frames.js', js));
 const { checkWindow, rewindow, windowOf, windowMap } = await import(new URL('channels.js', js));
@@ -137,9 +137,17 @@ test('number checks refuse letters, out-of-range, fractional and even values in 
   assert.match(checkNumber('-1', opacity).error, /between 0 and 1 \(not -1\)/);
   assert.match(checkNumber('5', opacity).error, /between 0 and 1 \(not 5\)/);
   const size = { label: 'size', min: 3, max: 7, odd: true };
-  assert.equal(checkNumber('4', size).error, 'size must be odd: 3 or 5 (not 4).');
-  assert.match(checkNumber('3.5', size).error, /whole number/);
+  // A few odd sizes are named exactly as the server allows them (issue 22: '3 or 5' for a median
+  // that also takes 7).
+  assert.equal(checkNumber('4', size).error, 'size must be 3, 5 or 7 (not 4).');
+  assert.equal(checkNumber('9', size).error, 'size must be 3, 5 or 7 (not 9).');
+  assert.equal(checkNumber('3.5', size).error, 'size must be 3, 5 or 7 (not 3.5).');
+  assert.equal(checkNumber('', size, true).error, 'size needs one of 3, 5 or 7.');
   assert.deepEqual(checkNumber('5', size), { value: 5 });
+  assert.deepEqual(checkNumber('7', size), { value: 7 });
+  const wide = { label: 'size', min: 1, max: 15, odd: true };
+  assert.equal(checkNumber('4', wide).error, 'size must be odd, between 1 and 15: the nearest are 3 and 5 (not 4).');
+  assert.match(checkNumber('3.5', wide).error, /whole number/);
   assert.match(checkNumber('0', { label: 'width', min: 0, minOpen: true }).error, /more than 0/);
   assert.deepEqual(checkList('80, 140;200', { label: 'An iso value' }), { value: [80, 140, 200] });
   assert.match(checkList('80, x', { label: 'An iso value' }).error, /“x” is not a number/);
@@ -154,6 +162,12 @@ test('server errors are said once, in the page\'s words, without interval jargon
   assert.equal(fieldLabel('render.slices'), 'Still quality');
   assert.equal(fieldLabel('render.iso.values[2]'), 'Iso values', 'the nearest labelled parent');
   assert.equal(plainMessage({ field: '', message: 'the server cannot be reached' }), 'The server cannot be reached');
+  // The loaders' words (issue 22 item 9).
+  const tiff = plainReason("volume.path: 'uploads/notes.tif': wrong magic bytes for a TIFF file (expected II*\\0 or MM\\0*)");
+  assert.doesNotMatch(tiff, /magic|II\*/);
+  assert.match(tiff, /^this is not a TIFF image.*save it from Fiji as TIFF/, 'said once, without the field or file name');
+  assert.equal(plainWords('3 time points: volume.time picks one (the first by default)'), '3 time points: the Time point slider picks one (the first is shown)');
+  assert.match(plainWords('z spacing not stored: set equal to the x spacing'), /no z-step.*Voxel size/);
 });
 
 test('undo history: records changes only, undo/redo walk it, a new edit drops the redo branch', () => {

@@ -81,18 +81,18 @@ function sliderRow(label, field, value, { min, max, step }, check, commit) {
   const slider = el('input', { type: 'range', min: Math.min(min, value), max: Math.max(max, value), step, value, id });
   const num = el('input', { type: 'number', step, value });
   num.setAttribute('aria-label', label);
+  // The slider follows the number only once it passes: letters read as '' would put it in the
+  // middle of its range.
   const settle = (text, bad) => {
     const r = checkNumber(text, { label, ...check }, bad);
     if (r.error) return showMessage(field, r.error, '', { local: true });
     clearField(field);
+    slider.value = String(r.value);
     commit(r.value);
   };
   slider.addEventListener('input', () => (num.value = slider.value));
   slider.addEventListener('change', () => settle(slider.value, false));
-  num.addEventListener('change', () => {
-    slider.value = num.value;
-    settle(num.value, num.validity.badInput);
-  });
+  num.addEventListener('change', () => settle(num.value, num.validity.badInput));
   const row = el('div', { className: 'row' }, el('label', { htmlFor: id, textContent: label }), slider, num);
   row.dataset.field = field;
   return row;

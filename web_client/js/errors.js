@@ -32,11 +32,31 @@ const bound = (s) => {
   return Math.abs(x) >= 1e29 ? null : x;
 };
 
+// The volume loaders' technical phrases (renderer/volume) in a microscopist's words, with what to
+// do about them.
+const PHRASES = [
+  [/wrong magic bytes for a TIFF file \(expected [^)]*\)/g,
+    'this is not a TIFF image, although its name says so (a different format renamed, or a damaged file): save it from Fiji as TIFF (File › Save As › Tiff…) and open that'],
+  [/wrong magic bytes for a NRRD file \(expected [^)]*\)/g,
+    'this is not an NRRD file, although its name says so (its first line is not “NRRD000…”)'],
+  [/volume\.time picks one \(the first by default\)/g, 'the Time point slider picks one (the first is shown)'],
+  [/^z spacing not stored: set equal to the x spacing$/, 'the file stores no z-step: the x size is assumed; type the real one under Voxel size'],
+  [/^x\/y spacing not stored: 1 assumed$/, 'the file stores no x/y voxel size: 1 is assumed; type the real one under Voxel size'],
+  [/^spacing not stored: 1 1 1 assumed$/, 'the file stores no voxel size: 1 × 1 × 1 is assumed; type the real one under Voxel size'],
+];
+
+// A loader's note or message with its technical phrases in plain words (PHRASES).
+export function plainWords(text) {
+  return PHRASES.reduce((m, [re, words]) => m.replace(re, words), String(text || ''));
+}
+
 // A server message in plain words: without the field names it starts with (one or several
-// times), and with intervals such as "(0, 179]" said as "more than 0 and at most 179".
+// times), with the loaders' phrases said plainly, and with intervals such as "(0, 179]" said as
+// "more than 0 and at most 179".
 export function plainReason(message) {
-  let m = String(message || '');
-  for (let next; (next = m.replace(/^[A-Za-z_][\w.[\]-]*: /, '')) !== m;) m = next;
+  let m = plainWords(message);
+  // Also the file name the loaders start with ("'uploads/a.tif': "): the page says which file.
+  for (let next; (next = m.replace(/^(?:[A-Za-z_][\w.[\]-]*|'[^']*'): /, '')) !== m;) m = next;
   m = m.replace(/in ([[(])\s*([-+\d.e]+),\s*([-+\d.e]+)\s*([\])])/g, (_, a, lo, hi, b) => {
     const l = bound(lo);
     const h = bound(hi);

@@ -9,7 +9,7 @@ import * as cam from './camera.js';
 import { ChainEditor, OPERATORS } from './chain.js';
 import { ChannelsPanel, windowMap } from './channels.js';
 import { percentile, PRESETS, presetOf, ramp, recolor } from './colormaps.js';
-import { clearErrors, clearField, clearGlobalError, plainReason, showError, showMessage } from './errors.js';
+import { clearErrors, clearField, clearGlobalError, plainReason, plainWords, showError, showMessage } from './errors.js';
 import { FrameScheduler } from './frames.js';
 import { readHistogram } from './histogram.js';
 import { History } from './history.js';
@@ -442,7 +442,7 @@ function syncControls() {
       ['type', v.type ?? '?'], ['channels', String(v.channels ?? 1)]];
     if ((v.times ?? 1) > 1) rows.push(['time points', String(v.times)]);
     // What the loader assumed or converted (guessed spacing, types, NaNs): worth reading.
-    if (v.notes?.length) rows.push(['notes', v.notes.join('; ')]);
+    if (v.notes?.length) rows.push(['notes', v.notes.map(plainWords).join('; ')]);
     for (const [k, val] of rows) info.append(Object.assign(document.createElement('dt'), { textContent: k }),
       Object.assign(document.createElement('dd'), { textContent: val }));
   }

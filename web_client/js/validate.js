@@ -21,21 +21,39 @@ export function checkNumber(text, spec, bad = false) {
     if (Number.isFinite(max)) return `${maxOpen ? 'less than' : 'at most'} ${u(max)}`;
     return '';
   };
+  // An odd size of a few values is said as the values themselves ("3, 5 or 7"), exactly the
+  // server's choice, rather than as a range and the two odd neighbours of what was typed.
+  const few = odd ? oddValues(min, max, minOpen, maxOpen) : null;
   const kind = odd ? 'an odd whole number' : integer ? 'a whole number' : 'a number';
-  const wants = `${label} needs ${kind}${range() ? ' ' + range() : ''}`;
+  const wants = few ? `${label} needs one of ${sayList(few)}` : `${label} needs ${kind}${range() ? ' ' + range() : ''}`;
   if (bad || t === '') return { error: `${wants}.` };
   const x = Number(t);
   if (!Number.isFinite(x)) return { error: `“${t}” is not a number: ${wants}.` };
+  if (few && !few.includes(x)) return { error: `${label} must be ${sayList(few)} (not ${u(x)}).` };
   const below = minOpen ? x <= min : x < min;
   const above = maxOpen ? x >= max : x > max;
   if (below || above) return { error: `${label} must be ${range()} (not ${u(x)}).` };
   if ((integer || odd) && !Number.isInteger(x)) return { error: `${label} must be a whole number (not ${show(x)}).` };
   if (odd && x % 2 === 0) {
-    const near = [x - 1, x + 1].filter((y) => y >= min && y <= max).map(show).join(' or ');
-    return { error: `${label} must be odd${near ? `: ${near}` : ''} (not ${show(x)}).` };
+    const near = [x - 1, x + 1].filter((y) => y >= min && y <= max).map(show);
+    const nearest = near.length > 1 ? `: the nearest are ${near.join(' and ')}` : near.length ? `: the nearest is ${near[0]}` : '';
+    return { error: `${label} must be odd, ${range()}${nearest} (not ${show(x)}).` };
   }
   return { value: x };
 }
+
+// The odd whole numbers in the range when there are at most five of them, else null.
+function oddValues(min, max, minOpen, maxOpen) {
+  if (!Number.isFinite(min) || !Number.isFinite(max)) return null;
+  const out = [];
+  for (let x = Math.ceil(min); x <= max && out.length <= 5; x++) {
+    if (x % 2 !== 0 && !(minOpen && x === min) && !(maxOpen && x === max)) out.push(x);
+  }
+  return out.length && out.length <= 5 ? out : null;
+}
+
+// "3, 5 or 7".
+const sayList = (xs) => (xs.length > 1 ? `${xs.slice(0, -1).map(show).join(', ')} or ${show(xs.at(-1))}` : show(xs[0]));
 
 // A list of numbers ("80, 140"); every item must pass `spec`. Returns {value: [...]} or {error}.
 export function checkList(text, spec) {
