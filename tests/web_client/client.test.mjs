@@ -271,6 +271,7 @@ test('a channel contrast error blames the field typed in, keeps both fields wide
     assert.equal(hiRed, plain[1], 'high is not marked');
     // The message takes its own line: the fields keep their width (they shrank to ~38 px).
     assert.deepEqual(await widths(), wide, 'the fields keep their width beside a message');
+    await page.locator(`${row} .ch-lo`).blur(); // the focus ring would hide the border
     await page.locator(row).screenshot({ path: path.join(shots, '01a-channel-contrast-error.png') });
     // 4e9 on a 16-bit channel: refused, naming the values it may take; low put back, high is
     // still the one at fault.
