@@ -675,7 +675,9 @@ TEST_F(ServerVolumeSpacing, TheScenesSpacingDrawsWhatAFileWithThatSpacingDraws) 
   ASSERT_EQ(p->status, 200) << p->body;
   EXPECT_FALSE(json::parse(c.Get(at)->body)["volume"].contains("spacing"));
   for (const json& v : json::parse(c.Get("/api/v1/volumes")->body)["volumes"])
-    if (v["name"] == "flat.nrrd") EXPECT_EQ(v["spacing"], json({1, 1, 1})) << "the file's";
+    if (v["name"] == "flat.nrrd") {
+      EXPECT_EQ(v["spacing"], json({1, 1, 1})) << "the file's";
+    }
 
   // Bad values: 400, naming volume.spacing (and the entry at fault).
   for (const auto& [bad, field] :
