@@ -193,7 +193,7 @@ int main(int argc, char** argv) {
       }
       for (Classification c : {Classification::post, Classification::preintegrated}) {
         std::vector<int> levels;
-        for (int l = 0; l <= target::highest_level(m, *sc.field, sc.params); ++l) levels.push_back(l);
+        for (int l = 0; l <= target::highest_level(*sc.field); ++l) levels.push_back(l);
         levels.push_back(target::kTop);
         for (int l : levels) {
           RenderParams p = sc.params;

@@ -561,6 +561,7 @@ components:
         Cache-Control: {description: no-cache, schema: {type: string}}
         X-Ivie-Scene-Version: {$ref: "#/components/headers/X-Ivie-Scene-Version"}
         X-Ivie-Slices: {description: slices the renderer drew, schema: {type: integer}}
+        X-Ivie-Estimated-Db: {description: "stills: the PSNR against the reference the renderer estimated", schema: {type: number}}
         X-Ivie-Scale: {description: render resolution / requested, schema: {type: number}}
         X-Ivie-Render-Ms: {description: "draw time, readback included", schema: {type: number}}
         X-Ivie-Readback-Ms: {schema: {type: number}}
@@ -903,7 +904,16 @@ components:
       additionalProperties: false
       properties:
         method: {$ref: "#/components/schemas/Method"}
-        slices: {type: integer, minimum: 0, maximum: 16384, description: "0: the method's full-quality default"}
+        slices: {type: integer, minimum: 0, maximum: 16384, description: "0: the least work meeting target_db (stills)"}
+        target_db:
+          description: >-
+            A still at slices 0 keeps at least this PSNR against the reference with the least work
+            the method finds for the scene (checked by reference rays at the frame's pixels;
+            X-Ivie-Estimated-Db); see docs/target.md.
+          type: number
+          minimum: 20
+          maximum: 80
+          default: 40
         step: {type: number, minimum: 0, maximum: 64}
         mode:
           type: string

@@ -80,47 +80,75 @@ Estimate estimate(const ReferenceRenderer& reference, const RenderInput& input,
     for (int x = 0; x < p.width; ++x)
       if (!rect.contains(x, y)) outside += squared_error(frame.pixel(x, y), bg);
 
-  // Inside: a jittered grid of about `rays` cells over the footprint, one pixel each (every
-  // pixel where the footprint has fewer).
-  std::vector<ReferenceRenderer::Pixel> pixels;
-  const int w = rect.x1 - rect.x0, h = rect.y1 - rect.y0;
+  // Inside: `rays` pixels drawn with probability q mixing uniform and the frame's own edges
+  // (where a method's error lies: slice and step artefacts, thin structure), systematically
+  // along q's running sum in raster order, so they also spread over the footprint; each
+  // pixel's squared error over q estimates the footprint's summed error without bias. Every
+  // pixel where the footprint has fewer.
+  struct Pick {
+    ReferenceRenderer::Pixel at;
+    double q;  // probability of a draw
+  };
+  std::vector<Pick> picks;
+  const int w = rect.x1 - rect.x0;
+  const double area = static_cast<double>(rect.area());
   if (rect.area() <= rays) {
     for (int y = rect.y0; y < rect.y1; ++y)
-      for (int x = rect.x0; x < rect.x1; ++x) pixels.push_back({x, y});
+      for (int x = rect.x0; x < rect.x1; ++x) picks.push_back({{x, y}, 1.0 / area});
   } else if (rect.area() > 0) {
-    const double cell = std::sqrt(static_cast<double>(rect.area()) / rays);
-    const int gx = std::clamp(static_cast<int>(std::lround(w / cell)), 1, w);
-    const int gy = std::clamp(static_cast<int>(std::lround(h / cell)), 1, h);
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    for (int j = 0; j < gy; ++j)
-      for (int i = 0; i < gx; ++i) {
-        const int x0 = rect.x0 + i * w / gx, x1 = rect.x0 + (i + 1) * w / gx;
-        const int y0 = rect.y0 + j * h / gy, y1 = rect.y0 + (j + 1) * h / gy;
-        pixels.push_back({std::min(x1 - 1, x0 + static_cast<int>(u(rng) * (x1 - x0))),
-                          std::min(y1 - 1, y0 + static_cast<int>(u(rng) * (y1 - y0)))});
+    auto luma = [&](int x, int y) {
+      const std::uint8_t* c = frame.pixel(std::clamp(x, 0, p.width - 1), std::clamp(y, 0, p.height - 1));
+      return 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+    };
+    std::vector<double> edge(static_cast<std::size_t>(rect.area()));
+    double edges = 0;
+    for (int y = rect.y0; y < rect.y1; ++y)
+      for (int x = rect.x0; x < rect.x1; ++x) {
+        const double g = std::abs(luma(x + 1, y) - luma(x - 1, y)) + std::abs(luma(x, y + 1) - luma(x, y - 1));
+        edge[static_cast<std::size_t>((y - rect.y0) * w + (x - rect.x0))] = g;
+        edges += g;
       }
+    constexpr double kUniform = 0.3;  // the share of q spread evenly: error where the frame is flat
+    auto q_of = [&](std::size_t i) {
+      return edges > 0 ? kUniform / area + (1 - kUniform) * edge[i] / edges : 1.0 / area;
+    };
+    std::mt19937_64 rng(seed);
+    const double start = std::uniform_real_distribution<double>(0.0, 1.0)(rng) / rays;
+    double run = 0;
+    int k = 0;
+    for (std::size_t i = 0; i < edge.size() && k < rays; ++i) {
+      const double qi = q_of(i);
+      run += qi;
+      while (k < rays && start + static_cast<double>(k) / rays < run) {
+        picks.push_back({{rect.x0 + static_cast<int>(i % static_cast<std::size_t>(w)),
+                          rect.y0 + static_cast<int>(i / static_cast<std::size_t>(w))},
+                         qi});
+        ++k;
+      }
+    }
   }
+  std::vector<ReferenceRenderer::Pixel> pixels;
+  for (const Pick& pk : picks) pixels.push_back(pk.at);
   RenderParams q = p;
   q.slices = 0, q.step = 0;  // the reference's own sampling
   const std::vector<glm::dvec3> ref = reference.render_pixels(input, q, pixels);
+  // v = e / q: each an unbiased estimate of the footprint's summed squared error.
   double sum = 0, sum2 = 0;
-  for (std::size_t i = 0; i < pixels.size(); ++i) {
+  for (std::size_t i = 0; i < picks.size(); ++i) {
     const int r8[3] = {to8(ref[i].x), to8(ref[i].y), to8(ref[i].z)};
     const double e = squared_error(frame.pixel(pixels[i].x, pixels[i].y), r8);
-    sum += e, sum2 += e * e;
+    const double v = e / (picks[i].q * area);  // in units of the footprint's mean
+    sum += v, sum2 += v * v;
   }
   Estimate out;
   out.rays = static_cast<int>(pixels.size());
   const double total = static_cast<double>(p.width) * p.height;
   const double n = static_cast<double>(pixels.size());
   const double mean = n > 0 ? sum / n : 0.0;
-  // Every pixel checked: exact; else the mean's standard error (sampling without replacement
-  // from the footprint's pixels).
-  const double exact = n >= static_cast<double>(rect.area());
+  // Every pixel checked: exact; else the mean's standard error.
+  const bool exact = n >= area;
   const double var = n > 1 ? std::max(0.0, (sum2 - n * mean * mean) / (n - 1)) : 0.0;
   const double se = exact ? 0.0 : std::sqrt(var / std::max(n, 1.0));
-  const double area = static_cast<double>(rect.area());
   out.db = db_of((outside + area * mean) / total);
   out.db_low = db_of((outside + area * (mean + se)) / total);
   out.ms = ms_since(t0);
@@ -131,15 +159,8 @@ int samples(int level) {
   return static_cast<int>(std::lround(8.0 * std::pow(2.0, level / 2.0)));
 }
 
-int highest_level(const std::string& method, const Field& field, const RenderParams& p) {
-  std::int64_t most = 2 * std::max({field.dims[0], field.dims[1], field.dims[2]});
-  const methods::Method* m = methods::find(method);
-  if (m && (m->id == methods::Id::slices2d || m->id == methods::Id::slices3d ||
-            m->id == methods::Id::shearwarp)) {
-    const glm::dvec3 f = glm::abs(CameraRays(p.camera, p.width, p.height).forward());
-    const int axis = f.x >= f.y && f.x >= f.z ? 0 : f.y >= f.z ? 1 : 2;
-    most = field.dims[static_cast<std::size_t>(axis)];
-  }
+int highest_level(const Field& field) {
+  const std::int64_t most = 2 * std::max({field.dims[0], field.dims[1], field.dims[2]});
   int level = 0;
   while (samples(level + 1) <= most) ++level;
   return level;
@@ -246,7 +267,7 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
       continue;  // cannot run here: the next one draws it
     }
     const std::string key = methods.class_key(m);
-    const int highest = highest_level(m, *input.field, p);
+    const int highest = highest_level(*input.field);
     const Search::Start start = search.start(key);
     int level = as_asked ? kTop : start.level;
     d.method = m;
@@ -267,7 +288,11 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
       // Stopped while checked: the whole render is shown unchecked.
       d.checked = !cut;
       if (cut || as_asked) return d;
-      const double judged = settled ? d.estimate.db : d.estimate.db_low;
+      // Judged by the lower bound, but never more than kGuardDb below the estimate: the edge
+      // weights make the bound wide where a few pixels carry the error (the binary skeleton's
+      // full quality, 53.3 dB, was judged below 50 and drawn by the reference at 37x the time).
+      const double judged =
+          settled ? d.estimate.db : std::max(d.estimate.db_low, d.estimate.db - Search::kGuardDb);
       const std::optional<int> next = search.next(key, level, judged, target_db, highest);
       if (judged >= target_db) return d;
       if (!next) break;

@@ -24,8 +24,9 @@ constexpr double kDefaultDb = 40.0;  // render.target_db's default
 constexpr double kExactDb = 99.0;
 
 // A frame's PSNR against the reference (8-bit RGB, peak 255) estimated from `rays` reference
-// rays spread over the volume's footprint in the image (one per cell of a jittered grid; the
-// pixels outside it are compared with the background exactly, with no ray).
+// rays over the volume's footprint in the image, drawn more often where the frame has edges
+// and weighted back (importance sampling); the pixels outside it are compared with the
+// background exactly, with no ray.
 struct Estimate {
   double db = kExactDb;      // the estimate (kExactDb where nothing differed)
   double db_low = kExactDb;  // one standard error below it: what a frame is judged by
@@ -42,11 +43,10 @@ Estimate estimate(const ReferenceRenderer& reference, const RenderInput& input,
 // view depth; kTop is the method's own full quality (slices 0, its default step).
 constexpr int kTop = 1000;
 int samples(int level);
-// The highest rung below kTop for `method` on a field seen by p.camera: a slice method's rungs
-// stay within the voxel layers along the axis the view looks down most (more slices than layers
-// would make and upload an interpolated stack per rung: a 64² still then waited seconds behind
-// another session's huge frame in llvmpipe), the ray caster's up to twice the largest dimension.
-int highest_level(const std::string& method, const Field& field, const RenderParams& p);
+// The highest rung below kTop: samples(level) up to twice the field's largest dimension (more
+// slices than layers interpolate between them; the 64-layer fluorescence stack at 40 dB needed
+// 91 slices on slices2d).
+int highest_level(const Field& field);
 // Sets `p` for rung `level` of `method` (the slice count of slices2d, slices3d and shearwarp;
 // raycast's step over the largest extent; the reference draws its own at every rung) and, where
 // the scene leaves it to the method, the classification (post unless the scene is sharp).
@@ -64,6 +64,7 @@ class Search {
   static constexpr int kRays = 256;           // rays of an estimate while a class is searched
   static constexpr int kSettledRays = 96;     // and once it is settled
   static constexpr int kMinRays = 48;         // the fewest an estimate casts
+  static constexpr double kGuardDb = 1.0;     // the most a still is judged below its estimate
   // An estimate costs at most about this fraction of the render it checks (from the class's
   // measured cost per ray), within kMinRays..kRays: a 64² still of the lit demo renders in
   // milliseconds where 256 of its shaded reference rays take tens.
@@ -72,8 +73,8 @@ class Search {
   struct Start {
     int level = kFirstLevel;
     // The class met the target on this rung last and the rung below failed lately: the still is
-    // checked by at most kSettledRays rays and judged by the estimate itself, not its lower
-    // bound.
+    // checked by at most kSettledRays rays and judged by the estimate itself (else by its lower
+    // bound, at most kGuardDb below it).
     bool settled = false;
   };
   // The rays to check a still of `key` that took `render_ms` with (`settled`: Start::settled).

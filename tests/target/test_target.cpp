@@ -145,15 +145,16 @@ TEST(Search, ClimbsOnFailureDescendsOnMarginAndAvoidsAFailedRung) {
   EXPECT_EQ(s.next("j", target::kTop, 30, 40, 12), std::nullopt);
 }
 
-TEST(Ladder, RungsDoubleEveryTwoLevelsAndSliceMethodsStayWithinTheLayers) {
+TEST(Ladder, RungsDoubleEveryTwoLevelsUpToTwiceTheLargestDimension) {
   EXPECT_EQ(target::samples(0), 8);
   EXPECT_EQ(target::samples(2), 16);
   EXPECT_EQ(target::samples(4), 32);
   const auto f = gaussian_blob({32, 32, 16}, {1, 1, 1}, SampleType::uint8, 4, 200);
   RenderParams p;
-  p.camera = orbit_camera(f->box(), 0, 0, 1.0);  // looking down z: 16 layers
-  EXPECT_LE(target::samples(target::highest_level("slices2d", *f, p)), 16);
-  EXPECT_GT(target::samples(target::highest_level("raycast", *f, p)), 32);
+  p.camera = orbit_camera(f->box(), 0, 0, 1.0);
+  const int top = target::highest_level(*f);
+  EXPECT_LE(target::samples(top), 64);
+  EXPECT_GT(target::samples(top + 1), 64);
   RenderInput in{f, nullptr};
   target::apply_level("shearwarp", 2, in, p);
   EXPECT_EQ(p.slices, 16);
