@@ -118,6 +118,13 @@ struct Point {
   double ms, db;
 };
 
+// What a rung is called in the table: its samples, -1 for the method's full quality, -2 and
+// -4 for twice and four times its planes.
+int rung(const std::string& method, int level, const Field& field) {
+  const target::Ladder l = target::ladder(method, field);
+  return level < l.top ? target::samples(level) : -(1 << (level - l.top));
+}
+
 const char* name_of(Classification c) {
   return c == Classification::post ? "post" : c == Classification::preintegrated ? "pre" : "default";
 }
@@ -192,10 +199,8 @@ int main(int argc, char** argv) {
         continue;
       }
       for (Classification c : {Classification::post, Classification::preintegrated}) {
-        std::vector<int> levels;
-        for (int l = 0; l <= target::highest_level(*sc.field); ++l) levels.push_back(l);
-        levels.push_back(target::kTop);
-        for (int l : levels) {
+        const target::Ladder rungs = target::ladder(m, *sc.field);
+        for (int l = 0; l <= rungs.last; ++l) {
           RenderParams p = sc.params;
           p.classification = c;
           target::apply_level(m, l, in, p);
@@ -240,12 +245,12 @@ int main(int argc, char** argv) {
         const double tm = median(times), db = *std::min_element(dbs.begin(), dbs.end());
         char setting[64];
         std::snprintf(setting, sizeof setting, "%s/%d/%s", orc->method.c_str(),
-                      orc->level == target::kTop ? -1 : target::samples(orc->level),
+                      rung(orc->method, orc->level, *sc.field),
                       orc->classification.c_str());
         std::printf("%-16s %6.0f %-10s %18s %6.1f %5.1f %12.1f %5.1f %5.1f %s/%d %6.2f"
                     "  (estimate %.1f ms, %.0f renders)\n",
                     sc.name.c_str(), t, m.c_str(), setting, orc->ms, orc->db, tm, db, median(ests),
-                    d.method.c_str(), d.level == target::kTop ? -1 : target::samples(d.level),
+                    d.method.c_str(), rung(d.method, d.level, *sc.field),
                     tm / orc->ms, median(est_ms), median(attempts));
         std::fflush(stdout);
         csv << sc.name << ",target," << m << ",default," << d.level << "," << t << "," << tm

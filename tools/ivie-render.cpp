@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -22,7 +23,9 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/methods/methods.h"
 #include "renderer/overlay/overlay.h"
+#include "renderer/reference/reference.h"
 #include "renderer/slice/slice.h"
+#include "renderer/target/target.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
 #include "server/store/store.h"
@@ -310,15 +313,37 @@ int run(const Options& o) {
   }
   methods::require_supported(method.setting ? method.setting->method : scene.render.method, params);
   Renderer* renderer = method.renderer.get();
-  if (method.setting && method.setting->slice_factor != 1.0)
-    autoselect::apply_setting(*method.setting, renderer->render(input, params).slices, params);
+  // Every frame as the server draws a still: to the scene's error target (renderer/target),
+  // checked by reference rays, the class's rung learned over a movie's frames; the reference
+  // and point-based evaluation draw as they are.
+  const std::string drawn = method.setting ? method.setting->method : scene.render.method;
+  std::map<std::string, std::unique_ptr<Renderer>> others;
+  const target::Methods by_name{
+      [&](const std::string& m) -> Renderer& {
+        if (m == drawn) return *renderer;
+        auto& r = others[m];
+        if (!r) r = autoselect::make_renderer(m, method.context.get());
+        if (!r) throw field_error("render.method", "method " + m + " is not available here");
+        return *r;
+      },
+      [](const std::string& m) { return m; }};
+  const ReferenceRenderer reference;
+  target::Search search;
+  std::optional<target::Drawn> last;
+  auto draw = [&] {
+    if (drawn == "reference" || points) return renderer->render(input, params);
+    last = target::draw(by_name, drawn, reference, input, params, scene.render.target_db, search);
+    RenderResult r = last->result;
+    r.render_ms = last->total_ms;  // every rung drawn and checked
+    return r;
+  };
   // Scale bar, axes and box over each frame, as the server draws them.
   const overlay::Options marks{scene.image.scale_bar, scene.image.axes, scene.image.box};
   RenderResult result;
   std::vector<double> times;
   if (o.frames == 0) {
     for (int i = 0; i < o.repeat; ++i) {
-      result = renderer->render(input, params);
+      result = draw();
       times.push_back(result.render_ms);
     }
     overlay::draw(result.image, params.camera, volume->box(), loaded->unit, marks);
@@ -341,7 +366,7 @@ int run(const Options& o) {
         classify(scene, *load_scene_volume(at, o.data_root), evaluator, input, params);
       }
       params.camera = movie::frame_camera(scene.camera, volume->box(), k, o.frames, o.orbit_deg);
-      result = renderer->render(input, params);
+      result = draw();
       times.push_back(result.render_ms);
       overlay::draw(result.image, params.camera, volume->box(), loaded->unit, marks);
       writer.write(result.image);
@@ -352,7 +377,7 @@ int run(const Options& o) {
   }
 
   const std::string device = renderer->device();
-  json line = {{"method", renderer->method()},
+  json line = {{"method", last ? last->method : renderer->method()},
                {"gl_renderer", method.context ? json(method.context->renderer()) : json(nullptr)},
                {"device", device},
                {"slices", result.slices},
@@ -361,6 +386,7 @@ int run(const Options& o) {
                {"height", result.image.height},
                {"out", o.out}};
   if (points) line["voxels_computed"] = points->voxels_computed();
+  if (last && last->checked) line["estimated_db"] = last->estimate.db;
   if (o.frames > 0) line["frames"] = o.frames;
   std::cout << line.dump() << std::endl;
   return 0;

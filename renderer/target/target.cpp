@@ -159,18 +159,29 @@ int samples(int level) {
   return static_cast<int>(std::lround(8.0 * std::pow(2.0, level / 2.0)));
 }
 
-int highest_level(const Field& field) {
+namespace {
+bool slice_method(const methods::Method* m) {
+  return m && (m->id == methods::Id::slices2d || m->id == methods::Id::slices3d ||
+               m->id == methods::Id::shearwarp);
+}
+}  // namespace
+
+Ladder ladder(const std::string& method, const Field& field) {
   const std::int64_t most = 2 * std::max({field.dims[0], field.dims[1], field.dims[2]});
-  int level = 0;
-  while (samples(level + 1) <= most) ++level;
-  return level;
+  int top = 1;
+  while (samples(top) <= most) ++top;
+  return {top, slice_method(methods::find(method)) ? top + 2 : top};
 }
 
 void apply_level(const std::string& method, int level, const RenderInput& input,
                  RenderParams& p) {
-  if (level == kTop) return;
   const methods::Method* m = methods::find(method);
-  if (!m) return;
+  const Ladder l = ladder(method, *input.field);
+  if (!m || level == l.top) return;
+  if (level > l.top) {
+    p.slice_factor = std::max(p.slice_factor, std::pow(2.0, level - l.top));
+    return;
+  }
   const Field& field = *input.field;
   // A rung classifies as slices2d's and raycast's default does, whatever the method's own: post
   // unless the scene is sharp (sample::sharp_scene). Shear-warp's pre-integration (its default,
@@ -179,30 +190,21 @@ void apply_level(const std::string& method, int level, const RenderInput& input,
   if (p.classification == Classification::method_default && p.mode == Mode::composite)
     p.classification =
         sample::sharp_scene(input, p) ? Classification::preintegrated : Classification::post;
-  switch (m->id) {
-    case methods::Id::slices2d:
-    case methods::Id::slices3d:
-    case methods::Id::shearwarp:
-      p.slices = samples(level);
-      break;
-    case methods::Id::raycast: {
-      const Box b = render_box(field);
-      const double extent =
-          std::max({b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z}) / field.unit();
-      p.step = extent / samples(level);
-      break;
-    }
-    case methods::Id::reference:
-      break;
+  if (slice_method(m)) {
+    p.slices = samples(level);
+  } else if (m->id == methods::Id::raycast) {
+    const Box b = render_box(field);
+    const double extent =
+        std::max({b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z}) / field.unit();
+    p.step = extent / samples(level);
   }
 }
 
 Search::Start Search::start(const std::string& key) {
   const std::lock_guard lock(mutex_);
   const Class& c = classes_[key];
-  const int level = c.level == kTop ? kTop : std::max(c.level, c.failed + 1);
-  const int below = level == kTop ? c.highest : level - 1;
-  return {level, c.met && level == c.met_level && (level == 0 || c.failed == below)};
+  const int level = std::max(c.level, c.failed + 1);
+  return {level, c.met && level == c.met_level && (level == 0 || c.failed == level - 1)};
 }
 
 int Search::rays(const std::string& key, double render_ms, bool settled) {
@@ -223,31 +225,28 @@ void Search::observe_rays(const std::string& key, int rays, double ms) {
 }
 
 std::optional<int> Search::next(const std::string& key, int level, double db,
-                                double target_db, int highest) {
+                                double target_db, const Ladder& ladder) {
   const std::lock_guard lock(mutex_);
   Class& c = classes_[key];
   c.met = db >= target_db;
   c.met_level = level;
-  c.highest = highest;
   if (c.met) {
     if (++c.since_failed >= kForget) c.failed = -1;
     // One rung lower next time for every two rungs' worth of margin (at least one where it
     // met the target by a rung's worth), never down to a rung that failed lately.
     const double margin = db - target_db;
     const int drop = margin < kDbPerLevel ? 0 : std::max(1, static_cast<int>(margin / (2 * kDbPerLevel)));
-    const int from = level == kTop ? highest + 1 : level;
-    c.level = std::max({from - drop, c.failed + 1, 0});
-    if (c.level > highest) c.level = kTop;
+    c.level = std::max({level - drop, c.failed + 1, 0});
     return std::nullopt;
   }
   c.since_failed = 0;
-  c.failed = std::max(c.failed, std::min(level, highest));
-  if (level == kTop) {
-    c.level = kTop;
-    return std::nullopt;  // the method's own full quality does not meet it
+  c.failed = std::max(c.failed, level);
+  if (level >= ladder.last) {
+    c.level = ladder.last;
+    return std::nullopt;  // not even the finest rung meets it
   }
   const int jump = std::max(1, static_cast<int>(std::ceil((target_db - db) / kDbPerLevel)));
-  c.level = level + jump > highest ? kTop : level + jump;
+  c.level = level < ladder.top ? std::min(level + jump, ladder.top) : level + 1;
   return c.level;
 }
 
@@ -267,9 +266,9 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
       continue;  // cannot run here: the next one draws it
     }
     const std::string key = methods.class_key(m);
-    const int highest = highest_level(*input.field);
+    const Ladder rungs = ladder(m, *input.field);
     const Search::Start start = search.start(key);
-    int level = as_asked ? kTop : start.level;
+    int level = as_asked ? rungs.top : std::min(start.level, rungs.last);
     d.method = m;
     for (bool settled = start.settled && !as_asked;; settled = false) {
       // A rung after a failed one starts only while the still may go on.
@@ -281,6 +280,7 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
       if (cut) return d;
       ++d.attempts;
       d.level = level;
+      d.full_quality = as_asked || rungs.full_quality(level);
       d.estimate = estimate(reference, input, q, d.result.image,
                             search.rays(key, d.result.render_ms, settled));
       search.observe_rays(key, d.estimate.rays, d.estimate.ms);
@@ -291,9 +291,8 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
       // Judged by the lower bound, but never more than kGuardDb below the estimate: the edge
       // weights make the bound wide where a few pixels carry the error (the binary skeleton's
       // full quality, 53.3 dB, was judged below 50 and drawn by the reference at 37x the time).
-      const double judged =
-          settled ? d.estimate.db : std::max(d.estimate.db_low, d.estimate.db - Search::kGuardDb);
-      const std::optional<int> next = search.next(key, level, judged, target_db, highest);
+      const double judged = std::max(d.estimate.db_low, d.estimate.db - Search::kGuardDb);
+      const std::optional<int> next = search.next(key, level, judged, target_db, rungs);
       if (judged >= target_db) return d;
       if (!next) break;
       level = *next;
@@ -308,7 +307,7 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
   d.stopped = cut;
   d.checked = true;
   d.estimate = Estimate{};
-  d.method = "reference", d.level = kTop;
+  d.method = "reference", d.level = 0, d.full_quality = true;
   d.total_ms = ms_since(t0);
   return d;
 }

@@ -39,17 +39,24 @@ Estimate estimate(const ReferenceRenderer& reference, const RenderInput& input,
                   const RenderParams& p, const Image& frame, int rays = 256,
                   std::uint64_t seed = 1);
 
-// The ladder: rung `level` takes samples(level) = round(8 * 2^(level / 2)) samples along the
-// view depth; kTop is the method's own full quality (slices 0, its default step).
-constexpr int kTop = 1000;
+// The ladder of one method on one field, cheapest first: rungs 0..top-1 take samples(level) =
+// round(8 * 2^(level / 2)) samples along the view depth, up to twice the field's largest
+// dimension (more slices than layers interpolate between them: the 64-layer fluorescence stack
+// at 40 dB needed 91 slices on slices2d); rung `top` is the method's own full quality (slices 0,
+// its default step, its refinement rules); the slice methods have two more, their full quality
+// with twice and four times the planes (RenderParams::slice_factor: thin filaments at 128² were
+// 34 dB at shear-warp's full quality).
+struct Ladder {
+  int top = 0;   // the method's own full quality
+  int last = 0;  // the finest rung
+  bool full_quality(int level) const { return level == top; }
+};
+Ladder ladder(const std::string& method, const Field& field);
 int samples(int level);
-// The highest rung below kTop: samples(level) up to twice the field's largest dimension (more
-// slices than layers interpolate between them; the 64-layer fluorescence stack at 40 dB needed
-// 91 slices on slices2d).
-int highest_level(const Field& field);
 // Sets `p` for rung `level` of `method` (the slice count of slices2d, slices3d and shearwarp;
 // raycast's step over the largest extent; the reference draws its own at every rung) and, where
-// the scene leaves it to the method, the classification (post unless the scene is sharp).
+// the scene leaves it to the method, the classification (post unless the scene is sharp; the
+// method's own from `top` on).
 void apply_level(const std::string& method, int level, const RenderInput& input,
                  RenderParams& p);
 
@@ -73,8 +80,8 @@ class Search {
   struct Start {
     int level = kFirstLevel;
     // The class met the target on this rung last and the rung below failed lately: the still is
-    // checked by at most kSettledRays rays and judged by the estimate itself (else by its lower
-    // bound, at most kGuardDb below it).
+    // checked by at most kSettledRays rays. Every still is judged by the estimate's lower bound,
+    // but at most kGuardDb below the estimate.
     bool settled = false;
   };
   // The rays to check a still of `key` that took `render_ms` with (`settled`: Start::settled).
@@ -83,12 +90,11 @@ class Search {
   void observe_rays(const std::string& key, int rays, double ms);
   // Where a still of class `key` starts.
   Start start(const std::string& key);
-  // A still of `key` drawn on `level` was judged at `db` (Start::settled says which estimate)
-  // against `target_db` (`highest`: highest_level() of its field): learns, and answers the rung
-  // to draw it on again where it failed; nothing where it met the target (it is shown) or failed
-  // at kTop (the method cannot).
+  // A still of `key` drawn on `level` of `ladder` was judged at `db` against `target_db`: learns, and answers the rung to draw it on again where it
+  // failed (up by the dB missing, but never past the full quality before it was tried); nothing
+  // where it met the target (it is shown) or failed on the last rung (the method cannot).
   std::optional<int> next(const std::string& key, int level, double db, double target_db,
-                          int highest);
+                          const Ladder& ladder);
 
  private:
   struct Class {
@@ -97,7 +103,6 @@ class Search {
     int since_failed = 0;  // stills that met the target since
     bool met = false;      // the last still met the target on `met_level`
     int met_level = -1;
-    int highest = 0;       // the field's highest_level()
     double ms_per_ray = 0;  // what the class's estimates took per ray (0: none yet)
   };
   std::mutex mutex_;
@@ -109,7 +114,8 @@ struct Drawn {
   RenderResult result;
   Estimate estimate;
   std::string method;  // the method that drew it (a later one where the first failed)
-  int level = kTop;
+  int level = 0;
+  bool full_quality = true;  // drawn at the method's own full quality (its ladder's top)
   int attempts = 0;      // renders drawn (the shown one included)
   double total_ms = 0;   // every attempt and estimate
   bool stopped = false;  // p.cancelled stopped its render: nothing to show

@@ -529,7 +529,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   // llvmpipe's one rasterizer held another session's 64² frames behind it.
   RenderResult r;
   std::optional<target::Estimate> estimate;
-  int level = target::kTop;
+  bool full_quality = true;  // drawn at the method's own full quality (not a rung below it)
   double still_ms = 0;
   const ReferenceRenderer* reference = ws.reference();
   if (reference && !o.motion && !in.partial && method != "reference" && !heavy_frame(s, o)) {
@@ -547,7 +547,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     // One drawn whole is shown even where the limit passed meanwhile (its estimate unmade).
     if (!d.stopped) {
       if (d.checked) estimate = d.estimate;
-      level = d.level, method = d.method;
+      full_quality = d.full_quality, method = d.method;
       late = cut = abandoned = false;
     }
   } else {
@@ -594,7 +594,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   if (auto_still && calibrated && !in.partial) still_chooser_.observe(still_class, method, still_ms);
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
   // Only a still at the method's own full quality says what that is (not a rung below it).
-  if (!o.motion && s.scene.render.slices == 0 && !in.partial && level == target::kTop &&
+  if (!o.motion && s.scene.render.slices == 0 && !in.partial && full_quality &&
       method != "reference")
     models_.observe_full(p.model_key, p.axis, r.slices);
   // A partial frame's draw includes uploading its new field: not the cost of the view.

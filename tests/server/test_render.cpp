@@ -642,7 +642,8 @@ TEST_F(ServerVolumeSpacing, TheScenesSpacingDrawsWhatAFileWithThatSpacingDraws) 
     return json{{"volume", {{"path", file}}},
                 {"camera", {{"azimuth_deg", 40}, {"elevation_deg", 20}}},
                 {"transfer", {{"colormap", {{10, 0, 0, 0, 0}, {200, 1, 1, 1, 0.5}}}}},
-                {"render", {{"method", "shearwarp"}}},
+                // Planes as asked: at slices 0 each still's rung is what its class learned.
+                {"render", {{"method", "shearwarp"}, {"slices", 24}}},
                 {"image", {{"width", 64}, {"height", 64}, {"format", "png"}}}};
   };
   const auto png = [](const httplib::Result& r) {

@@ -98,7 +98,7 @@ TEST_F(Fixture, AHigherTargetTakesMoreWorkAndEachIsMet) {
     for (int k = 0; k < 3; ++k) d = target::draw(methods, "shearwarp", reference, in, p, t, search);
     ASSERT_FALSE(d.stopped);
     EXPECT_EQ(d.method, "shearwarp");
-    ASSERT_NE(d.level, target::kTop) << t;
+    ASSERT_FALSE(d.full_quality) << t;  // a rung below it
     samples[t] = target::samples(d.level);
     EXPECT_GE(metrics::psnr(d.result.image, truth), t - 1.0) << t;
     EXPECT_GE(d.estimate.db, t - 1.0);
@@ -131,34 +131,48 @@ TEST(Search, ClimbsOnFailureDescendsOnMarginAndAvoidsAFailedRung) {
   const int first = s.start("k").level;
   EXPECT_EQ(first, target::Search::kFirstLevel);
   // 9 dB short at 3 dB a rung: three rungs up.
-  EXPECT_EQ(s.next("k", first, 31, 40, 12), first + 3);
-  EXPECT_EQ(s.next("k", first + 3, 52, 40, 12), std::nullopt);  // met by 12 dB: two rungs down
+  const target::Ladder rungs{12, 14};
+  EXPECT_EQ(s.next("k", first, 31, 40, rungs), first + 3);
+  EXPECT_EQ(s.next("k", first + 3, 52, 40, rungs), std::nullopt);  // met by 12 dB: two rungs down
   // ...but not down to the rung that failed.
   EXPECT_EQ(s.start("k").level, first + 1);
   EXPECT_FALSE(s.start("k").settled);
-  EXPECT_EQ(s.next("k", first + 1, 41, 40, 12), std::nullopt);  // met by 1 dB: stays
+  EXPECT_EQ(s.next("k", first + 1, 41, 40, rungs), std::nullopt);  // met by 1 dB: stays
   const target::Search::Start settled = s.start("k");
   EXPECT_EQ(settled.level, first + 1);
   EXPECT_TRUE(settled.settled);  // the rung below failed: checked by fewer rays
-  // Past the highest rung: the method's own full quality, and nothing after it.
-  EXPECT_EQ(s.next("j", 11, 20, 40, 12), target::kTop);
-  EXPECT_EQ(s.next("j", target::kTop, 30, 40, 12), std::nullopt);
+  // Up to the method's own full quality before anything finer, then one rung at a time, and
+  // nothing after the last.
+  const target::Ladder l{12, 14};
+  EXPECT_EQ(s.next("j", 10, 20, 40, l), 12);
+  EXPECT_EQ(s.next("j", 12, 30, 40, l), 13);
+  EXPECT_EQ(s.next("j", 14, 30, 40, l), std::nullopt);
 }
 
-TEST(Ladder, RungsDoubleEveryTwoLevelsUpToTwiceTheLargestDimension) {
+TEST(Ladder, RungsDoubleEveryTwoLevelsUpToTwiceTheLargestDimensionThenTheFullQuality) {
   EXPECT_EQ(target::samples(0), 8);
   EXPECT_EQ(target::samples(2), 16);
   EXPECT_EQ(target::samples(4), 32);
   const auto f = gaussian_blob({32, 32, 16}, {1, 1, 1}, SampleType::uint8, 4, 200);
   RenderParams p;
   p.camera = orbit_camera(f->box(), 0, 0, 1.0);
-  const int top = target::highest_level(*f);
-  EXPECT_LE(target::samples(top), 64);
-  EXPECT_GT(target::samples(top + 1), 64);
+  const target::Ladder sw = target::ladder("shearwarp", *f);
+  EXPECT_LE(target::samples(sw.top - 1), 64);
+  EXPECT_GT(target::samples(sw.top), 64);
+  EXPECT_EQ(sw.last, sw.top + 2);  // twice and four times the planes
+  EXPECT_EQ(target::ladder("raycast", *f).last, sw.top);
   RenderInput in{f, nullptr};
-  target::apply_level("shearwarp", 2, in, p);
-  EXPECT_EQ(p.slices, 16);
-  EXPECT_EQ(p.classification, Classification::post);  // a smooth scene
+  RenderParams q = p;
+  target::apply_level("shearwarp", 2, in, q);
+  EXPECT_EQ(q.slices, 16);
+  EXPECT_EQ(q.classification, Classification::post);  // a smooth scene
+  q = p;
+  target::apply_level("shearwarp", sw.top, in, q);
+  EXPECT_EQ(q.slices, 0);  // the method's own
+  EXPECT_EQ(q.slice_factor, 1.0);
+  target::apply_level("shearwarp", sw.top + 2, in, q);
+  EXPECT_EQ(q.slices, 0);
+  EXPECT_EQ(q.slice_factor, 4.0);
 }
 
 }  // namespace

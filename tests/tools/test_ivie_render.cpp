@@ -169,8 +169,10 @@ TEST_F(IvieRender, Slices2dThroughGl) {
   EXPECT_EQ(line["method"], "slices2d");
   EXPECT_TRUE(line["gl_renderer"].is_string());
   EXPECT_FALSE(line["gl_renderer"].get<std::string>().empty());
-  // One per unit distance along the demo's z axis (47 x 0.5 / 0.2 + 1), the stack facing this view.
-  EXPECT_EQ(line["slices"], 119);
+  // Drawn to the scene's error target (40 dB by default): its estimate meets it.
+  ASSERT_TRUE(line.contains("estimated_db")) << line.dump();
+  EXPECT_GE(line["estimated_db"].get<double>(), 39.0);
+  EXPECT_GT(line["slices"].get<int>(), 0);
   // tests/accuracy measures 47.7 dB for this volume and colour map at 128^2; 24 leaves room for
   // this smaller image, where a filament's error is a larger share of the pixels.
   EXPECT_GT(ivie::metrics::psnr(ivie::imageio::read_image(path("ref.png")), ivie::imageio::read_image(path("s2d.png"))),
@@ -215,6 +217,10 @@ TEST_F(IvieRender, UserErrorsExitWithTwo) {
 TEST_F(IvieRender, EveryMethodMatchesTheReference) {
   json j = small_scene();
   j["image"]["width"] = j["image"]["height"] = 128;  // filaments span pixels, as in docs/methods.md
+  // An error target above the test's own bound (a still may fall 1 dB short of it): each method
+  // draws the still itself (at 40 dB shear-warp's finest rung, four times its planes, reaches
+  // 34 dB on these filaments at 128², so the reference would draw it).
+  j["render"]["target_db"] = 32;
   const std::string scene = write_scene(j);
   const Outcome ref = run("--scene " + scene + " --out " + path("ref.png") + " --method reference");
   ASSERT_EQ(ref.code, 0) << ref.err;

@@ -13,6 +13,7 @@
 #include "../volume/files.h"
 #include "renderer/core/errors.h"
 #include "renderer/imageio/imageio.h"
+#include "renderer/metrics/metrics.h"
 #include "tools/movie/movie.h"
 
 using namespace ivie;
@@ -100,14 +101,22 @@ TEST(Movie, IvieRenderFramesAreTheOrbitsViews) {
   std::ifstream err(f.at("stderr"));
   const std::string progress((std::istreambuf_iterator<char>(err)), {});
   EXPECT_NE(progress.find("frame 4/4"), std::string::npos) << progress;
-  // Frame k shows azimuth 10 + 30 k: the same image as one render of that view.
+  // Frame k shows azimuth 10 + 30 k: the image of one render of that view, within what the error
+  // target allows each (a movie's frames start on the rung the frames before them learned; a
+  // single render climbs afresh). The next view's render is far from it: not vacuous.
   for (int k = 0; k < 4; ++k) {
     ASSERT_EQ(render("--scene " + f.scene(small_scene(10 + 30 * k), "one.json") + " --out " +
                          f.at("one.png"),
                      f),
               0);
     const Image frame = imageio::read_image(movie::frame_path(f.at("f_%02d.png"), k));
-    EXPECT_EQ(frame, imageio::read_image(f.at("one.png"))) << k;
+    const double same = metrics::psnr(frame, imageio::read_image(f.at("one.png")));
+    EXPECT_GE(same, 35.0) << k;
+    ASSERT_EQ(render("--scene " + f.scene(small_scene(10 + 30 * k + 15), "next.json") +
+                         " --out " + f.at("next.png"),
+                     f),
+              0);
+    EXPECT_LT(metrics::psnr(frame, imageio::read_image(f.at("next.png"))), same - 5) << k;
     // The scale bar is burned in: pure white pixels (the demo renders no pure white).
     int white = 0;
     for (std::size_t i = 0; i + 3 < frame.rgba.size(); i += 4)
