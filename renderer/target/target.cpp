@@ -294,7 +294,12 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
       const double judged = std::max(d.estimate.db_low, d.estimate.db - Search::kGuardDb);
       const std::optional<int> next = search.next(key, level, judged, target_db, rungs);
       if (judged >= target_db) return d;
-      if (!next) break;
+      if (!next) {
+        // Out of rungs: a picture near the target is this method's best and is shown (its
+        // estimate says how near); one far from it is wrong, and the next method draws it.
+        if (judged >= target_db - kWrongDb) return d;
+        break;
+      }
       level = *next;
     }
   }

@@ -22,6 +22,12 @@ namespace ivie::target {
 constexpr double kDefaultDb = 40.0;  // render.target_db's default
 // What an estimate answers for a frame that matched the reference at every pixel it checked.
 constexpr double kExactDb = 99.0;
+// A still judged this far below the target on its method's finest rung is a wrong picture (not
+// shown: the next method draws it); nearer, it is the method's best and is shown. A lit
+// two-channel still of the demo in slices2d stays below 40 dB on every rung (its shading's
+// gradients are the textures', the reference's the trilinear field's), where the reference would
+// take seconds at the browser's size.
+constexpr double kWrongDb = 10.0;
 
 // A frame's PSNR against the reference (8-bit RGB, peak 255) estimated from `rays` reference
 // rays over the volume's footprint in the image, drawn more often where the frame has edges
@@ -129,9 +135,9 @@ struct Methods {
   std::function<std::string(const std::string& method)> class_key;
 };
 // Draws a still of `method` (any but the reference) at `target_db`: up the ladder from where
-// `search` starts the class until the estimate meets it; a method whose own full quality does
-// not is not shown, and methods::fallback_method(p) then the reference draw it (the reference is
-// the target's measure: exact). Explicit work (p.slices or p.step set) draws one rung as asked,
+// `search` starts the class until the estimate meets it; on the method's finest rung a picture
+// within kWrongDb of it is shown, one further is not, and methods::fallback_method(p) then the
+// reference draw it (the reference is the target's measure: exact). Explicit work (p.slices or p.step set) draws one rung as asked,
 // estimated. Stops as soon as p.cancelled says so; a render it did not stop is whole and shown
 // (unchecked when the estimate was stopped).
 Drawn draw(const Methods& methods, const std::string& method, const ReferenceRenderer& reference,

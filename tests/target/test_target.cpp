@@ -50,6 +50,24 @@ class GreyBox : public Renderer {
   int renders = 0;
 };
 
+// Shear-warp with every channel of every pixel moved by +-6 levels: 37 dB at best, whatever the
+// rung: a method whose finest rung stays short of a 40 dB target, but near it.
+class Noisy : public Renderer {
+ public:
+  RenderResult render(const RenderInput& in, const RenderParams& p) override {
+    RenderResult r = sw_.render(in, p);
+    for (std::size_t i = 0; i < r.image.rgba.size(); ++i)
+      if (i % 4 != 3)
+        r.image.rgba[i] = static_cast<std::uint8_t>(std::clamp(r.image.rgba[i] + (i % 8 < 4 ? 6 : -6), 0, 255));
+    return r;
+  }
+  std::string method() const override { return "slices3d"; }
+  std::string device() const override { return "noisy"; }
+
+ private:
+  ShearWarpRenderer sw_;
+};
+
 struct Fixture : ::testing::Test {
   std::shared_ptr<const Field> field = balls();
   RenderInput in{field, nullptr};
@@ -58,8 +76,10 @@ struct Fixture : ::testing::Test {
   Image truth = reference.render(in, p).image;
   std::map<std::string, std::unique_ptr<Renderer>> renderers;
   GreyBox grey;
+  Noisy noisy;
   target::Methods methods{[this](const std::string& m) -> Renderer& {
                             if (m == "slices2d") return grey;
+                            if (m == "slices3d") return noisy;
                             auto& r = renderers[m];
                             if (!r && m == "shearwarp") r = std::make_unique<ShearWarpRenderer>();
                             if (!r && m == "reference") r = std::make_unique<ReferenceRenderer>();
@@ -115,6 +135,20 @@ TEST_F(Fixture, AWrongPictureIsNeverShown) {
   EXPECT_EQ(d.method, "shearwarp");
   EXPECT_TRUE(d.checked);
   EXPECT_GE(metrics::psnr(d.result.image, truth), 39.0);
+}
+
+TEST_F(Fixture, AMethodsBestNearTheTargetIsShownWithItsEstimate) {
+  // "slices3d" here is shear-warp plus noise: 37 dB on every rung. At 40 dB it climbs to its
+  // finest rung and shows that (3 dB short, within kWrongDb), saying so; no fallback runs.
+  target::Search search;
+  const target::Drawn d = target::draw(methods, "slices3d", reference, in, p, 40, search);
+  EXPECT_EQ(d.method, "slices3d");
+  EXPECT_EQ(d.level, target::ladder("slices3d", *field).last);
+  const double measured = metrics::psnr(d.result.image, truth);
+  EXPECT_LT(measured, 39.0);
+  EXPECT_GT(measured, 30.0);
+  EXPECT_NEAR(d.estimate.db, measured, 2.0);
+  EXPECT_TRUE(renderers.find("shearwarp") == renderers.end()) << "no fallback drew it";
 }
 
 TEST_F(Fixture, AStillStoppedBeforeItsRenderIsNotShown) {

@@ -217,9 +217,7 @@ TEST_F(IvieRender, UserErrorsExitWithTwo) {
 TEST_F(IvieRender, EveryMethodMatchesTheReference) {
   json j = small_scene();
   j["image"]["width"] = j["image"]["height"] = 128;  // filaments span pixels, as in docs/methods.md
-  // An error target above the test's own bound (a still may fall 1 dB short of it): each method
-  // draws the still itself (at 40 dB shear-warp's finest rung, four times its planes, reaches
-  // 34 dB on these filaments at 128², so the reference would draw it).
+  // An error target above the test's own bound (a still may fall 1 dB short of it).
   j["render"]["target_db"] = 32;
   const std::string scene = write_scene(j);
   const Outcome ref = run("--scene " + scene + " --out " + path("ref.png") + " --method reference");

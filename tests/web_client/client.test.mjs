@@ -480,6 +480,25 @@ test('a colour-map preset changes the image colours', async () => {
   assert.ok(map.length >= 4, 'the preset added its colour stops');
 });
 
+test('the still accuracy reaches the server: a draft still draws fewer slices and says its estimate', async () => {
+  const page = shared;
+  const slicesAt = async (db) => {
+    const n = (await stats(page)).stillFrames;
+    await page.selectOption('#target-db', String(db));
+    await nextStill(page, n);
+    await page.evaluate(() => window.ivie.settled());
+    assert.equal(await page.evaluate(() => window.ivie.scene.render.target_db), db);
+    const shown = await page.locator('#ov-db').textContent();
+    assert.match(shown, /^\d+ dB$/, `the overlay shows the estimate: ${shown}`);
+    assert.ok(Number.parseInt(shown, 10) >= db - 1, `estimate ${shown} meets ${db} dB`);
+    return Number(await page.locator('#ov-slices').textContent());
+  };
+  const fine = await slicesAt(50);
+  const draft = await slicesAt(30);
+  assert.ok(draft < fine, `a 30 dB still draws fewer slices (${draft}) than a 50 dB one (${fine})`);
+  await slicesAt(40);
+});
+
 test('adding a Gaussian stage shows in the chain and changes the frame', async () => {
   const page = shared;
   const sharp = await pixels(page);

@@ -98,6 +98,7 @@ function frameInfo(res, blob, started) {
   return {
     blob,
     slices: num('X-Ivie-Slices'),
+    estimatedDb: num('X-Ivie-Estimated-Db'),
     renderMs: num('X-Ivie-Render-Ms'),
     sceneVersion: num('X-Ivie-Scene-Version'),
     scale: num('X-Ivie-Scale'),

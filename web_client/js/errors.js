@@ -8,7 +8,7 @@ const LABELS = {
   volume: 'Volume', 'volume.path': 'Volume', 'volume.channel': 'Channel', 'volume.time': 'Time point',
   'volume.spacing': 'Voxel size',
   camera: 'View', 'camera.fov_y_deg': 'Field of view', 'camera.parallel_scale': 'Zoom', 'camera.zoom': 'Zoom',
-  render: 'Rendering', 'render.method': 'Method', 'render.mode': 'Mode', 'render.slices': 'Still quality',
+  render: 'Rendering', 'render.method': 'Method', 'render.mode': 'Mode', 'render.slices': 'Still quality', 'render.target_db': 'Still accuracy',
   'render.iso': 'Iso values', 'render.background': 'Background',
   image: 'Image', 'image.quality': 'JPEG quality', 'image.width': 'Width', 'image.height': 'Height',
   session: 'Session', 'session.motion_budget_ms': 'Smoothness while moving',

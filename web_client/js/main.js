@@ -488,6 +488,9 @@ function syncControls() {
   const slices = String(s.render.slices ?? 0);
   if (![...$('slices').options].some((o) => o.value === slices)) $('slices').append(new Option(`${slices} layers`, slices));
   $('slices').value = slices;
+  const target = String(s.render.target_db ?? 40);
+  if (![...$('target-db').options].some((o) => o.value === target)) $('target-db').append(new Option(`${target} dB`, target));
+  $('target-db').value = target;
   $('background').value = toHex(s.render.background || [0, 0, 0]);
   tf.setColormap(s.transfer.colormap);
   $('preset-select').value = presetOf(s.transfer.colormap);
@@ -675,6 +678,7 @@ function wirePanels() {
   bindPair('quality', 'quality-num', 'image.quality', { label: 'JPEG quality', min: 1, max: 100, integer: true },
     (q) => change({ image: { ...app.scene.image, quality: q } }));
   $('slices').addEventListener('change', () => setRender({ slices: Number($('slices').value) }));
+  $('target-db').addEventListener('change', () => setRender({ target_db: Number($('target-db').value) }));
   $('background').addEventListener('input', () => setRender({ background: fromHex($('background').value) }));
 
   $('hist-scale').addEventListener('change', () => tf.setLog($('hist-scale').value === 'log'));

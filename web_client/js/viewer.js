@@ -40,6 +40,7 @@ export class Viewer {
     set('ov-latency', fmt(f.latencyMs, ' ms'));
     set('ov-render', fmt(f.renderMs, ' ms'));
     set('ov-slices', fmt(f.slices));
+    set('ov-db', fmt(f.estimatedDb, ' dB'));
     set('ov-scale', Number.isFinite(f.scale) ? f.scale.toFixed(2) : '–');
     // Which method drew it: what `auto` chose.
     set('ov-kind', `${motion ? 'motion' : 'still'}${f.method ? ' · ' + f.method : ''}`);
