@@ -544,8 +544,10 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
     still_ms = r.render_ms + d.estimate.ms;
     r.render_ms = d.total_ms;
     // A still stopped early keeps its method's name: a cut trial is observed as that method's.
-    // One drawn whole is shown even where the limit passed meanwhile (its estimate unmade).
-    if (!d.stopped) {
+    // One drawn whole is shown even where the limit passed meanwhile (its estimate unmade), but
+    // not an auto trial whose check was cut (an unchecked trial is the method not measured).
+    const bool trial_cut = !d.checked && cut && !late && !abandoned;
+    if (!d.stopped && !trial_cut) {
       if (d.checked) estimate = d.estimate;
       full_quality = d.full_quality, method = d.method;
       late = cut = abandoned = false;
