@@ -33,6 +33,8 @@ run() {
 cd "$root"
 # Stills to the error target against the oracle, per scene, method and target (30/40/50 dB).
 run target "$build/bench/bench_target" --reps 3 --csv "$out/target.csv"
+# Its chart: time against error per scene, the oracle's rungs and front, the targets' stills.
+[[ " $only " != *" target "* ]] || python3 bench/plot_target.py "$out/target.csv" "$out/target.svg"
 # One session over HTTP at 512²: motion and still frames, split into their parts.
 run server "$build/bench/bench_server" 20
 # The browser's window sizes (1280x800 and 512x512): drags then a release, as the client sends.
