@@ -222,6 +222,7 @@ int main(int argc, char** argv) {
         return b;
       };
       double fastest_ms = HUGE_VAL, fastest_db = 0;
+      bool fastest_meets = false;
       std::string fastest;
       for (const std::string& m : candidates) {
         const Point* orc = best(m);
@@ -255,7 +256,11 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         csv << sc.name << ",target," << m << ",default," << d.level << "," << t << "," << tm
             << "," << db << "," << median(ests) << "\n";
-        if (tm < fastest_ms) fastest_ms = tm, fastest_db = db, fastest = m;
+        // auto: the fastest method whose stills meet the target (as the server's chooser
+        // keeps), else the fastest.
+        const bool meets = median(ests) >= t - target::Search::kGuardDb;
+        if ((meets && (!fastest_meets || tm < fastest_ms)) || (!fastest_meets && tm < fastest_ms))
+          fastest_ms = tm, fastest_db = db, fastest = m, fastest_meets = meets;
       }
       if (const Point* orc = best("")) {
         std::printf("%-16s %6.0f %-10s %18s %6.1f %5.1f %12.1f %5.1f %11s %6.2f\n",

@@ -593,7 +593,12 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
 
   // Stills of a calibrated auto only: the calibration's choice draws a class's first still.
   // (what its shown render and estimate took: the first still of a class also climbs the ladder)
-  if (auto_still && calibrated && !in.partial) still_chooser_.observe(still_class, method, still_ms);
+  // A method whose best stayed short of the target is not auto's while another meets it.
+  const bool short_of_target =
+      estimate && estimate->db < s.scene.render.target_db - target::Search::kGuardDb;
+  if (auto_still && calibrated && !in.partial)
+    still_chooser_.observe(still_class, method,
+                           short_of_target ? autoselect::SceneChooser::kTooSlow : still_ms);
   const double render_mp = p.params.width * static_cast<double>(p.params.height) * 1e-6;
   // Only a still at the method's own full quality says what that is (not a rung below it).
   if (!o.motion && s.scene.render.slices == 0 && !in.partial && full_quality &&
