@@ -36,7 +36,8 @@ add_dependencies(bench_soak ivie-server)
 # (docs/bench/soak.txt), since what is left varies with the run: alone 121 MB, beside ctest -j2
 # in CI 194 MB.
 add_test(NAME soak_60s COMMAND bench_soak --seconds 60 --memory-budget 1G --check --max-gap 300)
-set_tests_properties(soak_60s PROPERTIES LABELS soak TIMEOUT 300)
+# Alone: its memory bounds are about one server's, not about what the browser suite beside it did.
+set_tests_properties(soak_60s PROPERTIES LABELS soak TIMEOUT 300 RUN_SERIAL TRUE)
 # Issue 11's views: overlay, slice view, default channels, boundary-histogram proposals.
 add_executable(bench_views bench_views.cpp)
 target_link_libraries(bench_views PRIVATE ivie_overlay ivie_slice ivie_display ivie_filters ivie_volume benchmark::benchmark)

@@ -15,7 +15,9 @@ if(IVIE_NODE AND TARGET ivie-server)
                    --web-root ${IVIE_SOURCE_ROOT}/web_client
                    --shots ${CMAKE_BINARY_DIR}/web_screenshots)
   # TIMEOUT: up to 180 s of waiting for "auto"'s first calibration on a loaded machine, then the pages.
-  set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS browser)
+  # Alone: beside the soak (ctest -j2 runs them last, together) its stills waited past the page's
+  # 30 s (CI of 2026-12-22: the lit demo's first still climbs the error target's rungs).
+  set_tests_properties(web_client PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS browser RUN_SERIAL TRUE)
   ivie_starts_server(web_client)
   # Access with a token (issue 14): the token page, the cookie exchange, a drag with the cookie.
   add_test(NAME web_client_auth
@@ -23,6 +25,6 @@ if(IVIE_NODE AND TARGET ivie-server)
                    --server $<TARGET_FILE:ivie-server>
                    --web-root ${IVIE_SOURCE_ROOT}/web_client
                    --shots ${CMAKE_BINARY_DIR}/web_screenshots)
-  set_tests_properties(web_client_auth PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS browser)
+  set_tests_properties(web_client_auth PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS browser RUN_SERIAL TRUE)
   ivie_starts_server(web_client_auth)
 endif()
