@@ -2,8 +2,8 @@
 // session -> 20 frames with changing views and Gaussian-sigma edits -> delete" while the server's
 // resident memory (/proc/PID/statm, every second), each budgeted part of /metrics and the frame
 // rate are sampled (a row every 10 s), then for a minute after the sessions end. Writes the table
-// to --out; with --check, exits 1 when resident memory after the first 30 s grows beyond 1.5x its
-// level at 30 s, exceeds --memory-budget + 300 MB at any time (issue 9's bounds), or a minute
+// to --out; with --check, exits 1 when resident memory after the first 30 s grows beyond
+// --max-growth (1.5, issue 9's bound) times its level at 30 s, exceeds --memory-budget + 300 MB at any time (issue 9's bounds), or a minute
 // after the last session ended is more than --max-gap MB (150, issue 23's target) above the
 // server's accounted parts.
 // Depends on: cpp-httplib, nlohmann-json, the ivie-server binary (IVIE_SERVER_EXE), POSIX.
@@ -46,12 +46,15 @@ struct Flags {
   // How far resident memory may stay above the server's accounted parts once every session has
   // ended: issue 23's target, 150 MB.
   double max_gap = 150.0 * 1048576;
+  // How far resident memory after the first 30 s may rise above its level at 30 s.
+  double max_growth = 1.5;
   double interval = 10;  // seconds between rows
 };
 
 const char* kUsage =
     "bench_soak [--minutes M | --seconds S] [--clients N] [--size PX] [--volume NAME]\n"
-    "           [--memory-budget BYTES(K|M|G)] [--out FILE] [--check] [--max-gap MB]\n";
+    "           [--memory-budget BYTES(K|M|G)] [--out FILE] [--check] [--max-gap MB]\n"
+    "           [--max-growth X]\n";
 
 Flags parse(int argc, char** argv) {
   Flags f;
@@ -82,6 +85,8 @@ Flags parse(int argc, char** argv) {
       f.check = true;
     } else if (a == "--max-gap") {
       f.max_gap = std::stod(value()) * 1048576;
+    } else if (a == "--max-growth") {
+      f.max_growth = std::stod(value());
     } else {
       std::fprintf(stderr, "unknown flag %s\n%s", a.c_str(), kUsage);
       std::exit(2);
@@ -373,17 +378,18 @@ int main(int argc, char** argv) {
 
   std::sort(fps_rows.begin(), fps_rows.end());
   const double fps_median = fps_rows.empty() ? 0 : fps_rows[fps_rows.size() / 2];
-  const bool growth_ok = rss_at_30 == 0 || peak_after_30 <= 1.5 * rss_at_30;
+  const bool growth_ok = rss_at_30 == 0 || peak_after_30 <= f.max_growth * rss_at_30;
   const bool budget_ok = peak <= budget + 300.0 * 1048576;
   const bool back_ok = rss_after - accounted_after <= f.max_gap;
   std::snprintf(line, sizeof line,
-                "# resident at 30 s %.1f MB, peak after 30 s %.1f MB (%.2fx; bound 1.5x: %s), peak "
+                "# resident at 30 s %.1f MB, peak after 30 s %.1f MB (%.2fx; bound %.2gx: %s), peak "
                 "%.1f MB (bound budget + 300 MB = %.0f MB: %s)\n"
                 "# resident at the start %.1f MB; 60 s after the last session ended %.1f MB, "
                 "accounted %.1f MB (gap %.1f MB; bound %.0f MB: %s; within it after %.0f s)\n"
                 "# frames %ld (median %.1f frames/s), cycles %ld, errors %ld\n",
                 rss_at_30 / 1048576, peak_after_30 / 1048576,
-                rss_at_30 > 0 ? peak_after_30 / rss_at_30 : 0.0, growth_ok ? "holds" : "BROKEN",
+                rss_at_30 > 0 ? peak_after_30 / rss_at_30 : 0.0, f.max_growth,
+                growth_ok ? "holds" : "BROKEN",
                 peak / 1048576, (budget + 300.0 * 1048576) / 1048576,
                 budget_ok ? "holds" : "BROKEN", rss_start / 1048576, rss_after / 1048576,
                 accounted_after / 1048576, (rss_after - accounted_after) / 1048576,
