@@ -675,7 +675,8 @@ TEST_F(ServerVolumeSpacing, TheScenesSpacingDrawsWhatAFileWithThatSpacingDraws) 
   p = c.Patch(at, R"({"volume":{"path":"tall.nrrd"}})", "application/json");
   ASSERT_EQ(p->status, 200) << p->body;
   EXPECT_FALSE(json::parse(c.Get(at)->body)["volume"].contains("spacing"));
-  for (const json& v : json::parse(c.Get("/api/v1/volumes")->body)["volumes"])
+  const json listed = json::parse(c.Get("/api/v1/volumes")->body);  // alive through the loop
+  for (const json& v : listed["volumes"])
     if (v["name"] == "flat.nrrd") {
       EXPECT_EQ(v["spacing"], json({1, 1, 1})) << "the file's";
     }
