@@ -3,6 +3,7 @@
 #include "renderer/target/target.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -58,10 +59,15 @@ int to8(double v) { return static_cast<int>(std::lround(std::clamp(v, 0.0, 1.0) 
 
 // `p` with cancelled() recorded in `cut`: whether the work it was polled by was cut short. A
 // render that was never told to stop is whole, however late it ended (a 64² GL frame is one
-// draw that polls nothing; it may wait seconds behind another context's in llvmpipe).
-RenderParams watched(const RenderParams& p, bool& cut) {
+// draw that polls nothing; it may wait seconds behind another context's in llvmpipe). The
+// reference's workers poll it from their own threads.
+RenderParams watched(const RenderParams& p, std::atomic<bool>& cut) {
   RenderParams q = p;
-  if (p.cancelled) q.cancelled = [&p, &cut] { return cut = cut || p.cancelled(); };
+  if (p.cancelled)
+    q.cancelled = [&p, &cut] {
+      if (!cut.load() && p.cancelled()) cut.store(true);
+      return cut.load();
+    };
   return q;
 }
 
@@ -272,7 +278,7 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
     d.method = m;
     for (bool settled = start.settled && !as_asked;; settled = false) {
       // A rung after a failed one starts only while the still may go on.
-      bool cut = d.attempts > 0 && p.cancelled && p.cancelled();
+      std::atomic<bool> cut = d.attempts > 0 && p.cancelled && p.cancelled();
       RenderParams q = watched(p, cut);
       apply_level(m, level, input, q);
       if (!cut) d.result = r->render(input, q);
@@ -304,7 +310,7 @@ Drawn draw(const Methods& methods, const std::string& method, const ReferenceRen
     }
   }
   // The reference is what the estimate measures against: exact by definition.
-  bool cut = p.cancelled && p.cancelled();
+  std::atomic<bool> cut = p.cancelled && p.cancelled();
   RenderParams q = watched(p, cut);
   q.slices = 0, q.step = 0;
   if (!cut) d.result = methods.renderer("reference").render(input, q);
