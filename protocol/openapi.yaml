@@ -326,6 +326,7 @@ paths:
         - $ref: "#/components/parameters/quality"
         - $ref: "#/components/parameters/subsampling"
         - $ref: "#/components/parameters/upscale"
+        - $ref: "#/components/parameters/progressive"
         - $ref: "#/components/parameters/t"
         - name: If-None-Match
           in: header
@@ -358,6 +359,7 @@ paths:
         - $ref: "#/components/parameters/quality"
         - $ref: "#/components/parameters/subsampling"
         - $ref: "#/components/parameters/upscale"
+        - $ref: "#/components/parameters/progressive"
         - $ref: "#/components/parameters/t"
       requestBody:
         required: false
@@ -530,6 +532,16 @@ components:
         for the client to scale up, and its cost model counts that size's encode; 1 (default): scaled
         up to the requested size. Stills are at the requested size either way.
       schema: {type: integer, enum: [0, 1], default: 1}
+    progressive:
+      name: progressive
+      in: query
+      description: >-
+        1 (stills): a still that will take longer than about a frame (twice the session's
+        motion_budget_ms; a session's first still is taken to be so) is answered at once by a
+        motion frame of the view at full size with X-Ivie-Refining 1, while the still itself renders
+        in the background; the next request of that still (without progressive) joins that render.
+        0 (default): the still is answered when it is drawn.
+      schema: {type: integer, enum: [0, 1], default: 0}
     t:
       name: t
       in: query
@@ -570,7 +582,8 @@ components:
         X-Ivie-Partial: {description: "1: a slice-based motion frame", schema: {type: integer, enum: [0, 1]}}
         X-Ivie-Method: {description: the method that drew the frame, schema: {type: string}}
         X-Ivie-Motion: {schema: {type: integer, enum: [0, 1]}}
-        X-Ivie-Frame-Source: {schema: {type: string, enum: [render, cache]}}
+        X-Ivie-Frame-Source: {description: "progressive: a progressive still's fast frame; refined: the still a progressive request started", schema: {type: string, enum: [render, cache, progressive, refined]}}
+        X-Ivie-Refining: {description: "1: a fast frame of the view asked for; its refined still renders, ask for it again (progressive=1)", schema: {type: integer, enum: [1]}}
         X-Ivie-Server: {$ref: "#/components/headers/X-Ivie-Server"}
       content:
         image/jpeg: {schema: {type: string, contentMediaType: image/jpeg}}

@@ -24,6 +24,10 @@ target_link_libraries(ivie_server_metrics PRIVATE prometheus-cpp::core)
 add_library(ivie_server_pool pool/pool.cpp)
 target_link_libraries(ivie_server_pool PUBLIC ivie_server_frames ivie_core Threads::Threads)
 
+# Progressive stills: the refined stills in flight, each session's last still time.
+add_library(ivie_server_progressive progressive/progressive.cpp)
+target_link_libraries(ivie_server_progressive PUBLIC ivie_server_pool)
+
 add_library(ivie_server_pipeline pipeline/pipeline.cpp pipeline/slice.cpp)
 target_link_libraries(ivie_server_pipeline PUBLIC ivie_server_session ivie_server_pool ivie_server_frames
                       ivie_server_adaptive ivie_server_metrics ivie_protocol ivie_filters ivie_autoselect
@@ -49,7 +53,7 @@ target_link_libraries(ivie_server_memory PRIVATE ivie_filters)
 
 add_library(ivie_server_http http/errors.cpp http/query.cpp http/app.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
-                      ivie_server_pool ivie_server_net ivie_server_upload ivie_server_auth ivie_server_memory ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
+                      ivie_server_pool ivie_server_progressive ivie_server_net ivie_server_upload ivie_server_auth ivie_server_memory ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(ivie-server main.cpp)
 target_link_libraries(ivie-server PRIVATE ivie_server_http ivie_server_methods ivie_filters)

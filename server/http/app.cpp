@@ -194,8 +194,8 @@ std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Qu
   return {o, sigmas};
 }
 
-constexpr std::initializer_list<const char*> kFrameParams = {"motion",      "format", "quality",
-                                                             "subsampling", "t",      "upscale"};
+constexpr std::initializer_list<const char*> kFrameParams = {
+    "motion", "format", "quality", "subsampling", "t", "upscale", "progressive"};
 
 // A frame's options: the query's, the render limit, and how to tell that its client has left.
 pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene,
@@ -229,6 +229,9 @@ std::string fixed(double v, int digits) {
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
 }
+
+// What a still cost its session: the render (with its checks), the chain and the encode.
+double still_ms(const frames::Frame& f) { return f.render_ms + f.chain_ms + f.encode_ms; }
 
 // A frame answer with the X-Ivie-* headers that say how it was made.
 void send_frame(httplib::Response& res, const pool::Result& r, const char* source) {
@@ -552,6 +555,7 @@ void App::serve_frame(const httplib::Request& req, httplib::Response& res,
   const std::string id = snap.id;
   const Query q = query(req, kFrameParams);
   pipeline::FrameOptions opt = frame_options(q, snap.scene, req, options_);
+  const bool progressive = int_param(q, "progressive", 0, 0, 1) == 1;
   if (opt.motion) opt.budget_share = pool_.share(id);
   const std::string key = frames_.key(snap, opt);
   const std::string etag = frames::etag_for(key);
@@ -562,7 +566,12 @@ void App::serve_frame(const httplib::Request& req, httplib::Response& res,
     return;
   }
   if (auto hit = frames_.cached(key)) return send_frame(res, {hit, snap.version}, "cache");
+  // A refined still under way (asked for progressively before): joined, not started again.
+  if (!opt.motion)
+    if (auto refined = refinements_.pending(key)) return send_frame(res, refined->get(), "refined");
   pipeline::check_cost(snap, opt);
+  if (!opt.motion && progressive && serve_progressive(res, snap, opt, key))
+    return;
   // The job reads the session when it starts, so it shows the newest scene even when PATCHes
   // arrived while it waited.
   auto future = pool_.submit(
@@ -572,7 +581,55 @@ void App::serve_frame(const httplib::Request& req, httplib::Response& res,
         return pool::Result{frames_.render(ws, now, opt), now.version};
       },
       pipeline::heavy_frame(snap, opt));
-  send_frame(res, future.get(), "render");
+  const pool::Result& r = future.get();
+  if (!r.frame->motion) refinements_.observe(id, still_ms(*r.frame));
+  send_frame(res, r, "render");
+}
+
+bool App::serve_progressive(httplib::Response& res, const session::Snapshot& snap,
+                            const pipeline::FrameOptions& opt, const std::string& key) {
+  const std::string id = snap.id;
+  // About a frame: twice the session's motion budget. A session's first still is taken to be
+  // slow (the first still of a scene class climbs the error target's rungs).
+  const auto expected = refinements_.expected_ms(id);
+  if (expected && *expected <= 2 * snap.settings.motion_budget_ms) return false;
+  // First the fast frame, so that one render thread draws it before the still.
+  pipeline::FrameOptions fast = opt;
+  fast.motion = true;
+  fast.upscale = true;
+  fast.budget_share = pool_.share(id);
+  auto quick = pool_.submit(id, [this, id, fast](pool::Workspace& ws) {
+    const auto now = sessions_.get(id);
+    return pool::Result{frames_.render(ws, now, fast), now.version};
+  });
+  // The still of this scene (its key), stopped once the session's scene moves on: nobody will
+  // ask for it then. Its own pool key, so that neither it nor the session's frames replace the
+  // other while they wait.
+  pipeline::FrameOptions still = opt;
+  const std::uint64_t version = snap.version;
+  still.abandoned = [this, id, version] { return sessions_.version(id) != version; };
+  refinements_.refine(key, [&] {
+    return pool_.submit(
+        id + "|still|" + frames::etag_for(key),
+        [this, snap, still, key](pool::Workspace& ws) {
+          // Forgotten once cached (a request then finds it there) or failed (one renders anew).
+          try {
+            pool::Result r{frames_.render(ws, snap, still), snap.version};
+            refinements_.done(key);
+            refinements_.observe(snap.id, still_ms(*r.frame));
+            return r;
+          } catch (...) {
+            refinements_.done(key);
+            throw;
+          }
+        },
+        pipeline::heavy_frame(snap, opt));
+  });
+  const pool::Result& r = quick.get();
+  // A waiting motion request may have been answered by the still already (latest wins).
+  if (r.frame->motion && r.version == version) res.set_header("X-Ivie-Refining", "1");
+  send_frame(res, r, "progressive");
+  return true;
 }
 
 json App::memory_parts() {
@@ -623,7 +680,7 @@ void App::routes() {
         "Access-Control-Expose-Headers",
         "ETag, X-Ivie-Slices, X-Ivie-Estimated-Db, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
         "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Chain-Ms, X-Ivie-Partial, X-Ivie-Method, "
-        "X-Ivie-Motion, X-Ivie-Frame-Source");
+        "X-Ivie-Motion, X-Ivie-Frame-Source, X-Ivie-Refining");
   }
   defaults.emplace(affinity::kServerHeader, options_.instance_id);
   svr.set_default_headers(defaults);

@@ -20,6 +20,7 @@
 #include "server/http/errors.h"
 #include "server/pipeline/pipeline.h"
 #include "server/pool/pool.h"
+#include "server/progressive/progressive.h"
 #include "server/store/store.h"
 
 namespace httplib {
@@ -137,6 +138,11 @@ class App {
   // The frame of `snap`'s session now (304, cached or rendered): GET and POST .../frame.
   void serve_frame(const httplib::Request& req, httplib::Response& res,
                    const session::Snapshot& snap);
+  // A still asked for progressively that will take longer than about a frame: a motion frame
+  // of the view at full size now (X-Ivie-Refining: 1), the still itself in the background for
+  // the next request of it to join. False where the still is not expected to be slow.
+  bool serve_progressive(httplib::Response& res, const session::Snapshot& snap,
+                         const pipeline::FrameOptions& opt, const std::string& key);
 
   Options options_;
   std::string generated_token_;
@@ -146,6 +152,8 @@ class App {
   store::VolumeStore store_;
   session::SessionTable sessions_;
   pipeline::FrameService frames_;
+  // Before pool_: its jobs finish (and leave it) before it goes.
+  progressive::Refinements refinements_;
   pool::RenderPool pool_;
   std::unique_ptr<httplib::Server> http_;
   std::mutex janitor_mutex_;

@@ -112,6 +112,13 @@ Snapshot SessionTable::get(const std::string& id, const Owner& who) {
   return e->state;
 }
 
+std::uint64_t SessionTable::version(const std::string& id) const {
+  const std::lock_guard lock(mutex_);
+  const auto it = sessions_.find(slot(id));
+  if (it == sessions_.end() || !auth::same_secret(it->second->state.id, id)) return 0;
+  return it->second->state.version;
+}
+
 Snapshot SessionTable::update(const std::string& id, const std::function<void(Snapshot&)>& change,
                               const Owner& who) {
   auto e = find(id, who);

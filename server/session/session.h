@@ -68,6 +68,9 @@ class SessionTable {
   // when there is no such session or `who` is not its owner (the same answer: an id is no use
   // without its owner's credential). Ids and owners are compared in constant time.
   Snapshot get(const std::string& id, const Owner& who = std::nullopt);
+  // The version of the session's scene, 0 once it is gone; not activity, no owner check (the
+  // server's own question: whether a frame it renders is still of the current scene).
+  std::uint64_t version(const std::string& id) const;
   // Runs `change` on a copy of the state and commits it with version + 1. Changes of one session
   // are serialised; `change` may be slow (a volume load) without blocking other sessions or
   // readers. If it throws, nothing is applied. "not_found" as get().

@@ -645,3 +645,63 @@ TEST_F(Http, ShutdownFinishesFramesInFlight) {
   get.join();
   EXPECT_EQ(status, 200);
 }
+
+// Progressive stills (docs/api.md): a still that will take longer than about a frame answers a
+// fast frame of the view at its full size at once (X-Ivie-Refining: 1), and the next request of
+// that still joins its render in the background instead of drawing it again; a still known to be
+// quick answers as before. The fake renderer paints slices mod 256: the fast frame draws fewer.
+TEST_F(Http, AProgressiveStillAnswersAFastFrameThenTheRefinedStillOnce) {
+  // 64 slices of 320x240 at 40 ms per slice-megapixel: a 198 ms still, a 33 ms budget.
+  test::Running s(options(), test::fake_services(stats, 40.0));
+  auto c = s.client();
+  const std::string id = create(c, {{"image", {{"width", 320}, {"height", 240}}}});
+  const std::string url = "/api/v1/sessions/" + id + "/frame";
+  auto fast = c.Get(url + "?motion=0&progressive=1");
+  ASSERT_EQ(fast->status, 200) << fast->body;
+  EXPECT_EQ(fast->get_header_value("X-Ivie-Refining"), "1");
+  EXPECT_EQ(fast->get_header_value("X-Ivie-Frame-Source"), "progressive");
+  EXPECT_EQ(fast->get_header_value("X-Ivie-Motion"), "1");
+  const Image quick = test::decode_frame(fast);
+  EXPECT_EQ(std::pair(quick.width, quick.height), std::pair(320, 240));
+  const int fast_slices = std::stoi(fast->get_header_value("X-Ivie-Slices"));
+  EXPECT_LT(fast_slices, 64);
+
+  auto still = c.Get(url + "?motion=0");
+  ASSERT_EQ(still->status, 200) << still->body;
+  const std::string source = still->get_header_value("X-Ivie-Frame-Source");
+  EXPECT_TRUE(source == "refined" || source == "cache") << source;
+  EXPECT_EQ(still->get_header_value("X-Ivie-Motion"), "0");
+  EXPECT_EQ(std::stoi(still->get_header_value("X-Ivie-Slices")), 64);
+  EXPECT_FALSE(still->has_header("X-Ivie-Refining"));
+  EXPECT_EQ(test::decode_frame(still).pixel(10, 10)[0], 64);
+  EXPECT_EQ(stats.renders, 2) << "the still was drawn again";
+  EXPECT_EQ(still->get_header_value("ETag"),
+            c.Get(url + "?motion=0&progressive=1")->get_header_value("ETag"));
+
+  // A new view: its still is known to be slow now, and is answered progressively again.
+  const std::string turn = json{{"camera", {{"azimuth_deg", 40}}}}.dump();
+  auto again = c.Post(url + "?motion=0&progressive=1", turn, "application/json");
+  ASSERT_EQ(again->status, 200) << again->body;
+  EXPECT_EQ(again->get_header_value("X-Ivie-Refining"), "1");
+  // A view changed before the refined still was asked for: that still is not the scene's now,
+  // and the new view's still is drawn whole.
+  const std::string turn2 = json{{"camera", {{"azimuth_deg", 80}}}}.dump();
+  auto moved = c.Post(url + "?motion=0", turn2, "application/json");
+  ASSERT_EQ(moved->status, 200) << moved->body;
+  EXPECT_EQ(moved->get_header_value("X-Ivie-Frame-Source"), "render");
+  EXPECT_EQ(std::stoi(moved->get_header_value("X-Ivie-Slices")), 64);
+
+  // A session whose stills are quick (a generous budget) gets them directly.
+  const std::string quick_id = create(c, {{"image", {{"width", 320}, {"height", 240}}},
+                                          {"camera", {{"azimuth_deg", 120}}},
+                                          {"session", {{"motion_budget_ms", 500}}}});
+  const std::string quick_url = "/api/v1/sessions/" + quick_id + "/frame";
+  ASSERT_EQ(c.Get(quick_url + "?motion=0&progressive=1")->get_header_value("X-Ivie-Refining"), "1");
+  ASSERT_EQ(c.Get(quick_url + "?motion=0")->status, 200);
+  const std::string turn3 = json{{"camera", {{"azimuth_deg", 160}}}}.dump();
+  auto direct = c.Post(quick_url + "?motion=0&progressive=1", turn3, "application/json");
+  ASSERT_EQ(direct->status, 200);
+  EXPECT_EQ(direct->get_header_value("X-Ivie-Frame-Source"), "render");
+  EXPECT_FALSE(direct->has_header("X-Ivie-Refining"));
+  EXPECT_EQ(error_field(c.Get(url + "?progressive=2"), 400), "progressive");
+}

@@ -435,6 +435,52 @@ test('a drag asks for motion frames, at most two in flight, then a still frame',
   await page.screenshot({ path: path.join(shots, '03-rotated.png') });
 });
 
+test('a slow still comes progressively: a fast frame of the new view at once, then its refined still', async () => {
+  const page = shared;
+  // 60 frames/s: a 17 ms motion budget, so any still over 33 ms is slow enough to come
+  // progressively (a still at this size takes hundreds of ms on llvmpipe).
+  await page.fill('#smooth-num', '60');
+  await page.dispatchEvent('#smooth-num', 'change');
+  await page.waitForFunction(() => window.ivie.scene.session?.motion_budget_ms === 17);
+  await page.evaluate(() => window.ivie.settled());
+  const asked = [];
+  const onRequest = (r) => {
+    if (/\/frame\?/.test(r.url())) asked.push(new URL(r.url()).searchParams.get('progressive'));
+  };
+  page.on('request', onRequest);
+  await page.evaluate(() => {
+    const v = window.ivie.viewer;
+    window.shownFrames = [];
+    v.showFrame = v.show;
+    v.show = (f, motion) => {
+      window.shownFrames.push({ refining: f.refining, motion, version: f.sceneVersion });
+      v.showFrame(f, motion);
+    };
+  });
+  const before = await stats(page);
+  await drag(page, -160, 40, 12);
+  await nextStill(page, before.stillFrames);
+  page.off('request', onRequest);
+  const shown = await page.evaluate(() => {
+    const v = window.ivie.viewer;
+    v.show = v.showFrame;
+    delete v.showFrame;
+    return window.shownFrames;
+  });
+  const last = shown[shown.length - 1];
+  assert.equal(last.motion, false, 'the last frame shown is a still');
+  const fast = shown.findLast((f) => f.refining);
+  assert.ok(fast, `a fast frame came before the still: ${JSON.stringify(shown.slice(-3))}`);
+  assert.equal(fast.version, last.version, 'the fast frame and the refined still show the same view');
+  assert.ok(shown.indexOf(fast) < shown.length - 1, 'the fast frame came first');
+  assert.ok(asked.includes('1'), 'the still was asked for progressively');
+  assert.equal(asked[asked.length - 1], null, 'the refined still was asked for plainly (it joins its render)');
+  assert.equal(await page.getAttribute('#frame', 'data-kind'), 'still');
+  await page.fill('#smooth-num', '30');
+  await page.dispatchEvent('#smooth-num', 'change');
+  await page.evaluate(() => window.ivie.settled());
+});
+
 test('a session its server lost is opened again from the scene the page holds, and the view goes on', async () => {
   const page = shared;
   const before = await page.evaluate(() => window.ivie.sessionId);

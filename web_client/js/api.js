@@ -107,6 +107,8 @@ function frameInfo(res, blob, started) {
     method: res.headers.get('X-Ivie-Method') || '',
     // What the server drew (a waiting motion request may be answered with the newer still).
     motion: res.headers.has('X-Ivie-Motion') ? res.headers.get('X-Ivie-Motion') === '1' : null,
+    // A progressive still's fast frame: the refined still is drawn meanwhile.
+    refining: res.headers.get('X-Ivie-Refining') === '1',
     latencyMs: performance.now() - started,
   };
 }
@@ -114,14 +116,17 @@ function frameInfo(res, blob, started) {
 // The frame query: a motion frame at its render size (upscale=0), which the page's <img>
 // scales up, so that the server's budget goes to rendering rather than to encoding pixels that
 // a scale-up made.
-function frameQuery(motion) {
-  return new URLSearchParams(motion ? { motion: '1', upscale: '0' } : { motion: '0' });
+// A still asked for progressively (progressive=1) may be answered by a fast frame of the view
+// first (refining: true); asking for the still again then gets the refined one.
+function frameQuery(motion, progressive) {
+  if (motion) return new URLSearchParams({ motion: '1', upscale: '0' });
+  return new URLSearchParams(progressive ? { motion: '0', progressive: '1' } : { motion: '0' });
 }
 
 // GET .../frame?motion=0|1 (format optional): the image and its headers.
-export async function frame(id, { motion = false, format = '' } = {}) {
+export async function frame(id, { motion = false, progressive = false, format = '' } = {}) {
   const started = performance.now();
-  const q = frameQuery(motion);
+  const q = frameQuery(motion, progressive);
   if (format) q.set('format', format);
   const res = await call('GET', `${session(id)}/frame?${q}`);
   return frameInfo(res, await res.blob(), started);
@@ -131,9 +136,9 @@ export async function frame(id, { motion = false, format = '' } = {}) {
 // patch and answers the frame of the patched scene (a refused patch changes nothing). `seq`
 // numbers the patches of this page (X-Ivie-Seq): the server skips each section that a newer patch
 // has already set, so two requests in flight cannot undo each other.
-export async function patchedFrame(id, patch, { motion = false, seq } = {}) {
+export async function patchedFrame(id, patch, { motion = false, progressive = false, seq } = {}) {
   const started = performance.now();
-  const q = frameQuery(motion);
+  const q = frameQuery(motion, progressive);
   const res = await call('POST', `${session(id)}/frame?${q}`, patch, undefined, seqHeader(seq));
   return frameInfo(res, await res.blob(), started);
 }

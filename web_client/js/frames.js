@@ -28,7 +28,9 @@ export class FrameScheduler {
     this.onPatched = onPatched;
     this.restMs = restMs;
     this.dirty = {};       // scene sections changed since the last PATCH (newest value of each)
-    this.want = null;      // null | 'motion' | 'still' | 'patch' (send, no frame): what is next
+    // null | 'motion' | 'still' | 'refined' (the still after its fast frame) | 'patch' (send, no
+    // frame): what is next
+    this.want = null;
     this.patching = false; // a PATCH (a change sent without a frame) is in flight
     this.seq = 0;          // the number of the last patch sent (X-Ivie-Seq)
     this.sectionSeq = {};  // the number of the newest answered patch that set each section
@@ -97,10 +99,12 @@ export class FrameScheduler {
     if (frame && this.inFlight >= MAX_IN_FLIGHT) return;
     const patch = this.dirty;
     const motion = this.want === 'motion';
+    // A still is asked for progressively; the refined one after its fast frame is not.
+    const progressive = this.want === 'still';
     this.dirty = {};
     this.want = null;
     if (frame) {
-      this.fetchFrame(motion, patch);
+      this.fetchFrame(motion, patch, progressive);
     } else if (Object.keys(patch).length) {
       await this.sendPatch(patch);
     }
@@ -148,15 +152,15 @@ export class FrameScheduler {
   }
 
   // One frame request: the patch (possibly empty) and the frame of the patched scene.
-  async fetchFrame(motion, patch) {
+  async fetchFrame(motion, patch, progressive = false) {
     this.inFlight++;
     const hasPatch = Object.keys(patch).length > 0;
     const seq = hasPatch ? ++this.seq : this.seq;
     const sent = { ...structuredClone(this.accepted), ...structuredClone(patch) };
     try {
       const f = hasPatch
-        ? await api.patchedFrame(this.sessionId, patch, { motion, seq })
-        : await api.frame(this.sessionId, { motion });
+        ? await api.patchedFrame(this.sessionId, patch, { motion, progressive, seq })
+        : await api.frame(this.sessionId, { motion, progressive });
       if (hasPatch) this.acceptPatch(patch, seq);
       // The server may answer a waiting motion request with the newer still frame (latest wins).
       const drawn = f.motion ?? motion;
@@ -168,6 +172,9 @@ export class FrameScheduler {
         this.shownMotion = drawn;
         this.rendered = sent;
         this.onFrame(f, drawn);
+        // The fast frame of a still: the refined one next, unless the view moved on meanwhile
+        // (its newer frame comes instead). The server draws it once: the request joins it.
+        if (f.refining && !this.want) this.want = 'refined';
       }
     } catch (err) {
       // A refused patch; else a scene the server accepted but cannot render (a method this

@@ -16,7 +16,7 @@ export class Viewer {
     this.drag = null;
     this.shownAt = [];
     this.url = '';
-    this.stats = { motionFrames: 0, stillFrames: 0 };
+    this.stats = { motionFrames: 0, stillFrames: 0, refiningFrames: 0 };
     this.listen();
     this.observeSize();
   }
@@ -28,9 +28,12 @@ export class Viewer {
     this.img.onload = () => old && URL.revokeObjectURL(old);
     this.img.src = url;
     this.url = url;
-    this.img.dataset.kind = motion ? 'motion' : 'still';
+    // A progressive still's fast frame (the refined still follows) counts as a motion frame.
+    const kind = f.refining ? 'refining' : motion ? 'motion' : 'still';
+    this.img.dataset.kind = kind;
     if (motion) this.stats.motionFrames++;
     else this.stats.stillFrames++;
+    if (f.refining) this.stats.refiningFrames++;
     const now = performance.now();
     this.shownAt.push(now);
     while (this.shownAt.length && now - this.shownAt[0] > 1000) this.shownAt.shift();
@@ -43,7 +46,7 @@ export class Viewer {
     set('ov-db', fmt(f.estimatedDb, ' dB'));
     set('ov-scale', Number.isFinite(f.scale) ? f.scale.toFixed(2) : '–');
     // Which method drew it: what `auto` chose.
-    set('ov-kind', `${motion ? 'motion' : 'still'}${f.method ? ' · ' + f.method : ''}`);
+    set('ov-kind', `${kind === 'refining' ? 'refining…' : kind}${f.method ? ' · ' + f.method : ''}`);
   }
 
   // Normalised view coordinates of a pointer event: the shorter side spans -1..1, y up.
