@@ -145,7 +145,7 @@ struct WindowRow {
   std::string volume, method;
   int width, height;
   bool render_size;  // motion frames asked with upscale=0, as the web client asks them
-  double budget, fps, scale, motion_ms, render_ms, encode_ms, psnr_vs_still, still_ms, last_still_ms;
+  double budget, fps, scale, motion_ms, render_ms, encode_ms, psnr_vs_still, first_ms, still_ms, last_still_ms;
 };
 
 WindowRow drag_and_release(int port, const std::string& volume, const json& colormap, const std::string& method,
@@ -166,7 +166,7 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
   static std::atomic<int> runs{0};
   std::atomic<int> next{1000 * runs++};
   std::mutex mutex;
-  std::vector<double> scale, motion_ms, render_ms, encode_ms, still_ms, psnr;
+  std::vector<double> scale, motion_ms, render_ms, encode_ms, first_ms, still_ms, psnr;
   std::string last_motion;
   double fps_sum = 0;
   // Five: auto's first stills of a scene try the other methods (autoselect::SceneChooser), the
@@ -202,10 +202,15 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
       });
     for (auto& t : flight) t.join();
     fps_sum += (frames + 2) / std::chrono::duration<double>(Clock::now() - t0).count();
-    // Release: the still of the last view (as the client asks when motion stops).
+    // Release: the still of the last view as the client asks when motion stops, progressively:
+    // the first picture (a fast frame when the still is slow), then the refined still.
     const auto s0 = Clock::now();
-    auto still = c.Get(sess + "/frame?motion=0");
-    still_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - s0).count());
+    const auto since = [&] { return std::chrono::duration<double, std::milli>(Clock::now() - s0).count(); };
+    auto still = c.Get(sess + "/frame?motion=0&progressive=1");
+    first_ms.push_back(since());
+    if (still && still->status == 200 && still->get_header_value("X-Ivie-Refining") == "1")
+      still = c.Get(sess + "/frame?motion=0");
+    still_ms.push_back(since());
     if (!still || still->status != 200) throw std::runtime_error("still: " + (still ? still->body : std::string("none")));
     if (!last_motion.empty()) {
       const auto bytes = [](const std::string& b) {
@@ -223,7 +228,7 @@ WindowRow drag_and_release(int port, const std::string& volume, const json& colo
   c.Delete(sess);
   return {volume,           method,           width,           height,       render_size, budget,
           fps_sum / drags,  median(scale),    median(motion_ms), median(render_ms), median(encode_ms),
-          median(psnr),     median(still_ms),    still_ms.back()};
+          median(psnr),     median(first_ms), median(still_ms),    still_ms.back()};
 }
 
 int window_benchmark(int frames) {
@@ -263,17 +268,21 @@ int window_benchmark(int frames) {
   std::printf("ivie-server over HTTP, one session, JPEG q85, motion as the web client sends it (POST .../frame\n"
               "with the camera patch, two in flight), %d frames per drag, 5 drags (medians; fps the mean;\n"
               "last_still: the fifth drag's, after auto's trials)\n"
-              "targets (issue 10): 1280x800 16 ms: >= 45 fps at scale >= 0.5, >= 33 dB vs the still, still <= 150 ms;\n"
-              "512x512 10 ms: >= 100 fps\n", frames);
+              "targets (issues 10, 19): 1280x800 16 ms: >= 45 fps at scale >= 0.5, >= 33 dB vs the still, the first\n"
+              "picture after release <= 150 ms and the refined still <= 400 ms; 512x512 10 ms: >= 100 fps\n", frames);
   std::printf("# sent: motion frames at their render size (upscale=0, the web client's way; dB_v_still after a\n"
               "# bilinear scale-up, as the browser shows them) or scaled up by the server (upscale=1)\n"
-              "# motion_ms: request to answer (two in flight); render_ms, encode_ms: the server's share of it\n");
-  std::printf("%-13s %-10s %9s %-8s %6s %7s %6s %9s %9s %9s %10s %8s %10s\n", "volume", "method", "image", "sent", "budget",
-              "fps", "scale", "motion_ms", "render_ms", "encode_ms", "dB_v_still", "still_ms", "last_still");
+              "# motion_ms: request to answer (two in flight); render_ms, encode_ms: the server's share of it\n"
+              "# first_ms: release to the first picture (progressive=1: a fast frame when the still is slow);\n"
+              "# still_ms: release to the refined still\n");
+  std::printf("%-13s %-10s %9s %-8s %6s %7s %6s %9s %9s %9s %10s %8s %8s %10s\n", "volume", "method", "image", "sent",
+              "budget", "fps", "scale", "motion_ms", "render_ms", "encode_ms", "dB_v_still", "first_ms", "still_ms",
+              "last_still");
   for (const auto& r : rows)
-    std::printf("%-13s %-10s %4dx%-4d %-8s %6.0f %7.1f %6.3f %9.1f %9.1f %9.1f %10.2f %8.1f %10.1f\n", r.volume.c_str(),
-                r.method.c_str(), r.width, r.height, r.render_size ? "render" : "upscaled", r.budget, r.fps, r.scale,
-                r.motion_ms, r.render_ms, r.encode_ms, r.psnr_vs_still, r.still_ms, r.last_still_ms);
+    std::printf("%-13s %-10s %4dx%-4d %-8s %6.0f %7.1f %6.3f %9.1f %9.1f %9.1f %10.2f %8.1f %8.1f %10.1f\n",
+                r.volume.c_str(), r.method.c_str(), r.width, r.height, r.render_size ? "render" : "upscaled", r.budget,
+                r.fps, r.scale, r.motion_ms, r.render_ms, r.encode_ms, r.psnr_vs_still, r.first_ms, r.still_ms,
+                r.last_still_ms);
   return 0;
 }
 
