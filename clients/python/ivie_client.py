@@ -141,15 +141,24 @@ class Session:
             self._create()
             return self.client.request(method, self.path + suffix, body, query)
 
+    def _patched(self, part, method, suffix, query=None):
+        """Sends scene parts with ``method`` (PATCH, or POST .../frame) and records them."""
+        _, _, raw = self._call(method, suffix, part, query)
+        if "session" in part:
+            self.settings.update(part["session"])
+        self.scene = _merge(self.scene, {k: v for k, v in part.items() if k != "session"})
+        return raw
+
     def update(self, part=None, **parts):
         """Merges scene parts (``update(camera={...})`` or ``update({"camera": {...}})``);
         returns the new version."""
-        part = dict(part or {}, **parts)
-        if "session" in part:
-            self.settings.update(part["session"])
-        _, _, raw = self._call("PATCH", "", part)
-        self.scene = _merge(self.scene, {k: v for k, v in part.items() if k != "session"})
-        return json.loads(raw)["version"]
+        return json.loads(self._patched(dict(part or {}, **parts), "PATCH", ""))["version"]
+
+    def update_frame(self, part=None, motion=False, format="jpeg", quality=None, **parts):
+        """Merges scene parts as update() does and returns the frame of the new scene, in one
+        round trip (POST .../frame with the parts)."""
+        query = {"motion": int(motion), "format": format, "quality": quality}
+        return self._patched(dict(part or {}, **parts), "POST", "/frame", query)
 
     def get(self):
         """The server's whole scene of this session (with defaults filled in)."""
@@ -164,22 +173,30 @@ class Session:
         """The current frame as a numpy array (height, width, 3), uint8 RGB, row 0 the top."""
         return _rgb(decode_png(self.frame(motion, format="png")))
 
-    def save_frame(self, path, motion=False, quality=None):
-        """Writes the current frame to ``path`` (.png or .jpg/.jpeg); returns the path."""
+    def save_frame(self, path, motion=False, quality=None, part=None):
+        """Writes the current frame to ``path`` (.png or .jpg/.jpeg); returns the path. ``part``:
+        scene parts applied first, in the same round trip (update_frame)."""
         ext = os.path.splitext(path)[1].lower()
         if ext not in (".png", ".jpg", ".jpeg"):
             raise ValueError(f"{path}: the name must end in .png, .jpg or .jpeg")
-        data = self.frame(motion, "png" if ext == ".png" else "jpeg", quality)
+        format = "png" if ext == ".png" else "jpeg"
+        if part:
+            data = self.update_frame(part, motion, format, quality)
+        else:
+            data = self.frame(motion, format, quality)
         with open(path, "wb") as f:
             f.write(data)
         return path
 
-    def histogram(self, bins=256):
-        """The histogram of the chain's output."""
-        return json.loads(self._call("GET", "/histogram", query={"bins": bins})[2])
+    def histogram(self, bins=256, channel=None):
+        """The histogram of the chain's output; ``channel``: that entry of the scene's
+        ``channels`` (its own chain's output; default the first)."""
+        query = {"bins": bins, "channel": channel}
+        return json.loads(self._call("GET", "/histogram", query=query)[2])
 
     def boundary_histogram(self, **options):
-        """The boundary histogram and its iso-values (options as in docs/api.md)."""
+        """The boundary histogram and its iso-values (options as in docs/api.md, ``channel``
+        included)."""
         query = {k: (str(v).lower() if isinstance(v, bool) else v) for k, v in options.items()}
         return json.loads(self._call("GET", "/boundary-histogram", query=query)[2])
 
@@ -190,7 +207,7 @@ class Session:
 
     def turntable(self, folder, frames=36, elevation_deg=None, start_deg=0.0):
         """Renders ``frames`` still frames at evenly spaced azimuths to folder/frame_NNN.png;
-        returns the paths. The camera is left at the last view."""
+        returns the paths, one round trip each. The camera is left at the last view."""
         if frames < 1:
             raise ValueError("frames must be at least 1")
         os.makedirs(folder, exist_ok=True)
@@ -199,8 +216,8 @@ class Session:
             camera = {"azimuth_deg": start_deg + 360.0 * i / frames}
             if elevation_deg is not None:
                 camera["elevation_deg"] = elevation_deg
-            self.update(camera=camera)
-            paths.append(self.save_frame(os.path.join(folder, f"frame_{i:03d}.png")))
+            path = os.path.join(folder, f"frame_{i:03d}.png")
+            paths.append(self.save_frame(path, part={"camera": camera}))
         return paths
 
     def close(self):

@@ -115,6 +115,16 @@ class AgainstServer(unittest.TestCase):
             c = self.ivie.render_array(s.scene)
             np.testing.assert_array_equal(b, c)
             self.assertEqual(s.histogram(bins=8)["bins"], 8)
+            self.assertEqual(s.histogram(bins=8, channel=0)["bins"], 8)
+            with self.assertRaises(ivie_client.IvieError) as e:
+                s.histogram(channel=5)
+            self.assertEqual(e.exception.field, "channel")
+            # One round trip: the parts and the frame of the new scene.
+            png = s.update_frame(camera={"azimuth_deg": 200}, format="png")
+            self.assertEqual(s.scene["camera"]["azimuth_deg"], 200)
+            self.assertEqual(s.get()["camera"]["azimuth_deg"], 200)
+            self.assertTrue(turned(b, ivie_client._rgb(ivie_client.decode_png(png))))
+            s.update(camera={"azimuth_deg": 100})
             self.assertIn("iso_values", s.boundary_histogram(bins=32, percentile=True))
             plane = s.slice_array("z", 10)
             self.assertEqual(plane.ndim, 3)
@@ -126,7 +136,13 @@ class AgainstServer(unittest.TestCase):
 
     def test_turntable(self):
         with self.ivie.session(SCENE) as s, tempfile.TemporaryDirectory() as d:
+            calls = []
+            send = s.client.request
+            s.client.request = lambda *a, **k: calls.append(a[:2]) or send(*a, **k)
             paths = s.turntable(d, frames=4, elevation_deg=10)
+            s.client.request = send
+            # One round trip per frame: its camera with it (POST .../frame).
+            self.assertEqual([m for m, _ in calls], ["POST"] * 4)
             self.assertEqual([os.path.basename(p) for p in paths],
                              [f"frame_{i:03d}.png" for i in range(4)])
             frames = [ivie_client.decode_png(pathlib.Path(p).read_bytes())[:, :, :3] for p in paths]
