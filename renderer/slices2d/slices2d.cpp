@@ -1,6 +1,11 @@
-// slices2d: per frame, the stack facing the viewer is drawn slice by slice (instanced quads) into
-// an RGBA32F target, then converted to RGBA8 over the background and read back top row first.
-// Depends on: renderer/gl, renderer/slices2d (plan, stacks, shaders), renderer/core, volume.
+// slices2d: per frame, the stack facing the viewer drawn slice by slice into a float target as
+// instanced rectangles (the tiles that can change the image, in pieces that poll cancellation),
+// through look-up textures (one channel of integer data: composite post-classified or
+// pre-integrated, mip, iso, boundary) or the shared GLSL sample model (channels, shading,
+// clipping, minip, average, float data); a last pass blends the background under (or combines
+// the projected channels), writes RGBA8 and reads it back top row first.
+// Depends on: renderer/gl, renderer/sample, renderer/methods, renderer/slices2d (plan, stacks,
+// shaders), renderer/core, renderer/volume.
 #include "renderer/slices2d/slices2d.h"
 
 #include <algorithm>

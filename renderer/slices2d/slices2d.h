@@ -1,6 +1,7 @@
 // The paper's renderer: shear-warp with 2-D textures. Axis-aligned stacks of 2-D textures drawn
-// as blended, textured slices into a float target, post-classified through look-up textures,
-// opacity corrected per pixel. Depends on: renderer/gl, renderer/core, renderer/volume.
+// as blended, textured slices into a float target: plain frames through look-up textures
+// (post-classified, opacity corrected per pixel, or pre-integrated), the rest through the shared
+// GLSL sample model. Depends on: renderer/gl, renderer/core, renderer/volume.
 #pragma once
 #include <cstdint>
 #include <memory>

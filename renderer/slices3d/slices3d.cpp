@@ -1,8 +1,11 @@
 // slices3d: per frame, planes perpendicular to the camera's forward direction, evenly spaced in
-// depth, each clipped to the render box on the CPU and drawn front to back into an RGBA32F
-// target through the shared GLSL sample model; a last pass blends the background under (or
-// combines the projected channels) and writes RGBA8.
-// Depends on: renderer/gl (objects, sample binding), renderer/sample (tables, GLSL), core, volume.
+// depth (the footprint rule, at least 16 through the box's thinnest side), cut on the CPU to the
+// render box narrowed to the clip box and drawn front to back, in pieces that poll cancellation,
+// into an RGBA32F target through the shared GLSL sample model (shading from gradient textures
+// where the point maps are the identity); a last pass blends the background under (or combines
+// the projected channels) and writes RGBA8.
+// Depends on: renderer/gl (objects, pieces, sample binding, volume textures), renderer/sample
+// (tables, GLSL), renderer/methods, renderer/core, renderer/volume.
 #include "renderer/slices3d/slices3d.h"
 
 #include <algorithm>
