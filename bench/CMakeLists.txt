@@ -45,7 +45,7 @@ add_test(NAME soak_60s COMMAND bench_soak --seconds 60 --memory-budget 1G --chec
 set_tests_properties(soak_60s PROPERTIES LABELS soak TIMEOUT 300 RUN_SERIAL TRUE)
 # Issue 11's views: overlay, slice view, default channels, boundary-histogram proposals.
 add_executable(bench_views bench_views.cpp)
-target_link_libraries(bench_views PRIVATE ivie_overlay ivie_slice ivie_display ivie_filters ivie_volume benchmark::benchmark)
+target_link_libraries(bench_views PRIVATE ivie_overlay ivie_orthoview ivie_display ivie_filters ivie_volume benchmark::benchmark)
 target_compile_definitions(bench_views PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
 # Issue 19: stills to an error target against the oracle (grid search against the reference).
 add_executable(bench_target bench_target.cpp)

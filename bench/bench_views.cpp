@@ -12,8 +12,8 @@
 
 #include "renderer/display/defaults.h"
 #include "renderer/filters/boundary.h"
+#include "renderer/orthoview/orthoview.h"
 #include "renderer/overlay/overlay.h"
-#include "renderer/slice/slice.h"
 #include "renderer/volume/load.h"
 
 namespace {
@@ -42,7 +42,7 @@ void slice_512(benchmark::State& state) {
   const ColorMap map{{{0, 1, 1, 1, 0}, {100, 1, 1, 1, 1}}};
   const PointMap identity;
   const std::vector<ChannelView> views{{&v->channel(0), &map, &identity}};
-  for (auto _ : state) benchmark::DoNotOptimize(slice::render_slice(views, 2, 128, 512, 512));
+  for (auto _ : state) benchmark::DoNotOptimize(orthoview::render_slice(views, 2, 128, 512, 512));
 }
 
 void default_channels_dna(benchmark::State& state) {

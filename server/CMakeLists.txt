@@ -31,7 +31,7 @@ target_link_libraries(ivie_server_progressive PUBLIC ivie_server_pool)
 add_library(ivie_server_pipeline pipeline/pipeline.cpp pipeline/slice.cpp)
 target_link_libraries(ivie_server_pipeline PUBLIC ivie_server_session ivie_server_pool ivie_server_frames
                       ivie_server_adaptive ivie_server_metrics ivie_protocol ivie_filters ivie_autoselect
-                      ivie_target PRIVATE ivie_imageio ivie_reference ivie_overlay ivie_slice ivie_methods)
+                      ivie_target PRIVATE ivie_imageio ivie_reference ivie_overlay ivie_orthoview ivie_methods)
 
 add_library(ivie_server_methods methods/methods.cpp)
 target_link_libraries(ivie_server_methods PUBLIC ivie_server_pool ivie_gl PRIVATE ivie_autoselect ivie_methods

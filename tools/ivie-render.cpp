@@ -22,9 +22,9 @@
 #include "renderer/gl/context.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/methods/methods.h"
+#include "renderer/orthoview/orthoview.h"
 #include "renderer/overlay/overlay.h"
 #include "renderer/reference/reference.h"
-#include "renderer/slice/slice.h"
 #include "renderer/target/target.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
@@ -253,8 +253,8 @@ int write_slice(const Options& o, const protocol::Scene& scene, const RenderInpu
     views.push_back({input.channels[c].get(), &params.channels[c].colormap,
                      &params.channels[c].point_map});
   int width = 0, height = 0;
-  slice::image_size(slice::plane_axes(*views.front().field, axis), width, height);
-  const Image image = slice::render_slice(views, axis, index, width, height);
+  orthoview::image_size(orthoview::plane_axes(*views.front().field, axis), width, height);
+  const Image image = orthoview::render_slice(views, axis, index, width, height);
   imageio::write_image(o.out, image, scene.image.quality,
                        imageio::parse_subsampling(scene.image.subsampling));
   std::cout << json{{"slice", {{"axis", std::string(1, "xyz"[axis])}, {"index", index}}},

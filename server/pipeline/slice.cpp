@@ -1,7 +1,7 @@
 // The session's slice views: each shown channel's chain output (the frames' chain runner and
-// cache), one plane classified and mixed by renderer/slice, encoded. Depends on:
-// server/pipeline, renderer/{slice,imageio}, protocol.
-#include "renderer/slice/slice.h"
+// cache), one plane classified and mixed by renderer/orthoview, encoded. Depends on:
+// server/pipeline, renderer/{orthoview,imageio}, protocol.
+#include "renderer/orthoview/orthoview.h"
 
 #include <string>
 
@@ -25,8 +25,8 @@ FrameService::Slice FrameService::slice(const session::Snapshot& s, int axis, st
   std::vector<ChannelView> views;
   for (std::size_t i = 0; i < specs.size(); ++i)
     views.push_back({outputs[i].field.get(), &specs[i].colormap, &outputs[i].point_map});
-  slice::image_size(slice::plane_axes(*views.front().field, axis), width, height);
-  const Image image = slice::render_slice(views, axis, index, width, height);
+  orthoview::image_size(orthoview::plane_axes(*views.front().field, axis), width, height);
+  const Image image = orthoview::render_slice(views, axis, index, width, height);
   Slice out;
   out.width = width;
   out.height = height;

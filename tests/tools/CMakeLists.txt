@@ -1,4 +1,4 @@
-ivie_add_test(test_ivie_render SOURCES test_ivie_render.cpp LIBS ivie_protocol ivie_reference ivie_imageio ivie_metrics ivie_filters ivie_volume ivie_slice)
+ivie_add_test(test_ivie_render SOURCES test_ivie_render.cpp LIBS ivie_protocol ivie_reference ivie_imageio ivie_metrics ivie_filters ivie_volume ivie_orthoview)
 target_compile_definitions(test_ivie_render PRIVATE IVIE_RENDER_EXE="$<TARGET_FILE:ivie-render>")
 add_dependencies(test_ivie_render ivie-render)
 ivie_add_test(test_ivie_load SOURCES test_ivie_load.cpp LIBS ivie_load ivie_server_http PkgConfig::HTTPLIB)

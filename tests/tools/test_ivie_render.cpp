@@ -14,8 +14,8 @@
 #include "renderer/filters/evaluator.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
+#include "renderer/orthoview/orthoview.h"
 #include "renderer/reference/reference.h"
-#include "renderer/slice/slice.h"
 #include "renderer/volume/demo.h"
 
 using nlohmann::json;
@@ -124,9 +124,9 @@ TEST_F(IvieRender, SliceViewFromTheCommandLine) {
   const auto s = ivie::protocol::parse_scene(scene);
   const ivie::RenderParams p = ivie::protocol::render_params(s, v.channels[1]->box());
   int w = 0, h = 0;
-  ivie::slice::image_size(ivie::slice::plane_axes(*v.channels[1], 2), w, h);
+  ivie::orthoview::image_size(ivie::orthoview::plane_axes(*v.channels[1], 2), w, h);
   const ivie::Image want =
-      ivie::slice::render_slice({{v.channels[1].get(), &p.colormap, &p.point_map}}, 2, 20, w, h);
+      ivie::orthoview::render_slice({{v.channels[1].get(), &p.colormap, &p.point_map}}, 2, 20, w, h);
   const ivie::Image got = ivie::imageio::read_image(path("z.png"));
   EXPECT_EQ(line["width"], w);
   EXPECT_EQ(got, want);

@@ -1,7 +1,7 @@
 // Slice extraction, nearest-neighbour resampling with the physical aspect ratio, per-channel
 // classification and additive mixing. Depends on: renderer/core (render.h), renderer/sample
 // (classify: the renderers' classification, NaN transparent).
-#include "renderer/slice/slice.h"
+#include "renderer/orthoview/orthoview.h"
 
 #include <algorithm>
 #include <cassert>
@@ -9,10 +9,10 @@
 
 #include "renderer/sample/sample.h"
 
-namespace ivie::slice {
+namespace ivie::orthoview {
 
 PlaneAxes plane_axes(const Field& f, int axis) {
-  assert(axis >= 0 && axis < 3 && "slice::plane_axes(): axis must be 0, 1 or 2");
+  assert(axis >= 0 && axis < 3 && "orthoview::plane_axes(): axis must be 0, 1 or 2");
   PlaneAxes p;
   p.right = axis == 0 ? 2 : 0;
   p.up = axis == 1 ? 2 : 1;
@@ -42,10 +42,11 @@ void image_size(const PlaneAxes& p, int& width, int& height, int max_side) {
 
 Image render_slice(const std::vector<ChannelView>& channels, int axis, std::int64_t index,
                    int width, int height) {
-  assert(!channels.empty() && width > 0 && height > 0 && "slice::render_slice(): nothing to draw");
+  assert(!channels.empty() && width > 0 && height > 0 &&
+         "orthoview::render_slice(): nothing to draw");
   const Field& grid = *channels.front().field;
   assert(index >= 0 && index < grid.dims[static_cast<std::size_t>(axis)] &&
-         "slice::render_slice(): index outside the volume");
+         "orthoview::render_slice(): index outside the volume");
   const PlaneAxes p = plane_axes(grid, axis);
   // The plane fitted inside the image: `scale` pixels per world unit, centred.
   const double scale = std::min(width / p.width(), height / p.height());
@@ -87,4 +88,4 @@ Image render_slice(const std::vector<ChannelView>& channels, int axis, std::int6
   return out;
 }
 
-}  // namespace ivie::slice
+}  // namespace ivie::orthoview

@@ -8,7 +8,7 @@
 #include "renderer/core/image.h"
 #include "renderer/core/render.h"
 
-namespace ivie::slice {
+namespace ivie::orthoview {
 
 // The plane's layout: which field axis runs to the right and which upwards, and their voxel
 // counts and spacings. axis 2 (z): x right, y up; axis 1 (y): x right, z up; axis 0 (x): z
@@ -36,4 +36,4 @@ void image_size(const PlaneAxes& plane, int& width, int& height, int max_side = 
 Image render_slice(const std::vector<ChannelView>& channels, int axis, std::int64_t index,
                    int width, int height);
 
-}  // namespace ivie::slice
+}  // namespace ivie::orthoview

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <limits>
 
-#include "renderer/slice/slice.h"
+#include "renderer/orthoview/orthoview.h"
 #include "renderer/volume/volume.h"
 
 using namespace ivie;
@@ -60,10 +60,10 @@ std::array<int, 3> at(const Image& im, int x, int y) {
 TEST(Slice, ZPlaneHasXRightAndYUp) {
   const Scene s;
   int w = 0, h = 0;
-  slice::image_size(slice::plane_axes(s.f0, 2), w, h);
+  orthoview::image_size(orthoview::plane_axes(s.f0, 2), w, h);
   ASSERT_EQ(w, 4);
   ASSERT_EQ(h, 3);
-  const Image im = slice::render_slice(s.views(), 2, 1, w, h);
+  const Image im = orthoview::render_slice(s.views(), 2, 1, w, h);
   // expected[y][x] = voxel (x, ny-1-y, index): np.flipud of the plane.
   for (int y = 0; y < 3; ++y)
     for (int x = 0; x < 4; ++x) EXPECT_EQ(at(im, x, y), expected(x, 2 - y, 1)) << x << "," << y;
@@ -72,10 +72,10 @@ TEST(Slice, ZPlaneHasXRightAndYUp) {
 TEST(Slice, YPlaneHasZUpWithItsSpacing) {
   const Scene s;
   int w = 0, h = 0;
-  slice::image_size(slice::plane_axes(s.f0, 1), w, h);
+  orthoview::image_size(orthoview::plane_axes(s.f0, 1), w, h);
   ASSERT_EQ(w, 4);
   ASSERT_EQ(h, 4);  // 2 voxels of spacing 2: np.repeat(plane, 2, axis=z)
-  const Image im = slice::render_slice(s.views(), 1, 2, w, h);
+  const Image im = orthoview::render_slice(s.views(), 1, 2, w, h);
   for (int y = 0; y < 4; ++y)
     for (int x = 0; x < 4; ++x) EXPECT_EQ(at(im, x, y), expected(x, 2, 1 - y / 2)) << x << "," << y;
 }
@@ -83,10 +83,10 @@ TEST(Slice, YPlaneHasZUpWithItsSpacing) {
 TEST(Slice, XPlaneHasZRightAndYUp) {
   const Scene s;
   int w = 0, h = 0;
-  slice::image_size(slice::plane_axes(s.f0, 0), w, h);
+  orthoview::image_size(orthoview::plane_axes(s.f0, 0), w, h);
   ASSERT_EQ(w, 4);  // z, 2 voxels of spacing 2
   ASSERT_EQ(h, 3);
-  const Image im = slice::render_slice(s.views(), 0, 3, w, h);
+  const Image im = orthoview::render_slice(s.views(), 0, 3, w, h);
   for (int y = 0; y < 3; ++y)
     for (int x = 0; x < 4; ++x) EXPECT_EQ(at(im, x, y), expected(3, 2 - y, x / 2)) << x << "," << y;
 }
@@ -94,7 +94,7 @@ TEST(Slice, XPlaneHasZRightAndYUp) {
 TEST(Slice, GivenSizeKeepsTheAspectRatioWithBlackAround) {
   const Scene s;
   // A 4 x 3 plane in 8 x 8: two pixels per unit, 8 x 6 centred, one black row above and below.
-  const Image im = slice::render_slice(s.views(), 2, 0, 8, 8);
+  const Image im = orthoview::render_slice(s.views(), 2, 0, 8, 8);
   for (int x = 0; x < 8; ++x) {
     EXPECT_EQ(at(im, x, 0), (std::array<int, 3>{0, 0, 0}));
     EXPECT_EQ(at(im, x, 7), (std::array<int, 3>{0, 0, 0}));
@@ -103,10 +103,10 @@ TEST(Slice, GivenSizeKeepsTheAspectRatioWithBlackAround) {
   }
   // One side given: the other from the aspect ratio.
   int w = 40, h = 0;
-  slice::image_size(slice::plane_axes(s.f0, 2), w, h);
+  orthoview::image_size(orthoview::plane_axes(s.f0, 2), w, h);
   EXPECT_EQ(h, 30);
   w = 0, h = 9;
-  slice::image_size(slice::plane_axes(s.f0, 1), w, h);
+  orthoview::image_size(orthoview::plane_axes(s.f0, 1), w, h);
   EXPECT_EQ(w, 9);
 }
 
@@ -125,7 +125,7 @@ TEST(Slice, NanIsTransparentAndInfinitiesClampToTheMapsEnds) {
   const ColorMap red{{{0, 1, 0, 0, 0.25}, {400, 1, 0, 0, 1}}};
   const ColorMap cyan{{{0, 0, 1, 1, 0.5}, {300, 0, 1, 1, 1}}};
   const PointMap doubled{{0, 800}, 0, 400}, identity;
-  const Image im = slice::render_slice(
+  const Image im = orthoview::render_slice(
       {{&red_field, &red, &doubled}, {&cyan_field, &cyan, &identity}}, 2, 0, 4, 1);
   const double cyan_at_50 = 0.5 + 0.5 * 50 / 300.0, red_at_200 = 0.25 + 0.75 * 200 / 400.0;
   EXPECT_EQ(at(im, 0, 0), (std::array<int, 3>{0, to_byte(cyan_at_50), to_byte(cyan_at_50)}));

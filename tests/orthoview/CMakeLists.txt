@@ -1,0 +1,1 @@
+ivie_add_test(test_orthoview SOURCES test_orthoview.cpp LIBS ivie_orthoview ivie_volume ivie_imageio)
