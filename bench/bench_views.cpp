@@ -10,7 +10,7 @@
 #include <optional>
 #include <string>
 
-#include "renderer/display/defaults.h"
+#include "protocol/display/defaults.h"
 #include "renderer/filters/boundary.h"
 #include "renderer/orthoview/orthoview.h"
 #include "renderer/overlay/overlay.h"

@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "protocol/display/defaults.h"
 #include "protocol/scene.h"
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
-#include "renderer/display/defaults.h"
 #include "renderer/filters/evaluator.h"
 #include "renderer/filters/point_evaluator.h"
 #include "renderer/gl/context.h"
@@ -237,7 +237,7 @@ void classify(const protocol::Scene& scene, const Volume& v, filters::ChainEvalu
   }
 }
 
-// --slice: the slice view of the classified channels (renderer/slice, as the server's
+// --slice: the slice view of the classified channels (renderer/orthoview, as the server's
 // GET .../slice draws it) written to --out, and its JSON line.
 int write_slice(const Options& o, const protocol::Scene& scene, const RenderInput& input,
                 const RenderParams& params) {

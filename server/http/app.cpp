@@ -17,7 +17,7 @@
 #include <set>
 
 #include "renderer/core/text.h"
-#include "renderer/display/defaults.h"
+#include "protocol/display/defaults.h"
 #include "renderer/filters/scratch.h"
 #include "server/apidoc/apidoc.h"
 #include "server/http/errors.h"

@@ -138,7 +138,7 @@ class FrameService {
                                     const std::vector<double>& sigmas);
 
   // The slice view (CONTRACT "GET .../slice"): plane `index` along `axis` (0..2) of the shown
-  // channels' chain outputs, classified by their colour maps and mixed (renderer/slice), encoded
+  // channels' chain outputs, classified by their colour maps and mixed (renderer/orthoview), encoded
   // as `format`; width/height 0 take the plane's aspect ratio. UserError "bad_query" naming
   // "index" outside the volume. In slice.cpp.
   struct Slice {

@@ -1,6 +1,6 @@
 // Slice views against an expectation built here the numpy way (the plane as an index formula,
 // np.repeat for the anisotropic axis, the classification written out per pixel, NaN and ±Inf).
-// Depends on: renderer/slice, renderer/volume, GoogleTest.
+// Depends on: renderer/orthoview, renderer/volume, GoogleTest.
 #include <gtest/gtest.h>
 
 #include <algorithm>

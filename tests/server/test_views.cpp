@@ -5,7 +5,7 @@
 // renderer/{imageio,overlay,display}, the harness, GoogleTest.
 #include <gtest/gtest.h>
 
-#include "renderer/display/defaults.h"
+#include "protocol/display/defaults.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/overlay/overlay.h"
 #include "tests/server/harness.h"

@@ -1,13 +1,13 @@
 // Default channel colours (palette, ImageJ LUTs, OME colours, the shared two-channel stacks) and
 // the automatic contrast against percentiles computed here by sorting. Depends on:
-// renderer/display, renderer/volume, GoogleTest.
+// protocol/display, renderer/volume, GoogleTest.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <random>
 
-#include "renderer/display/defaults.h"
+#include "protocol/display/defaults.h"
 #include "renderer/volume/channel_colors.h"
 #include "renderer/volume/load.h"
 

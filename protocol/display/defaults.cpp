@@ -1,5 +1,5 @@
 // Default channel colours and automatic contrast. Depends on: renderer/volume, nlohmann-json.
-#include "renderer/display/defaults.h"
+#include "protocol/display/defaults.h"
 
 #include <algorithm>
 #include <cmath>
