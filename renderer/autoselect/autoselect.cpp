@@ -23,10 +23,10 @@
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/slices3d/slices3d.h"
+#include "renderer/volume/synthetic.h"
 
 namespace ivie::autoselect {
 

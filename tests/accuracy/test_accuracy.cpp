@@ -15,10 +15,10 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
+#include "renderer/volume/synthetic.h"
 
 using namespace ivie;
 

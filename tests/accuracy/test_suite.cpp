@@ -17,7 +17,7 @@
 #include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 #include "tests/common/accuracy_suite.h"
 #include "tests/common/method_test.h"
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 #include "tests/common/sample_scenes.h"
 
 namespace ivie::test {

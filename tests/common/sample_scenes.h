@@ -1,6 +1,6 @@
 // Scenes of the microscopy sample model the GL method tests share (channels, shading,
 // projections, iso-surfaces, clipping, non-finite and wide-range data), rendered by a method and
-// by the reference. Depends on: renderer/reference (synthetic fields), renderer/core.
+// by the reference. Depends on: renderer/volume (synthetic fields), renderer/core.
 #pragma once
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "renderer/core/render.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 #include "renderer/volume/volume.h"
 
 namespace ivie::test {

@@ -10,7 +10,7 @@
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/core/errors.h"
 #include "renderer/methods/methods.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 
 namespace ivie {
 namespace {

@@ -14,7 +14,7 @@
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 #include "tests/common/method_test.h"
 #include "tests/common/sample_scenes.h"
 #include "tests/gl/gl_test.h"

@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/sample/sample.h"
+#include "renderer/volume/synthetic.h"
 
 using namespace ivie;
 

@@ -6,7 +6,7 @@
 #include "renderer/filters/evaluator.h"
 #include "renderer/filters/point_evaluator.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 
 namespace {
 

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 
 using namespace ivie;
 

@@ -18,7 +18,7 @@
 #include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 #include "tests/common/method_test.h"
 #include "tests/common/sample_scenes.h"
 #include "tests/gl/gl_test.h"

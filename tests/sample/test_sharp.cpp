@@ -1,12 +1,12 @@
 // sample::sharp_fraction and sharp_scene: which scenes the methods' defaults treat as sharp
 // (pre-integrated, shear-warp's finer intermediate image). Depends on: renderer/sample,
-// renderer/reference (synthetic fields).
+// renderer/volume (synthetic fields).
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "renderer/reference/synthetic.h"
 #include "renderer/sample/sample.h"
+#include "renderer/volume/synthetic.h"
 #include "tests/common/sample_scenes.h"
 
 namespace ivie {

@@ -6,9 +6,9 @@
 #include "../common/method_test.h"
 #include "../common/sample_scenes.h"
 #include "renderer/core/errors.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/sample/sample.h"
 #include "renderer/shearwarp/shearwarp.h"
+#include "renderer/volume/synthetic.h"
 
 using namespace ivie;
 

@@ -13,9 +13,9 @@
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/shearwarp.h"
+#include "renderer/volume/synthetic.h"
 #include "tests/common/method_test.h"
 #include "tests/common/sample_scenes.h"
 

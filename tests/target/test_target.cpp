@@ -11,8 +11,8 @@
 #include "renderer/core/errors.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
+#include "renderer/volume/synthetic.h"
 
 namespace ivie {
 namespace {

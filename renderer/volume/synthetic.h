@@ -1,5 +1,5 @@
 // Analytic volumes for accuracy tests and benchmarks: fields sampled from a function of the world
-// position, a synthetic fluorescence stack and a binary skeleton. Depends on: renderer/volume, GLM.
+// position, a synthetic fluorescence stack and a binary skeleton. Depends on: volume.h, GLM.
 #pragma once
 #include <cstdint>
 #include <functional>

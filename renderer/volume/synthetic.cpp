@@ -1,5 +1,5 @@
-// Analytic and synthetic volumes. Depends on: renderer/volume.
-#include "renderer/reference/synthetic.h"
+// Analytic and synthetic volumes. Depends on: synthetic.h, GLM.
+#include "renderer/volume/synthetic.h"
 
 #include <algorithm>
 #include <cmath>
