@@ -29,12 +29,12 @@
 #include "renderer/metrics/metrics.h"
 #include "renderer/raycast/raycast.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/shearwarp/shearwarp.h"
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/slices3d/slices3d.h"
 #include "renderer/volume/demo.h"
 #include "renderer/volume/load.h"
+#include "renderer/volume/synthetic.h"
 #include "tests/common/accuracy_suite.h"
 
 namespace fs = std::filesystem;

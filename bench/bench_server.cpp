@@ -23,7 +23,7 @@
 #include "renderer/filters/evaluator.h"
 #include "renderer/imageio/imageio.h"
 #include "renderer/metrics/metrics.h"
-#include "renderer/reference/synthetic.h"
+#include "renderer/volume/synthetic.h"
 #include "server/http/app.h"
 #include "server/methods/methods.h"
 #include "server/pipeline/pipeline.h"

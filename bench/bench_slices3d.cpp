@@ -14,9 +14,9 @@
 #include "renderer/core/errors.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/slices2d/slices2d.h"
 #include "renderer/slices3d/slices3d.h"
+#include "renderer/volume/synthetic.h"
 
 namespace {
 

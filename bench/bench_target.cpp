@@ -24,9 +24,9 @@
 #include "renderer/methods/methods.h"
 #include "renderer/metrics/metrics.h"
 #include "renderer/reference/reference.h"
-#include "renderer/reference/synthetic.h"
 #include "renderer/target/target.h"
 #include "renderer/volume/load.h"
+#include "renderer/volume/synthetic.h"
 
 namespace {
 
