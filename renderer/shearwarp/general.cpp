@@ -323,12 +323,8 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
                                     [&](int y0, int y1) { return general_band(g, y0, y1); });
   stats_.composite_ms = ms_since(comp);
 
-  const auto warp = Clock::now();
-  RenderResult result;
-  result.image = Image(p.width, p.height);
-  result.slices = stats_.planes;
   const auto bg = glm::vec3(p.background);
-  warp_image(view, threads, result.image, [&](const Homography& h, int x, int y) {
+  const auto pixel = [&](const Homography& h, int x, int y) {
     float s[4];
     if (view.width <= 0) return bg;
     if (!project) {
@@ -347,8 +343,9 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
       rgba[n++] = col;
     }
     return glm::vec3(sample::combine_projection({rgba.data(), n}, p.background));
-  });
-  stats_.warp_ms = ms_since(warp);
+  };
+  RenderResult result =
+      warp_frame(view, threads, p.width, p.height, stats_.planes, stats_.warp_ms, pixel);
   result.render_ms = ms_since(start);
   return result;
 }

@@ -285,12 +285,8 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
 
   // The warp: each output pixel's ray meets the base plane; bilinear in the intermediate image;
   // the background blended under last.
-  const auto warp = Clock::now();
-  RenderResult result;
-  result.image = Image(p.width, p.height);
-  result.slices = stats_.planes;
   const auto bg = glm::vec3(p.background);
-  warp_image(view, threads, result.image, [&](const Homography& h, int x, int y) {
+  const auto pixel = [&](const Homography& h, int x, int y) {
     float s[4];
     if (!(view.width > 0 && warp_fetch(img, view.width, view.height, h, x, y, s))) return bg;
     if (p.mode != Mode::mip) return glm::vec3(s[0], s[1], s[2]) + (1.0f - s[3]) * bg;
@@ -298,8 +294,9 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     const glm::dvec4 col = p.colormap.at(s[0] / s[3]);
     const auto a = static_cast<float>(std::clamp(col.a, 0.0, 1.0)) * s[3];
     return a * glm::vec3(col) + (1.0f - a) * bg;
-  });
-  stats_.warp_ms = ms_since(warp);
+  };
+  RenderResult result =
+      warp_frame(view, threads, p.width, p.height, stats_.planes, stats_.warp_ms, pixel);
   result.render_ms = ms_since(start);
   return result;
 }

@@ -1,12 +1,16 @@
 // Shear-warp's warp: the intermediate image resampled into the output image, on threads.
-// Depends on: renderer/core (image), renderer/shearwarp (factor, threads.h).
+// Depends on: renderer/core (image, render, clock), renderer/shearwarp (factor, threads.h).
 #pragma once
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
+#include "renderer/core/clock.h"
 #include "renderer/core/image.h"
+#include "renderer/core/render.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/threads.h"
 
@@ -49,6 +53,20 @@ void warp_image(const View& view, int threads, Image& out, F&& pixel) {
       }
     }
   });
+}
+
+// Both paths' last step: a width x height result of `planes` slices filled by warp_image() with
+// pixel(h, x, y); the time it took in `warp_ms`.
+template <class F>
+RenderResult warp_frame(const View& view, int threads, int width, int height, int planes,
+                        double& warp_ms, F&& pixel) {
+  const auto warp = std::chrono::steady_clock::now();
+  RenderResult result;
+  result.image = Image(width, height);
+  result.slices = planes;
+  warp_image(view, threads, result.image, std::forward<F>(pixel));
+  warp_ms = ms_since(warp);
+  return result;
 }
 
 }  // namespace ivie::shearwarp::detail
