@@ -338,6 +338,9 @@ struct Slices2dRenderer::State {
   bool stopped = false;
   int draw_slices(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
   void draw_final(const RenderParams& p, const SlicePlan& plan);
+  // Both last passes' end: the target's height and the background on `prog` (in use), then the
+  // plan's footprint only, flipped (the clear already put the background everywhere else).
+  void draw_footprint(GLuint prog, const RenderParams& p, const SlicePlan& plan);
   // The sample model's slice pass and last pass.
   int draw_model(const RenderInput& in, const RenderParams& p, const SlicePlan& plan);
   void draw_model_final(const RenderParams& p, const SlicePlan& plan);
@@ -695,15 +698,19 @@ void Slices2dRenderer::State::draw_final(const RenderParams& p, const SlicePlan&
   gl.UseProgram(prog);
   gl.Uniform1i(gl.GetUniformLocation(prog, "u_acc"), 0);
   gl.Uniform1i(gl.GetUniformLocation(prog, "u_lut"), 1);
-  gl.Uniform1i(gl.GetUniformLocation(prog, "u_height"), height);
-  gl.Uniform3f(gl.GetUniformLocation(prog, "u_background"), static_cast<float>(p.background.r),
-               static_cast<float>(p.background.g), static_cast<float>(p.background.b));
   gl.ActiveTexture(GL_TEXTURE0);
   gl.BindTexture(GL_TEXTURE_2D, accumulation.id());
   gl.ActiveTexture(GL_TEXTURE1);
   gl.BindTexture(GL_TEXTURE_1D, lut_texture.id());
   gl.ActiveTexture(GL_TEXTURE0);
-  // Only the footprint, flipped: the clear already put the background everywhere else.
+  draw_footprint(prog, p, plan);
+}
+
+void Slices2dRenderer::State::draw_footprint(GLuint prog, const RenderParams& p,
+                                             const SlicePlan& plan) {
+  gl.Uniform1i(gl.GetUniformLocation(prog, "u_height"), height);
+  gl.Uniform3f(gl.GetUniformLocation(prog, "u_background"), static_cast<float>(p.background.r),
+               static_cast<float>(p.background.g), static_cast<float>(p.background.b));
   gl.Enable(GL_SCISSOR_TEST);
   gl.Scissor(plan.x0, height - plan.y1, plan.x1 - plan.x0, plan.y1 - plan.y0);
   gl.BindVertexArray(vao.id());
@@ -800,17 +807,10 @@ void Slices2dRenderer::State::draw_model_final(const RenderParams& p, const Slic
   const int unit = binding.bind(gl, prog, model_variant, model_uniforms, model_tables, model_stacks,
                                 {}, model_boundary, 0);
   gl.Uniform1i(gl.GetUniformLocation(prog, "u_acc"), unit);
-  gl.Uniform1i(gl.GetUniformLocation(prog, "u_height"), height);
-  gl.Uniform3f(gl.GetUniformLocation(prog, "u_background"), static_cast<float>(p.background.r),
-               static_cast<float>(p.background.g), static_cast<float>(p.background.b));
   gl.ActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + unit));
   gl.BindTexture(GL_TEXTURE_2D, accumulation.id());
   gl.ActiveTexture(GL_TEXTURE0);
-  gl.Enable(GL_SCISSOR_TEST);
-  gl.Scissor(plan.x0, height - plan.y1, plan.x1 - plan.x0, plan.y1 - plan.y0);
-  gl.BindVertexArray(vao.id());
-  gl.DrawArrays(GL_TRIANGLES, 0, 3);
-  gl.Disable(GL_SCISSOR_TEST);
+  draw_footprint(prog, p, plan);
 }
 
 Slices2dRenderer::Slices2dRenderer(gl::Context& context, Slices2dOptions options)
