@@ -50,19 +50,26 @@ const Texture& FieldTextures::get(const Api& gl, const Field& f, const char* fie
 const Texture& FieldTextures::gradient(const Api& gl, const Field& f) {
   if (const Texture* t = find(f.id, true)) return *t;
   const std::vector<float> texels = sample::glsl::gradient_texels(f);
-  Texture tex = Texture::create(gl);
-  gl.BindTexture(GL_TEXTURE_3D, tex.id());
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
-    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  Texture tex = linear_texture_3d(gl);
   gl.TexImage3D(GL_TEXTURE_3D, 0, GL_RGB16F, static_cast<GLsizei>(f.dims[0]),
                 static_cast<GLsizei>(f.dims[1]), static_cast<GLsizei>(f.dims[2]), 0, GL_RGB,
                 GL_FLOAT, texels.data());
   check_error(gl, "gl::FieldTextures::gradient()");
   return insert(f.id, true, std::move(tex), static_cast<std::size_t>(f.voxel_count()) * 6);
+}
+
+ChannelTextures channel_textures(const Api& gl, FieldTextures& fields,
+                                 const std::vector<ChannelView>& channels, const RenderParams& p,
+                                 int table_size) {
+  fields.reserve(2 * static_cast<int>(channels.size()) + 2);
+  ChannelTextures out;
+  for (const ChannelView& ch : channels) {
+    out.volumes.push_back(
+        fields.get(gl, *ch.field, channels.size() > 1 ? "channels" : "volume").id());
+    out.tables.push_back(sample::make_tables(ch, p, table_size));
+    out.texel_scales.push_back(texel_scale(ch.field->type));
+  }
+  return out;
 }
 
 void upload_segments(const Api& gl, Texture& tex, const std::vector<float>& texels, int n) {

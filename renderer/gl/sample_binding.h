@@ -10,6 +10,7 @@
 
 #include "renderer/gl/objects.h"
 #include "renderer/sample/glsl.h"
+#include "renderer/sample/sample.h"
 #include "renderer/volume/volume.h"
 
 namespace ivie::gl {
@@ -49,6 +50,19 @@ class FieldTextures {
   std::list<Entry> entries_;  // most recently used first
   int uploads_ = 0;
 };
+
+// A frame's channels as the sample model's shaders read them (sample::glsl::uniforms(),
+// SampleBinding::bind()): per channel its field's texture (kept in `fields`, first raised to hold
+// every channel with its gradient, and a boundary gradient), its tables of `table_size` entries
+// and its texel scale.
+struct ChannelTextures {
+  std::vector<GLuint> volumes;
+  std::vector<sample::ChannelTables> tables;
+  std::vector<double> texel_scales;
+};
+ChannelTextures channel_textures(const Api& gl, FieldTextures& fields,
+                                 const std::vector<ChannelView>& channels, const RenderParams& p,
+                                 int table_size);
 
 // Uploads pre-integrated segment tables (n x n RGBA floats each, sample::SegmentTable::values
 // laid end to end) as the layers of a linearly filtered 2-D array texture, made on first use; the

@@ -38,6 +38,18 @@ Texture linear_texture(const Api& gl, GLenum target) {
   return tex;
 }
 
+Texture linear_texture_3d(const Api& gl) {
+  Texture tex = Texture::create(gl);
+  gl.BindTexture(GL_TEXTURE_3D, tex.id());
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
+  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  return tex;
+}
+
 std::vector<float> finite_samples(const Field& f) {
   if (f.type != SampleType::float32) return {};
   // Scanned every upload (once per field): with a NaN present Field::range need not show an Inf.
@@ -58,14 +70,7 @@ Texture upload_volume(const Api& gl, const Field& f, const char* field_name) {
       throw UserError("too_large", field_name,
                       std::string(field_name) + ": a dimension of " + std::to_string(f.dims[a]) +
                           " exceeds this GL's 3-D texture limit of " + std::to_string(max3d));
-  Texture tex = Texture::create(gl);
-  gl.BindTexture(GL_TEXTURE_3D, tex.id());
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
-    gl.TexParameteri(GL_TEXTURE_3D, wrap, GL_CLAMP_TO_EDGE);
-  gl.TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  Texture tex = linear_texture_3d(gl);
   const auto nx = static_cast<GLsizei>(f.dims[0]), ny = static_cast<GLsizei>(f.dims[1]),
              nz = static_cast<GLsizei>(f.dims[2]);
   switch (f.type) {

@@ -22,6 +22,10 @@ Texture nearest_texture(const Api& gl, GLenum target);
 // (slice stacks, segment tables).
 Texture linear_texture(const Api& gl, GLenum target);
 
+// A new 3-D texture without mipmaps, filtered linearly and clamped at its faces (a dimension of 1
+// is a slab), bound, with the unpack alignment at 1 for its upload (volumes, gradients).
+Texture linear_texture_3d(const Api& gl);
+
 // A float field's samples with ±Inf clamped to its finite range (sample::finite_range), so linear
 // filtering never makes Inf·0 = NaN or Inf − Inf; NaN stays (transparent in the sample model).
 // Empty when the field has no ±Inf (upload its bytes as they are).

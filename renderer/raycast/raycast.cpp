@@ -368,16 +368,8 @@ RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParam
   s.context.make_current();
   const Field& f = *channels.front().field;
   s.ensure_target(p.width, p.height);
-  s.fields.reserve(2 * static_cast<int>(channels.size()) + 2);
-  std::vector<GLuint> volumes;
-  std::vector<sample::ChannelTables> tables;
-  std::vector<double> texel_scales;
-  for (const ChannelView& ch : channels) {
-    volumes.push_back(
-        s.fields.get(gl, *ch.field, channels.size() > 1 ? "channels" : "volume").id());
-    tables.push_back(sample::make_tables(ch, p, o.table_size));
-    texel_scales.push_back(gl::texel_scale(ch.field->type));
-  }
+  const auto [volumes, tables, texel_scales] =
+      gl::channel_textures(gl, s.fields, channels, p, o.table_size);
   const bool boundary = p.mode == Mode::boundary;
   const GLuint gradient = boundary ? s.fields.get(gl, *input.gradient, "gradient").id() : 0;
 
