@@ -1,5 +1,5 @@
-// Shear-warp's caches: the tables derived from a classification table (corrected, log, segments).
-// Depends on: renderer/sample, renderer/shearwarp (caches.h).
+// Shear-warp's caches: what a renderer keeps between frames, rebuilt only when what it is made of
+// changes. Depends on: renderer/sample, renderer/shearwarp (caches.h, classify, skip).
 #include "renderer/shearwarp/caches.h"
 
 #include <algorithm>
@@ -107,3 +107,110 @@ void PlainSegments::prepare(const Table& table, const shearwarp::Quantizer& q, c
 }
 
 }  // namespace ivie::shearwarp::detail
+
+namespace ivie {
+
+using namespace shearwarp::detail;
+using shearwarp::Plane;
+using shearwarp::View;
+
+void ShearWarpRenderer::Cache::refresh_table(const Field& field, const RenderParams& p,
+                                             int table_size, const shearwarp::Quantizer& sq) {
+  Cache& c = *this;
+  if (c.table_field != field.id || c.table_n != table_size || !(c.colormap == p.colormap) ||
+      !(c.point_map == p.point_map) || c.mode != p.mode || !(c.iso == p.iso)) {
+    c.table = shearwarp::make_table(field, p, table_size);
+    c.skip_visible = shearwarp::visible_per_index(c.table, sq);
+    c.corrected.clear();
+    c.segments = {};  // made from the table
+    c.table_field = field.id, c.table_n = table_size, c.colormap = p.colormap;
+    c.point_map = p.point_map, c.mode = p.mode, c.iso = p.iso;
+  }
+}
+
+ShearWarpRenderer::Cache::Axis& ShearWarpRenderer::Cache::axis(const Field& field,
+                                                               const View& view) {
+  Axis& ax = axes[view.axis];
+  if (ax.field_id != field.id) {
+    ax = {};
+    ax.field_id = field.id;
+    if (view.axis != 2) ax.permuted = shearwarp::permute_samples(field, view.perm);
+  }
+  return ax;
+}
+
+const shearwarp::Runs& ShearWarpRenderer::Cache::Axis::runs_for(
+    std::span<const std::byte> samples, SampleType type, const View& view,
+    const shearwarp::Quantizer& sq, const std::vector<std::uint8_t>& visible,
+    const std::array<int, 3>* dilation_of, int& builds) {
+  Axis& ax = *this;
+  const bool preintegrate = dilation_of != nullptr;
+  if (ax.ranges_n != sq.n) {
+    ax.ranges = shearwarp::block_ranges(samples, type, view.n, sq);
+    ax.ranges_n = sq.n;
+    ax.runs_visible.clear();
+    ax.dilated.clear();
+    ++builds;
+  }
+  if (!preintegrate && ax.runs_visible != visible) {
+    ax.runs = shearwarp::build_runs(ax.ranges, visible);
+    ax.runs_visible = visible;
+    ++builds;
+  }
+  if (!preintegrate) return ax.runs;
+  const std::array<int, 3>& dilation = *dilation_of;
+  auto it = std::find_if(ax.dilated.begin(), ax.dilated.end(),
+                         [&](const auto& d) { return d.dilation == dilation; });
+  if (it == ax.dilated.end()) {
+    // A new one, or the least recently used one's storage reused.
+    if (ax.dilated.size() < Cache::kDilations) ax.dilated.emplace_back();
+    it = std::prev(ax.dilated.end());
+    it->dilation = dilation;
+    it->visible.clear();
+    shearwarp::dilate(ax.ranges, dilation[0], dilation[1], dilation[2], it->ranges);
+    ++builds;
+  }
+  std::rotate(ax.dilated.begin(), it, std::next(it));  // now the most recently used
+  it = ax.dilated.begin();
+  if (it->visible != visible) {
+    it->runs = shearwarp::build_runs(it->ranges, visible);
+    it->visible = visible;
+    ++builds;
+  }
+  return ax.dilated.front().runs;
+}
+
+const float* ShearWarpRenderer::Cache::Axis::permuted_gradient(const Field& g, const View& view) {
+  if (gradient_id != g.id) {
+    gradient = shearwarp::permute_as_float(g, view.perm);
+    gradient_id = g.id;
+  }
+  return gradient.data();
+}
+
+std::vector<const float*> ShearWarpRenderer::Cache::plane_tables(const View& view) {
+  Cache& c = *this;
+  std::vector<const float*> out;
+  const double kappa = view.length_per_w(0, 0);
+  // A frame needs two or three lengths (end planes are half as thick); a few views' worth
+  // stay cached, so a still camera rebuilds nothing.
+  if (c.corrected.size() > 16) c.corrected.clear();
+  for (const Plane& pl : view.planes) {
+    const double k = pl.thickness * kappa;
+    auto it = std::find_if(c.corrected.begin(), c.corrected.end(),
+                           [&](const auto& e) { return e.first == k; });
+    if (it == c.corrected.end())
+      it = c.corrected.insert(c.corrected.end(), {k, corrected_table(c.table, k)});
+    out.push_back(nullptr);
+  }
+  // Pointers only once the cache stops growing.
+  for (std::size_t m = 0; m < view.planes.size(); ++m) {
+    const double k = view.planes[m].thickness * kappa;
+    out[m] = std::find_if(c.corrected.begin(), c.corrected.end(), [&](const auto& e) {
+               return e.first == k;
+             })->second.data();
+  }
+  return out;
+}
+
+}  // namespace ivie

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <span>
 #include <utility>
 #include <vector>
 
@@ -76,6 +77,16 @@ struct ShearWarpRenderer::Cache {
       shearwarp::Runs runs;
     };
     std::vector<Dilated> dilated;
+
+    // The runs of blocks that can be visible under `visible` (per index of quantiser q) in the
+    // permuted `samples` of `view`; with `dilation` (pre-integration), of the ranges dilated by
+    // it. Counts what it (re)builds in `builds`.
+    const shearwarp::Runs& runs_for(std::span<const std::byte> samples, SampleType type,
+                                    const shearwarp::View& view, const shearwarp::Quantizer& q,
+                                    const std::vector<std::uint8_t>& visible,
+                                    const std::array<int, 3>* dilation, int& builds);
+    // Boundary mode: the gradient `g` in the axis' order, as floats.
+    const float* permuted_gradient(const Field& g, const shearwarp::View& view);
   };
   static constexpr std::size_t kDilations = 2;
   Axis axes[3];
@@ -95,6 +106,15 @@ struct ShearWarpRenderer::Cache {
   std::map<std::pair<std::uint64_t, int>, std::vector<float>> floats;
   std::vector<std::vector<float>> general_images;
   sample::SegmentCache general_segments;  // the general path's segment tables
+
+  // Rebuilds the classification table (and drops what was made from it) when the field, the
+  // table size or the parameters it is made from changed; `sq` quantises skipping's ranges.
+  void refresh_table(const Field& field, const RenderParams& p, int table_size,
+                     const shearwarp::Quantizer& sq);
+  // The axis of `view`, reset for a new field (its samples permuted unless the axis is z).
+  Axis& axis(const Field& field, const shearwarp::View& view);
+  // Per plane of `view` (orthographic), the table with opacity corrected for its thickness.
+  std::vector<const float*> plane_tables(const shearwarp::View& view);
 };
 
 }  // namespace ivie

@@ -120,16 +120,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
   Cache& c = *cache_;
   // Skipping's block ranges quantise the field's range; the table spans the map's.
   const shearwarp::Quantizer sq = shearwarp::make_quantizer(field, options_.table_size);
-  if (c.table_field != field.id || c.table_n != options_.table_size ||
-      !(c.colormap == p.colormap) || !(c.point_map == p.point_map) || c.mode != p.mode ||
-      !(c.iso == p.iso)) {
-    c.table = shearwarp::make_table(field, p, options_.table_size);
-    c.skip_visible = shearwarp::visible_per_index(c.table, sq);
-    c.corrected.clear();
-    c.segments = {};  // made from the table
-    c.table_field = field.id, c.table_n = options_.table_size, c.colormap = p.colormap;
-    c.point_map = p.point_map, c.mode = p.mode, c.iso = p.iso;
-  }
+  c.refresh_table(field, p, options_.table_size, sq);
   const shearwarp::Quantizer& q = c.table.q;
 
   // The intermediate image lives in the cache: a fresh allocation each frame costs page faults.
@@ -138,12 +129,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
              0.0f);
   if (!view.planes.empty()) {
     // Samples in the axis' order, and the runs under this classification (cached).
-    Cache::Axis& ax = c.axes[view.axis];
-    if (ax.field_id != field.id) {
-      ax = {};
-      ax.field_id = field.id;
-      if (view.axis != 2) ax.permuted = shearwarp::permute_samples(field, view.perm);
-    }
+    Cache::Axis& ax = c.axis(field, view);
     const std::span<const std::byte> samples = view.axis == 2
                                                    ? std::span<const std::byte>(field.bytes)
                                                    : std::span<const std::byte>(ax.permuted);
@@ -186,44 +172,12 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
                     pow2(std::max(db, std::ceil(dk / shearwarp::kBlock)))};
     }
     const bool skip = options_.skip_empty && p.mode != Mode::mip && skippable;
-    if (skip) {
-      if (ax.ranges_n != sq.n) {
-        ax.ranges = shearwarp::block_ranges(samples, field.type, view.n, sq);
-        ax.ranges_n = sq.n;
-        ax.runs_visible.clear();
-        ax.dilated.clear();
-        ++stats_.skip_builds;
-      }
-      if (!preintegrate && ax.runs_visible != c.skip_visible) {
-        ax.runs = shearwarp::build_runs(ax.ranges, c.skip_visible);
-        ax.runs_visible = c.skip_visible;
-        ++stats_.skip_builds;
-      }
-      if (preintegrate) {
-        auto it = std::find_if(ax.dilated.begin(), ax.dilated.end(),
-                               [&](const auto& d) { return d.dilation == dilation; });
-        if (it == ax.dilated.end()) {
-          // A new one, or the least recently used one's storage reused.
-          if (ax.dilated.size() < Cache::kDilations) ax.dilated.emplace_back();
-          it = std::prev(ax.dilated.end());
-          it->dilation = dilation;
-          it->visible.clear();
-          shearwarp::dilate(ax.ranges, dilation[0], dilation[1], dilation[2], it->ranges);
-          ++stats_.skip_builds;
-        }
-        std::rotate(ax.dilated.begin(), it, std::next(it));  // now the most recently used
-        it = ax.dilated.begin();
-        if (it->visible != c.skip_visible) {
-          it->runs = shearwarp::build_runs(it->ranges, c.skip_visible);
-          it->visible = c.skip_visible;
-          ++stats_.skip_builds;
-        }
-      }
-    }
 
     Frame f;
     f.view = &view;
-    f.runs = skip ? (preintegrate ? &ax.dilated.front().runs : &ax.runs) : nullptr;
+    f.runs = skip ? &ax.runs_for(samples, field.type, view, sq, c.skip_visible,
+                                 preintegrate ? &dilation : nullptr, stats_.skip_builds)
+                  : nullptr;
     f.q = q;
     f.mode = p.mode;
     f.threshold = options_.early_termination && p.mode != Mode::mip
@@ -235,14 +189,10 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       if (!p.point_map.identity()) f.mapped = c.table.mapped.data();
     } else if (p.mode == Mode::boundary) {
       const Field& g = *input.gradient;
-      if (ax.gradient_id != g.id) {
-        ax.gradient = shearwarp::permute_as_float(g, view.perm);
-        ax.gradient_id = g.id;
-      }
       // The reference's factor: scale 0 means (max gradient - threshold); <= 0 there: a step.
       const double scale =
           p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
-      f.gradient = ax.gradient.data();
+      f.gradient = ax.permuted_gradient(g, view);
       f.rgba = c.table.rgba.data();
       f.g_threshold = static_cast<float>(p.boundary.threshold);
       f.g_inv_scale = scale > 0 ? static_cast<float>(1.0 / scale) : 0.0f;
@@ -252,25 +202,7 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
       logs = log_table(c.table);
       f.log_rgba = logs.data();
     } else {
-      const double kappa = view.length_per_w(0, 0);
-      // A frame needs two or three lengths (end planes are half as thick); a few views' worth
-      // stay cached, so a still camera rebuilds nothing.
-      if (c.corrected.size() > 16) c.corrected.clear();
-      for (const Plane& pl : view.planes) {
-        const double k = pl.thickness * kappa;
-        auto it = std::find_if(c.corrected.begin(), c.corrected.end(),
-                               [&](const auto& e) { return e.first == k; });
-        if (it == c.corrected.end())
-          it = c.corrected.insert(c.corrected.end(), {k, corrected_table(c.table, k)});
-        f.plane_table.push_back(nullptr);
-      }
-      // Pointers only once the cache stops growing.
-      for (std::size_t m = 0; m < view.planes.size(); ++m) {
-        const double k = view.planes[m].thickness * kappa;
-        f.plane_table[m] = std::find_if(c.corrected.begin(), c.corrected.end(), [&](const auto& e) {
-                             return e.first == k;
-                           })->second.data();
-      }
+      f.plane_table = c.plane_tables(view);
     }
     stats_.prepare_ms = ms_since(prep);
 
