@@ -73,7 +73,7 @@ struct Scene {
   std::shared_ptr<const Field> field;
 };
 
-// The synthetic fluorescence stack of reference/synthetic.h, in 8 bits (values 0..255).
+// The synthetic fluorescence stack of volume/synthetic.h, in 8 bits (values 0..255).
 std::shared_ptr<const Field> fluorescence8(Dims dims) {
   const auto f16 = synthetic_fluorescence(dims, {1, 1, 2}, 250.0, 7);
   Field f = make_field(dims, f16->spacing, SampleType::uint8);
