@@ -1,5 +1,6 @@
 # The rendering library: one target per module folder.
 add_subdirectory(core)
+add_subdirectory(zarr)
 add_subdirectory(volume)
 add_subdirectory(sample)
 add_subdirectory(methods)

@@ -91,10 +91,14 @@ std::unique_ptr<ByteSource> open_gzip(const std::string& path, std::size_t offse
 // swapping bytes when the file's byte order is not the machine's.
 void read_channels(ByteSource& source, std::vector<Field>& fields, bool interleaved, bool swap);
 
-// Format loaders (tiff.cpp, nrrd.cpp).
+// Format loaders (tiff.cpp, nrrd.cpp, zarr.cpp).
 VolumeInfo probe_tiff(const std::string& path);
 Volume load_tiff(const std::string& path, const LoadOptions& options);
 VolumeInfo probe_nrrd(const std::string& path);
 Volume load_nrrd(const std::string& path, const LoadOptions& options);
+// A folder that holds a Zarr store's metadata (zarr.json, .zattrs or .zarray).
+bool is_zarr_store(const std::string& path);
+VolumeInfo probe_zarr(const std::string& path);
+Volume load_zarr(const std::string& path, const LoadOptions& options);
 
 }  // namespace ivie::volume

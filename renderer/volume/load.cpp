@@ -34,6 +34,36 @@ std::size_t VolumeInfo::load_bytes() const {
   return bytes();
 }
 
+std::size_t VolumeInfo::load_bytes(std::size_t budget) const {
+  return at_level(level_for(budget)).load_bytes();
+}
+
+int VolumeInfo::level_for(std::size_t budget) const {
+  const int n = static_cast<int>(levels.size());
+  for (int i = 0; i < n; ++i)
+    if (at_level(i).load_bytes() <= budget) return i;
+  return std::max(0, n - 1);
+}
+
+std::vector<LevelInfo> VolumeInfo::levels_or_one() const {
+  if (!levels.empty()) return levels;
+  return {LevelInfo{dims, spacing}};
+}
+
+VolumeInfo VolumeInfo::at_level(int i) const {
+  if (i <= 0 || levels.empty()) return *this;
+  VolumeInfo out = *this;
+  const auto& l = levels.at(static_cast<std::size_t>(i));
+  out.dims = l.dims;
+  // Field::box() is [0, (n-1) s]: the spacing that makes the level's box level 0's. An axis the
+  // level has one sample of keeps its own spacing (its slab is drawn one unit thick anyway).
+  for (std::size_t a = 0; a < 3; ++a)
+    out.spacing[a] = l.dims[a] > 1 && dims[a] > 1 ? spacing[a] * static_cast<double>(dims[a] - 1) /
+                                                        static_cast<double>(l.dims[a] - 1)
+                                                  : l.spacing[a];
+  return out;
+}
+
 namespace volume {
 
 void check_path(const std::string& path, const std::string& field) {
@@ -233,6 +263,7 @@ Volume finish_volume(const std::string& path, std::vector<Field> fields, FileTyp
   v.unit = info.unit;
   v.notes = info.notes;
   v.channel_colors = info.channel_colors;
+  v.channel_windows = info.channel_windows;
   for (auto& f : fields) {
     finish_field(f);
     v.channels.push_back(std::make_shared<const Field>(std::move(f)));
@@ -440,13 +471,20 @@ void read_channels(ByteSource& source, std::vector<Field>& fields, bool interlea
 
 namespace {
 
-enum class Format { tiff, nrrd, unknown };
+enum class Format { tiff, nrrd, zarr, unknown };
 
 Format sniff(const std::string& path) {
   volume::check_path(path, "volume.path");
   std::error_code ec;
   if (!std::filesystem::exists(path, ec))
     throw UserError("not_found", path, path + ": no such file");
+  if (std::filesystem::is_directory(path, ec)) {
+    if (volume::is_zarr_store(path)) return Format::zarr;
+    throw file_error(
+        path,
+        "not a regular file (a folder is a volume only as an OME-Zarr store, NAME.zarr "
+        "or NAME.ome.zarr holding zarr.json, .zattrs or .zarray)");
+  }
   if (!std::filesystem::is_regular_file(path, ec))
     throw file_error(path, "not a regular file (a folder, device or pipe cannot hold a volume)");
   std::ifstream in(path, std::ios::binary);
@@ -480,12 +518,25 @@ Format sniff(const std::string& path) {
 }  // namespace
 
 Volume load_volume(const std::string& path, const LoadOptions& options) {
-  return sniff(path) == Format::tiff ? volume::load_tiff(path, options)
-                                     : volume::load_nrrd(path, options);
+  switch (sniff(path)) {
+    case Format::tiff:
+      return volume::load_tiff(path, options);
+    case Format::zarr:
+      return volume::load_zarr(path, options);
+    default:
+      return volume::load_nrrd(path, options);
+  }
 }
 
 VolumeInfo probe_volume(const std::string& path) {
-  return sniff(path) == Format::tiff ? volume::probe_tiff(path) : volume::probe_nrrd(path);
+  switch (sniff(path)) {
+    case Format::tiff:
+      return volume::probe_tiff(path);
+    case Format::zarr:
+      return volume::probe_zarr(path);
+    default:
+      return volume::probe_nrrd(path);
+  }
 }
 
 Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options) {
@@ -519,6 +570,7 @@ VolumeInfo describe_volume(const Volume& v, const std::string& format) {
   info.channels = v.channel_count();
   info.notes = v.notes;
   info.channel_colors = v.channel_colors;
+  info.channel_windows = v.channel_windows;
   return info;
 }
 

@@ -1,6 +1,6 @@
-// Volume loaders: TIFF (ImageJ hyperstacks, OME-TIFF), NRRD and headerless raw, with metadata
-// probing. Depends on: renderer/volume/volume.h, renderer/core/errors.h; libtiff and zlib in the
-// .cpp files.
+// Volume loaders: TIFF (ImageJ hyperstacks, OME-TIFF), NRRD, headerless raw and OME-Zarr stores,
+// with metadata probing. Depends on: renderer/volume/volume.h, renderer/core/errors.h; libtiff,
+// zlib and renderer/zarr in the .cpp files.
 #pragma once
 #include <cstddef>
 #include <string>
@@ -18,10 +18,17 @@ struct LoadOptions {
   int time = 0;
 };
 
+// One resolution level of a pyramid (an OME-Zarr store's multiscales): its voxel grid and the
+// voxel size its coordinate transformations give.
+struct LevelInfo {
+  Dims dims{0, 0, 0};
+  Spacing spacing{1, 1, 1};
+};
+
 // What a file holds, read from its header only (no samples): the server lists volumes with it.
 struct VolumeInfo {
   std::string name;    // the file name, without directories
-  std::string format;  // "tiff", "imagej-tiff", "ome-tiff", "nrrd", "raw", "demo"
+  std::string format;  // "tiff", "imagej-tiff", "ome-tiff", "nrrd", "raw", "demo", "ome-zarr"
   Dims dims{0, 0, 0};
   Spacing spacing{1, 1, 1};
   std::string unit;  // "µm", "mm", ... or "" when the file does not say
@@ -29,9 +36,14 @@ struct VolumeInfo {
       SampleType::uint8;  // what load_volume() gives (for signed files: see file_type)
   std::string file_type;  // the type stored in the file: "uint8", "int16", "float32", ...
   int channels = 1;
-  int times = 1;  // time points the file holds (ImageJ frames, OME SizeT); LoadOptions::time picks one
+  int times =
+      1;  // time points the file holds (ImageJ frames, OME SizeT); LoadOptions::time picks one
   std::vector<std::string> notes;  // what was assumed, e.g. "spacing not stored: 1 1 1 assumed"
-  std::vector<std::array<double, 3>> channel_colors;  // as Volume::channel_colors
+  std::vector<std::array<double, 3>> channel_colors;   // as Volume::channel_colors
+  std::vector<std::array<double, 2>> channel_windows;  // as Volume::channel_windows
+  // The levels finest first; levels[0] is `dims` and `spacing`. Empty for a file without a
+  // pyramid (levels_or_one() gives it its one level).
+  std::vector<LevelInfo> levels;
   // Other files the samples are read from (a detached NRRD header's "data file"), as the
   // header resolves them: a server checks they stay inside its data root.
   std::vector<std::string> data_files;
@@ -41,6 +53,17 @@ struct VolumeInfo {
   // The most load_volume() holds at once, the budget it needs: bytes(), and for a signed file
   // one channel of its integer samples beside the float32 copies it converts them to.
   std::size_t load_bytes() const;
+  // For a pyramid: load_bytes() of the finest level that load_volume() loads under `budget` (the
+  // coarsest level's when none fits); for one level, load_bytes().
+  std::size_t load_bytes(std::size_t budget) const;
+  // The index of the level load_volume() picks under `budget`: the finest whose load_bytes()
+  // fit, the coarsest when none does (its load is then refused as too large).
+  int level_for(std::size_t budget) const;
+  // `levels`, or the one level `dims` and `spacing` make.
+  std::vector<LevelInfo> levels_or_one() const;
+  // This info at level `i` (dims and, so that the world box stays level 0's, the spacing that
+  // stretches the level's grid over it): what loading that level holds.
+  VolumeInfo at_level(int i) const;
 };
 
 // How a headerless raw file is laid out. Channels follow one another, each a whole x-y-z block.
@@ -53,10 +76,12 @@ struct RawSpec {
   std::size_t header_bytes = 0;  // bytes skipped at the start of the file
 };
 
-// Loads a TIFF or NRRD file, chosen by its magic bytes (and its extension for the error message).
+// Loads a TIFF or NRRD file, chosen by its magic bytes (and its extension for the error message),
+// or an OME-Zarr store (a folder, docs/zarr.md): the finest level whose samples fit the budget.
 // Throws UserError naming the file for anything wrong with it; code "too_large" over the budget.
 Volume load_volume(const std::string& path, const LoadOptions& options = {});
-// Reads only the header of a TIFF or NRRD file; throws like load_volume().
+// Reads only the header of a TIFF or NRRD file or a Zarr store's metadata; throws like
+// load_volume().
 VolumeInfo probe_volume(const std::string& path);
 // Loads a headerless raw file laid out as `spec`.
 Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options = {});

@@ -18,8 +18,8 @@ enum class SampleType { uint8, uint16, float32 };
 std::size_t sample_size(SampleType t);
 const char* to_string(SampleType t);
 
-using Dims = std::array<std::int64_t, 3>;     // nx, ny, nz
-using Spacing = std::array<double, 3>;        // sx, sy, sz in physical units
+using Dims = std::array<std::int64_t, 3>;  // nx, ny, nz
+using Spacing = std::array<double, 3>;     // sx, sy, sz in physical units
 
 // One channel: samples x fastest, then y, then z. Immutable once made (shared between sessions,
 // caches and render threads through shared_ptr<const Field>).
@@ -27,14 +27,14 @@ struct Field {
   Dims dims{0, 0, 0};
   Spacing spacing{1, 1, 1};
   SampleType type = SampleType::uint8;
-  std::vector<std::byte> bytes;      // voxel_count() * sample_size(type)
+  std::vector<std::byte> bytes;       // voxel_count() * sample_size(type)
   std::array<double, 2> range{0, 0};  // min and max of the finite samples
   struct NonFinite {
     std::uint64_t nan = 0, pos_inf = 0, neg_inf = 0;
     std::uint64_t total() const { return nan + pos_inf + neg_inf; }
   };
-  NonFinite nonfinite;  // float samples that are not finite (counted, not in `range`)
-  std::uint64_t id = 0;              // unique per content made in this process: a cache key
+  NonFinite nonfinite;   // float samples that are not finite (counted, not in `range`)
+  std::uint64_t id = 0;  // unique per content made in this process: a cache key
 
   std::int64_t voxel_count() const { return dims[0] * dims[1] * dims[2]; }
   template <class T>
@@ -67,12 +67,18 @@ std::uint64_t next_field_id();
 
 struct Volume {
   std::string name;
-  std::string unit;  // "µm", "mm", "" when the file does not say
+  std::string unit;                                    // "µm", "mm", "" when the file does not say
   std::vector<std::shared_ptr<const Field>> channels;  // same dims, spacing and type
   std::vector<std::string> notes;  // what the loader assumed, e.g. "z spacing not stored: ..."
   // Display colours (r, g, b in 0..1) the file gives its channels (ImageJ LUTs, OME Channel
   // Color), in channel order; empty (or shorter than the channels) where it gives none.
   std::vector<std::array<double, 3>> channel_colors;
+  // Display windows (start, end of the contrast range) the file gives its channels (OME-Zarr's
+  // omero metadata), in channel order; empty (or shorter) where it gives none.
+  std::vector<std::array<double, 2>> channel_windows;
+  // The pyramid level the samples are (0 = the file's finest; a store over the memory budget
+  // loads a coarser one over the same world box).
+  int level = 0;
 
   const Field& channel(int c) const { return *channels.at(static_cast<std::size_t>(c)); }
   int channel_count() const { return static_cast<int>(channels.size()); }

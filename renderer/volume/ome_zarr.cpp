@@ -1,0 +1,113 @@
+// OME-Zarr stores as volumes: infos with levels, box reads into fields, the level load_volume()
+// picks under a budget. Depends on: ome_zarr.h, detail.h, renderer/zarr, renderer/core/errors.h.
+#include "renderer/volume/ome_zarr.h"
+
+#include <filesystem>
+
+#include "renderer/core/errors.h"
+#include "renderer/volume/detail.h"
+
+namespace ivie {
+
+namespace {
+
+volume::FileType stored_type(zarr::DType t) {
+  switch (t) {
+    case zarr::DType::uint8:
+      return volume::FileType::uint8;
+    case zarr::DType::int8:
+      return volume::FileType::int8;
+    case zarr::DType::uint16:
+      return volume::FileType::uint16;
+    case zarr::DType::int16:
+      return volume::FileType::int16;
+    case zarr::DType::float32:
+      return volume::FileType::float32;
+  }
+  return volume::FileType::uint8;
+}
+
+Dims dims_of(const zarr::Level& l) { return {l.dims[0], l.dims[1], l.dims[2]}; }
+
+}  // namespace
+
+VolumeInfo describe_store(const zarr::Store& store) {
+  const auto& s = store.info();
+  const auto& l0 = s.levels.front();
+  auto info = volume::make_info(s.path, "ome-zarr", dims_of(l0), s.channels, stored_type(s.type),
+                                l0.spacing, volume::normalize_unit(s.unit));
+  // "NAME.zarr/" names NAME.zarr, not the empty name after its '/'.
+  auto p = std::filesystem::path(s.path).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  info.name = p.filename().string();
+  info.times = s.times;
+  for (const auto& l : s.levels) {
+    volume::checked_bytes(s.path, dims_of(l), s.channels, zarr::dtype_size(s.type));
+    info.levels.push_back({dims_of(l), l.spacing});
+  }
+  // Colours and windows in channel order, up to the first channel that gives none.
+  for (const auto& c : s.channel_info) {
+    if (!c.has_color || info.channel_colors.size() >= static_cast<std::size_t>(s.channels)) break;
+    info.channel_colors.push_back(c.color);
+  }
+  for (const auto& c : s.channel_info) {
+    if (!c.has_window || info.channel_windows.size() >= static_cast<std::size_t>(s.channels)) break;
+    info.channel_windows.push_back(c.window);
+  }
+  info.notes.insert(info.notes.end(), s.notes.begin(), s.notes.end());
+  if (s.levels.size() > 1)
+    info.notes.push_back("OME-Zarr " + (s.ngff_version.empty() ? "" : s.ngff_version + " ") +
+                         "pyramid of " + std::to_string(s.levels.size()) + " levels");
+  return info;
+}
+
+Field read_zarr_field(const zarr::Store& store, int level, int channel, int time,
+                      const zarr::Region& box, const LoadOptions& options) {
+  const auto& s = store.info();
+  if (level < 0 || level >= static_cast<int>(s.levels.size()))
+    throw field_error("volume.level", "level " + std::to_string(level) + " does not exist: " +
+                                          s.path + " has " + std::to_string(s.levels.size()));
+  const auto type = stored_type(s.type);
+  const Dims dims{box.size()[0], box.size()[1], box.size()[2]};
+  volume::check_budget(s.path, volume::checked_bytes(s.path, dims, 1, volume::file_type_size(type)),
+                       options);
+  Field f = make_field(dims, s.levels[static_cast<std::size_t>(level)].spacing,
+                       volume::storage_type(type));
+  store.read_region(level, channel, time, box, f.bytes);
+  finish_field(f);
+  return f;
+}
+
+namespace volume {
+
+bool is_zarr_store(const std::string& path) { return zarr::is_store(path); }
+
+VolumeInfo probe_zarr(const std::string& path) { return describe_store(zarr::Store::open(path)); }
+
+Volume load_zarr(const std::string& path, const LoadOptions& options) {
+  const auto store = zarr::Store::open(path);
+  const VolumeInfo all = describe_store(store);
+  const int level = all.level_for(options.memory_budget);
+  VolumeInfo info = all.at_level(level);
+  const auto& l = store.info().levels[static_cast<std::size_t>(level)];
+  if (level > 0) {
+    info.notes.push_back(
+        "level " + std::to_string(level) + " of " + std::to_string(all.levels.size()) +
+        " loaded (" + std::to_string(l.dims[0]) + "x" + std::to_string(l.dims[1]) + "x" +
+        std::to_string(l.dims[2]) + "): level 0 needs " + std::to_string(all.load_bytes()) +
+        " bytes, more than the memory budget of " + std::to_string(options.memory_budget) +
+        "; its voxels span level 0's box");
+  }
+  const auto type = stored_type(store.info().type);
+  auto fields = allocate_channels(path, info, type, options);
+  for (int c = 0; c < info.channels; ++c)
+    store.read_region(level, c, options.time, zarr::full_region(l),
+                      fields[static_cast<std::size_t>(c)].bytes);
+  Volume v = finish_volume(path, std::move(fields), type, std::move(info), options);
+  v.level = level;
+  return v;
+}
+
+}  // namespace volume
+
+}  // namespace ivie

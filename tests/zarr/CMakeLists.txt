@@ -1,0 +1,8 @@
+# The Zarr v2 stores are written by Debian's python3-zarr: the system interpreter, whatever
+# python3 comes first on PATH (a pyenv one has no Debian modules).
+find_program(IVIE_ZARR_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT IVIE_ZARR_PYTHON)
+  set(IVIE_ZARR_PYTHON ${Python3_EXECUTABLE})
+endif()
+ivie_add_test(test_zarr SOURCES test_zarr.cpp test_malformed.cpp LIBS ivie_zarr ivie_volume ZLIB::ZLIB)
+target_compile_definitions(test_zarr PRIVATE IVIE_ZARR_PYTHON="${IVIE_ZARR_PYTHON}")
