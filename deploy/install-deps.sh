@@ -8,9 +8,11 @@ packages=(
   libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev libgles-dev libosmesa6-dev
   libglm-dev libcpp-httplib-dev nlohmann-json3-dev libturbojpeg0-dev
   libtiff-dev zlib1g-dev libpng-dev libssl-dev prometheus-cpp-dev libpugixml-dev
+  libzstd-dev libblosc-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang
   python3 python3-numpy python3-scipy
   python3-matplotlib python3-yaml python3-jsonschema
+  python3-zarr python3-numcodecs
   nginx
   ffmpeg
 )
