@@ -539,6 +539,10 @@ VolumeInfo probe_volume(const std::string& path) {
   }
 }
 
+bool is_volume_folder(const std::string& path) {
+  return path.find('\0') == std::string::npos && volume::is_zarr_store(path);
+}
+
 Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options) {
   volume::check_path(path, "volume.path");
   const auto type = volume::file_type_of(spec.type);

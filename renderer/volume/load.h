@@ -83,6 +83,9 @@ Volume load_volume(const std::string& path, const LoadOptions& options = {});
 // Reads only the header of a TIFF or NRRD file or a Zarr store's metadata; throws like
 // load_volume().
 VolumeInfo probe_volume(const std::string& path);
+// True when `path` is a folder load_volume() opens: an OME-Zarr store (it holds zarr.json,
+// .zattrs or .zarray). Any other folder is not a volume.
+bool is_volume_folder(const std::string& path);
 // Loads a headerless raw file laid out as `spec`.
 Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options = {});
 // The info of an already loaded (or generated) volume, e.g. the demo volume for a listing.

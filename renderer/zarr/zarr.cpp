@@ -15,6 +15,7 @@
 #include <optional>
 
 #include "renderer/core/errors.h"
+#include "renderer/core/text.h"
 #include "renderer/zarr/codecs.h"
 
 namespace ivie::zarr {
@@ -62,6 +63,7 @@ constexpr std::size_t kMaxChunkBytes = std::size_t{1} << 30;
 constexpr std::int64_t kMaxShardChunks = std::int64_t{1} << 22;
 constexpr std::size_t kMaxMetadataBytes = std::size_t{16} << 20;
 constexpr std::int64_t kMaxDim = std::int64_t{1} << 40;
+constexpr std::int64_t kMaxChunksPerRead = std::int64_t{1} << 20;
 
 // The bytes->bytes steps of a chunk's decoding, in decode order.
 struct Step {
@@ -113,6 +115,22 @@ std::string read_text(const std::string& file) {
   return text;
 }
 
+// A parser's message fit for JSON: it may quote the bytes it stopped at, which need not be UTF-8.
+std::string utf8_message(std::string_view text) {
+  if (valid_utf8(text)) return std::string(text);
+  std::string out;
+  static const char* hex = "0123456789ABCDEF";
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x80) {
+      out += ch;
+    } else {
+      out += {'\\', 'x', hex[c >> 4], hex[c & 15]};
+    }
+  }
+  return out;
+}
+
 json read_json(const std::string& file) {
   const std::string text = read_text(file);
   try {
@@ -120,7 +138,7 @@ json read_json(const std::string& file) {
     if (!j.is_object()) throw file_error(file, "metadata is not a JSON object");
     return j;
   } catch (const json::exception& e) {
-    throw file_error(file, std::string("bad JSON: ") + e.what());
+    throw file_error(file, "bad JSON: " + utf8_message(e.what()));
   }
 }
 
@@ -224,7 +242,8 @@ std::vector<std::byte> parse_fill(const std::string& meta, const json& v, DType 
       d = std::numeric_limits<double>::infinity();
     } else if (s == "-Infinity") {
       d = -std::numeric_limits<double>::infinity();
-    } else if (s.size() == 10 && s.starts_with("0x") && t == DType::float32) {
+    } else if (s.size() == 10 && s.starts_with("0x") && t == DType::float32 &&
+               s.find_first_not_of("0123456789abcdefABCDEF", 2) == std::string::npos) {
       const auto bits = static_cast<std::uint32_t>(std::stoul(s.substr(2), nullptr, 16));
       return bytes_of(std::bit_cast<float>(bits));
     } else {
@@ -692,13 +711,15 @@ Store Store::open(const std::string& path) {
     product_bytes(a.meta, a.chunk, dtype_size(a.type), "one chunk");
     a.root = root;
   }
+  if (first.dim_c >= 0 && first.shape[static_cast<std::size_t>(first.dim_c)] > 4096)
+    throw file_error(first.meta, "more than 4096 channels");
+  if (first.dim_t >= 0 && first.shape[static_cast<std::size_t>(first.dim_t)] > (1 << 24))
+    throw file_error(first.meta, "more than 2^24 time points");
   info->type = first.type;
   info->channels =
       first.dim_c >= 0 ? static_cast<int>(first.shape[static_cast<std::size_t>(first.dim_c)]) : 1;
   info->times =
       first.dim_t >= 0 ? static_cast<int>(first.shape[static_cast<std::size_t>(first.dim_t)]) : 1;
-  if (first.dim_c >= 0 && first.shape[static_cast<std::size_t>(first.dim_c)] > 4096)
-    throw file_error(first.meta, "more than 4096 channels");
   // The unit of x, else of the first spatial axis that has one.
   info->unit = axes[static_cast<std::size_t>(first.dim_x)].unit;
   for (int d : {first.dim_z, first.dim_y})
@@ -932,6 +953,13 @@ void Store::read_region(int level, int channel, int time, const Region& box,
     g0[kk] = box.lo[kk] / c;
     g1[kk] = (box.hi[kk] - 1) / c;
   }
+  // Each chunk costs a file lookup even when missing: a box of millions of tiny chunks would hold
+  // a thread for minutes (a 2048^3 store of 32^3 chunks has 262144).
+  const std::int64_t touched = (g1[0] - g0[0] + 1) * (g1[1] - g0[1] + 1) * (g1[2] - g0[2] + 1);
+  if (touched > kMaxChunksPerRead)
+    throw file_error(a.meta, "the box touches " + std::to_string(touched) + " chunks, more than " +
+                                 std::to_string(kMaxChunksPerRead) +
+                                 " (chunks this small make a slow store: rechunk it)");
   std::map<std::string, std::optional<ShardIndex>> shards;
   std::vector<std::int64_t> g(nd, 0), base(nd, 0);
   if (a.dim_t >= 0)

@@ -1,4 +1,5 @@
-// The volume store: name resolution inside the data root, shared loading, LRU unloading.
+// The volume store: name resolution inside the data root (files and OME-Zarr folders), shared
+// loading, LRU unloading.
 // Depends on: renderer/volume, renderer/core (errors).
 #include "server/store/store.h"
 
@@ -109,7 +110,9 @@ fs::path VolumeStore::resolve(const std::string& name) const {
   if (ec || !inside(root_, p))
     throw UserError("forbidden", kField,
                     std::string(kField) + ": '" + name + "' is outside the data root");
-  if (!fs::is_regular_file(p, ec))
+  // A volume is a file, or a folder that is an OME-Zarr store (its chunk files are read by the
+  // loader, which keeps every one inside the store).
+  if (!fs::is_regular_file(p, ec) && !is_volume_folder(p.string()))
     throw UserError("not_found", kField, std::string(kField) + ": no such volume '" + name + "'");
   return p;
 }
@@ -235,7 +238,9 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const st
   if (!demo) {
     const VolumeInfo info = source_.probe(path);
     check_data_files(path, info, name);
-    need = info.load_bytes();  // a signed file's conversion needs more than it keeps
+    // A signed file's conversion needs more than it keeps; a pyramid loads the finest level that
+    // fits the whole budget (load_volume() picks the same level under `need`).
+    need = info.load_bytes(budget_);
     const std::lock_guard lock(mutex_);
     if (!make_room(need))
       throw UserError("over_memory_budget", kField,
@@ -319,7 +324,12 @@ std::vector<VolumeInfo> VolumeStore::list() {
   for (auto it = fs::recursive_directory_iterator(
            root_, fs::directory_options::skip_permission_denied, ec);
        !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-    if (!it->is_regular_file(ec)) continue;
+    const bool folder = it->is_directory(ec);
+    // An OME-Zarr store is one volume: listed as its folder, its chunk files never walked (a
+    // big store holds millions). A folder named *.zarr that is no store is not walked either.
+    const bool store = folder && is_volume_folder(it->path().string());
+    if (folder && (store || it->path().extension() == ".zarr")) it.disable_recursion_pending();
+    if (!store && !it->is_regular_file(ec)) continue;
     // Lexical: fs::relative would follow a symlink and list it under its target's name.
     const std::string name = it->path().lexically_relative(root_).generic_string();
     try {

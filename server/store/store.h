@@ -48,7 +48,8 @@ class VolumeStore {
   VolumeStore(std::filesystem::path data_root, std::size_t memory_budget, VolumeSource source,
               std::string one_file_folder = "");
 
-  // The file a name stands for, inside the data root. Throws UserError (field "volume.path")
+  // The file (or OME-Zarr store folder) a name stands for, inside the data root. Throws
+  // UserError (field "volume.path")
   // for absolute names, names that leave the root (.., symlinks) and missing files.
   std::filesystem::path resolve(const std::string& name) const;
   // The volume at time point `time` (each time point is a volume of its own), loaded if needed;
@@ -66,7 +67,8 @@ class VolumeStore {
   // acquire reads the file again or finds it missing. A volume that sessions still hold stays
   // theirs, and counted against the budget, until the last of them lets it go.
   void forget(const std::string& name);
-  // "demo" and every readable volume in the data root (subfolders included), sorted by name.
+  // "demo" and every readable volume in the data root (subfolders included; an OME-Zarr store
+  // is one volume, its folder's name), sorted by name.
   std::vector<VolumeInfo> list();
 
   std::size_t resident_bytes() const;

@@ -104,6 +104,12 @@ TEST_F(Malformed, ChunkBombs) {
   expect_error(path("d.zarr"), "zarr.json", "inner chunks");
 }
 
+// 2048 x 1024 x 1 one-voxel chunks: two million file lookups, refused before the first.
+TEST_F(Malformed, TooManyChunks) {
+  test::v2_store(path("s.zarr"), test::zarray("[1, 1024, 2048]", "[1, 1, 1]", "null", "|u1"));
+  expect_error(path("s.zarr"), ".zarray", "touches 2097152 chunks");
+}
+
 TEST_F(Malformed, AbsurdShape) {
   test::v2_store(path("s.zarr"), test::zarray("[2, 2, 1125899906842624]", "[2, 2, 2]"));
   expect_error(path("s.zarr"), ".zarray", "out of range");
