@@ -13,6 +13,7 @@ ivie_add_fuzzer(fuzz_scene SOURCES fuzz_scene.cpp LIBS ivie_protocol)
 ivie_add_fuzzer(fuzz_nrrd SOURCES fuzz_nrrd.cpp LIBS ivie_volume)
 ivie_add_fuzzer(fuzz_tiff SOURCES fuzz_tiff.cpp LIBS ivie_volume)
 ivie_add_fuzzer(fuzz_raw SOURCES fuzz_raw.cpp LIBS ivie_volume)
+ivie_add_fuzzer(fuzz_zarr SOURCES fuzz_zarr.cpp LIBS ivie_volume)
 # The query parser's two files only, not the whole server library (and its GL and HTTP stack).
 ivie_add_fuzzer(fuzz_query SOURCES fuzz_query.cpp ${IVIE_SOURCE_ROOT}/server/http/query.cpp
                 ${IVIE_SOURCE_ROOT}/server/http/errors.cpp LIBS ivie_core nlohmann_json::nlohmann_json)

@@ -1,7 +1,7 @@
 // Writes the fuzz targets' seed corpora: small files (a few KB each) made from the shared test
 // data's headers and descriptions, and synthetic files covering every layout the loaders read.
-// Usage: make_seeds OUT (makes OUT/nrrd, OUT/tiff, OUT/raw, OUT/scene, OUT/query). Depends on:
-// libtiff, zlib.
+// Usage: make_seeds OUT (makes OUT/nrrd, OUT/tiff, OUT/raw, OUT/zarr, OUT/scene, OUT/query).
+// Depends on: libtiff, zlib.
 #include <tiffio.h>
 #include <zlib.h>
 
@@ -244,6 +244,61 @@ void raw_seeds() {
   write("raw", "float", std::string("\x01\x00\x00\x02\x00\x00\x00\x00", 8) + ramp(8));
 }
 
+// fuzz_zarr's input: a version byte (even: Zarr v2, odd: v3), then group metadata, array
+// metadata and the first chunk, split at "\n--\n" (see fuzz_zarr.cpp).
+void zarr_seeds() {
+  const std::string sep = "\n--\n";
+  const std::string v2_group =
+      R"({"multiscales": [{"version": "0.4", "axes": [{"name": "z", "type": "space"},)"
+      R"( {"name": "y", "type": "space"}, {"name": "x", "type": "space", "unit": "micrometer"}],)"
+      R"( "datasets": [{"path": "0", "coordinateTransformations": [{"type": "scale",)"
+      R"( "scale": [2, 1, 1]}]}]}], "omero": {"channels": [{"color": "FF0000",)"
+      R"( "window": {"start": 0, "end": 9}}]}})";
+  auto v2_array = [](const std::string& compressor, const std::string& extra) {
+    return R"({"zarr_format": 2, "shape": [2, 3, 4], "chunks": [2, 3, 4], "dtype": "<u2",)"
+           R"( "compressor": )" +
+           compressor + R"(, "fill_value": 0, "order": "C", "filters": null)" + extra + "}";
+  };
+  write("zarr", "v2_none",
+        std::string(1, '\0') + v2_group + sep + v2_array("null", "") + sep + ramp(48));
+  write("zarr", "v2_slash",
+        std::string(1, '\0') + v2_group + sep +
+            v2_array("null", R"(, "dimension_separator": "/")") + sep + ramp(48));
+  for (const char* id : {"zlib", "gzip", "zstd", "blosc"})
+    write("zarr", std::string("v2_") + id,
+          std::string(1, '\0') + v2_group + sep +
+              v2_array(std::string(R"({"id": ")") + id + "\"}", "") + sep + ramp(64));
+  const std::string v3_group =
+      R"({"zarr_format": 3, "node_type": "group", "attributes": {"ome": {"version": "0.5",)"
+      R"( "multiscales": [{"axes": [{"name": "z", "type": "space"}, {"name": "y", "type":)"
+      R"( "space"}, {"name": "x", "type": "space"}], "datasets": [{"path": "0",)"
+      R"( "coordinateTransformations": [{"type": "scale", "scale": [1, 1, 1]}]}]}]}}})";
+  auto v3_array = [](const std::string& codecs) {
+    return R"({"zarr_format": 3, "node_type": "array", "shape": [2, 2, 4], "data_type":)"
+           R"( "uint16", "chunk_grid": {"name": "regular", "configuration": {"chunk_shape":)"
+           R"( [2, 2, 4]}}, "chunk_key_encoding": {"name": "default"}, "fill_value": 9,)"
+           R"( "codecs": )" +
+           codecs + "}";
+  };
+  write("zarr", "v3_bytes",
+        "\x01" + v3_group + sep +
+            v3_array(R"([{"name": "transpose", "configuration": {"order": [2, 1, 0]}},)"
+                     R"( {"name": "bytes", "configuration": {"endian": "big"}}])") +
+            sep + ramp(32));
+  // One shard of four 1x2x2 inner chunks: the first and last present, the index at the end
+  // (its crc32c is wrong: the fuzzer finds the right one or explores the mismatch path).
+  std::string index;
+  for (std::uint64_t v : {0ull, 8ull, ~0ull, ~0ull, ~0ull, ~0ull, 8ull, 8ull})
+    for (int b = 0; b < 8; ++b) index += static_cast<char>((v >> (8 * b)) & 0xFF);
+  write("zarr", "v3_shard",
+        "\x01" + v3_group + sep +
+            v3_array(R"([{"name": "sharding_indexed", "configuration": {"chunk_shape": [1, 2, 2],)"
+                     R"( "codecs": [{"name": "bytes", "configuration": {"endian": "little"}}],)"
+                     R"( "index_codecs": [{"name": "bytes", "configuration": {"endian":)"
+                     R"( "little"}}, {"name": "crc32c"}], "index_location": "end"}}])") +
+            sep + ramp(16) + index + std::string(4, '\0'));
+}
+
 void scene_seeds() {
   const std::string demo = read(fs::path(IVIE_SOURCE_ROOT) / "tools/demo_scene.json");
   write("scene", "demo", demo);
@@ -297,6 +352,7 @@ int main(int argc, char** argv) {
   nrrd_seeds();
   tiff_seeds();
   raw_seeds();
+  zarr_seeds();
   scene_seeds();
   query_seeds();
   return 0;

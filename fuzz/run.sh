@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Runs every libFuzzer target of a build for a while on its seeds (made by make_seeds from the
 # shared data) and a corpus kept in the build folder; exits non-zero on the first finding.
-# Usage: fuzz/run.sh BUILD-DIR SECONDS [TARGET...]   (targets: scene nrrd tiff raw query)
+# Usage: fuzz/run.sh BUILD-DIR SECONDS [TARGET...]   (targets: scene nrrd tiff raw zarr query)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:?usage: fuzz/run.sh BUILD-DIR SECONDS [TARGET...]}
 seconds=${2:?seconds}
 shift 2
 targets=("$@")
-((${#targets[@]})) || targets=(scene nrrd tiff raw query)
+((${#targets[@]})) || targets=(scene nrrd tiff raw zarr query)
 bin="$build/fuzz"
 "$bin/make_seeds" "$bin/seeds"
 for t in "${targets[@]}"; do
