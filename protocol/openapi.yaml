@@ -714,6 +714,16 @@ components:
         notes: {type: array, items: {type: string}}
         bytes: {type: integer, minimum: 0}
         channel_colors: {type: array, items: {$ref: "#/components/schemas/Color"}}
+        levels:
+          description: "the pyramid's levels, finest first (an OME-Zarr store's multiscales; one for a plain file): each level's dims and its own voxel spacing"
+          type: array
+          minItems: 1
+          items:
+            type: object
+            required: [dims, spacing]
+            properties:
+              dims: {$ref: "#/components/schemas/IntVec3"}
+              spacing: {$ref: "#/components/schemas/Vec3"}
 
     Histogram:
       type: object
