@@ -17,12 +17,12 @@ namespace ivie::zarr::detail {
 
 namespace {
 
-std::vector<std::byte> inflate_bounded(std::span<const std::byte> in, std::size_t limit,
-                                       const std::string& file) {
+void inflate_bounded(std::span<const std::byte> in, std::size_t limit, const std::string& file,
+                     std::vector<std::byte>& out) {
   z_stream z{};
   // 15 + 32: the largest window, with a zlib or a gzip header detected by zlib itself.
   if (inflateInit2(&z, 15 + 32) != Z_OK) throw file_error(file, "zlib cannot start");
-  std::vector<std::byte> out(limit);
+  out.resize(limit);
   z.next_in = reinterpret_cast<Bytef*>(const_cast<std::byte*>(in.data()));
   std::size_t in_left = in.size(), done = 0;
   int rc = Z_OK;
@@ -62,11 +62,10 @@ std::vector<std::byte> inflate_bounded(std::span<const std::byte> in, std::size_
   }
   inflateEnd(&z);
   out.resize(done);
-  return out;
 }
 
-std::vector<std::byte> unblosc(std::span<const std::byte> in, std::size_t limit,
-                               const std::string& file) {
+void unblosc(std::span<const std::byte> in, std::size_t limit, const std::string& file,
+             std::vector<std::byte>& out) {
   if (in.size() < BLOSC_MIN_HEADER_LENGTH)
     throw file_error(file, "blosc chunk of " + std::to_string(in.size()) +
                                " bytes is shorter than its 16-byte header");
@@ -81,23 +80,22 @@ std::vector<std::byte> unblosc(std::span<const std::byte> in, std::size_t limit,
                                " it may hold");
   if (blosc_cbuffer_validate(in.data(), in.size(), &nbytes) != 0)
     throw file_error(file, "corrupt blosc header");
-  std::vector<std::byte> out(nbytes);
-  if (nbytes == 0) return out;
+  out.resize(nbytes);
+  if (nbytes == 0) return;
   const int n = blosc_decompress_ctx(in.data(), out.data(), out.size(), 1);
   if (n < 0 || static_cast<std::size_t>(n) != nbytes)
     throw file_error(file, "corrupt blosc data (blosc error " + std::to_string(n) + ")");
-  return out;
 }
 
-std::vector<std::byte> unzstd(std::span<const std::byte> in, std::size_t limit,
-                              const std::string& file) {
+void unzstd(std::span<const std::byte> in, std::size_t limit, const std::string& file,
+            std::vector<std::byte>& out) {
   const auto declared = ZSTD_getFrameContentSize(in.data(), in.size());
   if (declared == ZSTD_CONTENTSIZE_ERROR) throw file_error(file, "corrupt zstd frame header");
   if (declared != ZSTD_CONTENTSIZE_UNKNOWN && declared > limit)
     throw file_error(file, "zstd chunk declares " + std::to_string(declared) +
                                " decoded bytes, more than the " + std::to_string(limit) +
                                " it may hold");
-  std::vector<std::byte> out(limit);
+  out.resize(limit);
   const std::size_t n = ZSTD_decompress(out.data(), out.size(), in.data(), in.size());
   if (ZSTD_isError(n)) {
     if (ZSTD_getErrorCode(n) == ZSTD_error_dstSize_tooSmall)
@@ -106,7 +104,6 @@ std::vector<std::byte> unzstd(std::span<const std::byte> in, std::size_t limit,
     throw file_error(file, std::string("corrupt zstd data: ") + ZSTD_getErrorName(n));
   }
   out.resize(n);
-  return out;
 }
 
 std::array<std::uint32_t, 256> crc_table() {
@@ -121,24 +118,24 @@ std::array<std::uint32_t, 256> crc_table() {
 
 }  // namespace
 
-std::vector<std::byte> decompress(Compressor c, std::span<const std::byte> in, std::size_t limit,
-                                  const std::string& file) {
+void decompress(Compressor c, std::span<const std::byte> in, std::size_t limit,
+                const std::string& file, std::vector<std::byte>& out) {
   switch (c) {
     case Compressor::none:
       if (in.size() > limit)
         throw file_error(file, "uncompressed chunk of " + std::to_string(in.size()) +
                                    " bytes is larger than the " + std::to_string(limit) +
                                    " it may hold");
-      return {in.begin(), in.end()};
+      out.assign(in.begin(), in.end());
+      return;
     case Compressor::blosc:
-      return unblosc(in, limit, file);
+      return unblosc(in, limit, file, out);
     case Compressor::zstd:
-      return unzstd(in, limit, file);
+      return unzstd(in, limit, file, out);
     case Compressor::zlib:
     case Compressor::gzip:
-      return inflate_bounded(in, limit, file);
+      return inflate_bounded(in, limit, file, out);
   }
-  return {};
 }
 
 std::uint32_t crc32c(std::span<const std::byte> data) {

@@ -12,11 +12,12 @@ namespace ivie::zarr::detail {
 
 enum class Compressor { none, blosc, zstd, zlib, gzip };
 
-// Decodes `in` compressed by `c` into at most `limit` bytes; throws a file_error naming `file` for
-// corrupt data or an output that would exceed the limit (a "chunk bomb" is refused before it
-// is inflated: blosc's and zstd's headers declare their sizes).
-std::vector<std::byte> decompress(Compressor c, std::span<const std::byte> in, std::size_t limit,
-                                  const std::string& file);
+// Decodes `in` compressed by `c` into `out` (resized to what it holds, at most `limit` bytes:
+// a buffer reused from chunk to chunk is neither reallocated nor zeroed); throws a file_error
+// naming `file` for corrupt data or an output that would exceed the limit (a "chunk bomb" is
+// refused before it is inflated: blosc's and zstd's headers declare their sizes).
+void decompress(Compressor c, std::span<const std::byte> in, std::size_t limit,
+                const std::string& file, std::vector<std::byte>& out);
 
 // CRC-32C (Castagnoli), as Zarr v3's crc32c codec stores it.
 std::uint32_t crc32c(std::span<const std::byte> data);

@@ -757,35 +757,48 @@ std::string chunk_key(const Array& a, const std::vector<std::int64_t>& g) {
   return a.dir + "/" + key;
 }
 
-// Up to `n` bytes of `file` from `offset`; nullopt when the file does not exist.
-std::optional<std::vector<std::byte>> read_file(const Array& a, const std::string& file,
-                                                std::size_t offset, std::size_t n) {
+// `n` bytes of `file` from `offset` into `out`; false when the file does not exist.
+bool read_file(const Array& a, const std::string& file, std::size_t offset, std::size_t n,
+               std::vector<std::byte>& out) {
   std::error_code ec;
-  if (!fs::exists(file, ec)) return std::nullopt;
+  if (!fs::exists(file, ec)) return false;
   check_inside(a.root, file);
   if (!fs::is_regular_file(file, ec)) throw file_error(file, "not a regular file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw file_error(file, "cannot open the chunk");
   in.seekg(static_cast<std::streamoff>(offset));
-  std::vector<std::byte> out(n);
+  out.resize(n);
   in.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(n));
   const auto got = static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0));
   if (got != n)
     throw file_error(file, "truncated: " + std::to_string(n) + " bytes expected at byte " +
                                std::to_string(offset) + ", " + std::to_string(got) + " found");
-  return out;
+  return true;
 }
 
-std::vector<std::byte> decode(const Array& a, const Pipeline& p, std::vector<std::byte> bytes,
-                              std::size_t expected, const std::vector<std::int64_t>& shape,
-                              const std::string& file) {
+// Buffers one box read reuses from chunk to chunk: the chunk's bytes as stored, and two for the
+// decoding steps to ping-pong between.
+struct Scratch {
+  std::vector<std::byte> encoded, a, b;
+};
+
+// Decodes scratch.encoded through `p` into samples of `shape` (native order, C order) and returns
+// them (one of the scratch buffers).
+const std::vector<std::byte>& decode(const Array& a, const Pipeline& p, Scratch& scratch,
+                                     std::size_t expected, const std::vector<std::int64_t>& shape,
+                                     const std::string& file) {
+  std::vector<std::byte>* cur = &scratch.encoded;
+  std::vector<std::byte>* next = &scratch.a;
   for (const auto& step : p.steps) {
     if (step.crc) {
-      check_crc32c(bytes, file);
-    } else {
-      bytes = decompress(step.compressor, bytes, expected, file);
+      check_crc32c(*cur, file);
+      continue;
     }
+    decompress(step.compressor, *cur, expected, file, *next);
+    cur = next;
+    next = cur == &scratch.a ? &scratch.b : &scratch.a;
   }
+  std::vector<std::byte>& bytes = *cur;
   if (bytes.size() != expected)
     throw file_error(file, "decodes to " + std::to_string(bytes.size()) + " bytes, the chunk's " +
                                "shape and type need " + std::to_string(expected));
@@ -795,6 +808,8 @@ std::vector<std::byte> decode(const Array& a, const Pipeline& p, std::vector<std
       std::reverse(bytes.begin() + static_cast<std::ptrdiff_t>(i),
                    bytes.begin() + static_cast<std::ptrdiff_t>(i + w));
   if (p.order.empty()) return bytes;
+  std::vector<std::byte>& out = *next;
+  out.resize(bytes.size());
   // Encoded axis i is decoded axis order[i]: walk the decoded chunk in C order and fetch each
   // sample from its place in the encoded one.
   const std::size_t nd = shape.size();
@@ -803,7 +818,6 @@ std::vector<std::byte> decode(const Array& a, const Pipeline& p, std::vector<std
     estride[i - 1] = estride[i] * shape[static_cast<std::size_t>(p.order[i])];
   std::vector<std::int64_t> stride_of(nd);  // encoded stride of each decoded axis
   for (std::size_t i = 0; i < nd; ++i) stride_of[static_cast<std::size_t>(p.order[i])] = estride[i];
-  std::vector<std::byte> out(bytes.size());
   std::vector<std::int64_t> d(nd, 0);
   const std::size_t count = bytes.size() / w;
   for (std::size_t n = 0; n < count; ++n) {
@@ -836,16 +850,17 @@ std::optional<ShardIndex> read_index(const Array& a, const std::string& file, st
   if (size < bytes)
     throw file_error(file, "truncated shard: " + std::to_string(size) +
                                " bytes, its index alone needs " + std::to_string(bytes));
-  auto raw = read_file(a, file, a.index_at_end ? size - bytes : 0, bytes);
+  std::vector<std::byte> raw;
+  read_file(a, file, a.index_at_end ? size - bytes : 0, bytes, raw);
   for (const auto& s : a.index.steps)
-    if (s.crc) check_crc32c(*raw, file + " (shard index)");
+    if (s.crc) check_crc32c(raw, file + " (shard index)");
   ShardIndex idx;
   idx.file_size = size;
   idx.entries.resize(static_cast<std::size_t>(n) * 2);
   for (std::size_t i = 0; i < idx.entries.size(); ++i) {
     std::uint64_t v = 0;
     for (int b = 0; b < 8; ++b) {
-      const auto byte = static_cast<std::uint8_t>((*raw)[i * 8 + static_cast<std::size_t>(b)]);
+      const auto byte = static_cast<std::uint8_t>(raw[i * 8 + static_cast<std::size_t>(b)]);
       if (a.index.big_endian) {
         v = (v << 8) | byte;
       } else {
@@ -857,24 +872,25 @@ std::optional<ShardIndex> read_index(const Array& a, const std::string& file, st
   return idx;
 }
 
-// The encoded bytes of one decoded unit at grid position `g`, nullopt when missing (fill).
-std::optional<std::vector<std::byte>> unit_bytes(
-    const Array& a, const std::vector<std::int64_t>& g, std::size_t expected,
-    std::map<std::string, std::optional<ShardIndex>>& shards, std::string& file) {
+// Reads the encoded bytes of one decoded unit at grid position `g` into `out`; false when it is
+// missing (fill).
+bool unit_bytes(const Array& a, const std::vector<std::int64_t>& g, std::size_t expected,
+                std::map<std::string, std::optional<ShardIndex>>& shards, std::string& file,
+                std::vector<std::byte>& out) {
   // No encoding makes a chunk more than twice its samples (blosc's and zstd's worst cases are a
   // few dozen bytes over); a bigger file is refused before it is read.
   const std::size_t cap = expected * 2 + 4096;
   if (!a.sharded) {
     file = chunk_key(a, g);
     std::error_code ec;
-    if (!fs::exists(file, ec)) return std::nullopt;
+    if (!fs::exists(file, ec)) return false;
     const auto size = static_cast<std::size_t>(fs::file_size(file, ec));
     if (ec) throw file_error(file, "cannot read the chunk: " + ec.message());
     if (size > cap)
       throw file_error(file, "chunk file of " + std::to_string(size) +
                                  " bytes, far more than its " + std::to_string(expected) +
                                  " decoded bytes need");
-    return read_file(a, file, 0, size);
+    return read_file(a, file, 0, size, out);
   }
   std::vector<std::int64_t> s(g.size());
   std::int64_t local = 0, n = 1;
@@ -887,12 +903,12 @@ std::optional<std::vector<std::byte>> unit_bytes(
   file = chunk_key(a, s);
   auto it = shards.find(file);
   if (it == shards.end()) it = shards.emplace(file, read_index(a, file, n)).first;
-  if (!it->second) return std::nullopt;
+  if (!it->second) return false;
   const ShardIndex& idx = *it->second;
   const std::uint64_t offset = idx.entries[static_cast<std::size_t>(local) * 2];
   const std::uint64_t nbytes = idx.entries[static_cast<std::size_t>(local) * 2 + 1];
   constexpr auto kEmpty = std::numeric_limits<std::uint64_t>::max();
-  if (offset == kEmpty && nbytes == kEmpty) return std::nullopt;
+  if (offset == kEmpty && nbytes == kEmpty) return false;
   if (offset > idx.file_size || nbytes > idx.file_size - offset)
     throw file_error(file, "shard index entry " + std::to_string(local) + " (offset " +
                                std::to_string(offset) + ", " + std::to_string(nbytes) +
@@ -904,7 +920,7 @@ std::optional<std::vector<std::byte>> unit_bytes(
                                std::to_string(expected) + " decoded bytes need");
   file += " (inner chunk " + std::to_string(local) + ")";
   return read_file(a, chunk_key(a, s), static_cast<std::size_t>(offset),
-                   static_cast<std::size_t>(nbytes));
+                   static_cast<std::size_t>(nbytes), out);
 }
 
 }  // namespace
@@ -961,6 +977,7 @@ void Store::read_region(int level, int channel, int time, const Region& box,
                                  std::to_string(kMaxChunksPerRead) +
                                  " (chunks this small make a slow store: rechunk it)");
   std::map<std::string, std::optional<ShardIndex>> shards;
+  Scratch scratch;
   std::vector<std::int64_t> g(nd, 0), base(nd, 0);
   if (a.dim_t >= 0)
     g[static_cast<std::size_t>(a.dim_t)] = time / a.chunk[static_cast<std::size_t>(a.dim_t)];
@@ -975,9 +992,9 @@ void Store::read_region(int level, int channel, int time, const Region& box,
             g[static_cast<std::size_t>(dims_of_axis[k])] = gi[static_cast<std::size_t>(k)];
         for (std::size_t i = 0; i < nd; ++i) base[i] = g[i] * a.chunk[i];
         std::string file;
-        auto encoded = unit_bytes(a, g, expected, shards, file);
-        std::vector<std::byte> samples;
-        if (encoded) samples = decode(a, a.pipeline, std::move(*encoded), expected, a.chunk, file);
+        const bool encoded = unit_bytes(a, g, expected, shards, file, scratch.encoded);
+        const std::vector<std::byte>& samples =
+            encoded ? decode(a, a.pipeline, scratch, expected, a.chunk, file) : scratch.encoded;
         // The part of the box in this chunk, in level coordinates.
         Index3 lo{}, hi{};
         for (int k = 0; k < 3; ++k) {
