@@ -45,3 +45,10 @@ web_have=$(node -p "try { require('$web_tests/node_modules/playwright-core/packa
 if [ "$web_have" != "$web_locked" ]; then
   (cd "$web_tests" && npm ci --no-audit --no-fund --ignore-scripts)
 fi
+# tests/zarr's independent Zarr v3 reader: zarrita from the npm registry at the locked version.
+zarr_tests="$(cd "$(dirname "$0")/../tests/zarr/zarrita" && pwd)"
+zarr_locked=$(node -p "require('$zarr_tests/package-lock.json').packages['node_modules/zarrita'].version")
+zarr_have=$(node -p "try { require('$zarr_tests/node_modules/zarrita/package.json').version } catch { '' }")
+if [ "$zarr_have" != "$zarr_locked" ]; then
+  (cd "$zarr_tests" && npm ci --no-audit --no-fund --ignore-scripts)
+fi

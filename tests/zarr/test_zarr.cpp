@@ -177,6 +177,23 @@ TEST_F(PythonStores, BudgetPicksACoarserLevelWithLevelZerosBox) {
   }
 }
 
+// The same v3 stores read by zarrita (npm), an independent reader: it must see the raw bytes
+// the test above compares IVIE's reader with, so the writer is checked against the spec as
+// another implementation reads it.
+TEST_F(PythonStores, ZarritaReadsTheV3StoresAlike) {
+  const std::string node = IVIE_NODE;
+  if (node.empty()) GTEST_SKIP() << "no Node.js (deploy/install-deps.sh installs it)";
+  const std::string log = dir_ + ".zarrita.log";
+  const std::string cmd = node + " " + IVIE_SOURCE_ROOT + "/tests/zarr/zarrita/check.mjs " + dir_ +
+                          " v3_zstd v3_transpose_gzip v3_shard_end v3_shard_start v3_pyramid > " +
+                          log + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const int status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  if (status == 77) GTEST_SKIP() << "zarrita is missing (npm ci in tests/zarr/zarrita)";
+  EXPECT_EQ(status, 0) << test::slurp(log);
+  fs::remove(log);
+}
+
 class HandStores : public test::ZarrDir {};
 
 // The crc32c of the standard check string (RFC 3720's CRC-32C check value).
