@@ -4,7 +4,7 @@ find_program(IVIE_ZARR_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT IVIE_ZARR_PYTHON)
   set(IVIE_ZARR_PYTHON ${Python3_EXECUTABLE})
 endif()
-ivie_add_test(test_zarr SOURCES test_zarr.cpp test_malformed.cpp LIBS ivie_zarr ivie_volume ZLIB::ZLIB)
+ivie_add_test(test_zarr SOURCES test_zarr.cpp test_malformed.cpp LIBS ivie_zarr ivie_volume TIFF::TIFF ZLIB::ZLIB)
 target_compile_definitions(test_zarr PRIVATE IVIE_ZARR_PYTHON="${IVIE_ZARR_PYTHON}")
 # The v3 stores are also read by zarrita (npm) where Node.js is found: tests/zarr/zarrita.
 find_program(IVIE_NODE node)

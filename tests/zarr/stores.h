@@ -1,9 +1,9 @@
-// Test helpers for tests/zarr: a per-test folder, file writers that make parent folders, and a
-// hand-made Zarr v3 sharded store whose every byte the test knows.
-// Depends on: GoogleTest, renderer/zarr (crc32c of the index, itself checked against a vector).
+// Test helpers for tests/zarr: file writers that make parent folders, and a hand-made Zarr v3
+// sharded store whose every byte the test knows. Depends on: GoogleTest, zlib, tests/volume/files.h
+// (the per-test folder), renderer/zarr (crc32c of the index, itself checked against a vector).
 #pragma once
 #include <gtest/gtest.h>
-#include <unistd.h>
+#include <zlib.h>
 
 #include <cstdint>
 #include <cstring>
@@ -13,37 +13,37 @@
 #include <vector>
 
 #include "renderer/zarr/codecs.h"
+#include "tests/volume/files.h"
 
 namespace ivie::test {
 
-// A fresh folder per test, removed afterwards.
-class ZarrDir : public ::testing::Test {
- protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = std::filesystem::temp_directory_path() /
-           ("ivie-zarr-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
-            std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
- private:
-  std::filesystem::path dir_;
-};
+// A fresh folder per test, removed afterwards (tests/volume's).
+using ZarrDir = TempDir;
 
 // Writes `bytes` to `path`, making its folders.
 inline void put(const std::string& path, const std::string& bytes) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  write_bytes(path, bytes);
 }
 
-inline std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
+inline std::string slurp(const std::string& path) { return read_bytes(path); }
+
+// Replaces the first `from` in the file at `path` by `to`.
+inline void edit(const std::string& path, const std::string& from, const std::string& to) {
+  std::string text = read_bytes(path);
+  const auto at = text.find(from);
+  ASSERT_NE(at, std::string::npos) << path << " holds no " << from;
+  text.replace(at, from.size(), to);
+  write_bytes(path, text);
+}
+
+// `bytes` compressed by zlib.
+inline std::string zlib_packed(const std::string& bytes) {
+  std::string packed(compressBound(bytes.size()), '\0');
+  uLongf n = packed.size();
+  compress(reinterpret_cast<Bytef*>(packed.data()), &n,
+           reinterpret_cast<const Bytef*>(bytes.data()), bytes.size());
+  return packed.substr(0, n);
 }
 
 template <class T>

@@ -1,8 +1,7 @@
 // Malformed OME-Zarr stores: each gives a UserError naming the file at fault and what is wrong,
 // never a crash or a read past a buffer (the sanitizer builds run these too).
-// Depends on: renderer/zarr, renderer/volume, GoogleTest, zlib.
+// Depends on: renderer/zarr, renderer/volume, GoogleTest, tests/zarr/stores.h.
 #include <gtest/gtest.h>
-#include <zlib.h>
 
 #include "renderer/core/errors.h"
 #include "renderer/volume/load.h"
@@ -48,9 +47,7 @@ TEST_F(Malformed, UnsupportedCodec) {
   test::v2_store(path("s.zarr"), test::zarray("[2, 2, 2]", "[2, 2, 2]", R"({"id": "lzma"})"));
   expect_error(path("s.zarr"), ".zarray", "unsupported compressor/codec 'lzma'");
   test::hand_shard_store(path("t.zarr"));
-  std::string meta = test::slurp(path("t.zarr/0/zarr.json"));
-  meta.replace(meta.find("\"bytes\""), 7, "\"vlen-utf8\"");
-  test::put(path("t.zarr/0/zarr.json"), meta);
+  test::edit(path("t.zarr/0/zarr.json"), "\"bytes\"", "\"vlen-utf8\"");
   expect_error(path("t.zarr"), "zarr.json", "unsupported codec 'vlen-utf8'");
 }
 
@@ -66,11 +63,7 @@ TEST_F(Malformed, ChunkOfTheWrongSize) {
   expect_error(path("s.zarr"), "0.0.0", "decodes to 6 bytes");
   // zlib data of 10 bytes where 16 are due.
   test::v2_store(path("t.zarr"), test::zarray("[2, 2, 2]", "[2, 2, 2]", R"({"id": "zlib"})"));
-  std::string packed(64, '\0');
-  uLongf n = packed.size();
-  compress(reinterpret_cast<Bytef*>(packed.data()), &n,
-           reinterpret_cast<const Bytef*>("0123456789"), 10);
-  test::put(path("t.zarr/0/0.0.0"), packed.substr(0, n));
+  test::put(path("t.zarr/0/0.0.0"), test::zlib_packed("0123456789"));
   expect_error(path("t.zarr"), "0.0.0", "decodes to 10 bytes");
 }
 
@@ -81,12 +74,7 @@ TEST_F(Malformed, ChunkBombs) {
   expect_error(path("a.zarr"), ".zarray", "chunk bomb");
   // A zlib chunk inflating to 1 MiB where 16 bytes are due: stopped after 17.
   test::v2_store(path("b.zarr"), test::zarray("[2, 2, 2]", "[2, 2, 2]", R"({"id": "zlib"})"));
-  const std::string zeros(1 << 20, '\0');
-  std::string packed(compressBound(zeros.size()), '\0');
-  uLongf n = packed.size();
-  compress(reinterpret_cast<Bytef*>(packed.data()), &n,
-           reinterpret_cast<const Bytef*>(zeros.data()), zeros.size());
-  test::put(path("b.zarr/0/0.0.0"), packed.substr(0, n));
+  test::put(path("b.zarr/0/0.0.0"), test::zlib_packed(std::string(1 << 20, '\0')));
   expect_error(path("b.zarr"), "0.0.0", "inflates past the 16 bytes");
   // A blosc header declaring 2 GiB - 16 of output for a 16-byte chunk.
   test::v2_store(path("c.zarr"), test::zarray("[2, 2, 2]", "[2, 2, 2]", R"({"id": "blosc"})"));
@@ -96,11 +84,9 @@ TEST_F(Malformed, ChunkBombs) {
   expect_error(path("c.zarr"), "0.0.0", "declares 2147483632 decoded bytes");
   // A shard index claiming more inner chunks than any shard may hold.
   test::hand_shard_store(path("d.zarr"));
-  std::string meta = test::slurp(path("d.zarr/0/zarr.json"));
-  meta.replace(meta.find("\"shape\": [2, 2, 4]"), 18, "\"shape\": [4096, 4096, 4096]");
-  meta.replace(meta.find("{\"chunk_shape\": [2, 2, 4]}"), 26,
-               "{\"chunk_shape\": [4096, 4096, 4096]}");
-  test::put(path("d.zarr/0/zarr.json"), meta);
+  test::edit(path("d.zarr/0/zarr.json"), "\"shape\": [2, 2, 4]", "\"shape\": [4096, 4096, 4096]");
+  test::edit(path("d.zarr/0/zarr.json"), "{\"chunk_shape\": [2, 2, 4]}",
+             "{\"chunk_shape\": [4096, 4096, 4096]}");
   expect_error(path("d.zarr"), "zarr.json", "inner chunks");
 }
 
