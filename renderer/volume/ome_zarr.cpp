@@ -105,6 +105,7 @@ Volume load_zarr(const std::string& path, const LoadOptions& options) {
                       fields[static_cast<std::size_t>(c)].bytes);
   Volume v = finish_volume(path, std::move(fields), type, std::move(info), options);
   v.level = level;
+  v.level_count = static_cast<int>(all.levels.size());
   return v;
 }
 

@@ -79,6 +79,7 @@ struct Volume {
   // The pyramid level the samples are (0 = the file's finest; a store over the memory budget
   // loads a coarser one over the same world box).
   int level = 0;
+  int level_count = 1;  // the levels of the file's pyramid (1: a file without one)
 
   const Field& channel(int c) const { return *channels.at(static_cast<std::size_t>(c)); }
   int channel_count() const { return static_cast<int>(channels.size()); }

@@ -152,6 +152,8 @@ TEST_F(PythonStores, BudgetPicksACoarserLevelWithLevelZerosBox) {
   // Level 0: 2 channels x 32x24x16 x 2 bytes = 49152; level 1: 6144; level 2: 768.
   const Volume v = load_volume(store("v2_pyramid"), LoadOptions{7000, 0});
   EXPECT_EQ(v.level, 1);
+  EXPECT_EQ(v.level_count, 3);
+  EXPECT_EQ(full.level_count, 3);
   EXPECT_EQ(v.dims(), (Dims{16, 12, 8}));
   // The same world box to rounding (the spacing is level 0's extent over the level's voxels).
   for (int a = 0; a < 3; ++a) {
