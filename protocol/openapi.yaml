@@ -583,6 +583,7 @@ components:
         X-Ivie-Method: {description: the method that drew the frame, schema: {type: string}}
         X-Ivie-Motion: {schema: {type: integer, enum: [0, 1]}}
         X-Ivie-Frame-Source: {description: "progressive: a progressive still's fast frame; refined: the still a progressive request started", schema: {type: string, enum: [render, cache, progressive, refined]}}
+        X-Ivie-Level: {description: "volumes with a pyramid (OME-Zarr): the level drawn, 0 the finest", schema: {type: integer, minimum: 0}}
         X-Ivie-Refining: {description: "1: a fast frame of the view asked for; its refined still renders, ask for it again (progressive=1)", schema: {type: integer, enum: [1]}}
         X-Ivie-Server: {$ref: "#/components/headers/X-Ivie-Server"}
       content:

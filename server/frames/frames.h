@@ -28,6 +28,8 @@ struct Frame {
   // A still's PSNR against the reference as target::estimate judged it (X-Ivie-Estimated-Db);
   // motion frames have none.
   std::optional<double> estimated_db;
+  // The pyramid level drawn (X-Ivie-Level, 0 the finest): volumes with several levels only.
+  std::optional<int> level;
 };
 
 // What a cached frame holds in memory under `key`: its buffers' capacity, not just their size

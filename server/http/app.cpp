@@ -250,6 +250,7 @@ void send_frame(httplib::Response& res, const pool::Result& r, const char* sourc
   res.set_header("X-Ivie-Method", f.method);
   res.set_header("X-Ivie-Motion", f.motion ? "1" : "0");
   if (f.estimated_db) res.set_header("X-Ivie-Estimated-Db", fixed(*f.estimated_db, 1));
+  if (f.level) res.set_header("X-Ivie-Level", std::to_string(*f.level));
   res.set_header("X-Ivie-Frame-Source", source);
   // One copy into the response: httplib's content providers stop mid-body once stop() is
   // called, which would cut the frames a graceful shutdown promises to finish.
@@ -292,6 +293,9 @@ json allocator_json(const memory::ProcessMemory& m) {
 }
 
 json volume_json(const VolumeInfo& v) {
+  json levels = json::array();
+  for (const LevelInfo& l : v.levels_or_one())
+    levels.push_back({{"dims", l.dims}, {"spacing", l.spacing}});
   return {{"name", v.name},
           {"dims", v.dims},
           {"spacing", v.spacing},
@@ -303,6 +307,7 @@ json volume_json(const VolumeInfo& v) {
           {"notes", v.notes},
           {"bytes", v.bytes()},
           {"times", v.times},
+          {"levels", levels},
           {"channel_colors", display::channel_colors(v.channel_colors, v.channels)}};
 }
 
@@ -680,7 +685,7 @@ void App::routes() {
         "Access-Control-Expose-Headers",
         "ETag, X-Ivie-Slices, X-Ivie-Estimated-Db, X-Ivie-Render-Ms, X-Ivie-Scene-Version, X-Ivie-Scale, "
         "X-Ivie-Readback-Ms, X-Ivie-Encode-Ms, X-Ivie-Chain-Ms, X-Ivie-Partial, X-Ivie-Method, "
-        "X-Ivie-Motion, X-Ivie-Frame-Source, X-Ivie-Refining");
+        "X-Ivie-Motion, X-Ivie-Frame-Source, X-Ivie-Refining, X-Ivie-Level");
   }
   defaults.emplace(affinity::kServerHeader, options_.instance_id);
   svr.set_default_headers(defaults);

@@ -590,6 +590,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->chain_ms = chain_ms;
   frame->partial = in.partial;
   if (estimate) frame->estimated_db = estimate->db;
+  if (s.volume->level_count > 1) frame->level = s.volume->level;
 
   // Stills of a calibrated auto only: the calibration's choice draws a class's first still.
   // (what its shown render and estimate took: the first still of a class also climbs the ladder)

@@ -29,4 +29,5 @@ ivie_add_test(test_server_access SOURCES test_access.cpp LIBS ivie_server_http P
 target_compile_definitions(test_server_access PRIVATE IVIE_SERVER_EXE="$<TARGET_FILE:ivie-server>")
 add_dependencies(test_server_access ivie-server)
 # The store with OME-Zarr folders (issue 20): the store library alone, no HTTP.
-ivie_add_test(test_server_store_zarr SOURCES test_store_zarr.cpp LIBS ivie_server_store ivie_zarr TIFF::TIFF ZLIB::ZLIB)
+ivie_add_test(test_server_store_zarr SOURCES test_store_zarr.cpp LIBS ivie_server_http ivie_server_store ivie_zarr
+              ivie_imageio PkgConfig::HTTPLIB TIFF::TIFF ZLIB::ZLIB)

@@ -1,9 +1,13 @@
 // The volume store with OME-Zarr folders: a store in the data root resolves and is listed as
 // one volume (with its levels, its chunk files never listed), a store or a chunk that leads out
-// of the root by a symlink is refused, and a store over the budget loads a coarser level.
-// Depends on: server/store, renderer/volume, GoogleTest; tests/zarr/stores.h for the store.
+// of the root by a symlink is refused, and a store over the budget loads a coarser level; over
+// HTTP the listing has its levels and its frames say the level drawn (X-Ivie-Level).
+// Depends on: server/store, server/http, renderer/volume, GoogleTest; tests/zarr/stores.h.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
+#include "harness.h"
 #include "renderer/core/errors.h"
 #include "server/store/store.h"
 #include "tests/zarr/stores.h"
@@ -86,6 +90,34 @@ TEST_F(StoreZarr, SymlinksOutOfTheRootAreRefused) {
   std::vector<std::string> names;
   for (const auto& v : st.list()) names.push_back(v.name);
   EXPECT_EQ(std::count(names.begin(), names.end(), "link.zarr"), 0);
+}
+
+// CONTRACT "Accuracy target and large volumes": the listing gives each volume's levels (one for a
+// plain file) and a frame of a multi-level volume answers X-Ivie-Level; the fake renderer.
+TEST_F(StoreZarr, TheListingHasTheLevelsAndFramesSayTheLevelDrawn) {
+  test::FakeStats stats;
+  http::Options o;
+  o.data_root = path("root");
+  test::Running s(o, {store::default_source(),
+                      [&stats] { return std::make_unique<test::FakeWorkspace>(stats, 1.0); },
+                      test::identity_chain(), nullptr});
+  auto c = s.client();
+  auto r = c.Get("/api/v1/volumes");
+  ASSERT_EQ(r->status, 200);
+  const nlohmann::json listing = nlohmann::json::parse(r->body);
+  std::map<std::string, nlohmann::json> levels;
+  for (const auto& v : listing["volumes"]) levels[v["name"]] = v["levels"];
+  EXPECT_EQ(levels["two.zarr"], nlohmann::json::parse(
+                                    R"([{"dims": [4, 2, 2], "spacing": [1, 1, 1]},
+                                        {"dims": [2, 2, 2], "spacing": [2, 1, 1]}])"));
+  EXPECT_EQ(levels["demo"].size(), 1u);
+  for (const auto& [volume, header] : {std::pair{"two.zarr", "0"}, std::pair{"demo", ""}}) {
+    const nlohmann::json scene = {{"volume", {{"path", volume}}},
+                                  {"image", {{"width", 32}, {"height", 32}}}};
+    auto f = c.Post("/api/v1/render", scene.dump(), "application/json");
+    ASSERT_EQ(f->status, 200) << volume << ": " << f->body;
+    EXPECT_EQ(f->get_header_value("X-Ivie-Level"), header) << volume;
+  }
 }
 
 }  // namespace
