@@ -571,9 +571,17 @@ void App::serve_frame(const httplib::Request& req, httplib::Response& res,
     return;
   }
   if (auto hit = frames_.cached(key)) return send_frame(res, {hit, snap.version}, "cache");
-  // A refined still under way (asked for progressively before): joined, not started again.
+  // A refined still under way (asked for progressively before): joined, not started again. One
+  // stopped because the session's scene moved on meanwhile (a PATCH, even of equal values) is
+  // drawn by this request.
   if (!opt.motion)
-    if (auto refined = refinements_.pending(key)) return send_frame(res, refined->get(), "refined");
+    if (auto refined = refinements_.pending(key)) {
+      try {
+        return send_frame(res, refined->get(), "refined");
+      } catch (const UserError& e) {
+        if (e.code() != "cancelled") throw;
+      }
+    }
   pipeline::check_cost(snap, opt);
   if (!opt.motion && progressive && serve_progressive(res, snap, opt, key))
     return;

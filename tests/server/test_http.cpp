@@ -705,3 +705,38 @@ TEST_F(Http, AProgressiveStillAnswersAFastFrameThenTheRefinedStillOnce) {
   EXPECT_FALSE(direct->has_header("X-Ivie-Refining"));
   EXPECT_EQ(error_field(c.Get(url + "?progressive=2"), 400), "progressive");
 }
+
+// A request that joined a refined still which then stopped (the session's scene moved on, here by
+// a PATCH of the same camera) draws the still itself: 200, never the stopped render's 499.
+TEST_F(Http, ARequestJoiningARefinedStillThatStoppedDrawsItItself) {
+  test::Running s(options(), test::fake_services(stats, 40.0));
+  auto c = s.client();
+  const json view = {{"camera", {{"azimuth_deg", 30}}}};
+  const std::string id = create(c, {{"image", {{"width", 320}, {"height", 240}}}, {"camera", view["camera"]}});
+  const std::string busy = create(c, {{"image", {{"width", 768}, {"height", 768}}}});
+  const std::string url = "/api/v1/sessions/" + id + "/frame";
+  // The one render thread is busy for ~1.5 s with another session's still; meanwhile the
+  // progressive request queues its fast frame and its refined still, and a second request joins
+  // the refined one.
+  std::thread hold([&] { s.client().Get("/api/v1/sessions/" + busy + "/frame"); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::thread fast([&] {
+    // Its fast frame shows the newest scene (the PATCH's version): no refinement is promised.
+    EXPECT_EQ(s.client().Get(url + "?motion=0&progressive=1")->status, 200);
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  int status = 0;
+  std::string source, slices, body;
+  std::thread join([&] {
+    auto r = s.client().Get(url + "?motion=0");
+    if (!r) return;
+    status = r->status, body = r->body;
+    source = r->get_header_value("X-Ivie-Frame-Source"), slices = r->get_header_value("X-Ivie-Slices");
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_EQ(c.Patch("/api/v1/sessions/" + id, view.dump(), "application/json")->status, 200);
+  for (std::thread* t : {&hold, &fast, &join}) t->join();
+  EXPECT_EQ(status, 200) << body;
+  EXPECT_EQ(source, "render");
+  EXPECT_EQ(slices, "64");
+}
