@@ -3,7 +3,8 @@
 # under a header with the date, the commit, the machine and the command (issue 19, item 6). A
 # figure this script does not reproduce does not go in the README.
 #   bench/figures.sh [BUILD]    (default: build; the benchmarks built there)
-# Environment: ONLY (a space-separated subset of: target server window filters), DATA.
+# Environment: ONLY (a space-separated subset of: target server window filters), DATA, PYTHON
+# (default Debian's /usr/bin/python3, where deploy/install-deps.sh puts python3-scipy).
 # Depends on: the bench/ programs, python3 (scipy_compare.py needs python3-scipy; its figures
 # are skipped without it), git.
 set -euo pipefail
@@ -12,6 +13,7 @@ build=${1:-build}
 [[ $build = /* ]] || build=$root/$build
 out=$root/docs/bench
 only=${ONLY:-target server window filters}
+python=${PYTHON:-$(command -v /usr/bin/python3 || command -v python3)}
 commit=$(git -C "$root" rev-parse --short HEAD)$(git -C "$root" diff --quiet || echo "+changes")
 cpu=$(sed -n 's/^model name\s*: //p' /proc/cpuinfo | head -1)
 machine="$(nproc) cores, $cpu, $(free -g | awk '/^Mem:/ {print $2}') GiB"
@@ -34,7 +36,7 @@ cd "$root"
 # Stills to the error target against the oracle, per scene, method and target (30/40/50 dB).
 run target "$build/bench/bench_target" --reps 3 --csv "$out/target.csv"
 # Its chart: time against error per scene, the oracle's rungs and front, the targets' stills.
-[[ " $only " != *" target "* ]] || python3 bench/plot_target.py "$out/target.csv" "$out/target.svg"
+[[ " $only " != *" target "* ]] || "$python" bench/plot_target.py "$out/target.csv" "$out/target.svg"
 # One session over HTTP at 512²: motion and still frames, split into their parts.
 run server "$build/bench/bench_server" 20
 # The browser's window sizes (1280x800 and 512x512): drags then a release, as the client sends.
@@ -43,8 +45,8 @@ filters() {
   local json
   json=$(mktemp)
   "$build/bench/bench_filters" --benchmark_out="$json" --benchmark_out_format=json
-  if python3 -c 'import scipy' 2>/dev/null; then
-    python3 bench/scipy_compare.py --json "$json"
+  if "$python" -c 'import scipy' 2>/dev/null; then
+    "$python" bench/scipy_compare.py --json "$json"
   else
     echo "# python3-scipy is not installed: no scipy.ndimage comparison"
   fi
