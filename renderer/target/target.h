@@ -38,6 +38,7 @@ struct Estimate {
   double db_low = kExactDb;  // one standard error below it: what a frame is judged by
   int rays = 0;              // reference rays cast
   double ms = 0;             // time the estimate took
+  double rays_ms = 0;        // of which the reference rays (what more rays would cost)
 };
 // `frame` is `p`'s image (p.width x p.height); `p`'s step and slices are the candidate's and are
 // replaced by the reference's own. `seed` picks the jitter (the same seed, the same pixels).
@@ -63,8 +64,7 @@ int samples(int level);
 // raycast's step over the largest extent; the reference draws its own at every rung) and, where
 // the scene leaves it to the method, the classification (post unless the scene is sharp; the
 // method's own from `top` on).
-void apply_level(const std::string& method, int level, const RenderInput& input,
-                 RenderParams& p);
+void apply_level(const std::string& method, int level, const RenderInput& input, RenderParams& p);
 
 // Where each class of stills starts on the ladder, learned from the stills drawn: the rung that
 // met the target last; one rung lower next time while it met the target by more than a rung's
@@ -92,13 +92,14 @@ class Search {
   };
   // The rays to check a still of `key` that took `render_ms` with (`settled`: Start::settled).
   int rays(const std::string& key, double render_ms, bool settled);
-  // An estimate of `key` cast `rays` rays in `ms`.
+  // An estimate of `key` cast `rays` reference rays in `ms` (the rays alone: Estimate::rays_ms).
   void observe_rays(const std::string& key, int rays, double ms);
   // Where a still of class `key` starts.
   Start start(const std::string& key);
-  // A still of `key` drawn on `level` of `ladder` was judged at `db` against `target_db`: learns, and answers the rung to draw it on again where it
-  // failed (up by the dB missing, but never past the full quality before it was tried); nothing
-  // where it met the target (it is shown) or failed on the last rung (the method cannot).
+  // A still of `key` drawn on `level` of `ladder` was judged at `db` against `target_db`: learns,
+  // and answers the rung to draw it on again where it failed (up by the dB missing, but never past
+  // the full quality before it was tried); nothing where it met the target (it is shown) or failed
+  // on the last rung (the method cannot).
   std::optional<int> next(const std::string& key, int level, double db, double target_db,
                           const Ladder& ladder);
 
@@ -122,10 +123,10 @@ struct Drawn {
   std::string method;  // the method that drew it (a later one where the first failed)
   int level = 0;
   bool full_quality = true;  // drawn at the method's own full quality (its ladder's top)
-  int attempts = 0;      // renders drawn (the shown one included)
-  double total_ms = 0;   // every attempt and estimate
-  bool stopped = false;  // p.cancelled stopped its render: nothing to show
-  bool checked = false;  // `estimate` was made (false: p.cancelled stopped it; shown unchecked)
+  int attempts = 0;          // renders drawn (the shown one included)
+  double total_ms = 0;       // every attempt and estimate
+  bool stopped = false;      // p.cancelled stopped its render: nothing to show
+  bool checked = false;      // `estimate` was made (false: p.cancelled stopped it; shown unchecked)
 };
 
 // What draw() needs from its caller: the renderer of a method (throws UserError where it cannot
@@ -137,9 +138,9 @@ struct Methods {
 // Draws a still of `method` (any but the reference) at `target_db`: up the ladder from where
 // `search` starts the class until the estimate meets it; on the method's finest rung a picture
 // within kWrongDb of it is shown, one further is not, and methods::fallback_method(p) then the
-// reference draw it (the reference is the target's measure: exact). Explicit work (p.slices or p.step set) draws one rung as asked,
-// estimated. Stops as soon as p.cancelled says so; a render it did not stop is whole and shown
-// (unchecked when the estimate was stopped).
+// reference draw it (the reference is the target's measure: exact). Explicit work (p.slices or
+// p.step set) draws one rung as asked, estimated. Stops as soon as p.cancelled says so; a render it
+// did not stop is whole and shown (unchecked when the estimate was stopped).
 Drawn draw(const Methods& methods, const std::string& method, const ReferenceRenderer& reference,
            const RenderInput& input, const RenderParams& p, double target_db, Search& search);
 

@@ -26,8 +26,8 @@ class Refinements {
   std::optional<std::shared_future<pool::Result>> pending(const std::string& key) const;
   // Starts the refined still of `key` with `start` unless one renders already; either way its
   // future. The render calls done(key) once its frame is cached.
-  std::shared_future<pool::Result> refine(const std::string& key,
-                                          const std::function<std::shared_future<pool::Result>()>& start);
+  std::shared_future<pool::Result> refine(
+      const std::string& key, const std::function<std::shared_future<pool::Result>()>& start);
   // The refined still of `key` has finished (cached or failed): a later request renders anew or
   // finds it in the frame cache.
   void done(const std::string& key);
