@@ -106,8 +106,12 @@ TEST_P(PythonStores, LoadVolumeGivesLevelZero) {
       for (std::int64_t j = 0; j < f.dims[1]; ++j)
         for (std::int64_t i = 0; i < f.dims[0]; ++i) {
           double want = f.at(i, j, k);
-          if (s.info().type == zarr::DType::int16) want = static_cast<std::int16_t>(want);
-          if (s.info().type == zarr::DType::int8) want = static_cast<std::int8_t>(want);
+          // read_zarr_field keeps a signed file's bits in unsigned samples: their two's
+          // complement value (an integer conversion; a double past the range would be UB).
+          if (s.info().type == zarr::DType::int16)
+            want = static_cast<std::int16_t>(static_cast<std::uint16_t>(want));
+          if (s.info().type == zarr::DType::int8)
+            want = static_cast<std::int8_t>(static_cast<std::uint8_t>(want));
           ASSERT_EQ(v.channel(c).at(i, j, k), want) << i << " " << j << " " << k;
         }
   }
