@@ -6,7 +6,6 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <random>
 #include <vector>
 
@@ -27,6 +26,7 @@ double db_of(double mse) {
 // projection, a pixel of margin); the whole image where a corner lies behind a perspective eye.
 struct Rect {
   int x0, y0, x1, y1;
+  bool contains(int x, int y) const { return x >= x0 && x < x1 && y >= y0 && y < y1; }
   std::int64_t area() const { return static_cast<std::int64_t>(x1 - x0) * (y1 - y0); }
 };
 Rect footprint(const Box& box, const RenderParams& p) {
@@ -79,30 +79,12 @@ Estimate estimate(const ReferenceRenderer& reference, const RenderInput& input,
   if (frame.width != p.width || frame.height != p.height)
     throw UserError("bad_image", "image", "target::estimate(): the frame is not the scene's size");
   const Rect rect = footprint(render_box(*input.field), p);
-  // Outside the footprint every method draws the background: compared exactly, row by row
-  // (the spans left and right of the footprint, or the whole row above and below it), in integers.
+  // Outside the footprint every method draws the background: compared exactly.
   const int bg[3] = {to8(p.background.x), to8(p.background.y), to8(p.background.z)};
-  std::int64_t outside3 = 0;  // three times the summed squared error
-  const std::uint8_t bg_rgb[3] = {static_cast<std::uint8_t>(bg[0]),
-                                  static_cast<std::uint8_t>(bg[1]),
-                                  static_cast<std::uint8_t>(bg[2])};
-  auto span = [&](int y, int x0, int x1) {
-    const std::uint8_t* px = frame.pixel(0, y);
-    for (int x = x0; x < x1; ++x) {
-      const std::uint8_t* c = px + 4 * static_cast<std::ptrdiff_t>(x);
-      if (std::memcmp(c, bg_rgb, 3) == 0) continue;  // nearly every pixel there
-      for (int k = 0; k < 3; ++k) outside3 += (c[k] - bg[k]) * (c[k] - bg[k]);
-    }
-  };
-  for (int y = 0; y < p.height; ++y) {
-    if (y < rect.y0 || y >= rect.y1) {
-      span(y, 0, p.width);
-    } else {
-      span(y, 0, rect.x0);
-      span(y, rect.x1, p.width);
-    }
-  }
-  const double outside = static_cast<double>(outside3) / 3;
+  double outside = 0;
+  for (int y = 0; y < p.height; ++y)
+    for (int x = 0; x < p.width; ++x)
+      if (!rect.contains(x, y)) outside += squared_error(frame.pixel(x, y), bg);
 
   // Inside: `rays` pixels drawn with probability q mixing uniform and the frame's own edges
   // (where a method's error lies: slice and step artefacts, thin structure), systematically
@@ -120,55 +102,36 @@ Estimate estimate(const ReferenceRenderer& reference, const RenderInput& input,
     for (int y = rect.y0; y < rect.y1; ++y)
       for (int x = rect.x0; x < rect.x1; ++x) picks.push_back({{x, y}, 1.0 / area});
   } else if (rect.area() > 0) {
-    // The draws run over cells of kCell x kCell pixels (the footprint's edge cells smaller):
-    // a cell's edge weight g is the central differences of the luminance sampled at the cells'
-    // corners (the grid clamped at its border), from a ring of three rows; two passes, the sum
-    // of g first, then the draws, a pixel of the drawn cell taken uniformly. Nothing of the
-    // footprint's size is held, and a 1280x800 frame's draws cost about 1 ms.
-    constexpr int kCell = 2;
-    const int h = rect.y1 - rect.y0;
-    const int cw = (w + kCell - 1) / kCell, ch = (h + kCell - 1) / kCell;
-    std::vector<double> ring(3 * static_cast<std::size_t>(cw + 2));
-    auto row_of = [&](int cy) { return &ring[static_cast<std::size_t>((cy + 3) % 3) * (cw + 2)]; };
-    auto luma_row = [&](int cy) {
-      const std::uint8_t* src = frame.pixel(0, rect.y0 + kCell * std::clamp(cy, 0, ch - 1));
-      double* dst = row_of(cy);
-      for (int i = 0; i < cw + 2; ++i) {
-        const std::uint8_t* c =
-            src + 4 * static_cast<std::ptrdiff_t>(rect.x0 + kCell * std::clamp(i - 1, 0, cw - 1));
-        dst[i] = 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
-      }
+    auto luma = [&](int x, int y) {
+      const std::uint8_t* c = frame.pixel(std::clamp(x, 0, p.width - 1), std::clamp(y, 0, p.height - 1));
+      return 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
     };
-    // Calls fn(cx, cy, g) for every cell in raster order.
-    auto for_each_cell = [&](auto&& fn) {
-      luma_row(-1);
-      luma_row(0);
-      for (int cy = 0; cy < ch; ++cy) {
-        luma_row(cy + 1);
-        const double *up = row_of(cy - 1) + 1, *mid = row_of(cy) + 1, *down = row_of(cy + 1) + 1;
-        for (int cx = 0; cx < cw; ++cx)
-          fn(cx, cy, std::abs(mid[cx + 1] - mid[cx - 1]) + std::abs(down[cx] - up[cx]));
-      }
-    };
+    std::vector<double> edge(static_cast<std::size_t>(rect.area()));
     double edges = 0;
-    for_each_cell([&](int, int, double g) { edges += g; });
+    for (int y = rect.y0; y < rect.y1; ++y)
+      for (int x = rect.x0; x < rect.x1; ++x) {
+        const double g = std::abs(luma(x + 1, y) - luma(x - 1, y)) + std::abs(luma(x, y + 1) - luma(x, y - 1));
+        edge[static_cast<std::size_t>((y - rect.y0) * w + (x - rect.x0))] = g;
+        edges += g;
+      }
     constexpr double kUniform = 0.3;  // the share of q spread evenly: error where the frame is flat
-    const double uniform = edges > 0 ? kUniform : 1.0;
-    const double per_edge = edges > 0 ? (1 - kUniform) / edges : 0.0;
+    auto q_of = [&](std::size_t i) {
+      return edges > 0 ? kUniform / area + (1 - kUniform) * edge[i] / edges : 1.0 / area;
+    };
     std::mt19937_64 rng(seed);
     const double start = std::uniform_real_distribution<double>(0.0, 1.0)(rng) / rays;
     double run = 0;
     int k = 0;
-    for_each_cell([&](int cx, int cy, double g) {
-      const int nx = std::min(kCell, w - kCell * cx), ny = std::min(kCell, h - kCell * cy);
-      const double q_cell = uniform * nx * ny / area + per_edge * g;
-      run += q_cell;
-      for (; k < rays && start + static_cast<double>(k) / rays < run; ++k) {
-        const auto pick = static_cast<int>(rng() % static_cast<std::uint64_t>(nx * ny));
-        picks.push_back({{rect.x0 + kCell * cx + pick % nx, rect.y0 + kCell * cy + pick / nx},
-                         q_cell / (nx * ny)});
+    for (std::size_t i = 0; i < edge.size() && k < rays; ++i) {
+      const double qi = q_of(i);
+      run += qi;
+      while (k < rays && start + static_cast<double>(k) / rays < run) {
+        picks.push_back({{rect.x0 + static_cast<int>(i % static_cast<std::size_t>(w)),
+                          rect.y0 + static_cast<int>(i / static_cast<std::size_t>(w))},
+                         qi});
+        ++k;
       }
-    });
+    }
   }
   std::vector<ReferenceRenderer::Pixel> pixels;
   for (const Pick& pk : picks) pixels.push_back(pk.at);
@@ -201,7 +164,9 @@ Estimate estimate(const ReferenceRenderer& reference, const RenderInput& input,
   return out;
 }
 
-int samples(int level) { return static_cast<int>(std::lround(8.0 * std::pow(2.0, level / 2.0))); }
+int samples(int level) {
+  return static_cast<int>(std::lround(8.0 * std::pow(2.0, level / 2.0)));
+}
 
 namespace {
 bool slice_method(const methods::Method* m) {
@@ -217,7 +182,8 @@ Ladder ladder(const std::string& method, const Field& field) {
   return {top, slice_method(methods::find(method)) ? top + 2 : top};
 }
 
-void apply_level(const std::string& method, int level, const RenderInput& input, RenderParams& p) {
+void apply_level(const std::string& method, int level, const RenderInput& input,
+                 RenderParams& p) {
   const methods::Method* m = methods::find(method);
   const Ladder l = ladder(method, *input.field);
   if (!m || level == l.top) return;
@@ -256,8 +222,7 @@ int Search::rays(const std::string& key, double render_ms, bool settled) {
   const int most = settled ? kSettledRays : kRays;
   if (c.ms_per_ray <= 0) return most;
   const double afford = kEstimateShare * render_ms / c.ms_per_ray;
-  return static_cast<int>(
-      std::clamp(afford, static_cast<double>(kMinRays), static_cast<double>(most)));
+  return static_cast<int>(std::clamp(afford, static_cast<double>(kMinRays), static_cast<double>(most)));
 }
 
 void Search::observe_rays(const std::string& key, int rays, double ms) {
@@ -268,8 +233,8 @@ void Search::observe_rays(const std::string& key, int rays, double ms) {
   c.ms_per_ray = c.ms_per_ray > 0 ? 0.5 * (c.ms_per_ray + per) : per;
 }
 
-std::optional<int> Search::next(const std::string& key, int level, double db, double target_db,
-                                const Ladder& ladder) {
+std::optional<int> Search::next(const std::string& key, int level, double db,
+                                double target_db, const Ladder& ladder) {
   const std::lock_guard lock(mutex_);
   Class& c = classes_[key];
   c.met = db >= target_db;
@@ -279,8 +244,7 @@ std::optional<int> Search::next(const std::string& key, int level, double db, do
     // One rung lower next time for every two rungs' worth of margin (at least one where it
     // met the target by a rung's worth), never down to a rung that failed lately.
     const double margin = db - target_db;
-    const int drop =
-        margin < kDbPerLevel ? 0 : std::max(1, static_cast<int>(margin / (2 * kDbPerLevel)));
+    const int drop = margin < kDbPerLevel ? 0 : std::max(1, static_cast<int>(margin / (2 * kDbPerLevel)));
     c.level = std::max({level - drop, c.failed + 1, 0});
     return std::nullopt;
   }
