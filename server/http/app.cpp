@@ -585,18 +585,23 @@ void App::serve_frame(const httplib::Request& req, httplib::Response& res,
   pipeline::check_cost(snap, opt);
   if (!opt.motion && progressive && serve_progressive(res, snap, opt, key))
     return;
+  auto future = submit_newest(id, opt, pipeline::heavy_frame(snap, opt));
+  const pool::Result& r = future.get();
+  if (!r.frame->motion) refinements_.observe(id, still_ms(*r.frame));
+  send_frame(res, r, "render");
+}
+
+std::shared_future<pool::Result> App::submit_newest(const std::string& id,
+                                                    const pipeline::FrameOptions& opt, bool heavy) {
   // The job reads the session when it starts, so it shows the newest scene even when PATCHes
   // arrived while it waited.
-  auto future = pool_.submit(
+  return pool_.submit(
       id,
       [this, id, opt](pool::Workspace& ws) {
         const auto now = sessions_.get(id);
         return pool::Result{frames_.render(ws, now, opt), now.version};
       },
-      pipeline::heavy_frame(snap, opt));
-  const pool::Result& r = future.get();
-  if (!r.frame->motion) refinements_.observe(id, still_ms(*r.frame));
-  send_frame(res, r, "render");
+      heavy);
 }
 
 bool App::serve_progressive(httplib::Response& res, const session::Snapshot& snap,
@@ -611,10 +616,7 @@ bool App::serve_progressive(httplib::Response& res, const session::Snapshot& sna
   fast.motion = true;
   fast.upscale = true;
   fast.budget_share = pool_.share(id);
-  auto quick = pool_.submit(id, [this, id, fast](pool::Workspace& ws) {
-    const auto now = sessions_.get(id);
-    return pool::Result{frames_.render(ws, now, fast), now.version};
-  });
+  auto quick = submit_newest(id, fast, false);
   // The still of this scene (its key), stopped once the session's scene moves on: nobody will
   // ask for it then. Its own pool key, so that neither it nor the session's frames replace the
   // other while they wait.

@@ -138,6 +138,10 @@ class App {
   // The frame of `snap`'s session now (304, cached or rendered): GET and POST .../frame.
   void serve_frame(const httplib::Request& req, httplib::Response& res,
                    const session::Snapshot& snap);
+  // Queues the frame `opt` asks for of session `id`'s scene as it is when the job starts, on the
+  // session's pool key (a job waiting there is replaced: latest wins).
+  std::shared_future<pool::Result> submit_newest(const std::string& id,
+                                                 const pipeline::FrameOptions& opt, bool heavy);
   // A still asked for progressively that will take longer than about a frame: a motion frame
   // of the view at full size now (X-Ivie-Refining: 1), the still itself in the background for
   // the next request of it to join. False where the still is not expected to be slow.
