@@ -5,6 +5,7 @@
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
 #include <numbers>
+#include <vector>
 
 namespace ivie {
 
@@ -69,6 +70,88 @@ double pixel_footprint(const Camera& camera, const Box& box, int height) {
   }
   nearest = std::max(nearest, 1e-6 * glm::length(box.hi - box.lo));
   return 2.0 * nearest * std::tan(0.5 * camera.fov_y_deg * kDeg) / height;
+}
+
+namespace {
+
+using Polygon = std::vector<glm::dvec3>;
+
+// Sutherland-Hodgman: the part of convex polygon `in` where n·x + d >= 0.
+Polygon clip_polygon(const Polygon& in, const glm::dvec4& plane) {
+  Polygon out;
+  const glm::dvec3 n(plane);
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    const glm::dvec3& a = in[i];
+    const glm::dvec3& b = in[(i + 1) % in.size()];
+    const double da = glm::dot(n, a) + plane.w, db = glm::dot(n, b) + plane.w;
+    if (da >= 0) out.push_back(a);
+    if ((da >= 0) != (db >= 0)) out.push_back(a + (b - a) * (da / (da - db)));
+  }
+  return out;
+}
+
+// The frustum's four sides as half-spaces n·x + d >= 0, one pixel wider than the image.
+std::vector<glm::dvec4> frustum_sides(const Camera& camera, int width, int height) {
+  const CameraRays rays(camera, width, height);
+  const glm::dvec3 f = rays.forward();
+  const glm::dvec3 r = glm::normalize(glm::cross(f, camera.up));
+  const glm::dvec3 u = glm::cross(r, f);
+  const double grow_w = 1.0 + 2.0 / width, grow_h = 1.0 + 2.0 / height;
+  const double aspect = static_cast<double>(width) / height;
+  std::vector<glm::dvec4> sides;
+  if (camera.projection == Projection::orthographic) {
+    const double hh = camera.parallel_scale * grow_h, hw = camera.parallel_scale * aspect * grow_w;
+    for (const auto& [axis, half] : {std::pair{r, hw}, std::pair{u, hh}}) {
+      sides.emplace_back(-axis, glm::dot(axis, camera.eye) + half);  // axis·(x - eye) <= half
+      sides.emplace_back(axis, -glm::dot(axis, camera.eye) + half);  // axis·(x - eye) >= -half
+    }
+    return sides;
+  }
+  const double hh = std::tan(0.5 * camera.fov_y_deg * kDeg) * grow_h, hw = hh / grow_h * aspect * grow_w;
+  // Each side holds the eye, its edge direction and the other image axis; its normal points in.
+  for (const auto& [edge, along] : {std::pair{f + hw * r, u}, std::pair{f - hw * r, u},
+                                    std::pair{f + hh * u, r}, std::pair{f - hh * u, r}}) {
+    glm::dvec3 n = glm::normalize(glm::cross(edge, along));
+    if (glm::dot(n, f) < 0) n = -n;
+    sides.emplace_back(n, -glm::dot(n, camera.eye));
+  }
+  return sides;
+}
+
+}  // namespace
+
+std::optional<Box> visible_box(const Camera& camera, int width, int height, const Box& box,
+                               std::span<const glm::dvec4> planes) {
+  std::vector<glm::dvec4> cuts = frustum_sides(camera, width, height);
+  cuts.insert(cuts.end(), planes.begin(), planes.end());
+  // The clipped solid's vertices lie on the box's clipped faces, except where three cuts meet
+  // inside the box: the perspective frustum's apex, the eye.
+  Polygon points;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const double side : {box.lo[axis], box.hi[axis]}) {
+      const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+      Polygon face(4);
+      for (int c = 0; c < 4; ++c) {
+        face[c][axis] = side;
+        face[c][a] = (c == 1 || c == 2) ? box.hi[a] : box.lo[a];
+        face[c][b] = c >= 2 ? box.hi[b] : box.lo[b];
+      }
+      for (const glm::dvec4& cut : cuts) face = clip_polygon(face, cut);
+      points.insert(points.end(), face.begin(), face.end());
+    }
+  const glm::dvec3& eye = camera.eye;
+  const bool eye_inside = glm::all(glm::greaterThanEqual(eye, box.lo)) &&
+                          glm::all(glm::lessThanEqual(eye, box.hi)) &&
+                          std::all_of(planes.begin(), planes.end(), [&](const glm::dvec4& p) {
+                            return glm::dot(glm::dvec3(p), eye) + p.w >= 0;
+                          });
+  if (camera.projection == Projection::perspective && eye_inside) points.push_back(eye);
+  if (points.empty()) return std::nullopt;
+  Box out{points.front(), points.front()};
+  for (const glm::dvec3& p : points) out.lo = glm::min(out.lo, p), out.hi = glm::max(out.hi, p);
+  // Rounding must not leave the box.
+  out.lo = glm::clamp(out.lo, box.lo, box.hi), out.hi = glm::clamp(out.hi, box.lo, box.hi);
+  return out;
 }
 
 int footprint_factor(const Camera& camera, const Box& box, int height, double step, int max_factor) {

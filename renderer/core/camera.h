@@ -2,6 +2,8 @@
 // and the per-pixel rays and GL matrices every renderer derives from it. Depends on: GLM.
 #pragma once
 #include <glm/glm.hpp>
+#include <optional>
+#include <span>
 
 namespace ivie {
 
@@ -61,6 +63,14 @@ class CameraRays {
 // pixels tall where `box` is nearest the eye (orthographic: the same everywhere). An eye inside
 // the box or at its face gives a floor of 1e-6 of the box's diagonal (the caller's cap decides).
 double pixel_footprint(const Camera& camera, const Box& box, int height);
+
+// The part of `box` an image of width x height sees: the bounding box of box ∩ the view's
+// frustum (grown by a pixel at each side) ∩ the half-spaces a x + b y + c z + d >= 0 of
+// `planes`; nothing when it sees none of it. The frustum has no far plane and, orthographic, no
+// near plane either (what lies behind the image plane is kept: a bigger box, never a smaller one).
+// A pyramid's view draws only this part at the level its pixels need.
+std::optional<Box> visible_box(const Camera& camera, int width, int height, const Box& box,
+                               std::span<const glm::dvec4> planes = {});
 
 // The most a full-quality frame refines its samples by for the pixel footprint.
 constexpr int kMaxFootprintFactor = 4;

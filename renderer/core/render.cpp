@@ -38,6 +38,13 @@ bool Clip::keeps(const glm::dvec3& x) const {
   return true;
 }
 
+void shift_world(RenderParams& p, const glm::dvec3& by) {
+  p.camera.eye += by, p.camera.center += by;
+  if (p.clip.box) p.clip.box->lo += by, p.clip.box->hi += by;
+  // n·(x - by) + d >= 0 at the moved points x.
+  for (glm::dvec4& plane : p.clip.planes) plane.w -= glm::dot(glm::dvec3(plane), by);
+}
+
 std::vector<ChannelView> channel_views(const RenderInput& input, const RenderParams& params) {
   if (params.channels.empty()) return {{input.field.get(), &params.colormap, &params.point_map}};
   assert(input.channels.size() == params.channels.size() &&

@@ -124,6 +124,10 @@ struct RenderParams {
   Clip clip;
 };
 
+// Moves the world `p` is set in by `by`: its camera, clip box and clip planes, so that a region
+// of a volume, its voxel (0,0,0) at the origin, is drawn as it lies in the whole volume.
+void shift_world(RenderParams& p, const glm::dvec3& by);
+
 // Whether a method whose own default is `method_default` pre-integrates the frame of `p`.
 inline bool preintegrates(const RenderParams& p, bool method_default) {
   return p.mode == Mode::composite &&

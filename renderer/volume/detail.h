@@ -100,5 +100,7 @@ Volume load_nrrd(const std::string& path, const LoadOptions& options);
 bool is_zarr_store(const std::string& path);
 VolumeInfo probe_zarr(const std::string& path);
 Volume load_zarr(const std::string& path, const LoadOptions& options);
+Volume load_zarr_region(const std::string& path, const LevelRegion& region,
+                        const LoadOptions& options);
 
 }  // namespace ivie::volume

@@ -528,6 +528,15 @@ Volume load_volume(const std::string& path, const LoadOptions& options) {
   }
 }
 
+Volume load_volume_region(const std::string& path, const LevelRegion& region,
+                          const LoadOptions& options) {
+  if (sniff(path) != Format::zarr)
+    throw field_error("volume.level", std::filesystem::path(path).filename().string() +
+                                          " is not a pyramid: only OME-Zarr stores have levels "
+                                          "and regions to read");
+  return volume::load_zarr_region(path, region, options);
+}
+
 VolumeInfo probe_volume(const std::string& path) {
   switch (sniff(path)) {
     case Format::tiff:

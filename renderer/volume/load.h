@@ -18,13 +18,6 @@ struct LoadOptions {
   int time = 0;
 };
 
-// One resolution level of a pyramid (an OME-Zarr store's multiscales): its voxel grid and the
-// voxel size its coordinate transformations give.
-struct LevelInfo {
-  Dims dims{0, 0, 0};
-  Spacing spacing{1, 1, 1};
-};
-
 // What a file holds, read from its header only (no samples): the server lists volumes with it.
 struct VolumeInfo {
   std::string name;    // the file name, without directories
@@ -80,6 +73,13 @@ struct RawSpec {
 // or an OME-Zarr store (a folder, docs/zarr.md): the finest level whose samples fit the budget.
 // Throws UserError naming the file for anything wrong with it; code "too_large" over the budget.
 Volume load_volume(const std::string& path, const LoadOptions& options = {});
+// The samples of one region of one level of a pyramid (an OME-Zarr store), with that level's
+// spacing stretched over level 0's box (Volume::levels) and the region's voxel (0,0,0) at the
+// world origin: a view's part of a volume too big to hold whole (the caller sets Volume::part).
+// Throws like load_volume(), and UserError on "volume.level" for a file without levels or a
+// level or region it does not have.
+Volume load_volume_region(const std::string& path, const LevelRegion& region,
+                          const LoadOptions& options = {});
 // Reads only the header of a TIFF or NRRD file or a Zarr store's metadata; throws like
 // load_volume().
 VolumeInfo probe_volume(const std::string& path);

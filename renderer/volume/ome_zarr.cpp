@@ -84,29 +84,70 @@ bool is_zarr_store(const std::string& path) { return zarr::is_store(path); }
 
 VolumeInfo probe_zarr(const std::string& path) { return describe_store(zarr::Store::open(path)); }
 
+namespace {
+
+// Every level's dims with the spacing that stretches it over level 0's box (Volume::levels).
+std::vector<LevelInfo> stretched_levels(const VolumeInfo& all) {
+  std::vector<LevelInfo> out;
+  for (int i = 0; i < static_cast<int>(all.levels.size()); ++i) {
+    const VolumeInfo l = all.at_level(i);
+    out.push_back({l.dims, l.spacing});
+  }
+  return out;
+}
+
+// The samples of `box` of `level` as a volume whose voxel spacing is the level's stretched one.
+Volume load_box(const std::string& path, const zarr::Store& store, const VolumeInfo& all,
+                int level, const zarr::Region& box, const LoadOptions& options,
+                std::vector<std::string> notes) {
+  VolumeInfo info = all.at_level(level);
+  info.dims = {box.size()[0], box.size()[1], box.size()[2]};
+  info.notes.insert(info.notes.end(), notes.begin(), notes.end());
+  const auto type = stored_type(store.info().type);
+  auto fields = allocate_channels(path, info, type, options);
+  for (int c = 0; c < info.channels; ++c)
+    store.read_region(level, c, options.time, box, fields[static_cast<std::size_t>(c)].bytes);
+  Volume v = finish_volume(path, std::move(fields), type, std::move(info), options);
+  v.level = level;
+  v.levels = stretched_levels(all);
+  return v;
+}
+
+}  // namespace
+
 Volume load_zarr(const std::string& path, const LoadOptions& options) {
   const auto store = zarr::Store::open(path);
   const VolumeInfo all = describe_store(store);
   const int level = all.level_for(options.memory_budget);
-  VolumeInfo info = all.at_level(level);
   const auto& l = store.info().levels[static_cast<std::size_t>(level)];
+  std::vector<std::string> notes;
   if (level > 0) {
-    info.notes.push_back(
+    notes.push_back(
         "level " + std::to_string(level) + " of " + std::to_string(all.levels.size()) +
         " loaded (" + std::to_string(l.dims[0]) + "x" + std::to_string(l.dims[1]) + "x" +
         std::to_string(l.dims[2]) + "): level 0 needs " + std::to_string(all.load_bytes()) +
         " bytes, more than the memory budget of " + std::to_string(options.memory_budget) +
         "; its voxels span level 0's box");
   }
-  const auto type = stored_type(store.info().type);
-  auto fields = allocate_channels(path, info, type, options);
-  for (int c = 0; c < info.channels; ++c)
-    store.read_region(level, c, options.time, zarr::full_region(l),
-                      fields[static_cast<std::size_t>(c)].bytes);
-  Volume v = finish_volume(path, std::move(fields), type, std::move(info), options);
-  v.level = level;
-  v.level_count = static_cast<int>(all.levels.size());
-  return v;
+  return load_box(path, store, all, level, zarr::full_region(l), options, std::move(notes));
+}
+
+Volume load_zarr_region(const std::string& path, const LevelRegion& region,
+                        const LoadOptions& options) {
+  const auto store = zarr::Store::open(path);
+  const VolumeInfo all = describe_store(store);
+  if (region.level < 0 || region.level >= static_cast<int>(all.levels.size()))
+    throw field_error("volume.level", "level " + std::to_string(region.level) +
+                                          " does not exist: the store has " +
+                                          std::to_string(all.levels.size()));
+  const auto& l = all.levels[static_cast<std::size_t>(region.level)];
+  for (std::size_t a = 0; a < 3; ++a)
+    if (region.lo[a] < 0 || region.hi[a] > l.dims[a] || region.lo[a] >= region.hi[a])
+      throw field_error("volume.region", "the region leaves level " +
+                                             std::to_string(region.level) + "'s voxels");
+  return load_box(path, store, all, region.level,
+                  {{region.lo[0], region.lo[1], region.lo[2]}, {region.hi[0], region.hi[1], region.hi[2]}},
+                  options, {});
 }
 
 }  // namespace volume

@@ -2,9 +2,9 @@
 #include "renderer/volume/volume.h"
 
 #include <algorithm>
-#include <cmath>
 #include <atomic>
 #include <cassert>
+#include <cmath>
 #include <limits>
 
 namespace ivie {
@@ -110,6 +110,39 @@ void finish_field(Field& f) {
     case SampleType::float32: f.range = finite_minmax(f.samples<float>(), f.nonfinite); break;
   }
   f.id = next_field_id();
+}
+
+std::optional<LevelRegion> region_for_view(const std::vector<LevelInfo>& levels, int resident,
+                                           const Box& visible, double footprint, int halo,
+                                           std::int64_t max_voxels) {
+  const int n = static_cast<int>(levels.size());
+  if (resident <= 0 || resident >= n) return std::nullopt;
+  const auto region = [&](int level) {
+    const LevelInfo& l = levels[static_cast<std::size_t>(level)];
+    LevelRegion r{level, {}, {}};
+    for (std::size_t a = 0; a < 3; ++a) {
+      const double s = l.spacing[a] > 0 ? l.spacing[a] : 1.0;
+      const auto lo = static_cast<std::int64_t>(std::floor(visible.lo[static_cast<int>(a)] / s));
+      const auto hi = static_cast<std::int64_t>(std::ceil(visible.hi[static_cast<int>(a)] / s));
+      r.lo[a] = std::clamp<std::int64_t>(lo - halo, 0, l.dims[a] - 1);
+      r.hi[a] = std::clamp<std::int64_t>(hi + 1 + halo, r.lo[a] + 1, l.dims[a]);
+    }
+    return r;
+  };
+  const auto unit = [&](int level) {
+    const Spacing& s = levels[static_cast<std::size_t>(level)].spacing;
+    return std::min({s[0], s[1], s[2]});
+  };
+  if (unit(resident) <= footprint) return std::nullopt;  // the resident level is fine enough
+  int level = 0;
+  for (int l = resident - 1; l >= 0; --l)
+    if (unit(l) <= footprint) {
+      level = l;
+      break;
+    }
+  for (; level < resident; ++level)
+    if (const LevelRegion r = region(level); r.voxels() <= max_voxels) return r;
+  return std::nullopt;
 }
 
 }  // namespace ivie

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -65,6 +66,22 @@ void finish_field(Field& f);
 // A fresh process-unique id for a new field content.
 std::uint64_t next_field_id();
 
+// One resolution level of a pyramid (an OME-Zarr store's multiscales): its voxel grid and voxel
+// size.
+struct LevelInfo {
+  Dims dims{0, 0, 0};
+  Spacing spacing{1, 1, 1};
+};
+
+// A box of voxels [lo, hi) per axis of one pyramid level.
+struct LevelRegion {
+  int level = 0;
+  Dims lo{0, 0, 0};
+  Dims hi{0, 0, 0};
+  std::int64_t voxels() const { return (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]); }
+  bool operator==(const LevelRegion&) const = default;
+};
+
 struct Volume {
   std::string name;
   std::string unit;                                    // "µm", "mm", "" when the file does not say
@@ -79,13 +96,35 @@ struct Volume {
   // The pyramid level the samples are (0 = the file's finest; a store over the memory budget
   // loads a coarser one over the same world box).
   int level = 0;
-  int level_count = 1;  // the levels of the file's pyramid (1: a file without one)
+  // Every level of the file's pyramid, finest first, each with the spacing that stretches its
+  // grid over level 0's box (VolumeInfo::at_level); empty for a file without one.
+  std::vector<LevelInfo> levels;
+  // Set when the channels hold a part of a volume (the region of a finer level a view needs):
+  // where it lies in the whole volume's world, which the camera and the overlays are set in.
+  struct Part {
+    glm::dvec3 origin{0.0};  // world position of the channels' voxel (0, 0, 0)
+    Box whole;               // the whole volume's world box
+    std::string key;         // which part of which volume: frames of it are cached under it
+  };
+  std::optional<Part> part;
 
   const Field& channel(int c) const { return *channels.at(static_cast<std::size_t>(c)); }
   int channel_count() const { return static_cast<int>(channels.size()); }
   Dims dims() const { return channels.at(0)->dims; }
   Spacing spacing() const { return channels.at(0)->spacing; }
   SampleType type() const { return channels.at(0)->type; }
+  int level_count() const { return levels.empty() ? 1 : static_cast<int>(levels.size()); }
 };
+
+// For a view of a pyramid that sees `visible` (world units, level 0's box; camera.h's
+// visible_box) with pixels `footprint` wide where it is nearest: the coarsest level finer than
+// `resident` whose voxels are no wider than a pixel (their smallest spacing), or level 0 when
+// none is, and its voxels around `visible`, `halo` more on each side (interpolation, gradients,
+// a chain's neighbourhoods); the next coarser level while that region holds more than
+// `max_voxels`. Nothing when no level finer than `resident` is needed or fits.
+// `levels` as Volume::levels.
+std::optional<LevelRegion> region_for_view(const std::vector<LevelInfo>& levels, int resident,
+                                           const Box& visible, double footprint, int halo,
+                                           std::int64_t max_voxels);
 
 }  // namespace ivie

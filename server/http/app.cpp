@@ -329,7 +329,10 @@ App::App(Options options, Services services)
       frames_(services_.chain, plan_memory(options_).frames, metrics_,
               services_.calibration
                   ? std::function<bool()>([c = services_.calibration] { return c->ready(); })
-                  : std::function<bool()>()),
+                  : std::function<bool()>(),
+              [this](const session::Snapshot& s, const LevelRegion& r) {
+                return store_.acquire_region(s.scene.volume.path, s.scene.volume.time, r);
+              }),
       pool_(options_.render_threads, services_.workspace),
       http_(std::make_unique<httplib::Server>()) {
   // The filters' idle buffers are the process's, held within this server's share for them.

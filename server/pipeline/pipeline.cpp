@@ -315,10 +315,12 @@ void check_scene(const session::Snapshot& s) {
 }
 
 FrameService::FrameService(ChainRunner chain, std::size_t cache_bytes,
-                           prometheus::Registry& metrics, std::function<bool()> auto_calibrated)
+                           prometheus::Registry& metrics, std::function<bool()> auto_calibrated,
+                           RegionSource regions)
     : chain_(std::move(chain)),
       auto_calibrated_(std::move(auto_calibrated)),
       cache_(cache_bytes),
+      regions_(std::move(regions)),
       metrics_(metrics) {
   metrics_.counter("ivie_frames_total", "Frames rendered, by method and mode (motion or still)");
   metrics_.histogram("ivie_frame_render_seconds", "Render time of a frame, readback included",
@@ -333,8 +335,12 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
                                       const std::string& method, bool auto_calibrated) const {
   const Field& f = scene_channel(s);
   Plan p;
-  // The box ivie-render gives render_params(): a session's frame is ivie-render's image.
-  p.params = protocol::render_params(s.scene, f.box());
+  // The box ivie-render gives render_params(): a session's frame is ivie-render's image. A
+  // volume's part is drawn where it lies: the camera and clipping are set in the whole volume's
+  // world and moved into the part's, whose voxel (0,0,0) is at the origin.
+  const auto& part = s.volume->part;
+  p.params = protocol::render_params(s.scene, part ? part->whole : f.box());
+  if (part) shift_world(p.params, -part->origin);
   p.params.width = o.image.width;
   p.params.height = o.image.height;
   p.model_key = method + "|" + s.volume->name + "|" + std::to_string(s.scene.volume.channel);
@@ -356,12 +362,59 @@ FrameService::Plan FrameService::plan(const session::Snapshot& s, const FrameOpt
   apply_slices(method, p.params, p.quality.slices, p.full);
   protocol::Scene shown = s.scene;
   shown.image = o.image;
-  p.key = protocol::to_json(shown).dump() + "|field " + std::to_string(f.id) + "|" +
+  p.key = protocol::to_json(shown).dump() + "|" + field_tag(s, o) + "|" +
           (o.motion ? "motion " + std::to_string(p.quality.slices) + " " +
                           std::to_string(p.quality.scale) + (o.upscale ? "" : " render size")
                     : "still") +
           (s.scene.render.method == "auto" ? auto_calibrated ? "|auto" : "|auto provisional" : "");
   return p;
+}
+
+std::optional<LevelRegion> FrameService::still_region(const session::Snapshot& s,
+                                                      const FrameOptions& o) const {
+  const Volume& v = *s.volume;
+  if (o.motion || !regions_ || v.part || v.level == 0 || v.level_count() == 1 ||
+      s.scene.volume.spacing)
+    return std::nullopt;
+  // Halos in level 0's voxels, the most any level's region needs.
+  const LevelInfo& finest = v.levels.front();
+  int halo = 2;  // trilinear samples and central-difference gradients
+  for (const protocol::ChannelSpec& c : protocol::shown_channels(s.scene))
+    for (std::size_t i = 0; i < c.chain.size(); ++i) {
+      if (!c.chain[i].enabled) continue;
+      try {
+        const filters::Operator op(c.chain[i], i, finest.dims, finest.spacing);
+        if (op.needs_whole_input()) return std::nullopt;
+        halo += static_cast<int>(std::max({op.halo()[0], op.halo()[1], op.halo()[2]}));
+      } catch (const UserError&) {
+        return std::nullopt;  // a stage level 0 cannot take (a sigma of too many voxels)
+      }
+    }
+  Box box = scene_channel(s).box();
+  RenderParams p = protocol::render_params(s.scene, box);
+  if (p.clip.box) {
+    box.lo = glm::max(box.lo, p.clip.box->lo), box.hi = glm::min(box.hi, p.clip.box->hi);
+    if (glm::any(glm::greaterThan(box.lo, box.hi))) return std::nullopt;
+  }
+  const auto seen = visible_box(p.camera, o.image.width, o.image.height, box, p.clip.planes);
+  if (!seen) return std::nullopt;
+  const Dims d = v.dims();
+  return region_for_view(v.levels, v.level, *seen,
+                         pixel_footprint(p.camera, *seen, o.image.height), halo,
+                         d[0] * d[1] * d[2]);
+}
+
+std::string FrameService::field_tag(const session::Snapshot& s, const FrameOptions& o) const {
+  if (s.volume->part) return s.volume->part->key;
+  const std::string field = "field " + std::to_string(scene_channel(s).id);
+  const auto r = still_region(s, o);
+  if (!r) return field;
+  char region[160];
+  std::snprintf(region, sizeof region, " region L%d %lld %lld %lld %lld %lld %lld", r->level,
+                static_cast<long long>(r->lo[0]), static_cast<long long>(r->lo[1]),
+                static_cast<long long>(r->lo[2]), static_cast<long long>(r->hi[0]),
+                static_cast<long long>(r->hi[1]), static_cast<long long>(r->hi[2]));
+  return field + region;
 }
 
 std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o) const {
@@ -405,6 +458,26 @@ std::vector<Filtered> FrameService::shown(const session::Snapshot& s) const {
 
 pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot& s,
                                     const FrameOptions& o) {
+  if (const auto need = still_region(s, o)) {
+    // The still draws the finer region; where it cannot be had (over the memory budget), the
+    // resident level draws it and is cached as this scene's still.
+    std::shared_ptr<const Volume> region;
+    try {
+      region = regions_(s, *need);
+    } catch (const UserError&) {
+    }
+    if (region) {
+      auto part = std::make_shared<Volume>(*region);
+      const Spacing& sp = s.volume->levels[static_cast<std::size_t>(need->level)].spacing;
+      const glm::dvec3 lo(static_cast<double>(need->lo[0]), static_cast<double>(need->lo[1]),
+                          static_cast<double>(need->lo[2]));
+      part->part = Volume::Part{lo * glm::dvec3(sp[0], sp[1], sp[2]), scene_channel(s).box(),
+                                field_tag(s, o)};
+      session::Snapshot drawn = s;
+      drawn.volume = std::move(part);
+      return render(ws, drawn, o);
+    }
+  }
   std::string method = s.scene.render.method;
   bool calibrated = false;
   if (method == "auto") {
@@ -573,7 +646,10 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   Image image = scaled ? resize_bilinear(r.image, w, h) : std::move(r.image);
   const double upscale_ms = ms_since(t0);
   // Scale bar, axes and box at the output size (part of the key: the scene's image spec).
-  overlay::draw(image, p.params.camera, scene_channel(s).box(), s.volume->unit,
+  Box drawn_box = scene_channel(s).box();
+  if (const auto& part = s.volume->part)
+    drawn_box = {part->whole.lo - part->origin, part->whole.hi - part->origin};
+  overlay::draw(image, p.params.camera, drawn_box, s.volume->unit,
                 {o.image.scale_bar, o.image.axes, o.image.box});
   frame->bytes = encode(image, o.image);
   frame->encode_ms = ms_since(t0);
@@ -590,7 +666,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
   frame->chain_ms = chain_ms;
   frame->partial = in.partial;
   if (estimate) frame->estimated_db = estimate->db;
-  if (s.volume->level_count > 1) frame->level = s.volume->level;
+  if (s.volume->level_count() > 1) frame->level = s.volume->level;
 
   // Stills of a calibrated auto only: the calibration's choice draws a class's first still.
   // (what its shown render and estimate took: the first still of a class also climbs the ladder)

@@ -108,13 +108,20 @@ bool heavy_frame(const session::Snapshot& s, const FrameOptions& o);
 // render.step where the scene sets them, else image.width.
 void check_cost(const session::Snapshot& s, const FrameOptions& o);
 
+// The region of a pyramid level a still needs (server/store's acquire_region for the scene's
+// volume and time point); UserError when it cannot be had (over the memory budget).
+using RegionSource =
+    std::function<std::shared_ptr<const Volume>(const session::Snapshot&, const LevelRegion&)>;
+
 class FrameService {
  public:
   // `auto_calibrated`: whether render.method "auto" has its calibrated choice now (the workspaces'
   // resolve_auto() says the same); a frame of "auto" is cached under that state, so that frames
   // drawn provisionally are not served once the calibration is known. None: never.
+  // `regions`: where a still of a pyramid held at a coarse level gets the finer region its view
+  // needs (still_region); none: every frame draws the resident level.
   FrameService(ChainRunner chain, std::size_t cache_bytes, prometheus::Registry& metrics,
-               std::function<bool()> auto_calibrated = {});
+               std::function<bool()> auto_calibrated = {}, RegionSource regions = {});
 
   // The cache key (and so the ETag) of the frame these would render now.
   std::string key(const session::Snapshot& s, const FrameOptions& o) const;
@@ -165,6 +172,16 @@ class FrameService {
     int axis = 2;  // the axis the view looks down most (slices2d's stack)
     int full = 0;  // the renderer's full slice count along it
   };
+  // For a still of a pyramid held at a coarse level (Volume::levels), the finer level's region
+  // its view needs: the coarsest level whose voxels are no wider than its pixels, over what the
+  // view sees of the (clipped) box with the halo of interpolation, gradients and the chains'
+  // neighbourhoods, at most as many voxels as the resident level (renderer/volume's
+  // region_for_view). Nothing for motion frames (they draw what is resident), volume parts, a
+  // respaced volume, or chains with a stage that needs its whole input (gamma, equalize, bleach
+  // correction), which a region would change.
+  std::optional<LevelRegion> still_region(const session::Snapshot& s, const FrameOptions& o) const;
+  // What the frame's key says of its samples: the field's id, or the region of it drawn.
+  std::string field_tag(const session::Snapshot& s, const FrameOptions& o) const;
   // The frame's plan for `method` (the scene's, or what "auto" resolved to); `auto_calibrated`:
   // how "auto" resolved.
   Plan plan(const session::Snapshot& s, const FrameOptions& o, const std::string& method,
@@ -185,8 +202,9 @@ class FrameService {
   Recent<std::vector<std::uint64_t>> histograms_;
   Recent<nlohmann::json> boundary_;
   adaptive::CostModels models_;
-  autoselect::SceneChooser still_chooser_;
-  target::Search search_;  // where each class of stills starts on the error target's ladder  // "auto"'s stills: the fastest method per scene class
+  RegionSource regions_;
+  autoselect::SceneChooser still_chooser_;  // "auto"'s stills: the fastest method per scene class
+  target::Search search_;  // where each class of stills starts on the error target's ladder
   prometheus::Registry& metrics_;
 };
 

@@ -51,6 +51,11 @@ Volume respaced(const Volume& v, const Spacing& spacing) {
   return out;
 }
 
+VolumeStore::Reservation::~Reservation() {
+  const std::lock_guard lock(store.mutex_);
+  store.reserved_ -= bytes;
+}
+
 void VolumeStore::check_data_files(const fs::path& path, const VolumeInfo& info,
                                    const std::string& name) const {
   std::error_code ec;
@@ -77,7 +82,10 @@ VolumeSource default_source() {
             return load_volume(p.string(), LoadOptions{budget, time});
           },
           [](const fs::path& p) { return probe_volume(p.string()); },
-          [] { return make_demo_volume(); }};
+          [] { return make_demo_volume(); },
+          [](const fs::path& p, const LevelRegion& r, int time, std::size_t budget) {
+            return load_volume_region(p.string(), r, LoadOptions{budget, time});
+          }};
 }
 
 VolumeStore::VolumeStore(fs::path data_root, std::size_t memory_budget, VolumeSource source,
@@ -174,6 +182,46 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int 
   return it->second.volume;
 }
 
+std::shared_ptr<const Volume> VolumeStore::acquire_region(const std::string& name, int time,
+                                                          const LevelRegion& region) {
+  const auto base = acquire(name, time);
+  if (!source_.region || base->level_count() == 1)
+    throw field_error("volume.level", std::string(kField) + ": '" + name +
+                                          "' has no levels to read regions of");
+  char suffix[160];
+  std::snprintf(suffix, sizeof suffix, " @L%d %lld %lld %lld %lld %lld %lld", region.level,
+                static_cast<long long>(region.lo[0]), static_cast<long long>(region.lo[1]),
+                static_cast<long long>(region.lo[2]), static_cast<long long>(region.hi[0]),
+                static_cast<long long>(region.hi[1]), static_cast<long long>(region.hi[2]));
+  const std::string key = key_of(name, time) + suffix;
+  const std::size_t bytes = static_cast<std::size_t>(region.voxels()) *
+                            static_cast<std::size_t>(base->channel_count()) *
+                            sample_size(base->type());
+  {
+    const std::lock_guard lock(mutex_);
+    if (auto it = entries_.find(key); it != entries_.end()) {
+      touch(key);
+      return it->second.volume;
+    }
+    if (!make_room(bytes))
+      throw UserError("over_memory_budget", "volume.level",
+                      "volume.level: a region of level " + std::to_string(region.level) +
+                          " of '" + name + "' needs " + mib(bytes) + ", which does not fit the " +
+                          mib(budget_) + " memory budget beside the volumes in use");
+    reserved_ += bytes;
+  }
+  const Reservation reserved{*this, bytes};
+  // Read outside the lock; a request that read the same region meanwhile wins.
+  auto volume = std::make_shared<Volume>(source_.region(resolve(name), region, time, budget_));
+  volume->name = name;
+  const std::size_t got = volume_bytes(*volume);
+  const std::lock_guard lock(mutex_);
+  auto [it, made] = entries_.try_emplace(key, Entry{volume, got});
+  if (made) resident_ += got;
+  touch(key);
+  return it->second.volume;
+}
+
 std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int time) {
   const bool demo = name == kDemo;
   if (demo && time != 0)
@@ -251,15 +299,7 @@ std::shared_ptr<const Volume> VolumeStore::load(const std::string& key, const st
     reserved_ += need;
     allow = need;
   }
-  // The reservation is given back however the load ends.
-  struct Release {
-    VolumeStore& store;
-    std::size_t bytes;
-    ~Release() {
-      const std::lock_guard lock(store.mutex_);
-      store.reserved_ -= bytes;
-    }
-  } release{*this, need};
+  const Reservation reserved{*this, need};
   auto volume = std::make_shared<Volume>(demo ? source_.demo() : source_.load(path, allow, time));
   volume->name = name;
   for (int c = 0; c < volume->channel_count(); ++c)
@@ -294,7 +334,8 @@ void VolumeStore::forget(const std::string& name) {
   const std::lock_guard lock(mutex_);
   for (auto it = entries_.begin(); it != entries_.end();) {
     const std::string key = it->first;
-    if (key != path && key.rfind(path + " @t", 0) != 0 && key.rfind(path + " @s", 0) != 0) {
+    if (key != path && key.rfind(path + " @t", 0) != 0 && key.rfind(path + " @s", 0) != 0 &&
+        key.rfind(path + " @L", 0) != 0) {
       ++it;
       continue;
     }

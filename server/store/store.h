@@ -31,6 +31,10 @@ struct VolumeSource {
   std::function<Volume(const std::filesystem::path&, std::size_t budget, int time)> load;
   std::function<VolumeInfo(const std::filesystem::path&)> probe;
   std::function<Volume()> demo;
+  // One region of one level of a pyramid (load_volume_region); empty: the source has none.
+  std::function<Volume(const std::filesystem::path&, const LevelRegion&, int time,
+                       std::size_t budget)>
+      region;
 };
 
 // The volume module's loaders (load_volume, probe_volume, make_demo_volume).
@@ -63,6 +67,13 @@ class VolumeStore {
   // and unloaded like any volume.
   std::shared_ptr<const Volume> acquire(const std::string& name, int time,
                                         const std::optional<Spacing>& spacing);
+  // One region of one level of a pyramid's time point (what a view of a volume too big to hold
+  // whole needs), loaded if needed, cached like a volume (LRU under the same budget, unloaded
+  // when unused) and shared by every view that needs the same region. Throws UserError
+  // "over_memory_budget" when it does not fit beside the volumes in use, and as acquire() for
+  // a file without levels.
+  std::shared_ptr<const Volume> acquire_region(const std::string& name, int time,
+                                               const LevelRegion& region);
   // Forgets the file `name` stands for (every time point; its file may be gone already): the next
   // acquire reads the file again or finds it missing. A volume that sessions still hold stays
   // theirs, and counted against the budget, until the last of them lets it go.
@@ -83,6 +94,12 @@ class VolumeStore {
     std::size_t bytes = 0;
   };
   using Loading = std::shared_future<std::shared_ptr<const Volume>>;
+  // Gives `bytes` of reserved_ back when it goes, however the load it was made for ends.
+  struct Reservation {
+    VolumeStore& store;
+    std::size_t bytes;
+    ~Reservation();
+  };
   // Unloads unused volumes, least recently used first, until `need` more bytes fit beside the
   // resident and reserved ones. Call with mutex_ held.
   bool make_room(std::size_t need);
@@ -104,7 +121,8 @@ class VolumeStore {
   std::string one_file_;      // relative to root_; empty: none
   mutable std::mutex mutex_;  // guards everything below
   // By canonical path ("demo" for the demo), with " @t<time>" after it for later time points and
-  // " @s<sx> <sy> <sz>" after that for a copy with another spacing.
+  // " @s<sx> <sy> <sz>" after that for a copy with another spacing, " @L<level> <lo> <hi>" for
+  // a region of a level.
   std::map<std::string, Entry> entries_;
   std::map<std::string, Loading> loading_;  // loads in progress, by the same keys
   std::list<std::string> lru_;              // front = most recently used

@@ -31,3 +31,7 @@ add_dependencies(test_server_access ivie-server)
 # The store with OME-Zarr folders (issue 20): the store library alone, no HTTP.
 ivie_add_test(test_server_store_zarr SOURCES test_store_zarr.cpp LIBS ivie_server_http ivie_server_store ivie_zarr
               ivie_imageio PkgConfig::HTTPLIB TIFF::TIFF ZLIB::ZLIB)
+# A pyramid's stills at the level their view needs (issue 20, item 4): real renderers.
+ivie_add_test(test_server_levels SOURCES test_levels.cpp
+              LIBS ivie_server_http ivie_server_methods ivie_metrics ivie_imageio ivie_filters ivie_zarr
+                   PkgConfig::HTTPLIB TIFF::TIFF ZLIB::ZLIB)

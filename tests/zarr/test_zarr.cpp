@@ -156,8 +156,8 @@ TEST_F(PythonStores, BudgetPicksACoarserLevelWithLevelZerosBox) {
   // Level 0: 2 channels x 32x24x16 x 2 bytes = 49152; level 1: 6144; level 2: 768.
   const Volume v = load_volume(store("v2_pyramid"), LoadOptions{7000, 0});
   EXPECT_EQ(v.level, 1);
-  EXPECT_EQ(v.level_count, 3);
-  EXPECT_EQ(full.level_count, 3);
+  EXPECT_EQ(v.level_count(), 3);
+  EXPECT_EQ(full.level_count(), 3);
   EXPECT_EQ(v.dims(), (Dims{16, 12, 8}));
   // The same world box to rounding (the spacing is level 0's extent over the level's voxels).
   for (int a = 0; a < 3; ++a) {
@@ -181,6 +181,31 @@ TEST_F(PythonStores, BudgetPicksACoarserLevelWithLevelZerosBox) {
   } catch (const UserError& e) {
     EXPECT_EQ(e.code(), "too_large");
   }
+}
+
+// A region of one level (what a view of a pyramid reads): level 0's samples of that box, at the
+// level's spacing stretched over level 0's box, and every level listed; a plain file has none.
+TEST_F(PythonStores, ARegionOfALevelIsThatCropOfTheLevel) {
+  const Volume full = load_volume(store("v2_pyramid"));
+  const LevelRegion r{0, {3, 5, 2}, {19, 20, 11}};
+  const Volume part = load_volume_region(store("v2_pyramid"), r);
+  EXPECT_EQ(part.level, 0);
+  EXPECT_EQ(part.dims(), (Dims{16, 15, 9}));
+  EXPECT_EQ(part.spacing(), full.spacing());
+  ASSERT_EQ(part.levels.size(), 3u);
+  EXPECT_EQ(part.levels[1].dims, (Dims{16, 12, 8}));
+  for (int c = 0; c < 2; ++c)
+    for (std::int64_t k = 0; k < 9; ++k)
+      for (std::int64_t j = 0; j < 15; ++j)
+        for (std::int64_t i = 0; i < 16; ++i)
+          ASSERT_EQ(part.channel(c).at(i, j, k), full.channel(c).at(i + 3, j + 5, k + 2));
+  // Level 1's stretched spacing: level 0's extent over the level's voxels.
+  const Volume coarse = load_volume_region(store("v2_pyramid"), {1, {0, 0, 0}, {4, 4, 4}});
+  for (int a = 0; a < 3; ++a)
+    EXPECT_NEAR(coarse.spacing()[static_cast<std::size_t>(a)], part.levels[1].spacing[static_cast<std::size_t>(a)], 1e-12);
+  for (const LevelRegion bad : {LevelRegion{3, {0, 0, 0}, {1, 1, 1}}, LevelRegion{0, {0, 0, 0}, {33, 1, 1}},
+                                LevelRegion{0, {2, 0, 0}, {2, 1, 1}}})
+    EXPECT_THROW(load_volume_region(store("v2_pyramid"), bad), UserError);
 }
 
 // The same v3 stores read by zarrita (npm), an independent reader: it must see the raw bytes
