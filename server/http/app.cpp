@@ -1,5 +1,5 @@
-// The HTTP layer: routes, the one place errors become answers, auth, CORS, logging, metrics,
-// static files, graceful shutdown. Depends on: cpp-httplib, server modules, protocol.
+// The HTTP layer: routes, CORS, logging, metrics, static files, graceful shutdown (auth: gate.cpp,
+// request and answer helpers: answers.cpp). Depends on: cpp-httplib, server modules, protocol.
 #include "server/http/app.h"
 
 #include <httplib.h>
@@ -20,6 +20,8 @@
 #include "protocol/display/defaults.h"
 #include "renderer/filters/scratch.h"
 #include "server/apidoc/apidoc.h"
+#include "server/http/answers.h"
+#include "server/http/detail.h"
 #include "server/http/errors.h"
 #include "server/http/query.h"
 #include "server/memory/memory.h"
@@ -28,264 +30,17 @@
 
 namespace ivie::http {
 
+using namespace detail;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 namespace {
 
-constexpr const char* kSessionPath = R"(/api/v1/sessions/([^/]+))";
-// Anything after the prefix, slashes included: a name that is a path is refused with a reason
-// (server/upload) rather than answered "no such route".
-constexpr const char* kUploadPath = R"(/api/v1/volumes/uploads/(.+))";
-constexpr const char* kUploadPrefix = "/api/v1/volumes/uploads/";
-
 // When this request-handling thread started on its current request (set before routing).
 thread_local Clock::time_point t_request_start{};
-// Who sent this thread's current request (set before routing; none outside /api/).
-thread_local std::optional<auth::Identity> t_who;
-
-// The owner a session route acts for: the request's identity.
-session::SessionTable::Owner owner() { return t_who ? t_who->name : std::string("-"); }
-
-// The credentials a server accepts: its flags and --token-file; a fresh editor token in
-// `generated` when there are none and it listens beyond loopback without --no-auth.
-std::vector<auth::Credential> credentials(const Options& o, std::string& generated) {
-  std::vector<auth::Credential> c;
-  if (!o.token.empty()) c.push_back({o.token, auth::Role::viewer});
-  if (!o.upload_token.empty()) c.push_back({o.upload_token, auth::Role::editor});
-  if (!o.token_file.empty())
-    for (auto& f : auth::read_token_file(o.token_file.string())) c.push_back(std::move(f));
-  if (o.no_auth && !c.empty())
-    throw UserError("invalid_field", "--no-auth",
-                    "--no-auth: cannot be combined with --token, --upload-token or --token-file");
-  if (c.empty() && !o.no_auth && !auth::loopback(o.host)) {
-    generated = auth::random_token();
-    c.push_back({generated, auth::Role::editor});
-  }
-  return c;
-}
-
-// The query parameter `name` of the URL itself (not of a form body), or "".
-std::string url_param(const httplib::Request& req, const std::string& name) {
-  const auto q = req.target.find('?');
-  if (q == std::string::npos) return "";
-  httplib::Params params;
-  httplib::detail::parse_query_text(req.target.substr(q + 1), params);
-  const auto it = params.find(name);
-  return it == params.end() ? "" : it->second;
-}
-
-// Text in answers can come from files and clients (volume names, notes): never invalid UTF-8.
-void send_json(httplib::Response& res, const json& j, int status = 200) {
-  res.status = status;
-  res.set_content(j.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
-}
-
-void send_error(httplib::Response& res, const HttpError& e) {
-  res.status = e.status;
-  if (e.code == "too_many_sessions" || e.code == "unavailable") res.set_header("Retry-After", "5");
-  if (e.code == "unauthorized") res.set_header("WWW-Authenticate", "Bearer");
-  res.set_content(error_body(e), "application/json");
-}
-
-// The request body as a JSON object (UserError otherwise). A body declared as another type
-// (text/plain: what a cross-site form or a mistaken script sends) is refused with 415; no type,
-// and curl -d's default form type (the README's examples), are read as JSON.
-json body_object(const httplib::Request& req) {
-  std::string type = req.get_header_value("Content-Type");
-  type = type.substr(0, type.find(';'));
-  type.erase(std::remove(type.begin(), type.end(), ' '), type.end());
-  std::transform(type.begin(), type.end(), type.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (!type.empty() && type != "application/json" && !type.ends_with("+json") &&
-      type != "application/x-www-form-urlencoded")
-    throw UserError("unsupported_media_type", "Content-Type",
-                    "Content-Type: a scene is JSON: send application/json (not " + type + ")");
-  return parse_json_body(req.body);
-}
-
-// A patch's X-Ivie-Seq (docs/api.md): nothing when absent, else a whole number 1..2^53.
-std::optional<std::uint64_t> patch_seq(const httplib::Request& req) {
-  if (!req.has_header("X-Ivie-Seq")) return std::nullopt;
-  const std::string v = req.get_header_value("X-Ivie-Seq");
-  const bool digits = !v.empty() && v.size() <= 16 &&
-                      std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; });
-  const std::uint64_t n = digits ? std::stoull(v) : 0;
-  if (n < 1 || n > (std::uint64_t{1} << 53))
-    throw UserError("bad_request", "X-Ivie-Seq",
-                    "X-Ivie-Seq: must be a whole number from 1 to 2^53 (the patch's number)");
-  return n;
-}
-
-// Splits the server's own "session" key off a scene document.
-json take_settings(json& doc) {
-  json settings = json::object();
-  if (auto it = doc.find("session"); it != doc.end()) {
-    settings = *it;
-    doc.erase(it);
-  }
-  return settings;
-}
-
-// The URL's query parameters (httplib's Request::params also holds the fields of a
-// form-encoded body, which is not a query: curl -d sends scenes that way).
-Query query(const httplib::Request& req, std::initializer_list<const char*> allowed) {
-  return parse_query(req.target, allowed);
-}
-
-int int_param(const Query& q, const std::string& name, int fallback, int lo, int hi) {
-  const auto it = q.find(name);
-  if (it == q.end()) return fallback;
-  const auto x = parse_number(it->second);
-  if (!x || *x != std::floor(*x) || *x < lo || *x > hi)
-    throw bad_query(
-        name, "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  return static_cast<int>(*x);
-}
-
-double number_param(const std::string& name, const std::string& v) {
-  const auto x = parse_number(v);
-  if (!x) throw bad_query(name, "must be a number");
-  return *x;
-}
-
-// The boundary histogram's options from the query (the filters module's keys; `sigma` is
-// `presmooth`) and `scales`, a comma-separated list of pre-smoothing sigmas (multiscale).
-std::pair<filters::BoundaryOptions, std::vector<double>> boundary_query(const Query& q) {
-  json j = json::object();
-  for (const auto& [key, v] : q) {
-    if (key == "scales" || key == "channel") continue;
-    const std::string name = key == "sigma" ? "presmooth" : key;
-    if (name == "percentile" || name == "thin") {
-      if (v != "true" && v != "false" && v != "1" && v != "0")
-        throw bad_query(key, "must be true or false");
-      j[name] = v == "true" || v == "1";
-    } else {
-      j[name] = number_param(key, v);
-    }
-  }
-  if (q.count("sigma") && q.count("presmooth"))
-    throw bad_query("sigma", "sigma and presmooth are the same");
-  filters::BoundaryOptions o;
-  try {
-    o = filters::parse_boundary_options(j, "query");
-  } catch (const UserError& e) {
-    // "query.presmooth" -> the parameter as the client spelled it.
-    std::string name = e.field().substr(std::min<std::size_t>(6, e.field().size()));
-    if (name == "presmooth" && q.count("sigma")) name = "sigma";
-    std::string message = e.what();
-    if (const auto colon = message.find(": "); colon != std::string::npos)
-      message = message.substr(colon + 2);
-    throw bad_query(name, message);
-  }
-  std::vector<double> sigmas;
-  if (auto it = q.find("scales"); it != q.end()) {
-    std::size_t pos = 0;
-    const std::string& v = it->second;
-    while (pos <= v.size()) {
-      const std::size_t end = std::min(v.find(',', pos), v.size());
-      const double s = number_param("scales", v.substr(pos, end - pos));
-      if (s < 0 || s > 32) throw bad_query("scales", "each sigma must be in [0, 32]");
-      sigmas.push_back(s);
-      pos = end + 1;
-    }
-    if (sigmas.size() > 8) throw bad_query("scales", "at most 8 sigmas");
-  }
-  return {o, sigmas};
-}
-
-constexpr std::initializer_list<const char*> kFrameParams = {
-    "motion", "format", "quality", "subsampling", "t", "upscale", "progressive"};
-
-// A frame's options: the query's, the render limit, and how to tell that its client has left.
-pipeline::FrameOptions frame_options(const Query& q, const protocol::Scene& scene,
-                                     const httplib::Request& req, const Options& server) {
-  pipeline::FrameOptions o;
-  o.max_render = server.max_frame_ms;
-  o.max_samples = server.max_frame_samples;
-  o.abandoned = [address = req.remote_addr, port = req.remote_port] {
-    return !net::connected(address, port);
-  };
-  o.motion = int_param(q, "motion", 0, 0, 1) == 1;
-  o.upscale = int_param(q, "upscale", 1, 0, 1) == 1;
-  o.image = scene.image;
-  if (auto it = q.find("format"); it != q.end()) {
-    const std::string& f = it->second;
-    if (f != "jpeg" && f != "png") throw bad_query("format", "must be jpeg or png");
-    o.image.format = f == "png" ? protocol::ImageFormat::png : protocol::ImageFormat::jpeg;
-  }
-  o.image.quality = int_param(q, "quality", o.image.quality, 1, 100);
-  if (auto it = q.find("subsampling"); it != q.end()) {
-    const std::string& s = it->second;
-    if (s != "444" && s != "422" && s != "420" && s != "gray")
-      throw bad_query("subsampling", "must be one of 444, 422, 420, gray");
-    o.image.subsampling = s;
-  }
-  return o;
-}
-
-std::string fixed(double v, int digits) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 // What a still cost its session: the render (with its checks), the chain and the encode.
 double still_ms(const frames::Frame& f) { return f.render_ms + f.chain_ms + f.encode_ms; }
-
-// A frame answer with the X-Ivie-* headers that say how it was made.
-void send_frame(httplib::Response& res, const pool::Result& r, const char* source) {
-  const frames::Frame& f = *r.frame;
-  res.status = 200;
-  res.set_header("ETag", f.etag);
-  res.set_header("Cache-Control", "no-cache");
-  res.set_header("X-Ivie-Scene-Version", std::to_string(r.version));
-  res.set_header("X-Ivie-Slices", std::to_string(f.slices));
-  res.set_header("X-Ivie-Scale", fixed(f.scale, 3));
-  res.set_header("X-Ivie-Render-Ms", fixed(f.render_ms, 2));
-  res.set_header("X-Ivie-Readback-Ms", fixed(f.readback_ms, 2));
-  res.set_header("X-Ivie-Encode-Ms", fixed(f.encode_ms, 2));
-  res.set_header("X-Ivie-Chain-Ms", fixed(f.chain_ms, 2));
-  res.set_header("X-Ivie-Partial", f.partial ? "1" : "0");
-  res.set_header("X-Ivie-Method", f.method);
-  res.set_header("X-Ivie-Motion", f.motion ? "1" : "0");
-  if (f.estimated_db) res.set_header("X-Ivie-Estimated-Db", fixed(*f.estimated_db, 1));
-  if (f.level) res.set_header("X-Ivie-Level", std::to_string(*f.level));
-  res.set_header("X-Ivie-Frame-Source", source);
-  // One copy into the response: httplib's content providers stop mid-body once stop() is
-  // called, which would cut the frames a graceful shutdown promises to finish.
-  res.set_content(reinterpret_cast<const char*>(f.bytes.data()), f.bytes.size(),
-                  f.content_type.c_str());
-}
-
-// Range requests are answered whole (RFC 9110 lets a server ignore Range): httplib 0.11.4 would
-// cut any answer, errors included, to the requested bytes under a 200 or 206 status of the
-// handler's choosing. The request object is the library's own non-const one.
-void ignore_ranges(const httplib::Request& req) {
-  const_cast<httplib::Request&>(req).ranges.clear();
-}
-
-std::string session_of(const std::string& path) {
-  static const std::regex re(std::string(kSessionPath) + ".*");
-  std::smatch m;
-  return std::regex_match(path, m, re) ? m[1].str() : "-";
-}
-
-// Affinity (server/affinity, docs/deploy.md): behind a balancer (`peers`), an unknown session
-// whose id another process made was lost with that process (503 session_lost: make it again);
-// a server alone has no peer that could have made it, so it is unknown (404), a typo more likely
-// than a fault. A create whose routing key is taken is a conflict.
-HttpError affinity_error(HttpError e, const std::string& path, const std::string& tag, bool peers) {
-  const std::string id = session_of(path);
-  if (peers && e.code == "not_found" && e.field == "id" && affinity::made_elsewhere(id, tag))
-    return {503, "session_lost",
-            "id: session " + id +
-                " was made by another server process, which is gone; create it "
-                "again from its scene",
-            "id"};
-  if (e.code == "session_exists") e.status = 409;
-  return e;
-}
 
 // malloc's own figures: where resident memory that no part accounts for may sit.
 json allocator_json(const memory::ProcessMemory& m) {
@@ -311,6 +66,10 @@ json volume_json(const VolumeInfo& v) {
           {"channel_colors", display::channel_colors(v.channel_colors, v.channels)}};
 }
 
+}  // namespace
+
+namespace detail {
+
 // A multi-channel volume opened with neither `channels`, `transfer` nor `volume.channel`: every
 // channel in its own colour with automatic contrast (renderer/display), as microscopy viewers
 // open a stack.
@@ -319,7 +78,7 @@ protocol::Scene with_default_channels(const json& doc, const Volume& v, protocol
   return protocol::merge_scene(scene, {{"channels", display::default_channels(v)}});
 }
 
-}  // namespace
+}  // namespace detail
 
 App::App(Options options, Services services)
     : options_(std::move(options)),
@@ -399,92 +158,6 @@ void App::serve() {
 }
 
 void App::stop() { http_->stop(); }
-
-void App::exchange_token(const httplib::Request& req, httplib::Response& res) {
-  res.set_header("Cache-Control", "no-store");
-  res.set_header("Referrer-Policy", "no-referrer");  // the token must not travel on in a Referer
-  if (gate_->open()) {  // nothing to exchange: just the token out of the address bar
-    res.set_redirect("/", 303);
-    return;
-  }
-  const auto who = gate_->check_token(url_param(req, "token"));
-  if (!who) {
-    metrics_.add("ivie_auth_refused_total", {{"status", "401"}});
-    // A browser gets the client's token page saying so; a script the JSON error.
-    if (req.get_header_value("Accept").find("text/html") != std::string::npos)
-      return res.set_redirect("/#token-rejected", 303);
-    send_error(res, {401, "unauthorized",
-                     "the token in the link is not one this server accepts; ask for a new link",
-                     "token"});
-    return;
-  }
-  if (options_.behind_tls && req.get_header_value("X-Forwarded-Proto") == "http") {
-    // The cookie would be Secure and never come back over http: say so instead.
-    send_error(res, {403, "forbidden",
-                     "this server is behind TLS (--behind-tls): open the link with https://",
-                     "X-Forwarded-Proto"});
-    return;
-  }
-  t_who = who;  // for the log line
-  res.set_header("Set-Cookie", auth::set_cookie(auth::kCookie, gate_->issue_cookie(*who),
-                                                options_.cookie_ttl, options_.behind_tls));
-  res.set_redirect("/", 303);
-}
-
-std::optional<HttpError> App::authenticate(const httplib::Request& req) {
-  // Which of two would count is anyone's guess (a proxy may add one): neither does.
-  if (req.get_header_value_count("Authorization") > 1)
-    return HttpError{400, "bad_request", "Authorization: given more than once (send one)",
-                     "Authorization"};
-  if (gate_->open()) {
-    t_who = auth::Identity{"open", auth::Role::editor};
-  } else if (req.has_header("Authorization")) {
-    const std::string header = req.get_header_value("Authorization");  // the token views it
-    if (const auto token = auth::bearer_token(header)) t_who = gate_->check_token(*token);
-    if (!t_who)
-      return HttpError{401, "unauthorized",
-                       "Authorization: not a token this server accepts (Bearer TOKEN)",
-                       "Authorization"};
-  } else if (const std::string c = auth::cookie_value(req.get_header_value("Cookie"), auth::kCookie);
-             !c.empty()) {
-    t_who = gate_->check_cookie(c);
-    if (!t_who)
-      return HttpError{401, "unauthorized",
-                       "Cookie: the browser's session has expired or the server restarted; open "
-                       "the link with ?token= again",
-                       "Cookie"};
-  } else {
-    return HttpError{401, "unauthorized",
-                     "this server needs a token: open /?token=TOKEN in a browser, or send "
-                     "Authorization: Bearer TOKEN",
-                     "Authorization"};
-  }
-  if (req.method == "POST" && req.path == "/api/v1/volumes" && t_who->role != auth::Role::editor)
-    return HttpError{403, "forbidden",
-                     "Authorization: this token may render and explore only; uploading needs an "
-                     "editor token (--upload-token)",
-                     "Authorization"};
-  if (req.method == "DELETE" && req.path.rfind(kUploadPrefix, 0) == 0 &&
-      t_who->role != auth::Role::editor)
-    return HttpError{403, "forbidden",
-                     "Authorization: this token may render and explore only; deleting an upload "
-                     "needs an editor token (--upload-token)",
-                     "Authorization"};
-  return std::nullopt;
-}
-
-std::string App::access_url(int port) const {
-  std::string host = options_.host;
-  if (host.empty() || host == "0.0.0.0" || host == "::") {
-    char name[256] = {};
-    host = ::gethostname(name, sizeof name - 1) == 0 && name[0] ? name : "localhost";
-  } else if (host.find(':') != std::string::npos) {
-    host = "[" + host + "]";  // an IPv6 address
-  }
-  std::string url = "http://" + host + ":" + std::to_string(port) + "/";
-  if (!generated_token_.empty()) url += "?token=" + generated_token_;
-  return url;
-}
 
 bool App::serving() const { return http_->is_running(); }
 

@@ -120,6 +120,8 @@ class App {
   bool serving() const;
 
  private:
+  // Defined in app.cpp but for gate.cpp's (exchange_token, authenticate, access_url); answers.h
+  // and detail.h hold the helpers they share.
   void routes();
   // GET /?token=T: a valid token becomes a session cookie and a redirect to / (the token leaves
   // the address bar); a wrong one is 401 (a browser is sent to the client's token page).
