@@ -52,7 +52,8 @@ target_include_directories(ivie_server_memory PUBLIC ${IVIE_SOURCE_ROOT})
 target_link_libraries(ivie_server_memory PRIVATE ivie_filters)
 
 add_library(ivie_server_http http/errors.cpp http/query.cpp http/answers.cpp http/gate.cpp
-            http/app.cpp http/flags.cpp)
+            http/app.cpp http/routes_service.cpp http/routes_volumes.cpp http/routes_sessions.cpp
+            http/routes_frames.cpp http/routes_explore.cpp http/flags.cpp)
 target_link_libraries(ivie_server_http PUBLIC ivie_server_store ivie_server_session ivie_server_pipeline
                       ivie_server_pool ivie_server_progressive ivie_server_net ivie_server_upload ivie_server_auth ivie_server_memory ivie_display ivie_autoselect PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
 

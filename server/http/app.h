@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -120,9 +121,20 @@ class App {
   bool serving() const;
 
  private:
-  // Defined in app.cpp but for gate.cpp's (exchange_token, authenticate, access_url); answers.h
-  // and detail.h hold the helpers they share.
+  // Where each member is defined, by job: app.cpp (construction, serving, the janitor, the hooks
+  // and the route table), gate.cpp (exchange_token, authenticate, access_url), routes_service.cpp
+  // (metrics_text, memory_parts), routes_sessions.cpp (patch_session), routes_frames.cpp
+  // (serve_frame, submit_newest, serve_progressive); answers.h and detail.h hold their helpers.
   void routes();
+  // A route for routes()'s table: method, pattern (a regex of the path) and handler.
+  using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
+  using AddRoute = std::function<void(std::string method, std::string pattern, Handler)>;
+  // The route families, each adding its routes with `add` (routes_*.cpp).
+  void routes_service(const AddRoute& add);   // /healthz, /metrics, /api/v1/openapi.yaml
+  void routes_volumes(const AddRoute& add);   // the volume list and uploads
+  void routes_frames(const AddRoute& add);    // POST /api/v1/render, a session's frame
+  void routes_sessions(const AddRoute& add);  // a session's scene: create, read, patch, delete
+  void routes_explore(const AddRoute& add);   // a session's histograms and slices
   // GET /?token=T: a valid token becomes a session cookie and a redirect to / (the token leaves
   // the address bar); a wrong one is 401 (a browser is sent to the client's token page).
   void exchange_token(const httplib::Request& req, httplib::Response& res);
