@@ -127,7 +127,7 @@ TEST_F(Hardening, InvalidUtf8AnywhereIsAnsweredAndTheServerLives) {
   raw.send_text("GET /api/v1/\xFF HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
   const std::string answer = raw.read_all(std::chrono::seconds(5));
   EXPECT_NE(answer.find("HTTP/1.1 404"), std::string::npos) << answer;
-  EXPECT_NO_THROW((void)json::parse(answer.substr(answer.find("\r\n\r\n") + 4)));
+  EXPECT_TRUE(json::accept(answer.substr(answer.find("\r\n\r\n") + 4)));
   EXPECT_EQ(c.Get("/healthz")->status, 200);
 }
 
@@ -215,7 +215,9 @@ TEST_F(Hardening, MemoryPartsAreReported) {
   // malloc's own figures beside the parts: what resident memory no part accounts for is made of.
   for (const char* kind : {"in_use", "free", "heap", "mapped"})
     EXPECT_TRUE(h["memory"]["allocator"][kind].is_number_unsigned()) << kind << " " << h.dump();
-  if (!kSanitizerMalloc) EXPECT_GT(h["memory"]["allocator"]["in_use"].get<double>(), 0);
+  if (!kSanitizerMalloc) {
+    EXPECT_GT(h["memory"]["allocator"]["in_use"].get<double>(), 0);
+  }
   const std::string m = c.Get("/metrics")->body;
   EXPECT_NE(m.find("ivie_memory_bytes{part=\"frames\"}"), std::string::npos) << m;
   EXPECT_NE(m.find("ivie_allocator_bytes{kind=\"in_use\"}"), std::string::npos) << m;
@@ -373,7 +375,9 @@ TEST_F(Hardening, AGzipBombIsRefusedAtTheVolumeBudgetBeforeItIsRead) {
   EXPECT_NE(e["message"].get<std::string>().find("memory budget"), std::string::npos) << e;
   EXPECT_EQ(*loads, 0) << "the loader ran";
   // A sanitizer's own allocator and shadow memory move the peak by hundreds of MB (TSan: 230).
-  if (!kSanitizerMalloc) EXPECT_LT(test::peak_resident_bytes(), peak + (std::size_t{64} << 20));
+  if (!kSanitizerMalloc) {
+    EXPECT_LT(test::peak_resident_bytes(), peak + (std::size_t{64} << 20));
+  }
   EXPECT_EQ(json::parse(c.Get("/healthz")->body)["memory"]["parts"]["volumes"]["bytes"], 0u);
 }
 

@@ -199,8 +199,9 @@ TEST(Movie, IvieRenderOverTimeStepsThroughEveryTimePoint) {
   std::vector<double> lit;
   for (int k = 0; k < 6; ++k) {
     const Image frame = imageio::read_image(movie::frame_path(f.at("f_%02d.png"), k));
-    if (k % 2 == 1)
+    if (k % 2 == 1) {
       EXPECT_EQ(frame, imageio::read_image(movie::frame_path(f.at("f_%02d.png"), k - 1))) << k;
+    }
     double sum = 0;
     for (std::size_t i = 0; i + 3 < frame.rgba.size(); i += 4) sum += frame.rgba[i];
     lit.push_back(sum);

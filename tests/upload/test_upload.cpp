@@ -64,7 +64,7 @@ TEST(UploadNames, KeepTheLastComponentAndRefuseWhatIsNotPlainText) {
   // Names that only start like a device are names.
   for (const char* ok : {"CONSOLE.tif", "icon.tif", "com10.tif", "a con.tif", "lpt.tif"})
     EXPECT_EQ(upload::clean_name(ok, "name"), ok);
-  for (const std::string bad :
+  for (const std::string& bad :
        {std::string(""), std::string("a/"), std::string(".."), std::string(".hidden.tif"),
         std::string("a\0b.tif", 7), std::string("a\x01.tif"), std::string("\xff.tif"),
         std::string("\xc0\xaf.tif"),      // overlong '/'
