@@ -124,9 +124,9 @@ struct RayCaster {
   const Grid* gradient;  // boundary mode only
   Box box;
   double unit;
-  double dt;                // world step
-  double boundary_scale;    // boundary mode
-  Shading surface_shading;  // isosurface mode
+  double dt;                        // world step
+  sample::BoundaryFactor boundary;  // boundary mode
+  Shading surface_shading;          // isosurface mode
 
   // Opacity per unit distance of a sample with point-mapped value v at position x, and its colour.
   glm::dvec4 classify(const Channel& ch, double raw, const glm::dvec3& x) const {
@@ -134,9 +134,7 @@ struct RayCaster {
     if (p.mode == Mode::iso) {
       c.a *= sample::iso_band(p.iso, ch.iso_width, (*ch.point_map)(raw));
     } else if (p.mode == Mode::boundary) {
-      const double g = (*gradient)(x);
-      c.a *= boundary_scale > 0 ? std::clamp((g - p.boundary.threshold) / boundary_scale, 0.0, 1.0)
-                                : (g > p.boundary.threshold ? 1.0 : 0.0);
+      c.a *= boundary((*gradient)(x));
     }
     return c;
   }
@@ -257,12 +255,11 @@ struct Frame {
     }
     if (p.mode == Mode::boundary) gradient = std::make_unique<Grid>(*input.gradient);
     const double step = p.step > 0 ? p.step : kReferenceDefaultStep;
-    const double boundary_scale = p.boundary.scale > 0 || !gradient
-                                      ? p.boundary.scale
-                                      : input.gradient->range[1] - p.boundary.threshold;
-    caster = std::make_unique<RayCaster>(RayCaster{
-        p, channels, gradient.get(), render_box(f), f.unit(), step * f.unit(), boundary_scale,
-        sample::surface_shading(p.shading)});
+    const sample::BoundaryFactor boundary =
+        gradient ? sample::boundary_factor(p.boundary, *input.gradient) : sample::BoundaryFactor{};
+    caster = std::make_unique<RayCaster>(RayCaster{p, channels, gradient.get(), render_box(f),
+                                                   f.unit(), step * f.unit(), boundary,
+                                                   sample::surface_shading(p.shading)});
     rays = std::make_unique<CameraRays>(p.camera, p.width, p.height);
   }
 };

@@ -110,6 +110,14 @@ float corrected(float a, float len) {
 }
 )";
 
+// sample::BoundaryFactor.
+constexpr const char* kBoundary = R"(
+float boundary_factor(float g, float threshold, float inv_scale) {
+  return inv_scale > 0.0 ? clamp((g - threshold) * inv_scale, 0.0, 1.0)
+                         : (g > threshold ? 1.0 : 0.0);
+}
+)";
+
 constexpr const char* kCommon = R"(
 uniform sampler2D s_tables;  // three rows per channel: classified, mapped, colours
 uniform vec4 s_class[CHANNELS], s_mapped[CHANNELS], s_colors[CHANNELS];  // lo, hi, n - 1, scale
@@ -378,6 +386,8 @@ void project_unpack(vec4 acc, out vec2 ray[CHANNELS]) {
 
 std::string opacity_source() { return kOpacity; }
 
+std::string boundary_source() { return kBoundary; }
+
 std::string projection_source() { return kProjectCombine; }
 
 std::string segment_source() { return kSegments; }
@@ -446,6 +456,7 @@ std::string source(const Variant& v) {
     s += per_channel(kChannel, c);
   }
   if (boundary) {
+    s += kBoundary;
     s += "uniform float s_boundary_texel, s_threshold, s_inv_scale;\n";
     s += fetch_function(v.fetch, "raw_boundary", "s_boundary", "s_boundary_texel");
   }
@@ -453,7 +464,7 @@ std::string source(const Variant& v) {
        "  vec3 weighted = vec3(0.0);\n  float weight = 0.0, transmit = 1.0;\n";
   std::string term = kMixTerm;
   const std::string factor =
-      boundary ? "k.a *= clamp((raw_boundary(x) - s_threshold) * s_inv_scale, 0.0, 1.0);" : "";
+      boundary ? "k.a *= boundary_factor(raw_boundary(x), s_threshold, s_inv_scale);" : "";
   term.replace(term.find("BOUNDARY_FACTOR"), 15, factor);
   for (int c = 0; c < n; ++c) s += per_channel(term, c);
   s += "  return weight > 0.0 ? vec4(weighted / weight, 1.0 - transmit) : vec4(0.0);\n}\n";
@@ -722,13 +733,10 @@ std::vector<Uniform> uniforms(const Variant& v, const std::vector<ChannelView>& 
   if (!planes.empty()) put("s_planes", planes, 4);
 
   if (v.mode == Mode::boundary && boundary_gradient) {
-    const double threshold = p.boundary.threshold;
-    const double scale =
-        p.boundary.scale > 0 ? p.boundary.scale : boundary_gradient->range[1] - threshold;
+    const BoundaryFactor b = boundary_factor(p.boundary, *boundary_gradient);
     put("s_boundary_texel", {f(gradient_texel_scale)});
-    put("s_threshold", {f(threshold)});
-    // scale <= 0 (no gradient above the threshold): the factor is the step g > threshold.
-    put("s_inv_scale", {f(scale > 0 ? 1.0 / scale : 1e30)});
+    put("s_threshold", {f(b.threshold)});
+    put("s_inv_scale", {f(b.inv_scale)});
   }
   return u;
 }

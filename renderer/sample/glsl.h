@@ -52,6 +52,8 @@ struct Variant {
 //   float mapped_<c>(float v)  its point map (the identity when the channel has none)
 //   vec4  classify_<c>(float v) colour and opacity per unit distance (zero for NaN); boundary
 //                              mode's factor is applied by sample_composite()
+//   boundary mode: float boundary_factor(float g, float threshold, float inv_scale)
+//                              (boundary_source()), with uniforms s_threshold, s_inv_scale
 //   vec3  gradient_<c>(vec3 x)  central differences of mapped_<c>(raw_<c>(x)), one voxel apart
 //   vec3  to_eye(vec3 x), vec3 shade(vec3 c, vec3 g, vec3 l, float floor)  (sample::shade)
 //   float corrected(float a, float len)  1 - (1 - a)^len, accurate for tiny a and len, with
@@ -80,6 +82,11 @@ std::string source(const Variant& v);
 // float len)), for a program outside the sample model (slices2d's look-up-table path); source()
 // includes it.
 std::string opacity_source();
+
+// sample::BoundaryFactor as float boundary_factor(float g, float threshold, float inv_scale),
+// for a program outside the sample model (slices2d's look-up-table path); source() includes it
+// in boundary mode.
+std::string boundary_source();
 
 // sample::combine_projection alone (void project_term(vec4 k, inout vec3 sum, inout float
 // transmit) per channel, then vec3 project_pixel(sum, transmit, background)), for a program

@@ -73,6 +73,11 @@ double iso_band(const IsoParams& iso, double width, double v) {
   return band;
 }
 
+BoundaryFactor boundary_factor(const BoundaryParams& boundary, const Field& gradient) {
+  const double scale = boundary.scale > 0 ? boundary.scale : gradient.range[1] - boundary.threshold;
+  return {boundary.threshold, scale > 0 ? 1.0 / scale : 0.0};
+}
+
 bool is_projection(Mode m) { return m == Mode::mip || m == Mode::minip || m == Mode::average; }
 
 void RayValue::add(double v, double d) { ray_value_add(mode, value, length, v, d); }

@@ -67,6 +67,26 @@ double iso_width(const IsoParams& iso, const Field& f, const PointMap& point_map
 // iso_width(): max over the values of max(0, 1 − |v − value| / width).
 double iso_band(const IsoParams& iso, double width, double v);
 
+// boundary mode (BoundaryParams): the factor a channel's opacity is multiplied by at a sample
+// whose gradient magnitude (RenderInput::gradient, trilinear) is g, the ramp
+// clamp((g − threshold) / scale, 0, 1), evaluated as (g − threshold) · inv_scale; inv_scale 0
+// (scale not positive: no gradient above the threshold) is the step g > threshold. NaN gives 0
+// in the step; the ramp's clamp passes it on (a NaN opacity, left out like any !(a > 0)). float
+// (shear-warp's plain loop: the constants rounded to float first) or double. The GLSL form is
+// glsl::boundary_source().
+struct BoundaryFactor {
+  double threshold = 0;
+  double inv_scale = 0;
+  template <class T>
+  T operator()(T g) const {
+    const T t = static_cast<T>(threshold), s = static_cast<T>(inv_scale);
+    return s > T(0) ? std::clamp((g - t) * s, T(0), T(1)) : (g > t ? T(1) : T(0));
+  }
+};
+// The factor of `boundary` on a frame whose gradient magnitude is `gradient`: scale 0 (the
+// default) takes the gradient's whole range above the threshold, max gradient − threshold.
+BoundaryFactor boundary_factor(const BoundaryParams& boundary, const Field& gradient);
+
 // How sharply a channel's classification changes between neighbouring voxels: over a grid of
 // about 2^16 voxels, each paired with its next neighbour along every axis, the fraction of the
 // pairs with a visible end whose opacities per unit (point map, then colour map) differ by more

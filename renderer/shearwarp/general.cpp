@@ -31,8 +31,8 @@ struct General {
   std::vector<const float*> data;  // per channel, permuted float samples
   std::vector<const sample::ChannelTables*> tables;
   std::vector<const PointMap*> point_maps;
-  const float* gradient = nullptr;  // boundary mode
-  double boundary_scale = 0;
+  const float* gradient = nullptr;  // boundary mode, with its factor
+  sample::BoundaryFactor boundary;
   float threshold = 1.0f;  // early termination (> 1: never)
   // Composite: one RGBA image; projections: per channel (value, length, -, hit).
   std::vector<std::vector<float>>* images = nullptr;
@@ -224,11 +224,7 @@ std::int64_t general_band(const General& g, int y0, int y1) {
         sample::Mixer mix;
         for (std::size_t c = 0; c < nc; ++c) {
           glm::dvec4 e(g.tables[c]->classified.rgba(trilinear(g.data[c], v.n, q)));
-          if (g.gradient) {
-            const double gm = trilinear(g.gradient, v.n, q) - p.boundary.threshold;
-            e.a *= g.boundary_scale > 0 ? std::clamp(gm / g.boundary_scale, 0.0, 1.0)
-                                        : (gm > 0 ? 1.0 : 0.0);
-          }
+          if (g.gradient) e.a *= g.boundary(trilinear(g.gradient, v.n, q));
           if (!(e.a > 0)) continue;
           glm::dvec3 rgb(e);
           if (p.shading.enabled)
@@ -303,8 +299,7 @@ RenderResult ShearWarpRenderer::render_general(const RenderInput& input, const R
   }
   if (p.mode == Mode::boundary) {
     g.gradient = floats(*input.gradient);
-    g.boundary_scale =
-        p.boundary.scale > 0 ? p.boundary.scale : input.gradient->range[1] - p.boundary.threshold;
+    g.boundary = sample::boundary_factor(p.boundary, *input.gradient);
   }
   const bool project = sample::is_projection(p.mode);
   g.threshold = options_.early_termination && !project

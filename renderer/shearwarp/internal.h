@@ -1,5 +1,5 @@
 // Shear-warp's private declarations: the plain loop's frame and the entry points between files.
-// Depends on: renderer/core, renderer/volume, renderer/shearwarp (factor, skip).
+// Depends on: renderer/core, renderer/volume, renderer/sample, renderer/shearwarp (factor, skip).
 #pragma once
 #include <chrono>
 #include <cstdint>
@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "renderer/core/render.h"
+#include "renderer/sample/sample.h"
 #include "renderer/shearwarp/factor.h"
 #include "renderer/shearwarp/skip.h"
 
@@ -26,11 +27,10 @@ struct Frame {
   std::vector<const float*> plane_table;  // orthographic: per plane, opacity corrected
   const float* log_rgba = nullptr;        // perspective
   const float* mapped = nullptr;          // mip with a point map: mapped value per index
-  // boundary: the permuted gradient magnitude, the uncorrected table, and the factor
-  // clamp((g - threshold) * inv_scale, 0, 1) (inv_scale 0: the step g > threshold).
+  // boundary: the permuted gradient magnitude, the uncorrected table, and the factor (in float).
   const float* gradient = nullptr;
   const float* rgba = nullptr;
-  float g_threshold = 0, g_inv_scale = 0;
+  sample::BoundaryFactor boundary;
   float threshold = 1.0f;               // early termination (> 1: never)
   std::vector<float>* image = nullptr;  // intermediate RGBA (mip: max value, -, -, hit)
   // Pre-integrated composite (seg_n > 0): the segment between a pixel's samples on consecutive

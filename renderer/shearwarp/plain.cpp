@@ -159,10 +159,7 @@ std::int64_t composite_band(const Frame& f, const T* data, int y0, int y1) {
           for (int x = s.x0; x < s.x1; ++x) {
             const auto i = static_cast<std::size_t>(x - s.x0);
             const float* e = f.rgba + 4 * table_index(vals[i], qs, qo, nmax);
-            const float g = gvals[i] - f.g_threshold;
-            const float b = f.g_inv_scale > 0 ? std::clamp(g * f.g_inv_scale, 0.0f, 1.0f)
-                                              : (g > 0 ? 1.0f : 0.0f);
-            const float a0 = e[3] * b;
+            const float a0 = e[3] * f.boundary(gvals[i]);
             if (!(a0 > 0.0f)) continue;
             const float a = sample::corrected_opacity(a0, kap[x] * thick);
             float* px = irow + 4 * x;

@@ -188,14 +188,9 @@ RenderResult ShearWarpRenderer::render(const RenderInput& input, const RenderPar
     if (p.mode == Mode::mip) {
       if (!p.point_map.identity()) f.mapped = c.table.mapped.data();
     } else if (p.mode == Mode::boundary) {
-      const Field& g = *input.gradient;
-      // The reference's factor: scale 0 means (max gradient - threshold); <= 0 there: a step.
-      const double scale =
-          p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - p.boundary.threshold;
-      f.gradient = ax.permuted_gradient(g, view);
+      f.gradient = ax.permuted_gradient(*input.gradient, view);
       f.rgba = c.table.rgba.data();
-      f.g_threshold = static_cast<float>(p.boundary.threshold);
-      f.g_inv_scale = scale > 0 ? static_cast<float>(1.0 / scale) : 0.0f;
+      f.boundary = sample::boundary_factor(p.boundary, *input.gradient);
     } else if (preintegrate) {
       c.segments.prepare(c.table, q, view, std::move(seg_length), sample::segment_tolerance(p), f);
     } else if (view.perspective) {

@@ -1,4 +1,5 @@
-// GLSL of the slice and final passes. Depends on: renderer/sample (the segment functions).
+// GLSL of the slice and final passes. Depends on: renderer/sample (the opacity, boundary and
+// segment functions).
 #include "renderer/slices2d/shaders.h"
 
 #include "renderer/sample/glsl.h"
@@ -160,7 +161,7 @@ void main() {
   // a' = 1 - (1 - a)^k, the sample model's (sample::glsl::opacity_source()).
 #ifdef BOUNDARY
   float g = fetch(u_gradient) * u_gradient_scale;
-  float alpha = corrected(c.a * clamp((g - u_threshold) * u_inv_scale, 0.0, 1.0), k);
+  float alpha = corrected(c.a * boundary_factor(g, u_threshold, u_inv_scale), k);
 #else
   // The table holds ln(1 - a) (sample::transmittance_log), interpolated between entries.
   float alpha = opacity_of_log(k * c.a);
@@ -254,7 +255,9 @@ std::string slice_fragment_source(const SliceVariant& v) {
   const std::size_t at = body.find("#ifdef SEGMENTS\n// The data value");
   if (v.kind == SliceKind::segments)
     segments += "#define SEGMENT_KEEPS(p) true\n" + std::string(kSegmentPlan);
-  return header(v) + sample::glsl::opacity_source() + body.substr(0, at) + segments +
+  const std::string boundary =
+      v.kind == SliceKind::boundary ? sample::glsl::boundary_source() : std::string();
+  return header(v) + sample::glsl::opacity_source() + boundary + body.substr(0, at) + segments +
          body.substr(at);
 }
 std::string final_vertex_source() { return kFinalVertex; }

@@ -634,13 +634,10 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
   gl.ActiveTexture(GL_TEXTURE1);
   gl.BindTexture(GL_TEXTURE_1D, lut_texture.id());
   if (gradient) {
-    const Field& g = *in.gradient;
-    const double threshold = p.boundary.threshold;
-    const double bscale = p.boundary.scale > 0 ? p.boundary.scale : g.range[1] - threshold;
-    real("u_gradient_scale", texel_scale(g.type));
-    real("u_threshold", threshold);
-    // scale <= 0 (no gradient above the threshold): the factor is the step g > threshold.
-    real("u_inv_scale", bscale > 0 ? 1.0 / bscale : 1e30);
+    const sample::BoundaryFactor b = sample::boundary_factor(p.boundary, *in.gradient);
+    real("u_gradient_scale", texel_scale(in.gradient->type));
+    real("u_threshold", b.threshold);
+    real("u_inv_scale", b.inv_scale);
     gl.ActiveTexture(GL_TEXTURE2);
     gl.BindTexture(GL_TEXTURE_2D_ARRAY, gradient->texture.id());
   }

@@ -1,8 +1,8 @@
 // The sample model's CPU form (renderer/sample/sample.h) against its GLSL form (glsl.h) on the
-// same inputs, one fragment per input of a tiny GL program: opacity correction, shading,
-// clipping, the iso-surface crossing, projection ray values, channel mixing; NaN, ±Inf and
-// zero-length steps included, two channels where the function mixes them. Skips where no
-// GL context can be made. Depends on: renderer/sample, renderer/gl, GoogleTest.
+// same inputs, one fragment per input of a tiny GL program: opacity correction, the boundary
+// factor, shading, clipping, the iso-surface crossing, projection ray values, channel mixing;
+// NaN, ±Inf and zero-length steps included, two channels where the function mixes them. Skips
+// where no GL context can be made. Depends on: renderer/sample, renderer/gl, GoogleTest.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -136,6 +136,46 @@ vec4 eval(int i) {
   EXPECT_EQ(sample::corrected_opacity(1.0, 0.0), 1.0);
   // Opacity over tiny steps adds up like the continuous model: 1e4 steps of 1e-4 units.
   EXPECT_NEAR(sample::corrected_opacity(1e-6, 1e-4), 1e-10, 1e-16);
+}
+
+TEST(SampleGlsl, BoundaryFactorMatchesTheCpuForm) {
+  IVIE_GL_CONTEXT_OR_SKIP(context, gl::Backend::automatic);
+  const gl::Api& gl = context.gl();
+  // Gradient magnitudes below, at and across the ramp and beyond it, ±Inf and NaN; a ramp (1/8,
+  // as a default scale of 8 gives), a steep one and the step (inv_scale 0).
+  const std::vector<double> gs = {-1.0, 0.0, 1.999, 2.0, 2.001, 3.0, 6.0, 9.9, 10.0, 11.0, 1e30,
+                                  kInf, -kInf, kNaN};
+  const std::vector<sample::BoundaryFactor> factors = {{2.0, 0.125}, {2.0, 1e4}, {2.0, 0.0}};
+  struct Case {
+    double g;
+    sample::BoundaryFactor f;
+  };
+  std::vector<Case> cases;
+  for (const auto& f : factors)
+    for (double g : gs) cases.push_back({g, f});
+  const int n = static_cast<int>(cases.size());
+  const std::string defs =
+      sample::glsl::boundary_source() + "uniform vec3 u_in[" + std::to_string(n) + "];\n" + R"(
+vec4 eval(int i) { return vec4(boundary_factor(u_in[i].x, u_in[i].y, u_in[i].z), 0.0, 0.0, 0.0); }
+)";
+  const auto got = evaluate(gl, defs, n, [&](GLuint program) {
+    const Set s{gl, program};
+    for (std::size_t i = 0; i < cases.size(); ++i)
+      s.f3(element("u_in", i), {cases[i].g, cases[i].f.threshold, cases[i].f.inv_scale});
+  });
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    // The float form on the same floats: one subtraction, one product and a clamp, exact in both.
+    const float cpu = cases[i].f(static_cast<float>(cases[i].g));
+    const std::string what = "g = " + std::to_string(cases[i].g) +
+                             ", threshold = " + std::to_string(cases[i].f.threshold) +
+                             ", inv_scale = " + std::to_string(cases[i].f.inv_scale);
+    if (std::isnan(cpu))  // the ramp passes NaN on; a NaN opacity is never drawn in either form
+      EXPECT_FALSE(got[i].x > 0) << what << ": " << got[i].x;
+    else
+      EXPECT_EQ(got[i].x, cpu) << what;
+    // The double form (the reference, shear-warp's general path) agrees to float precision.
+    expect_close(cases[i].f(cases[i].g), cpu, 1e-6, 1e-7, "double, " + what);
+  }
 }
 
 TEST(SampleGlsl, ShadeMatchesTheCpuForm) {
