@@ -41,7 +41,7 @@ std::array<double, 2> finite_range(const Field& f) {
   return r;
 }
 
-std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map) {
+std::array<double, 2> finite_mapped_range(const Field& f, const PointMap& point_map) {
   const auto r = finite_range(f);
   if (point_map.identity()) return r;
   // The map is piecewise linear between its table's entries: its extremes over [r0, r1] are at
@@ -60,9 +60,15 @@ std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map) {
   return {lo, hi};
 }
 
+std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map) {
+  if (point_map.identity()) return f.range;
+  const auto [lo, hi] = std::minmax_element(point_map.table.begin(), point_map.table.end());
+  return {*lo, *hi};
+}
+
 double iso_width(const IsoParams& iso, const Field& f, const PointMap& point_map) {
   if (iso.width > 0) return iso.width;
-  const auto r = mapped_range(f, point_map);
+  const auto r = finite_mapped_range(f, point_map);
   const double width = 0.02 * (r[1] - r[0]);
   return width > 0 ? width : 1.0;
 }
@@ -103,7 +109,7 @@ glm::dvec3 to_eye(const Camera& camera, const glm::dvec3& x) {
 }
 
 double gradient_floor(const Field& f, const PointMap& point_map) {
-  const auto r = mapped_range(f, point_map);
+  const auto r = finite_mapped_range(f, point_map);
   const double floor = 1e-6 * (r[1] - r[0]) / f.unit();
   return floor > 0 ? floor : std::numeric_limits<double>::min();
 }
@@ -223,7 +229,7 @@ ChannelTables make_tables(const ChannelView& ch, const RenderParams& p, int n) {
   const ColorMap& map = *ch.colormap;
   const PointMap& pm = *ch.point_map;
   const auto range = finite_range(f);
-  const auto mrange = mapped_range(f, pm);
+  const auto mrange = finite_mapped_range(f, pm);
   // The map's control points bound where it changes; clamped beyond.
   const double c0 = map.points.empty() ? 0.0 : map.points.front()[0];
   const double c1 = map.points.empty() ? 0.0 : map.points.back()[0];

@@ -56,12 +56,20 @@ constexpr double kOpaqueLog = -1e9;
 // {0, 0} when no sample is finite.
 std::array<double, 2> finite_range(const Field& f);
 
-// The range of a channel's chain output point_map(field) over the field's finite values.
+// Two ranges of a channel's chain output point_map(field), for two jobs:
+// The range of the values point_map gives on the field's finite samples, exact (the map at the
+// finite range's ends and at the table entries between them): what the iso band width and the
+// shading floor scale with.
+std::array<double, 2> finite_mapped_range(const Field& f, const PointMap& point_map);
+// The range of every value point_map can give, whatever the field holds: its table's lowest and
+// highest entry (Field::range for the identity map), wider than finite_mapped_range() where the
+// field's values reach only part of the table; what a table or histogram over the map's outputs
+// spans (slices2d's look-up tables, the server's histograms: a window chain gives [0, 1]).
 std::array<double, 2> mapped_range(const Field& f, const PointMap& point_map);
 
 // iso mode (IsoParams): a channel's band half-width in its chain output's units, render.iso's
-// width when given, else 2% of that channel's own mapped_range(), so each channel's band follows
-// its own values; 1 where the range is empty (a constant field: exact matches still show).
+// width when given, else 2% of that channel's own finite_mapped_range(), so each channel's band
+// follows its own values; 1 where the range is empty (a constant field: exact matches still show).
 double iso_width(const IsoParams& iso, const Field& f, const PointMap& point_map);
 // The factor iso mode multiplies a channel's opacity by at chain output `v`, with the channel's
 // iso_width(): max over the values of max(0, 1 − |v − value| / width).
@@ -192,8 +200,8 @@ glm::dvec3 central_gradient(F&& value_at, const glm::dvec3& x, const Spacing& s)
 }
 
 // The gradient magnitude below which a channel's samples are unshaded: 1e-6 of its chain
-// output's range (mapped_range) per unit distance (Field::unit()); > 0 (a constant field: any
-// non-zero gradient counts).
+// output's range (finite_mapped_range) per unit distance (Field::unit()); > 0 (a constant field:
+// any non-zero gradient counts).
 double gradient_floor(const Field& f, const PointMap& point_map);
 
 // The shaded colour of a sample of colour c with gradient g, `l` = to_eye():
@@ -321,7 +329,7 @@ struct ChannelTables {
   // value is the raw value); otherwise over the point map's [lo, hi] ∩ the finite range.
   Table mapped;
   // Point-mapped value -> (r, g, b, a) of the colour map alone: the colour of a projection
-  // mode's ray value. Over the colour map's first to last control point ∩ mapped_range().
+  // mode's ray value. Over the colour map's first to last control point ∩ finite_mapped_range().
   Table colors;
   // shade()'s floor for this channel.
   double gradient_floor = 0;

@@ -53,13 +53,6 @@ struct LutKey {
   bool operator==(const LutKey&) const = default;
 };
 
-// The values that reach the colour map: the field's range through the point map.
-std::array<double, 2> mapped_range(const Field& f, const PointMap& m) {
-  if (m.identity()) return f.range;
-  const auto [lo, hi] = std::minmax_element(m.table.begin(), m.table.end());
-  return {*lo, *hi};
-}
-
 // A range with room in it: a constant field still maps to a valid LUT coordinate.
 std::array<double, 2> widened(std::array<double, 2> r) {
   if (!(r[1] > r[0])) r[1] = r[0] + 1.0;
@@ -77,7 +70,7 @@ LutData build_lut(const Field& f, const RenderParams& p, int n) {
   LutData d;
   d.rgba.resize(static_cast<std::size_t>(n) * 4);
   const auto in = widened(f.range);
-  const auto out = widened(mapped_range(f, p.point_map));
+  const auto out = widened(sample::mapped_range(f, p.point_map));
   auto value_at = [n](const std::array<double, 2>& r, int i) {
     return r[0] + (r[1] - r[0]) * i / (n - 1);
   };

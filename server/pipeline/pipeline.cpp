@@ -796,12 +796,6 @@ void count_into(std::span<const T> samples, std::vector<std::uint64_t>& counts, 
 }
 }  // namespace
 
-std::array<double, 2> mapped_range(const Field& f, const PointMap& map) {
-  if (map.identity()) return f.range;
-  const auto [lo, hi] = std::minmax_element(map.table.begin(), map.table.end());
-  return {*lo, *hi};
-}
-
 std::vector<std::uint64_t> histogram(const Field& f, int bins, double lo, double hi,
                                      const PointMap& map) {
   std::vector<std::uint64_t> counts(static_cast<std::size_t>(std::max(bins, 1)), 0);

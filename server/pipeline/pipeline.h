@@ -1,7 +1,7 @@
 // A frame from a session's state: plan the quality (full for still frames, the cost model's
 // choice for motion frames), evaluate the chain, render on the calling render thread's
 // workspace, scale up, encode, cache and count. Depends on: server/{session,pool,frames,
-// adaptive,metrics}, protocol, renderer/{imageio,reference,filters,autoselect}.
+// adaptive,metrics}, protocol, renderer/{imageio,reference,filters,autoselect,sample}.
 #pragma once
 #include <chrono>
 #include <deque>
@@ -17,6 +17,7 @@
 #include "renderer/autoselect/autoselect.h"
 #include "renderer/filters/boundary.h"
 #include "renderer/filters/evaluator.h"
+#include "renderer/sample/sample.h"
 #include "renderer/target/target.h"
 #include "server/adaptive/adaptive.h"
 #include "server/frames/frames.h"
@@ -215,8 +216,8 @@ Image resize_bilinear(const Image& src, int w, int h);
 // into the end bins).
 std::vector<std::uint64_t> histogram(const Field& f, int bins, double lo, double hi,
                                      const PointMap& map = {});
-// The range of the field's values through `map` (the table's range; the field's own when `map`
-// is the identity): a chain ending in window / level gives [0, 1].
-std::array<double, 2> mapped_range(const Field& f, const PointMap& map);
+// The range a histogram of the field's values through `map` spans: sample::mapped_range (the
+// table's range; the field's own when `map` is the identity), by the name the server calls it.
+using sample::mapped_range;
 
 }  // namespace ivie::pipeline

@@ -1,5 +1,5 @@
-// The CPU form's functions that take a whole field (renderer/sample/sample.h): boundary mode's
-// factor with its default scale from the gradient.
+// The CPU form's functions that take a whole field (renderer/sample/sample.h): the two ranges of a
+// channel's chain output, and boundary mode's factor with its default scale from the gradient.
 // Depends on: renderer/sample, renderer/volume, GoogleTest.
 #include <gtest/gtest.h>
 
@@ -23,6 +23,29 @@ Field line(SampleType type, const std::vector<T>& values) {
   std::copy(values.begin(), values.end(), f.samples_mut<T>().begin());
   finish_field(f);
   return f;
+}
+
+TEST(SampleRanges, TheFieldsValuesThroughTheMapAgainstTheMapsWholeRange) {
+  const Field f = line<std::uint16_t>(SampleType::uint16, {100, 200, 300, 400});
+  // The identity: both are the field's range.
+  const PointMap identity;
+  EXPECT_EQ(sample::finite_mapped_range(f, identity), (std::array<double, 2>{100, 400}));
+  EXPECT_EQ(sample::mapped_range(f, identity), (std::array<double, 2>{100, 400}));
+  // x² / 10000 sampled at 0, 100, ..., 1000: the field reaches entries 1 .. 4 of 0 .. 10.
+  PointMap square;
+  square.lo = 0, square.hi = 1000;
+  for (int i = 0; i <= 10; ++i) square.table.push_back(i * i);
+  EXPECT_EQ(sample::finite_mapped_range(f, square), (std::array<double, 2>{1, 16}));
+  EXPECT_EQ(sample::mapped_range(f, square), (std::array<double, 2>{0, 100}));
+  // A map that falls and rises again inside the field's range: its lowest entry there counts.
+  PointMap dip = square;
+  dip.table = {50, 40, 5, 30, 60, 70, 80, 90, 95, 99, 100};
+  EXPECT_EQ(sample::finite_mapped_range(f, dip), (std::array<double, 2>{5, 60}));
+  EXPECT_EQ(sample::mapped_range(f, dip), (std::array<double, 2>{5, 100}));
+  // Non-finite samples are left out of the finite one.
+  const float inf = std::numeric_limits<float>::infinity();
+  const Field g = line<float>(SampleType::float32, {std::nanf(""), 2.0f, 6.0f, inf});
+  EXPECT_EQ(sample::finite_mapped_range(g, identity), (std::array<double, 2>{2, 6}));
 }
 
 TEST(SampleBoundary, TheDefaultScaleIsTheGradientsRangeAboveTheThreshold) {
