@@ -1,4 +1,5 @@
-// Field textures, the tables texture and uniform/sampler binding of the shared sample model.
+// Field textures, the tables texture and uniform/sampler binding of the shared sample model, and
+// the slice methods' blending.
 // Depends on: renderer/gl (objects, volume textures), renderer/sample (glsl).
 #include "renderer/gl/sample_binding.h"
 
@@ -148,6 +149,25 @@ int SampleBinding::bind(const Api& gl, GLuint program, const sample::glsl::Varia
   }
   gl.ActiveTexture(GL_TEXTURE0);
   return unit;
+}
+
+void begin_slice_blending(const Api& gl, Mode mode) {
+  gl.Enable(GL_BLEND);
+  if (mode == Mode::mip || mode == Mode::minip) {
+    gl.BlendEquation(mode == Mode::mip ? GL_MAX : GL_MIN);
+  } else if (mode == Mode::average) {
+    gl.BlendEquation(GL_FUNC_ADD);
+    gl.BlendFunc(GL_ONE, GL_ONE);
+  } else {
+    // Front to back: what is already there (A_dst) hides (1 - A_dst) of the new slice.
+    gl.BlendEquation(GL_FUNC_ADD);
+    gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
+  }
+}
+
+void end_slice_blending(const Api& gl) {
+  gl.Disable(GL_BLEND);
+  gl.BlendEquation(GL_FUNC_ADD);
 }
 
 }  // namespace ivie::gl

@@ -1,6 +1,6 @@
 // The GL side of the shared sample model (renderer/sample/glsl.h): per-field textures uploaded
 // once per Field::id, the classification tables as one texture re-sent only when they change,
-// and the binding of a frame's uniforms and samplers to a program.
+// the binding of a frame's uniforms and samplers to a program, and the slice methods' blending.
 // Depends on: renderer/gl (objects, volume textures), renderer/sample (glsl).
 #pragma once
 #include <cstdint>
@@ -68,6 +68,14 @@ ChannelTextures channel_textures(const Api& gl, FieldTextures& fields,
 // laid end to end) as the layers of a linearly filtered 2-D array texture, made on first use; the
 // caller's active texture unit is used for the upload.
 void upload_segments(const Api& gl, Texture& tex, const std::vector<float>& texels, int n);
+
+// The blending a slice method (slices2d, slices3d) draws its slices with, front to back into a
+// target cleared to sample::glsl::projection_clear(mode) (0 in the composite-like modes):
+// premultiplied samples under what is in front, (1 − A_dst) of each; project_pack()'s pairs by
+// max (mip), min (minip) or addition (average). Enabled until end_slice_blending().
+void begin_slice_blending(const Api& gl, Mode mode);
+// Disables blending and restores the default equation.
+void end_slice_blending(const Api& gl);
 
 // The frame's sample model on a program: the tables texture (re-sent only when its texels
 // change), the uniforms, and the samplers bound to texture units from `first_unit` on.

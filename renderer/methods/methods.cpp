@@ -1,11 +1,12 @@
 // The method registry and the one check of what a method renders.
-// Depends on: renderer/core, renderer/sample.
+// Depends on: renderer/core, renderer/sample, renderer/volume.
 #include "renderer/methods/methods.h"
 
 #include <algorithm>
 
 #include "renderer/core/errors.h"
 #include "renderer/sample/sample.h"
+#include "renderer/volume/volume.h"
 
 namespace ivie::methods {
 
@@ -86,6 +87,13 @@ void require_supported(std::string_view method, const RenderParams& p) {
 bool supported(std::string_view method, const RenderParams& p) {
   const Method* m = find(method);
   return m && refusal(*m, p).field.empty();
+}
+
+bool renderable(Id id, const RenderInput& input, const RenderParams& p) {
+  const Field* f = input.field.get();
+  return f && f->voxel_count() > 0 && p.width > 0 && p.height > 0 &&
+         (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == f->dims)) &&
+         refusal(get(id), p).field.empty();
 }
 
 const char* fallback_method(const RenderParams& p) {

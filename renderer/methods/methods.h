@@ -3,7 +3,7 @@
 // one place a request a method cannot render is refused. protocol, renderer/autoselect (its
 // factory), the server and the tools read it; no renderer is linked, so protocol needs no GL.
 // Depends on: renderer/core (render parameters, errors), renderer/sample (the GL model's limits,
-// sharp scenes).
+// sharp scenes), renderer/volume.
 #pragma once
 #include <array>
 #include <cstddef>
@@ -78,6 +78,11 @@ bool needs_gl(std::string_view name);
 void require_supported(std::string_view method, const RenderParams& p);
 // Whether require_supported() would accept (for "auto", which then picks a method that can).
 bool supported(std::string_view method, const RenderParams& p);
+// Whether method `id`'s render() can draw `input` with `p`: a field with voxels, a non-empty
+// image, boundary mode's gradient of the field's dims, and nothing require_supported() refuses.
+// The GL methods assert it on entry (their callers check require_supported() and build the
+// input: false is a bug).
+bool renderable(Id id, const RenderInput& input, const RenderParams& p);
 // The CPU method "auto" takes when its choice cannot render `p`: shearwarp, else reference.
 const char* fallback_method(const RenderParams& p);
 

@@ -352,19 +352,14 @@ void RaycastRenderer::set_options(const RaycastOptions& options) { s_->options =
 
 RenderResult RaycastRenderer::render(const RenderInput& input, const RenderParams& p) {
   const auto start = Clock::now();
-  assert(input.field && input.field->voxel_count() > 0 && "RaycastRenderer::render(): no field");
-  assert(p.width > 0 && p.height > 0 && "RaycastRenderer::render(): empty image");
-  assert(
-      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
-      "RaycastRenderer::render(): boundary mode needs a gradient of the field's dims");
+  assert(methods::renderable(methods::Id::raycast, input, p) &&
+         "RaycastRenderer::render(): a frame methods::renderable() refuses");
   State& s = *s_;
   const RaycastOptions& o = s.options;
   assert(o.brick >= 1 && o.table_size >= 2 && o.step > 0 && "RaycastRenderer::render(): options");
   const gl::Api& gl = s.gl;
   const std::vector<ChannelView> channels = channel_views(input, p);
   sample::glsl::check_channels(channels.size());
-  assert(methods::supported("raycast", p) &&
-         "RaycastRenderer::render(): methods::require_supported() refuses these parameters");
   s.context.make_current();
   const Field& f = *channels.front().field;
   s.ensure_target(p.width, p.height);

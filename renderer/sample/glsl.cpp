@@ -380,6 +380,17 @@ void project_unpack(vec4 acc, out vec2 ray[CHANNELS]) {
   ray[1] = project_flag(acc.zw);
 #endif
 }
+// A slice method's pixel from its target's `acc`, the background under it: the projections'
+// pairs through project_color(), else the premultiplied colour and opacity blended front to back.
+vec3 slice_pixel(vec4 acc, vec3 background) {
+#ifdef PROJECTION
+  vec2 ray[CHANNELS];
+  project_unpack(acc, ray);
+  return project_color(ray, background);
+#else
+  return acc.rgb + (1.0 - acc.a) * background;
+#endif
+}
 )";
 
 }  // namespace

@@ -64,7 +64,9 @@ struct Variant {
 //   projection modes: CHANNELS-long `vec2 ray[]` states with project_init(ray),
 //   project_add(ray, x, len) and vec3 project_color(ray, vec3 background)
 //   slice methods' projections: vec4 project_pack(vec3 x, float len) (channels 0 and 1 as two
-//   blendable (value, flag) pairs) and project_unpack(vec4 acc, ray)
+//   blendable (value, flag) pairs) and project_unpack(vec4 acc, ray); their last pass: vec3
+//   slice_pixel(vec4 acc, vec3 background) (projections unpacked and coloured, composite's
+//   premultiplied accumulation over the background)
 //   isosurface mode: float iso_field(vec3 x), vec3 iso_shade(vec3 color, vec3 x), float
 //                              iso_crossing(o, d, ta, fa, tb, fb, value) (sample::iso_crossing
 //                              with kIsoBisections halvings) and float iso_opacity(float)

@@ -205,7 +205,7 @@ void main() {
 }
 )";
 
-// The model's last pass: rows flipped like final_fragment_source(), projections combined.
+// The model's last pass (slice_pixel()): rows flipped like final_fragment_source().
 constexpr const char* kModelFinal = R"(
 uniform sampler2D u_acc;
 uniform vec3 u_background;
@@ -213,13 +213,7 @@ uniform int u_height;
 out vec4 out_color;
 void main() {
   vec4 acc = texelFetch(u_acc, ivec2(int(gl_FragCoord.x), u_height - 1 - int(gl_FragCoord.y)), 0);
-#ifdef PROJECTION
-  vec2 ray[CHANNELS];
-  project_unpack(acc, ray);
-  out_color = vec4(project_color(ray, u_background), 1.0);
-#else
-  out_color = vec4(acc.rgb + (1.0 - acc.a) * u_background, 1.0);
-#endif
+  out_color = vec4(slice_pixel(acc, u_background), 1.0);
 }
 )";
 
@@ -640,14 +634,9 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
   }
   gl.ActiveTexture(GL_TEXTURE0);
 
-  gl.Enable(GL_BLEND);
-  if (mip) {
-    gl.BlendEquation(GL_MAX);
-  } else {
-    // Front to back, colours not premultiplied: C += (1 - A) a' c, A += (1 - A) a'.
-    gl.BlendEquation(GL_FUNC_ADD);
-    gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
-  }
+  // Front to back, colours not premultiplied: C += (1 - A) a' c, A += (1 - A) a' (the slice
+  // writes a' c, a'); mip by the maximum.
+  gl::begin_slice_blending(gl, p.mode);
   // Front-to-back order; tiles that cannot change the image are not drawn.
   if (segments) bind_segments(prog, in, p, plan);
   const int drawn = build_instances(stack, plan, f,
@@ -656,7 +645,7 @@ int Slices2dRenderer::State::draw_slices(const RenderInput& in, const RenderPara
                                     : lut.point_map.empty() ? Skip::below_opaque
                                                             : Skip::nothing);
   draw_instances(p, plan, 1);
-  gl.Disable(GL_BLEND);
+  gl::end_slice_blending(gl);
   return drawn;
 }
 
@@ -768,16 +757,7 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
   set_geometry(prog, p, plan, *in.field);
   if (preintegrated) set_segment_geometry(prog, p, plan, *in.field);
 
-  gl.Enable(GL_BLEND);
-  if (p.mode == Mode::mip || p.mode == Mode::minip) {
-    gl.BlendEquation(p.mode == Mode::mip ? GL_MAX : GL_MIN);
-  } else if (p.mode == Mode::average) {
-    gl.BlendEquation(GL_FUNC_ADD);
-    gl.BlendFunc(GL_ONE, GL_ONE);
-  } else {
-    gl.BlendEquation(GL_FUNC_ADD);
-    gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
-  }
+  gl::begin_slice_blending(gl, p.mode);
   // Composite skips tiles transparent in every channel (integer data: float tiles' ranges do
   // not keep NaN apart); the projections draw every tile (a mean or minimum needs them all).
   const bool skip = (p.mode == Mode::composite || p.mode == Mode::iso) &&
@@ -787,8 +767,7 @@ int Slices2dRenderer::State::draw_model(const RenderInput& in, const RenderParam
   const int drawn = build_instances(*model_ranges.front(), plan, *in.field,
                                     skip ? Skip::channels : Skip::nothing, p.clip.box);
   draw_instances(p, plan, channels.size());
-  gl.Disable(GL_BLEND);
-  gl.BlendEquation(GL_FUNC_ADD);
+  gl::end_slice_blending(gl);
   return drawn;
 }
 
@@ -830,16 +809,11 @@ const Slices2dStats& Slices2dRenderer::stats() const { return s_->stats; }
 
 RenderResult Slices2dRenderer::render(const RenderInput& input, const RenderParams& p) {
   const auto start = Clock::now();
-  assert(input.field && input.field->voxel_count() > 0 && "Slices2dRenderer::render(): no field");
-  assert(p.width > 0 && p.height > 0 && "Slices2dRenderer::render(): empty image");
-  assert(
-      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
-      "Slices2dRenderer::render(): boundary mode needs a gradient of the field's dims");
   // Slices on fixed layers find no iso-surface crossings; the projection pairs of two channels
   // fit one RGBA target; every field a frame draws (each channel's, a boundary gradient) must
   // stay resident in the stack cache while it draws (the registry's limits, kCacheFields).
-  assert(methods::supported("slices2d", p) &&
-         "Slices2dRenderer::render(): methods::require_supported() refuses these parameters");
+  assert(methods::renderable(methods::Id::slices2d, input, p) &&
+         "Slices2dRenderer::render(): a frame methods::renderable() refuses");
   assert(s_->options.cache_fields >= kCacheFields &&
          "Slices2dRenderer::render(): a stack cache smaller than the registry's channel limit");
   State& s = *s_;

@@ -68,21 +68,15 @@ void main() {
 }
 )";
 
-// The accumulation to RGBA8 with the background under it: composite as blended, projections
-// through project_color() (the channels' colours added).
+// The accumulation to RGBA8 with the background under it (slice_pixel(): composite as
+// blended, projections through project_color(), the channels' colours added).
 constexpr const char* kFinish = R"(
 uniform sampler2D u_accum;
 uniform vec3 u_background;
 out vec4 out_color;
 void main() {
   vec4 acc = texelFetch(u_accum, ivec2(gl_FragCoord.xy), 0);
-#ifdef PROJECTION
-  vec2 ray[CHANNELS];
-  project_unpack(acc, ray);
-  out_color = vec4(project_color(ray, u_background), 1.0);
-#else
-  out_color = vec4(acc.rgb + (1.0 - acc.a) * u_background, 1.0);
-#endif
+  out_color = vec4(slice_pixel(acc, u_background), 1.0);
 }
 )";
 
@@ -213,16 +207,11 @@ const Slices3dStats& Slices3dRenderer::stats() const { return s_->stats; }
 
 RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderParams& p) {
   const auto start = Clock::now();
-  assert(input.field && input.field->voxel_count() > 0 && "Slices3dRenderer::render(): no field");
-  assert(p.width > 0 && p.height > 0 && "Slices3dRenderer::render(): empty image");
   assert(s_->options.table_size >= 2 && "Slices3dRenderer::render(): options");
-  assert(
-      (p.mode != Mode::boundary || (input.gradient && input.gradient->dims == input.field->dims)) &&
-      "Slices3dRenderer::render(): boundary mode needs a gradient of the field's dims");
   // Planes at fixed depths find no iso-surface crossings; the projection modes keep (value,
   // flag) of two channels in one RGBA32F target.
-  assert(methods::supported("slices3d", p) &&
-         "Slices3dRenderer::render(): methods::require_supported() refuses these parameters");
+  assert(methods::renderable(methods::Id::slices3d, input, p) &&
+         "Slices3dRenderer::render(): a frame methods::renderable() refuses");
   const std::vector<ChannelView> channels = channel_views(input, p);
   const bool projection = sample::is_projection(p.mode);
   sample::glsl::check_channels(channels.size());
@@ -314,17 +303,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
   const float none = sample::glsl::projection_clear(p.mode);
   const float clear[4] = {projection ? none : 0.0f, 0.0f, projection ? none : 0.0f, 0.0f};
   gl.ClearBufferfv(GL_COLOR, 0, clear);
-  gl.Enable(GL_BLEND);
-  if (p.mode == Mode::mip || p.mode == Mode::minip) {
-    gl.BlendEquation(p.mode == Mode::mip ? GL_MAX : GL_MIN);
-  } else if (p.mode == Mode::average) {
-    gl.BlendEquation(GL_FUNC_ADD);
-    gl.BlendFunc(GL_ONE, GL_ONE);
-  } else {
-    // Front to back: what is already there (A_dst) hides (1 - A_dst) of the new plane.
-    gl.BlendEquation(GL_FUNC_ADD);
-    gl.BlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);
-  }
+  gl::begin_slice_blending(gl, p.mode);
   bool done = true;
   if (!triangles.empty()) {
     gl.BindBuffer(GL_ARRAY_BUFFER, s.plane_vbo.id());
@@ -341,8 +320,7 @@ RenderResult Slices3dRenderer::render(const RenderInput& input, const RenderPara
                                               static_cast<GLsizei>(count));
                               });
   }
-  gl.Disable(GL_BLEND);
-  gl.BlendEquation(GL_FUNC_ADD);
+  gl::end_slice_blending(gl);
   if (done) {  // a frame cancelled between pieces is discarded: no last pass
     const GLuint fin = finish_prog.id();
     const int unit =

@@ -117,6 +117,28 @@ TEST(Methods, OneRefusalNamesTheFieldAndTheMethodsThatCan) {
   EXPECT_STREQ(methods::fallback_method(with_channels(3, Mode::mip)), "shearwarp");
 }
 
+TEST(Methods, RenderableIsWhatTheRenderersAssert) {
+  using methods::Id;
+  const auto field = binary_skeleton({8, 8, 8});
+  const RenderInput in(field);
+  RenderParams p;
+  p.width = p.height = 16;
+  EXPECT_TRUE(methods::renderable(Id::slices3d, in, p));
+  EXPECT_FALSE(methods::renderable(Id::slices3d, RenderInput(), p));  // no field
+  p.width = 0;
+  EXPECT_FALSE(methods::renderable(Id::slices3d, in, p));  // no image
+  p.width = 16;
+  // Boundary mode needs a gradient of the field's dims.
+  p.mode = Mode::boundary;
+  EXPECT_FALSE(methods::renderable(Id::raycast, in, p));
+  EXPECT_FALSE(methods::renderable(Id::raycast, RenderInput(field, binary_skeleton({8, 8, 4})), p));
+  EXPECT_TRUE(methods::renderable(Id::raycast, RenderInput(field, field), p));
+  // What require_supported() refuses.
+  p.mode = Mode::isosurface;
+  EXPECT_FALSE(methods::renderable(Id::slices2d, in, p));
+  EXPECT_TRUE(methods::renderable(Id::raycast, in, p));
+}
+
 TEST(Methods, DefaultClassificationAsTheRegistrySays) {
   const RenderInput in(binary_skeleton({32, 32, 32}));
   RenderParams p;
