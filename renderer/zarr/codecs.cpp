@@ -1,4 +1,5 @@
-// The Zarr reader's byte codecs: blosc, zstd, zlib/gzip inflate and crc32c, each bounded.
+// The Zarr reader's and writer's byte codecs: blosc, zstd, zlib/gzip inflate and crc32c, each
+// decoder bounded; blosc and zstd encoders.
 // Depends on: codecs.h, renderer/core/errors.h; zlib, libzstd, libblosc.
 #include "renderer/zarr/codecs.h"
 
@@ -10,6 +11,8 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <memory>
+#include <stdexcept>
 
 #include "renderer/core/errors.h"
 
@@ -136,6 +139,42 @@ void decompress(Compressor c, std::span<const std::byte> in, std::size_t limit,
     case Compressor::gzip:
       return inflate_bounded(in, limit, file, out);
   }
+}
+
+void compress(Compressor c, std::span<const std::byte> in, std::size_t width,
+              std::vector<std::byte>& out) {
+  switch (c) {
+    case Compressor::none:
+      out.assign(in.begin(), in.end());
+      return;
+    case Compressor::zstd: {
+      // One context per thread, reused from chunk to chunk (ZSTD_compress() would make one each
+      // time).
+      thread_local std::unique_ptr<ZSTD_CCtx, decltype(&ZSTD_freeCCtx)> ctx(ZSTD_createCCtx(),
+                                                                            ZSTD_freeCCtx);
+      out.resize(ZSTD_compressBound(in.size()));
+      const std::size_t n =
+          ZSTD_compressCCtx(ctx.get(), out.data(), out.size(), in.data(), in.size(), kZstdLevel);
+      if (ZSTD_isError(n))
+        throw std::runtime_error(std::string("zarr::detail::compress(): zstd: ") +
+                                 ZSTD_getErrorName(n));
+      out.resize(n);
+      return;
+    }
+    case Compressor::blosc: {
+      out.resize(in.size() + BLOSC_MAX_OVERHEAD);
+      const int n = blosc_compress_ctx(kBloscLevel, BLOSC_SHUFFLE, width, in.size(), in.data(),
+                                       out.data(), out.size(), kBloscCname, 0, 1);
+      if (n <= 0)
+        throw std::runtime_error("zarr::detail::compress(): blosc error " + std::to_string(n));
+      out.resize(static_cast<std::size_t>(n));
+      return;
+    }
+    case Compressor::zlib:
+    case Compressor::gzip:
+      break;
+  }
+  throw std::logic_error("zarr::detail::compress(): zlib and gzip are not written");
 }
 
 std::uint32_t crc32c(std::span<const std::byte> data) {

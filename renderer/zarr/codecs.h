@@ -1,5 +1,6 @@
-// Internals of the Zarr reader: the byte codecs (blosc, zstd, zlib/gzip, crc32c), each bounded by
-// the size its output may have so a corrupt or hostile chunk never allocates past it.
+// Internals of the Zarr reader and writer: the byte codecs (blosc, zstd, zlib/gzip, crc32c), each
+// decoder bounded by the size its output may have so a corrupt or hostile chunk never allocates
+// past it, and the encoders the writer uses (blosc, zstd).
 // Depends on: renderer/core/errors.h; zlib, libzstd, libblosc in codecs.cpp.
 #pragma once
 #include <cstddef>
@@ -18,6 +19,17 @@ enum class Compressor { none, blosc, zstd, zlib, gzip };
 // refused before it is inflated: blosc's and zstd's headers declare their sizes).
 void decompress(Compressor c, std::span<const std::byte> in, std::size_t limit,
                 const std::string& file, std::vector<std::byte>& out);
+
+// Encodes `in` by `c` (none, blosc or zstd) into `out`, resized to what it holds. `width` is the
+// sample size (blosc shuffles bytes by it). Zlib and gzip are only decoded (a logic_error here).
+void compress(Compressor c, std::span<const std::byte> in, std::size_t width,
+              std::vector<std::byte>& out);
+
+// compress()'s settings, which the writer's codec metadata states: zstd at level 3 (zstd's own
+// default); blosc with its internal zstd at level 5 and byte shuffle.
+inline constexpr int kZstdLevel = 3;
+inline constexpr const char* kBloscCname = "zstd";
+inline constexpr int kBloscLevel = 5;
 
 // CRC-32C (Castagnoli), as Zarr v3's crc32c codec stores it.
 std::uint32_t crc32c(std::span<const std::byte> data);
