@@ -1,7 +1,9 @@
 // Internals shared by the volume loaders: file sample types, size and budget checks, byte
-// streams (plain and gzip), and the step from raw sample buffers to a Volume. Depends on: load.h.
+// streams (plain and gzip), plane readers, and the step from raw sample buffers to a Volume.
+// Depends on: load.h, renderer/zarr/zarr.h (its sample types).
 #pragma once
 #include <cstddef>
+#include <cstdint>
 #include <fstream>
 #include <memory>
 #include <span>
@@ -10,6 +12,7 @@
 #include <vector>
 
 #include "renderer/volume/load.h"
+#include "renderer/zarr/zarr.h"
 
 namespace ivie::volume {
 
@@ -90,6 +93,36 @@ std::unique_ptr<ByteSource> open_gzip(const std::string& path, std::size_t offse
 // Reads `channels` fields from `source`: interleaved (channel fastest) or one block per channel,
 // swapping bytes when the file's byte order is not the machine's.
 void read_channels(ByteSource& source, std::vector<Field>& fields, bool interleaved, bool swap);
+// The same into one buffer per channel (all of one size, a multiple of `width`).
+void read_samples(ByteSource& source, std::span<const std::span<std::byte>> out, std::size_t width,
+                  bool interleaved, bool swap);
+
+// A file's planes read one at a time, so a conversion never holds the volume (ivie-convert).
+class PlaneReader {
+ public:
+  virtual ~PlaneReader() = default;
+  // The file's header, as probe_volume() gives it.
+  const VolumeInfo& info() const { return info_; }
+  // The type the samples are stored in (signed ones stay signed).
+  FileType type() const { return type_; }
+  // Plane z of time point t of every channel: out[c] receives nx * ny samples of type(), x
+  // fastest, in the machine's byte order. Planes are asked for in order (time points, then z),
+  // as a gzip stream can only be read; a truncated or corrupt file throws a file_error.
+  virtual void read_plane(int t, std::int64_t z, std::span<const std::span<std::byte>> out) = 0;
+
+ protected:
+  VolumeInfo info_;
+  FileType type_ = FileType::uint8;
+};
+
+// The plane readers of a TIFF or NRRD file (chosen as load_volume() chooses) and of a raw file.
+std::unique_ptr<PlaneReader> open_planes(const std::string& path);
+std::unique_ptr<PlaneReader> open_raw_planes(const std::string& path, const RawSpec& spec);
+std::unique_ptr<PlaneReader> open_tiff_planes(const std::string& path);
+std::unique_ptr<PlaneReader> open_nrrd_planes(const std::string& path);
+
+// The Zarr data type of a file type (ome_zarr.cpp).
+zarr::DType zarr_type(FileType t);
 
 // Format loaders (tiff.cpp, nrrd.cpp, zarr.cpp).
 VolumeInfo probe_tiff(const std::string& path);

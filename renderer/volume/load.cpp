@@ -440,19 +440,19 @@ std::unique_ptr<ByteSource> open_gzip(const std::string& path, std::size_t offse
   return std::make_unique<GzipSource>(path, offset);
 }
 
-void read_channels(ByteSource& source, std::vector<Field>& fields, bool interleaved, bool swap) {
-  assert(!fields.empty() && "volume::read_channels(): no fields");
-  const std::size_t width = sample_size(fields.front().type);
-  if (!interleaved || fields.size() == 1) {
-    for (auto& f : fields) {
-      source.read(f.bytes);
-      if (swap) swap_bytes(f.bytes, width);
+void read_samples(ByteSource& source, std::span<const std::span<std::byte>> out, std::size_t width,
+                  bool interleaved, bool swap) {
+  assert(!out.empty() && "volume::read_samples(): no channels");
+  if (!interleaved || out.size() == 1) {
+    for (const auto& o : out) {
+      source.read(o);
+      if (swap) swap_bytes(o, width);
     }
     return;
   }
   // Channel fastest: read a run of voxels at a time and scatter it, so no second full copy.
-  const std::size_t channels = fields.size();
-  const std::size_t voxels = fields.front().bytes.size() / width;
+  const std::size_t channels = out.size();
+  const std::size_t voxels = out.front().size() / width;
   const std::size_t run = std::max<std::size_t>(1, (1u << 20) / (width * channels));
   std::vector<std::byte> chunk;
   for (std::size_t v0 = 0; v0 < voxels; v0 += run) {
@@ -462,10 +462,44 @@ void read_channels(ByteSource& source, std::vector<Field>& fields, bool interlea
     if (swap) swap_bytes(chunk, width);
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t c = 0; c < channels; ++c)
-        std::memcpy(fields[c].bytes.data() + (v0 + i) * width,
-                    chunk.data() + (i * channels + c) * width, width);
+        std::memcpy(out[c].data() + (v0 + i) * width, chunk.data() + (i * channels + c) * width,
+                    width);
   }
 }
+
+void read_channels(ByteSource& source, std::vector<Field>& fields, bool interleaved, bool swap) {
+  assert(!fields.empty() && "volume::read_channels(): no fields");
+  std::vector<std::span<std::byte>> out;
+  for (auto& f : fields) out.emplace_back(f.bytes);
+  read_samples(source, out, sample_size(fields.front().type), interleaved, swap);
+}
+
+namespace {
+
+// A raw file's planes: one stream per channel, each through its own block.
+class RawPlanes final : public PlaneReader {
+ public:
+  RawPlanes(const std::string& path, const RawSpec& spec, VolumeInfo info) {
+    info_ = std::move(info);
+    type_ = file_type_of(spec.type);
+    const std::size_t block =
+        checked_bytes(path, spec.dims, 1, sample_size(spec.type));  // one channel
+    for (int c = 0; c < spec.channels; ++c)
+      sources_.push_back(open_plain(path, spec.header_bytes + static_cast<std::size_t>(c) * block));
+    swap_ = spec.big_endian != (std::endian::native == std::endian::big);
+  }
+
+  void read_plane(int, std::int64_t, std::span<const std::span<std::byte>> out) override {
+    for (std::size_t c = 0; c < out.size(); ++c)
+      read_samples(*sources_[c], out.subspan(c, 1), file_type_size(type_), false, swap_);
+  }
+
+ private:
+  std::vector<std::unique_ptr<ByteSource>> sources_;
+  bool swap_ = false;
+};
+
+}  // namespace
 
 }  // namespace volume
 
@@ -552,24 +586,57 @@ bool is_volume_folder(const std::string& path) {
   return path.find('\0') == std::string::npos && volume::is_zarr_store(path);
 }
 
-Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options) {
+namespace {
+
+// A raw file's info, once the file is known to hold what `spec` says.
+VolumeInfo raw_info(const std::string& path, const RawSpec& spec) {
   volume::check_path(path, "volume.path");
-  const auto type = volume::file_type_of(spec.type);
-  auto info = volume::make_info(path, "raw", spec.dims, spec.channels, type, spec.spacing, "");
+  auto info = volume::make_info(path, "raw", spec.dims, spec.channels,
+                                volume::file_type_of(spec.type), spec.spacing, "");
   const std::size_t need =
       volume::checked_bytes(path, spec.dims, spec.channels, sample_size(spec.type));
-  volume::check_budget(path, need, options);
   const std::size_t have = volume::file_size_of(path);
   if (have < spec.header_bytes || have - spec.header_bytes < need)
     throw file_error(path, "truncated: " + std::to_string(spec.header_bytes) +
                                " header bytes and " + std::to_string(need) +
                                " sample bytes expected, the file has " + std::to_string(have));
+  return info;
+}
+
+}  // namespace
+
+Volume load_raw(const std::string& path, const RawSpec& spec, const LoadOptions& options) {
+  volume::check_path(path, "volume.path");
+  // The budget before the file's size: a declared volume too large is that, whatever the file.
+  volume::check_budget(
+      path, volume::checked_bytes(path, spec.dims, spec.channels, sample_size(spec.type)), options);
+  const auto type = volume::file_type_of(spec.type);
+  auto info = raw_info(path, spec);
   auto fields = volume::allocate_channels(path, info, type, options);
   auto source = volume::open_plain(path, spec.header_bytes);
   const bool swap = spec.big_endian != (std::endian::native == std::endian::big);
   volume::read_channels(*source, fields, false, swap);
   return volume::finish_volume(path, std::move(fields), type, std::move(info), options);
 }
+
+namespace volume {
+
+std::unique_ptr<PlaneReader> open_planes(const std::string& path) {
+  switch (sniff(path)) {
+    case Format::tiff:
+      return open_tiff_planes(path);
+    case Format::zarr:
+      throw file_error(path, "already an OME-Zarr store (ivie-convert reads TIFF, NRRD and raw)");
+    default:
+      return open_nrrd_planes(path);
+  }
+}
+
+std::unique_ptr<PlaneReader> open_raw_planes(const std::string& path, const RawSpec& spec) {
+  return std::make_unique<RawPlanes>(path, spec, raw_info(path, spec));
+}
+
+}  // namespace volume
 
 VolumeInfo describe_volume(const Volume& v, const std::string& format) {
   VolumeInfo info;

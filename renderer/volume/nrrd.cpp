@@ -1,5 +1,6 @@
 // NRRD loader: attached or detached header, raw or gzip encoding, 3-D or 4-D with a leading
-// channel axis. Depends on: detail.h (byte streams, checks, conversions).
+// channel axis; and its plane reader (the data streamed front to back). Depends on: detail.h (byte
+// streams, checks, conversions).
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -7,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 
 #include "renderer/core/errors.h"
 #include "renderer/core/text.h"
@@ -277,22 +279,16 @@ std::size_t data_start(const NrrdHeader& h, std::size_t sample_bytes) {
   return start + static_cast<std::size_t>(h.byte_skip);
 }
 
-}  // namespace
-
-VolumeInfo probe_nrrd(const std::string& path) { return read_header(path).info; }
-
-Volume load_nrrd(const std::string& path, const LoadOptions& options) {
-  NrrdHeader h = read_header(path);
-  // One time point's bytes (what is loaded) and every time point's (what the file holds).
-  const std::size_t one = checked_bytes(path, h.info.dims, h.info.channels, file_type_size(h.type));
-  check_budget(path, one, options);
+// Where the samples start in the data file, once it is known to hold all time points of `one`
+// bytes each (`path`: the header's file, for messages). Checked before anything is allocated: a
+// short file must not cost a full-size buffer. Deflate inflates at most 1032:1 (zlib's documented
+// limit, headers not counted), so a gzip stream too short for the declared size is refused here
+// too, before anything is inflated.
+std::size_t checked_data_start(const std::string& path, const NrrdHeader& h, std::size_t one) {
   std::size_t bytes = 0;
   if (__builtin_mul_overflow(one, static_cast<std::size_t>(h.info.times), &bytes))
     throw file_error(path, "sizes: the samples of all time points overflow 64 bits");
   const std::size_t start = data_start(h, bytes);
-  // Checked before allocating: a short file must not cost a full-size buffer. Deflate inflates
-  // at most 1032:1 (zlib's documented limit, headers not counted), so a gzip stream too short
-  // for the declared size is refused here too, before anything is inflated.
   constexpr std::size_t kMaxDeflateRatio = 1032;
   const std::size_t size = file_size_of(h.data_path);
   const std::size_t have = size > start ? size - start : 0;
@@ -305,6 +301,49 @@ Volume load_nrrd(const std::string& path, const LoadOptions& options) {
                                       " sample bytes, more than the " + std::to_string(have) +
                                       " gzip bytes after byte " + std::to_string(start) +
                                       " can inflate to");
+  return start;
+}
+
+// The planes of every time point read from the data in the file's order (a gzip stream once,
+// front to back); the channels of a plane are interleaved there, voxel by voxel.
+class NrrdPlanes final : public PlaneReader {
+ public:
+  explicit NrrdPlanes(const std::string& path) : h_(read_header(path)) {
+    info_ = h_.info;
+    type_ = h_.type;
+    const std::size_t one =
+        checked_bytes(path, h_.info.dims, h_.info.channels, file_type_size(h_.type));
+    const std::size_t start = checked_data_start(path, h_, one);
+    source_ = h_.gzip ? open_gzip(h_.data_path, start) : open_plain(h_.data_path, start);
+    swap_ = h_.big_endian != (std::endian::native == std::endian::big);
+  }
+
+  void read_plane(int t, std::int64_t z, std::span<const std::span<std::byte>> out) override {
+    const std::int64_t plane = static_cast<std::int64_t>(t) * info_.dims[2] + z;
+    if (plane != next_)
+      throw std::logic_error("volume::NrrdPlanes::read_plane(): planes out of order");
+    read_samples(*source_, out, file_type_size(type_), true, swap_);
+    // Only a stream read to its end can say it holds more than the header declares.
+    if (++next_ == info_.dims[2] * info_.times) source_->finish();
+  }
+
+ private:
+  NrrdHeader h_;
+  std::unique_ptr<ByteSource> source_;
+  bool swap_ = false;
+  std::int64_t next_ = 0;  // the plane the stream stands at, counted over time points
+};
+
+}  // namespace
+
+VolumeInfo probe_nrrd(const std::string& path) { return read_header(path).info; }
+
+Volume load_nrrd(const std::string& path, const LoadOptions& options) {
+  NrrdHeader h = read_header(path);
+  // One time point's bytes (what is loaded).
+  const std::size_t one = checked_bytes(path, h.info.dims, h.info.channels, file_type_size(h.type));
+  check_budget(path, one, options);
+  const std::size_t start = checked_data_start(path, h, one);
   auto fields = allocate_channels(path, h.info, h.type, options);
   // The time points before the one loaded: skipped in the file, or inflated and dropped.
   const std::size_t before = one * static_cast<std::size_t>(options.time);
@@ -319,6 +358,10 @@ Volume load_nrrd(const std::string& path, const LoadOptions& options) {
   // Only a stream read to its end can say it holds more than the header declares.
   if (options.time + 1 == h.info.times) source->finish();
   return finish_volume(path, std::move(fields), h.type, std::move(h.info), options);
+}
+
+std::unique_ptr<PlaneReader> open_nrrd_planes(const std::string& path) {
+  return std::make_unique<NrrdPlanes>(path);
 }
 
 }  // namespace ivie::volume

@@ -3,6 +3,7 @@
 #include "renderer/volume/ome_zarr.h"
 
 #include <filesystem>
+#include <utility>
 
 #include "renderer/core/errors.h"
 #include "renderer/volume/detail.h"
@@ -11,19 +12,17 @@ namespace ivie {
 
 namespace {
 
+// The sample types a file and a store share, each with its name in the other.
+constexpr std::pair<volume::FileType, zarr::DType> kTypes[] = {
+    {volume::FileType::uint8, zarr::DType::uint8},
+    {volume::FileType::int8, zarr::DType::int8},
+    {volume::FileType::uint16, zarr::DType::uint16},
+    {volume::FileType::int16, zarr::DType::int16},
+    {volume::FileType::float32, zarr::DType::float32}};
+
 volume::FileType stored_type(zarr::DType t) {
-  switch (t) {
-    case zarr::DType::uint8:
-      return volume::FileType::uint8;
-    case zarr::DType::int8:
-      return volume::FileType::int8;
-    case zarr::DType::uint16:
-      return volume::FileType::uint16;
-    case zarr::DType::int16:
-      return volume::FileType::int16;
-    case zarr::DType::float32:
-      return volume::FileType::float32;
-  }
+  for (const auto& [file, store] : kTypes)
+    if (store == t) return file;
   return volume::FileType::uint8;
 }
 
@@ -79,6 +78,12 @@ Field read_zarr_field(const zarr::Store& store, int level, int channel, int time
 }
 
 namespace volume {
+
+zarr::DType zarr_type(FileType t) {
+  for (const auto& [file, store] : kTypes)
+    if (file == t) return store;
+  return zarr::DType::uint8;
+}
 
 bool is_zarr_store(const std::string& path) { return zarr::is_store(path); }
 

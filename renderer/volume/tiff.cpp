@@ -1,6 +1,6 @@
 // TIFF loader through libtiff: multi-page stacks, ImageJ hyperstack metadata and OME-XML, stripped
-// or tiled, either byte order. Depends on: detail.h, libtiff (4.5: per-handle error handlers),
-// pugixml (OME-XML).
+// or tiled, either byte order; and its plane reader (one page at a time). Depends on: detail.h,
+// libtiff (4.5: per-handle error handlers), pugixml (OME-XML).
 #include <tiffio.h>
 
 #include <algorithm>
@@ -452,6 +452,72 @@ void read_page(const std::string& path, const TiffFile& file, std::int64_t page,
   }
 }
 
+// The page holding plane (c, z, t): the axes' indices weighted by the page order's strides.
+std::int64_t page_of(const PageOrder& order, std::map<char, std::int64_t> at) {
+  std::int64_t page = 0, stride = 1;
+  for (char axis : order.axes) {
+    page += at[axis] * stride;
+    stride *= order.size.at(axis);
+  }
+  return page;
+}
+
+// Any plane of any channel and time point: the page it is on, through libtiff, or read from its
+// offset in ImageJ's contiguous layout.
+class TiffPlanes final : public PlaneReader {
+ public:
+  // libtiff may allocate up to 1 GiB at once: a strip or tile of a page, never a stack.
+  explicit TiffPlanes(const std::string& path)
+      : path_(path), file_(path, std::size_t{1} << 30), layout_(read_layout(path, file_)) {
+    info_ = layout_.info;
+    type_ = layout_.type;
+    plane_bytes_ =
+        std::size_t{layout_.format.width} * layout_.format.height * file_type_size(type_);
+  }
+
+  void read_plane(int t, std::int64_t z, std::span<const std::span<std::byte>> out) override {
+    for (std::size_t c = 0; c < out.size(); ++c) {
+      const std::int64_t page =
+          page_of(layout_.order, {{'C', static_cast<std::int64_t>(c)}, {'Z', z}, {'T', t}});
+      if (layout_.contiguous) {
+        if (page != next_page_ || !source_)
+          source_ = open_plain(path_,
+                               layout_.data_offset + static_cast<std::size_t>(page) * plane_bytes_);
+        source_->read(out[c]);
+        if (TIFFIsByteSwapped(file_.get())) swap_bytes(out[c], file_type_size(type_));
+      } else {
+        go_to(page);
+        const PageFormat f = page_format(file_.get());
+        if (!(f == layout_.format))
+          throw file_error(path_, "page " + std::to_string(page) + " is " + describe(f) +
+                                      " but page 0 is " + describe(layout_.format));
+        read_page(path_, file_, page, f, out[c]);
+      }
+      next_page_ = page + 1;
+    }
+  }
+
+ private:
+  // Makes `page` libtiff's current directory: the next one read on, any other looked up.
+  void go_to(std::int64_t page) {
+    if (page == current_) return;
+    file_.clear_error();
+    const bool ok = page == current_ + 1
+                        ? TIFFReadDirectory(file_.get()) != 0
+                        : TIFFSetDirectory(file_.get(), static_cast<tdir_t>(page)) != 0;
+    if (!ok) throw file_.fail("page " + std::to_string(page) + " cannot be read");
+    current_ = page;
+  }
+
+  std::string path_;
+  TiffFile file_;
+  TiffLayout layout_;
+  std::size_t plane_bytes_ = 0;
+  std::int64_t current_ = 0;    // libtiff's current directory
+  std::int64_t next_page_ = 0;  // where source_ stands (contiguous layout)
+  std::unique_ptr<ByteSource> source_;
+};
+
 }  // namespace
 
 VolumeInfo probe_tiff(const std::string& path) {
@@ -505,6 +571,10 @@ Volume load_tiff(const std::string& path, const LoadOptions& options) {
     ++read;
   }
   return finish_volume(path, std::move(fields), l.type, std::move(l.info), options);
+}
+
+std::unique_ptr<PlaneReader> open_tiff_planes(const std::string& path) {
+  return std::make_unique<TiffPlanes>(path);
 }
 
 }  // namespace ivie::volume
