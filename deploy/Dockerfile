@@ -12,10 +12,11 @@ COPY . .
 # IVIE_DEPS=build: the build's packages, not the browser tests' (chromium, node).
 RUN IVIE_DEPS=build ./deploy/install-deps.sh
 RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DIVIE_BUILD_TESTS=OFF -DIVIE_BUILD_BENCH=OFF \
- && cmake --build build -j"$(nproc)" --target ivie-server ivie-render ivie-filter ivie-load
+ && cmake --build build -j"$(nproc)" --target ivie-server ivie-render ivie-filter ivie-load ivie-convert
 # The programs and their web client in /opt/ivie; the Debian packages of the libraries they link.
 RUN mkdir -p /opt/ivie/bin /opt/ivie/share/ivie \
- && cp build/server/ivie-server build/tools/ivie-render build/tools/ivie-filter build/tools/ivie-load /opt/ivie/bin/ \
+ && cp build/server/ivie-server build/tools/ivie-render build/tools/ivie-filter build/tools/ivie-load \
+       build/tools/ivie-convert /opt/ivie/bin/ \
  && cp -r web_client /opt/ivie/share/ivie/web_client \
  && ldd /opt/ivie/bin/* | awk '/=> \//{print $3}' | sort -u | xargs -r dpkg -S 2>/dev/null \
     | cut -d: -f1 | sort -u >/opt/ivie/runtime-packages.txt

@@ -6,6 +6,9 @@ add_executable(ivie-render ivie-render.cpp)
 target_link_libraries(ivie-render PRIVATE ivie_protocol ivie_reference ivie_slices2d ivie_gl ivie_imageio ivie_filters ivie_volume ivie_cli ivie_autoselect ivie_methods ivie_server_store ivie_orthoview)
 add_executable(ivie-filter ivie-filter.cpp)
 target_link_libraries(ivie-filter PRIVATE ivie_filters ivie_volume ivie_cli)
+# ivie-convert: TIFF, NRRD and raw files into OME-Zarr v0.5 pyramids (renderer/volume/convert.h).
+add_executable(ivie-convert ivie-convert.cpp)
+target_link_libraries(ivie-convert PRIVATE ivie_volume ivie_cli)
 # ivie-load: concurrent users of a server (tools/load is its library, tested in tests/tools).
 add_library(ivie_load load/load.cpp)
 target_include_directories(ivie_load PUBLIC ${IVIE_SOURCE_ROOT})

@@ -12,3 +12,10 @@ if(NOT IVIE_NODE)
   set(IVIE_NODE "")
 endif()
 target_compile_definitions(test_zarr PRIVATE IVIE_NODE="${IVIE_NODE}")
+# ivie-convert: the library's conversions (read back here and by zarrita) and the program.
+ivie_add_test(test_zarr_convert SOURCES test_convert.cpp LIBS ivie_zarr ivie_volume TIFF::TIFF ZLIB::ZLIB
+              nlohmann_json::nlohmann_json)
+target_compile_definitions(test_zarr_convert PRIVATE IVIE_NODE="${IVIE_NODE}")
+ivie_add_test(test_zarr_convert_tool SOURCES test_convert_tool.cpp LIBS ivie_zarr TIFF::TIFF ZLIB::ZLIB)
+target_compile_definitions(test_zarr_convert_tool PRIVATE IVIE_CONVERT_EXE="$<TARGET_FILE:ivie-convert>")
+add_dependencies(test_zarr_convert_tool ivie-convert)
