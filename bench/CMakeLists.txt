@@ -52,3 +52,7 @@ add_executable(bench_target bench_target.cpp)
 target_link_libraries(bench_target PRIVATE ivie_target ivie_autoselect ivie_methods ivie_reference ivie_metrics
                       ivie_imageio ivie_volume ivie_gl)
 target_compile_definitions(bench_target PRIVATE IVIE_SHARED_DATA="${IVIE_SHARED_DATA}")
+# Issue 20's large-volume figures: a generated OME-Zarr pyramid over the server's memory budget.
+add_executable(bench_levels bench_levels.cpp)
+target_link_libraries(bench_levels PRIVATE ivie_server_http ivie_server_methods ivie_filters ivie_imageio ivie_metrics
+                      ivie_zarr PkgConfig::HTTPLIB)
