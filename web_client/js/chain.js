@@ -34,7 +34,7 @@ export const OPERATORS = {
     iterations: { kind: 'int', min: 1, max: 50, value: 5, limits: { min: 1, max: 200 } },
     step: { kind: 'num', min: 0.01, max: 0.16, step: 0.01, value: 0.1, limits: { min: 0, max: 1 / 6, minOpen: true } } } },
   // Centre and width over the whole data range: the output is the input scaled to [0, 1], and
-  // the colour map is rescaled with it (main.js), so the picture stays as it was.
+  // the colour map is rescaled with it (panels/transfer.js), so the picture stays as it was.
   window: { label: 'window / level', params: {
     center: { kind: 'num', min: 0, max: 1, step: 0.001, value: 0.5, data: true, limits: {} },
     width: { kind: 'num', min: 0.001, max: 1, step: 0.001, value: 1, data: 'span', limits: POSITIVE } } },

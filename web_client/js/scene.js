@@ -23,7 +23,7 @@ export function defaultScene() {
     camera: { azimuth_deg: 30, elevation_deg: 20, zoom: 1.6, projection: 'perspective' },
     transfer: { chain: [], colormap: [[0, 0, 0, 0, 0], [255, 1, 1, 1, 0.2]] },
     render: { method: 'auto', slices: 0, mode: 'composite', background: [0, 0, 0] },
-    // No composite and no clipping unless a link or the server's defaults say so (main.js takes
+    // No composite and no clipping unless a link or the server's defaults say so (session.js takes
     // the server's channels for a multi-channel volume opened without a link).
     channels: [],
     clip: { box: null },
