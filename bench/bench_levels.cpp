@@ -107,6 +107,7 @@ http::Services services() {
 struct Answer {
   double ms = 0;
   std::string level, method, db;
+  double render_ms = 0, scale = 1;
   Image image;
 };
 
@@ -119,7 +120,10 @@ Answer frame(httplib::Client& c, const std::string& sess, const std::string& que
   a.level = r->get_header_value("X-Ivie-Level");
   a.method = r->get_header_value("X-Ivie-Method");
   a.db = r->get_header_value("X-Ivie-Estimated-Db");
-  a.image = imageio::decode_png({reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size()});
+  a.render_ms = std::stod(r->get_header_value("X-Ivie-Render-Ms"));
+  a.scale = std::stod(r->get_header_value("X-Ivie-Scale"));
+  const std::span<const std::uint8_t> bytes(reinterpret_cast<const std::uint8_t*>(r->body.data()), r->body.size());
+  a.image = r->get_header_value("Content-Type") == "image/png" ? imageio::decode_png(bytes) : imageio::decode_jpeg(bytes);
   return a;
 }
 
@@ -163,7 +167,7 @@ int main(int argc, char** argv) {
       {"channels",
        {{{"channel", 0}, {"colormap", {{3000, 0, 0, 0, 0}, {30000, 1, 0.3, 0.9, 0.3}}}},
         {{"channel", 1}, {"colormap", {{3000, 0, 0, 0, 0}, {30000, 0.2, 1, 0.4, 0.05}}}}}},
-      {"image", {{"width", 1280}, {"height", 800}, {"format", "png"}}},
+      {"image", {{"width", 1280}, {"height", 800}, {"quality", 85}}},
       {"camera", {{"azimuth_deg", 30}, {"elevation_deg", 20}, {"zoom", 1.0}}},
       {"session", {{"motion_budget_ms", 33}}}};
   const auto t0 = Clock::now();
@@ -172,53 +176,70 @@ int main(int argc, char** argv) {
   const std::string sess = "/api/v1/sessions/" + json::parse(r->body)["id"].get<std::string>();
   const Answer first = frame(c, sess, "motion=1", json::object());
   const double cold_ms = ms_since(t0);
-  std::vector<double> motion;
+  std::vector<double> motion, motion_render, motion_scale;
   std::string motion_level;
   const auto m0 = Clock::now();
   for (int i = 1; i <= 30; ++i) {
-    const Answer a = frame(c, sess, "motion=1", {{"camera", {{"azimuth_deg", 30 + 3 * i}}}});
+    // At the render size, as the web client asks (it scales the frame up itself).
+    const Answer a = frame(c, sess, "motion=1&upscale=0", {{"camera", {{"azimuth_deg", 30 + 3 * i}}}});
     motion.push_back(a.ms);
+    motion_render.push_back(a.render_ms);
+    motion_scale.push_back(a.scale);
     motion_level = a.level;
   }
   const double fps = 30 / (ms_since(m0) / 1000);
-  const Answer wide = frame(c, sess, "motion=0", json::object());
-  // Zoomed 4x into the centre: a column of about a sixteenth of the volume.
-  const json zoom = {{"camera", {{"azimuth_deg", 30}, {"elevation_deg", 20}, {"zoom", 4.0}}}};
-  const Answer zoom_cold = frame(c, sess, "motion=0", zoom);
+  const Answer wide = frame(c, sess, "motion=0&format=png", json::object());
+  // Zoomed 16x into the centre, face on, clipped to the middle quarter in depth: about 1/50 of
+  // the volume (zoom 1 frames the box's bounding sphere, 3.6x the box's height; a region's box is
+  // axis-aligned: an oblique column through the whole depth spans most of the volume's box, and
+  // its still draws a coarser level).
+  const double extent = 0.2 * static_cast<double>(n - 1);
+  const json zoom = {{"camera", {{"azimuth_deg", 0}, {"elevation_deg", 0}, {"zoom", 16.0}}},
+                     {"clip", {{"box", {{0, 0, 0.375 * extent}, {extent, extent, 0.625 * extent}}}}}};
+  const Answer zoom_cold = frame(c, sess, "motion=0&format=png", zoom);
   json recolour = zoom;  // another colour map: drawn again, its region cached
   recolour["channels"] = doc["channels"];
   recolour["channels"][0]["colormap"][1][4] = 0.31;
-  const Answer zoom_warm = frame(c, sess, "motion=0", recolour);
+  // Warm: the median of three more colour maps (auto's first stills of a new scene class may try
+  // another method).
+  std::vector<double> warm_ms;
+  Answer zoom_warm;
+  for (const double a : {0.31, 0.32, 0.33}) {
+    recolour["channels"][0]["colormap"][1][4] = a;
+    zoom_warm = frame(c, sess, "motion=0&format=png", recolour);
+    warm_ms.push_back(zoom_warm.ms);
+  }
   // The check against the reference on a smaller image (the CPU reference of the 1280x800 view
-  // would take minutes): 320x200 zoomed 16x, the same pixel footprint as 1280x800 at 4x, a region
-  // a quarter as wide.
+  // would take minutes): 320x200 zoomed 64x, the same pixel footprint as 1280x800 at 16x.
   json small = recolour;
   small["image"] = {{"width", 320}, {"height", 200}};
-  small["camera"]["zoom"] = 16.0;
-  const Answer check = frame(c, sess, "motion=0", small);
+  small["camera"]["zoom"] = 64.0;
+  const Answer check = frame(c, sess, "motion=0&format=png", small);
   json reference = small;
   reference["render"] = {{"method", "reference"}};
-  const Answer ref = frame(c, sess, "motion=0", reference);
+  const Answer ref = frame(c, sess, "motion=0&format=png", reference);
   const auto [rss, peak] = rss_mib();
   app.stop();
   serving.join();
 
   std::printf("generated %lld^3 x 2 channels uint16 OME-Zarr v0.5 (%s)%s; server --memory-budget %zuM; "
-              "1280x800 PNG, 2 channels\n",
+              "1280x800, 2 channels (motion JPEG q85, stills PNG)\n",
               static_cast<long long>(n), store.c_str(),
               made ? (" in " + std::to_string(std::lround(generate_s)) + " s").c_str() : ", reused", budget_mib);
+  std::printf("zoomed stills: face on, clipped to the middle quarter in depth\n");
   std::printf("%-32s %10s %6s %-10s %8s\n", "frame", "ms", "level", "method", "est_dB");
   const auto row = [](const char* what, double ms, const Answer& a) {
     std::printf("%-32s %10.1f %6s %-10s %8s\n", what, ms, a.level.c_str(), a.method.c_str(), a.db.c_str());
   };
   row("cold open: first motion frame", cold_ms, first);
-  std::printf("%-32s %10.1f %6s %-10s %8s   (%.1f fps, budget 33 ms)\n", "motion (median of 30)", median(motion),
-              motion_level.c_str(), "", "", fps);
+  std::printf("%-32s %10.1f %6s %-10s %8s   (%.1f fps, budget 33 ms; render %.1f ms at scale %.2f)\n",
+              "motion (median of 30)", median(motion), motion_level.c_str(), "", "", fps, median(motion_render),
+              median(motion_scale));
   row("wide still", wide.ms, wide);
-  row("zoomed 4x still, cold", zoom_cold.ms, zoom_cold);
-  row("zoomed 4x still, warm", zoom_warm.ms, zoom_warm);
-  row("320x200 zoomed 16x still", check.ms, check);
-  row("320x200 zoomed 16x, reference", ref.ms, ref);
+  row("zoomed 16x still, cold", zoom_cold.ms, zoom_cold);
+  row("zoomed 16x still, warm", median(warm_ms), zoom_warm);
+  row("320x200 zoomed 64x still", check.ms, check);
+  row("320x200 zoomed 64x, reference", ref.ms, ref);
   std::printf("320x200 zoomed still against the reference on the same level and region: %.2f dB\n",
               metrics::psnr(check.image, ref.image));
   std::printf("resident memory: %.0f MiB now, %.0f MiB peak (budget %zu MiB; the process includes the generator's "

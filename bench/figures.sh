@@ -3,7 +3,7 @@
 # under a header with the date, the commit, the machine and the command (issue 19, item 6). A
 # figure this script does not reproduce does not go in the README.
 #   bench/figures.sh [BUILD]    (default: build; the benchmarks built there)
-# Environment: ONLY (a space-separated subset of: target server window filters), DATA, PYTHON
+# Environment: ONLY (a space-separated subset of: target server window filters levels), DATA, PYTHON
 # (default Debian's /usr/bin/python3, where deploy/install-deps.sh puts python3-scipy).
 # Depends on: the bench/ programs, python3 (scipy_compare.py needs python3-scipy; its figures
 # are skipped without it), git.
@@ -12,7 +12,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-build}
 [[ $build = /* ]] || build=$root/$build
 out=$root/docs/bench
-only=${ONLY:-target server window filters}
+only=${ONLY:-target server window filters levels}
 python=${PYTHON:-$(command -v /usr/bin/python3 || command -v python3)}
 commit=$(git -C "$root" rev-parse --short HEAD)$(git -C "$root" diff --quiet || echo "+changes")
 cpu=$(sed -n 's/^model name\s*: //p' /proc/cpuinfo | head -1)
@@ -53,3 +53,5 @@ filters() {
   rm -f "$json"
 }
 run filters filters
+# A generated 1024^3 two-channel pyramid (4 GiB at level 0, made once in /tmp) on a 512 MiB budget.
+run levels "$build/bench/bench_levels" --size 1024 --budget 512

@@ -1126,3 +1126,49 @@ test('a short orbit movie is recorded as WebM and as a ZIP of PNG frames', async
   await page.screenshot({ path: path.join(shots, '08-movie.png') });
   assert.deepEqual(page.errors, []);
 });
+
+// A two-level OME-Zarr v2 store of uint8 (NGFF 0.4, no compressor): a bright ball in 16³, and its
+// 2x2x2 means in 8³.
+function writePyramid(dir) {
+  const level = (n) => {
+    const v = new Uint8Array(n * n * n);
+    for (let z = 0; z < n; z++) for (let y = 0; y < n; y++) for (let x = 0; x < n; x++) {
+      const d = [x, y, z].map((c) => (c + 0.5) / n - 0.5);
+      v[(z * n + y) * n + x] = Math.hypot(...d) < 0.35 ? 200 : 10;
+    }
+    return v;
+  };
+  const put = (name, data) => {
+    fs.mkdirSync(path.dirname(path.join(dir, name)), { recursive: true });
+    fs.writeFileSync(path.join(dir, name), data);
+  };
+  put('.zgroup', JSON.stringify({ zarr_format: 2 }));
+  const axes = ['z', 'y', 'x'].map((name) => ({ name, type: 'space' }));
+  put('.zattrs', JSON.stringify({ multiscales: [{ version: '0.4', axes, datasets: [
+    { path: '0', coordinateTransformations: [{ type: 'scale', scale: [1, 1, 1] }] },
+    { path: '1', coordinateTransformations: [{ type: 'scale', scale: [2, 2, 2] }] }] }] }));
+  for (const [name, n] of [['0', 16], ['1', 8]]) {
+    put(`${name}/.zarray`, JSON.stringify({ zarr_format: 2, shape: [n, n, n], chunks: [n, n, n], dtype: '|u1',
+      compressor: null, fill_value: 0, order: 'C', filters: null }));
+    put(`${name}/0.0.0`, level(n));
+  }
+}
+
+test('a pyramid\'s frames say the level drawn in the overlay; a plain file shows none', async () => {
+  writePyramid(path.join(dataRoot, 'ball.ome.zarr'));
+  const page = await open();
+  assert.ok(await page.isHidden('#ov-level-box'), 'the demo has no levels');
+  const n = (await stats(page)).stillFrames;
+  await page.selectOption('#volume-select', 'ball.ome.zarr');
+  await nextStill(page, n);
+  // The server's budget holds level 0 whole: every frame draws it.
+  assert.ok(await page.isVisible('#ov-level-box'), 'a pyramid shows its level');
+  assert.equal(await page.textContent('#ov-level'), '0');
+  await page.screenshot({ path: path.join(shots, '18-pyramid-level.png') });
+  const m = (await stats(page)).stillFrames;
+  await page.selectOption('#volume-select', 'demo');
+  await nextStill(page, m);
+  assert.ok(await page.isHidden('#ov-level-box'), 'back on the demo: no level');
+  assert.deepEqual(page.errors, []);
+  await page.close();
+});

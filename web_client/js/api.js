@@ -105,6 +105,8 @@ function frameInfo(res, blob, started) {
     chainMs: num('X-Ivie-Chain-Ms'),
     etag: res.headers.get('ETag') || '',
     method: res.headers.get('X-Ivie-Method') || '',
+    // A pyramid's level drawn (0 the finest; NaN for a file without levels).
+    level: num('X-Ivie-Level'),
     // What the server drew (a waiting motion request may be answered with the newer still).
     motion: res.headers.has('X-Ivie-Motion') ? res.headers.get('X-Ivie-Motion') === '1' : null,
     // A progressive still's fast frame: the refined still is drawn meanwhile.

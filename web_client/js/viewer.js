@@ -45,6 +45,9 @@ export class Viewer {
     set('ov-slices', fmt(f.slices));
     set('ov-db', fmt(f.estimatedDb, ' dB'));
     set('ov-scale', Number.isFinite(f.scale) ? f.scale.toFixed(2) : '–');
+    // A pyramid's level: motion draws the one held, a still the finer one its view needs.
+    document.getElementById('ov-level-box').hidden = !Number.isFinite(f.level);
+    set('ov-level', fmt(f.level));
     // Which method drew it: what `auto` chose.
     set('ov-kind', `${kind === 'refining' ? 'refining…' : kind}${f.method ? ' · ' + f.method : ''}`);
   }
