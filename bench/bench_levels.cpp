@@ -155,6 +155,7 @@ int main(int argc, char** argv) {
   std::thread serving([&] { app.serve(); });
   httplib::Client c("127.0.0.1", port);
   c.set_keep_alive(true);
+  c.set_tcp_nodelay(true);  // a POST is headers then body: no 40 ms Nagle/delayed-ACK stall
   c.set_read_timeout(300, 0);
   for (int i = 0; i < 600; ++i) {  // auto's calibration first: it would share the cores
     auto h = c.Get("/healthz");
