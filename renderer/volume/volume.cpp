@@ -6,6 +6,7 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <string>
 
 namespace ivie {
 
@@ -110,6 +111,13 @@ void finish_field(Field& f) {
     case SampleType::float32: f.range = finite_minmax(f.samples<float>(), f.nonfinite); break;
   }
   f.id = next_field_id();
+}
+
+std::string to_string(const LevelRegion& r) {
+  std::string out = std::to_string(r.level);
+  for (const Dims& corner : {r.lo, r.hi})
+    for (const std::int64_t v : corner) out += " " + std::to_string(v);
+  return out;
 }
 
 std::optional<LevelRegion> region_for_view(const std::vector<LevelInfo>& levels, int resident,

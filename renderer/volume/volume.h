@@ -81,6 +81,8 @@ struct LevelRegion {
   std::int64_t voxels() const { return (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]); }
   bool operator==(const LevelRegion&) const = default;
 };
+// "<level> <lo x y z> <hi x y z>": a region's name in cache keys.
+std::string to_string(const LevelRegion& r);
 
 struct Volume {
   std::string name;

@@ -390,31 +390,31 @@ std::optional<LevelRegion> FrameService::still_region(const session::Snapshot& s
         return std::nullopt;  // a stage level 0 cannot take (a sigma of too many voxels)
       }
     }
+  // The camera as plan() sets it for the whole box.
   Box box = scene_channel(s).box();
-  RenderParams p = protocol::render_params(s.scene, box);
-  if (p.clip.box) {
-    box.lo = glm::max(box.lo, p.clip.box->lo), box.hi = glm::min(box.hi, p.clip.box->hi);
+  const Camera camera = s.scene.camera.resolve(box);
+  if (const auto& clip = s.scene.clip.box) {
+    box.lo = glm::max(box.lo, clip->lo), box.hi = glm::min(box.hi, clip->hi);
     if (glm::any(glm::greaterThan(box.lo, box.hi))) return std::nullopt;
   }
-  const auto seen = visible_box(p.camera, o.image.width, o.image.height, box, p.clip.planes);
+  const auto seen = visible_box(camera, o.image.width, o.image.height, box, s.scene.clip.planes);
   if (!seen) return std::nullopt;
   const Dims d = v.dims();
-  return region_for_view(v.levels, v.level, *seen,
-                         pixel_footprint(p.camera, *seen, o.image.height), halo,
-                         d[0] * d[1] * d[2]);
+  return region_for_view(v.levels, v.level, *seen, pixel_footprint(camera, *seen, o.image.height),
+                         halo, d[0] * d[1] * d[2]);
 }
+
+namespace {
+// The frame key's words for region `r` of the pyramid whose resident level's field is `f`.
+std::string region_tag(const Field& f, const LevelRegion& r) {
+  return "field " + std::to_string(f.id) + " region L" + to_string(r);
+}
+}  // namespace
 
 std::string FrameService::field_tag(const session::Snapshot& s, const FrameOptions& o) const {
   if (s.volume->part) return s.volume->part->key;
-  const std::string field = "field " + std::to_string(scene_channel(s).id);
   const auto r = still_region(s, o);
-  if (!r) return field;
-  char region[160];
-  std::snprintf(region, sizeof region, " region L%d %lld %lld %lld %lld %lld %lld", r->level,
-                static_cast<long long>(r->lo[0]), static_cast<long long>(r->lo[1]),
-                static_cast<long long>(r->lo[2]), static_cast<long long>(r->hi[0]),
-                static_cast<long long>(r->hi[1]), static_cast<long long>(r->hi[2]));
-  return field + region;
+  return r ? region_tag(scene_channel(s), *r) : "field " + std::to_string(scene_channel(s).id);
 }
 
 std::string FrameService::key(const session::Snapshot& s, const FrameOptions& o) const {
@@ -472,7 +472,7 @@ pool::FramePtr FrameService::render(pool::Workspace& ws, const session::Snapshot
       const glm::dvec3 lo(static_cast<double>(need->lo[0]), static_cast<double>(need->lo[1]),
                           static_cast<double>(need->lo[2]));
       part->part = Volume::Part{lo * glm::dvec3(sp[0], sp[1], sp[2]), scene_channel(s).box(),
-                                field_tag(s, o)};
+                                region_tag(scene_channel(s), *need)};
       session::Snapshot drawn = s;
       drawn.volume = std::move(part);
       return render(ws, drawn, o);

@@ -159,25 +159,33 @@ std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int 
                 (*spacing)[2]);
   const std::string key = key_of(name, time) + suffix;
   const std::size_t bytes = volume_bytes(*base);
+  return copy_of(key, bytes, [&] { return std::make_shared<Volume>(respaced(*base, *spacing)); }, [&] {
+    return UserError("over_memory_budget", "volume.spacing",
+                     "volume.spacing: '" + name + "' with another voxel size is a copy of " +
+                         mib(bytes) + " that does not fit the " + mib(budget_) +
+                         " memory budget beside the volumes in use");
+  });
+}
+
+std::shared_ptr<const Volume> VolumeStore::copy_of(
+    const std::string& key, std::size_t bytes, const std::function<std::shared_ptr<Volume>()>& make,
+    const std::function<UserError()>& refusal) {
   {
     const std::lock_guard lock(mutex_);
     if (auto it = entries_.find(key); it != entries_.end()) {
       touch(key);
       return it->second.volume;
     }
-    if (!make_room(bytes))
-      throw UserError("over_memory_budget", "volume.spacing",
-                      "volume.spacing: '" + name + "' with another voxel size is a copy of " +
-                          mib(bytes) + " that does not fit the " + mib(budget_) +
-                          " memory budget beside the volumes in use");
+    if (!make_room(bytes)) throw refusal();
     reserved_ += bytes;
   }
-  // The copy is made outside the lock; a request that made the same copy meanwhile wins.
-  auto copy = std::make_shared<const Volume>(respaced(*base, *spacing));
+  const Reservation reserved{*this, bytes};
+  // Made outside the lock; a request that made the same volume meanwhile wins.
+  std::shared_ptr<const Volume> volume = make();
+  const std::size_t got = volume_bytes(*volume);
   const std::lock_guard lock(mutex_);
-  reserved_ -= bytes;
-  auto [it, made] = entries_.try_emplace(key, Entry{copy, bytes});
-  if (made) resident_ += bytes;
+  auto [it, made] = entries_.try_emplace(key, Entry{volume, got});
+  if (made) resident_ += got;
   touch(key);
   return it->second.volume;
 }
@@ -188,38 +196,23 @@ std::shared_ptr<const Volume> VolumeStore::acquire_region(const std::string& nam
   if (!source_.region || base->level_count() == 1)
     throw field_error("volume.level", std::string(kField) + ": '" + name +
                                           "' has no levels to read regions of");
-  char suffix[160];
-  std::snprintf(suffix, sizeof suffix, " @L%d %lld %lld %lld %lld %lld %lld", region.level,
-                static_cast<long long>(region.lo[0]), static_cast<long long>(region.lo[1]),
-                static_cast<long long>(region.lo[2]), static_cast<long long>(region.hi[0]),
-                static_cast<long long>(region.hi[1]), static_cast<long long>(region.hi[2]));
-  const std::string key = key_of(name, time) + suffix;
+  const std::string key = key_of(name, time) + " @L" + to_string(region);
   const std::size_t bytes = static_cast<std::size_t>(region.voxels()) *
                             static_cast<std::size_t>(base->channel_count()) *
                             sample_size(base->type());
-  {
-    const std::lock_guard lock(mutex_);
-    if (auto it = entries_.find(key); it != entries_.end()) {
-      touch(key);
-      return it->second.volume;
-    }
-    if (!make_room(bytes))
-      throw UserError("over_memory_budget", "volume.level",
-                      "volume.level: a region of level " + std::to_string(region.level) +
-                          " of '" + name + "' needs " + mib(bytes) + ", which does not fit the " +
-                          mib(budget_) + " memory budget beside the volumes in use");
-    reserved_ += bytes;
-  }
-  const Reservation reserved{*this, bytes};
-  // Read outside the lock; a request that read the same region meanwhile wins.
-  auto volume = std::make_shared<Volume>(source_.region(resolve(name), region, time, budget_));
-  volume->name = name;
-  const std::size_t got = volume_bytes(*volume);
-  const std::lock_guard lock(mutex_);
-  auto [it, made] = entries_.try_emplace(key, Entry{volume, got});
-  if (made) resident_ += got;
-  touch(key);
-  return it->second.volume;
+  return copy_of(
+      key, bytes,
+      [&] {
+        auto volume = std::make_shared<Volume>(source_.region(resolve(name), region, time, budget_));
+        volume->name = name;
+        return volume;
+      },
+      [&] {
+        return UserError("over_memory_budget", "volume.level",
+                         "volume.level: a region of level " + std::to_string(region.level) +
+                             " of '" + name + "' needs " + mib(bytes) + ", which does not fit the " +
+                             mib(budget_) + " memory budget beside the volumes in use");
+      });
 }
 
 std::shared_ptr<const Volume> VolumeStore::acquire(const std::string& name, int time) {

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "renderer/core/errors.h"
 #include "renderer/volume/load.h"
 #include "renderer/volume/volume.h"
 
@@ -100,6 +101,12 @@ class VolumeStore {
     std::size_t bytes;
     ~Reservation();
   };
+  // The entry `key`, else the volume `make()` returns (made outside mutex_, `bytes` reserved for it
+  // meanwhile) entered under `key`: a copy or a region of a loaded volume. Throws `refusal()`
+  // when `bytes` do not fit beside the volumes in use.
+  std::shared_ptr<const Volume> copy_of(const std::string& key, std::size_t bytes,
+                                        const std::function<std::shared_ptr<Volume>()>& make,
+                                        const std::function<UserError()>& refusal);
   // Unloads unused volumes, least recently used first, until `need` more bytes fit beside the
   // resident and reserved ones. Call with mutex_ held.
   bool make_room(std::size_t need);
